@@ -1,0 +1,161 @@
+"""Zenoh helpers shared by the services: session config, presence, safe decoding, a bounded inbox.
+
+Only service wiring modules (services/*/service.py) and tools (play, the launcher) import this.
+"""
+
+import collections
+import json
+import logging
+import os
+import socket
+import threading
+import time
+from collections.abc import Callable
+from typing import Literal
+
+import zenoh
+from pydantic import BaseModel, Field
+
+from liftnav import keys
+from liftnav.messages import Message, MessageError
+
+log = logging.getLogger(__name__)
+
+
+class ZenohSettings(BaseModel):
+    """How a process joins the bus. Local: peers on loopback; deployed: clients of a router."""
+
+    mode: Literal["peer", "client", "router"] = "peer"
+    connect: list[str] = Field(default_factory=list, description="endpoints such as tcp/127.0.0.1:7447")
+    listen: list[str] = Field(default_factory=list)
+    multicast_scouting: bool = False
+
+
+def make_config(settings: ZenohSettings) -> zenoh.Config:
+    config = zenoh.Config()
+    config.insert_json5("mode", json.dumps(settings.mode))
+    config.insert_json5("connect/endpoints", json.dumps(settings.connect))
+    config.insert_json5("listen/endpoints", json.dumps(settings.listen))
+    config.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast_scouting))
+    config.insert_json5("scouting/delay", "0")  # else every open waits 500 ms
+    # Peers started in any order find each other quickly.
+    config.insert_json5("connect/retry/period_init_ms", "100")
+    config.insert_json5("connect/retry/period_max_ms", "1000")
+    return config
+
+
+def open_session(settings: ZenohSettings) -> zenoh.Session:
+    return zenoh.open(make_config(settings))
+
+
+def instance_name() -> str:
+    """This process's name in presence keys: host and pid."""
+    return f"{socket.gethostname()}-{os.getpid()}"
+
+
+def declare_presence(session: zenoh.Session, service: str):
+    """A liveliness token others wait on; it vanishes when the session closes or the process dies."""
+    return session.liveliness().declare_token(keys.alive(service, instance_name()))
+
+
+def alive_services(session: zenoh.Session, timeout_s: float = 1.0) -> list[str]:
+    """Service names (e.g. 'mapper') with a live presence token."""
+    names = []
+    for reply in session.liveliness().get(keys.ALIVE_ALL, timeout=timeout_s):
+        if reply.ok is not None:
+            names.append(str(reply.ok.key_expr).split("/")[3])
+    return names
+
+
+def wait_for_services(session: zenoh.Session, names: list[str], timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    missing = set(names)
+    while True:
+        missing = set(names) - set(alive_services(session, timeout_s=0.5))
+        if not missing:
+            return
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"services not alive after {timeout_s:.0f} s: {sorted(missing)}")
+        time.sleep(0.1)
+
+
+class BusCounters:
+    """Received / dropped counts per key expression, thread-safe."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.received: collections.Counter[str] = collections.Counter()
+        self.dropped: collections.Counter[str] = collections.Counter()
+
+    def count(self, counter: str, key: str) -> None:
+        with self._lock:
+            getattr(self, counter)[key] += 1
+
+
+def decode_or_drop(payload: bytes, message_type: type[Message], key: str, counters: BusCounters):
+    """The decoded message, or None after logging and counting a malformed one."""
+    try:
+        message = message_type.decode(payload)
+    except MessageError as exc:
+        counters.count("dropped", key)
+        log.warning("dropped a message on %s: %s", key, exc)
+        return None
+    counters.count("received", key)
+    return message
+
+
+def subscribe(session: zenoh.Session, key_expr: str, message_type: type[Message],
+              handler: Callable[[str, Message], None], counters: BusCounters):
+    """Subscriber that decodes each sample and calls handler(key, message).
+
+    A malformed message, or a handler that raises, is logged and counted; the subscriber lives on.
+    """
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        message = decode_or_drop(sample.payload.to_bytes(), message_type, key, counters)
+        if message is None:
+            return
+        try:
+            handler(key, message)
+        except Exception:  # a bad message must never kill the subscriber
+            counters.count("dropped", key)
+            log.exception("handler failed for a message on %s; dropped", key)
+
+    return session.declare_subscriber(key_expr, on_sample)
+
+
+class Inbox:
+    """A bounded FIFO shared by several producers (bus callbacks) and one worker thread.
+
+    Each kind of item has its own capacity; when full, the oldest item of that kind is dropped
+    and counted, so a slow worker coalesces instead of falling behind without bound.
+    """
+
+    def __init__(self, capacity: dict[str, int]) -> None:
+        self._capacity = capacity
+        self._items: collections.deque[tuple[str, object]] = collections.deque()
+        self._counts: collections.Counter[str] = collections.Counter()
+        self._cond = threading.Condition()
+        self.dropped: collections.Counter[str] = collections.Counter()
+
+    def put(self, kind: str, item: object) -> None:
+        with self._cond:
+            if self._counts[kind] >= self._capacity[kind]:
+                for i, (k, _) in enumerate(self._items):
+                    if k == kind:
+                        del self._items[i]
+                        break
+                self._counts[kind] -= 1
+                self.dropped[kind] += 1
+            self._items.append((kind, item))
+            self._counts[kind] += 1
+            self._cond.notify()
+
+    def get(self, timeout_s: float) -> tuple[str, object] | None:
+        with self._cond:
+            if not self._items and not self._cond.wait_for(lambda: bool(self._items), timeout_s):
+                return None
+            kind, item = self._items.popleft()
+            self._counts[kind] -= 1
+            return kind, item

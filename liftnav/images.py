@@ -1,0 +1,34 @@
+"""Image encoding for the bus and datasets: colour as JPEG/PNG, depth and instance ids as uint16 PNG."""
+
+import cv2
+import numpy as np
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    ok, data = cv2.imencode(".png", image)
+    if not ok:
+        raise ValueError(f"cannot PNG-encode an image of shape {image.shape} {image.dtype}")
+    return data.tobytes()
+
+
+def encode_jpeg_rgb(rgb: np.ndarray, quality: int = 90) -> bytes:
+    ok, data = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        raise ValueError(f"cannot JPEG-encode an image of shape {rgb.shape}")
+    return data.tobytes()
+
+
+def decode_rgb(data: bytes) -> np.ndarray:
+    """JPEG or PNG bytes -> (H, W, 3) uint8 RGB."""
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    if image is None:
+        raise ValueError("colour bytes are not a decodable JPEG or PNG image")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def decode_uint16_png(data: bytes) -> np.ndarray:
+    """16-bit PNG bytes -> (H, W) uint16."""
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    if image is None or image.ndim != 2 or image.dtype != np.uint16:
+        raise ValueError("bytes are not a single-channel 16-bit PNG")
+    return image

@@ -1,0 +1,52 @@
+"""Zenoh key expressions: one versioned prefix, one namespace per robot (DESIGN.md, "The bus")."""
+
+PREFIX = "liftnav/v1"
+ANY_ROBOT = "*"
+
+
+def rgbd(robot_id: str) -> str:
+    return f"{PREFIX}/{robot_id}/rgbd"
+
+
+def pose(robot_id: str) -> str:
+    return f"{PREFIX}/{robot_id}/pose"
+
+
+def map_slices(robot_id: str) -> str:
+    return f"{PREFIX}/{robot_id}/map/slices"
+
+
+def fused_depth(robot_id: str) -> str:
+    return f"{PREFIX}/{robot_id}/map/depth"
+
+
+def detections(robot_id: str) -> str:
+    return f"{PREFIX}/{robot_id}/detections"
+
+
+def objects(robot_id: str) -> str:
+    return f"{PREFIX}/{robot_id}/objects"
+
+
+def plan(robot_id: str) -> str:
+    return f"{PREFIX}/{robot_id}/plan"
+
+
+def trajectory(robot_id: str) -> str:
+    return f"{PREFIX}/{robot_id}/trajectory"
+
+
+def alive(service: str, instance: str) -> str:
+    """Liveliness token of one running service instance (`@` chunks match only literally)."""
+    return f"{PREFIX}/@alive/{service}/{instance}"
+
+
+ALIVE_ALL = f"{PREFIX}/@alive/**"
+
+
+def robot_of(key: str) -> str:
+    """The robot namespace of a concrete key, e.g. 'liftnav/v1/robot1/rgbd' -> 'robot1'."""
+    parts = str(key).split("/")
+    if len(parts) < 4 or "/".join(parts[:2]) != PREFIX:
+        raise ValueError(f"key {key!r} is not under {PREFIX}/<robot>/...")
+    return parts[2]

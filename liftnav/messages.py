@@ -1,0 +1,254 @@
+"""Every message on the LiftNav bus: frozen, versioned pydantic models (DESIGN.md, "The bus").
+
+Each class names its schema (`SCHEMA = "liftnav.PlanRequest/1"`); `encode()` gives the wire
+payload (liftnav.wire), `decode()` validates one and raises MessageError for anything malformed,
+of another schema, or of another version. Images travel as their JPEG/PNG bytes, arrays as
+ArrayBlob (raw or zlib bytes plus dtype and shape), never as JSON lists.
+"""
+
+import zlib
+from typing import Annotated, ClassVar, Literal, Self
+
+import numpy as np
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
+
+from liftnav import wire
+
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+Row4 = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
+
+
+def _check_rigid(matrix: tuple) -> tuple:
+    m = np.asarray(matrix, dtype=np.float64)
+    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], atol=1e-6):
+        raise ValueError("the last row of a 4x4 transform must be [0, 0, 0, 1]")
+    if not np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-3):
+        raise ValueError("the rotation part of a 4x4 transform must be orthonormal")
+    return matrix
+
+
+Matrix4 = Annotated[tuple[Row4, Row4, Row4, Row4], AfterValidator(_check_rigid)]
+Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
+
+
+class MessageError(ValueError):
+    """A bus payload that cannot be used: malformed, truncated, wrong schema or version."""
+
+
+class Model(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class Message(Model):
+    SCHEMA: ClassVar[str]
+
+    def encode(self) -> bytes:
+        return wire.pack(self.SCHEMA, self.model_dump(mode="python"))
+
+    @classmethod
+    def decode(cls, payload: bytes) -> Self:
+        try:
+            schema, body = wire.unpack(payload)
+        except wire.WireError as exc:
+            raise MessageError(str(exc)) from None
+        if schema != cls.SCHEMA:
+            name, _, version = schema.partition("/")
+            expected_name = cls.SCHEMA.partition("/")[0]
+            what = f"version {version!r}" if name == expected_name else f"schema {schema!r}"
+            raise MessageError(f"expected {cls.SCHEMA}, got {what}")
+        try:
+            return cls.model_validate(body)
+        except ValidationError as exc:
+            raise MessageError(f"{cls.SCHEMA} failed validation: {exc.error_count()} errors, "
+                               f"first: {exc.errors()[0]['loc']} {exc.errors()[0]['msg']}") from None
+
+
+_DTYPES = Literal["bool", "uint8", "uint16", "int32", "int64", "float32", "float64"]
+
+
+class ArrayBlob(Model):
+    """An n-d array as bytes (C order), optionally zlib-compressed."""
+
+    dtype: _DTYPES
+    shape: tuple[Annotated[int, Field(ge=0)], ...]
+    compression: Literal["none", "zlib"] = "none"
+    data: bytes
+
+    @classmethod
+    def from_array(cls, array: np.ndarray, *, compress: bool = False) -> "ArrayBlob":
+        array = np.ascontiguousarray(array)
+        raw = array.tobytes()
+        return cls(dtype=str(array.dtype), shape=array.shape,
+                   compression="zlib" if compress else "none",
+                   data=zlib.compress(raw, 1) if compress else raw)
+
+    def to_array(self) -> np.ndarray:
+        dtype = np.dtype(self.dtype)
+        expected = int(np.prod(self.shape, dtype=np.int64)) * dtype.itemsize
+        raw = self.data
+        if self.compression == "zlib":
+            inflater = zlib.decompressobj()
+            try:
+                raw = inflater.decompress(raw, expected + 1)
+            except zlib.error as exc:
+                raise MessageError(f"array data does not inflate: {exc}") from None
+        if len(raw) != expected:
+            raise MessageError(f"array of shape {self.shape} {self.dtype} needs {expected} bytes, got {len(raw)}")
+        return np.frombuffer(raw, dtype=dtype).reshape(self.shape)
+
+
+class CameraIntrinsics(Model):
+    width_px: Annotated[int, Field(gt=0, le=8192)]
+    height_px: Annotated[int, Field(gt=0, le=8192)]
+    fx_px: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    fy_px: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    cx_px: FiniteFloat
+    cy_px: FiniteFloat
+
+    def matrix(self) -> np.ndarray:
+        """K, 3x3 float64."""
+        return np.array([[self.fx_px, 0.0, self.cx_px], [0.0, self.fy_px, self.cy_px], [0.0, 0.0, 1.0]])
+
+
+class RGBDFrame(Message):
+    """One RGB-D frame. The camera uses the OpenCV convention (x right, y down, z forward)."""
+
+    SCHEMA: ClassVar[str] = "liftnav.RGBDFrame/1"
+    robot_id: Id
+    frame_id: Annotated[int, Field(ge=0)]
+    stamp_ns: Annotated[int, Field(ge=0)]
+    world_from_camera: Matrix4
+    intrinsics: CameraIntrinsics
+    color_encoding: Literal["jpeg", "png"]
+    color: bytes
+    depth_png: bytes = Field(description="uint16 PNG; metres = value / depth_scale_per_m")
+    depth_scale_per_m: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    # A simulator's semantic camera: uint16 PNG of instance ids, and the label of each id.
+    instance_png: bytes | None = None
+    instance_labels: dict[int, str] = {}
+
+
+class RobotPose(Message):
+    SCHEMA: ClassVar[str] = "liftnav.RobotPose/1"
+    robot_id: Id
+    stamp_ns: Annotated[int, Field(ge=0)]
+    world_from_base: Matrix4
+
+
+class MapSlices(Message):
+    """z-slices of the planning grid: cell states UNKNOWN / FREE / OCCUPIED, indexed [x, y].
+
+    Cell (i, j, k) covers origin + [i, j, k] * voxel_size_m ... + voxel_size_m (world frame).
+    `slices` is (len(z_indices), nx, ny) uint8; `full` means every slice of the grid is included.
+    """
+
+    SCHEMA: ClassVar[str] = "liftnav.MapSlices/1"
+    UNKNOWN: ClassVar[int] = 0
+    FREE: ClassVar[int] = 1
+    OCCUPIED: ClassVar[int] = 2
+
+    robot_id: Id
+    map_version: Annotated[int, Field(ge=0)]
+    stamp_ns: Annotated[int, Field(ge=0)]
+    origin_world_m: Vec3
+    voxel_size_m: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    shape_xyz: tuple[Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)]]
+    full: bool
+    z_indices: list[Annotated[int, Field(ge=0)]]
+    slices: ArrayBlob
+
+
+class FusedDepth(Message):
+    """Depth raycast from the TSDF at a frame's pose (the paper's fused depth map); 0 = no surface."""
+
+    SCHEMA: ClassVar[str] = "liftnav.FusedDepth/1"
+    robot_id: Id
+    frame_id: Annotated[int, Field(ge=0)]
+    stamp_ns: Annotated[int, Field(ge=0)]
+    world_from_camera: Matrix4
+    intrinsics: CameraIntrinsics
+    depth_m: ArrayBlob = Field(description="(H, W) float32 metres")
+
+
+class Detection(Model):
+    label: Annotated[str, Field(min_length=1, max_length=64)]
+    score: Annotated[float, Field(ge=0, le=1)]
+    box_xyxy_px: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
+    mask: ArrayBlob | None = Field(None, description="uint8 0/1 of the box crop, (y1-y0, x1-x0) of the integer box")
+
+
+class Detections(Message):
+    SCHEMA: ClassVar[str] = "liftnav.Detections/1"
+    robot_id: Id
+    frame_id: Annotated[int, Field(ge=0)]
+    stamp_ns: Annotated[int, Field(ge=0)]
+    width_px: Annotated[int, Field(gt=0)]
+    height_px: Annotated[int, Field(gt=0)]
+    backend: str
+    detections: list[Detection]
+
+
+class ObjectInstance(Model):
+    id: Annotated[int, Field(ge=0)]
+    label: str
+    centroid_world_m: Vec3
+    aabb_min_world_m: Vec3
+    aabb_max_world_m: Vec3
+    score: Annotated[float, Field(ge=0, le=1)]
+    observations: Annotated[int, Field(ge=0)]
+    first_seen_ns: Annotated[int, Field(ge=0)]
+    last_seen_ns: Annotated[int, Field(ge=0)]
+
+
+class ObjectList(Message):
+    """The lifter's registry for one robot."""
+
+    SCHEMA: ClassVar[str] = "liftnav.ObjectList/1"
+    robot_id: Id
+    version: Annotated[int, Field(ge=0)]
+    objects: list[ObjectInstance]
+
+
+class PlanRequest(Message):
+    """Plan from start to a goal position, or to an object (then `goal_world_m` is its centroid)."""
+
+    SCHEMA: ClassVar[str] = "liftnav.PlanRequest/1"
+    robot_id: Id
+    request_id: Annotated[str, Field(min_length=1, max_length=64)]
+    start_world_m: Vec3
+    goal_world_m: Vec3
+    goal_object: ObjectInstance | None = None
+    goal_mode: Literal["approach", "centroid"] = "approach"
+    timeout_s: Annotated[float, Field(gt=0, le=60)] = 5.0
+
+
+REASON_CODES = ("no_map", "start_blocked", "goal_blocked", "goal_unreachable", "timeout",
+                "invalid_request", "internal_error")
+
+
+class PlanReply(Message):
+    """A trajectory, or a reason code with a sentence (failures travel as data)."""
+
+    SCHEMA: ClassVar[str] = "liftnav.PlanReply/1"
+    request_id: str
+    ok: bool
+    reason: Literal[REASON_CODES] | None = None
+    message: str = ""
+    planner: str
+    map_version: int = -1
+    planning_time_ms: FiniteFloat = 0.0
+    goal_world_m: Vec3 | None = None
+    points_world_m: ArrayBlob | None = Field(None, description="(N, 3) float64, world frame, metres")
+    times_s: ArrayBlob | None = Field(None, description="(N,) float64 seconds from the start")
+
+
+class Trajectory(Message):
+    """The trajectory a robot should follow now."""
+
+    SCHEMA: ClassVar[str] = "liftnav.Trajectory/1"
+    robot_id: Id
+    goal_id: str
+    planner: str
+    points_world_m: ArrayBlob
+    times_s: ArrayBlob

@@ -1,0 +1,38 @@
+"""What every service's __main__ does around its run loop: logging, signals, torch threads."""
+
+import logging
+import os
+import signal
+import threading
+
+
+def configure_logging(service: str) -> None:
+    level = os.environ.get("LIFTNAV_LOG_LEVEL", "INFO").upper()
+    logging.basicConfig(level=level, format=f"%(asctime)s {service} %(levelname)s %(name)s: %(message)s")
+
+
+def stop_event_on_signals() -> threading.Event:
+    """An event set by SIGTERM or SIGINT, so run loops end and sessions close cleanly."""
+    stop = threading.Event()
+
+    def on_signal(signum, _frame):
+        logging.getLogger(__name__).info("signal %d: stopping", signum)
+        stop.set()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    return stop
+
+
+def run_service(name: str, settings_type, service_type) -> None:
+    """The body of every `python -m services.<name>`: settings, logging, session, run, close."""
+    from liftnav.bus import open_session  # zenoh is imported by services only, not by algorithm code
+
+    configure_logging(name)
+    settings = settings_type()
+    stop = stop_event_on_signals()
+    session = open_session(settings.zenoh)
+    try:
+        service_type(settings, session).run(stop)
+    finally:
+        session.close()

@@ -1,0 +1,1 @@
+"""Synthetic Replica-like worlds: primitive furniture, a camera path, RGB-D + instance rendering."""

@@ -1,0 +1,1 @@
+"""LiftNav detector service."""

@@ -1,0 +1,57 @@
+"""Detector bus wiring: rgbd frames in, detections out (on the frame's own robot namespace)."""
+
+import logging
+
+import zenoh
+
+from liftnav import keys
+from liftnav.bus import BusCounters, Inbox, declare_presence, subscribe
+from liftnav.images import decode_uint16_png
+from liftnav.masks import crop_mask
+from liftnav.messages import Detection, Detections, RGBDFrame
+from services.detector.settings import DetectorSettings
+from services.detector.sim_backend import SimDetectorParams, detect_instances
+
+log = logging.getLogger(__name__)
+
+
+class DetectorService:
+    def __init__(self, settings: DetectorSettings, session: zenoh.Session) -> None:
+        self.settings = settings
+        self.session = session
+        self.params = SimDetectorParams(min_area_px=settings.min_area_px, labels=settings.labels)
+        self.counters = BusCounters()
+        self.inbox = Inbox({"frame": settings.frame_queue})
+
+    def run(self, stop) -> None:
+        declared = [subscribe(self.session, keys.rgbd(self.settings.robots), RGBDFrame,
+                              lambda _k, m: self.inbox.put("frame", m), self.counters),
+                    declare_presence(self.session, "detector")]
+        log.info("detector (%s backend) ready for robots %r", self.settings.backend, self.settings.robots)
+        try:
+            while not stop.is_set():
+                item = self.inbox.get(timeout_s=0.1)
+                if item is not None:
+                    self._on_frame(item[1])
+        finally:
+            for entity in declared:
+                entity.undeclare()
+
+    def _on_frame(self, frame: RGBDFrame) -> None:
+        key = keys.rgbd(frame.robot_id)
+        if frame.instance_png is None:
+            self.counters.count("dropped", key)
+            log.warning("dropped frame %d on %s: the sim backend needs an instance image", frame.frame_id, key)
+            return
+        try:
+            instance = decode_uint16_png(frame.instance_png)
+        except ValueError as exc:
+            self.counters.count("dropped", key)
+            log.warning("dropped frame %d on %s: %s", frame.frame_id, key, exc)
+            return
+        found = detect_instances(instance, frame.instance_labels, self.params)
+        message = Detections(robot_id=frame.robot_id, frame_id=frame.frame_id, stamp_ns=frame.stamp_ns,
+                             width_px=instance.shape[1], height_px=instance.shape[0], backend=self.settings.backend,
+                             detections=[Detection(label=d.label, score=d.score, box_xyxy_px=d.box_xyxy_px,
+                                                   mask=crop_mask(d.mask, d.box_xyxy_px)) for d in found])
+        self.session.put(keys.detections(frame.robot_id), message.encode())

@@ -1,0 +1,94 @@
+"""Lifter bus wiring: detections + fused depth in; the object registry out (published on
+change, and answered on query with an optional `label` filter: `.../objects?label=tv`)."""
+
+import logging
+
+import numpy as np
+import zenoh
+
+from liftnav import keys
+from liftnav.bus import BusCounters, Inbox, declare_presence, subscribe
+from liftnav.masks import full_mask
+from liftnav.messages import Detections, FusedDepth, ObjectInstance, ObjectList
+from services.lifter.frame_join import FrameJoiner
+from services.lifter.lifting import Observation, lift_pixels
+from services.lifter.registry import ObjectRegistry, RegistryParams
+from services.lifter.settings import LifterSettings
+
+log = logging.getLogger(__name__)
+
+
+class LifterService:
+    def __init__(self, settings: LifterSettings, session: zenoh.Session) -> None:
+        self.settings = settings
+        self.session = session
+        self.registry = ObjectRegistry(RegistryParams(
+            eps_m=settings.dbscan_eps_m, min_samples=settings.dbscan_min_samples,
+            max_points_per_label=settings.max_points_per_label, match_radius_m=settings.match_radius_m))
+        self.joiner = FrameJoiner(settings.max_pending_frames)
+        self.counters = BusCounters()
+        self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16})
+
+    def run(self, stop) -> None:
+        robot = self.settings.robot_id
+        declared = [
+            subscribe(self.session, keys.detections(robot), Detections,
+                      lambda _k, m: self.inbox.put("detections", m), self.counters),
+            subscribe(self.session, keys.fused_depth(robot), FusedDepth,
+                      lambda _k, m: self.inbox.put("depth", m), self.counters),
+            self.session.declare_queryable(keys.objects(robot), lambda q: self.inbox.put("query", q)),
+        ]
+        self._objects_pub = self.session.declare_publisher(keys.objects(robot))
+        declared += [self._objects_pub, declare_presence(self.session, "lifter")]
+        log.info("lifter for %s ready", robot)
+        try:
+            while not stop.is_set():
+                item = self.inbox.get(timeout_s=0.1)
+                if item is None:
+                    continue
+                kind, message = item
+                if kind == "query":
+                    self._on_query(message)
+                    continue
+                joined = (self.joiner.add_detections(message) if kind == "detections"
+                          else self.joiner.add_depth(message))
+                if joined is not None:
+                    self._lift(*joined)
+        finally:
+            for entity in declared:
+                entity.undeclare()
+
+    def _lift(self, detections: Detections, depth: FusedDepth) -> None:
+        key = keys.detections(detections.robot_id)
+        try:
+            depth_m = depth.depth_m.to_array()
+            if depth_m.shape != (detections.height_px, detections.width_px):
+                raise ValueError(f"fused depth {depth_m.shape} does not match the detections' image")
+            masks = [full_mask(d.mask, d.box_xyxy_px, detections.width_px, detections.height_px)
+                     for d in detections.detections]
+        except ValueError as exc:
+            self.counters.count("dropped", key)
+            log.warning("dropped detections of frame %d on %s: %s", detections.frame_id, key, exc)
+            return
+        camera_matrix = depth.intrinsics.matrix()
+        world_from_camera = np.asarray(depth.world_from_camera)
+        observations = []
+        for detection, mask in zip(detections.detections, masks):
+            lifted = lift_pixels(mask, depth_m, camera_matrix, world_from_camera, min_pixels=self.settings.min_pixels)
+            if lifted is not None:
+                observations.append(Observation(detection.label, detection.score, *lifted, detections.stamp_ns))
+        if observations:
+            self.registry.add(observations)
+            self._objects_pub.put(self._object_list().encode())
+
+    def _object_list(self, label: str | None = None) -> ObjectList:
+        objects = [ObjectInstance(id=i.id, label=i.label, centroid_world_m=tuple(i.centroid_world_m),
+                                  aabb_min_world_m=tuple(i.aabb_min_world_m), aabb_max_world_m=tuple(i.aabb_max_world_m),
+                                  score=i.score, observations=i.observations, first_seen_ns=i.first_seen_ns,
+                                  last_seen_ns=i.last_seen_ns)
+                   for i in self.registry.instances() if label is None or i.label == label]
+        return ObjectList(robot_id=self.settings.robot_id, version=self.registry.version, objects=objects)
+
+    def _on_query(self, query: zenoh.Query) -> None:
+        query.reply(keys.objects(self.settings.robot_id), self._object_list(query.parameters.get("label")).encode())
+        query.drop()

@@ -1,0 +1,21 @@
+"""Lifter settings, from LIFTER_* environment variables."""
+
+from typing import Annotated
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from liftnav.bus import ZenohSettings
+
+
+class LifterSettings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="LIFTER_", env_nested_delimiter="__")
+
+    robot_id: str = "robot1"
+    zenoh: ZenohSettings = ZenohSettings()
+    dbscan_eps_m: Annotated[float, Field(gt=0)] = 0.3
+    dbscan_min_samples: Annotated[int, Field(ge=1)] = 3
+    max_points_per_label: Annotated[int, Field(ge=10)] = 2000
+    match_radius_m: Annotated[float, Field(gt=0)] = 0.75
+    min_pixels: Annotated[int, Field(ge=1)] = 10
+    max_pending_frames: Annotated[int, Field(ge=1)] = 32

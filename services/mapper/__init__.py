@@ -1,0 +1,1 @@
+"""LiftNav mapper service."""

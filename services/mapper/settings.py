@@ -1,0 +1,39 @@
+"""Mapper settings, from MAPPER_* environment variables (nested: MAPPER_ZENOH__CONNECT='[...]')."""
+
+from typing import Annotated
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from liftnav.bus import ZenohSettings
+
+Positive = Annotated[float, Field(gt=0)]
+
+
+class MapperSettings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="MAPPER_", env_nested_delimiter="__")
+
+    robot_id: str = "robot1"
+    zenoh: ZenohSettings = ZenohSettings()
+    device: str = Field("CPU:0", pattern=r"^(CPU|CUDA):\d+$", description="Open3D device")
+    voxel_size_m: Positive = 0.02
+    block_resolution: Annotated[int, Field(ge=4, le=32)] = 10
+    block_count: Annotated[int, Field(ge=1000)] = 20000
+    trunc_voxel_multiplier: Positive = 8.0
+    depth_max_m: Positive = 6.0
+    planning_cell_m: Positive = 0.05
+    bounds_min_m: tuple[float, float, float] = (-10.0, -10.0, -1.0)
+    bounds_max_m: tuple[float, float, float] = (10.0, 10.0, 4.0)
+    carve_stride_px: Annotated[int, Field(ge=1)] = 4
+    publish_rate_hz: Positive = 2.0
+    fused_depth_every_n: Annotated[int, Field(ge=1)] = 1
+    frame_queue: Annotated[int, Field(ge=1)] = 4
+
+    @model_validator(mode="after")
+    def _check(self) -> "MapperSettings":
+        if any(hi <= lo for lo, hi in zip(self.bounds_min_m, self.bounds_max_m)):
+            raise ValueError("bounds_max_m must exceed bounds_min_m on every axis")
+        cells = self.voxel_size_m * self.block_resolution / self.planning_cell_m
+        if abs(cells - round(cells)) > 1e-6:
+            raise ValueError("voxel_size_m * block_resolution must be a multiple of planning_cell_m")
+        return self

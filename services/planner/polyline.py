@@ -1,0 +1,48 @@
+"""Operations on polylines (N, 3) in metres: length, cutting back the ends, resampling."""
+
+import numpy as np
+
+
+def path_length_m(points: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum()) if len(points) > 1 else 0.0
+
+
+def arclength_m(points: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+
+
+def point_at(points: np.ndarray, s_m: np.ndarray) -> np.ndarray:
+    """Points at arclengths s_m (clipped to the polyline)."""
+    s = arclength_m(points)
+    return np.stack([np.interp(s_m, s, points[:, axis]) for axis in range(3)], axis=-1)
+
+
+def trim_ends(points: np.ndarray, cut_m: float) -> np.ndarray:
+    """The polyline without its first and last cut_m of length (its midpoint if shorter than 2 cut_m)."""
+    s = arclength_m(points)
+    total = s[-1]
+    if total <= 2 * cut_m:
+        return point_at(points, np.array([total / 2]))
+    inner = s[(s > cut_m) & (s < total - cut_m)]
+    return point_at(points, np.concatenate([[cut_m], inner, [total - cut_m]]))
+
+
+def resample(points: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Evenly spaced points at most spacing_m apart, keeping both ends and every corner."""
+    out = [points[:1]]
+    for a, b in zip(points[:-1], points[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
+        out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
+    return np.concatenate(out)
+
+
+def prune_line_of_sight(points: np.ndarray, segment_is_free) -> np.ndarray:
+    """Drops waypoints that a straight, free segment can skip (greedy, from the start)."""
+    kept = [0]
+    while kept[-1] < len(points) - 1:
+        i = kept[-1]
+        j = len(points) - 1
+        while j > i + 1 and not segment_is_free(points[i], points[j]):
+            j -= 1
+        kept.append(j)
+    return points[kept]

@@ -1,0 +1,26 @@
+"""Planner settings, from PLANNER_* environment variables."""
+
+from typing import Annotated
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from liftnav.bus import ZenohSettings
+
+Positive = Annotated[float, Field(gt=0)]
+
+
+class PlannerSettings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="PLANNER_", env_nested_delimiter="__")
+
+    robots: str = Field("*", description="robot namespace to serve; '*' serves every robot")
+    zenoh: ZenohSettings = ZenohSettings()
+    robot_radius_m: Positive = 0.1
+    inflation_factor: Annotated[float, Field(ge=1.0)] = 1.5
+    unknown_is_occupied: bool = True
+    max_projection_m: Positive = 1.0
+    approach_max_m: Positive = 1.5
+    output_spacing_m: Positive = 0.05
+    v_max_mps: Positive = 1.0
+    a_max_mps2: Positive = 1.0
+    max_queued_queries: Annotated[int, Field(ge=1)] = 16
