@@ -39,8 +39,7 @@ def make_config(settings: ZenohSettings) -> zenoh.Config:
     config.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast_scouting))
     config.insert_json5("scouting/delay", "0")  # else every open waits 500 ms
     # Peers started in any order find each other quickly.
-    config.insert_json5("connect/retry/period_init_ms", "100")
-    config.insert_json5("connect/retry/period_max_ms", "1000")
+    config.insert_json5("connect/retry", '{"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}')
     return config
 
 

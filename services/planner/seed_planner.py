@@ -15,7 +15,7 @@ import numpy as np
 from liftnav.geometry import point_to_aabb_distance
 from services.planner.astar import SearchTimeout, astar
 from services.planner.grid import GridParams, InflatedGrid
-from services.planner.polyline import prune_line_of_sight, resample, trim_ends
+from liftnav.polyline import prune_line_of_sight, resample, trim_ends
 from services.planner.timing import trapezoidal_times_s
 
 NAME = "astar-seed"

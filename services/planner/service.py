@@ -12,7 +12,7 @@ from liftnav.bus import BusCounters, Inbox, declare_presence, decode_or_drop, su
 from liftnav.messages import ArrayBlob, MapSlices, PlanReply, PlanRequest
 from services.planner import seed_planner
 from services.planner.grid import GridParams, InflatedGrid
-from services.planner.map_store import RobotMap, apply_slices
+from liftnav.map_grid import RobotMap, apply_slices
 from services.planner.settings import PlannerSettings
 
 log = logging.getLogger(__name__)

@@ -3,7 +3,7 @@ and ends at rest and respects v_max and a_max."""
 
 import numpy as np
 
-from services.planner.polyline import arclength_m
+from liftnav.polyline import arclength_m
 
 
 def trapezoidal_times_s(points: np.ndarray, *, v_max_mps: float, a_max_mps2: float) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Operations on polylines (N, 3) in metres: length, cutting back the ends, resampling."""
+"""Operations on polylines (N, 3) in metres: length, cutting back the ends, resampling, pruning."""
 
 import numpy as np
 

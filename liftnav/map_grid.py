@@ -1,4 +1,5 @@
-"""The planner's copy of each robot's planning grid, assembled from MapSlices messages."""
+"""A planning grid assembled from MapSlices messages (the planner keeps one per robot; the demo
+and the gateway draw them)."""
 
 from dataclasses import dataclass
 

@@ -1,0 +1,127 @@
+"""The `liftnav` command: worlds, playback, the embedded stack, the demo."""
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from liftnav.bus import ZenohSettings, open_session
+
+
+def _world_export(args) -> None:
+    from liftnav.sim.export import export_world
+    from liftnav.sim.worlds import build_world
+
+    out = export_world(build_world(args.name), Path(args.dir), n_frames=args.frames, width_px=args.width,
+                       height_px=args.height)
+    print(f"wrote {args.frames} frames of {args.name!r} and its ground truth to {out}")
+
+
+def _world_list(_args) -> None:
+    from liftnav.sim.worlds import WORLDS
+
+    print("\n".join(sorted(WORLDS)))
+
+
+def _play(args) -> None:
+    from liftnav.datasets import open_dataset
+    from liftnav.play import play
+
+    settings = ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen)
+    session = open_session(settings)
+    try:
+        play(session, open_dataset(args.dataset), robot_id=args.robot, rate_hz=args.rate_hz, loops=args.loops)
+    finally:
+        session.close()
+
+
+def _up(args) -> None:
+    from liftnav.datasets import open_dataset
+    from liftnav.demo import world_service_env
+    from liftnav.play import play
+    from liftnav.sim.cache import rendered_world
+    from liftnav.stack import LocalStack
+
+    dataset_dir = Path(args.dataset) if args.dataset else rendered_world(args.world)
+    service_env = world_service_env(args.world) if not args.dataset else {}
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    with LocalStack(robot_id=args.robot, http_port=args.port, log_dir=Path(args.log_dir),
+                    service_env=service_env) as stack:
+        print(f"LiftNav is up: http://127.0.0.1:{args.port}/docs (robot {args.robot}); Ctrl-C stops it", flush=True)
+        player = threading.Thread(target=play, args=(stack.session, open_dataset(dataset_dir)), daemon=True,
+                                  kwargs={"robot_id": args.robot, "rate_hz": args.rate_hz, "loops": args.loops,
+                                          "stop": stop})
+        player.start()
+        while not stop.wait(0.5):
+            stack.check_alive()
+        player.join(timeout=2)
+    print("LiftNav stopped")
+
+
+def _demo(args) -> None:
+    from liftnav.demo import run_demo
+
+    summary = run_demo(Path(args.out), port=args.port)
+    print("\n== LiftNav demo: \"go to the tv\" ==")
+    for key, value in summary.items():
+        print(f"  {key:22s} {value}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="liftnav", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    world = commands.add_parser("world", help="synthetic worlds").add_subparsers(dest="world_command", required=True)
+    export = world.add_parser("export", help="render a world as a Replica-layout dataset with ground truth")
+    export.add_argument("name")
+    export.add_argument("dir")
+    export.add_argument("--frames", type=int, default=120)
+    export.add_argument("--width", type=int, default=320)
+    export.add_argument("--height", type=int, default=240)
+    export.set_defaults(func=_world_export)
+    world.add_parser("list", help="the built-in worlds").set_defaults(func=_world_list)
+
+    playback = commands.add_parser("play", help="publish a dataset's frames and poses on the bus")
+    playback.add_argument("dataset")
+    playback.add_argument("--robot", default="robot1")
+    playback.add_argument("--rate-hz", type=float, default=10.0)
+    playback.add_argument("--loops", type=int, default=1)
+    playback.add_argument("--mode", choices=["peer", "client"], default="peer")
+    playback.add_argument("--connect", nargs="*", default=[], help="zenoh endpoints, e.g. tcp/127.0.0.1:7447")
+    playback.add_argument("--listen", nargs="*", default=[])
+    playback.set_defaults(func=_play)
+
+    up = commands.add_parser("up", help="run every service locally, play a world or dataset, serve REST")
+    source = up.add_mutually_exclusive_group()
+    source.add_argument("--world", default="demo")
+    source.add_argument("--dataset")
+    up.add_argument("--port", type=int, default=8000)
+    up.add_argument("--robot", default="robot1")
+    up.add_argument("--rate-hz", type=float, default=10.0)
+    up.add_argument("--loops", type=int, default=1)
+    up.add_argument("--log-dir", default="out/logs")
+    up.set_defaults(func=_up)
+
+    demo = commands.add_parser("demo", help='"go to the tv" on the demo world, with a summary and a picture')
+    demo.add_argument("--out", default="out")
+    demo.add_argument("--port", type=int, default=None, help="gateway port (default: a free one)")
+    demo.set_defaults(func=_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except (ValueError, TimeoutError, RuntimeError) as exc:
+        print(f"liftnav: {exc}", file=sys.stderr)
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()

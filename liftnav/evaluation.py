@@ -1,0 +1,31 @@
+"""Judging trajectories against ground truth (DESIGN.md "Evaluation"): clearance from the GT
+mesh along the trajectory sampled every <= 1 cm, path length."""
+
+import numpy as np
+import open3d as o3d
+import open3d.core as o3c
+
+from liftnav.polyline import resample
+
+
+class SurfaceDistance:
+    """Unsigned distance to a triangle mesh (N, 3) -> (N,), metres."""
+
+    def __init__(self, vertices: np.ndarray, triangles: np.ndarray) -> None:
+        self._scene = o3d.t.geometry.RaycastingScene()
+        self._scene.add_triangles(o3c.Tensor(np.asarray(vertices, np.float32)),
+                                  o3c.Tensor(np.asarray(triangles, np.uint32)))
+
+    @classmethod
+    def from_ply(cls, path) -> "SurfaceDistance":
+        mesh = o3d.io.read_triangle_mesh(str(path))
+        if len(mesh.triangles) == 0:
+            raise ValueError(f"{path} holds no triangles")
+        return cls(np.asarray(mesh.vertices), np.asarray(mesh.triangles))
+
+    def __call__(self, points_world: np.ndarray) -> np.ndarray:
+        return self._scene.compute_distance(o3c.Tensor(np.asarray(points_world, np.float32))).numpy()
+
+
+def min_clearance_m(points: np.ndarray, distance: SurfaceDistance) -> float:
+    return float(distance(resample(points, 0.01)).min())

@@ -1,0 +1,22 @@
+"""Rendered worlds cached on disk, so `liftnav up --world demo` renders once."""
+
+import os
+from pathlib import Path
+
+from liftnav.sim.export import export_world
+from liftnav.sim.worlds import build_world
+
+
+def cache_root() -> Path:
+    return Path(os.environ.get("LIFTNAV_CACHE", Path.home() / ".cache" / "liftnav"))
+
+
+def rendered_world(name: str, *, n_frames: int = 120, width_px: int = 320, height_px: int = 240) -> Path:
+    """The dataset directory of a built-in world, rendering it when not cached yet."""
+    world = build_world(name)
+    directory = cache_root() / "worlds" / f"{name}-{width_px}x{height_px}-{n_frames}"
+    marker = directory / ".complete"
+    if not marker.exists():
+        export_world(world, directory, n_frames=n_frames, width_px=width_px, height_px=height_px)
+        marker.touch()  # last, so an interrupted render is redone
+    return directory

@@ -1,0 +1,37 @@
+"""FastAPI dependencies: the bus client, the goal store and settings, injectable for tests."""
+
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request
+
+from services.gateway.bus_client import GatewayBus, ServiceUnavailable
+from services.gateway.goal_store import GoalStore
+from services.gateway.settings import GatewaySettings
+
+
+def get_bus(request: Request) -> GatewayBus:
+    return request.app.state.bus
+
+
+def get_goals(request: Request) -> GoalStore:
+    return request.app.state.goals
+
+
+def get_settings(request: Request) -> GatewaySettings:
+    return request.app.state.settings
+
+
+BusDep = Annotated[GatewayBus, Depends(get_bus)]
+GoalsDep = Annotated[GoalStore, Depends(get_goals)]
+SettingsDep = Annotated[GatewaySettings, Depends(get_settings)]
+
+
+def require_robot(bus: GatewayBus, robot_id: str) -> None:
+    robots = bus.robots()
+    if robot_id not in robots:
+        known = ", ".join(sorted(robots)) or "none yet"
+        raise HTTPException(404, f"robot {robot_id!r} is unknown: it has published no pose. Known robots: {known}.")
+
+
+def unavailable(exc: ServiceUnavailable) -> HTTPException:
+    return HTTPException(503, f"{exc}; it may be starting or down, try again shortly.")

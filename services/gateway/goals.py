@@ -1,0 +1,90 @@
+"""/v1/robots/{robot_id}/goals: semantic goals ("go to the tv"), object ids or positions,
+planned through the planner's bus queryable. A goal moves accepted -> planning -> succeeded |
+failed (reason code + sentence); the reply carries the trajectory."""
+
+import numpy as np
+from fastapi import APIRouter, HTTPException
+
+from liftnav.messages import ArrayBlob, ObjectInstance, PlanRequest, Trajectory
+from services.gateway.bus_client import GatewayBus, ServiceUnavailable
+from services.gateway.deps import BusDep, GoalsDep, require_robot, unavailable
+from services.gateway.phrases import resolve_label
+from services.gateway.schemas import GoalCreate, GoalOut, Target, TrajectoryOut
+
+router = APIRouter(prefix="/v1/robots", tags=["goals"])
+
+
+def _known_labels(objects: list[ObjectInstance]) -> str:
+    return ", ".join(sorted({o.label for o in objects})) or "none yet"
+
+
+def _target_object(bus: GatewayBus, robot_id: str, body: GoalCreate, start: np.ndarray) -> ObjectInstance | None:
+    """The object a goal names, or None for a position goal; HTTPException when there is none."""
+    if body.position is not None:
+        return None
+    try:
+        objects = bus.objects(robot_id)
+    except ServiceUnavailable as exc:
+        raise unavailable(exc) from None
+    if body.object_id is not None:
+        for instance in objects:
+            if instance.id == body.object_id:
+                return instance
+        raise HTTPException(404, f"robot {robot_id!r} has no object {body.object_id}; known labels: {_known_labels(objects)}.")
+    label = resolve_label(body.query)
+    if label is None:
+        raise HTTPException(404, f"{body.query!r} names no object class LiftNav knows; "
+                                 f"objects seen by {robot_id}: {_known_labels(objects)}.")
+    candidates = [o for o in objects if o.label == label]
+    if not candidates:
+        raise HTTPException(404, f"no {label} has been seen by {robot_id} yet; known labels: {_known_labels(objects)}.")
+    # The best observed instance; among equals, the nearest.
+    return max(candidates, key=lambda o: (o.observations, -float(np.linalg.norm(np.asarray(o.centroid_world_m) - start))))
+
+
+@router.post("/{robot_id}/goals", status_code=201, response_model=GoalOut)
+def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep) -> GoalOut:
+    """Plan from the robot's current pose to the goal; the reply holds the outcome."""
+    require_robot(bus, robot_id)
+    start = bus.position_of(robot_id)
+    target_object = _target_object(bus, robot_id, body, start)
+    position = body.position if target_object is None else list(target_object.centroid_world_m)
+    goal = goals.create(robot_id, body.query)
+    target = Target(object_id=None if target_object is None else target_object.id,
+                    label=None if target_object is None else target_object.label, position=position)
+    goal = goal.model_copy(update={"status": "planning", "target": target})
+    goals.save(goal)
+    request = PlanRequest(robot_id=robot_id, request_id=goal.goal_id, start_world_m=tuple(start),
+                          goal_world_m=tuple(position), goal_object=target_object, goal_mode=body.goal_mode,
+                          timeout_s=bus.plan_timeout_s)
+    try:
+        reply = bus.plan(request)
+    except ServiceUnavailable as exc:
+        goals.save(goal.model_copy(update={"status": "failed", "reason": "planner_unavailable", "message": str(exc)}))
+        raise unavailable(exc) from None
+    update = {"planner": reply.planner, "planning_time_ms": reply.planning_time_ms, "message": reply.message}
+    if reply.ok:
+        points, times = reply.points_world_m.to_array(), reply.times_s.to_array()
+        update |= {"status": "succeeded", "goal_position": list(reply.goal_world_m),
+                   "trajectory": TrajectoryOut(points=points.tolist(), times_s=times.tolist())}
+        bus.publish_trajectory(Trajectory(robot_id=robot_id, goal_id=goal.goal_id, planner=reply.planner,
+                                          points_world_m=ArrayBlob.from_array(points),
+                                          times_s=ArrayBlob.from_array(times)))
+    else:
+        update |= {"status": "failed", "reason": reply.reason}
+    goal = goal.model_copy(update=update)
+    goals.save(goal)
+    return goal
+
+
+@router.get("/{robot_id}/goals", response_model=list[GoalOut])
+def read_goals(robot_id: str, goals: GoalsDep) -> list[GoalOut]:
+    return goals.for_robot(robot_id)
+
+
+@router.get("/{robot_id}/goals/{goal_id}", response_model=GoalOut)
+def read_goal(robot_id: str, goal_id: str, goals: GoalsDep) -> GoalOut:
+    goal = goals.get(goal_id)
+    if goal is None or goal.robot_id != robot_id:
+        raise HTTPException(404, f"robot {robot_id!r} has no goal {goal_id!r}.")
+    return goal

@@ -1,0 +1,44 @@
+"""Gateway wiring: the bus client and the REST app, served by uvicorn until stopped."""
+
+import logging
+import threading
+import time
+
+import uvicorn
+import zenoh
+
+from liftnav.bus import declare_presence
+from services.gateway.app import create_app
+from services.gateway.bus_client import GatewayBus
+from services.gateway.settings import GatewaySettings
+
+log = logging.getLogger(__name__)
+
+
+class GatewayService:
+    def __init__(self, settings: GatewaySettings, session: zenoh.Session) -> None:
+        self.settings = settings
+        self.session = session
+
+    def run(self, stop: threading.Event) -> None:
+        bus = GatewayBus(self.session, plan_timeout_s=self.settings.plan_timeout_s,
+                         registry_timeout_s=self.settings.registry_timeout_s)
+        server = uvicorn.Server(uvicorn.Config(create_app(self.settings, bus), host=self.settings.host,
+                                               port=self.settings.port, log_level="warning"))
+        # Served from a thread so this process's own signal handling (the stop event) stays in charge.
+        thread = threading.Thread(target=server.run, name="uvicorn", daemon=True)
+        thread.start()
+        while not server.started:
+            if not thread.is_alive():
+                raise RuntimeError(f"the HTTP server could not start on {self.settings.host}:{self.settings.port}")
+            time.sleep(0.05)
+        token = declare_presence(self.session, "gateway")
+        log.info("gateway serving http://%s:%d", self.settings.host, self.settings.port)
+        try:
+            while not stop.wait(0.2) and thread.is_alive():
+                pass
+        finally:
+            server.should_exit = True
+            thread.join(timeout=5)
+            token.undeclare()
+            bus.close()
