@@ -38,13 +38,17 @@ def free_tcp_ports(count: int) -> list[int]:
 
 class LocalStack:
     def __init__(self, *, robot_id: str = "robot1", http_port: int = 8000, log_dir: Path,
-                 service_env: dict[str, dict[str, str]] | None = None) -> None:
+                 service_env: dict[str, dict[str, str]] | None = None, services: tuple[str, ...] = SERVICES) -> None:
+        unknown = set(services) - set(SERVICES)
+        if unknown:
+            raise ValueError(f"unknown services {sorted(unknown)}; LiftNav has {', '.join(SERVICES)}")
+        self.services = services
         self.robot_id = robot_id
         self.http_port = http_port
         self.log_dir = Path(log_dir)
         self.service_env = service_env or {}
-        ports = free_tcp_ports(len(SERVICES) + 1)
-        self._endpoints = {name: f"tcp/127.0.0.1:{port}" for name, port in zip((*SERVICES, "control"), ports)}
+        ports = free_tcp_ports(len(services) + 1)
+        self._endpoints = {name: f"tcp/127.0.0.1:{port}" for name, port in zip((*services, "control"), ports)}
         self.processes: dict[str, subprocess.Popen] = {}
         self.session = None
 
@@ -67,7 +71,7 @@ class LocalStack:
 
     def start(self, timeout_s: float = 90.0) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        for name in SERVICES:
+        for name in self.services:
             with open(self.log_dir / f"{name}.log", "wb") as log_file:
                 self.processes[name] = subprocess.Popen(
                     [sys.executable, "-m", f"services.{name}"], cwd=REPO_ROOT, env=self._env(name),
@@ -77,7 +81,7 @@ class LocalStack:
         while True:
             self.check_alive()
             try:
-                wait_for_services(self.session, list(SERVICES), timeout_s=1.0)
+                wait_for_services(self.session, list(self.services), timeout_s=1.0)
                 return
             except TimeoutError as exc:
                 if time.monotonic() > deadline:

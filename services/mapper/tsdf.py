@@ -38,6 +38,7 @@ class TsdfMap:
             voxel_size=params.voxel_size_m, block_resolution=params.block_resolution,
             block_count=params.block_count, device=self._device)
         self._last_blocks = None
+        self._most_blocks_cast = 0
 
     def _camera(self, camera_matrix: np.ndarray, world_from_camera: np.ndarray):
         return (o3c.Tensor(np.asarray(camera_matrix, np.float64)),
@@ -61,11 +62,19 @@ class TsdfMap:
         if self._last_blocks is None:
             return np.zeros((height_px, width_px), np.float32)
         intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
-        result = self._grid.ray_cast(self._last_blocks, intrinsic, extrinsic, width_px, height_px,
-                                     render_attributes=["depth"], depth_scale=1.0,
-                                     depth_min=self.params.depth_min_m, depth_max=self.params.depth_max_m,
-                                     weight_threshold=1.0)
-        depth = result["depth"].cpu().numpy()[..., 0].astype(np.float32)
+
+        def cast():
+            return self._grid.ray_cast(self._last_blocks, intrinsic, extrinsic, width_px, height_px,
+                                       render_attributes=["depth"], depth_scale=1.0,
+                                       depth_min=self.params.depth_min_m, depth_max=self.params.depth_max_m,
+                                       weight_threshold=1.0)
+
+        # Open3D sizes its range-map buffer from the previous call: a view over more blocks than
+        # ever before comes back with holes (whole tiles) while the buffer grows. Cast once more then.
+        if len(self._last_blocks) > self._most_blocks_cast:
+            cast()
+            self._most_blocks_cast = len(self._last_blocks)
+        depth = cast()["depth"].cpu().numpy()[..., 0].astype(np.float32)
         return np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
 
     def block_voxels(self, block_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

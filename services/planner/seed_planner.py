@@ -3,7 +3,7 @@ optimisation of step 4 (issue 5). Replies name it as `astar-seed`, never as the 
 
 1. the inflated occupancy grid (grid.py); 2. start and goal projected to the nearest free cell
 (an object goal in `approach` mode goes instead to the reachable free cell nearest the object's
-box, facing its centre, so the path never enters the safety margin); 3. 26-connected A*, pruned by line of
+box, facing its centre, on the robot's side, so the path never enters the safety margin); 3. 26-connected A*, pruned by line of
 sight; 5. the ends cut back by 1.5 r and joined straight to the exact start and goal; then
 resampled and time-parameterised.
 """
@@ -66,10 +66,12 @@ def plan_path(grid: InflatedGrid, start_world_m, goal_world_m, *, params: Planne
         if nearest_m > params.approach_max_m:
             raise PlanFailure("goal_unreachable", f"no free point reachable from the start lies within "
                                                   f"{params.approach_max_m} m of the object (nearest: {nearest_m:.2f} m)")
-        # Among the cells (nearly) nearest the box, the one facing its centre: in front of a tv,
-        # not at its corner.
+        # Among the cells (nearly) nearest the box, the one facing its centre (in front of a tv,
+        # not at its corner); among those, the one on the robot's side.
         candidates = np.flatnonzero(distance <= nearest_m + grid.cell_size_m)
-        best = int(candidates[np.argmin(np.linalg.norm(centres[candidates] - goal, axis=1))])
+        to_centre_cells = np.round(np.linalg.norm(centres[candidates] - goal, axis=1) / grid.cell_size_m)
+        to_start_m = np.linalg.norm(centres[candidates] - start, axis=1)
+        best = int(candidates[np.lexsort((to_start_m, to_centre_cells))[0]])
         goal_cell, goal = tuple(int(c) for c in reachable[best]), centres[best]
     else:
         goal_cell = _project(grid, goal, params, "goal", "goal_blocked")

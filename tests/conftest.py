@@ -1,0 +1,31 @@
+"""Shared fixtures: a rendered demo world (once per session) and a small synthetic room."""
+
+import numpy as np
+import pytest
+
+from liftnav.sim.export import export_world
+from liftnav.sim.worlds import build_world
+
+
+@pytest.fixture(scope="session")
+def demo_world():
+    return build_world("demo")
+
+
+@pytest.fixture(scope="session")
+def demo_dataset(tmp_path_factory, demo_world):
+    """The demo world rendered at 320 x 240, 120 frames, in the Replica layout."""
+    return export_world(demo_world, tmp_path_factory.mktemp("demo"), n_frames=120, show_progress=False)
+
+
+def box_room_states(shape=(60, 50, 30), pillar=True) -> np.ndarray:
+    """A planning grid (MapSlices states) of a walled room, optionally with a pillar in the middle."""
+    from liftnav.messages import MapSlices
+
+    states = np.full(shape, MapSlices.FREE, np.uint8)
+    states[[0, -1], :, :] = MapSlices.OCCUPIED
+    states[:, [0, -1], :] = MapSlices.OCCUPIED
+    states[:, :, [0, -1]] = MapSlices.OCCUPIED
+    if pillar:
+        states[25:35, 20:30, :] = MapSlices.OCCUPIED
+    return states

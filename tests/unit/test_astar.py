@@ -1,0 +1,62 @@
+import math
+
+import numpy as np
+import pytest
+
+from services.planner.astar import SearchTimeout, astar
+
+# A hand-drawn 2D maze, one cell thick in z: '#' blocked, '.' free.
+MAZE = """
+#########
+#S..#...#
+#.#.#.#.#
+#.#...#G#
+#########
+"""
+
+
+def parse(drawing: str):
+    rows = [r for r in drawing.strip().splitlines()]
+    grid = np.array([[c == "#" for c in row] for row in rows])
+    start = tuple(np.argwhere(np.array([[c == "S" for c in r] for r in rows]))[0])
+    goal = tuple(np.argwhere(np.array([[c == "G" for c in r] for r in rows]))[0])
+    return grid[:, :, None], (*start, 0), (*goal, 0)
+
+
+def test_path_through_a_hand_drawn_maze_is_shortest_and_free():
+    blocked, start, goal = parse(MAZE)
+    path = astar(blocked, start, goal)
+    assert path[0] == start and path[-1] == goal
+    for a, b in zip(path[:-1], path[1:]):
+        assert max(abs(i - j) for i, j in zip(a, b)) == 1  # 26-connected steps
+        assert not blocked[b]
+    length = sum(math.dist(a, b) for a, b in zip(path[:-1], path[1:]))
+    # S(1,1) (1,2) (2,3) (3,4) (2,5) (1,6) (2,7) G(3,7): 2 straight steps and 5 diagonals.
+    assert length == pytest.approx(2 + 5 * math.sqrt(2))
+
+
+def test_diagonal_shortcut_in_open_3d_space():
+    blocked = np.zeros((5, 5, 5), bool)
+    path = astar(blocked, (0, 0, 0), (4, 4, 4))
+    assert len(path) == 5  # four sqrt(3) steps
+
+
+def test_no_path_when_a_wall_separates_start_and_goal():
+    blocked = np.zeros((7, 7, 3), bool)
+    blocked[3, :, :] = True
+    assert astar(blocked, (0, 0, 1), (6, 6, 1)) is None
+
+
+def test_blocked_endpoints_and_out_of_grid():
+    blocked = np.zeros((4, 4, 4), bool)
+    blocked[0, 0, 0] = True
+    assert astar(blocked, (0, 0, 0), (3, 3, 3)) is None
+    with pytest.raises(ValueError, match="outside the grid"):
+        astar(blocked, (1, 1, 1), (9, 0, 0))
+
+
+def test_time_budget_is_honoured():
+    blocked = np.zeros((60, 60, 60), bool)
+    blocked[30, :, :] = True  # no way through: the search would expand everything
+    with pytest.raises(SearchTimeout):
+        astar(blocked, (0, 0, 0), (59, 59, 59), deadline_s=0.0)

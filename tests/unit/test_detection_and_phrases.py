@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+
+from liftnav.map_grid import apply_slices
+from liftnav.masks import crop_mask, full_mask
+from liftnav.messages import ArrayBlob, MapSlices
+from services.detector.sim_backend import SimDetectorParams, detect_instances
+from services.gateway.phrases import resolve_label
+
+
+@pytest.mark.parametrize("phrase, label", [
+    ("go to the tv", "tv"), ("television", "tv"), ("Navigate to the sofa!", "couch"), ("the plant", "potted plant"),
+    ("take me to the dining table", "dining table"), ("fridge", "refrigerator"), ("go to the TV set", "tv"),
+])
+def test_goal_phrases_resolve_to_coco_labels(phrase, label):
+    assert resolve_label(phrase) == label
+
+
+def test_unknown_phrases_resolve_to_nothing():
+    assert resolve_label("go to the spaceship") is None
+    assert resolve_label("tvs are great") is None  # whole words only
+
+
+def test_sim_detector_finds_each_prompted_instance_with_its_exact_box_and_mask():
+    instance = np.zeros((40, 60), np.uint16)
+    instance[5:15, 10:30] = 7    # tv, 200 px
+    instance[20:40, 0:10] = 3    # wall, not prompted
+    instance[30:32, 50:52] = 9   # chair, too small
+    detections = detect_instances(instance, {7: "tv", 3: "wall", 9: "chair"}, SimDetectorParams(min_area_px=10))
+    assert [d.label for d in detections] == ["tv"]
+    assert detections[0].box_xyxy_px == (10.0, 5.0, 30.0, 15.0)
+    blob = crop_mask(detections[0].mask, detections[0].box_xyxy_px)
+    assert blob.shape == (10, 20)
+    np.testing.assert_array_equal(full_mask(blob, detections[0].box_xyxy_px, 60, 40), instance == 7)
+    boxed = full_mask(None, (10.0, 5.0, 30.0, 15.0), 60, 40)
+    assert boxed.sum() == 200
+
+
+def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
+    full = MapSlices(robot_id="r", map_version=1, stamp_ns=0, origin_world_m=(0, 0, 0), voxel_size_m=0.05,
+                     shape_xyz=(3, 2, 2), full=True, z_indices=[0, 1],
+                     slices=ArrayBlob.from_array(np.ones((2, 3, 2), np.uint8)))
+    grid = apply_slices(None, full)
+    assert grid.states.shape == (3, 2, 2) and (grid.states == MapSlices.FREE).all()
+    partial = full.model_copy(update={"map_version": 2, "full": False, "z_indices": [1],
+                                      "slices": ArrayBlob.from_array(np.full((1, 3, 2), 2, np.uint8))})
+    grid = apply_slices(grid, partial)
+    assert (grid.states[:, :, 1] == MapSlices.OCCUPIED).all() and (grid.states[:, :, 0] == MapSlices.FREE).all()
+    moved = partial.model_copy(update={"origin_world_m": (1.0, 0, 0)})
+    assert apply_slices(grid, moved) is None  # the planner then asks for the full map
+    with pytest.raises(ValueError):
+        apply_slices(grid, partial.model_copy(update={"z_indices": [5]}))

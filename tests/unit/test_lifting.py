@@ -1,0 +1,97 @@
+import numpy as np
+
+from liftnav.geometry import look_at
+from liftnav.messages import CameraIntrinsics
+from services.lifter.frame_join import FrameJoiner
+from services.lifter.lifting import Observation, lift_pixels
+from services.lifter.registry import ObjectRegistry, RegistryParams, cluster_points
+
+CAMERA = CameraIntrinsics(width_px=160, height_px=120, fx_px=100.0, fy_px=100.0, cx_px=79.5, cy_px=59.5).matrix()
+
+
+def observation(point, label="tv", stamp_ns=0) -> Observation:
+    point = np.asarray(point, float)
+    return Observation(label, 0.9, point, point - 0.1, point + 0.1, stamp_ns)
+
+
+def test_lifting_a_square_on_a_wall_gives_its_centre():
+    # Camera at the origin looking along +x at a wall x = 3; a 20 x 20 px mask at the image centre.
+    world_from_camera = look_at([0, 0, 1], [3, 0, 1])
+    depth = np.full((120, 160), 3.0)
+    mask = np.zeros((120, 160), bool)
+    mask[50:70, 70:90] = True
+    point, low, high = lift_pixels(mask, depth, CAMERA, world_from_camera)
+    np.testing.assert_allclose(point, [3.0, 0.0, 1.0], atol=0.02)
+    assert low[1] < 0 < high[1] and low[2] < 1 < high[2]
+    assert lift_pixels(mask, np.zeros_like(depth), CAMERA, world_from_camera) is None  # no depth: nothing
+
+
+def test_median_rejects_boundary_depth_outliers():
+    world_from_camera = look_at([0, 0, 1], [3, 0, 1])
+    depth = np.full((120, 160), 3.0)
+    depth[50:70, 70:73] = 6.0  # the mask's left edge sees the background
+    mask = np.zeros((120, 160), bool)
+    mask[50:70, 70:90] = True
+    point, _, _ = lift_pixels(mask, depth, CAMERA, world_from_camera)
+    assert abs(point[0] - 3.0) < 0.01
+
+
+def test_noisy_blob_becomes_one_instance_near_its_centre():
+    rng = np.random.default_rng(0)
+    registry = ObjectRegistry(RegistryParams())
+    centre = np.array([2.0, 1.0, 0.5])
+    registry.add([observation(centre + rng.normal(scale=0.05, size=3)) for _ in range(40)])
+    registry.add([observation(rng.uniform(-5, 5, size=3))])  # a lone outlier: noise, not an object
+    instances = registry.instances()
+    assert len(instances) == 1
+    np.testing.assert_allclose(instances[0].centroid_world_m, centre, atol=0.03)
+    assert instances[0].observations == 40
+
+
+def test_two_blobs_two_instances_and_ids_stay_stable_as_they_grow():
+    rng = np.random.default_rng(1)
+    registry = ObjectRegistry(RegistryParams())
+    a, b = np.array([0.0, 0.0, 1.0]), np.array([3.0, 0.0, 1.0])
+    registry.add([observation(p + rng.normal(scale=0.05, size=3), label="chair") for p in [a] * 10 + [b] * 10])
+    ids = {tuple(np.round(i.centroid_world_m)): i.id for i in registry.instances()}
+    assert len(ids) == 2
+    for _ in range(5):
+        registry.add([observation(p + rng.normal(scale=0.05, size=3), label="chair") for p in (a, b)])
+    assert {tuple(np.round(i.centroid_world_m)): i.id for i in registry.instances()} == ids
+
+
+def test_merging_clusters_keep_the_larger_ones_id():
+    registry = ObjectRegistry(RegistryParams(eps_m=0.3, min_samples=3))
+    registry.add([observation([0.0, 0, 0], "couch")] * 10 + [observation([0.5, 0, 0], "couch")] * 3)
+    assert len(registry.instances()) == 2
+    big_id = max(registry.instances(), key=lambda i: i.observations).id
+    registry.add([observation([0.25, 0, 0], "couch")] * 3)  # bridges the gap
+    merged = registry.instances()
+    assert len(merged) == 1 and merged[0].id == big_id
+
+
+def test_history_is_bounded_per_label():
+    registry = ObjectRegistry(RegistryParams(max_points_per_label=50))
+    registry.add([observation([0.0, 0, 0])] * 200)
+    assert registry.instances()[0].observations == 50
+
+
+def test_cluster_points_of_nothing():
+    assert len(cluster_points(np.zeros((0, 3)), eps_m=0.3, min_samples=3)) == 0
+
+
+def test_frame_joiner_pairs_by_frame_id_and_drops_stale_items():
+    joiner = FrameJoiner(max_pending=2)
+
+    class Item:
+        def __init__(self, frame_id):
+            self.robot_id, self.frame_id = "r", frame_id
+
+    assert joiner.add_detections(Item(1)) is None
+    detections, depth = joiner.add_depth(Item(1))
+    assert detections.frame_id == depth.frame_id == 1
+    for frame_id in (2, 3, 4):
+        joiner.add_detections(Item(frame_id))
+    assert joiner.stale == 1
+    assert joiner.add_depth(Item(2)) is None  # frame 2 was dropped as stale
+    assert joiner.add_depth(Item(4)) is not None

@@ -1,0 +1,99 @@
+import numpy as np
+import pytest
+
+from liftnav.messages import MapSlices
+from liftnav.polyline import path_length_m, resample, trim_ends
+from services.planner.grid import GridParams, InflatedGrid
+from services.planner.seed_planner import PlanFailure, PlannerParams, plan_path
+from services.planner.timing import trapezoidal_times_s
+from tests.conftest import box_room_states
+
+CELL = 0.05
+
+
+def room_grid(**kwargs) -> InflatedGrid:
+    return InflatedGrid(box_room_states(**kwargs), np.zeros(3), CELL, GridParams())
+
+
+def distance_to_occupied_m(states, points):
+    """Exact distance of points to the union of occupied cells (axis-aligned cubes)."""
+    cells = np.argwhere(states == MapSlices.OCCUPIED)
+    lo, hi = cells * CELL, (cells + 1) * CELL
+    gap = np.maximum(np.maximum(lo[None] - points[:, None], points[:, None] - hi[None]), 0)
+    return np.linalg.norm(gap, axis=2).min(axis=1)
+
+
+def test_free_cells_keep_the_inflation_radius_from_every_obstacle():
+    states = box_room_states()
+    grid = InflatedGrid(states, np.zeros(3), CELL, GridParams())
+    free_centres = grid.centres(np.argwhere(~grid.blocked))
+    sample = free_centres[np.random.default_rng(0).choice(len(free_centres), 500, replace=False)]
+    assert distance_to_occupied_m(states, sample).min() >= GridParams().inflation_m
+
+
+def test_path_around_a_pillar_keeps_the_robot_radius_and_ends_exactly():
+    states = box_room_states()
+    grid = InflatedGrid(states, np.zeros(3), CELL, GridParams())
+    start, goal = np.array([0.5, 1.25, 0.75]), np.array([2.5, 1.25, 0.75])  # pillar in between
+    path = plan_path(grid, start, goal, params=PlannerParams())
+    np.testing.assert_allclose(path.points_world_m[0], start)
+    np.testing.assert_allclose(path.points_world_m[-1], goal)
+    dense = resample(path.points_world_m, 0.01)
+    assert distance_to_occupied_m(states, dense).min() >= GridParams().robot_radius_m
+    assert path_length_m(path.points_world_m) > 2.0  # it went around
+    assert np.all(np.diff(path.times_s) > 0)
+
+
+def test_object_goal_stops_at_an_approach_point_in_front_of_the_object():
+    states = box_room_states()
+    grid = InflatedGrid(states, np.zeros(3), CELL, GridParams())
+    pillar = (np.array([1.25, 1.0, 0.0]), np.array([1.75, 1.5, 1.5]))
+    path = plan_path(grid, [0.5, 1.25, 0.75], pillar[0] / 2 + pillar[1] / 2, params=PlannerParams(),
+                     goal_box_world_m=pillar)
+    end = path.points_world_m[-1]
+    assert end[0] < pillar[0][0]  # on the start's side of the pillar, facing it
+    assert abs(end[1] - 1.25) <= CELL and abs(end[2] - 0.75) <= 2 * CELL
+    assert distance_to_occupied_m(states, resample(path.points_world_m, 0.01)).min() >= GridParams().robot_radius_m
+
+
+def test_failures_carry_reason_codes():
+    grid = room_grid()
+    with pytest.raises(PlanFailure) as blocked:
+        plan_path(grid, [10.0, 10.0, 10.0], [1.0, 1.0, 0.75], params=PlannerParams())
+    assert blocked.value.reason == "start_blocked"
+    with pytest.raises(PlanFailure) as goal:
+        plan_path(grid, [0.5, 0.5, 0.75], [1.5, 1.25, 0.75], params=PlannerParams(max_projection_m=0.1))
+    assert goal.value.reason == "goal_blocked"  # inside the pillar
+    states = box_room_states(pillar=False)
+    states[30, :, :] = MapSlices.OCCUPIED  # a wall splits the room
+    split = InflatedGrid(states, np.zeros(3), CELL, GridParams())
+    with pytest.raises(PlanFailure) as unreachable:
+        plan_path(split, [0.5, 1.25, 0.75], [2.5, 1.25, 0.75], params=PlannerParams())
+    assert unreachable.value.reason == "goal_unreachable"
+
+
+def test_unknown_space_is_an_obstacle_unless_configured_free():
+    states = box_room_states(pillar=False)
+    states[20:40, :, :] = MapSlices.UNKNOWN
+    assert InflatedGrid(states, np.zeros(3), CELL, GridParams()).blocked[30, 25, 15]
+    assert not InflatedGrid(states, np.zeros(3), CELL, GridParams(unknown_is_occupied=False)).blocked[30, 25, 15]
+
+
+def test_trim_ends_cuts_the_requested_length():
+    line = np.array([[0.0, 0, 0], [1.0, 0, 0]])
+    trimmed = trim_ends(line, 0.15)
+    np.testing.assert_allclose(trimmed[[0, -1], 0], [0.15, 0.85])
+    np.testing.assert_allclose(trim_ends(line, 0.6), [[0.5, 0, 0]])
+
+
+def test_trapezoidal_profile_respects_speed_and_acceleration_limits():
+    points = resample(np.array([[0.0, 0, 0], [3.0, 0, 0]]), 0.01)
+    times = trapezoidal_times_s(points, v_max_mps=1.0, a_max_mps2=0.5)
+    s = points[:, 0]
+    speed = np.diff(s) / np.diff(times)
+    assert speed.max() <= 1.0 + 1e-6
+    mid_times = (times[:-1] + times[1:]) / 2  # a segment's mean speed is the speed at its mid-time
+    acceleration = np.diff(speed) / np.diff(mid_times)
+    assert np.abs(acceleration).max() <= 0.5 + 1e-6
+    # 2 s to reach 1 m/s over 1 m, 1 s cruising over 1 m, 2 s braking: 5 s in all.
+    assert times[-1] == pytest.approx(5.0, abs=0.02)
