@@ -15,7 +15,7 @@ from services.lifter.lifting import Observation
 
 @dataclass(frozen=True)
 class RegistryParams:
-    eps_m: float = 0.3
+    eps_m: float = 0.5
     min_samples: int = 3
     max_points_per_label: int = 2000
     match_radius_m: float = 0.75

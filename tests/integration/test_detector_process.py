@@ -1,0 +1,47 @@
+"""The detector as a real process over Zenoh: exact message counts, malformed input survived."""
+
+import time
+
+import numpy as np
+import pytest
+
+from liftnav import keys
+from liftnav.bus import BusCounters, subscribe
+from liftnav.datasets import open_dataset
+from liftnav.images import decode_uint16_png
+from liftnav.messages import Detections
+from liftnav.play import frame_message
+from tests.stack_fixture import Collector, running_stack
+
+pytestmark = pytest.mark.integration
+ROBOT = "robot1"
+
+
+def test_detector_answers_every_frame_once_and_survives_bad_messages(tmp_path, demo_dataset):
+    dataset = open_dataset(demo_dataset)
+    frames = [dataset[i] for i in range(0, 60, 6)]
+    with running_stack(tmp_path, ("detector",)) as stack:
+        collected = Collector()
+        subscription = subscribe(stack.session, keys.detections(ROBOT), Detections, collected, BusCounters())
+        publisher = stack.session.declare_publisher(keys.rgbd(ROBOT))
+        good = [frame_message(f, ROBOT, time.time_ns()).encode() for f in frames]
+        publisher.put(b"not a liftnav message")
+        publisher.put(good[0][:-10])  # truncated
+        no_instances = frame_message(frames[0], ROBOT, 0).model_copy(update={"instance_png": None, "frame_id": 999})
+        publisher.put(no_instances.encode())
+        for payload in good:
+            publisher.put(payload)
+            time.sleep(0.05)
+        received = collected.wait_for(len(frames), timeout_s=20)
+        time.sleep(0.5)  # nothing more may arrive
+        received = collected.items
+        subscription.undeclare()
+        stack.check_alive()
+    assert sorted(m.frame_id for m in received) == sorted(f.frame_id for f in frames)
+    for message, frame in zip(sorted(received, key=lambda m: m.frame_id), sorted(frames, key=lambda f: f.frame_id)):
+        instance = decode_uint16_png(frame.instance_png)
+        ids, counts = np.unique(instance, return_counts=True)
+        expected = sorted(frame.instance_labels[i] for i, c in zip(ids.tolist(), counts.tolist())
+                          if frame.instance_labels.get(i) not in (None, "wall", "floor", "ceiling") and c >= 150)
+        assert sorted(d.label for d in message.detections) == expected
+        assert all(d.mask is not None for d in message.detections)

@@ -1,0 +1,63 @@
+"""The planner as a real process over Zenoh: maps from slices and from a late-joiner query,
+trajectories or reason codes as replies."""
+
+import time
+
+import numpy as np
+import pytest
+
+from liftnav import keys
+from liftnav.messages import ArrayBlob, MapSlices, PlanReply, PlanRequest
+from tests.conftest import box_room_states
+from tests.stack_fixture import running_stack
+
+pytestmark = pytest.mark.integration
+
+
+def full_map(robot_id: str) -> MapSlices:
+    states = box_room_states()
+    return MapSlices(robot_id=robot_id, map_version=7, stamp_ns=time.time_ns(), origin_world_m=(0, 0, 0),
+                     voxel_size_m=0.05, shape_xyz=states.shape, full=True, z_indices=list(range(states.shape[2])),
+                     slices=ArrayBlob.from_array(np.moveaxis(states, 2, 0), compress=True))
+
+
+def ask(session, robot_id: str, payload: bytes) -> PlanReply:
+    replies = [r for r in session.get(keys.plan(robot_id), payload=payload, timeout=10.0)]
+    assert len(replies) == 1 and replies[0].ok is not None
+    return PlanReply.decode(replies[0].ok.payload.to_bytes())
+
+
+def request(robot_id: str, **kwargs) -> bytes:
+    fields = dict(robot_id=robot_id, request_id="q1", start_world_m=(0.5, 1.25, 0.75), goal_world_m=(2.5, 1.25, 0.75))
+    return PlanRequest(**(fields | kwargs)).encode()
+
+
+def test_planner_plans_on_published_and_queried_maps_and_answers_failures_as_data(tmp_path):
+    with running_stack(tmp_path, ("planner",)) as stack:
+        session = stack.session
+        # robotq's "mapper" only answers queries: the planner must fetch the map itself.
+        late = session.declare_queryable(keys.map_slices("robotq"),
+                                         lambda q: (q.reply(keys.map_slices("robotq"), full_map("robotq").encode()), q.drop()))
+        reply = ask(session, "robotq", request("robotq"))
+        assert reply.ok, reply.message
+        assert reply.planner == "astar-seed" and reply.map_version == 7
+        points = reply.points_world_m.to_array()
+        np.testing.assert_allclose(points[0], [0.5, 1.25, 0.75])
+        np.testing.assert_allclose(points[-1], [2.5, 1.25, 0.75])
+        assert len(reply.times_s.to_array()) == len(points)
+
+        # robotp's map arrives as a publication.
+        session.put(keys.map_slices("robotp"), full_map("robotp").encode())
+        time.sleep(0.3)
+        assert ask(session, "robotp", request("robotp")).ok
+
+        no_map = ask(session, "nobody", request("nobody"))
+        assert (no_map.ok, no_map.reason) == (False, "no_map")
+        assert "nobody" in no_map.message
+        garbage = ask(session, "robotp", b"\x00garbage")
+        assert (garbage.ok, garbage.reason) == (False, "invalid_request")
+        blocked = ask(session, "robotp", request("robotp", start_world_m=(30.0, 30.0, 30.0)))
+        assert (blocked.ok, blocked.reason) == (False, "start_blocked")
+        assert ask(session, "robotp", request("robotp")).ok  # still serving after bad input
+        late.undeclare()
+        stack.check_alive()

@@ -1,0 +1,43 @@
+"""Running real service processes for integration and end-to-end tests."""
+
+import contextlib
+import threading
+import time
+
+from liftnav.stack import LocalStack
+
+
+@contextlib.contextmanager
+def running_stack(tmp_path, services, **kwargs):
+    """A LocalStack of the given services; their logs are printed at teardown (pytest shows them
+    when a test fails)."""
+    stack = LocalStack(log_dir=tmp_path / "logs", services=services, **kwargs)
+    try:
+        stack.start()
+        yield stack
+    finally:
+        stack.stop()
+        for name in services:
+            print(f"----- {name} log -----\n{stack.log_tail(name, lines=60)}")
+
+
+class Collector:
+    """Collects decoded messages from a subscription, thread-safe."""
+
+    def __init__(self) -> None:
+        self.items = []
+        self._lock = threading.Lock()
+
+    def __call__(self, _key, message) -> None:
+        with self._lock:
+            self.items.append(message)
+
+    def wait_for(self, count: int, timeout_s: float) -> list:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self._lock:
+                if len(self.items) >= count:
+                    break
+            time.sleep(0.05)
+        with self._lock:
+            return list(self.items)
