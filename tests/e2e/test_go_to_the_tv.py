@@ -1,0 +1,92 @@
+"""The whole stack on the demo world: "go to the tv" through REST, judged against the GT mesh."""
+
+import json
+import os
+import signal
+import threading
+import time
+
+import httpx
+import numpy as np
+import pytest
+
+from liftnav.datasets import open_dataset
+from liftnav.demo import world_service_env
+from liftnav.evaluation import SurfaceDistance
+from liftnav.play import play
+from liftnav.polyline import resample
+from liftnav.sim.world import World
+from liftnav.stack import SERVICES, free_tcp_ports
+from tests.stack_fixture import running_stack
+
+pytestmark = pytest.mark.e2e
+ROBOT = "robot1"
+ROBOT_RADIUS_M = 0.1
+
+
+def object_distance(world: World, label: str) -> SurfaceDistance:
+    parts = next(o for o in world.furniture() if o.label == label).parts
+    offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])
+    return SurfaceDistance(np.concatenate([p.vertices for p in parts]),
+                           np.concatenate([p.triangles + o for p, o in zip(parts, offsets)]))
+
+
+def wait_for_label(client: httpx.Client, label: str, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        response = client.get(f"/v1/robots/{ROBOT}/objects")
+        if response.status_code == 200 and any(o["label"] == label for o in response.json()):
+            return
+        time.sleep(0.5)
+    pytest.fail(f"no {label} in the registry after {timeout_s} s")
+
+
+def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
+    port = free_tcp_ports(1)[0]
+    with running_stack(tmp_path, SERVICES, robot_id=ROBOT, http_port=port,
+                       service_env=world_service_env("demo")) as stack:
+        player = threading.Thread(target=play, args=(stack.session, open_dataset(demo_dataset)),
+                                  kwargs={"robot_id": ROBOT, "rate_hz": 10.0, "show_progress": False})
+        player.start()
+        player.join()
+        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
+            wait_for_label(client, "tv", timeout_s=30)
+            time.sleep(1.0)  # the last map slices (2 Hz)
+            response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
+            assert response.status_code == 201, response.text
+            goal = response.json()
+            assert goal["status"] == "succeeded", goal
+            assert client.get(f"/v1/robots/{ROBOT}/goals/{goal['goal_id']}").json()["status"] == "succeeded"
+
+            # The REST contract: user mistakes are 4xx with a sentence, never 500.
+            never_seen = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the bed"})
+            assert never_seen.status_code == 404
+            assert "bed" in never_seen.json()["detail"] and "tv" in never_seen.json()["detail"]
+            assert client.post(f"/v1/robots/{ROBOT}/goals", json={"query": ""}).status_code == 422
+            assert client.post(f"/v1/robots/{ROBOT}/goals", json={"nonsense": 1}).status_code == 422
+            assert client.post(f"/v1/robots/{ROBOT}/goals", content=b"{not json").status_code == 422
+            assert client.post("/v1/robots/robot9/goals", json={"query": "tv"}).status_code == 404
+            objects = client.get(f"/v1/robots/{ROBOT}/objects").json()
+            assert {"id", "label", "centroid", "aabb_min", "aabb_max", "observations"} <= set(objects[0])
+
+            # The planner not answering: 503 with a sentence, the gateway stays up.
+            os.killpg(stack.processes["planner"].pid, signal.SIGKILL)
+            stack.processes["planner"].wait()
+            unavailable = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
+            assert unavailable.status_code == 503
+            assert "planner" in unavailable.json()["detail"]
+            assert client.get("/healthz").status_code == 200
+        del stack.processes["planner"]  # killed on purpose
+
+    assert goal["target"]["label"] == "tv" and goal["planner"] == "astar-seed"
+    points = np.array(goal["trajectory"]["points"])
+    assert len(goal["trajectory"]["times_s"]) == len(points)
+    assert np.all(np.diff(goal["trajectory"]["times_s"]) > 0)
+    ground_truth = SurfaceDistance.from_ply(demo_dataset / "mesh.ply")
+    clearance_m = ground_truth(resample(points, 0.01))
+    assert clearance_m.min() >= ROBOT_RADIUS_M, f"trajectory comes within {clearance_m.min():.3f} m of the world"
+    end_to_tv_m = float(object_distance(demo_world, "tv")(points[-1:])[0])
+    assert end_to_tv_m <= 1.0
+    tv = next(o for o in json.loads((demo_dataset / "objects.json").read_text()) if o["label"] == "tv")
+    assert points[-1][1] < tv["aabb_min"][1]  # in front of the tv (it hangs on the wall y = 5)
+    assert tv["aabb_min"][0] <= points[-1][0] <= tv["aabb_max"][0]
