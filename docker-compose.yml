@@ -1,0 +1,80 @@
+# LiftNav deployed: a Zenoh router and every service as its client.
+# Mapper and detector reserve a GPU; on a machine without one add the CPU override:
+#   docker compose -f docker-compose.yml -f docker-compose.cpu.yml up --build
+# Replay a dataset into it (profile "play"), e.g. one written by `liftnav world export demo data/demo`:
+#   LIFTNAV_DATASET=./data/demo docker compose --profile play up --build
+name: liftnav
+
+x-router: &router '["tcp/zenoh:7447"]'
+x-gpu: &gpu
+  resources:
+    reservations:
+      devices:
+        - driver: nvidia
+          count: 1
+          capabilities: [gpu]
+
+services:
+  zenoh:
+    image: eclipse/zenoh:1.10.2
+    restart: unless-stopped
+    ports:
+      - "7447:7447"
+
+  mapper:
+    build: {context: ., dockerfile: services/mapper/Dockerfile}
+    restart: unless-stopped
+    depends_on: [zenoh]
+    environment:
+      MAPPER_ROBOT_ID: robot1
+      MAPPER_DEVICE: "CUDA:0"
+      MAPPER_ZENOH__MODE: client
+      MAPPER_ZENOH__CONNECT: *router
+    deploy: *gpu
+
+  detector:
+    build: {context: ., dockerfile: services/detector/Dockerfile}
+    restart: unless-stopped
+    depends_on: [zenoh]
+    environment:
+      DETECTOR_BACKEND: sim
+      DETECTOR_ZENOH__MODE: client
+      DETECTOR_ZENOH__CONNECT: *router
+    deploy: *gpu
+
+  lifter:
+    build: {context: ., dockerfile: services/lifter/Dockerfile}
+    restart: unless-stopped
+    depends_on: [zenoh]
+    environment:
+      LIFTER_ROBOT_ID: robot1
+      LIFTER_ZENOH__MODE: client
+      LIFTER_ZENOH__CONNECT: *router
+
+  planner:
+    build: {context: ., dockerfile: services/planner/Dockerfile}
+    restart: unless-stopped
+    depends_on: [zenoh]
+    environment:
+      PLANNER_ZENOH__MODE: client
+      PLANNER_ZENOH__CONNECT: *router
+
+  gateway:
+    build: {context: ., dockerfile: services/gateway/Dockerfile}
+    restart: unless-stopped
+    depends_on: [zenoh]
+    environment:
+      GATEWAY_HOST: 0.0.0.0
+      GATEWAY_PORT: "8000"
+      GATEWAY_ZENOH__MODE: client
+      GATEWAY_ZENOH__CONNECT: *router
+    ports:
+      - "8000:8000"
+
+  player:
+    profiles: [play]
+    build: {context: ., dockerfile: services/gateway/Dockerfile}
+    depends_on: [mapper, detector, lifter]
+    volumes:
+      - ${LIFTNAV_DATASET:-./data/demo}:/dataset:ro
+    command: ["liftnav", "play", "/dataset", "--robot", "robot1", "--mode", "client", "--connect", "tcp/zenoh:7447"]

@@ -1,0 +1,8 @@
+#!/bin/sh
+# Image set-up shared by every service's Dockerfile: system libraries, then the pinned packages.
+set -eu
+apt-get update
+apt-get install -y --no-install-recommends libusb-1.0-0 libgomp1 libgl1
+rm -rf /var/lib/apt/lists/*
+pip install --no-cache-dir -c constraints.txt .
+useradd --create-home --uid 10001 liftnav
