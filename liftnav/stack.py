@@ -52,6 +52,10 @@ class LocalStack:
         self.processes: dict[str, subprocess.Popen] = {}
         self.session = None
 
+    def endpoint(self, name: str) -> str:
+        """The loopback endpoint a service (or "control", this process's session) listens on."""
+        return self._endpoints[name]
+
     def zenoh_settings(self, name: str) -> ZenohSettings:
         me = self._endpoints[name]
         return ZenohSettings(mode="peer", listen=[me], connect=[e for e in self._endpoints.values() if e != me])

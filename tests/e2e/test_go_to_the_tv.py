@@ -66,6 +66,9 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
             assert client.post(f"/v1/robots/{ROBOT}/goals", json={"nonsense": 1}).status_code == 422
             assert client.post(f"/v1/robots/{ROBOT}/goals", content=b"{not json").status_code == 422
             assert client.post("/v1/robots/robot9/goals", json={"query": "tv"}).status_code == 404
+            far = client.post(f"/v1/robots/{ROBOT}/goals", json={"position": [100.0, 100.0, 100.0]})
+            assert far.status_code == 201 and (far.json()["status"], far.json()["reason"]) == ("failed", "goal_blocked")
+            assert client.post(f"/v1/robots/{ROBOT}/goals", json={"position": [1.0, "NaN", 1.0]}).status_code == 422
             objects = client.get(f"/v1/robots/{ROBOT}/objects").json()
             assert {"id", "label", "centroid", "aabb_min", "aabb_max", "observations"} <= set(objects[0])
 

@@ -1,0 +1,63 @@
+"""`liftnav up` as a user runs it: serves the gateway, and Ctrl-C stops every child, no orphans."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from liftnav.stack import free_tcp_ports
+
+pytestmark = pytest.mark.e2e
+
+
+def children_of(pid: int) -> list[int]:
+    children = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            children.append(int(stat.parent.name))
+    return children
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def test_up_serves_the_world_and_stops_cleanly(tmp_path):
+    port = free_tcp_ports(1)[0]
+    process = subprocess.Popen([sys.executable, "-m", "liftnav.cli", "up", "--world", "demo", "--port", str(port),
+                                "--log-dir", str(tmp_path / "logs")], stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 90
+        objects = []
+        while time.monotonic() < deadline and not objects:
+            try:
+                response = httpx.get(f"http://127.0.0.1:{port}/v1/robots/robot1/objects", timeout=2)
+                objects = response.json() if response.status_code == 200 else []
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.5)
+        assert objects, "liftnav up never served a registry"
+        services = children_of(process.pid)
+        assert len(services) == 5
+        process.send_signal(signal.SIGINT)
+        output, _ = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, output
+    assert "LiftNav stopped" in output
+    assert not [pid for pid in services if alive(pid)]

@@ -1,0 +1,48 @@
+"""The `liftnav` command as a user runs it: world export, play into a running detector."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from liftnav import keys
+from liftnav.bus import BusCounters, subscribe
+from liftnav.messages import Detections
+from tests.stack_fixture import Collector, running_stack
+
+pytestmark = pytest.mark.integration
+
+
+def liftnav(*args, timeout_s=120):
+    return subprocess.run([sys.executable, "-m", "liftnav.cli", *args], capture_output=True, text=True,
+                          timeout=timeout_s)
+
+
+def test_world_export_writes_dataset_and_ground_truth(tmp_path):
+    result = liftnav("world", "export", "demo", str(tmp_path / "demo"), "--frames", "4", "--width", "64",
+                     "--height", "48")
+    assert result.returncode == 0, result.stderr
+    objects = json.loads((tmp_path / "demo" / "objects.json").read_text())
+    assert {o["label"] for o in objects} >= {"tv", "couch", "chair", "dining table", "potted plant"}
+    assert len((tmp_path / "demo" / "traj.txt").read_text().splitlines()) == 4
+    assert (tmp_path / "demo" / "mesh.ply").stat().st_size > 1000
+
+
+def test_unknown_world_is_a_clear_error(tmp_path):
+    result = liftnav("world", "export", "atlantis", str(tmp_path / "x"))
+    assert result.returncode == 1 and "built-in worlds: demo" in result.stderr
+
+
+def test_play_publishes_every_frame(tmp_path, demo_dataset):
+    subset = tmp_path / "subset"
+    assert liftnav("world", "export", "demo", str(subset), "--frames", "8").returncode == 0
+    with running_stack(tmp_path, ("detector",)) as stack:
+        collected = Collector()
+        subscription = subscribe(stack.session, keys.detections("robot7"), Detections, collected, BusCounters())
+        result = liftnav("play", str(subset), "--robot", "robot7", "--rate-hz", "20",
+                         "--connect", stack.endpoint("control"), stack.endpoint("detector"))
+        assert result.returncode == 0, result.stderr
+        received = collected.wait_for(8, timeout_s=10)
+        subscription.undeclare()
+    assert sorted(m.frame_id for m in received) == list(range(8))
