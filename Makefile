@@ -14,6 +14,7 @@ demo: $(STAMP)
 	$(PY) -m liftnav.cli demo --out out
 
 test: $(STAMP)
+	$(VENV)/bin/ruff check liftnav services tests
 	$(PY) -m pytest -q tests
 
 clean:

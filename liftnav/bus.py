@@ -103,8 +103,13 @@ def decode_or_drop(payload: bytes, message_type: type[Message], key: str, counte
     return message
 
 
-def subscribe(session: zenoh.Session, key_expr: str, message_type: type[Message],
-              handler: Callable[[str, Message], None], counters: BusCounters):
+def subscribe(
+    session: zenoh.Session,
+    key_expr: str,
+    message_type: type[Message],
+    handler: Callable[[str, Message], None],
+    counters: BusCounters,
+):
     """Subscriber that decodes each sample and calls handler(key, message).
 
     A malformed message, or a handler that raises, is logged and counted; the subscriber lives on.

@@ -14,8 +14,9 @@ def _world_export(args) -> None:
     from liftnav.sim.export import export_world
     from liftnav.sim.worlds import build_world
 
-    out = export_world(build_world(args.name), Path(args.dir), n_frames=args.frames, width_px=args.width,
-                       height_px=args.height)
+    out = export_world(
+        build_world(args.name), Path(args.dir), n_frames=args.frames, width_px=args.width, height_px=args.height
+    )
     print(f"wrote {args.frames} frames of {args.name!r} and its ground truth to {out}")
 
 
@@ -39,9 +40,8 @@ def _play(args) -> None:
 
 def _up(args) -> None:
     from liftnav.datasets import open_dataset
-    from liftnav.demo import world_service_env
     from liftnav.play import play
-    from liftnav.sim.cache import rendered_world
+    from liftnav.sim.cache import rendered_world, world_service_env
     from liftnav.stack import LocalStack
 
     dataset_dir = Path(args.dataset) if args.dataset else rendered_world(args.world)
@@ -49,12 +49,16 @@ def _up(args) -> None:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    with LocalStack(robot_id=args.robot, http_port=args.port, log_dir=Path(args.log_dir),
-                    service_env=service_env) as stack:
+    with LocalStack(
+        robot_id=args.robot, http_port=args.port, log_dir=Path(args.log_dir), service_env=service_env
+    ) as stack:
         print(f"LiftNav is up: http://127.0.0.1:{args.port}/docs (robot {args.robot}); Ctrl-C stops it", flush=True)
-        player = threading.Thread(target=play, args=(stack.session, open_dataset(dataset_dir)), daemon=True,
-                                  kwargs={"robot_id": args.robot, "rate_hz": args.rate_hz, "loops": args.loops,
-                                          "stop": stop})
+        player = threading.Thread(
+            target=play,
+            args=(stack.session, open_dataset(dataset_dir)),
+            daemon=True,
+            kwargs={"robot_id": args.robot, "rate_hz": args.rate_hz, "loops": args.loops, "stop": stop},
+        )
         player.start()
         while not stop.wait(0.5):
             stack.check_alive()
@@ -66,7 +70,7 @@ def _demo(args) -> None:
     from liftnav.demo import run_demo
 
     summary = run_demo(Path(args.out), port=args.port)
-    print("\n== LiftNav demo: \"go to the tv\" ==")
+    print('\n== LiftNav demo: "go to the tv" ==')
     for key, value in summary.items():
         print(f"  {key:22s} {value}")
 

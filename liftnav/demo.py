@@ -13,39 +13,32 @@ from liftnav.datasets import open_dataset
 from liftnav.evaluation import SurfaceDistance, min_clearance_m
 from liftnav.geometry import point_to_aabb_distance
 from liftnav.map_grid import apply_slices
-from liftnav.messages import MapSlices, ObjectInstance
+from liftnav.messages import MapSlices, ObjectList
 from liftnav.picture import draw_top_down
 from liftnav.play import play
 from liftnav.polyline import path_length_m
-from liftnav.sim.cache import rendered_world
-from liftnav.sim.worlds import build_world
+from liftnav.sim.cache import rendered_world, world_service_env
 from liftnav.stack import LocalStack, free_tcp_ports
 
 ROBOT = "robot1"
 
 
-def world_service_env(world_name: str) -> dict[str, dict[str, str]]:
-    """Mapper bounds that fit a built-in world, so its planning grid stays small."""
-    size = build_world(world_name).size_m
-    return {"mapper": {"MAPPER_BOUNDS_MIN_M": json.dumps([-0.4, -0.4, -0.4]),
-                       "MAPPER_BOUNDS_MAX_M": json.dumps([s + 0.4 for s in size])}}
-
-
-def wait_for_label(client: httpx.Client, label: str, timeout_s: float) -> list[dict]:
+def wait_for_label(client: httpx.Client, label: str, timeout_s: float) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         response = client.get(f"/v1/robots/{ROBOT}/objects")
         if response.status_code == 200 and any(o["label"] == label for o in response.json()):
-            return response.json()
+            return
         time.sleep(0.5)
     raise TimeoutError(f"no {label} in the registry after {timeout_s:.0f} s")
 
 
-def fetch_map(stack: LocalStack):
-    for reply in stack.session.get(keys.map_slices(ROBOT), timeout=5.0):
+def fetch(stack: LocalStack, key: str, message_type):
+    """One service's answer to a bus query (the full map, the registry)."""
+    for reply in stack.session.get(key, timeout=5.0):
         if reply.ok is not None:
-            return apply_slices(None, MapSlices.decode(reply.ok.payload.to_bytes()))
-    raise RuntimeError("the mapper did not answer the full-map query")
+            return message_type.decode(reply.ok.payload.to_bytes())
+    raise RuntimeError(f"nothing answered the query on {key}")
 
 
 def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -> dict:
@@ -53,43 +46,52 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
     out_dir = Path(out_dir)
     dataset_dir = rendered_world("demo")
     port = port or free_tcp_ports(1)[0]
-    with LocalStack(robot_id=ROBOT, http_port=port, log_dir=out_dir / "logs",
-                    service_env=world_service_env("demo")) as stack:
+    with LocalStack(
+        robot_id=ROBOT, http_port=port, log_dir=out_dir / "logs", service_env=world_service_env("demo")
+    ) as stack:
         print(f"stack up in {time.monotonic() - started:.1f} s; gateway on http://127.0.0.1:{port}", flush=True)
-        player = threading.Thread(target=play, args=(stack.session, open_dataset(dataset_dir)),
-                                  kwargs={"robot_id": ROBOT, "rate_hz": rate_hz})
+        player = threading.Thread(
+            target=play, args=(stack.session, open_dataset(dataset_dir)), kwargs={"robot_id": ROBOT, "rate_hz": rate_hz}
+        )
         player.start()
         player.join()
         stack.check_alive()
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
-            objects = wait_for_label(client, "tv", timeout_s=60.0)
+            wait_for_label(client, "tv", timeout_s=60.0)
             time.sleep(1.0)  # the mapper publishes slices at 2 Hz: let the last ones land
             response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
             if response.status_code != 201:
                 raise RuntimeError(f"goal request failed: {response.status_code} {response.text}")
             goal = response.json()
-        robot_map = fetch_map(stack)
+        robot_map = apply_slices(None, fetch(stack, keys.map_slices(ROBOT), MapSlices))
+        registry = fetch(stack, keys.objects(ROBOT), ObjectList).objects
     if goal["status"] != "succeeded":
         raise RuntimeError(f"the goal failed: {goal['reason']}: {goal['message']}")
     points = np.array(goal["trajectory"]["points"])
     ground_truth = SurfaceDistance.from_ply(dataset_dir / "mesh.ply")
     tv = next(o for o in json.loads((dataset_dir / "objects.json").read_text()) if o["label"] == "tv")
     summary = {
-        "target_label": goal["target"]["label"], "target_position_m": np.round(goal["target"]["position"], 3).tolist(),
-        "goal_position_m": np.round(goal["goal_position"], 3).tolist(), "planner": goal["planner"],
-        "planning_time_ms": round(goal["planning_time_ms"], 1), "path_length_m": round(path_length_m(points), 3),
+        "target_label": goal["target"]["label"],
+        "target_position_m": np.round(goal["target"]["position"], 3).tolist(),
+        "goal_position_m": np.round(goal["goal_position"], 3).tolist(),
+        "planner": goal["planner"],
+        "planning_time_ms": round(goal["planning_time_ms"], 1),
+        "path_length_m": round(path_length_m(points), 3),
         "duration_s": round(goal["trajectory"]["times_s"][-1], 2),
         "min_clearance_gt_m": round(min_clearance_m(points, ground_truth), 3),
-        "end_to_tv_surface_m": round(float(point_to_aabb_distance(points[-1:], np.array(tv["aabb_min"]),
-                                                                   np.array(tv["aabb_max"]))[0]), 3),
-        "objects_lifted": len(objects),
+        "end_to_tv_surface_m": round(
+            float(point_to_aabb_distance(points[-1:], np.array(tv["aabb_min"]), np.array(tv["aabb_max"]))[0]), 3
+        ),
+        "objects_lifted": len(registry),
     }
-    registry = [ObjectInstance(id=o["id"], label=o["label"], centroid_world_m=o["centroid"], aabb_min_world_m=o["aabb_min"],
-                               aabb_max_world_m=o["aabb_max"], score=o["score"], observations=o["observations"],
-                               first_seen_ns=0, last_seen_ns=0) for o in objects]
-    picture = draw_top_down(out_dir / "demo.png", robot_map, height_m=float(np.median(points[:, 2])), objects=registry,
-                            trajectory_world_m=points, title=f'"go to the tv": {summary["planner"]}, '
-                                                             f'{summary["path_length_m"]} m')
+    picture = draw_top_down(
+        out_dir / "demo.png",
+        robot_map,
+        height_m=float(np.median(points[:, 2])),
+        objects=registry,
+        trajectory_world_m=points,
+        title=f'"go to the tv": {summary["planner"]}, {summary["path_length_m"]} m',
+    )
     summary["picture"] = str(picture)
     summary["demo_wall_time_s"] = round(time.monotonic() - started, 1)
     (out_dir / "demo.json").write_text(json.dumps(summary, indent=2))

@@ -13,8 +13,9 @@ class SurfaceDistance:
 
     def __init__(self, vertices: np.ndarray, triangles: np.ndarray) -> None:
         self._scene = o3d.t.geometry.RaycastingScene()
-        self._scene.add_triangles(o3c.Tensor(np.asarray(vertices, np.float32)),
-                                  o3c.Tensor(np.asarray(triangles, np.uint32)))
+        self._scene.add_triangles(
+            o3c.Tensor(np.asarray(vertices, np.float32)), o3c.Tensor(np.asarray(triangles, np.uint32))
+        )
 
     @classmethod
     def from_ply(cls, path) -> "SurfaceDistance":

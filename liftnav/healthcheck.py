@@ -13,8 +13,9 @@ from liftnav.bus import ZenohSettings, open_session
 def main() -> int:
     service = sys.argv[1]
     prefix = f"{service.upper()}_ZENOH__"
-    settings = ZenohSettings(mode=os.environ.get(prefix + "MODE", "peer"),
-                             connect=json.loads(os.environ.get(prefix + "CONNECT", "[]")))
+    settings = ZenohSettings(
+        mode=os.environ.get(prefix + "MODE", "peer"), connect=json.loads(os.environ.get(prefix + "CONNECT", "[]"))
+    )
     session = open_session(settings)
     try:
         token_prefix = keys.alive(service, socket.gethostname())

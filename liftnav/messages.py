@@ -60,8 +60,10 @@ class Message(Model):
         try:
             return cls.model_validate(body)
         except ValidationError as exc:
-            raise MessageError(f"{cls.SCHEMA} failed validation: {exc.error_count()} errors, "
-                               f"first: {exc.errors()[0]['loc']} {exc.errors()[0]['msg']}") from None
+            raise MessageError(
+                f"{cls.SCHEMA} failed validation: {exc.error_count()} errors, "
+                f"first: {exc.errors()[0]['loc']} {exc.errors()[0]['msg']}"
+            ) from None
 
 
 _DTYPES = Literal["bool", "uint8", "uint16", "int32", "int64", "float32", "float64"]
@@ -79,9 +81,12 @@ class ArrayBlob(Model):
     def from_array(cls, array: np.ndarray, *, compress: bool = False) -> "ArrayBlob":
         array = np.ascontiguousarray(array)
         raw = array.tobytes()
-        return cls(dtype=str(array.dtype), shape=array.shape,
-                   compression="zlib" if compress else "none",
-                   data=zlib.compress(raw, 1) if compress else raw)
+        return cls(
+            dtype=str(array.dtype),
+            shape=array.shape,
+            compression="zlib" if compress else "none",
+            data=zlib.compress(raw, 1) if compress else raw,
+        )
 
     def to_array(self) -> np.ndarray:
         dtype = np.dtype(self.dtype)
@@ -223,8 +228,15 @@ class PlanRequest(Message):
     timeout_s: Annotated[float, Field(gt=0, le=60)] = 5.0
 
 
-REASON_CODES = ("no_map", "start_blocked", "goal_blocked", "goal_unreachable", "timeout",
-                "invalid_request", "internal_error")
+REASON_CODES = (
+    "no_map",
+    "start_blocked",
+    "goal_blocked",
+    "goal_unreachable",
+    "timeout",
+    "invalid_request",
+    "internal_error",
+)
 
 
 class PlanReply(Message):

@@ -20,15 +20,31 @@ log = logging.getLogger(__name__)
 
 
 def frame_message(frame: DatasetFrame, robot_id: str, stamp_ns: int) -> RGBDFrame:
-    return RGBDFrame(robot_id=robot_id, frame_id=frame.frame_id, stamp_ns=stamp_ns,
-                     world_from_camera=frame.world_from_camera.tolist(), intrinsics=frame.intrinsics,
-                     color_encoding=frame.color_encoding, color=frame.color, depth_png=frame.depth_png,
-                     depth_scale_per_m=frame.depth_scale_per_m, instance_png=frame.instance_png,
-                     instance_labels=frame.instance_labels)
+    return RGBDFrame(
+        robot_id=robot_id,
+        frame_id=frame.frame_id,
+        stamp_ns=stamp_ns,
+        world_from_camera=frame.world_from_camera.tolist(),
+        intrinsics=frame.intrinsics,
+        color_encoding=frame.color_encoding,
+        color=frame.color,
+        depth_png=frame.depth_png,
+        depth_scale_per_m=frame.depth_scale_per_m,
+        instance_png=frame.instance_png,
+        instance_labels=frame.instance_labels,
+    )
 
 
-def play(session: zenoh.Session, dataset, *, robot_id: str, rate_hz: float, loops: int = 1,
-         stop: threading.Event | None = None, show_progress: bool = True) -> int:
+def play(
+    session: zenoh.Session,
+    dataset,
+    *,
+    robot_id: str,
+    rate_hz: float,
+    loops: int = 1,
+    stop: threading.Event | None = None,
+    show_progress: bool = True,
+) -> int:
     """Publishes every frame `loops` times at rate_hz; returns the number of frames published."""
     if rate_hz <= 0:
         raise ValueError("rate_hz must be positive")
@@ -45,8 +61,13 @@ def play(session: zenoh.Session, dataset, *, robot_id: str, rate_hz: float, loop
                     return published
                 stamp_ns = time.time_ns()
                 rgbd_pub.put(frame_message(frame, robot_id, stamp_ns).encode())
-                pose_pub.put(RobotPose(robot_id=robot_id, stamp_ns=stamp_ns,
-                                       world_from_base=np.asarray(frame.world_from_camera).tolist()).encode())
+                pose_pub.put(
+                    RobotPose(
+                        robot_id=robot_id,
+                        stamp_ns=stamp_ns,
+                        world_from_base=np.asarray(frame.world_from_camera).tolist(),
+                    ).encode()
+                )
                 published += 1
                 bar.update()
                 next_time += period_s

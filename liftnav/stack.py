@@ -20,8 +20,13 @@ from liftnav.bus import ZenohSettings, open_session, wait_for_services
 log = logging.getLogger(__name__)
 
 SERVICES = ("mapper", "detector", "lifter", "planner", "gateway")
-ENV_PREFIX = {"mapper": "MAPPER_", "detector": "DETECTOR_", "lifter": "LIFTER_", "planner": "PLANNER_",
-              "gateway": "GATEWAY_"}
+ENV_PREFIX = {
+    "mapper": "MAPPER_",
+    "detector": "DETECTOR_",
+    "lifter": "LIFTER_",
+    "planner": "PLANNER_",
+    "gateway": "GATEWAY_",
+}
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -37,8 +42,15 @@ def free_tcp_ports(count: int) -> list[int]:
 
 
 class LocalStack:
-    def __init__(self, *, robot_id: str = "robot1", http_port: int = 8000, log_dir: Path,
-                 service_env: dict[str, dict[str, str]] | None = None, services: tuple[str, ...] = SERVICES) -> None:
+    def __init__(
+        self,
+        *,
+        robot_id: str = "robot1",
+        http_port: int = 8000,
+        log_dir: Path,
+        service_env: dict[str, dict[str, str]] | None = None,
+        services: tuple[str, ...] = SERVICES,
+    ) -> None:
         unknown = set(services) - set(SERVICES)
         if unknown:
             raise ValueError(f"unknown services {sorted(unknown)}; LiftNav has {', '.join(SERVICES)}")
@@ -64,8 +76,14 @@ class LocalStack:
         prefix = ENV_PREFIX[name]
         zenoh_settings = self.zenoh_settings(name)
         env = dict(os.environ)
-        env.update({f"{prefix}ZENOH__MODE": "peer", f"{prefix}ZENOH__LISTEN": json.dumps(zenoh_settings.listen),
-                    f"{prefix}ZENOH__CONNECT": json.dumps(zenoh_settings.connect), "PYTHONUNBUFFERED": "1"})
+        env.update(
+            {
+                f"{prefix}ZENOH__MODE": "peer",
+                f"{prefix}ZENOH__LISTEN": json.dumps(zenoh_settings.listen),
+                f"{prefix}ZENOH__CONNECT": json.dumps(zenoh_settings.connect),
+                "PYTHONUNBUFFERED": "1",
+            }
+        )
         if name in ("mapper", "lifter"):
             env[f"{prefix}ROBOT_ID"] = self.robot_id
         if name == "gateway":
@@ -78,8 +96,14 @@ class LocalStack:
         for name in self.services:
             with open(self.log_dir / f"{name}.log", "wb") as log_file:
                 self.processes[name] = subprocess.Popen(
-                    [sys.executable, "-m", f"services.{name}"], cwd=REPO_ROOT, env=self._env(name),
-                    stdout=log_file, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
+                    [sys.executable, "-m", f"services.{name}"],
+                    cwd=REPO_ROOT,
+                    env=self._env(name),
+                    stdout=log_file,
+                    stderr=subprocess.STDOUT,
+                    stdin=subprocess.DEVNULL,
+                    start_new_session=True,
+                )
         self.session = open_session(self.zenoh_settings("control"))
         deadline = time.monotonic() + timeout_s
         while True:

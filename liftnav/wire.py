@@ -62,7 +62,7 @@ def unpack(payload: bytes) -> tuple[str, dict]:
     if header_len > MAX_HEADER_BYTES or _PREFIX.size + header_len > len(payload):
         raise WireError(f"header length {header_len} exceeds the payload ({len(payload)} bytes)")
     try:
-        header = json.loads(payload[_PREFIX.size:_PREFIX.size + header_len])
+        header = json.loads(payload[_PREFIX.size : _PREFIX.size + header_len])
         schema, body, sizes = header["schema"], header["body"], header["blob_sizes"]
     except (ValueError, KeyError, TypeError) as exc:
         raise WireError(f"unreadable header: {exc}") from None
@@ -70,10 +70,12 @@ def unpack(payload: bytes) -> tuple[str, dict]:
         raise WireError("header fields have the wrong types")
     offset = _PREFIX.size + header_len
     if any(not isinstance(s, int) or s < 0 for s in sizes) or offset + sum(sizes) != len(payload):
-        raise WireError(f"blob sizes {sum(s for s in sizes if isinstance(s, int))} do not match "
-                        f"the {len(payload) - offset} bytes after the header (truncated?)")
+        raise WireError(
+            f"blob sizes {sum(s for s in sizes if isinstance(s, int))} do not match "
+            f"the {len(payload) - offset} bytes after the header (truncated?)"
+        )
     blobs = []
     for size in sizes:
-        blobs.append(payload[offset:offset + size])
+        blobs.append(payload[offset : offset + size])
         offset += size
     return schema, _restore(body, blobs)

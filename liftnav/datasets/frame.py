@@ -12,9 +12,9 @@ class DatasetFrame:
     frame_id: int
     world_from_camera: np.ndarray  # 4x4, OpenCV camera convention
     intrinsics: CameraIntrinsics
-    color_encoding: str            # "jpeg" or "png": the file's own bytes are forwarded as they are
+    color_encoding: str  # "jpeg" or "png": the file's own bytes are forwarded as they are
     color: bytes
-    depth_png: bytes               # uint16 PNG
+    depth_png: bytes  # uint16 PNG
     depth_scale_per_m: float
     instance_png: bytes | None = None
     instance_labels: dict[int, str] = field(default_factory=dict)

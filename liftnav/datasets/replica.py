@@ -13,8 +13,7 @@ import numpy as np
 from liftnav.datasets.frame import DatasetFrame
 from liftnav.messages import CameraIntrinsics
 
-NICE_SLAM_REPLICA_CAMERA = {"w": 1200, "h": 680, "fx": 600.0, "fy": 600.0, "cx": 599.5, "cy": 339.5,
-                            "scale": 6553.5}
+NICE_SLAM_REPLICA_CAMERA = {"w": 1200, "h": 680, "fx": 600.0, "fy": 600.0, "cx": 599.5, "cy": 339.5, "scale": 6553.5}
 
 
 class ReplicaDataset:
@@ -23,9 +22,14 @@ class ReplicaDataset:
         camera = NICE_SLAM_REPLICA_CAMERA
         if (self.root / "cam_params.json").is_file():
             camera = json.loads((self.root / "cam_params.json").read_text())["camera"]
-        self.intrinsics = CameraIntrinsics(width_px=int(camera["w"]), height_px=int(camera["h"]),
-                                           fx_px=camera["fx"], fy_px=camera["fy"],
-                                           cx_px=camera["cx"], cy_px=camera["cy"])
+        self.intrinsics = CameraIntrinsics(
+            width_px=int(camera["w"]),
+            height_px=int(camera["h"]),
+            fx_px=camera["fx"],
+            fy_px=camera["fy"],
+            cx_px=camera["cx"],
+            cy_px=camera["cy"],
+        )
         self.depth_scale_per_m = float(camera["scale"])
         rows = np.loadtxt(self.root / "traj.txt", ndmin=2)
         if rows.shape[1] != 16:
@@ -33,7 +37,9 @@ class ReplicaDataset:
         self.world_from_camera = rows.reshape(-1, 4, 4)
         self.instance_labels: dict[int, str] = {}
         if (self.root / "instances.json").is_file():
-            self.instance_labels = {int(k): v for k, v in json.loads((self.root / "instances.json").read_text()).items()}
+            self.instance_labels = {
+                int(k): v for k, v in json.loads((self.root / "instances.json").read_text()).items()
+            }
 
     def __len__(self) -> int:
         return len(self.world_from_camera)
@@ -46,11 +52,16 @@ class ReplicaDataset:
             color, color_encoding = results / f"frame{i:06d}.png", "png"
         instance = results / f"instance{i:06d}.png"
         return DatasetFrame(
-            frame_id=i, world_from_camera=self.world_from_camera[i], intrinsics=self.intrinsics,
-            color_encoding=color_encoding, color=color.read_bytes(),
-            depth_png=(results / f"depth{i:06d}.png").read_bytes(), depth_scale_per_m=self.depth_scale_per_m,
+            frame_id=i,
+            world_from_camera=self.world_from_camera[i],
+            intrinsics=self.intrinsics,
+            color_encoding=color_encoding,
+            color=color.read_bytes(),
+            depth_png=(results / f"depth{i:06d}.png").read_bytes(),
+            depth_scale_per_m=self.depth_scale_per_m,
             instance_png=instance.read_bytes() if instance.is_file() else None,
-            instance_labels=self.instance_labels)
+            instance_labels=self.instance_labels,
+        )
 
     def __iter__(self) -> Iterator[DatasetFrame]:
         return (self[i] for i in range(len(self)))

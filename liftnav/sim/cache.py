@@ -1,5 +1,6 @@
 """Rendered worlds cached on disk, so `liftnav up --world demo` renders once."""
 
+import json
 import os
 from pathlib import Path
 
@@ -20,3 +21,14 @@ def rendered_world(name: str, *, n_frames: int = 120, width_px: int = 320, heigh
         export_world(world, directory, n_frames=n_frames, width_px=width_px, height_px=height_px)
         marker.touch()  # last, so an interrupted render is redone
     return directory
+
+
+def world_service_env(world_name: str) -> dict[str, dict[str, str]]:
+    """Mapper bounds that fit a built-in world, so its planning grid stays small."""
+    size = build_world(world_name).size_m
+    return {
+        "mapper": {
+            "MAPPER_BOUNDS_MIN_M": json.dumps([-0.4, -0.4, -0.4]),
+            "MAPPER_BOUNDS_MAX_M": json.dumps([s + 0.4 for s in size]),
+        }
+    }

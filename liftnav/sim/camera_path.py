@@ -5,8 +5,15 @@ import numpy as np
 from liftnav.geometry import look_at
 
 
-def orbit_path(room_size_m, *, n_frames: int, height_m: float = 1.4, radius_m: float = 0.6,
-               turns: float = 1.25, pitch_range_rad=(-0.05, -0.55)) -> list[np.ndarray]:
+def orbit_path(
+    room_size_m,
+    *,
+    n_frames: int,
+    height_m: float = 1.4,
+    radius_m: float = 0.6,
+    turns: float = 1.25,
+    pitch_range_rad=(-0.05, -0.55),
+) -> list[np.ndarray]:
     """world_from_camera poses (OpenCV convention) around the room centre, looking away from it."""
     if n_frames < 2:
         raise ValueError("a camera path needs at least 2 frames")

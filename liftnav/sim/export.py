@@ -1,13 +1,13 @@
 """Write a world as a dataset in the Replica (NICE-SLAM) layout, plus its ground truth.
 
-    DIR/results/frame000000.jpg     colour
-    DIR/results/depth000000.png     uint16 depth, metres = value / 6553.5 (Replica's scale)
-    DIR/results/instance000000.png  uint16 instance ids (our addition: the semantic camera)
-    DIR/traj.txt                    one world_from_camera 4x4 per line, row-major (OpenCV camera)
-    DIR/cam_params.json             {"camera": {"w", "h", "fx", "fy", "cx", "cy", "scale"}}
-    DIR/mesh.ply                    GT mesh, world frame, metres
-    DIR/objects.json                GT objects: id, label, aabb_min, aabb_max, centroid (metres)
-    DIR/instances.json              label of every instance id, structure included
+DIR/results/frame000000.jpg     colour
+DIR/results/depth000000.png     uint16 depth, metres = value / 6553.5 (Replica's scale)
+DIR/results/instance000000.png  uint16 instance ids (our addition: the semantic camera)
+DIR/traj.txt                    one world_from_camera 4x4 per line, row-major (OpenCV camera)
+DIR/cam_params.json             {"camera": {"w", "h", "fx", "fy", "cx", "cy", "scale"}}
+DIR/mesh.ply                    GT mesh, world frame, metres
+DIR/objects.json                GT objects: id, label, aabb_min, aabb_max, centroid (metres)
+DIR/instances.json              label of every instance id, structure included
 """
 
 import json
@@ -25,8 +25,15 @@ from liftnav.sim.world import World
 REPLICA_DEPTH_SCALE_PER_M = 6553.5
 
 
-def export_world(world: World, out_dir: Path, *, n_frames: int = 120, width_px: int = 320,
-                 height_px: int = 240, show_progress: bool = True) -> Path:
+def export_world(
+    world: World,
+    out_dir: Path,
+    *,
+    n_frames: int = 120,
+    width_px: int = 320,
+    height_px: int = 240,
+    show_progress: bool = True,
+) -> Path:
     out_dir = Path(out_dir)
     results = out_dir / "results"
     results.mkdir(parents=True, exist_ok=True)
@@ -34,18 +41,29 @@ def export_world(world: World, out_dir: Path, *, n_frames: int = 120, width_px: 
     renderer = Renderer(world)
     poses = orbit_path(world.size_m, n_frames=n_frames)
     lines = []
-    for i, world_from_camera in enumerate(tqdm(poses, desc=f"rendering {world.name}", unit="frame",
-                                               disable=not show_progress)):
+    for i, world_from_camera in enumerate(
+        tqdm(poses, desc=f"rendering {world.name}", unit="frame", disable=not show_progress)
+    ):
         frame = renderer.render(world_from_camera, intrinsics)
-        cv2.imwrite(str(results / f"frame{i:06d}.jpg"), cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR),
-                    [cv2.IMWRITE_JPEG_QUALITY, 92])
+        cv2.imwrite(
+            str(results / f"frame{i:06d}.jpg"),
+            cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR),
+            [cv2.IMWRITE_JPEG_QUALITY, 92],
+        )
         depth = np.clip(np.round(frame.depth_m * REPLICA_DEPTH_SCALE_PER_M), 0, 65535).astype(np.uint16)
         cv2.imwrite(str(results / f"depth{i:06d}.png"), depth)
         cv2.imwrite(str(results / f"instance{i:06d}.png"), frame.instance)
         lines.append(" ".join(f"{v:.9f}" for v in world_from_camera.reshape(-1)))
     (out_dir / "traj.txt").write_text("\n".join(lines) + "\n")
-    camera = {"w": width_px, "h": height_px, "fx": intrinsics.fx_px, "fy": intrinsics.fy_px,
-              "cx": intrinsics.cx_px, "cy": intrinsics.cy_px, "scale": REPLICA_DEPTH_SCALE_PER_M}
+    camera = {
+        "w": width_px,
+        "h": height_px,
+        "fx": intrinsics.fx_px,
+        "fy": intrinsics.fy_px,
+        "cx": intrinsics.cx_px,
+        "cy": intrinsics.cy_px,
+        "scale": REPLICA_DEPTH_SCALE_PER_M,
+    }
     (out_dir / "cam_params.json").write_text(json.dumps({"camera": camera}, indent=2))
     o3d.io.write_triangle_mesh(str(out_dir / "mesh.ply"), world.legacy_mesh())
     (out_dir / "objects.json").write_text(json.dumps(world.ground_truth(), indent=2))

@@ -13,15 +13,16 @@ from liftnav.sim.world import World
 
 @dataclass
 class RenderedFrame:
-    rgb: np.ndarray       # (H, W, 3) uint8
-    depth_m: np.ndarray   # (H, W) float32 z-depth, 0 where no surface
+    rgb: np.ndarray  # (H, W, 3) uint8
+    depth_m: np.ndarray  # (H, W) float32 z-depth, 0 where no surface
     instance: np.ndarray  # (H, W) uint16 instance ids, 0 where no surface
 
 
 def default_intrinsics(width_px: int = 320, height_px: int = 240, hfov_rad: float = np.deg2rad(75)) -> CameraIntrinsics:
     f = 0.5 * width_px / np.tan(hfov_rad / 2)
-    return CameraIntrinsics(width_px=width_px, height_px=height_px, fx_px=f, fy_px=f,
-                            cx_px=width_px / 2 - 0.5, cy_px=height_px / 2 - 0.5)
+    return CameraIntrinsics(
+        width_px=width_px, height_px=height_px, fx_px=f, fy_px=f, cx_px=width_px / 2 - 0.5, cy_px=height_px / 2 - 0.5
+    )
 
 
 class Renderer:
@@ -35,8 +36,11 @@ class Renderer:
 
     def render(self, world_from_camera: np.ndarray, intrinsics: CameraIntrinsics) -> RenderedFrame:
         rays = o3d.t.geometry.RaycastingScene.create_rays_pinhole(
-            o3c.Tensor(intrinsics.matrix()), o3c.Tensor(invert_rigid(world_from_camera)),
-            intrinsics.width_px, intrinsics.height_px)
+            o3c.Tensor(intrinsics.matrix()),
+            o3c.Tensor(invert_rigid(world_from_camera)),
+            intrinsics.width_px,
+            intrinsics.height_px,
+        )
         hit = self._scene.cast_rays(rays)
         t_hit = hit["t_hit"].numpy()
         valid = np.isfinite(t_hit)

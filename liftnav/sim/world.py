@@ -12,7 +12,7 @@ import open3d as o3d
 
 @dataclass
 class Part:
-    vertices: np.ndarray   # (V, 3) float64, world frame, metres
+    vertices: np.ndarray  # (V, 3) float64, world frame, metres
     triangles: np.ndarray  # (T, 3) int32
 
 
@@ -69,13 +69,18 @@ class World:
                 triangles.append(part.triangles + offset)
                 instance.append(np.full(len(part.triangles), obj.id, np.uint16))
                 offset += len(part.vertices)
-        return (np.concatenate(vertices).astype(np.float32), np.concatenate(triangles).astype(np.uint32),
-                np.concatenate(instance))
+        return (
+            np.concatenate(vertices).astype(np.float32),
+            np.concatenate(triangles).astype(np.uint32),
+            np.concatenate(instance),
+        )
 
     def legacy_mesh(self) -> o3d.geometry.TriangleMesh:
         vertices, triangles, instance = self.mesh_arrays()
-        mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(vertices.astype(np.float64)),
-                                         o3d.utility.Vector3iVector(triangles.astype(np.int32)))
+        mesh = o3d.geometry.TriangleMesh(
+            o3d.utility.Vector3dVector(vertices.astype(np.float64)),
+            o3d.utility.Vector3iVector(triangles.astype(np.int32)),
+        )
         colors = np.zeros((len(vertices), 3))
         by_id = {o.id: o for o in self.objects}
         for tri, inst in zip(triangles, instance):
@@ -95,8 +100,15 @@ class World:
         entries = []
         for obj in self.furniture():
             lo, hi = obj.aabb()
-            entries.append({"id": obj.id, "label": obj.label, "aabb_min": lo.round(4).tolist(),
-                            "aabb_max": hi.round(4).tolist(), "centroid": ((lo + hi) / 2).round(4).tolist()})
+            entries.append(
+                {
+                    "id": obj.id,
+                    "label": obj.label,
+                    "aabb_min": lo.round(4).tolist(),
+                    "aabb_max": hi.round(4).tolist(),
+                    "centroid": ((lo + hi) / 2).round(4).tolist(),
+                }
+            )
         return entries
 
 
@@ -104,11 +116,15 @@ def room_structure(size_m: tuple[float, float, float], first_id: int = 1, wall_m
     """Floor, ceiling and four walls enclosing [0, size]^3, each its own instance."""
     sx, sy, sz = size_m
     t = wall_m
-    slabs = [("floor", (-t, -t, -t), (sx + t, sy + t, 0.0), (150, 120, 90)),
-             ("ceiling", (-t, -t, sz), (sx + t, sy + t, sz + t), (235, 235, 230)),
-             ("wall", (-t, -t, 0.0), (0.0, sy + t, sz), (210, 200, 180)),
-             ("wall", (sx, -t, 0.0), (sx + t, sy + t, sz), (200, 205, 185)),
-             ("wall", (0.0, -t, 0.0), (sx, 0.0, sz), (215, 195, 175)),
-             ("wall", (0.0, sy, 0.0), (sx, sy + t, sz), (205, 210, 190))]
-    return [WorldObject(first_id + i, label, [box(lo, hi)], color, is_structure=True)
-            for i, (label, lo, hi, color) in enumerate(slabs)]
+    slabs = [
+        ("floor", (-t, -t, -t), (sx + t, sy + t, 0.0), (150, 120, 90)),
+        ("ceiling", (-t, -t, sz), (sx + t, sy + t, sz + t), (235, 235, 230)),
+        ("wall", (-t, -t, 0.0), (0.0, sy + t, sz), (210, 200, 180)),
+        ("wall", (sx, -t, 0.0), (sx + t, sy + t, sz), (200, 205, 185)),
+        ("wall", (0.0, -t, 0.0), (sx, 0.0, sz), (215, 195, 175)),
+        ("wall", (0.0, sy, 0.0), (sx, sy + t, sz), (205, 210, 190)),
+    ]
+    return [
+        WorldObject(first_id + i, label, [box(lo, hi)], color, is_structure=True)
+        for i, (label, lo, hi, color) in enumerate(slabs)
+    ]

@@ -24,9 +24,16 @@ class DetectorService:
         self.inbox = Inbox({"frame": settings.frame_queue})
 
     def run(self, stop) -> None:
-        declared = [subscribe(self.session, keys.rgbd(self.settings.robots), RGBDFrame,
-                              lambda _k, m: self.inbox.put("frame", m), self.counters),
-                    declare_presence(self.session, "detector")]
+        declared = [
+            subscribe(
+                self.session,
+                keys.rgbd(self.settings.robots),
+                RGBDFrame,
+                lambda _k, m: self.inbox.put("frame", m),
+                self.counters,
+            ),
+            declare_presence(self.session, "detector"),
+        ]
         log.info("detector (%s backend) ready for robots %r", self.settings.backend, self.settings.robots)
         try:
             while not stop.is_set():
@@ -50,8 +57,18 @@ class DetectorService:
             log.warning("dropped frame %d on %s: %s", frame.frame_id, key, exc)
             return
         found = detect_instances(instance, frame.instance_labels, self.params)
-        message = Detections(robot_id=frame.robot_id, frame_id=frame.frame_id, stamp_ns=frame.stamp_ns,
-                             width_px=instance.shape[1], height_px=instance.shape[0], backend=self.settings.backend,
-                             detections=[Detection(label=d.label, score=d.score, box_xyxy_px=d.box_xyxy_px,
-                                                   mask=crop_mask(d.mask, d.box_xyxy_px)) for d in found])
+        message = Detections(
+            robot_id=frame.robot_id,
+            frame_id=frame.frame_id,
+            stamp_ns=frame.stamp_ns,
+            width_px=instance.shape[1],
+            height_px=instance.shape[0],
+            backend=self.settings.backend,
+            detections=[
+                Detection(
+                    label=d.label, score=d.score, box_xyxy_px=d.box_xyxy_px, mask=crop_mask(d.mask, d.box_xyxy_px)
+                )
+                for d in found
+            ],
+        )
         self.session.put(keys.detections(frame.robot_id), message.encode())

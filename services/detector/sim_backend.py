@@ -9,9 +9,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-COCO_NAVIGATION_LABELS = ("tv", "couch", "chair", "bed", "dining table", "potted plant", "refrigerator",
-                          "toilet", "sink", "oven", "microwave", "book", "clock", "vase", "laptop",
-                          "bench", "bottle", "cup", "bowl", "person")
+COCO_NAVIGATION_LABELS = (
+    "tv",
+    "couch",
+    "chair",
+    "bed",
+    "dining table",
+    "potted plant",
+    "refrigerator",
+    "toilet",
+    "sink",
+    "oven",
+    "microwave",
+    "book",
+    "clock",
+    "vase",
+    "laptop",
+    "bench",
+    "bottle",
+    "cup",
+    "bowl",
+    "person",
+)
 
 
 @dataclass(frozen=True)
@@ -28,8 +47,9 @@ class SimDetectorParams:
     labels: tuple[str, ...] = COCO_NAVIGATION_LABELS
 
 
-def detect_instances(instance: np.ndarray, instance_labels: dict[int, str],
-                     params: SimDetectorParams) -> list[SimDetection]:
+def detect_instances(
+    instance: np.ndarray, instance_labels: dict[int, str], params: SimDetectorParams
+) -> list[SimDetection]:
     """instance: (H, W) uint16 ids -> one detection per visible, prompted instance."""
     detections = []
     ids, counts = np.unique(instance, return_counts=True)

@@ -15,8 +15,9 @@ class GoalStore:
         self._max_goals = max_goals
 
     def create(self, robot_id: str, query: str | None) -> GoalOut:
-        goal = GoalOut(goal_id=uuid.uuid4().hex[:12], robot_id=robot_id, status="accepted", query=query,
-                       created_ns=time.time_ns())
+        goal = GoalOut(
+            goal_id=uuid.uuid4().hex[:12], robot_id=robot_id, status="accepted", query=query, created_ns=time.time_ns()
+        )
         self.save(goal)
         return goal
 

@@ -30,16 +30,23 @@ def _target_object(bus: GatewayBus, robot_id: str, body: GoalCreate, start: np.n
         for instance in objects:
             if instance.id == body.object_id:
                 return instance
-        raise HTTPException(404, f"robot {robot_id!r} has no object {body.object_id}; known labels: {_known_labels(objects)}.")
+        raise HTTPException(
+            404, f"robot {robot_id!r} has no object {body.object_id}; known labels: {_known_labels(objects)}."
+        )
     label = resolve_label(body.query)
     if label is None:
-        raise HTTPException(404, f"{body.query!r} names no object class LiftNav knows; "
-                                 f"objects seen by {robot_id}: {_known_labels(objects)}.")
+        raise HTTPException(
+            404,
+            f"{body.query!r} names no object class LiftNav knows; "
+            f"objects seen by {robot_id}: {_known_labels(objects)}.",
+        )
     candidates = [o for o in objects if o.label == label]
     if not candidates:
         raise HTTPException(404, f"no {label} has been seen by {robot_id} yet; known labels: {_known_labels(objects)}.")
     # The best observed instance; among equals, the nearest.
-    return max(candidates, key=lambda o: (o.observations, -float(np.linalg.norm(np.asarray(o.centroid_world_m) - start))))
+    return max(
+        candidates, key=lambda o: (o.observations, -float(np.linalg.norm(np.asarray(o.centroid_world_m) - start)))
+    )
 
 
 @router.post("/{robot_id}/goals", status_code=201, response_model=GoalOut)
@@ -50,13 +57,22 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep) -
     target_object = _target_object(bus, robot_id, body, start)
     position = body.position if target_object is None else list(target_object.centroid_world_m)
     goal = goals.create(robot_id, body.query)
-    target = Target(object_id=None if target_object is None else target_object.id,
-                    label=None if target_object is None else target_object.label, position=position)
+    target = Target(
+        object_id=None if target_object is None else target_object.id,
+        label=None if target_object is None else target_object.label,
+        position=position,
+    )
     goal = goal.model_copy(update={"status": "planning", "target": target})
     goals.save(goal)
-    request = PlanRequest(robot_id=robot_id, request_id=goal.goal_id, start_world_m=tuple(start),
-                          goal_world_m=tuple(position), goal_object=target_object, goal_mode=body.goal_mode,
-                          timeout_s=bus.plan_timeout_s)
+    request = PlanRequest(
+        robot_id=robot_id,
+        request_id=goal.goal_id,
+        start_world_m=tuple(start),
+        goal_world_m=tuple(position),
+        goal_object=target_object,
+        goal_mode=body.goal_mode,
+        timeout_s=bus.plan_timeout_s,
+    )
     try:
         reply = bus.plan(request)
     except ServiceUnavailable as exc:
@@ -65,11 +81,20 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep) -
     update = {"planner": reply.planner, "planning_time_ms": reply.planning_time_ms, "message": reply.message}
     if reply.ok:
         points, times = reply.points_world_m.to_array(), reply.times_s.to_array()
-        update |= {"status": "succeeded", "goal_position": list(reply.goal_world_m),
-                   "trajectory": TrajectoryOut(points=points.tolist(), times_s=times.tolist())}
-        bus.publish_trajectory(Trajectory(robot_id=robot_id, goal_id=goal.goal_id, planner=reply.planner,
-                                          points_world_m=ArrayBlob.from_array(points),
-                                          times_s=ArrayBlob.from_array(times)))
+        update |= {
+            "status": "succeeded",
+            "goal_position": list(reply.goal_world_m),
+            "trajectory": TrajectoryOut(points=points.tolist(), times_s=times.tolist()),
+        }
+        bus.publish_trajectory(
+            Trajectory(
+                robot_id=robot_id,
+                goal_id=goal.goal_id,
+                planner=reply.planner,
+                points_world_m=ArrayBlob.from_array(points),
+                times_s=ArrayBlob.from_array(times),
+            )
+        )
     else:
         update |= {"status": "failed", "reason": reply.reason}
     goal = goal.model_copy(update=update)

@@ -11,9 +11,15 @@ router = APIRouter(prefix="/v1/robots", tags=["objects"])
 
 
 def object_out(instance: ObjectInstance) -> ObjectOut:
-    return ObjectOut(id=instance.id, label=instance.label, centroid=list(instance.centroid_world_m),
-                     aabb_min=list(instance.aabb_min_world_m), aabb_max=list(instance.aabb_max_world_m),
-                     score=instance.score, observations=instance.observations)
+    return ObjectOut(
+        id=instance.id,
+        label=instance.label,
+        centroid=list(instance.centroid_world_m),
+        aabb_min=list(instance.aabb_min_world_m),
+        aabb_max=list(instance.aabb_max_world_m),
+        score=instance.score,
+        observations=instance.observations,
+    )
 
 
 @router.get("/{robot_id}/objects", response_model=list[ObjectOut])
@@ -37,5 +43,8 @@ def read_object(robot_id: str, object_id: int, bus: BusDep) -> ObjectOut:
     for instance in objects:
         if instance.id == object_id:
             return object_out(instance)
-    raise HTTPException(404, f"robot {robot_id!r} has no object {object_id}; "
-                             f"its objects: {', '.join(f'{o.id} ({o.label})' for o in objects) or 'none yet'}.")
+    raise HTTPException(
+        404,
+        f"robot {robot_id!r} has no object {object_id}; "
+        f"its objects: {', '.join(f'{o.id} ({o.label})' for o in objects) or 'none yet'}.",
+    )

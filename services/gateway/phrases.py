@@ -22,8 +22,9 @@ SYNONYMS: dict[str, tuple[str, ...]] = {
     "person": ("person", "human", "someone"),
 }
 
-_PHRASE_TO_LABEL = sorted(((phrase, label) for label, phrases in SYNONYMS.items() for phrase in phrases),
-                          key=lambda item: -len(item[0]))
+_PHRASE_TO_LABEL = sorted(
+    ((phrase, label) for label, phrases in SYNONYMS.items() for phrase in phrases), key=lambda item: -len(item[0])
+)
 
 
 def normalise(text: str) -> str:

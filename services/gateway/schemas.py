@@ -15,7 +15,8 @@ class GoalCreate(BaseModel):
     object_id: Annotated[int, Field(ge=0)] | None = None
     position: Position | None = None
     goal_mode: Literal["approach", "centroid"] = Field(
-        "approach", description="approach: stop at a free point in front of the object; centroid: the paper's mode")
+        "approach", description="approach: stop at a free point in front of the object; centroid: the paper's mode"
+    )
 
     @field_validator("position")
     @classmethod

@@ -21,10 +21,16 @@ class GatewayService:
         self.session = session
 
     def run(self, stop: threading.Event) -> None:
-        bus = GatewayBus(self.session, plan_timeout_s=self.settings.plan_timeout_s,
-                         registry_timeout_s=self.settings.registry_timeout_s)
-        server = uvicorn.Server(uvicorn.Config(create_app(self.settings, bus), host=self.settings.host,
-                                               port=self.settings.port, log_level="warning"))
+        bus = GatewayBus(
+            self.session,
+            plan_timeout_s=self.settings.plan_timeout_s,
+            registry_timeout_s=self.settings.registry_timeout_s,
+        )
+        server = uvicorn.Server(
+            uvicorn.Config(
+                create_app(self.settings, bus), host=self.settings.host, port=self.settings.port, log_level="warning"
+            )
+        )
         # Served from a thread so this process's own signal handling (the stop event) stays in charge.
         thread = threading.Thread(target=server.run, name="uvicorn", daemon=True)
         thread.start()

@@ -12,14 +12,20 @@ from liftnav.geometry import backproject, transform_points
 class Observation:
     label: str
     score: float
-    point_world_m: np.ndarray      # (3,) median of the back-projected pixels
-    aabb_min_world_m: np.ndarray   # (3,) 5th percentile per axis
-    aabb_max_world_m: np.ndarray   # (3,) 95th percentile per axis
+    point_world_m: np.ndarray  # (3,) median of the back-projected pixels
+    aabb_min_world_m: np.ndarray  # (3,) 5th percentile per axis
+    aabb_max_world_m: np.ndarray  # (3,) 95th percentile per axis
     stamp_ns: int
 
 
-def lift_pixels(mask: np.ndarray, depth_m: np.ndarray, camera_matrix: np.ndarray,
-                world_from_camera: np.ndarray, *, min_pixels: int = 10):
+def lift_pixels(
+    mask: np.ndarray,
+    depth_m: np.ndarray,
+    camera_matrix: np.ndarray,
+    world_from_camera: np.ndarray,
+    *,
+    min_pixels: int = 10,
+):
     """(point, aabb_min, aabb_max) in the world frame of the mask's pixels with depth, or None."""
     v, u = np.nonzero(mask & (depth_m > 0))
     if len(u) < min_pixels:

@@ -70,12 +70,19 @@ class ObjectRegistry:
         clusters = []
         for cluster in sorted(set(labels.tolist()) - {-1}):
             members = [history[i] for i in np.flatnonzero(labels == cluster)]
-            clusters.append(Instance(
-                id=-1, label=label, centroid_world_m=np.median([m.point_world_m for m in members], axis=0),
-                aabb_min_world_m=np.min([m.aabb_min_world_m for m in members], axis=0),
-                aabb_max_world_m=np.max([m.aabb_max_world_m for m in members], axis=0),
-                score=float(np.mean([m.score for m in members])), observations=len(members),
-                first_seen_ns=min(m.stamp_ns for m in members), last_seen_ns=max(m.stamp_ns for m in members)))
+            clusters.append(
+                Instance(
+                    id=-1,
+                    label=label,
+                    centroid_world_m=np.median([m.point_world_m for m in members], axis=0),
+                    aabb_min_world_m=np.min([m.aabb_min_world_m for m in members], axis=0),
+                    aabb_max_world_m=np.max([m.aabb_max_world_m for m in members], axis=0),
+                    score=float(np.mean([m.score for m in members])),
+                    observations=len(members),
+                    first_seen_ns=min(m.stamp_ns for m in members),
+                    last_seen_ns=max(m.stamp_ns for m in members),
+                )
+            )
         previous = [i for i in self._instances.values() if i.label == label]
         for instance in previous:
             del self._instances[instance.id]
@@ -86,8 +93,14 @@ class ObjectRegistry:
     def _match_ids(self, clusters: list[Instance], previous: list[Instance]) -> list[int]:
         """Greedy nearest-centroid matching: a cluster inherits the id of the old instance it
         continues (the largest one when clusters merge); the rest get new ids."""
-        pairs = sorted(((float(np.linalg.norm(c.centroid_world_m - p.centroid_world_m)), -p.observations, ci, p.id)
-                        for ci, c in enumerate(clusters) for p in previous), key=lambda t: (t[0], t[1]))
+        pairs = sorted(
+            (
+                (float(np.linalg.norm(c.centroid_world_m - p.centroid_world_m)), -p.observations, ci, p.id)
+                for ci, c in enumerate(clusters)
+                for p in previous
+            ),
+            key=lambda t: (t[0], t[1]),
+        )
         ids: list[int | None] = [None] * len(clusters)
         taken = set()
         for distance, _, ci, pid in pairs:

@@ -22,9 +22,14 @@ class LifterService:
     def __init__(self, settings: LifterSettings, session: zenoh.Session) -> None:
         self.settings = settings
         self.session = session
-        self.registry = ObjectRegistry(RegistryParams(
-            eps_m=settings.dbscan_eps_m, min_samples=settings.dbscan_min_samples,
-            max_points_per_label=settings.max_points_per_label, match_radius_m=settings.match_radius_m))
+        self.registry = ObjectRegistry(
+            RegistryParams(
+                eps_m=settings.dbscan_eps_m,
+                min_samples=settings.dbscan_min_samples,
+                max_points_per_label=settings.max_points_per_label,
+                match_radius_m=settings.match_radius_m,
+            )
+        )
         self.joiner = FrameJoiner(settings.max_pending_frames)
         self.counters = BusCounters()
         self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16})
@@ -32,10 +37,20 @@ class LifterService:
     def run(self, stop) -> None:
         robot = self.settings.robot_id
         declared = [
-            subscribe(self.session, keys.detections(robot), Detections,
-                      lambda _k, m: self.inbox.put("detections", m), self.counters),
-            subscribe(self.session, keys.fused_depth(robot), FusedDepth,
-                      lambda _k, m: self.inbox.put("depth", m), self.counters),
+            subscribe(
+                self.session,
+                keys.detections(robot),
+                Detections,
+                lambda _k, m: self.inbox.put("detections", m),
+                self.counters,
+            ),
+            subscribe(
+                self.session,
+                keys.fused_depth(robot),
+                FusedDepth,
+                lambda _k, m: self.inbox.put("depth", m),
+                self.counters,
+            ),
             self.session.declare_queryable(keys.objects(robot), lambda q: self.inbox.put("query", q)),
         ]
         self._objects_pub = self.session.declare_publisher(keys.objects(robot))
@@ -50,8 +65,7 @@ class LifterService:
                 if kind == "query":
                     self._on_query(message)
                     continue
-                joined = (self.joiner.add_detections(message) if kind == "detections"
-                          else self.joiner.add_depth(message))
+                joined = self.joiner.add_detections(message) if kind == "detections" else self.joiner.add_depth(message)
                 if joined is not None:
                     self._lift(*joined)
         finally:
@@ -64,8 +78,10 @@ class LifterService:
             depth_m = depth.depth_m.to_array()
             if depth_m.shape != (detections.height_px, detections.width_px):
                 raise ValueError(f"fused depth {depth_m.shape} does not match the detections' image")
-            masks = [full_mask(d.mask, d.box_xyxy_px, detections.width_px, detections.height_px)
-                     for d in detections.detections]
+            masks = [
+                full_mask(d.mask, d.box_xyxy_px, detections.width_px, detections.height_px)
+                for d in detections.detections
+            ]
         except ValueError as exc:
             self.counters.count("dropped", key)
             log.warning("dropped detections of frame %d on %s: %s", detections.frame_id, key, exc)
@@ -82,11 +98,21 @@ class LifterService:
             self._objects_pub.put(self._object_list().encode())
 
     def _object_list(self, label: str | None = None) -> ObjectList:
-        objects = [ObjectInstance(id=i.id, label=i.label, centroid_world_m=tuple(i.centroid_world_m),
-                                  aabb_min_world_m=tuple(i.aabb_min_world_m), aabb_max_world_m=tuple(i.aabb_max_world_m),
-                                  score=i.score, observations=i.observations, first_seen_ns=i.first_seen_ns,
-                                  last_seen_ns=i.last_seen_ns)
-                   for i in self.registry.instances() if label is None or i.label == label]
+        objects = [
+            ObjectInstance(
+                id=i.id,
+                label=i.label,
+                centroid_world_m=tuple(i.centroid_world_m),
+                aabb_min_world_m=tuple(i.aabb_min_world_m),
+                aabb_max_world_m=tuple(i.aabb_max_world_m),
+                score=i.score,
+                observations=i.observations,
+                first_seen_ns=i.first_seen_ns,
+                last_seen_ns=i.last_seen_ns,
+            )
+            for i in self.registry.instances()
+            if label is None or i.label == label
+        ]
         return ObjectList(robot_id=self.settings.robot_id, version=self.registry.version, objects=objects)
 
     def _on_query(self, query: zenoh.Query) -> None:

@@ -6,11 +6,18 @@ import numpy as np
 from liftnav.geometry import transform_points
 
 
-def free_space_samples(depth_m: np.ndarray, camera_matrix: np.ndarray, world_from_camera: np.ndarray, *,
-                       stride_px: int, step_m: float, stop_short_m: float) -> np.ndarray:
+def free_space_samples(
+    depth_m: np.ndarray,
+    camera_matrix: np.ndarray,
+    world_from_camera: np.ndarray,
+    *,
+    stride_px: int,
+    step_m: float,
+    stop_short_m: float,
+) -> np.ndarray:
     """World points (M, 3) every step_m (of z-depth) along rays of every stride_px-th pixel,
     from the camera up to stop_short_m before the measured surface."""
-    v, u = np.mgrid[0:depth_m.shape[0]:stride_px, 0:depth_m.shape[1]:stride_px]
+    v, u = np.mgrid[0 : depth_m.shape[0] : stride_px, 0 : depth_m.shape[1] : stride_px]
     depth = depth_m[v, u].reshape(-1)
     valid = depth > stop_short_m
     u, v, depth = u.reshape(-1)[valid], v.reshape(-1)[valid], depth[valid]

@@ -13,8 +13,9 @@ from liftnav.messages import MapSlices
 
 
 class PlanningGrid:
-    def __init__(self, *, bounds_min_m, bounds_max_m, cell_size_m: float, tsdf_voxel_m: float,
-                 block_resolution: int) -> None:
+    def __init__(
+        self, *, bounds_min_m, bounds_max_m, cell_size_m: float, tsdf_voxel_m: float, block_resolution: int
+    ) -> None:
         block_m = tsdf_voxel_m * block_resolution
         cells_per_block = block_m / cell_size_m
         if abs(cells_per_block - round(cells_per_block)) > 1e-6:
@@ -42,7 +43,9 @@ class PlanningGrid:
         return cells, inside
 
     def mark_free(self, points_world: np.ndarray) -> None:
-        scaled = (points_world - self.origin_m.astype(points_world.dtype)) * points_world.dtype.type(1 / self.cell_size_m)
+        scaled = (points_world - self.origin_m.astype(points_world.dtype)) * points_world.dtype.type(
+            1 / self.cell_size_m
+        )
         cells = np.floor(scaled).astype(np.int32)
         inside = np.all((cells >= 0) & (cells < np.array(self.shape, np.int32)), axis=1)
         self.carved_free.reshape(-1)[np.ravel_multi_index(cells[inside].T, self.shape)] = True

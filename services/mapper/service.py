@@ -23,7 +23,9 @@ def depth_of(frame: RGBDFrame) -> np.ndarray:
     depth = decode_uint16_png(frame.depth_png)
     expected = (frame.intrinsics.height_px, frame.intrinsics.width_px)
     if depth.shape != expected:
-        raise ValueError(f"depth image is {depth.shape[1]}x{depth.shape[0]}, intrinsics say {expected[1]}x{expected[0]}")
+        raise ValueError(
+            f"depth image is {depth.shape[1]}x{depth.shape[0]}, intrinsics say {expected[1]}x{expected[0]}"
+        )
     return depth.astype(np.float32) / np.float32(frame.depth_scale_per_m)
 
 
@@ -31,12 +33,20 @@ class MapperService:
     def __init__(self, settings: MapperSettings, session: zenoh.Session) -> None:
         self.settings = settings
         self.session = session
-        self.mapper = Mapper(TsdfParams(voxel_size_m=settings.voxel_size_m, block_resolution=settings.block_resolution,
-                                        block_count=settings.block_count,
-                                        trunc_voxel_multiplier=settings.trunc_voxel_multiplier,
-                                        depth_max_m=settings.depth_max_m, device=settings.device),
-                             planning_cell_m=settings.planning_cell_m, bounds_min_m=settings.bounds_min_m,
-                             bounds_max_m=settings.bounds_max_m, carve_stride_px=settings.carve_stride_px)
+        self.mapper = Mapper(
+            TsdfParams(
+                voxel_size_m=settings.voxel_size_m,
+                block_resolution=settings.block_resolution,
+                block_count=settings.block_count,
+                trunc_voxel_multiplier=settings.trunc_voxel_multiplier,
+                depth_max_m=settings.depth_max_m,
+                device=settings.device,
+            ),
+            planning_cell_m=settings.planning_cell_m,
+            bounds_min_m=settings.bounds_min_m,
+            bounds_max_m=settings.bounds_max_m,
+            carve_stride_px=settings.carve_stride_px,
+        )
         self.counters = BusCounters()
         self.inbox = Inbox({"frame": settings.frame_queue, "query": 16})
         self.slices = SliceTracker()
@@ -45,14 +55,21 @@ class MapperService:
     def run(self, stop) -> None:
         robot = self.settings.robot_id
         declared = [
-            subscribe(self.session, keys.rgbd(robot), RGBDFrame, lambda _k, m: self.inbox.put("frame", m), self.counters),
+            subscribe(
+                self.session, keys.rgbd(robot), RGBDFrame, lambda _k, m: self.inbox.put("frame", m), self.counters
+            ),
             self.session.declare_queryable(keys.map_slices(robot), lambda q: self.inbox.put("query", q)),
         ]
         self._slices_pub = self.session.declare_publisher(keys.map_slices(robot))
         self._depth_pub = self.session.declare_publisher(keys.fused_depth(robot))
         declared += [self._slices_pub, self._depth_pub, declare_presence(self.session, "mapper")]
-        log.info("mapper for %s ready (voxel %.3f m, planning cell %.3f m, device %s)", robot,
-                 self.settings.voxel_size_m, self.settings.planning_cell_m, self.settings.device)
+        log.info(
+            "mapper for %s ready (voxel %.3f m, planning cell %.3f m, device %s)",
+            robot,
+            self.settings.voxel_size_m,
+            self.settings.planning_cell_m,
+            self.settings.device,
+        )
         next_publish = time.monotonic()
         try:
             while not stop.is_set():
@@ -83,44 +100,67 @@ class MapperService:
         self.mapper.integrate_frame(depth_m, camera_matrix, world_from_camera)
         if self.mapper.frames_integrated % self.settings.fused_depth_every_n == 0:
             fused = self.mapper.fused_depth(camera_matrix, world_from_camera, depth_m.shape[1], depth_m.shape[0])
-            self._depth_pub.put(FusedDepth(robot_id=frame.robot_id, frame_id=frame.frame_id, stamp_ns=frame.stamp_ns,
-                                           world_from_camera=frame.world_from_camera, intrinsics=frame.intrinsics,
-                                           depth_m=ArrayBlob.from_array(fused, compress=True)).encode())
+            self._depth_pub.put(
+                FusedDepth(
+                    robot_id=frame.robot_id,
+                    frame_id=frame.frame_id,
+                    stamp_ns=frame.stamp_ns,
+                    world_from_camera=frame.world_from_camera,
+                    intrinsics=frame.intrinsics,
+                    depth_m=ArrayBlob.from_array(fused, compress=True),
+                ).encode()
+            )
 
-    def _map_message(self, *, only_changed: bool) -> MapSlices | None:
+    def _refresh_grid(self) -> None:
+        """Folds the frames fused since the last call into the planning grid; a new map version."""
+        if self.mapper.update_grid():
+            self.map_version += 1
+
+    def _map_message(
+        self, crop_origin_cells: np.ndarray, crop: np.ndarray, z_indices: list[int], *, full: bool
+    ) -> MapSlices:
+        origin = self.mapper.grid.origin_m + crop_origin_cells * self.mapper.grid.cell_size_m
+        slices = np.ascontiguousarray(np.moveaxis(crop[:, :, z_indices], 2, 0))
+        return MapSlices(
+            robot_id=self.settings.robot_id,
+            map_version=self.map_version,
+            stamp_ns=time.time_ns(),
+            origin_world_m=tuple(origin),
+            voxel_size_m=self.mapper.grid.cell_size_m,
+            shape_xyz=crop.shape,
+            full=full,
+            z_indices=z_indices,
+            slices=ArrayBlob.from_array(slices, compress=True),
+        )
+
+    def _known_crop(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The planning grid cropped to its known cells: (origin cell, states), or None."""
         states = self.mapper.grid.states()
         box = self.mapper.grid.known_box(states)
         if box is None:
             return None
         lo, hi = box
-        crop = states[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
-        full, z_indices = self.slices.changed(lo, crop)
-        if only_changed:
-            if not z_indices:
-                return None
-            self.slices.commit(lo, crop)
-        else:
-            full, z_indices = True, list(range(crop.shape[2]))
-        origin = self.mapper.grid.origin_m + lo * self.mapper.grid.cell_size_m
-        slices = np.ascontiguousarray(np.moveaxis(crop[:, :, z_indices], 2, 0))
-        return MapSlices(robot_id=self.settings.robot_id, map_version=self.map_version, stamp_ns=time.time_ns(),
-                         origin_world_m=tuple(origin), voxel_size_m=self.mapper.grid.cell_size_m,
-                         shape_xyz=crop.shape, full=full, z_indices=z_indices,
-                         slices=ArrayBlob.from_array(slices, compress=True))
+        return lo, states[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
 
     def _publish_changes(self) -> None:
-        if not self.mapper.update_grid():
+        version = self.map_version
+        self._refresh_grid()
+        cropped = self._known_crop() if self.map_version != version else None
+        if cropped is None:
             return
-        self.map_version += 1
-        message = self._map_message(only_changed=True)
-        if message is not None:
-            self._slices_pub.put(message.encode())
+        full, z_indices = self.slices.changed(*cropped)
+        if z_indices:
+            self.slices.commit(*cropped)
+            self._slices_pub.put(self._map_message(*cropped, z_indices, full=full).encode())
 
     def _on_query(self, query: zenoh.Query) -> None:
-        self.mapper.update_grid()
-        message = self._map_message(only_changed=False)
-        if message is None:
+        self._refresh_grid()
+        cropped = self._known_crop()
+        if cropped is None:
             query.reply_err(b"no map yet: no frame has been integrated")
         else:
-            query.reply(keys.map_slices(self.settings.robot_id), message.encode())
+            everything = list(range(cropped[1].shape[2]))
+            query.reply(
+                keys.map_slices(self.settings.robot_id), self._map_message(*cropped, everything, full=True).encode()
+            )
         query.drop()

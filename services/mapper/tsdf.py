@@ -34,40 +34,57 @@ class TsdfMap:
         o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)  # EstimateRange chatter
         self._device = o3c.Device(params.device)
         self._grid = o3d.t.geometry.VoxelBlockGrid(
-            attr_names=("tsdf", "weight"), attr_dtypes=(o3c.float32, o3c.float32), attr_channels=((1), (1)),
-            voxel_size=params.voxel_size_m, block_resolution=params.block_resolution,
-            block_count=params.block_count, device=self._device)
+            attr_names=("tsdf", "weight"),
+            attr_dtypes=(o3c.float32, o3c.float32),
+            attr_channels=((1), (1)),
+            voxel_size=params.voxel_size_m,
+            block_resolution=params.block_resolution,
+            block_count=params.block_count,
+            device=self._device,
+        )
         self._last_blocks = None
         self._most_blocks_cast = 0
 
     def _camera(self, camera_matrix: np.ndarray, world_from_camera: np.ndarray):
-        return (o3c.Tensor(np.asarray(camera_matrix, np.float64)),
-                o3c.Tensor(invert_rigid(np.asarray(world_from_camera, np.float64))))
+        return (
+            o3c.Tensor(np.asarray(camera_matrix, np.float64)),
+            o3c.Tensor(invert_rigid(np.asarray(world_from_camera, np.float64))),
+        )
 
     def integrate(self, depth_m: np.ndarray, camera_matrix: np.ndarray, world_from_camera: np.ndarray) -> np.ndarray:
         """Fuses one (H, W) float32 z-depth image; returns the keys (N, 3) int32 of the blocks it touched."""
         intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
         depth = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(depth_m, np.float32), device=self._device))
-        blocks = self._grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, 1.0,
-                                                             self.params.depth_max_m,
-                                                             self.params.trunc_voxel_multiplier)
-        self._grid.integrate(blocks, depth, intrinsic, extrinsic, 1.0, self.params.depth_max_m,
-                             self.params.trunc_voxel_multiplier)
+        blocks = self._grid.compute_unique_block_coordinates(
+            depth, intrinsic, extrinsic, 1.0, self.params.depth_max_m, self.params.trunc_voxel_multiplier
+        )
+        self._grid.integrate(
+            blocks, depth, intrinsic, extrinsic, 1.0, self.params.depth_max_m, self.params.trunc_voxel_multiplier
+        )
         self._last_blocks = blocks
         return blocks.cpu().numpy()
 
-    def raycast_depth(self, camera_matrix: np.ndarray, world_from_camera: np.ndarray,
-                      width_px: int, height_px: int) -> np.ndarray:
+    def raycast_depth(
+        self, camera_matrix: np.ndarray, world_from_camera: np.ndarray, width_px: int, height_px: int
+    ) -> np.ndarray:
         """(H, W) float32 z-depth rendered from the TSDF (0 where no surface), over the last frame's blocks."""
         if self._last_blocks is None:
             return np.zeros((height_px, width_px), np.float32)
         intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
 
         def cast():
-            return self._grid.ray_cast(self._last_blocks, intrinsic, extrinsic, width_px, height_px,
-                                       render_attributes=["depth"], depth_scale=1.0,
-                                       depth_min=self.params.depth_min_m, depth_max=self.params.depth_max_m,
-                                       weight_threshold=1.0)
+            return self._grid.ray_cast(
+                self._last_blocks,
+                intrinsic,
+                extrinsic,
+                width_px,
+                height_px,
+                render_attributes=["depth"],
+                depth_scale=1.0,
+                depth_min=self.params.depth_min_m,
+                depth_max=self.params.depth_max_m,
+                weight_threshold=1.0,
+            )
 
         # Open3D sizes its range-map buffer from the previous call: a view over more blocks than
         # ever before comes back with holes (whole tiles) while the buffer grows. Cast once more then.

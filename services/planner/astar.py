@@ -16,8 +16,9 @@ class SearchTimeout(Exception):
     """A* ran past its time budget."""
 
 
-def astar(blocked: np.ndarray, start: tuple[int, int, int], goal: tuple[int, int, int], *,
-          deadline_s: float | None = None) -> list[tuple[int, int, int]] | None:
+def astar(
+    blocked: np.ndarray, start: tuple[int, int, int], goal: tuple[int, int, int], *, deadline_s: float | None = None
+) -> list[tuple[int, int, int]] | None:
     """The cells of a shortest 26-connected path from start to goal avoiding blocked cells,
     or None when there is none. Raises SearchTimeout past time.monotonic() > deadline_s."""
     for name, cell in (("start", start), ("goal", goal)):
@@ -35,8 +36,11 @@ def astar(blocked: np.ndarray, start: tuple[int, int, int], goal: tuple[int, int
     def unflat(index):
         return index // sy - 1, (index % sy) // sz - 1, index % sz - 1
 
-    moves = [(dx * sy + dy * sz + dz, math.sqrt(dx * dx + dy * dy + dz * dz))
-             for dx, dy, dz in itertools.product((-1, 0, 1), repeat=3) if (dx, dy, dz) != (0, 0, 0)]
+    moves = [
+        (dx * sy + dy * sz + dz, math.sqrt(dx * dx + dy * dy + dz * dz))
+        for dx, dy, dz in itertools.product((-1, 0, 1), repeat=3)
+        if (dx, dy, dz) != (0, 0, 0)
+    ]
     gx, gy, gz = goal
     start_index, goal_index = flat(start), flat(goal)
 

@@ -9,10 +9,10 @@ import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, decode_or_drop, subscribe
+from liftnav.map_grid import RobotMap, apply_slices
 from liftnav.messages import ArrayBlob, MapSlices, PlanReply, PlanRequest
 from services.planner import seed_planner
 from services.planner.grid import GridParams, InflatedGrid
-from liftnav.map_grid import RobotMap, apply_slices
 from services.planner.settings import PlannerSettings
 
 log = logging.getLogger(__name__)
@@ -23,10 +23,17 @@ class PlannerService:
         self.settings = settings
         self.session = session
         self.params = seed_planner.PlannerParams(
-            grid=GridParams(robot_radius_m=settings.robot_radius_m, inflation_factor=settings.inflation_factor,
-                            unknown_is_occupied=settings.unknown_is_occupied),
-            max_projection_m=settings.max_projection_m, approach_max_m=settings.approach_max_m,
-            output_spacing_m=settings.output_spacing_m, v_max_mps=settings.v_max_mps, a_max_mps2=settings.a_max_mps2)
+            grid=GridParams(
+                robot_radius_m=settings.robot_radius_m,
+                inflation_factor=settings.inflation_factor,
+                unknown_is_occupied=settings.unknown_is_occupied,
+            ),
+            max_projection_m=settings.max_projection_m,
+            approach_max_m=settings.approach_max_m,
+            output_spacing_m=settings.output_spacing_m,
+            v_max_mps=settings.v_max_mps,
+            a_max_mps2=settings.a_max_mps2,
+        )
         self.counters = BusCounters()
         self.inbox = Inbox({"query": settings.max_queued_queries})
         self.maps: dict[str, RobotMap] = {}
@@ -35,9 +42,11 @@ class PlannerService:
 
     def run(self, stop) -> None:
         robots = self.settings.robots
-        declared = [subscribe(self.session, keys.map_slices(robots), MapSlices, self._on_slices, self.counters),
-                    self.session.declare_queryable(keys.plan(robots), lambda q: self.inbox.put("query", q)),
-                    declare_presence(self.session, "planner")]
+        declared = [
+            subscribe(self.session, keys.map_slices(robots), MapSlices, self._on_slices, self.counters),
+            self.session.declare_queryable(keys.plan(robots), lambda q: self.inbox.put("query", q)),
+            declare_presence(self.session, "planner"),
+        ]
         self._fetch_full_maps(keys.map_slices(robots))  # a late joiner plans at once
         log.info("planner (%s) ready for robots %r", seed_planner.NAME, robots)
         try:
@@ -76,8 +85,10 @@ class PlannerService:
                 return None
         cached = self._grids.get(robot_id)
         if cached is None or cached[0] != robot_map.version:
-            cached = (robot_map.version, InflatedGrid(robot_map.states, robot_map.origin_world_m,
-                                                      robot_map.cell_size_m, self.params.grid))
+            cached = (
+                robot_map.version,
+                InflatedGrid(robot_map.states, robot_map.origin_world_m, robot_map.cell_size_m, self.params.grid),
+            )
             self._grids[robot_id] = cached
         return cached[1]
 
@@ -86,8 +97,13 @@ class PlannerService:
         payload = query.payload.to_bytes() if query.payload is not None else b""
         request = decode_or_drop(payload, PlanRequest, key, self.counters)
         if request is None:
-            reply = PlanReply(request_id="?", ok=False, reason="invalid_request", planner=seed_planner.NAME,
-                              message="the request is not a valid liftnav.PlanRequest/1 message")
+            reply = PlanReply(
+                request_id="?",
+                ok=False,
+                reason="invalid_request",
+                planner=seed_planner.NAME,
+                message="the request is not a valid liftnav.PlanRequest/1 message",
+            )
         else:
             reply = self._plan(request)
         query.reply(key, reply.encode())
@@ -98,21 +114,44 @@ class PlannerService:
         common = dict(request_id=request.request_id, planner=seed_planner.NAME)
         grid = self._grid(request.robot_id)
         if grid is None:
-            return PlanReply(ok=False, reason="no_map", message=f"no map has been received for robot "
-                             f"{request.robot_id!r} yet; is its mapper running and fed frames?", **common)
+            return PlanReply(
+                ok=False,
+                reason="no_map",
+                message=f"no map has been received for robot "
+                f"{request.robot_id!r} yet; is its mapper running and fed frames?",
+                **common,
+            )
         goal_box = None
         if request.goal_object is not None and request.goal_mode == "approach":
-            goal_box = (np.asarray(request.goal_object.aabb_min_world_m), np.asarray(request.goal_object.aabb_max_world_m))
+            goal_box = (
+                np.asarray(request.goal_object.aabb_min_world_m),
+                np.asarray(request.goal_object.aabb_max_world_m),
+            )
         try:
-            path = seed_planner.plan_path(grid, request.start_world_m, request.goal_world_m, params=self.params,
-                                          goal_box_world_m=goal_box, deadline_s=started + request.timeout_s)
+            path = seed_planner.plan_path(
+                grid,
+                request.start_world_m,
+                request.goal_world_m,
+                params=self.params,
+                goal_box_world_m=goal_box,
+                deadline_s=started + request.timeout_s,
+            )
         except seed_planner.PlanFailure as failure:
-            return PlanReply(ok=False, reason=failure.reason, message=failure.message,
-                             map_version=self.maps[request.robot_id].version,
-                             planning_time_ms=(time.monotonic() - started) * 1000, **common)
-        return PlanReply(ok=True, message="A* seed path on the inflated grid (no B-spline optimisation yet)",
-                         map_version=self.maps[request.robot_id].version,
-                         planning_time_ms=(time.monotonic() - started) * 1000,
-                         goal_world_m=tuple(path.goal_world_m),
-                         points_world_m=ArrayBlob.from_array(path.points_world_m),
-                         times_s=ArrayBlob.from_array(path.times_s), **common)
+            return PlanReply(
+                ok=False,
+                reason=failure.reason,
+                message=failure.message,
+                map_version=self.maps[request.robot_id].version,
+                planning_time_ms=(time.monotonic() - started) * 1000,
+                **common,
+            )
+        return PlanReply(
+            ok=True,
+            message="A* seed path on the inflated grid (no B-spline optimisation yet)",
+            map_version=self.maps[request.robot_id].version,
+            planning_time_ms=(time.monotonic() - started) * 1000,
+            goal_world_m=tuple(path.goal_world_m),
+            points_world_m=ArrayBlob.from_array(path.points_world_m),
+            times_s=ArrayBlob.from_array(path.times_s),
+            **common,
+        )

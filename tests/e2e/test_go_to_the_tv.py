@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from liftnav.datasets import open_dataset
-from liftnav.demo import world_service_env
 from liftnav.evaluation import SurfaceDistance
 from liftnav.play import play
 from liftnav.polyline import resample
+from liftnav.sim.cache import world_service_env
 from liftnav.sim.world import World
 from liftnav.stack import SERVICES, free_tcp_ports
 from tests.stack_fixture import running_stack
@@ -27,8 +27,9 @@ ROBOT_RADIUS_M = 0.1
 def object_distance(world: World, label: str) -> SurfaceDistance:
     parts = next(o for o in world.furniture() if o.label == label).parts
     offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])
-    return SurfaceDistance(np.concatenate([p.vertices for p in parts]),
-                           np.concatenate([p.triangles + o for p, o in zip(parts, offsets)]))
+    return SurfaceDistance(
+        np.concatenate([p.vertices for p in parts]), np.concatenate([p.triangles + o for p, o in zip(parts, offsets)])
+    )
 
 
 def wait_for_label(client: httpx.Client, label: str, timeout_s: float) -> None:
@@ -43,10 +44,14 @@ def wait_for_label(client: httpx.Client, label: str, timeout_s: float) -> None:
 
 def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
     port = free_tcp_ports(1)[0]
-    with running_stack(tmp_path, SERVICES, robot_id=ROBOT, http_port=port,
-                       service_env=world_service_env("demo")) as stack:
-        player = threading.Thread(target=play, args=(stack.session, open_dataset(demo_dataset)),
-                                  kwargs={"robot_id": ROBOT, "rate_hz": 10.0, "show_progress": False})
+    with running_stack(
+        tmp_path, SERVICES, robot_id=ROBOT, http_port=port, service_env=world_service_env("demo")
+    ) as stack:
+        player = threading.Thread(
+            target=play,
+            args=(stack.session, open_dataset(demo_dataset)),
+            kwargs={"robot_id": ROBOT, "rate_hz": 10.0, "show_progress": False},
+        )
         player.start()
         player.join()
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:

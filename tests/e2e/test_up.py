@@ -37,9 +37,23 @@ def alive(pid: int) -> bool:
 
 def test_up_serves_the_world_and_stops_cleanly(tmp_path):
     port = free_tcp_ports(1)[0]
-    process = subprocess.Popen([sys.executable, "-m", "liftnav.cli", "up", "--world", "demo", "--port", str(port),
-                                "--log-dir", str(tmp_path / "logs")], stdout=subprocess.PIPE,
-                               stderr=subprocess.STDOUT, text=True)
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "liftnav.cli",
+            "up",
+            "--world",
+            "demo",
+            "--port",
+            str(port),
+            "--log-dir",
+            str(tmp_path / "logs"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         deadline = time.monotonic() + 90
         objects = []

@@ -15,13 +15,15 @@ pytestmark = pytest.mark.integration
 
 
 def liftnav(*args, timeout_s=120):
-    return subprocess.run([sys.executable, "-m", "liftnav.cli", *args], capture_output=True, text=True,
-                          timeout=timeout_s)
+    return subprocess.run(
+        [sys.executable, "-m", "liftnav.cli", *args], capture_output=True, text=True, timeout=timeout_s
+    )
 
 
 def test_world_export_writes_dataset_and_ground_truth(tmp_path):
-    result = liftnav("world", "export", "demo", str(tmp_path / "demo"), "--frames", "4", "--width", "64",
-                     "--height", "48")
+    result = liftnav(
+        "world", "export", "demo", str(tmp_path / "demo"), "--frames", "4", "--width", "64", "--height", "48"
+    )
     assert result.returncode == 0, result.stderr
     objects = json.loads((tmp_path / "demo" / "objects.json").read_text())
     assert {o["label"] for o in objects} >= {"tv", "couch", "chair", "dining table", "potted plant"}
@@ -40,8 +42,17 @@ def test_play_publishes_every_frame(tmp_path, demo_dataset):
     with running_stack(tmp_path, ("detector",)) as stack:
         collected = Collector()
         subscription = subscribe(stack.session, keys.detections("robot7"), Detections, collected, BusCounters())
-        result = liftnav("play", str(subset), "--robot", "robot7", "--rate-hz", "20",
-                         "--connect", stack.endpoint("control"), stack.endpoint("detector"))
+        result = liftnav(
+            "play",
+            str(subset),
+            "--robot",
+            "robot7",
+            "--rate-hz",
+            "20",
+            "--connect",
+            stack.endpoint("control"),
+            stack.endpoint("detector"),
+        )
         assert result.returncode == 0, result.stderr
         received = collected.wait_for(8, timeout_s=10)
         subscription.undeclare()

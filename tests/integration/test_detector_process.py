@@ -41,7 +41,10 @@ def test_detector_answers_every_frame_once_and_survives_bad_messages(tmp_path, d
     for message, frame in zip(sorted(received, key=lambda m: m.frame_id), sorted(frames, key=lambda f: f.frame_id)):
         instance = decode_uint16_png(frame.instance_png)
         ids, counts = np.unique(instance, return_counts=True)
-        expected = sorted(frame.instance_labels[i] for i, c in zip(ids.tolist(), counts.tolist())
-                          if frame.instance_labels.get(i) not in (None, "wall", "floor", "ceiling") and c >= 150)
+        expected = sorted(
+            frame.instance_labels[i]
+            for i, c in zip(ids.tolist(), counts.tolist())
+            if frame.instance_labels.get(i) not in (None, "wall", "floor", "ceiling") and c >= 150
+        )
         assert sorted(d.label for d in message.detections) == expected
         assert all(d.mask is not None for d in message.detections)

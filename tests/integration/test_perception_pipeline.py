@@ -9,10 +9,10 @@ import pytest
 from liftnav import keys
 from liftnav.bus import BusCounters, subscribe
 from liftnav.datasets import open_dataset
-from liftnav.demo import world_service_env
 from liftnav.map_grid import apply_slices
 from liftnav.messages import Detections, FusedDepth, MapSlices, ObjectList
 from liftnav.play import play
+from liftnav.sim.cache import world_service_env
 from tests.stack_fixture import Collector, running_stack
 
 pytestmark = pytest.mark.integration
@@ -23,19 +23,24 @@ def test_frames_become_depth_detections_objects_and_a_map(tmp_path, demo_dataset
     dataset = open_dataset(demo_dataset)
     frames = [dataset[i] for i in range(0, len(dataset), 4)]
     truth = {o["label"]: o for o in json.loads((demo_dataset / "objects.json").read_text())}
-    with running_stack(tmp_path, ("mapper", "detector", "lifter"), robot_id=ROBOT,
-                       service_env=world_service_env("demo")) as stack:
+    with running_stack(
+        tmp_path, ("mapper", "detector", "lifter"), robot_id=ROBOT, service_env=world_service_env("demo")
+    ) as stack:
         session = stack.session
         depth, detections, registry = Collector(), Collector(), Collector()
         counters = BusCounters()
-        subscriptions = [subscribe(session, keys.fused_depth(ROBOT), FusedDepth, depth, counters),
-                         subscribe(session, keys.detections(ROBOT), Detections, detections, counters),
-                         subscribe(session, keys.objects(ROBOT), ObjectList, registry, counters)]
+        subscriptions = [
+            subscribe(session, keys.fused_depth(ROBOT), FusedDepth, depth, counters),
+            subscribe(session, keys.detections(ROBOT), Detections, detections, counters),
+            subscribe(session, keys.objects(ROBOT), ObjectList, registry, counters),
+        ]
         assert play(session, frames, robot_id=ROBOT, rate_hz=5.0, show_progress=False) == len(frames)
         depth.wait_for(len(frames), timeout_s=20)
         detections.wait_for(len(frames), timeout_s=20)
         replies = [r.ok for r in session.get(keys.objects(ROBOT), timeout=5.0) if r.ok is not None]
-        tables = [r.ok for r in session.get(keys.objects(ROBOT) + "?label=dining table", timeout=5.0) if r.ok is not None]
+        tables = [
+            r.ok for r in session.get(keys.objects(ROBOT) + "?label=dining table", timeout=5.0) if r.ok is not None
+        ]
         maps = [r.ok for r in session.get(keys.map_slices(ROBOT), timeout=5.0) if r.ok is not None]
         for subscription in subscriptions:
             subscription.undeclare()

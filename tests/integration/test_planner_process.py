@@ -16,9 +16,17 @@ pytestmark = pytest.mark.integration
 
 def full_map(robot_id: str) -> MapSlices:
     states = box_room_states()
-    return MapSlices(robot_id=robot_id, map_version=7, stamp_ns=time.time_ns(), origin_world_m=(0, 0, 0),
-                     voxel_size_m=0.05, shape_xyz=states.shape, full=True, z_indices=list(range(states.shape[2])),
-                     slices=ArrayBlob.from_array(np.moveaxis(states, 2, 0), compress=True))
+    return MapSlices(
+        robot_id=robot_id,
+        map_version=7,
+        stamp_ns=time.time_ns(),
+        origin_world_m=(0, 0, 0),
+        voxel_size_m=0.05,
+        shape_xyz=states.shape,
+        full=True,
+        z_indices=list(range(states.shape[2])),
+        slices=ArrayBlob.from_array(np.moveaxis(states, 2, 0), compress=True),
+    )
 
 
 def ask(session, robot_id: str, payload: bytes) -> PlanReply:
@@ -36,8 +44,10 @@ def test_planner_plans_on_published_and_queried_maps_and_answers_failures_as_dat
     with running_stack(tmp_path, ("planner",)) as stack:
         session = stack.session
         # robotq's "mapper" only answers queries: the planner must fetch the map itself.
-        late = session.declare_queryable(keys.map_slices("robotq"),
-                                         lambda q: (q.reply(keys.map_slices("robotq"), full_map("robotq").encode()), q.drop()))
+        late = session.declare_queryable(
+            keys.map_slices("robotq"),
+            lambda q: (q.reply(keys.map_slices("robotq"), full_map("robotq").encode()), q.drop()),
+        )
         reply = ask(session, "robotq", request("robotq"))
         assert reply.ok, reply.message
         assert reply.planner == "astar-seed" and reply.map_version == 7

@@ -12,8 +12,13 @@ from services.mapper.settings import MapperSettings
 from services.planner.settings import PlannerSettings
 
 ROOT = Path(__file__).resolve().parents[2]
-SETTINGS = {"MAPPER_": MapperSettings, "DETECTOR_": DetectorSettings, "LIFTER_": LifterSettings,
-            "PLANNER_": PlannerSettings, "GATEWAY_": GatewaySettings}
+SETTINGS = {
+    "MAPPER_": MapperSettings,
+    "DETECTOR_": DetectorSettings,
+    "LIFTER_": LifterSettings,
+    "PLANNER_": PlannerSettings,
+    "GATEWAY_": GatewaySettings,
+}
 
 
 class ComposeLoader(yaml.SafeLoader):
@@ -41,7 +46,7 @@ def test_every_environment_variable_is_a_real_setting(name, monkeypatch):
     for service in load(name)["services"].values():
         for variable, value in (service.get("environment") or {}).items():
             prefix = next(p for p in SETTINGS if variable.startswith(p))
-            field = variable[len(prefix):].lower().split("__")[0]
+            field = variable[len(prefix) :].lower().split("__")[0]
             assert field in SETTINGS[prefix].model_fields, f"{variable} is no setting of {SETTINGS[prefix].__name__}"
             monkeypatch.setenv(variable, str(value))
     for settings in SETTINGS.values():

@@ -8,10 +8,18 @@ from services.detector.sim_backend import SimDetectorParams, detect_instances
 from services.gateway.phrases import resolve_label
 
 
-@pytest.mark.parametrize("phrase, label", [
-    ("go to the tv", "tv"), ("television", "tv"), ("Navigate to the sofa!", "couch"), ("the plant", "potted plant"),
-    ("take me to the dining table", "dining table"), ("fridge", "refrigerator"), ("go to the TV set", "tv"),
-])
+@pytest.mark.parametrize(
+    "phrase, label",
+    [
+        ("go to the tv", "tv"),
+        ("television", "tv"),
+        ("Navigate to the sofa!", "couch"),
+        ("the plant", "potted plant"),
+        ("take me to the dining table", "dining table"),
+        ("fridge", "refrigerator"),
+        ("go to the TV set", "tv"),
+    ],
+)
 def test_goal_phrases_resolve_to_coco_labels(phrase, label):
     assert resolve_label(phrase) == label
 
@@ -23,9 +31,9 @@ def test_unknown_phrases_resolve_to_nothing():
 
 def test_sim_detector_finds_each_prompted_instance_with_its_exact_box_and_mask():
     instance = np.zeros((40, 60), np.uint16)
-    instance[5:15, 10:30] = 7    # tv, 200 px
-    instance[20:40, 0:10] = 3    # wall, not prompted
-    instance[30:32, 50:52] = 9   # chair, too small
+    instance[5:15, 10:30] = 7  # tv, 200 px
+    instance[20:40, 0:10] = 3  # wall, not prompted
+    instance[30:32, 50:52] = 9  # chair, too small
     detections = detect_instances(instance, {7: "tv", 3: "wall", 9: "chair"}, SimDetectorParams(min_area_px=10))
     assert [d.label for d in detections] == ["tv"]
     assert detections[0].box_xyxy_px == (10.0, 5.0, 30.0, 15.0)
@@ -37,13 +45,27 @@ def test_sim_detector_finds_each_prompted_instance_with_its_exact_box_and_mask()
 
 
 def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
-    full = MapSlices(robot_id="r", map_version=1, stamp_ns=0, origin_world_m=(0, 0, 0), voxel_size_m=0.05,
-                     shape_xyz=(3, 2, 2), full=True, z_indices=[0, 1],
-                     slices=ArrayBlob.from_array(np.ones((2, 3, 2), np.uint8)))
+    full = MapSlices(
+        robot_id="r",
+        map_version=1,
+        stamp_ns=0,
+        origin_world_m=(0, 0, 0),
+        voxel_size_m=0.05,
+        shape_xyz=(3, 2, 2),
+        full=True,
+        z_indices=[0, 1],
+        slices=ArrayBlob.from_array(np.ones((2, 3, 2), np.uint8)),
+    )
     grid = apply_slices(None, full)
     assert grid.states.shape == (3, 2, 2) and (grid.states == MapSlices.FREE).all()
-    partial = full.model_copy(update={"map_version": 2, "full": False, "z_indices": [1],
-                                      "slices": ArrayBlob.from_array(np.full((1, 3, 2), 2, np.uint8))})
+    partial = full.model_copy(
+        update={
+            "map_version": 2,
+            "full": False,
+            "z_indices": [1],
+            "slices": ArrayBlob.from_array(np.full((1, 3, 2), 2, np.uint8)),
+        }
+    )
     grid = apply_slices(grid, partial)
     assert (grid.states[:, :, 1] == MapSlices.OCCUPIED).all() and (grid.states[:, :, 0] == MapSlices.FREE).all()
     moved = partial.model_copy(update={"origin_world_m": (1.0, 0, 0)})

@@ -2,36 +2,103 @@ import numpy as np
 import pytest
 
 from liftnav import wire
-from liftnav.messages import (ArrayBlob, CameraIntrinsics, Detection, Detections, FusedDepth, MapSlices, MessageError,
-                              ObjectInstance, ObjectList, PlanReply, PlanRequest, RGBDFrame, RobotPose, Trajectory)
+from liftnav.messages import (
+    ArrayBlob,
+    CameraIntrinsics,
+    Detection,
+    Detections,
+    FusedDepth,
+    MapSlices,
+    MessageError,
+    ObjectInstance,
+    ObjectList,
+    PlanReply,
+    PlanRequest,
+    RGBDFrame,
+    RobotPose,
+    Trajectory,
+)
 
 INTRINSICS = CameraIntrinsics(width_px=4, height_px=3, fx_px=2.0, fy_px=2.0, cx_px=1.5, cy_px=1.0)
 POSE = np.eye(4).tolist()
 BLOB = ArrayBlob.from_array(np.arange(12, dtype=np.float32).reshape(3, 4), compress=True)
-OBJECT = ObjectInstance(id=3, label="tv", centroid_world_m=(1, 2, 3), aabb_min_world_m=(0, 1, 2),
-                        aabb_max_world_m=(2, 3, 4), score=0.9, observations=5, first_seen_ns=1, last_seen_ns=2)
+OBJECT = ObjectInstance(
+    id=3,
+    label="tv",
+    centroid_world_m=(1, 2, 3),
+    aabb_min_world_m=(0, 1, 2),
+    aabb_max_world_m=(2, 3, 4),
+    score=0.9,
+    observations=5,
+    first_seen_ns=1,
+    last_seen_ns=2,
+)
 
 EXAMPLES = [
-    RGBDFrame(robot_id="robot1", frame_id=7, stamp_ns=123, world_from_camera=POSE, intrinsics=INTRINSICS,
-              color_encoding="jpeg", color=b"\xff\xd8jpeg", depth_png=b"\x89PNG", depth_scale_per_m=1000.0,
-              instance_png=b"\x89PNG-ids", instance_labels={5: "tv", 6: "couch"}),
+    RGBDFrame(
+        robot_id="robot1",
+        frame_id=7,
+        stamp_ns=123,
+        world_from_camera=POSE,
+        intrinsics=INTRINSICS,
+        color_encoding="jpeg",
+        color=b"\xff\xd8jpeg",
+        depth_png=b"\x89PNG",
+        depth_scale_per_m=1000.0,
+        instance_png=b"\x89PNG-ids",
+        instance_labels={5: "tv", 6: "couch"},
+    ),
     RobotPose(robot_id="robot1", stamp_ns=1, world_from_base=POSE),
-    MapSlices(robot_id="robot1", map_version=2, stamp_ns=3, origin_world_m=(0, 0, 0), voxel_size_m=0.05,
-              shape_xyz=(4, 3, 2), full=False, z_indices=[1],
-              slices=ArrayBlob.from_array(np.ones((1, 4, 3), np.uint8), compress=True)),
-    FusedDepth(robot_id="robot1", frame_id=7, stamp_ns=123, world_from_camera=POSE, intrinsics=INTRINSICS, depth_m=BLOB),
-    Detections(robot_id="robot1", frame_id=7, stamp_ns=123, width_px=4, height_px=3, backend="sim",
-               detections=[Detection(label="tv", score=0.8, box_xyxy_px=(0, 0, 2, 2),
-                                     mask=ArrayBlob.from_array(np.ones((2, 2), np.uint8))),
-                           Detection(label="chair", score=0.5, box_xyxy_px=(1, 1, 3, 3))]),
+    MapSlices(
+        robot_id="robot1",
+        map_version=2,
+        stamp_ns=3,
+        origin_world_m=(0, 0, 0),
+        voxel_size_m=0.05,
+        shape_xyz=(4, 3, 2),
+        full=False,
+        z_indices=[1],
+        slices=ArrayBlob.from_array(np.ones((1, 4, 3), np.uint8), compress=True),
+    ),
+    FusedDepth(
+        robot_id="robot1", frame_id=7, stamp_ns=123, world_from_camera=POSE, intrinsics=INTRINSICS, depth_m=BLOB
+    ),
+    Detections(
+        robot_id="robot1",
+        frame_id=7,
+        stamp_ns=123,
+        width_px=4,
+        height_px=3,
+        backend="sim",
+        detections=[
+            Detection(
+                label="tv", score=0.8, box_xyxy_px=(0, 0, 2, 2), mask=ArrayBlob.from_array(np.ones((2, 2), np.uint8))
+            ),
+            Detection(label="chair", score=0.5, box_xyxy_px=(1, 1, 3, 3)),
+        ],
+    ),
     ObjectList(robot_id="robot1", version=4, objects=[OBJECT]),
-    PlanRequest(robot_id="robot1", request_id="abc", start_world_m=(0, 0, 1), goal_world_m=(1, 2, 3), goal_object=OBJECT),
-    PlanReply(request_id="abc", ok=True, planner="astar-seed", map_version=3, planning_time_ms=12.5,
-              goal_world_m=(1, 2, 3), points_world_m=ArrayBlob.from_array(np.zeros((5, 3))),
-              times_s=ArrayBlob.from_array(np.arange(5.0))),
+    PlanRequest(
+        robot_id="robot1", request_id="abc", start_world_m=(0, 0, 1), goal_world_m=(1, 2, 3), goal_object=OBJECT
+    ),
+    PlanReply(
+        request_id="abc",
+        ok=True,
+        planner="astar-seed",
+        map_version=3,
+        planning_time_ms=12.5,
+        goal_world_m=(1, 2, 3),
+        points_world_m=ArrayBlob.from_array(np.zeros((5, 3))),
+        times_s=ArrayBlob.from_array(np.arange(5.0)),
+    ),
     PlanReply(request_id="abc", ok=False, reason="no_map", message="no map yet", planner="astar-seed"),
-    Trajectory(robot_id="robot1", goal_id="g1", planner="astar-seed", points_world_m=ArrayBlob.from_array(np.zeros((2, 3))),
-               times_s=ArrayBlob.from_array(np.zeros(2))),
+    Trajectory(
+        robot_id="robot1",
+        goal_id="g1",
+        planner="astar-seed",
+        points_world_m=ArrayBlob.from_array(np.zeros((2, 3))),
+        times_s=ArrayBlob.from_array(np.zeros(2)),
+    ),
 ]
 
 
@@ -62,7 +129,7 @@ def test_wrong_schema_and_wrong_version_are_refused():
 def test_truncated_payloads_are_refused(cut):
     payload = EXAMPLES[0].encode()
     with pytest.raises(MessageError):
-        RGBDFrame.decode(payload[:cut] if cut >= 0 else payload[:len(payload) - 1])
+        RGBDFrame.decode(payload[:cut] if cut >= 0 else payload[: len(payload) - 1])
 
 
 def test_garbage_and_bad_bodies_are_refused():
@@ -89,7 +156,11 @@ def test_array_blob_checks_its_size():
     blob = ArrayBlob(dtype="float32", shape=(4,), data=b"\x00" * 8)
     with pytest.raises(MessageError, match="needs 16 bytes"):
         blob.to_array()
-    bomb = ArrayBlob(dtype="uint8", shape=(2,), compression="zlib", data=ArrayBlob.from_array(np.zeros(10**6, np.uint8),
-                                                                                              compress=True).data)
+    bomb = ArrayBlob(
+        dtype="uint8",
+        shape=(2,),
+        compression="zlib",
+        data=ArrayBlob.from_array(np.zeros(10**6, np.uint8), compress=True).data,
+    )
     with pytest.raises(MessageError):
         bomb.to_array()

@@ -48,8 +48,9 @@ def test_object_goal_stops_at_an_approach_point_in_front_of_the_object():
     states = box_room_states()
     grid = InflatedGrid(states, np.zeros(3), CELL, GridParams())
     pillar = (np.array([1.25, 1.0, 0.0]), np.array([1.75, 1.5, 1.5]))
-    path = plan_path(grid, [0.5, 1.25, 0.75], pillar[0] / 2 + pillar[1] / 2, params=PlannerParams(),
-                     goal_box_world_m=pillar)
+    path = plan_path(
+        grid, [0.5, 1.25, 0.75], pillar[0] / 2 + pillar[1] / 2, params=PlannerParams(), goal_box_world_m=pillar
+    )
     end = path.points_world_m[-1]
     assert end[0] < pillar[0][0]  # on the start's side of the pillar, facing it
     assert abs(end[1] - 1.25) <= CELL and abs(end[2] - 0.75) <= 2 * CELL

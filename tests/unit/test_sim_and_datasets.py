@@ -40,8 +40,15 @@ def test_unknown_world_names_the_built_in_ones():
 
 def test_export_writes_the_replica_layout_and_the_reader_reads_it_back(tmp_path, demo_world):
     out = export_world(demo_world, tmp_path / "demo", n_frames=6, width_px=64, height_px=48, show_progress=False)
-    for name in ("traj.txt", "cam_params.json", "mesh.ply", "objects.json", "results/frame000005.jpg",
-                 "results/depth000005.png", "results/instance000005.png"):
+    for name in (
+        "traj.txt",
+        "cam_params.json",
+        "mesh.ply",
+        "objects.json",
+        "results/frame000005.jpg",
+        "results/depth000005.png",
+        "results/instance000005.png",
+    ):
         assert (out / name).is_file(), name
     objects = json.loads((out / "objects.json").read_text())
     tv = next(o for o in objects if o["label"] == "tv")

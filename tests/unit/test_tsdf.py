@@ -49,8 +49,13 @@ def test_free_space_samples_stop_short_of_the_surface():
 
 
 def test_planning_grid_marks_the_plane_occupied_and_the_space_before_it_free():
-    mapper = Mapper(TsdfParams(block_count=2000), planning_cell_m=0.05, bounds_min_m=(-2, -2, -0.4),
-                    bounds_max_m=(2, 2, 3), carve_stride_px=2)
+    mapper = Mapper(
+        TsdfParams(block_count=2000),
+        planning_cell_m=0.05,
+        bounds_min_m=(-2, -2, -0.4),
+        bounds_max_m=(2, 2, 3),
+        carve_stride_px=2,
+    )
     for _ in range(2):
         mapper.integrate_frame(plane_depth(), CAMERA, np.eye(4))
     assert mapper.update_grid()
@@ -66,5 +71,6 @@ def test_planning_grid_marks_the_plane_occupied_and_the_space_before_it_free():
 
 def test_grid_must_align_with_tsdf_blocks():
     with pytest.raises(ValueError, match="whole number"):
-        PlanningGrid(bounds_min_m=(0, 0, 0), bounds_max_m=(1, 1, 1), cell_size_m=0.05, tsdf_voxel_m=0.02,
-                     block_resolution=16)
+        PlanningGrid(
+            bounds_min_m=(0, 0, 0), bounds_max_m=(1, 1, 1), cell_size_m=0.05, tsdf_voxel_m=0.02, block_resolution=16
+        )
