@@ -92,9 +92,13 @@ class BusCounters:
 
 
 def decode_or_drop(payload: bytes, message_type: type[Message], key: str, counters: BusCounters):
-    """The decoded message, or None after logging and counting a malformed one."""
+    """The decoded message, or None after logging and counting a malformed one (a message whose
+    robot_id is not the robot namespace of its key is malformed too)."""
     try:
         message = message_type.decode(payload)
+        robot_id = getattr(message, "robot_id", None)
+        if robot_id is not None and robot_id != keys.robot_of(key):
+            raise MessageError(f"robot_id {robot_id!r} does not match the key's robot {keys.robot_of(key)!r}")
     except MessageError as exc:
         counters.count("dropped", key)
         log.warning("dropped a message on %s: %s", key, exc)

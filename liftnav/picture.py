@@ -60,7 +60,7 @@ def draw_top_down(
         )
         ax.plot(*trajectory_world_m[0, :2], "o", color="tab:green", label="start")
         ax.plot(*trajectory_world_m[-1, :2], "*", color="tab:red", markersize=12, label="goal")
-        ax.legend(loc="lower right")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_xlabel("x (m, world)")
     ax.set_ylabel("y (m, world)")
     ax.set_title(title or f"map slice at z = {height_m:.2f} m (grey unknown, black occupied)")

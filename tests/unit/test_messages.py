@@ -164,3 +164,15 @@ def test_array_blob_checks_its_size():
     )
     with pytest.raises(MessageError):
         bomb.to_array()
+
+
+def test_decode_or_drop_counts_malformed_and_misaddressed_messages():
+    from liftnav.bus import BusCounters, decode_or_drop
+
+    counters = BusCounters()
+    pose = EXAMPLES[1]
+    assert decode_or_drop(pose.encode(), RobotPose, "liftnav/v1/robot1/pose", counters) == pose
+    assert decode_or_drop(pose.encode(), RobotPose, "liftnav/v1/robot2/pose", counters) is None
+    assert decode_or_drop(b"junk", RobotPose, "liftnav/v1/robot1/pose", counters) is None
+    assert counters.received["liftnav/v1/robot1/pose"] == 1
+    assert counters.dropped == {"liftnav/v1/robot2/pose": 1, "liftnav/v1/robot1/pose": 1}
