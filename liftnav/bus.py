@@ -57,6 +57,18 @@ def declare_presence(session: zenoh.Session, service: str):
     return session.liveliness().declare_token(keys.alive(service, instance_name()))
 
 
+def declare_status(session: zenoh.Session, service: str, describe: Callable[[], dict]):
+    """A queryable answering this instance's status as JSON (describe() is called per query)."""
+
+    def on_query(query: zenoh.Query) -> None:
+        try:
+            query.reply(keys.status(service, instance_name()), json.dumps(describe()).encode())
+        finally:
+            query.drop()
+
+    return session.declare_queryable(keys.status(service, instance_name()), on_query)
+
+
 def alive_services(session: zenoh.Session, timeout_s: float = 1.0) -> list[str]:
     """Service names (e.g. 'mapper') with a live presence token."""
     names = []
@@ -85,6 +97,10 @@ class BusCounters:
         self._lock = threading.Lock()
         self.received: collections.Counter[str] = collections.Counter()
         self.dropped: collections.Counter[str] = collections.Counter()
+
+    def as_dict(self) -> dict:
+        with self._lock:
+            return {"received": dict(self.received), "dropped": dict(self.dropped)}
 
     def count(self, counter: str, key: str) -> None:
         with self._lock:

@@ -50,7 +50,11 @@ def _up(args) -> None:
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     with LocalStack(
-        robot_id=args.robot, http_port=args.port, log_dir=Path(args.log_dir), service_env=service_env
+        robot_id=args.robot,
+        http_port=args.port,
+        log_dir=Path(args.log_dir),
+        service_env=service_env,
+        state_dir=Path(args.state_dir) if args.state_dir else None,
     ) as stack:
         print(f"LiftNav is up: http://127.0.0.1:{args.port}/docs (robot {args.robot}); Ctrl-C stops it", flush=True)
         player = threading.Thread(
@@ -108,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--rate-hz", type=float, default=10.0)
     up.add_argument("--loops", type=int, default=1)
     up.add_argument("--log-dir", default="out/logs")
+    up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
     up.set_defaults(func=_up)
 
     demo = commands.add_parser("demo", help='"go to the tv" on the demo world, with a summary and a picture')

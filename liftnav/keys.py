@@ -20,6 +20,11 @@ def fused_depth(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/map/depth"
 
 
+def map_snapshot(robot_id: str) -> str:
+    """Queryable: save the robot's map now; replies with the snapshot's path."""
+    return f"{PREFIX}/{robot_id}/map/snapshot"
+
+
 def detections(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/detections"
 
@@ -42,6 +47,14 @@ def alive(service: str, instance: str) -> str:
 
 
 ALIVE_ALL = f"{PREFIX}/@alive/**"
+
+
+def status(service: str, instance: str) -> str:
+    """Queryable of one service instance: JSON with its message counters and settings summary."""
+    return f"{PREFIX}/@status/{service}/{instance}"
+
+
+STATUS_ALL = f"{PREFIX}/@status/**"
 
 
 def robot_of(key: str) -> str:

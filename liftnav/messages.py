@@ -142,13 +142,16 @@ class RobotPose(Message):
 
 
 class MapSlices(Message):
-    """z-slices of the planning grid: cell states UNKNOWN / FREE / OCCUPIED, indexed [x, y].
+    """z-slices of the planning grid: cell states UNKNOWN / FREE / OCCUPIED and the Euclidean
+    distance from each cell centre to the nearest obstacle cell centre, indexed [x, y].
 
     Cell (i, j, k) covers origin + [i, j, k] * voxel_size_m ... + voxel_size_m (world frame).
-    `slices` is (len(z_indices), nx, ny) uint8; `full` means every slice of the grid is included.
+    `slices` is (len(z_indices), nx, ny) uint8; `distance_mm` the same shape, uint16 millimetres,
+    clamped at max_distance_m. Obstacles are the occupied cells, and the unknown ones when
+    `unknown_is_occupied`. `full` means every slice of the grid is included.
     """
 
-    SCHEMA: ClassVar[str] = "liftnav.MapSlices/1"
+    SCHEMA: ClassVar[str] = "liftnav.MapSlices/2"
     UNKNOWN: ClassVar[int] = 0
     FREE: ClassVar[int] = 1
     OCCUPIED: ClassVar[int] = 2
@@ -162,6 +165,9 @@ class MapSlices(Message):
     full: bool
     z_indices: list[Annotated[int, Field(ge=0)]]
     slices: ArrayBlob
+    distance_mm: ArrayBlob
+    max_distance_m: Annotated[float, Field(gt=0, le=65.0)]
+    unknown_is_occupied: bool
 
 
 class FusedDepth(Message):

@@ -50,11 +50,13 @@ class LocalStack:
         log_dir: Path,
         service_env: dict[str, dict[str, str]] | None = None,
         services: tuple[str, ...] = SERVICES,
+        state_dir: Path | None = None,
     ) -> None:
         unknown = set(services) - set(SERVICES)
         if unknown:
             raise ValueError(f"unknown services {sorted(unknown)}; LiftNav has {', '.join(SERVICES)}")
         self.services = services
+        self.state_dir = None if state_dir is None else Path(state_dir)
         self.robot_id = robot_id
         self.http_port = http_port
         self.log_dir = Path(log_dir)
@@ -86,6 +88,8 @@ class LocalStack:
         )
         if name in ("mapper", "lifter"):
             env[f"{prefix}ROBOT_ID"] = self.robot_id
+        if name == "mapper" and self.state_dir is not None:
+            env["MAPPER_SNAPSHOT_DIR"] = str(self.state_dir / f"mapper-{self.robot_id}")
         if name == "gateway":
             env["GATEWAY_PORT"] = str(self.http_port)
         env.update(self.service_env.get(name, {}))

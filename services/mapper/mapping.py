@@ -10,7 +10,15 @@ from services.mapper.tsdf import TsdfMap, TsdfParams
 
 class Mapper:
     def __init__(
-        self, tsdf_params: TsdfParams, *, planning_cell_m: float, bounds_min_m, bounds_max_m, carve_stride_px: int
+        self,
+        tsdf_params: TsdfParams,
+        *,
+        planning_cell_m: float,
+        bounds_min_m,
+        bounds_max_m,
+        carve_rays_per_row: int = 80,
+        unknown_is_occupied: bool = True,
+        max_distance_m: float = 2.0,
     ) -> None:
         self.tsdf = TsdfMap(tsdf_params)
         self.grid = PlanningGrid(
@@ -19,37 +27,57 @@ class Mapper:
             cell_size_m=planning_cell_m,
             tsdf_voxel_m=tsdf_params.voxel_size_m,
             block_resolution=tsdf_params.block_resolution,
+            unknown_is_occupied=unknown_is_occupied,
+            max_distance_m=max_distance_m,
         )
-        self.carve_stride_px = carve_stride_px
+        self.carve_rays_per_row = carve_rays_per_row
         self.frames_integrated = 0
+        self.last_block_keys = np.zeros((0, 3), np.int32)
         self._dirty_blocks: list[np.ndarray] = []
 
-    def integrate_frame(self, depth_m: np.ndarray, camera_matrix: np.ndarray, world_from_camera: np.ndarray) -> None:
-        """Fuses one frame into the TSDF and carves the free space its rays crossed."""
-        self._dirty_blocks.append(self.tsdf.integrate(depth_m, camera_matrix, world_from_camera))
-        cell = self.grid.cell_size_m
-        self.grid.mark_free(
-            free_space_samples(
-                depth_m,
-                camera_matrix,
-                world_from_camera,
-                stride_px=self.carve_stride_px,
-                step_m=0.7 * cell,
-                stop_short_m=cell,
-            )
+    def integrate_frame(
+        self,
+        depth: np.ndarray,
+        depth_scale_per_m: float,
+        camera_matrix: np.ndarray,
+        world_from_camera: np.ndarray,
+        *,
+        color_rgb: np.ndarray | None = None,
+        carve: bool = True,
+    ) -> None:
+        """Fuses one frame ((H, W) uint16 depth, optional (H, W, 3) uint8 colour) into the TSDF and,
+        when `carve`, marks the free space its rays crossed."""
+        self.last_block_keys = self.tsdf.integrate(
+            depth, depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color_rgb
         )
+        self._dirty_blocks.append(self.last_block_keys)
+        if carve:
+            cell = self.grid.cell_size_m
+            stride_px = max(1, depth.shape[1] // self.carve_rays_per_row)
+            depth_m = depth.astype(np.float32) / np.float32(depth_scale_per_m)
+            self.grid.mark_free(
+                free_space_samples(
+                    depth_m, camera_matrix, world_from_camera, stride_px=stride_px, step_m=0.7 * cell, stop_short_m=cell
+                )
+            )
         self.frames_integrated += 1
 
     def fused_depth(
-        self, camera_matrix: np.ndarray, world_from_camera: np.ndarray, width_px: int, height_px: int
+        self,
+        block_keys: np.ndarray,
+        camera_matrix: np.ndarray,
+        world_from_camera: np.ndarray,
+        width_px: int,
+        height_px: int,
     ) -> np.ndarray:
-        return self.tsdf.raycast_depth(camera_matrix, world_from_camera, width_px, height_px)
+        """(H, W) float32 depth raycast from the TSDF at a pose, over the blocks that frame touched."""
+        return self.tsdf.raycast_depth(block_keys, camera_matrix, world_from_camera, width_px, height_px)
 
     def update_grid(self) -> bool:
-        """Brings the planning grid up to date with the blocks fused since the last call."""
-        if not self._dirty_blocks:
-            return False
-        blocks = np.unique(np.concatenate(self._dirty_blocks), axis=0)
-        self._dirty_blocks.clear()
-        self.grid.update_blocks(*self.tsdf.block_voxels(blocks))
-        return True
+        """Brings the planning grid (states and distances) up to date with the frames fused since
+        the last call; False when nothing changed."""
+        if self._dirty_blocks:
+            blocks = np.unique(np.concatenate(self._dirty_blocks), axis=0)
+            self._dirty_blocks.clear()
+            self.grid.update_blocks(*self.tsdf.block_voxels(blocks))
+        return self.grid.refresh()

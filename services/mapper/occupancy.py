@@ -1,28 +1,40 @@
 """The planning grid the mapper publishes: cell states UNKNOWN / FREE / OCCUPIED at planning
-resolution (default 5 cm), derived from the TSDF and from carved free space.
+resolution (default 5 cm) and the Euclidean distance to the nearest obstacle, derived from the
+TSDF and from carved free space, and kept up to date only where frames changed it.
 
 A TSDF block spans a whole number of planning cells (0.2 m = 10 x 2 cm = 4 x 5 cm by default)
 and the grid is aligned to blocks, so the cells of a changed block are recomputed from that
 block alone: a cell is OCCUPIED when an observed voxel in it lies on or behind a surface
-(sdf <= 0), FREE when observed voxels or carved rays say so, UNKNOWN otherwise.
+(sdf <= 0), FREE when observed voxels or carved rays say so, UNKNOWN otherwise. Obstacles for
+the distance field are the occupied cells, and the unknown ones when `unknown_is_occupied`.
 """
 
 import numpy as np
 
+from liftnav.distance_field import update_distance_field
 from liftnav.messages import MapSlices
 
 
 class PlanningGrid:
     def __init__(
-        self, *, bounds_min_m, bounds_max_m, cell_size_m: float, tsdf_voxel_m: float, block_resolution: int
+        self,
+        *,
+        bounds_min_m,
+        bounds_max_m,
+        cell_size_m: float,
+        tsdf_voxel_m: float,
+        block_resolution: int,
+        unknown_is_occupied: bool = True,
+        max_distance_m: float = 2.0,
     ) -> None:
         block_m = tsdf_voxel_m * block_resolution
         cells_per_block = block_m / cell_size_m
         if abs(cells_per_block - round(cells_per_block)) > 1e-6:
             raise ValueError(f"a TSDF block ({block_m} m) must span a whole number of {cell_size_m} m cells")
-        self.cells_per_block = int(round(cells_per_block))
+        self.cells_per_block = round(cells_per_block)
         self.cell_size_m = cell_size_m
-        self.block_resolution = block_resolution
+        self.unknown_is_occupied = unknown_is_occupied
+        self.max_distance_m = max_distance_m
         # Align the grid origin to the block lattice, outwards.
         self.origin_m = np.floor(np.asarray(bounds_min_m, float) / block_m) * block_m
         upper = np.ceil(np.asarray(bounds_max_m, float) / block_m) * block_m
@@ -31,10 +43,22 @@ class PlanningGrid:
         self.tsdf_occupied = np.zeros(self.shape, bool)
         self.tsdf_free = np.zeros(self.shape, bool)
         self.carved_free = np.zeros(self.shape, bool)
+        self.states = np.full(self.shape, MapSlices.UNKNOWN, np.uint8)
+        self.distance_m = np.full(self.shape, 0.0 if unknown_is_occupied else max_distance_m, np.float32)
+        self._dirty: tuple[np.ndarray, np.ndarray] | None = None
+        self._known: tuple[np.ndarray, np.ndarray] | None = None
         # Fine voxel index within a block -> coarse cell index within the block.
         fine_to_coarse = np.floor(np.arange(block_resolution) * tsdf_voxel_m / cell_size_m + 1e-6).astype(int)
         self._reduce_starts = np.flatnonzero(np.diff(fine_to_coarse, prepend=-1))
         self._local_cells = np.indices((self.cells_per_block,) * 3).reshape(3, -1).T  # (c^3, 3) x, y, z
+
+    def _touch(self, cells: np.ndarray) -> None:
+        if len(cells) == 0:
+            return
+        lo, hi = cells.min(axis=0), cells.max(axis=0) + 1
+        if self._dirty is not None:
+            lo, hi = np.minimum(lo, self._dirty[0]), np.maximum(hi, self._dirty[1])
+        self._dirty = (lo, hi)
 
     def cell_index(self, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Integer cells (N, 3) of points, and the mask of those inside the grid."""
@@ -43,12 +67,12 @@ class PlanningGrid:
         return cells, inside
 
     def mark_free(self, points_world: np.ndarray) -> None:
-        scaled = (points_world - self.origin_m.astype(points_world.dtype)) * points_world.dtype.type(
-            1 / self.cell_size_m
-        )
+        dtype = points_world.dtype.type
+        scaled = (points_world - self.origin_m.astype(dtype)) * dtype(1 / self.cell_size_m)
         cells = np.floor(scaled).astype(np.int32)
-        inside = np.all((cells >= 0) & (cells < np.array(self.shape, np.int32)), axis=1)
-        self.carved_free.reshape(-1)[np.ravel_multi_index(cells[inside].T, self.shape)] = True
+        cells = cells[np.all((cells >= 0) & (cells < np.array(self.shape, np.int32)), axis=1)]
+        self.carved_free.reshape(-1)[np.ravel_multi_index(cells.T, self.shape)] = True
+        self._touch(cells)
 
     def _reduce(self, fine: np.ndarray) -> np.ndarray:
         """(n, R, R, R) bool [z, y, x] -> (n, c, c, c) bool [x, y, z]: any fine voxel in each cell."""
@@ -71,23 +95,44 @@ class PlanningGrid:
         index = (cells[:, 0], cells[:, 1], cells[:, 2])
         self.tsdf_occupied[index] = occupied.reshape(-1)[inside]
         self.tsdf_free[index] = free.reshape(-1)[inside]
+        self._touch(cells)
 
-    def states(self) -> np.ndarray:
-        """(nx, ny, nz) uint8 MapSlices.UNKNOWN / FREE / OCCUPIED."""
-        states = np.full(self.shape, MapSlices.UNKNOWN, np.uint8)
-        states[self.tsdf_free | self.carved_free] = MapSlices.FREE
-        states[self.tsdf_occupied] = MapSlices.OCCUPIED
-        return states
+    def refresh(self) -> bool:
+        """Recomputes states and distances around the cells changed since the last call."""
+        if self._dirty is None:
+            return False
+        lo, hi = self._dirty
+        self._dirty = None
+        box = tuple(slice(a, b) for a, b in zip(lo, hi))
+        states = np.full(self.states[box].shape, MapSlices.UNKNOWN, np.uint8)
+        states[self.tsdf_free[box] | self.carved_free[box]] = MapSlices.FREE
+        states[self.tsdf_occupied[box]] = MapSlices.OCCUPIED
+        self.states[box] = states
+        update_distance_field(
+            self.distance_m, self._obstacles, lo, hi, cell_size_m=self.cell_size_m, max_distance_m=self.max_distance_m
+        )
+        known = np.argwhere(states != MapSlices.UNKNOWN)  # cells never return to unknown
+        if len(known):
+            known_lo, known_hi = lo + known.min(axis=0), lo + known.max(axis=0) + 1
+            if self._known is not None:
+                known_lo, known_hi = np.minimum(known_lo, self._known[0]), np.maximum(known_hi, self._known[1])
+            self._known = (known_lo, known_hi)
+        return True
 
-    def known_box(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def _obstacles(self, box) -> np.ndarray:
+        states = self.states[box]
+        obstacle = states == MapSlices.OCCUPIED
+        if self.unknown_is_occupied:
+            obstacle |= states == MapSlices.UNKNOWN
+        return obstacle
+
+    def restore_known_box(self) -> None:
+        """Recomputes the known box from the states (after loading them from a snapshot)."""
+        known = np.argwhere(self.states != MapSlices.UNKNOWN)
+        self._known = None if len(known) == 0 else (known.min(axis=0), known.max(axis=0) + 1)
+
+    def known_box(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Lower (inclusive) and upper (exclusive) cell bounds of the known cells, padded by one."""
-        known = states != MapSlices.UNKNOWN
-        if not known.any():
+        if self._known is None:
             return None
-        lo, hi = [], []
-        for axis in range(3):
-            other = tuple(a for a in range(3) if a != axis)
-            present = np.flatnonzero(known.any(axis=other))
-            lo.append(max(present[0] - 1, 0))
-            hi.append(min(present[-1] + 2, self.shape[axis]))
-        return np.array(lo), np.array(hi)
+        return np.maximum(self._known[0] - 1, 0), np.minimum(self._known[1] + 1, self.shape)

@@ -1,32 +1,55 @@
-"""Mapper bus wiring: rgbd frames in; fused depth, map slices (and a full-map queryable) out."""
+"""Mapper bus wiring: rgbd frames in; fused depth, map slices, snapshots out.
 
+Queryables: `map/slices` (the whole current map, for late joiners), `map/depth?frame_id=N`
+(fused depth at a recent frame's pose, on request), `map/snapshot` (save now).
+"""
+
+import collections
 import logging
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, Inbox, declare_presence, subscribe
-from liftnav.images import decode_uint16_png
-from liftnav.messages import ArrayBlob, FusedDepth, MapSlices, RGBDFrame
+from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
+from liftnav.images import decode_rgb, decode_uint16_png
+from liftnav.messages import ArrayBlob, CameraIntrinsics, FusedDepth, MapSlices, RGBDFrame
 from services.mapper.mapping import Mapper
 from services.mapper.settings import MapperSettings
 from services.mapper.slices import SliceTracker
+from services.mapper.snapshot import load_snapshot, save_snapshot
+from services.mapper.stage_timer import StageTimer
 from services.mapper.tsdf import TsdfParams
 
 log = logging.getLogger(__name__)
 
 
-def depth_of(frame: RGBDFrame) -> np.ndarray:
-    """The frame's depth in metres, (H, W) float32; ValueError if it does not fit the frame."""
-    depth = decode_uint16_png(frame.depth_png)
+@dataclass(frozen=True)
+class RecentFrame:
+    stamp_ns: int
+    world_from_camera: tuple
+    intrinsics: CameraIntrinsics
+    block_keys: np.ndarray
+
+
+def decode_images(frame: RGBDFrame, *, with_color: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """(uint16 depth (H, W), uint8 RGB (H, W, 3) or None); ValueError if they do not fit the frame."""
     expected = (frame.intrinsics.height_px, frame.intrinsics.width_px)
+    depth = decode_uint16_png(frame.depth_png)
     if depth.shape != expected:
         raise ValueError(
             f"depth image is {depth.shape[1]}x{depth.shape[0]}, intrinsics say {expected[1]}x{expected[0]}"
         )
-    return depth.astype(np.float32) / np.float32(frame.depth_scale_per_m)
+    color = None
+    if with_color:
+        color = decode_rgb(frame.color)
+        if color.shape[:2] != expected:
+            raise ValueError(
+                f"colour image is {color.shape[1]}x{color.shape[0]}, intrinsics say {expected[1]}x{expected[0]}"
+            )
+    return depth, color
 
 
 class MapperService:
@@ -40,17 +63,26 @@ class MapperService:
                 block_count=settings.block_count,
                 trunc_voxel_multiplier=settings.trunc_voxel_multiplier,
                 depth_max_m=settings.depth_max_m,
+                integrate_color=settings.integrate_color,
                 device=settings.device,
             ),
             planning_cell_m=settings.planning_cell_m,
             bounds_min_m=settings.bounds_min_m,
             bounds_max_m=settings.bounds_max_m,
-            carve_stride_px=settings.carve_stride_px,
+            carve_rays_per_row=settings.carve_rays_per_row,
+            unknown_is_occupied=settings.unknown_is_occupied,
+            max_distance_m=settings.max_distance_m,
         )
-        self.counters = BusCounters()
-        self.inbox = Inbox({"frame": settings.frame_queue, "query": 16})
-        self.slices = SliceTracker()
         self.map_version = 0
+        if settings.snapshot_dir is not None:
+            self.map_version = load_snapshot(settings.snapshot_dir, self.mapper) or 0
+        self.counters = BusCounters()
+        self.timer = StageTimer()
+        self.inbox = Inbox({"frame": settings.frame_queue, "slices": 16, "depth": 16, "snapshot": 4})
+        self.slices = SliceTracker()
+        self.recent: collections.OrderedDict[int, RecentFrame] = collections.OrderedDict()
+        self.bytes_published = 0
+        self._slices_pub = self._depth_pub = None
 
     def run(self, stop) -> None:
         robot = self.settings.robot_id
@@ -58,109 +90,205 @@ class MapperService:
             subscribe(
                 self.session, keys.rgbd(robot), RGBDFrame, lambda _k, m: self.inbox.put("frame", m), self.counters
             ),
-            self.session.declare_queryable(keys.map_slices(robot), lambda q: self.inbox.put("query", q)),
+            *(
+                self.session.declare_queryable(key, lambda q, kind=kind: self.inbox.put(kind, q))
+                for kind, key in (
+                    ("slices", keys.map_slices(robot)),
+                    ("depth", keys.fused_depth(robot)),
+                    ("snapshot", keys.map_snapshot(robot)),
+                )
+            ),
+            declare_status(self.session, "mapper", self.status),
         ]
-        self._slices_pub = self.session.declare_publisher(keys.map_slices(robot))
-        self._depth_pub = self.session.declare_publisher(keys.fused_depth(robot))
+        self.declare_publishers()
         declared += [self._slices_pub, self._depth_pub, declare_presence(self.session, "mapper")]
         log.info(
-            "mapper for %s ready (voxel %.3f m, planning cell %.3f m, device %s)",
+            "mapper for %s ready (voxel %.3f m, planning cell %.3f m, device %s, map version %d)",
             robot,
             self.settings.voxel_size_m,
             self.settings.planning_cell_m,
             self.settings.device,
+            self.map_version,
         )
-        next_publish = time.monotonic()
+        handlers = {
+            "frame": self.handle_frame,
+            "slices": self._answer_slices,
+            "depth": self._answer_depth,
+            "snapshot": self._answer_snapshot,
+        }
+        next_publish = next_snapshot = time.monotonic()
         try:
             while not stop.is_set():
                 item = self.inbox.get(timeout_s=0.05)
                 if item is not None:
-                    kind, payload = item
-                    if kind == "frame":
-                        self._on_frame(payload)
-                    else:
-                        self._on_query(payload)
-                if time.monotonic() >= next_publish:
-                    next_publish = time.monotonic() + 1.0 / self.settings.publish_rate_hz
-                    self._publish_changes()
+                    handlers[item[0]](item[1])
+                now = time.monotonic()
+                if now >= next_publish:
+                    next_publish = now + 1.0 / self.settings.publish_rate_hz
+                    self.publish_changes()
+                if (
+                    self.settings.snapshot_dir is not None
+                    and self.settings.snapshot_interval_s > 0
+                    and now >= next_snapshot + self.settings.snapshot_interval_s
+                ):
+                    next_snapshot = now
+                    self.save_snapshot()
         finally:
+            if self.settings.snapshot_dir is not None and self.mapper.frames_integrated:
+                self.save_snapshot()
             for entity in declared:
                 entity.undeclare()
 
-    def _on_frame(self, frame: RGBDFrame) -> None:
+    def declare_publishers(self) -> None:
+        self._slices_pub = self.session.declare_publisher(keys.map_slices(self.settings.robot_id))
+        self._depth_pub = self.session.declare_publisher(keys.fused_depth(self.settings.robot_id))
+
+    def status(self) -> dict:
+        return {
+            "service": "mapper",
+            "robot_id": self.settings.robot_id,
+            "device": self.settings.device,
+            "map_version": self.map_version,
+            "frames_integrated": self.mapper.frames_integrated,
+            "frames_coalesced": self.inbox.dropped["frame"],
+            "active_blocks": self.mapper.tsdf.active_block_count(),
+            "stage_ms": self.timer.mean_ms(),
+            **self.counters.as_dict(),
+        }
+
+    def _put(self, publisher, payload: bytes) -> None:
+        with self.timer.stage("publish"):
+            publisher.put(payload)
+        self.bytes_published += len(payload)
+
+    def handle_frame(self, frame: RGBDFrame) -> None:
         key = keys.rgbd(frame.robot_id)
         try:
-            depth_m = depth_of(frame)
+            with self.timer.stage("decode"):
+                depth, color = decode_images(frame, with_color=self.settings.integrate_color)
         except ValueError as exc:
             self.counters.count("dropped", key)
             log.warning("dropped frame %d on %s: %s", frame.frame_id, key, exc)
             return
         camera_matrix = frame.intrinsics.matrix()
         world_from_camera = np.asarray(frame.world_from_camera)
-        self.mapper.integrate_frame(depth_m, camera_matrix, world_from_camera)
-        if self.mapper.frames_integrated % self.settings.fused_depth_every_n == 0:
-            fused = self.mapper.fused_depth(camera_matrix, world_from_camera, depth_m.shape[1], depth_m.shape[0])
-            self._depth_pub.put(
-                FusedDepth(
-                    robot_id=frame.robot_id,
-                    frame_id=frame.frame_id,
-                    stamp_ns=frame.stamp_ns,
-                    world_from_camera=frame.world_from_camera,
-                    intrinsics=frame.intrinsics,
-                    depth_m=ArrayBlob.from_array(fused, compress=True),
-                ).encode()
+        carve = self.mapper.frames_integrated % self.settings.carve_every_n == 0
+        with self.timer.stage("integrate"):
+            self.mapper.integrate_frame(
+                depth, frame.depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color, carve=carve
             )
+        self.recent[frame.frame_id] = RecentFrame(
+            frame.stamp_ns, frame.world_from_camera, frame.intrinsics, self.mapper.last_block_keys
+        )
+        while len(self.recent) > self.settings.recent_frames:
+            self.recent.popitem(last=False)
+        if self.mapper.frames_integrated % self.settings.fused_depth_every_n == 0:
+            self._put(self._depth_pub, self.fused_depth(frame.frame_id).encode())
 
-    def _refresh_grid(self) -> None:
-        """Folds the frames fused since the last call into the planning grid; a new map version."""
-        if self.mapper.update_grid():
+    def fused_depth(self, frame_id: int) -> FusedDepth:
+        recent = self.recent[frame_id]
+        with self.timer.stage("raycast"):
+            depth_m = self.mapper.fused_depth(
+                recent.block_keys,
+                recent.intrinsics.matrix(),
+                np.asarray(recent.world_from_camera),
+                recent.intrinsics.width_px,
+                recent.intrinsics.height_px,
+            )
+        return FusedDepth(
+            robot_id=self.settings.robot_id,
+            frame_id=frame_id,
+            stamp_ns=recent.stamp_ns,
+            world_from_camera=recent.world_from_camera,
+            intrinsics=recent.intrinsics,
+            depth_m=ArrayBlob.from_array(depth_m, compress=True),
+        )
+
+    def _refresh(self) -> bool:
+        with self.timer.stage("slicing"):
+            changed = self.mapper.update_grid()
+        if changed:
             self.map_version += 1
+        return changed
+
+    def _crop(self):
+        box = self.mapper.grid.known_box()
+        if box is None:
+            return None
+        lo, hi = box
+        index = tuple(slice(a, b) for a, b in zip(lo, hi))
+        distance_mm = np.round(self.mapper.grid.distance_m[index] * 1000).astype(np.uint16)
+        return lo, self.mapper.grid.states[index], distance_mm
 
     def _map_message(
-        self, crop_origin_cells: np.ndarray, crop: np.ndarray, z_indices: list[int], *, full: bool
+        self, lo: np.ndarray, states: np.ndarray, distance_mm: np.ndarray, z_indices: list[int], *, full: bool
     ) -> MapSlices:
-        origin = self.mapper.grid.origin_m + crop_origin_cells * self.mapper.grid.cell_size_m
-        slices = np.ascontiguousarray(np.moveaxis(crop[:, :, z_indices], 2, 0))
+        grid = self.mapper.grid
+
+        def slices_of(layer):
+            return ArrayBlob.from_array(np.ascontiguousarray(np.moveaxis(layer[:, :, z_indices], 2, 0)), compress=True)
+
         return MapSlices(
             robot_id=self.settings.robot_id,
             map_version=self.map_version,
             stamp_ns=time.time_ns(),
-            origin_world_m=tuple(origin),
-            voxel_size_m=self.mapper.grid.cell_size_m,
-            shape_xyz=crop.shape,
+            origin_world_m=tuple(grid.origin_m + lo * grid.cell_size_m),
+            voxel_size_m=grid.cell_size_m,
+            shape_xyz=states.shape,
             full=full,
             z_indices=z_indices,
-            slices=ArrayBlob.from_array(slices, compress=True),
+            slices=slices_of(states),
+            distance_mm=slices_of(distance_mm),
+            max_distance_m=grid.max_distance_m,
+            unknown_is_occupied=grid.unknown_is_occupied,
         )
 
-    def _known_crop(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """The planning grid cropped to its known cells: (origin cell, states), or None."""
-        states = self.mapper.grid.states()
-        box = self.mapper.grid.known_box(states)
-        if box is None:
-            return None
-        lo, hi = box
-        return lo, states[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
-
-    def _publish_changes(self) -> None:
-        version = self.map_version
-        self._refresh_grid()
-        cropped = self._known_crop() if self.map_version != version else None
-        if cropped is None:
+    def publish_changes(self) -> None:
+        """Publishes the z-slices that changed since the last publication."""
+        if not self._refresh():
             return
-        full, z_indices = self.slices.changed(*cropped)
-        if z_indices:
-            self.slices.commit(*cropped)
-            self._slices_pub.put(self._map_message(*cropped, z_indices, full=full).encode())
+        with self.timer.stage("slicing"):
+            crop = self._crop()
+            if crop is None:
+                return
+            full, z_indices = self.slices.changed(*crop)
+            if not z_indices:
+                return
+            self.slices.commit(*crop)
+            payload = self._map_message(*crop, z_indices, full=full).encode()
+        self._put(self._slices_pub, payload)
 
-    def _on_query(self, query: zenoh.Query) -> None:
-        self._refresh_grid()
-        cropped = self._known_crop()
-        if cropped is None:
+    def _answer_slices(self, query: zenoh.Query) -> None:
+        self._refresh()
+        crop = self._crop()
+        if crop is None:
             query.reply_err(b"no map yet: no frame has been integrated")
         else:
-            everything = list(range(cropped[1].shape[2]))
             query.reply(
-                keys.map_slices(self.settings.robot_id), self._map_message(*cropped, everything, full=True).encode()
+                keys.map_slices(self.settings.robot_id),
+                self._map_message(*crop, list(range(crop[1].shape[2])), full=True).encode(),
             )
+        query.drop()
+
+    def _answer_depth(self, query: zenoh.Query) -> None:
+        requested = query.parameters.get("frame_id")
+        frame_id = int(requested) if requested and requested.isdigit() else next(reversed(self.recent), None)
+        if frame_id not in self.recent:
+            query.reply_err(f"frame {requested} is not among the {len(self.recent)} most recent frames".encode())
+        else:
+            query.reply(keys.fused_depth(self.settings.robot_id), self.fused_depth(frame_id).encode())
+        query.drop()
+
+    def save_snapshot(self):
+        self._refresh()
+        started = time.monotonic()
+        path = save_snapshot(self.settings.snapshot_dir, self.mapper, map_version=self.map_version)
+        log.info("saved the map to %s in %.2f s", path, time.monotonic() - started)
+        return path
+
+    def _answer_snapshot(self, query: zenoh.Query) -> None:
+        if self.settings.snapshot_dir is None:
+            query.reply_err(b"snapshots are off: set MAPPER_SNAPSHOT_DIR")
+        else:
+            query.reply(keys.map_snapshot(self.settings.robot_id), str(self.save_snapshot()).encode())
         query.drop()

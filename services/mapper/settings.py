@@ -1,5 +1,6 @@
 """Mapper settings, from MAPPER_* environment variables (nested: MAPPER_ZENOH__CONNECT='[...]')."""
 
+from pathlib import Path
 from typing import Annotated
 
 from pydantic import Field, model_validator
@@ -18,16 +19,23 @@ class MapperSettings(BaseSettings):
     device: str = Field("CPU:0", pattern=r"^(CPU|CUDA):\d+$", description="Open3D device")
     voxel_size_m: Positive = 0.02
     block_resolution: Annotated[int, Field(ge=4, le=32)] = 10
-    block_count: Annotated[int, Field(ge=1000)] = 20000
+    block_count: Annotated[int, Field(ge=1000)] = 30000
     trunc_voxel_multiplier: Positive = 8.0
     depth_max_m: Positive = 6.0
+    integrate_color: bool = True
     planning_cell_m: Positive = 0.05
     bounds_min_m: tuple[float, float, float] = (-10.0, -10.0, -1.0)
     bounds_max_m: tuple[float, float, float] = (10.0, 10.0, 4.0)
-    carve_stride_px: Annotated[int, Field(ge=1)] = 4
+    unknown_is_occupied: bool = True
+    max_distance_m: Annotated[float, Field(gt=0, le=65.0)] = 2.0
+    carve_rays_per_row: Annotated[int, Field(ge=8)] = 80
+    carve_every_n: Annotated[int, Field(ge=1)] = 3
     publish_rate_hz: Positive = 2.0
     fused_depth_every_n: Annotated[int, Field(ge=1)] = 1
     frame_queue: Annotated[int, Field(ge=1)] = 4
+    recent_frames: Annotated[int, Field(ge=1)] = 64
+    snapshot_dir: Path | None = Field(None, description="where snapshots go; none: no snapshots")
+    snapshot_interval_s: Annotated[float, Field(ge=0)] = 60.0
 
     @model_validator(mode="after")
     def _check(self) -> "MapperSettings":

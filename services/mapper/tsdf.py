@@ -1,10 +1,11 @@
-"""TSDF fusion of depth frames with Open3D's tensor VoxelBlockGrid, and raycast fused depth.
+"""TSDF fusion of RGB-D frames with Open3D's tensor VoxelBlockGrid, and raycast fused depth.
 
 Open3D stores a block's voxels [z, y, x]; voxel (x, y, z) of block key k has its sample point
 at (k * R + (x, y, z)) * voxel_size_m in the world frame (checked in tests/unit/test_tsdf.py).
 """
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import open3d as o3d
@@ -17,32 +18,33 @@ from liftnav.geometry import invert_rigid
 class TsdfParams:
     voxel_size_m: float = 0.02
     block_resolution: int = 10
-    block_count: int = 20000  # presized: a rehash while running stalls a frame for seconds
+    block_count: int = 30000  # presized: a rehash while running stalls a frame for seconds
     trunc_voxel_multiplier: float = 8.0
     depth_min_m: float = 0.1
     depth_max_m: float = 6.0
+    integrate_color: bool = True
     device: str = "CPU:0"
-
-    @property
-    def block_size_m(self) -> float:
-        return self.voxel_size_m * self.block_resolution
 
 
 class TsdfMap:
-    def __init__(self, params: TsdfParams) -> None:
+    def __init__(self, params: TsdfParams, grid: o3d.t.geometry.VoxelBlockGrid | None = None) -> None:
         self.params = params
         o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)  # EstimateRange chatter
         self._device = o3c.Device(params.device)
-        self._grid = o3d.t.geometry.VoxelBlockGrid(
-            attr_names=("tsdf", "weight"),
-            attr_dtypes=(o3c.float32, o3c.float32),
-            attr_channels=((1), (1)),
-            voxel_size=params.voxel_size_m,
-            block_resolution=params.block_resolution,
-            block_count=params.block_count,
-            device=self._device,
-        )
-        self._last_blocks = None
+        if grid is None:
+            names, dtypes, channels = ["tsdf", "weight"], [o3c.float32, o3c.float32], [1, 1]
+            if params.integrate_color:
+                names, dtypes, channels = names + ["color"], dtypes + [o3c.float32], channels + [3]
+            grid = o3d.t.geometry.VoxelBlockGrid(
+                attr_names=names,
+                attr_dtypes=dtypes,
+                attr_channels=channels,
+                voxel_size=params.voxel_size_m,
+                block_resolution=params.block_resolution,
+                block_count=params.block_count,
+                device=self._device,
+            )
+        self._grid = grid
         self._most_blocks_cast = 0
 
     def _camera(self, camera_matrix: np.ndarray, world_from_camera: np.ndarray):
@@ -51,30 +53,49 @@ class TsdfMap:
             o3c.Tensor(invert_rigid(np.asarray(world_from_camera, np.float64))),
         )
 
-    def integrate(self, depth_m: np.ndarray, camera_matrix: np.ndarray, world_from_camera: np.ndarray) -> np.ndarray:
-        """Fuses one (H, W) float32 z-depth image; returns the keys (N, 3) int32 of the blocks it touched."""
+    def integrate(
+        self,
+        depth: np.ndarray,
+        depth_scale_per_m: float,
+        camera_matrix: np.ndarray,
+        world_from_camera: np.ndarray,
+        *,
+        color_rgb: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Fuses one (H, W) uint16 depth image (metres = value / depth_scale_per_m) and, when the map
+        keeps colour, its (H, W, 3) uint8 colour; returns the keys (N, 3) int32 of the blocks touched."""
         intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
-        depth = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(depth_m, np.float32), device=self._device))
-        blocks = self._grid.compute_unique_block_coordinates(
-            depth, intrinsic, extrinsic, 1.0, self.params.depth_max_m, self.params.trunc_voxel_multiplier
-        )
-        self._grid.integrate(
-            blocks, depth, intrinsic, extrinsic, 1.0, self.params.depth_max_m, self.params.trunc_voxel_multiplier
-        )
-        self._last_blocks = blocks
+        depth_image = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(depth, np.uint16), device=self._device))
+        args = (depth_scale_per_m, self.params.depth_max_m, self.params.trunc_voxel_multiplier)
+        blocks = self._grid.compute_unique_block_coordinates(depth_image, intrinsic, extrinsic, *args)
+        if self.params.integrate_color:
+            if color_rgb is None:
+                raise ValueError("this map fuses colour: the frame needs a colour image")
+            color_image = o3d.t.geometry.Image(
+                o3c.Tensor(np.ascontiguousarray(color_rgb, np.uint8), device=self._device)
+            )
+            self._grid.integrate(blocks, depth_image, color_image, intrinsic, intrinsic, extrinsic, *args)
+        else:
+            self._grid.integrate(blocks, depth_image, intrinsic, extrinsic, *args)
         return blocks.cpu().numpy()
 
     def raycast_depth(
-        self, camera_matrix: np.ndarray, world_from_camera: np.ndarray, width_px: int, height_px: int
+        self,
+        block_keys: np.ndarray,
+        camera_matrix: np.ndarray,
+        world_from_camera: np.ndarray,
+        width_px: int,
+        height_px: int,
     ) -> np.ndarray:
-        """(H, W) float32 z-depth rendered from the TSDF (0 where no surface), over the last frame's blocks."""
-        if self._last_blocks is None:
+        """(H, W) float32 z-depth rendered from the TSDF within the given blocks (0 where no surface)."""
+        if len(block_keys) == 0:
             return np.zeros((height_px, width_px), np.float32)
+        blocks = o3c.Tensor(np.ascontiguousarray(block_keys, np.int32), device=self._device)
         intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
 
         def cast():
             return self._grid.ray_cast(
-                self._last_blocks,
+                blocks,
                 intrinsic,
                 extrinsic,
                 width_px,
@@ -84,20 +105,21 @@ class TsdfMap:
                 depth_min=self.params.depth_min_m,
                 depth_max=self.params.depth_max_m,
                 weight_threshold=1.0,
+                trunc_voxel_multiplier=self.params.trunc_voxel_multiplier,
             )
 
         # Open3D sizes its range-map buffer from the previous call: a view over more blocks than
         # ever before comes back with holes (whole tiles) while the buffer grows. Cast once more then.
-        if len(self._last_blocks) > self._most_blocks_cast:
+        if len(block_keys) > self._most_blocks_cast:
             cast()
-            self._most_blocks_cast = len(self._last_blocks)
+            self._most_blocks_cast = len(block_keys)
         depth = cast()["depth"].cpu().numpy()[..., 0].astype(np.float32)
         return np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
 
     def block_voxels(self, block_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For the allocated blocks among keys: (keys (n, 3), sdf_m (n, R, R, R) [z, y, x], weight (same))."""
+        r = self.params.block_resolution
         if len(block_keys) == 0:
-            r = self.params.block_resolution
             return np.zeros((0, 3), np.int32), np.zeros((0, r, r, r), np.float32), np.zeros((0, r, r, r), np.float32)
         hashmap = self._grid.hashmap()
         buf, found = hashmap.find(o3c.Tensor(np.ascontiguousarray(block_keys, np.int32), device=self._device))
@@ -108,5 +130,19 @@ class TsdfMap:
         weight = self._grid.attribute("weight").cpu().numpy()[buf, ..., 0]
         return keys, tsdf, weight
 
+    def all_block_keys(self) -> np.ndarray:
+        hashmap = self._grid.hashmap()
+        return hashmap.key_tensor()[hashmap.active_buf_indices()].cpu().numpy()
+
     def active_block_count(self) -> int:
         return int(self._grid.hashmap().size())
+
+    def save(self, path: Path) -> None:
+        self._grid.save(str(path))
+
+    @classmethod
+    def load(cls, path: Path, params: TsdfParams) -> "TsdfMap":
+        """A map saved by save(); the caller checks that it was made with the same params."""
+        grid = o3d.t.geometry.VoxelBlockGrid.load(str(path))
+        grid.hashmap().reserve(max(params.block_count, grid.hashmap().size() * 2))  # no rehash while running
+        return cls(params, grid)

@@ -1,9 +1,10 @@
 """The inflated occupancy grid planning runs on (paper III-B: inflation 1.5 x r_robot).
 
-A cell is blocked when it lies within the inflation radius of an obstacle. Obstacles are the
-occupied cells (and unknown ones when `unknown_is_occupied`); since the surface can be anywhere
-inside an occupied cell, distances are taken to the cell's far corner (centre distance minus the
-half diagonal), so a free cell centre keeps the full inflation radius from any surface.
+A cell is blocked when it lies within the inflation radius of an obstacle, by the mapper's
+distance field (obstacles: occupied cells, and unknown ones when the mapper treats unknown space
+as occupied). Since the surface can be anywhere inside an obstacle cell, distances are taken to
+the cell's far corner (centre distance minus the half diagonal), so a free cell centre keeps the
+full inflation radius from any surface.
 """
 
 from dataclasses import dataclass
@@ -12,6 +13,7 @@ from functools import cached_property
 import numpy as np
 from scipy import ndimage
 
+from liftnav.distance_field import distance_to_obstacles_m
 from liftnav.messages import MapSlices
 
 
@@ -19,7 +21,6 @@ from liftnav.messages import MapSlices
 class GridParams:
     robot_radius_m: float = 0.1
     inflation_factor: float = 1.5
-    unknown_is_occupied: bool = True
 
     @property
     def inflation_m(self) -> float:
@@ -27,25 +28,43 @@ class GridParams:
 
 
 class InflatedGrid:
-    def __init__(self, states: np.ndarray, origin_world_m: np.ndarray, cell_size_m: float, params: GridParams) -> None:
+    def __init__(
+        self,
+        states: np.ndarray,
+        distance_m: np.ndarray,
+        origin_world_m: np.ndarray,
+        cell_size_m: float,
+        params: GridParams,
+    ) -> None:
+        """states and distance_m: (nx, ny, nz) MapSlices states and distances to the nearest obstacle cell centre."""
         self.origin_world_m = np.asarray(origin_world_m, float)
         self.cell_size_m = cell_size_m
         self.shape = states.shape
-        obstacle = states == MapSlices.OCCUPIED
-        if params.unknown_is_occupied:
-            obstacle |= states == MapSlices.UNKNOWN
         half_diagonal_m = cell_size_m * np.sqrt(3) / 2
-        if obstacle.any():
-            clearance_m = ndimage.distance_transform_edt(~obstacle) * cell_size_m - half_diagonal_m
-        else:
-            clearance_m = np.full(self.shape, np.inf)
-        self.blocked = clearance_m < params.inflation_m
+        self.blocked = distance_m - half_diagonal_m < params.inflation_m
         # The grid's border is treated as blocked: nothing is known beyond it.
         for axis in range(3):
             index = [slice(None)] * 3
             for end in (0, -1):
                 index[axis] = end
                 self.blocked[tuple(index)] = True
+
+    @classmethod
+    def from_states(
+        cls,
+        states: np.ndarray,
+        origin_world_m,
+        cell_size_m: float,
+        params: GridParams,
+        *,
+        unknown_is_occupied: bool = True,
+    ) -> "InflatedGrid":
+        """Computes the distance field itself (for grids that come without one)."""
+        obstacle = states == MapSlices.OCCUPIED
+        if unknown_is_occupied:
+            obstacle |= states == MapSlices.UNKNOWN
+        distance_m = distance_to_obstacles_m(obstacle, cell_size_m, max_distance_m=2.0)
+        return cls(states, distance_m, origin_world_m, cell_size_m, params)
 
     def cell_of(self, point_world: np.ndarray) -> tuple[int, int, int]:
         """The cell containing a point, clipped into the grid."""

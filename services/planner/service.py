@@ -23,11 +23,7 @@ class PlannerService:
         self.settings = settings
         self.session = session
         self.params = seed_planner.PlannerParams(
-            grid=GridParams(
-                robot_radius_m=settings.robot_radius_m,
-                inflation_factor=settings.inflation_factor,
-                unknown_is_occupied=settings.unknown_is_occupied,
-            ),
+            grid=GridParams(robot_radius_m=settings.robot_radius_m, inflation_factor=settings.inflation_factor),
             max_projection_m=settings.max_projection_m,
             approach_max_m=settings.approach_max_m,
             output_spacing_m=settings.output_spacing_m,
@@ -87,7 +83,13 @@ class PlannerService:
         if cached is None or cached[0] != robot_map.version:
             cached = (
                 robot_map.version,
-                InflatedGrid(robot_map.states, robot_map.origin_world_m, robot_map.cell_size_m, self.params.grid),
+                InflatedGrid(
+                    robot_map.states,
+                    robot_map.distance_m,
+                    robot_map.origin_world_m,
+                    robot_map.cell_size_m,
+                    self.params.grid,
+                ),
             )
             self._grids[robot_id] = cached
         return cached[1]

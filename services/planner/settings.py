@@ -17,7 +17,6 @@ class PlannerSettings(BaseSettings):
     zenoh: ZenohSettings = ZenohSettings()
     robot_radius_m: Positive = 0.1
     inflation_factor: Annotated[float, Field(ge=1.0)] = 1.5
-    unknown_is_occupied: bool = True
     max_projection_m: Positive = 1.0
     approach_max_m: Positive = 1.5
     output_spacing_m: Positive = 0.05

@@ -49,6 +49,8 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
             str(port),
             "--log-dir",
             str(tmp_path / "logs"),
+            "--state-dir",
+            str(tmp_path / "state"),
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -75,3 +77,4 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
     assert process.returncode == 0, output
     assert "LiftNav stopped" in output
     assert not [pid for pid in services if alive(pid)]
+    assert (tmp_path / "state" / "mapper-robot1" / "LATEST").is_file()  # the map was saved at shutdown

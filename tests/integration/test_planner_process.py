@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from liftnav import keys
+from liftnav.distance_field import distance_to_obstacles_m
 from liftnav.messages import ArrayBlob, MapSlices, PlanReply, PlanRequest
 from tests.conftest import box_room_states
 from tests.stack_fixture import running_stack
@@ -16,6 +17,8 @@ pytestmark = pytest.mark.integration
 
 def full_map(robot_id: str) -> MapSlices:
     states = box_room_states()
+    obstacle = states == MapSlices.OCCUPIED
+    distance_mm = np.round(distance_to_obstacles_m(obstacle, 0.05, 2.0) * 1000).astype(np.uint16)
     return MapSlices(
         robot_id=robot_id,
         map_version=7,
@@ -26,6 +29,9 @@ def full_map(robot_id: str) -> MapSlices:
         full=True,
         z_indices=list(range(states.shape[2])),
         slices=ArrayBlob.from_array(np.moveaxis(states, 2, 0), compress=True),
+        distance_mm=ArrayBlob.from_array(np.moveaxis(distance_mm, 2, 0), compress=True),
+        max_distance_m=2.0,
+        unknown_is_occupied=True,
     )
 
 

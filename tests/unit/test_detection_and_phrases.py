@@ -55,15 +55,20 @@ def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
         full=True,
         z_indices=[0, 1],
         slices=ArrayBlob.from_array(np.ones((2, 3, 2), np.uint8)),
+        distance_mm=ArrayBlob.from_array(np.full((2, 3, 2), 1500, np.uint16)),
+        max_distance_m=2.0,
+        unknown_is_occupied=True,
     )
     grid = apply_slices(None, full)
     assert grid.states.shape == (3, 2, 2) and (grid.states == MapSlices.FREE).all()
+    assert np.allclose(grid.distance_m, 1.5)
     partial = full.model_copy(
         update={
             "map_version": 2,
             "full": False,
             "z_indices": [1],
             "slices": ArrayBlob.from_array(np.full((1, 3, 2), 2, np.uint8)),
+            "distance_mm": ArrayBlob.from_array(np.zeros((1, 3, 2), np.uint16)),
         }
     )
     grid = apply_slices(grid, partial)

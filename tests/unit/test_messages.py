@@ -59,6 +59,9 @@ EXAMPLES = [
         full=False,
         z_indices=[1],
         slices=ArrayBlob.from_array(np.ones((1, 4, 3), np.uint8), compress=True),
+        distance_mm=ArrayBlob.from_array(np.full((1, 4, 3), 250, np.uint16), compress=True),
+        max_distance_m=2.0,
+        unknown_is_occupied=True,
     ),
     FusedDepth(
         robot_id="robot1", frame_id=7, stamp_ns=123, world_from_camera=POSE, intrinsics=INTRINSICS, depth_m=BLOB

@@ -12,7 +12,7 @@ CELL = 0.05
 
 
 def room_grid(**kwargs) -> InflatedGrid:
-    return InflatedGrid(box_room_states(**kwargs), np.zeros(3), CELL, GridParams())
+    return InflatedGrid.from_states(box_room_states(**kwargs), np.zeros(3), CELL, GridParams())
 
 
 def distance_to_occupied_m(states, points):
@@ -25,7 +25,7 @@ def distance_to_occupied_m(states, points):
 
 def test_free_cells_keep_the_inflation_radius_from_every_obstacle():
     states = box_room_states()
-    grid = InflatedGrid(states, np.zeros(3), CELL, GridParams())
+    grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
     free_centres = grid.centres(np.argwhere(~grid.blocked))
     sample = free_centres[np.random.default_rng(0).choice(len(free_centres), 500, replace=False)]
     assert distance_to_occupied_m(states, sample).min() >= GridParams().inflation_m
@@ -33,7 +33,7 @@ def test_free_cells_keep_the_inflation_radius_from_every_obstacle():
 
 def test_path_around_a_pillar_keeps_the_robot_radius_and_ends_exactly():
     states = box_room_states()
-    grid = InflatedGrid(states, np.zeros(3), CELL, GridParams())
+    grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
     start, goal = np.array([0.5, 1.25, 0.75]), np.array([2.5, 1.25, 0.75])  # pillar in between
     path = plan_path(grid, start, goal, params=PlannerParams())
     np.testing.assert_allclose(path.points_world_m[0], start)
@@ -46,7 +46,7 @@ def test_path_around_a_pillar_keeps_the_robot_radius_and_ends_exactly():
 
 def test_object_goal_stops_at_an_approach_point_in_front_of_the_object():
     states = box_room_states()
-    grid = InflatedGrid(states, np.zeros(3), CELL, GridParams())
+    grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
     pillar = (np.array([1.25, 1.0, 0.0]), np.array([1.75, 1.5, 1.5]))
     path = plan_path(
         grid, [0.5, 1.25, 0.75], pillar[0] / 2 + pillar[1] / 2, params=PlannerParams(), goal_box_world_m=pillar
@@ -67,7 +67,7 @@ def test_failures_carry_reason_codes():
     assert goal.value.reason == "goal_blocked"  # inside the pillar
     states = box_room_states(pillar=False)
     states[30, :, :] = MapSlices.OCCUPIED  # a wall splits the room
-    split = InflatedGrid(states, np.zeros(3), CELL, GridParams())
+    split = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
     with pytest.raises(PlanFailure) as unreachable:
         plan_path(split, [0.5, 1.25, 0.75], [2.5, 1.25, 0.75], params=PlannerParams())
     assert unreachable.value.reason == "goal_unreachable"
@@ -76,8 +76,10 @@ def test_failures_carry_reason_codes():
 def test_unknown_space_is_an_obstacle_unless_configured_free():
     states = box_room_states(pillar=False)
     states[20:40, :, :] = MapSlices.UNKNOWN
-    assert InflatedGrid(states, np.zeros(3), CELL, GridParams()).blocked[30, 25, 15]
-    assert not InflatedGrid(states, np.zeros(3), CELL, GridParams(unknown_is_occupied=False)).blocked[30, 25, 15]
+    assert InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams()).blocked[30, 25, 15]
+    assert not InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams(), unknown_is_occupied=False).blocked[
+        30, 25, 15
+    ]
 
 
 def test_trim_ends_cuts_the_requested_length():

@@ -7,21 +7,34 @@ from liftnav.messages import MapSlices
 from services.mapper.free_space import free_space_samples
 from services.mapper.mapping import Mapper
 from services.mapper.occupancy import PlanningGrid
+from services.mapper.snapshot import load_snapshot, save_snapshot
 from services.mapper.tsdf import TsdfMap, TsdfParams
 
 W, H = 160, 120
 CAMERA = np.array([[100.0, 0, 79.5], [0, 100.0, 59.5], [0, 0, 1]])
 PLANE_Z_M = 2.0  # the camera at the origin looks along +z (identity pose) at a plane z = 2
+SCALE = 1000.0  # depth units per metre
+GREY = np.full((H, W, 3), 128, np.uint8)
 
 
 def plane_depth():
-    return np.full((H, W), PLANE_Z_M, np.float32)
+    return np.full((H, W), PLANE_Z_M * SCALE, np.uint16)
+
+
+def plane_mapper(**kwargs) -> Mapper:
+    return Mapper(
+        TsdfParams(block_count=2000),
+        planning_cell_m=0.05,
+        bounds_min_m=(-2, -2, -0.4),
+        bounds_max_m=(2, 2, 3),
+        **kwargs,
+    )
 
 
 def test_tsdf_of_a_plane_has_its_zero_crossing_at_the_plane():
     tsdf = TsdfMap(TsdfParams(block_count=2000))
     for _ in range(3):
-        blocks = tsdf.integrate(plane_depth(), CAMERA, np.eye(4))
+        blocks = tsdf.integrate(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
     keys, sdf_m, weight = tsdf.block_voxels(blocks)
     r = tsdf.params.block_resolution
     local = np.indices((r, r, r)).transpose(1, 2, 3, 0)[..., ::-1]  # [z, y, x] -> (x, y, z) per voxel
@@ -33,40 +46,80 @@ def test_tsdf_of_a_plane_has_its_zero_crossing_at_the_plane():
     np.testing.assert_allclose(sdf_m[near], expected[near], atol=0.011)
 
 
+def test_a_colour_map_refuses_a_frame_without_colour():
+    with pytest.raises(ValueError, match="colour"):
+        TsdfMap(TsdfParams(block_count=1000)).integrate(plane_depth(), SCALE, CAMERA, np.eye(4))
+    depth_only = TsdfMap(TsdfParams(block_count=1000, integrate_color=False))
+    assert len(depth_only.integrate(plane_depth(), SCALE, CAMERA, np.eye(4))) > 0
+
+
 def test_raycast_fused_depth_matches_the_plane():
     tsdf = TsdfMap(TsdfParams(block_count=2000))
-    tsdf.integrate(plane_depth(), CAMERA, np.eye(4))
-    depth = tsdf.raycast_depth(CAMERA, np.eye(4), W, H)
+    blocks = tsdf.integrate(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
+    depth = tsdf.raycast_depth(blocks, CAMERA, np.eye(4), W, H)
     valid = depth > 0
     assert valid.mean() > 0.95
     np.testing.assert_allclose(np.median(depth[valid]), PLANE_Z_M, atol=0.01)
 
 
 def test_free_space_samples_stop_short_of_the_surface():
-    points = free_space_samples(plane_depth(), CAMERA, np.eye(4), stride_px=8, step_m=0.05, stop_short_m=0.1)
+    depth_m = plane_depth() / np.float32(SCALE)
+    points = free_space_samples(depth_m, CAMERA, np.eye(4), stride_px=8, step_m=0.05, stop_short_m=0.1)
     assert points[:, 2].max() < PLANE_Z_M - 0.1 + 1e-6
     assert points[:, 2].min() == 0.0
 
 
-def test_planning_grid_marks_the_plane_occupied_and_the_space_before_it_free():
-    mapper = Mapper(
-        TsdfParams(block_count=2000),
-        planning_cell_m=0.05,
-        bounds_min_m=(-2, -2, -0.4),
-        bounds_max_m=(2, 2, 3),
-        carve_stride_px=2,
-    )
-    for _ in range(2):
-        mapper.integrate_frame(plane_depth(), CAMERA, np.eye(4))
-    assert mapper.update_grid()
-    states = mapper.grid.states()
-    cells, inside = mapper.grid.cell_index(np.array([[0.0, 0.0, 2.01], [0.0, 0.0, 1.0], [0.0, 0.0, 2.5]]))
+def cells_at(grid, points):
+    cells, inside = grid.cell_index(np.asarray(points, float))
     assert inside.all()
-    plane, before, behind = (states[tuple(c)] for c in cells)
-    assert plane == MapSlices.OCCUPIED
-    assert before == MapSlices.FREE
-    assert behind == MapSlices.UNKNOWN  # never seen: beyond the truncation band
+    return [tuple(c) for c in cells]
+
+
+def test_planning_grid_marks_the_plane_occupied_the_space_before_it_free_and_measures_distance():
+    mapper = plane_mapper()
+    for _ in range(2):
+        mapper.integrate_frame(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
+    assert mapper.update_grid()
+    grid = mapper.grid
+    plane, before, behind = cells_at(grid, [[0.0, 0.0, 2.01], [0.0, 0.0, 1.0], [0.0, 0.0, 2.5]])
+    assert grid.states[plane] == MapSlices.OCCUPIED
+    assert grid.states[before] == MapSlices.FREE
+    assert grid.states[behind] == MapSlices.UNKNOWN  # never seen: beyond the truncation band
+    # 1 m in front of the plane, but the unknown space beside the frustum is an obstacle too.
+    assert 0.0 < grid.distance_m[before] <= 1.0
+    assert grid.distance_m[plane] == 0.0
     assert not mapper.update_grid()  # nothing new fused
+
+
+def test_snapshot_round_trip_resumes_the_same_map(tmp_path):
+    mapper = plane_mapper()
+    mapper.integrate_frame(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
+    mapper.update_grid()
+    save_snapshot(tmp_path, mapper, map_version=5)
+    (tmp_path / ".tmp-999-9").mkdir()  # a snapshot whose writer was killed: ignored
+    restored = plane_mapper()
+    assert load_snapshot(tmp_path, restored) == 5
+    np.testing.assert_array_equal(restored.grid.states, mapper.grid.states)
+    np.testing.assert_array_equal(restored.grid.distance_m, mapper.grid.distance_m)
+    assert restored.grid.known_box()[0].tolist() == mapper.grid.known_box()[0].tolist()
+    keys = mapper.tsdf.all_block_keys()
+    np.testing.assert_array_equal(restored.tsdf.block_voxels(keys)[1], mapper.tsdf.block_voxels(keys)[1])
+    assert restored.tsdf.active_block_count() == mapper.tsdf.active_block_count()
+    assert not (tmp_path / ".tmp-999-9").exists()
+    with pytest.raises(ValueError, match="other map settings"):
+        load_snapshot(
+            tmp_path,
+            Mapper(
+                TsdfParams(block_count=2000, voxel_size_m=0.025, block_resolution=8),
+                planning_cell_m=0.05,
+                bounds_min_m=(-2, -2, -0.4),
+                bounds_max_m=(2, 2, 3),
+            ),
+        )
+
+
+def test_no_snapshot_means_a_fresh_map(tmp_path):
+    assert load_snapshot(tmp_path, plane_mapper()) is None
 
 
 def test_grid_must_align_with_tsdf_blocks():
