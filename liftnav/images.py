@@ -18,9 +18,18 @@ def encode_jpeg_rgb(rgb: np.ndarray, quality: int = 90) -> bytes:
     return data.tobytes()
 
 
+def _decode(data: bytes, flags: int) -> np.ndarray | None:
+    if not data:
+        return None
+    try:
+        return cv2.imdecode(np.frombuffer(data, np.uint8), flags)
+    except cv2.error:
+        return None
+
+
 def decode_rgb(data: bytes) -> np.ndarray:
     """JPEG or PNG bytes -> (H, W, 3) uint8 RGB."""
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    image = _decode(data, cv2.IMREAD_COLOR)
     if image is None:
         raise ValueError("colour bytes are not a decodable JPEG or PNG image")
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
@@ -28,7 +37,7 @@ def decode_rgb(data: bytes) -> np.ndarray:
 
 def decode_uint16_png(data: bytes) -> np.ndarray:
     """16-bit PNG bytes -> (H, W) uint16."""
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    image = _decode(data, cv2.IMREAD_UNCHANGED)
     if image is None or image.ndim != 2 or image.dtype != np.uint16:
         raise ValueError("bytes are not a single-channel 16-bit PNG")
     return image

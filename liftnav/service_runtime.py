@@ -11,6 +11,17 @@ def configure_logging(service: str) -> None:
     logging.basicConfig(level=level, format=f"%(asctime)s {service} %(levelname)s %(name)s: %(message)s")
 
 
+def handle_safely(handler, item, *, what: str) -> bool:
+    """Runs handler(item); an unexpected exception is logged with its traceback and the item
+    dropped, so one bad input never ends a service. True when it succeeded."""
+    try:
+        handler(item)
+        return True
+    except Exception:
+        logging.getLogger(__name__).exception("failed to handle %s; dropped it", what)
+        return False
+
+
 def stop_event_on_signals() -> threading.Event:
     """An event set by SIGTERM or SIGINT, so run loops end and sessions close cleanly."""
     stop = threading.Event()

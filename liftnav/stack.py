@@ -95,29 +95,44 @@ class LocalStack:
         env.update(self.service_env.get(name, {}))
         return env
 
-    def start(self, timeout_s: float = 90.0) -> None:
-        self.log_dir.mkdir(parents=True, exist_ok=True)
-        for name in self.services:
-            with open(self.log_dir / f"{name}.log", "wb") as log_file:
-                self.processes[name] = subprocess.Popen(
-                    [sys.executable, "-m", f"services.{name}"],
-                    cwd=REPO_ROOT,
-                    env=self._env(name),
-                    stdout=log_file,
-                    stderr=subprocess.STDOUT,
-                    stdin=subprocess.DEVNULL,
-                    start_new_session=True,
-                )
-        self.session = open_session(self.zenoh_settings("control"))
+    def _spawn(self, name: str) -> None:
+        with open(self.log_dir / f"{name}.log", "ab") as log_file:
+            self.processes[name] = subprocess.Popen(
+                [sys.executable, "-m", f"services.{name}"],
+                cwd=REPO_ROOT,
+                env=self._env(name),
+                stdout=log_file,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+
+    def _wait_alive(self, names: list[str], timeout_s: float) -> None:
         deadline = time.monotonic() + timeout_s
         while True:
             self.check_alive()
             try:
-                wait_for_services(self.session, list(self.services), timeout_s=1.0)
+                wait_for_services(self.session, names, timeout_s=1.0)
                 return
             except TimeoutError as exc:
                 if time.monotonic() > deadline:
                     raise TimeoutError(f"{exc}; logs in {self.log_dir}") from None
+
+    def start(self, timeout_s: float = 90.0) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        for name in self.services:
+            (self.log_dir / f"{name}.log").unlink(missing_ok=True)
+            self._spawn(name)
+        self.session = open_session(self.zenoh_settings("control"))
+        self._wait_alive(list(self.services), timeout_s)
+
+    def restart(self, name: str, timeout_s: float = 60.0) -> None:
+        """Starts a service again (after it died or was killed) on the same endpoint and waits for it."""
+        process = self.processes[name]
+        if process.poll() is None:
+            raise RuntimeError(f"{name} is still running")
+        self._spawn(name)
+        self._wait_alive([name], timeout_s)
 
     def check_alive(self) -> None:
         for name, process in self.processes.items():

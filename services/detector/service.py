@@ -9,6 +9,7 @@ from liftnav.bus import BusCounters, Inbox, declare_presence, subscribe
 from liftnav.images import decode_uint16_png
 from liftnav.masks import crop_mask
 from liftnav.messages import Detection, Detections, RGBDFrame
+from liftnav.service_runtime import handle_safely
 from services.detector.settings import DetectorSettings
 from services.detector.sim_backend import SimDetectorParams, detect_instances
 
@@ -39,7 +40,7 @@ class DetectorService:
             while not stop.is_set():
                 item = self.inbox.get(timeout_s=0.1)
                 if item is not None:
-                    self._on_frame(item[1])
+                    handle_safely(self._on_frame, item[1], what="a frame")
         finally:
             for entity in declared:
                 entity.undeclare()

@@ -10,6 +10,7 @@ from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, subscribe
 from liftnav.masks import full_mask
 from liftnav.messages import Detections, FusedDepth, ObjectInstance, ObjectList
+from liftnav.service_runtime import handle_safely
 from services.lifter.frame_join import FrameJoiner
 from services.lifter.lifting import Observation, lift_pixels
 from services.lifter.registry import ObjectRegistry, RegistryParams
@@ -61,16 +62,19 @@ class LifterService:
                 item = self.inbox.get(timeout_s=0.1)
                 if item is None:
                     continue
-                kind, message = item
-                if kind == "query":
-                    self._on_query(message)
-                    continue
-                joined = self.joiner.add_detections(message) if kind == "detections" else self.joiner.add_depth(message)
-                if joined is not None:
-                    self._lift(*joined)
+                handle_safely(self._on_item, item, what=f"a {item[0]} item")
         finally:
             for entity in declared:
                 entity.undeclare()
+
+    def _on_item(self, item) -> None:
+        kind, message = item
+        if kind == "query":
+            self._on_query(message)
+            return
+        joined = self.joiner.add_detections(message) if kind == "detections" else self.joiner.add_depth(message)
+        if joined is not None:
+            self._lift(*joined)
 
     def _lift(self, detections: Detections, depth: FusedDepth) -> None:
         key = keys.detections(detections.robot_id)

@@ -16,6 +16,7 @@ from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import ArrayBlob, CameraIntrinsics, FusedDepth, MapSlices, RGBDFrame
+from liftnav.service_runtime import handle_safely
 from services.mapper.mapping import Mapper
 from services.mapper.settings import MapperSettings
 from services.mapper.slices import SliceTracker
@@ -120,8 +121,8 @@ class MapperService:
         try:
             while not stop.is_set():
                 item = self.inbox.get(timeout_s=0.05)
-                if item is not None:
-                    handlers[item[0]](item[1])
+                if item is not None and not handle_safely(handlers[item[0]], item[1], what=f"a {item[0]} item"):
+                    self.counters.count("dropped", f"{keys.PREFIX}/{self.settings.robot_id}/{item[0]}")
                 now = time.monotonic()
                 if now >= next_publish:
                     next_publish = now + 1.0 / self.settings.publish_rate_hz

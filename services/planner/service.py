@@ -11,6 +11,7 @@ from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, decode_or_drop, subscribe
 from liftnav.map_grid import RobotMap, apply_slices
 from liftnav.messages import ArrayBlob, MapSlices, PlanReply, PlanRequest
+from liftnav.service_runtime import handle_safely
 from services.planner import seed_planner
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.settings import PlannerSettings
@@ -52,7 +53,7 @@ class PlannerService:
                     self._fetch_full_maps(keys.map_slices(robot))
                 item = self.inbox.get(timeout_s=0.1)
                 if item is not None:
-                    self._on_query(item[1])
+                    handle_safely(self._on_query, item[1], what="a plan query")
         finally:
             for entity in declared:
                 entity.undeclare()

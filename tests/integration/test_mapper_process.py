@@ -1,0 +1,98 @@
+"""The mapper as a real process: bad frames are dropped and counted, a killed mapper resumes its map."""
+
+import json
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from liftnav import keys, wire
+from liftnav.datasets import open_dataset
+from liftnav.images import encode_png
+from liftnav.map_grid import apply_slices
+from liftnav.messages import MapSlices
+from liftnav.play import frame_message, play
+from liftnav.sim.cache import world_service_env
+from tests.stack_fixture import running_stack
+
+pytestmark = pytest.mark.integration
+ROBOT = "robot1"
+
+
+def status(session) -> dict:
+    replies = [r.ok for r in session.get(keys.status("mapper", "*"), timeout=3.0) if r.ok is not None]
+    assert len(replies) == 1
+    return json.loads(replies[0].payload.to_bytes())
+
+
+def full_map(session):
+    replies = [r.ok for r in session.get(keys.map_slices(ROBOT), timeout=5.0) if r.ok is not None]
+    assert len(replies) == 1
+    return apply_slices(None, MapSlices.decode(replies[0].payload.to_bytes()))
+
+
+def wait_handled(session, count: int, timeout_s: float = 20.0) -> dict:
+    """Status once the mapper has integrated or, when behind, coalesced (dropped) count frames."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        current = status(session)
+        if current["frames_integrated"] + current["frames_coalesced"] >= count:
+            return current
+        time.sleep(0.1)
+    pytest.fail(f"the mapper integrated {current['frames_integrated']} of {count} frames")
+
+
+def bad_frames(frame) -> list[bytes]:
+    good = frame_message(frame, ROBOT, 1)
+    small = np.zeros((48, 64), np.uint16)
+    _, body = wire.unpack(good.encode())
+    body["world_from_camera"][0][3] = float("nan")
+    blobs: list[bytes] = []
+    header = {"schema": good.SCHEMA, "body": wire._extract(body, blobs), "blob_sizes": [len(b) for b in blobs]}
+    header_bytes = json.dumps(header).encode()  # NaN allowed here: a sender that does not check
+    non_finite = b"".join([wire._PREFIX.pack(wire.MAGIC, len(header_bytes)), header_bytes, *blobs])
+    return [
+        good.model_copy(update={"depth_png": encode_png(small)}).encode(),  # wrong size
+        good.model_copy(update={"depth_png": encode_png(small.astype(np.uint8))}).encode(),  # wrong dtype
+        good.model_copy(update={"depth_png": b""}).encode(),  # missing depth image
+        good.model_copy(update={"color": b""}).encode(),  # missing colour image
+        non_finite,  # non-finite pose
+        good.encode()[:-100],  # truncated payload
+    ]
+
+
+def test_bad_frames_are_dropped_and_counted_and_the_mapper_keeps_mapping(tmp_path, demo_dataset):
+    frame = open_dataset(demo_dataset)[10]
+    with running_stack(tmp_path, ("mapper",), robot_id=ROBOT, service_env=world_service_env("demo")) as stack:
+        publisher = stack.session.declare_publisher(keys.rgbd(ROBOT))
+        for payload in bad_frames(frame):
+            publisher.put(payload)
+        publisher.put(frame_message(frame, ROBOT, 2).encode())
+        after = wait_handled(stack.session, 1)
+        stack.check_alive()
+    assert after["dropped"] == {keys.rgbd(ROBOT): 6}
+    assert after["frames_integrated"] == 1
+
+
+def test_a_killed_mapper_resumes_its_map_from_the_snapshot(tmp_path, demo_dataset):
+    dataset = open_dataset(demo_dataset)
+    frames = [dataset[i] for i in range(0, len(dataset), 8)]
+    with running_stack(
+        tmp_path, ("mapper",), robot_id=ROBOT, service_env=world_service_env("demo"), state_dir=tmp_path / "state"
+    ) as stack:
+        play(stack.session, frames, robot_id=ROBOT, rate_hz=10.0, show_progress=False)
+        integrated = wait_handled(stack.session, len(frames))["frames_integrated"]
+        before = full_map(stack.session)
+        saved = [r.ok for r in stack.session.get(keys.map_snapshot(ROBOT), timeout=20.0) if r.ok is not None]
+        assert saved and "snapshot-" in saved[0].payload.to_string()
+        os.killpg(stack.processes["mapper"].pid, signal.SIGKILL)
+        stack.processes["mapper"].wait()
+        stack.restart("mapper")
+        after = full_map(stack.session)
+        assert status(stack.session)["frames_integrated"] == integrated
+    assert (before.states != MapSlices.UNKNOWN).sum() > 100_000
+    np.testing.assert_array_equal(after.states, before.states)
+    np.testing.assert_allclose(after.distance_m, before.distance_m)
+    assert after.version >= before.version
