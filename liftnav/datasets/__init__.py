@@ -1,19 +1,29 @@
-"""Dataset readers behind one interface: iterate DatasetFrame in order."""
+"""Dataset readers behind one interface: len(), [i] and iteration give DatasetFrame in order."""
 
 from pathlib import Path
 
 from liftnav.datasets.frame import DatasetFrame
+from liftnav.datasets.redwood import RedwoodDataset
 from liftnav.datasets.replica import ReplicaDataset
+from liftnav.datasets.tum import TumDataset
+
+Dataset = ReplicaDataset | TumDataset | RedwoodDataset
 
 
-def open_dataset(path: str | Path) -> ReplicaDataset:
+def open_dataset(path: str | Path) -> Dataset:
+    """The reader for a folder's layout: Replica (NICE-SLAM), TUM RGB-D, or Open3D / Redwood."""
     path = Path(path)
     if (path / "traj.txt").is_file() and (path / "results").is_dir():
         return ReplicaDataset(path)
+    if all((path / name).is_file() for name in ("rgb.txt", "depth.txt", "groundtruth.txt")):
+        return TumDataset(path)
+    if (path / "trajectory.log").is_file() and (path / "color").is_dir() and (path / "depth").is_dir():
+        return RedwoodDataset(path)
     raise ValueError(
-        f"{path} is not a dataset LiftNav can read: expected the Replica layout "
-        f"(traj.txt and results/frame*.jpg, results/depth*.png)"
+        f"{path} is not a dataset LiftNav can read: expected the Replica layout (traj.txt, results/), "
+        f"TUM RGB-D (rgb.txt, depth.txt, groundtruth.txt) or Open3D/Redwood (color/, depth/, "
+        f"trajectory.log)"
     )
 
 
-__all__ = ["DatasetFrame", "ReplicaDataset", "open_dataset"]
+__all__ = ["Dataset", "DatasetFrame", "RedwoodDataset", "ReplicaDataset", "TumDataset", "open_dataset"]
