@@ -79,6 +79,12 @@ def _demo(args) -> None:
         print(f"  {key:22s} {value}")
 
 
+def _bench_mapper(args) -> None:
+    import importlib
+
+    importlib.import_module("services.mapper.bench").run(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="liftnav", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -114,6 +120,18 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--log-dir", default="out/logs")
     up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
     up.set_defaults(func=_up)
+
+    bench = commands.add_parser("bench", help="benchmarks that print figures").add_subparsers(
+        dest="bench_command", required=True
+    )
+    mapper = bench.add_parser("mapper", help="mapper throughput, memory and accuracy on a rendered world")
+    mapper.add_argument("--world", default="demo")
+    mapper.add_argument("--frames", type=int, default=150)
+    mapper.add_argument("--voxel-size", type=float, default=0.02)
+    mapper.add_argument("--width", type=int, default=640)
+    mapper.add_argument("--height", type=int, default=480)
+    mapper.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+    mapper.set_defaults(func=_bench_mapper)
 
     demo = commands.add_parser("demo", help='"go to the tv" on the demo world, with a summary and a picture')
     demo.add_argument("--out", default="out")

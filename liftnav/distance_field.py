@@ -18,19 +18,26 @@ def distance_to_obstacles_m(obstacle: np.ndarray, cell_size_m: float, max_distan
     return np.minimum(distance, max_distance_m).astype(np.float32)
 
 
-def update_distance_field(
-    distance_m: np.ndarray, obstacle_in, changed_lo, changed_hi, *, cell_size_m: float, max_distance_m: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Updates distance_m in place after the obstacles changed within cells [changed_lo, changed_hi).
-    obstacle_in(box) gives the obstacle mask of a box (a tuple of slices). Returns the (lo, hi)
-    cell box whose distances may have changed."""
-    shape = np.array(distance_m.shape)
+def update_boxes(shape, changed_lo, changed_hi, *, cell_size_m: float, max_distance_m: float):
+    """For obstacles changed within cells [changed_lo, changed_hi): (window, region, inner) as tuples
+    of slices: the EDT is computed over `window`, and its `inner` part is the new field on `region`."""
+    shape = np.asarray(shape)
     margin = int(np.ceil(max_distance_m / cell_size_m)) + 1
     lo, hi = np.asarray(changed_lo), np.asarray(changed_hi)
     region_lo, region_hi = np.maximum(lo - margin, 0), np.minimum(hi + margin, shape)
     window_lo, window_hi = np.maximum(lo - 2 * margin, 0), np.minimum(hi + 2 * margin, shape)
-    window = tuple(slice(a, b) for a, b in zip(window_lo, window_hi))
-    local = distance_to_obstacles_m(obstacle_in(window), cell_size_m, max_distance_m)
-    inner = tuple(slice(a - w, b - w) for a, b, w in zip(region_lo, region_hi, window_lo))
-    distance_m[tuple(slice(a, b) for a, b in zip(region_lo, region_hi))] = local[inner]
-    return region_lo, region_hi
+    window = tuple(slice(int(a), int(b)) for a, b in zip(window_lo, window_hi))
+    region = tuple(slice(int(a), int(b)) for a, b in zip(region_lo, region_hi))
+    inner = tuple(slice(int(a - w), int(b - w)) for a, b, w in zip(region_lo, region_hi, window_lo))
+    return window, region, inner
+
+
+def update_distance_field(
+    distance_m: np.ndarray, obstacle_in, changed_lo, changed_hi, *, cell_size_m: float, max_distance_m: float
+) -> None:
+    """Updates distance_m in place after the obstacles changed within cells [changed_lo, changed_hi).
+    obstacle_in(box) gives the obstacle mask of a box (a tuple of slices)."""
+    window, region, inner = update_boxes(
+        distance_m.shape, changed_lo, changed_hi, cell_size_m=cell_size_m, max_distance_m=max_distance_m
+    )
+    distance_m[region] = distance_to_obstacles_m(obstacle_in(window), cell_size_m, max_distance_m)[inner]

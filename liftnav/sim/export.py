@@ -39,7 +39,7 @@ def export_world(
     results.mkdir(parents=True, exist_ok=True)
     intrinsics = default_intrinsics(width_px, height_px)
     renderer = Renderer(world)
-    poses = orbit_path(world.size_m, n_frames=n_frames)
+    poses = orbit_path(world.size_m, n_frames=n_frames, radius_m=world.camera_orbit_radius_m)
     lines = []
     for i, world_from_camera in enumerate(
         tqdm(poses, desc=f"rendering {world.name}", unit="frame", disable=not show_progress)

@@ -58,6 +58,7 @@ class World:
     name: str
     size_m: tuple[float, float, float]  # the room spans [0, size] on each axis
     objects: list[WorldObject] = field(default_factory=list)
+    camera_orbit_radius_m: float = 0.6
 
     def mesh_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """vertices (V, 3) float32, triangles (T, 3) uint32, triangle instance ids (T,) uint16."""

@@ -3,30 +3,38 @@ camera looked through (the room's open middle) needs carving to be known free fo
 
 import numpy as np
 
-from liftnav.geometry import transform_points
 
-
-def free_space_samples(
+def free_cells(
     depth_m: np.ndarray,
     camera_matrix: np.ndarray,
     world_from_camera: np.ndarray,
     *,
+    origin_m: np.ndarray,
+    shape: tuple[int, int, int],
+    cell_size_m: float,
     stride_px: int,
     step_m: float,
     stop_short_m: float,
 ) -> np.ndarray:
-    """World points (M, 3) every step_m (of z-depth) along rays of every stride_px-th pixel,
-    from the camera up to stop_short_m before the measured surface."""
+    """Flat indices (into a grid of `shape` cells from origin_m) of the cells crossed by the rays of
+    every stride_px-th pixel, sampled every step_m of z-depth from the camera up to stop_short_m
+    before the measured surface. Duplicates are left in (setting them twice is cheaper than unique)."""
     v, u = np.mgrid[0 : depth_m.shape[0] : stride_px, 0 : depth_m.shape[1] : stride_px]
     depth = depth_m[v, u].reshape(-1)
     valid = depth > stop_short_m
     u, v, depth = u.reshape(-1)[valid], v.reshape(-1)[valid], depth[valid]
     if len(depth) == 0:
-        return np.zeros((0, 3))
+        return np.zeros(0, np.int64)
     fx, fy, cx, cy = camera_matrix[0, 0], camera_matrix[1, 1], camera_matrix[0, 2], camera_matrix[1, 2]
-    directions = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(depth)], axis=-1).astype(np.float32)  # z = 1
+    directions_camera = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(depth)], axis=-1)  # z = 1
+    directions = (directions_camera @ world_from_camera[:3, :3].T).astype(np.float32)
     steps = (np.arange(int(np.ceil(depth.max() / step_m))) * step_m).astype(np.float32)
-    keep = steps[None, :] < (depth - stop_short_m)[:, None]
-    ray_index, step_index = np.nonzero(keep)
-    points_camera = directions[ray_index] * steps[step_index, None]
-    return transform_points(world_from_camera.astype(np.float32), points_camera)
+    keep = steps[None, :] < (depth - stop_short_m)[:, None].astype(np.float32)
+    flat = np.zeros(keep.shape, np.int64)
+    inv_cell = np.float32(1.0 / cell_size_m)
+    for axis in range(3):
+        start = np.float32((world_from_camera[axis, 3] - origin_m[axis]) * inv_cell)
+        cell = np.floor(start + steps[None, :] * (directions[:, axis, None] * inv_cell)).astype(np.int64)
+        keep &= (cell >= 0) & (cell < shape[axis])
+        flat = flat * shape[axis] + cell
+    return flat[keep]

@@ -3,7 +3,7 @@
 
 import numpy as np
 
-from services.mapper.free_space import free_space_samples
+from services.mapper.free_space import free_cells
 from services.mapper.occupancy import PlanningGrid
 from services.mapper.tsdf import TsdfMap, TsdfParams
 
@@ -56,8 +56,16 @@ class Mapper:
             stride_px = max(1, depth.shape[1] // self.carve_rays_per_row)
             depth_m = depth.astype(np.float32) / np.float32(depth_scale_per_m)
             self.grid.mark_free(
-                free_space_samples(
-                    depth_m, camera_matrix, world_from_camera, stride_px=stride_px, step_m=0.7 * cell, stop_short_m=cell
+                free_cells(
+                    depth_m,
+                    camera_matrix,
+                    world_from_camera,
+                    origin_m=self.grid.origin_m,
+                    shape=self.grid.shape,
+                    cell_size_m=cell,
+                    stride_px=stride_px,
+                    step_m=0.7 * cell,
+                    stop_short_m=cell,
                 )
             )
         self.frames_integrated += 1
@@ -69,15 +77,27 @@ class Mapper:
         world_from_camera: np.ndarray,
         width_px: int,
         height_px: int,
+        *,
+        stride_px: int = 1,
     ) -> np.ndarray:
         """(H, W) float32 depth raycast from the TSDF at a pose, over the blocks that frame touched."""
-        return self.tsdf.raycast_depth(block_keys, camera_matrix, world_from_camera, width_px, height_px)
+        return self.tsdf.raycast_depth(
+            block_keys, camera_matrix, world_from_camera, width_px, height_px, stride_px=stride_px
+        )
 
-    def update_grid(self) -> bool:
-        """Brings the planning grid (states and distances) up to date with the frames fused since
-        the last call; False when nothing changed."""
+    def _fold_blocks(self) -> None:
         if self._dirty_blocks:
             blocks = np.unique(np.concatenate(self._dirty_blocks), axis=0)
             self._dirty_blocks.clear()
             self.grid.update_blocks(*self.tsdf.block_voxels(blocks))
+
+    def update_grid_states(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Brings the planning grid's states up to date with the frames fused since the last call;
+        returns the box of cells whose distances must follow, or None when nothing changed."""
+        self._fold_blocks()
+        return self.grid.refresh_states()
+
+    def update_grid(self) -> bool:
+        """Brings states and distances up to date now; False when nothing changed."""
+        self._fold_blocks()
         return self.grid.refresh()

@@ -47,9 +47,12 @@ class PlanningGrid:
         self.distance_m = np.full(self.shape, 0.0 if unknown_is_occupied else max_distance_m, np.float32)
         self._dirty: tuple[np.ndarray, np.ndarray] | None = None
         self._known: tuple[np.ndarray, np.ndarray] | None = None
-        # Fine voxel index within a block -> coarse cell index within the block.
+        # The run of fine voxels (start, stop) within a block that falls in each coarse cell.
         fine_to_coarse = np.floor(np.arange(block_resolution) * tsdf_voxel_m / cell_size_m + 1e-6).astype(int)
-        self._reduce_starts = np.flatnonzero(np.diff(fine_to_coarse, prepend=-1))
+        self._runs = [
+            (int(np.flatnonzero(fine_to_coarse == c)[0]), int(np.flatnonzero(fine_to_coarse == c)[-1]) + 1)
+            for c in range(self.cells_per_block)
+        ]
         self._local_cells = np.indices((self.cells_per_block,) * 3).reshape(3, -1).T  # (c^3, 3) x, y, z
 
     def _touch(self, cells: np.ndarray) -> None:
@@ -66,20 +69,26 @@ class PlanningGrid:
         inside = np.all((cells >= 0) & (cells < self.shape), axis=1)
         return cells, inside
 
-    def mark_free(self, points_world: np.ndarray) -> None:
-        dtype = points_world.dtype.type
-        scaled = (points_world - self.origin_m.astype(dtype)) * dtype(1 / self.cell_size_m)
-        cells = np.floor(scaled).astype(np.int32)
-        cells = cells[np.all((cells >= 0) & (cells < np.array(self.shape, np.int32)), axis=1)]
-        self.carved_free.reshape(-1)[np.ravel_multi_index(cells.T, self.shape)] = True
-        self._touch(cells)
+    def mark_free(self, flat_cells: np.ndarray) -> None:
+        """Marks cells (flat indices) seen free by carved rays."""
+        if len(flat_cells) == 0:
+            return
+        self.carved_free.reshape(-1)[flat_cells] = True
+        lo, hi = flat_cells.min(), flat_cells.max()  # a cheap bound: the x range is exact
+        _, ny, nz = self.shape
+        self._touch(np.array([[lo // (ny * nz), 0, 0], [hi // (ny * nz), ny - 1, nz - 1]]))
 
     def _reduce(self, fine: np.ndarray) -> np.ndarray:
         """(n, R, R, R) bool [z, y, x] -> (n, c, c, c) bool [x, y, z]: any fine voxel in each cell."""
-        coarse = fine.astype(np.uint8)
-        for axis in (1, 2, 3):
-            coarse = np.maximum.reduceat(coarse, self._reduce_starts, axis=axis)
-        return coarse.transpose(0, 3, 2, 1).astype(bool)
+        coarse = fine
+        for axis in (1, 2, 3):  # outer axes first: their slices are contiguous, the array shrinks
+            index = [slice(None)] * 4
+            parts = []
+            for start, stop in self._runs:
+                index[axis] = slice(start, stop)
+                parts.append(np.logical_or.reduce(coarse[tuple(index)], axis=axis))
+            coarse = np.stack(parts, axis=axis)
+        return coarse.transpose(0, 3, 2, 1)
 
     def update_blocks(self, block_keys: np.ndarray, sdf_m: np.ndarray, weight: np.ndarray) -> None:
         """Recomputes the TSDF-derived state of every cell of the given blocks."""
@@ -97,10 +106,11 @@ class PlanningGrid:
         self.tsdf_free[index] = free.reshape(-1)[inside]
         self._touch(cells)
 
-    def refresh(self) -> bool:
-        """Recomputes states and distances around the cells changed since the last call."""
+    def refresh_states(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Recomputes the states of the cells changed since the last call; returns their box (for
+        the distance field to follow), or None when nothing changed."""
         if self._dirty is None:
-            return False
+            return None
         lo, hi = self._dirty
         self._dirty = None
         box = tuple(slice(a, b) for a, b in zip(lo, hi))
@@ -108,18 +118,30 @@ class PlanningGrid:
         states[self.tsdf_free[box] | self.carved_free[box]] = MapSlices.FREE
         states[self.tsdf_occupied[box]] = MapSlices.OCCUPIED
         self.states[box] = states
-        update_distance_field(
-            self.distance_m, self._obstacles, lo, hi, cell_size_m=self.cell_size_m, max_distance_m=self.max_distance_m
-        )
         known = np.argwhere(states != MapSlices.UNKNOWN)  # cells never return to unknown
         if len(known):
             known_lo, known_hi = lo + known.min(axis=0), lo + known.max(axis=0) + 1
             if self._known is not None:
                 known_lo, known_hi = np.minimum(known_lo, self._known[0]), np.maximum(known_hi, self._known[1])
             self._known = (known_lo, known_hi)
+        return lo, hi
+
+    def refresh(self) -> bool:
+        """Recomputes states and distances around the cells changed since the last call."""
+        changed = self.refresh_states()
+        if changed is None:
+            return False
+        update_distance_field(
+            self.distance_m,
+            self.obstacles_in,
+            *changed,
+            cell_size_m=self.cell_size_m,
+            max_distance_m=self.max_distance_m,
+        )
         return True
 
-    def _obstacles(self, box) -> np.ndarray:
+    def obstacles_in(self, box) -> np.ndarray:
+        """The obstacle mask (a new array) of a box of cells, given as a tuple of slices."""
         states = self.states[box]
         obstacle = states == MapSlices.OCCUPIED
         if self.unknown_is_occupied:

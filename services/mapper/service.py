@@ -5,6 +5,7 @@ Queryables: `map/slices` (the whole current map, for late joiners), `map/depth?f
 """
 
 import collections
+import concurrent.futures
 import logging
 import time
 from dataclasses import dataclass
@@ -14,6 +15,7 @@ import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
+from liftnav.distance_field import distance_to_obstacles_m, update_boxes
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import ArrayBlob, CameraIntrinsics, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
@@ -25,6 +27,16 @@ from services.mapper.stage_timer import StageTimer
 from services.mapper.tsdf import TsdfParams
 
 log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PreparedFrame:
+    """A frame with its images decoded (done on the bus thread: OpenCV releases the GIL, so
+    decoding overlaps the integration of the previous frame)."""
+
+    frame: RGBDFrame
+    depth: np.ndarray
+    color: np.ndarray | None
 
 
 @dataclass(frozen=True)
@@ -83,14 +95,15 @@ class MapperService:
         self.slices = SliceTracker()
         self.recent: collections.OrderedDict[int, RecentFrame] = collections.OrderedDict()
         self.bytes_published = 0
+        self._last_carve_ns = -(10**18)
+        self._executor = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="distance-field")
+        self._distance_job: tuple[concurrent.futures.Future, tuple] | None = None
         self._slices_pub = self._depth_pub = None
 
     def run(self, stop) -> None:
         robot = self.settings.robot_id
         declared = [
-            subscribe(
-                self.session, keys.rgbd(robot), RGBDFrame, lambda _k, m: self.inbox.put("frame", m), self.counters
-            ),
+            subscribe(self.session, keys.rgbd(robot), RGBDFrame, self._on_rgbd, self.counters),
             *(
                 self.session.declare_queryable(key, lambda q, kind=kind: self.inbox.put(kind, q))
                 for kind, key in (
@@ -137,8 +150,12 @@ class MapperService:
         finally:
             if self.settings.snapshot_dir is not None and self.mapper.frames_integrated:
                 self.save_snapshot()
+            self.close()
             for entity in declared:
                 entity.undeclare()
+
+    def close(self) -> None:
+        self._executor.shutdown(wait=True)
 
     def declare_publishers(self) -> None:
         self._slices_pub = self.session.declare_publisher(keys.map_slices(self.settings.robot_id))
@@ -162,18 +179,30 @@ class MapperService:
             publisher.put(payload)
         self.bytes_published += len(payload)
 
-    def handle_frame(self, frame: RGBDFrame) -> None:
-        key = keys.rgbd(frame.robot_id)
+    def prepare(self, frame: RGBDFrame) -> PreparedFrame | None:
+        """The frame with decoded images, or None after logging and counting a bad one."""
         try:
             with self.timer.stage("decode"):
                 depth, color = decode_images(frame, with_color=self.settings.integrate_color)
         except ValueError as exc:
+            key = keys.rgbd(frame.robot_id)
             self.counters.count("dropped", key)
             log.warning("dropped frame %d on %s: %s", frame.frame_id, key, exc)
-            return
+            return None
+        return PreparedFrame(frame, depth, color)
+
+    def _on_rgbd(self, _key: str, frame: RGBDFrame) -> None:
+        prepared = self.prepare(frame)
+        if prepared is not None:
+            self.inbox.put("frame", prepared)
+
+    def handle_frame(self, prepared: PreparedFrame) -> None:
+        frame, depth, color = prepared.frame, prepared.depth, prepared.color
         camera_matrix = frame.intrinsics.matrix()
         world_from_camera = np.asarray(frame.world_from_camera)
-        carve = self.mapper.frames_integrated % self.settings.carve_every_n == 0
+        carve = frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz
+        if carve:
+            self._last_carve_ns = frame.stamp_ns
         with self.timer.stage("integrate"):
             self.mapper.integrate_frame(
                 depth, frame.depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color, carve=carve
@@ -186,7 +215,7 @@ class MapperService:
         if self.mapper.frames_integrated % self.settings.fused_depth_every_n == 0:
             self._put(self._depth_pub, self.fused_depth(frame.frame_id).encode())
 
-    def fused_depth(self, frame_id: int) -> FusedDepth:
+    def fused_depth(self, frame_id: int, *, stride_px: int | None = None) -> FusedDepth:
         recent = self.recent[frame_id]
         with self.timer.stage("raycast"):
             depth_m = self.mapper.fused_depth(
@@ -195,6 +224,7 @@ class MapperService:
                 np.asarray(recent.world_from_camera),
                 recent.intrinsics.width_px,
                 recent.intrinsics.height_px,
+                stride_px=stride_px or self.settings.fused_depth_stride_px,
             )
         return FusedDepth(
             robot_id=self.settings.robot_id,
@@ -205,12 +235,22 @@ class MapperService:
             depth_m=ArrayBlob.from_array(depth_m, compress=True),
         )
 
-    def _refresh(self) -> bool:
+    def _apply_distance_job(self, *, wait: bool) -> bool:
+        """Writes a finished distance-field job into the grid; True when it did."""
+        if self._distance_job is None or not (wait or self._distance_job[0].done()):
+            return False
+        future, region = self._distance_job
+        self._distance_job = None
+        self.mapper.grid.distance_m[region] = future.result()
+        self.map_version += 1
+        return True
+
+    def _sync(self) -> None:
+        """Brings the whole planning grid up to date now (for queries and snapshots)."""
+        self._apply_distance_job(wait=True)
         with self.timer.stage("slicing"):
-            changed = self.mapper.update_grid()
-        if changed:
-            self.map_version += 1
-        return changed
+            if self.mapper.update_grid():
+                self.map_version += 1
 
     def _crop(self):
         box = self.mapper.grid.known_box()
@@ -245,9 +285,27 @@ class MapperService:
         )
 
     def publish_changes(self) -> None:
-        """Publishes the z-slices that changed since the last publication."""
-        if not self._refresh():
-            return
+        """Publishes the z-slices that changed. The distance field of a change is computed on a
+        worker thread (scipy releases the GIL), so a change goes out one call after it was made."""
+        if self._distance_job is not None:
+            if not self._apply_distance_job(wait=False):
+                return
+            self._publish_slices()
+        with self.timer.stage("slicing"):
+            changed = self.mapper.update_grid_states()
+            if changed is None:
+                return
+            grid = self.mapper.grid
+            window, region, inner = update_boxes(
+                grid.shape, *changed, cell_size_m=grid.cell_size_m, max_distance_m=grid.max_distance_m
+            )
+            obstacles = grid.obstacles_in(window)
+        future = self._executor.submit(
+            lambda: distance_to_obstacles_m(obstacles, grid.cell_size_m, grid.max_distance_m)[inner]
+        )
+        self._distance_job = (future, region)
+
+    def _publish_slices(self) -> None:
         with self.timer.stage("slicing"):
             crop = self._crop()
             if crop is None:
@@ -260,7 +318,7 @@ class MapperService:
         self._put(self._slices_pub, payload)
 
     def _answer_slices(self, query: zenoh.Query) -> None:
-        self._refresh()
+        self._sync()
         crop = self._crop()
         if crop is None:
             query.reply_err(b"no map yet: no frame has been integrated")
@@ -281,7 +339,7 @@ class MapperService:
         query.drop()
 
     def save_snapshot(self):
-        self._refresh()
+        self._sync()
         started = time.monotonic()
         path = save_snapshot(self.settings.snapshot_dir, self.mapper, map_version=self.map_version)
         log.info("saved the map to %s in %.2f s", path, time.monotonic() - started)

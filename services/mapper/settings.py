@@ -20,18 +20,19 @@ class MapperSettings(BaseSettings):
     voxel_size_m: Positive = 0.02
     block_resolution: Annotated[int, Field(ge=4, le=32)] = 10
     block_count: Annotated[int, Field(ge=1000)] = 30000
-    trunc_voxel_multiplier: Positive = 8.0
+    trunc_voxel_multiplier: Positive = 4.0  # 8 cm at 2 cm: the projective TSDF's error grows with the band
     depth_max_m: Positive = 6.0
     integrate_color: bool = True
     planning_cell_m: Positive = 0.05
     bounds_min_m: tuple[float, float, float] = (-10.0, -10.0, -1.0)
     bounds_max_m: tuple[float, float, float] = (10.0, 10.0, 4.0)
     unknown_is_occupied: bool = True
-    max_distance_m: Annotated[float, Field(gt=0, le=65.0)] = 2.0
+    max_distance_m: Annotated[float, Field(gt=0, le=65.0)] = 1.0
     carve_rays_per_row: Annotated[int, Field(ge=8)] = 80
-    carve_every_n: Annotated[int, Field(ge=1)] = 3
+    carve_rate_hz: Positive = 3.0  # by frame stamps: every 10th frame at 30 frames/s
     publish_rate_hz: Positive = 2.0
     fused_depth_every_n: Annotated[int, Field(ge=1)] = 1
+    fused_depth_stride_px: Annotated[int, Field(ge=1, le=8)] = 1  # 2: a ray per 2 x 2 pixels
     frame_queue: Annotated[int, Field(ge=1)] = 4
     recent_frames: Annotated[int, Field(ge=1)] = 64
     snapshot_dir: Path | None = Field(None, description="where snapshots go; none: no snapshots")

@@ -19,7 +19,7 @@ class TsdfParams:
     voxel_size_m: float = 0.02
     block_resolution: int = 10
     block_count: int = 30000  # presized: a rehash while running stalls a frame for seconds
-    trunc_voxel_multiplier: float = 8.0
+    trunc_voxel_multiplier: float = 4.0
     depth_min_m: float = 0.1
     depth_max_m: float = 6.0
     integrate_color: bool = True
@@ -86,20 +86,27 @@ class TsdfMap:
         world_from_camera: np.ndarray,
         width_px: int,
         height_px: int,
+        *,
+        stride_px: int = 1,
     ) -> np.ndarray:
-        """(H, W) float32 z-depth rendered from the TSDF within the given blocks (0 where no surface)."""
+        """(H, W) float32 z-depth rendered from the TSDF within the given blocks (0 where no surface).
+        With stride_px > 1, one ray per stride_px x stride_px pixels, spread to the full image."""
         if len(block_keys) == 0:
             return np.zeros((height_px, width_px), np.float32)
         blocks = o3c.Tensor(np.ascontiguousarray(block_keys, np.int32), device=self._device)
-        intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
+        cast_width, cast_height = -(-width_px // stride_px), -(-height_px // stride_px)
+        scaled = np.array(camera_matrix, np.float64)
+        scaled[:2] /= stride_px
+        scaled[:2, 2] += 0.5 / stride_px - 0.5  # pixel centres of the coarse image
+        intrinsic, extrinsic = self._camera(scaled, world_from_camera)
 
         def cast():
             return self._grid.ray_cast(
                 blocks,
                 intrinsic,
                 extrinsic,
-                width_px,
-                height_px,
+                cast_width,
+                cast_height,
                 render_attributes=["depth"],
                 depth_scale=1.0,
                 depth_min=self.params.depth_min_m,
@@ -114,7 +121,10 @@ class TsdfMap:
             cast()
             self._most_blocks_cast = len(block_keys)
         depth = cast()["depth"].cpu().numpy()[..., 0].astype(np.float32)
-        return np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+        depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+        if stride_px > 1:
+            depth = np.repeat(np.repeat(depth, stride_px, axis=0), stride_px, axis=1)[:height_px, :width_px]
+        return np.ascontiguousarray(depth)
 
     def block_voxels(self, block_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For the allocated blocks among keys: (keys (n, 3), sdf_m (n, R, R, R) [z, y, x], weight (same))."""

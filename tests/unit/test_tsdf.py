@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from liftnav.messages import MapSlices
-from services.mapper.free_space import free_space_samples
+from services.mapper.free_space import free_cells
 from services.mapper.mapping import Mapper
 from services.mapper.occupancy import PlanningGrid
 from services.mapper.snapshot import load_snapshot, save_snapshot
@@ -41,8 +41,8 @@ def test_tsdf_of_a_plane_has_its_zero_crossing_at_the_plane():
     z_m = ((keys[:, None, None, None, :] * r + local) * tsdf.params.voxel_size_m)[..., 2]
     observed = weight > 0
     expected = PLANE_Z_M - z_m  # signed distance along the viewing ray, positive in front
-    near = observed & (np.abs(expected) < 0.1)
-    assert near.sum() > 1000
+    near = observed & (np.abs(expected) < 0.07)  # inside the truncation band (4 voxels, 8 cm)
+    assert near.sum() > 500
     np.testing.assert_allclose(sdf_m[near], expected[near], atol=0.011)
 
 
@@ -62,11 +62,25 @@ def test_raycast_fused_depth_matches_the_plane():
     np.testing.assert_allclose(np.median(depth[valid]), PLANE_Z_M, atol=0.01)
 
 
-def test_free_space_samples_stop_short_of_the_surface():
+def test_free_cells_stop_short_of_the_surface():
     depth_m = plane_depth() / np.float32(SCALE)
-    points = free_space_samples(depth_m, CAMERA, np.eye(4), stride_px=8, step_m=0.05, stop_short_m=0.1)
-    assert points[:, 2].max() < PLANE_Z_M - 0.1 + 1e-6
-    assert points[:, 2].min() == 0.0
+    origin, shape = np.array([-2.0, -2.0, -0.4]), (80, 80, 68)
+    flat = free_cells(
+        depth_m,
+        CAMERA,
+        np.eye(4),
+        origin_m=origin,
+        shape=shape,
+        cell_size_m=0.05,
+        stride_px=8,
+        step_m=0.05,
+        stop_short_m=0.1,
+    )
+    z_m = origin[2] + (np.unravel_index(flat, shape)[2] + 0.5) * 0.05
+    assert z_m.max() < PLANE_Z_M - 0.05
+    assert z_m.min() < 0.05  # from the camera on
+    x_cells = np.unravel_index(flat, shape)[0]
+    assert x_cells.min() > 0 and x_cells.max() < shape[0] - 1  # within the frustum, not the whole grid
 
 
 def cells_at(grid, points):

@@ -1,0 +1,169 @@
+"""`liftnav bench mapper`: the mapper's own code on a rendered world, timed stage by stage.
+
+Frames are rendered (cached), encoded as the bus carries them, and fed to a MapperService in
+this process, whose publications go out on a real Zenoh session; a subscriber on the same
+session counts the bytes. Map slices are published at the rate a 30 frames/s sensor with the
+default 2 Hz setting would see (every 15th frame). Fused depth is timed separately (on request)."""
+
+import itertools
+import json
+import queue
+import resource
+import threading
+import time
+
+import numpy as np
+import open3d as o3d
+from tqdm import tqdm
+
+from liftnav import keys
+from liftnav.bus import ZenohSettings, open_session
+from liftnav.datasets import open_dataset
+from liftnav.messages import RGBDFrame
+from liftnav.play import frame_message
+from liftnav.sim.cache import rendered_world
+from liftnav.sim.worlds import build_world
+from services.mapper.accuracy import surface_coverage, tsdf_errors_m
+from services.mapper.service import MapperService
+from services.mapper.settings import MapperSettings
+
+ROBOT = "bench"
+SENSOR_RATE_HZ = 30.0
+SLICES_EVERY_N_FRAMES = 15  # 2 Hz at 30 frames/s
+
+
+def peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def settings_for(world_name: str, voxel_size_m: float, *, integrate_color: bool) -> MapperSettings:
+    size = build_world(world_name).size_m
+    return MapperSettings(
+        robot_id=ROBOT,
+        voxel_size_m=voxel_size_m,
+        integrate_color=integrate_color,
+        bounds_min_m=(-0.4, -0.4, -0.4),
+        bounds_max_m=tuple(s + 0.4 for s in size),
+        fused_depth_every_n=10**9,
+    )
+
+
+def run_pass(session, payloads: list[bytes], settings: MapperSettings, label: str) -> tuple[MapperService, dict]:
+    """Frames through the service as on the bus: decoded on another thread (the subscriber's),
+    integrated on this one, slices published every SLICES_EVERY_N_FRAMES frames."""
+    service = MapperService(settings, session)
+    service.declare_publishers()
+    prepared: queue.Queue = queue.Queue(maxsize=settings.frame_queue)
+
+    def decode_all() -> None:
+        for payload in payloads:
+            with service.timer.stage("decode_message"):
+                frame = RGBDFrame.decode(payload)
+            prepared.put(service.prepare(frame))
+        prepared.put(None)
+
+    started = time.perf_counter()
+    decoder = threading.Thread(target=decode_all, daemon=True)
+    decoder.start()
+    with tqdm(total=len(payloads), desc=label, unit="frame", leave=False) as bar:
+        for i in itertools.count():
+            item = prepared.get()
+            if item is None:
+                break
+            service.handle_frame(item)
+            if (i + 1) % SLICES_EVERY_N_FRAMES == 0:
+                service.publish_changes()
+            bar.update()
+    service._sync()
+    wall_s = time.perf_counter() - started
+    decoder.join()
+    service.close()
+    return service, {
+        "fps": len(payloads) / wall_s,
+        "wall_s": wall_s,
+        "stage_ms": service.timer.mean_ms(),
+        "bytes_published": service.bytes_published,
+    }
+
+
+def run(args) -> dict:
+    dataset_dir = rendered_world(args.world, n_frames=args.frames, width_px=args.width, height_px=args.height)
+    dataset = open_dataset(dataset_dir)
+    period_ns = int(1e9 / SENSOR_RATE_HZ)  # stamps as a 30 frames/s camera would give them
+    payloads = [frame_message(f, ROBOT, i * period_ns).encode() for i, f in enumerate(dataset)]
+    session = open_session(ZenohSettings(mode="peer"))
+    received = {"bytes": 0}
+    subscriber = session.declare_subscriber(
+        f"{keys.PREFIX}/{ROBOT}/**", lambda s: received.__setitem__("bytes", received["bytes"] + len(s.payload))
+    )
+    try:
+        depth_only, depth_only_figures = run_pass(
+            session, payloads, settings_for(args.world, args.voxel_size, integrate_color=False), "depth only"
+        )
+        del depth_only
+        received["bytes"] = 0
+        service, figures = run_pass(
+            session, payloads, settings_for(args.world, args.voxel_size, integrate_color=True), "RGB-D"
+        )
+        bus_bytes = received["bytes"]
+        raycast_ms: dict[int, list[float]] = {1: [], 2: []}
+        for stride_px, samples in raycast_ms.items():
+            for frame_id in list(service.recent)[-20:]:
+                t0 = time.perf_counter()
+                service.fused_depth(frame_id, stride_px=stride_px)
+                samples.append((time.perf_counter() - t0) * 1000)
+    finally:
+        subscriber.undeclare()
+        session.close()
+    mesh = o3d.io.read_triangle_mesh(str(dataset_dir / "mesh.ply"))
+    voxel = args.voxel_size
+    errors = tsdf_errors_m(service.mapper.tsdf, mesh, band_m=service.mapper.tsdf.params.trunc_voxel_multiplier * voxel)
+    result = {
+        "world": args.world,
+        "frames": len(payloads),
+        "resolution": f"{args.width}x{args.height}",
+        "voxel_size_m": voxel,
+        "fps": round(figures["fps"], 1),
+        "fps_depth_only": round(depth_only_figures["fps"], 1),
+        "stage_ms": {k: round(v, 2) for k, v in figures["stage_ms"].items()},
+        "stage_ms_depth_only": {k: round(v, 2) for k, v in depth_only_figures["stage_ms"].items()},
+        "raycast_ms": round(float(np.median(raycast_ms[1])), 1),
+        "raycast_ms_stride2": round(float(np.median(raycast_ms[2])), 1),
+        "peak_rss_mb": round(peak_rss_mb(), 1),
+        "bus_bytes_per_s": round(bus_bytes / figures["wall_s"]),
+        "active_blocks": service.mapper.tsdf.active_block_count(),
+        "tsdf_err_median_m": round(float(np.median(errors)), 4),
+        "tsdf_err_p90_m": round(float(np.percentile(errors, 90)), 4),
+        "surface_coverage": round(
+            surface_coverage(
+                service.mapper.tsdf,
+                mesh,
+                tolerance_m=2 * voxel,
+                region_min_m=np.full(3, -0.01),
+                region_max_m=np.asarray(build_world(args.world).size_m) + 0.01,
+            ),
+            3,
+        ),
+    }
+    print(
+        f"mapper benchmark: world {args.world}, {len(payloads)} frames at {args.width}x{args.height}, "
+        f"voxel {voxel} m, this machine"
+    )
+    print(f"  RGB-D       {result['fps']:7.1f} frames/s   stages (ms/frame): {result['stage_ms']}")
+    print(
+        f"  depth only  {result['fps_depth_only']:7.1f} frames/s   stages (ms/frame): {result['stage_ms_depth_only']}"
+    )
+    print(
+        f"  fused depth {result['raycast_ms']:7.1f} ms per {args.width}x{args.height} raycast, "
+        f"{result['raycast_ms_stride2']:.1f} ms with a ray per 2 x 2 pixels (MAPPER_FUSED_DEPTH_STRIDE_PX=2), "
+        f"median of 20"
+    )
+    print(f"  peak RSS    {result['peak_rss_mb']:7.1f} MB ({result['active_blocks']} TSDF blocks)")
+    print(f"  bus         {result['bus_bytes_per_s'] / 1e6:7.2f} MB/s published (fused depth excluded)")
+    print(
+        f"  accuracy    |TSDF - true SDF| median {result['tsdf_err_median_m']} m, p90 {result['tsdf_err_p90_m']} m "
+        f"(half a voxel: {voxel / 2} m); surface coverage {result['surface_coverage']:.1%} of the room's inside"
+    )
+    if args.json:
+        print(json.dumps(result))
+    return result
