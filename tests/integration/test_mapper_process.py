@@ -12,7 +12,7 @@ from liftnav import keys, wire
 from liftnav.datasets import open_dataset
 from liftnav.images import encode_png
 from liftnav.map_grid import apply_slices
-from liftnav.messages import MapSlices
+from liftnav.messages import FusedDepth, MapSlices
 from liftnav.play import frame_message, play
 from liftnav.sim.cache import world_service_env
 from tests.stack_fixture import running_stack
@@ -71,7 +71,12 @@ def test_bad_frames_are_dropped_and_counted_and_the_mapper_keeps_mapping(tmp_pat
             publisher.put(payload)
         publisher.put(frame_message(frame, ROBOT, 2).encode())
         after = wait_handled(stack.session, 1)
+        on_request = [r for r in stack.session.get(keys.fused_depth(ROBOT) + "?frame_id=10", timeout=5.0)]
+        unknown = [r for r in stack.session.get(keys.fused_depth(ROBOT) + "?frame_id=9999", timeout=5.0)]
         stack.check_alive()
+    fused = FusedDepth.decode(on_request[0].ok.payload.to_bytes())
+    assert fused.frame_id == 10 and (fused.depth_m.to_array() > 0).mean() > 0.9
+    assert unknown[0].err is not None and "9999" in unknown[0].err.payload.to_string()
     assert after["dropped"] == {keys.rgbd(ROBOT): 6}
     assert after["frames_integrated"] == 1
 
