@@ -106,12 +106,12 @@ def run(args) -> dict:
             session, payloads, settings_for(args.world, args.voxel_size, integrate_color=True), "RGB-D"
         )
         bus_bytes = received["bytes"]
-        raycast_ms: dict[int, list[float]] = {1: [], 2: []}
-        for stride_px, samples in raycast_ms.items():
+        raycast_ms: dict[int, float] = {}
+        for stride_px in (1, 2):
+            service.timer.samples_ms["raycast"].clear()
             for frame_id in list(service.recent)[-20:]:
-                t0 = time.perf_counter()
                 service.fused_depth(frame_id, stride_px=stride_px)
-                samples.append((time.perf_counter() - t0) * 1000)
+            raycast_ms[stride_px] = float(np.median(service.timer.samples_ms["raycast"]))
     finally:
         subscriber.undeclare()
         session.close()
@@ -127,8 +127,8 @@ def run(args) -> dict:
         "fps_depth_only": round(depth_only_figures["fps"], 1),
         "stage_ms": {k: round(v, 2) for k, v in figures["stage_ms"].items()},
         "stage_ms_depth_only": {k: round(v, 2) for k, v in depth_only_figures["stage_ms"].items()},
-        "raycast_ms": round(float(np.median(raycast_ms[1])), 1),
-        "raycast_ms_stride2": round(float(np.median(raycast_ms[2])), 1),
+        "raycast_ms": round(raycast_ms[1], 1),
+        "raycast_ms_stride2": round(raycast_ms[2], 1),
         "peak_rss_mb": round(peak_rss_mb(), 1),
         "bus_bytes_per_s": round(bus_bytes / figures["wall_s"]),
         "active_blocks": service.mapper.tsdf.active_block_count(),

@@ -1,5 +1,8 @@
 """The mapper's algorithm side: composes TSDF fusion, free-space carving and the planning grid
-(like nvblox's Mapper, which owns its layers and hands them to integrators)."""
+(like nvblox's Mapper, which owns its layers and hands them to integrators).
+
+The TSDF (Open3D) is touched by one thread only; the planning grid's updates take arrays and can
+run on another (see services/mapper/service.py)."""
 
 import numpy as np
 
@@ -18,7 +21,7 @@ class Mapper:
         bounds_max_m,
         carve_rays_per_row: int = 80,
         unknown_is_occupied: bool = True,
-        max_distance_m: float = 2.0,
+        max_distance_m: float = 1.0,
     ) -> None:
         self.tsdf = TsdfMap(tsdf_params)
         self.grid = PlanningGrid(
@@ -43,32 +46,33 @@ class Mapper:
         world_from_camera: np.ndarray,
         *,
         color_rgb: np.ndarray | None = None,
-        carve: bool = True,
     ) -> None:
-        """Fuses one frame ((H, W) uint16 depth, optional (H, W, 3) uint8 colour) into the TSDF and,
-        when `carve`, marks the free space its rays crossed."""
+        """Fuses one frame ((H, W) uint16 depth, optional (H, W, 3) uint8 colour) into the TSDF."""
         self.last_block_keys = self.tsdf.integrate(
             depth, depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color_rgb
         )
         self._dirty_blocks.append(self.last_block_keys)
-        if carve:
-            cell = self.grid.cell_size_m
-            stride_px = max(1, depth.shape[1] // self.carve_rays_per_row)
-            depth_m = depth.astype(np.float32) / np.float32(depth_scale_per_m)
-            self.grid.mark_free(
-                free_cells(
-                    depth_m,
-                    camera_matrix,
-                    world_from_camera,
-                    origin_m=self.grid.origin_m,
-                    shape=self.grid.shape,
-                    cell_size_m=cell,
-                    stride_px=stride_px,
-                    step_m=0.7 * cell,
-                    stop_short_m=cell,
-                )
-            )
         self.frames_integrated += 1
+
+    def carve(
+        self, depth: np.ndarray, depth_scale_per_m: float, camera_matrix: np.ndarray, world_from_camera: np.ndarray
+    ) -> None:
+        """Marks the free space a frame's rays crossed (planning grid only)."""
+        cell = self.grid.cell_size_m
+        depth_m = depth.astype(np.float32) / np.float32(depth_scale_per_m)
+        self.grid.mark_free(
+            free_cells(
+                depth_m,
+                camera_matrix,
+                world_from_camera,
+                origin_m=self.grid.origin_m,
+                shape=self.grid.shape,
+                cell_size_m=cell,
+                stride_px=max(1, depth.shape[1] // self.carve_rays_per_row),
+                step_m=0.7 * cell,
+                stop_short_m=cell,
+            )
+        )
 
     def fused_depth(
         self,
@@ -85,19 +89,13 @@ class Mapper:
             block_keys, camera_matrix, world_from_camera, width_px, height_px, stride_px=stride_px
         )
 
-    def _fold_blocks(self) -> None:
-        if self._dirty_blocks:
-            blocks = np.unique(np.concatenate(self._dirty_blocks), axis=0)
-            self._dirty_blocks.clear()
-            self.grid.update_blocks(*self.tsdf.block_voxels(blocks))
-
-    def update_grid_states(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """Brings the planning grid's states up to date with the frames fused since the last call;
-        returns the box of cells whose distances must follow, or None when nothing changed."""
-        self._fold_blocks()
-        return self.grid.refresh_states()
+    def take_dirty_blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The voxels (copies) of the blocks fused since the last call, for grid.update_blocks."""
+        keys = np.unique(np.concatenate(self._dirty_blocks), axis=0) if self._dirty_blocks else np.zeros((0, 3), int)
+        self._dirty_blocks.clear()
+        return self.tsdf.block_voxels(keys)
 
     def update_grid(self) -> bool:
-        """Brings states and distances up to date now; False when nothing changed."""
-        self._fold_blocks()
+        """Brings the planning grid (states and distances) up to date now; False when nothing changed."""
+        self.grid.update_blocks(*self.take_dirty_blocks())
         return self.grid.refresh()

@@ -9,6 +9,8 @@ block alone: a cell is OCCUPIED when an observed voxel in it lies on or behind a
 the distance field are the occupied cells, and the unknown ones when `unknown_is_occupied`.
 """
 
+import threading
+
 import numpy as np
 
 from liftnav.distance_field import update_distance_field
@@ -46,6 +48,7 @@ class PlanningGrid:
         self.states = np.full(self.shape, MapSlices.UNKNOWN, np.uint8)
         self.distance_m = np.full(self.shape, 0.0 if unknown_is_occupied else max_distance_m, np.float32)
         self._dirty: tuple[np.ndarray, np.ndarray] | None = None
+        self._dirty_lock = threading.Lock()
         self._known: tuple[np.ndarray, np.ndarray] | None = None
         # The run of fine voxels (start, stop) within a block that falls in each coarse cell.
         fine_to_coarse = np.floor(np.arange(block_resolution) * tsdf_voxel_m / cell_size_m + 1e-6).astype(int)
@@ -59,9 +62,10 @@ class PlanningGrid:
         if len(cells) == 0:
             return
         lo, hi = cells.min(axis=0), cells.max(axis=0) + 1
-        if self._dirty is not None:
-            lo, hi = np.minimum(lo, self._dirty[0]), np.maximum(hi, self._dirty[1])
-        self._dirty = (lo, hi)
+        with self._dirty_lock:
+            if self._dirty is not None:
+                lo, hi = np.minimum(lo, self._dirty[0]), np.maximum(hi, self._dirty[1])
+            self._dirty = (lo, hi)
 
     def cell_index(self, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Integer cells (N, 3) of points, and the mask of those inside the grid."""
@@ -109,10 +113,10 @@ class PlanningGrid:
     def refresh_states(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Recomputes the states of the cells changed since the last call; returns their box (for
         the distance field to follow), or None when nothing changed."""
-        if self._dirty is None:
-            return None
-        lo, hi = self._dirty
-        self._dirty = None
+        with self._dirty_lock:
+            if self._dirty is None:
+                return None
+            (lo, hi), self._dirty = self._dirty, None
         box = tuple(slice(a, b) for a, b in zip(lo, hi))
         states = np.full(self.states[box].shape, MapSlices.UNKNOWN, np.uint8)
         states[self.tsdf_free[box] | self.carved_free[box]] = MapSlices.FREE

@@ -15,7 +15,6 @@ import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
-from liftnav.distance_field import distance_to_obstacles_m, update_boxes
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import ArrayBlob, CameraIntrinsics, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
@@ -96,8 +95,8 @@ class MapperService:
         self.recent: collections.OrderedDict[int, RecentFrame] = collections.OrderedDict()
         self.bytes_published = 0
         self._last_carve_ns = -(10**18)
-        self._executor = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="distance-field")
-        self._distance_job: tuple[concurrent.futures.Future, tuple] | None = None
+        self._grid_worker = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="planning-grid")
+        self._pending: concurrent.futures.Future | None = None
         self._slices_pub = self._depth_pub = None
 
     def run(self, stop) -> None:
@@ -155,7 +154,7 @@ class MapperService:
                 entity.undeclare()
 
     def close(self) -> None:
-        self._executor.shutdown(wait=True)
+        self._grid_worker.shutdown(wait=True)
 
     def declare_publishers(self) -> None:
         self._slices_pub = self.session.declare_publisher(keys.map_slices(self.settings.robot_id))
@@ -200,13 +199,13 @@ class MapperService:
         frame, depth, color = prepared.frame, prepared.depth, prepared.color
         camera_matrix = frame.intrinsics.matrix()
         world_from_camera = np.asarray(frame.world_from_camera)
-        carve = frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz
-        if carve:
-            self._last_carve_ns = frame.stamp_ns
         with self.timer.stage("integrate"):
             self.mapper.integrate_frame(
-                depth, frame.depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color, carve=carve
+                depth, frame.depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color
             )
+        if frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz:
+            self._last_carve_ns = frame.stamp_ns
+            self._grid_job("carve", self.mapper.carve, depth, frame.depth_scale_per_m, camera_matrix, world_from_camera)
         self.recent[frame.frame_id] = RecentFrame(
             frame.stamp_ns, frame.world_from_camera, frame.intrinsics, self.mapper.last_block_keys
         )
@@ -232,25 +231,31 @@ class MapperService:
             stamp_ns=recent.stamp_ns,
             world_from_camera=recent.world_from_camera,
             intrinsics=recent.intrinsics,
-            depth_m=ArrayBlob.from_array(depth_m, compress=True),
+            depth_m=ArrayBlob.from_array(depth_m),  # float depth barely compresses, and zlib took 20 ms
         )
 
-    def _apply_distance_job(self, *, wait: bool) -> bool:
-        """Writes a finished distance-field job into the grid; True when it did."""
-        if self._distance_job is None or not (wait or self._distance_job[0].done()):
-            return False
-        future, region = self._distance_job
-        self._distance_job = None
-        self.mapper.grid.distance_m[region] = future.result()
-        self.map_version += 1
-        return True
+    def _grid_job(self, stage: str, function, *args) -> concurrent.futures.Future:
+        """Runs a planning-grid update on the grid worker: every change to the grid happens there,
+        in order, while this thread goes on fusing frames (numpy and scipy release the GIL)."""
+
+        def job():
+            with self.timer.stage(stage):
+                function(*args)
+
+        self._pending = self._grid_worker.submit(handle_safely, lambda _: job(), None, what=f"a {stage} job")
+        return self._pending
+
+    def _update_grid(self, blocks, publish: bool | None) -> None:
+        """On the grid worker: fold fused blocks into the grid, then publish what changed."""
+        self.mapper.grid.update_blocks(*blocks)
+        if self.mapper.grid.refresh():
+            self.map_version += 1
+            if publish:
+                self._publish_slices()
 
     def _sync(self) -> None:
-        """Brings the whole planning grid up to date now (for queries and snapshots)."""
-        self._apply_distance_job(wait=True)
-        with self.timer.stage("slicing"):
-            if self.mapper.update_grid():
-                self.map_version += 1
+        """Brings the whole planning grid up to date now and waits for it (queries, snapshots)."""
+        self._grid_job("slicing", self._update_grid, self.mapper.take_dirty_blocks(), None).result()
 
     def _crop(self):
         box = self.mapper.grid.known_box()
@@ -285,37 +290,20 @@ class MapperService:
         )
 
     def publish_changes(self) -> None:
-        """Publishes the z-slices that changed. The distance field of a change is computed on a
-        worker thread (scipy releases the GIL), so a change goes out one call after it was made."""
-        if self._distance_job is not None:
-            if not self._apply_distance_job(wait=False):
-                return
-            self._publish_slices()
-        with self.timer.stage("slicing"):
-            changed = self.mapper.update_grid_states()
-            if changed is None:
-                return
-            grid = self.mapper.grid
-            window, region, inner = update_boxes(
-                grid.shape, *changed, cell_size_m=grid.cell_size_m, max_distance_m=grid.max_distance_m
-            )
-            obstacles = grid.obstacles_in(window)
-        future = self._executor.submit(
-            lambda: distance_to_obstacles_m(obstacles, grid.cell_size_m, grid.max_distance_m)[inner]
-        )
-        self._distance_job = (future, region)
+        """Publishes the z-slices that changed, from the grid worker; skipped while it is busy."""
+        if self._pending is not None and not self._pending.done():
+            return
+        self._grid_job("slicing", self._update_grid, self.mapper.take_dirty_blocks(), True)
 
     def _publish_slices(self) -> None:
-        with self.timer.stage("slicing"):
-            crop = self._crop()
-            if crop is None:
-                return
-            full, z_indices = self.slices.changed(*crop)
-            if not z_indices:
-                return
-            self.slices.commit(*crop)
-            payload = self._map_message(*crop, z_indices, full=full).encode()
-        self._put(self._slices_pub, payload)
+        crop = self._crop()
+        if crop is None:
+            return
+        full, z_indices = self.slices.changed(*crop)
+        if not z_indices:
+            return
+        self.slices.commit(*crop)
+        self._put(self._slices_pub, self._map_message(*crop, z_indices, full=full).encode())
 
     def _answer_slices(self, query: zenoh.Query) -> None:
         self._sync()

@@ -93,6 +93,7 @@ def test_planning_grid_marks_the_plane_occupied_the_space_before_it_free_and_mea
     mapper = plane_mapper()
     for _ in range(2):
         mapper.integrate_frame(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
+    mapper.carve(plane_depth(), SCALE, CAMERA, np.eye(4))
     assert mapper.update_grid()
     grid = mapper.grid
     plane, before, behind = cells_at(grid, [[0.0, 0.0, 2.01], [0.0, 0.0, 1.0], [0.0, 0.0, 2.5]])
