@@ -142,3 +142,11 @@ def test_grid_must_align_with_tsdf_blocks():
         PlanningGrid(
             bounds_min_m=(0, 0, 0), bounds_max_m=(1, 1, 1), cell_size_m=0.05, tsdf_voxel_m=0.02, block_resolution=16
         )
+
+
+def test_unique_block_keys_matches_numpy():
+    from services.mapper.mapping import unique_block_keys
+
+    keys = np.random.default_rng(0).integers(-3000, 3000, (5000, 3)).astype(np.int32)
+    keys = np.concatenate([keys, keys[:100]])
+    np.testing.assert_array_equal(unique_block_keys(keys), np.unique(keys, axis=0))
