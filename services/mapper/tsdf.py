@@ -17,8 +17,8 @@ from liftnav.geometry import invert_rigid
 @dataclass(frozen=True)
 class TsdfParams:
     voxel_size_m: float = 0.02
-    block_resolution: int = 10
-    block_count: int = 30000  # presized: a rehash while running stalls a frame for seconds
+    block_resolution: int = 5
+    block_count: int = 150000  # presized: a rehash while running stalls a frame for seconds
     trunc_voxel_multiplier: float = 4.0
     depth_min_m: float = 0.1
     depth_max_m: float = 6.0
