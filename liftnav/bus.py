@@ -63,6 +63,9 @@ def declare_status(session: zenoh.Session, service: str, describe: Callable[[], 
     def on_query(query: zenoh.Query) -> None:
         try:
             query.reply(keys.status(service, instance_name()), json.dumps(describe()).encode())
+        except Exception:
+            log.exception("could not describe %s's status", service)
+            query.reply_err(b"status unavailable: see the service's log")
         finally:
             query.drop()
 

@@ -108,10 +108,10 @@ def run(args) -> dict:
         bus_bytes = received["bytes"]
         raycast_ms: dict[int, float] = {}
         for stride_px in (1, 2):
-            service.timer.samples_ms["raycast"].clear()
+            service.timer.clear("raycast")
             for frame_id in list(service.recent)[-20:]:
                 service.fused_depth(frame_id, stride_px=stride_px)
-            raycast_ms[stride_px] = float(np.median(service.timer.samples_ms["raycast"]))
+            raycast_ms[stride_px] = float(np.median(service.timer.samples_ms("raycast")))
     finally:
         subscriber.undeclare()
         session.close()
