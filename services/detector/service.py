@@ -11,7 +11,7 @@ from liftnav.masks import crop_mask
 from liftnav.messages import Detection, Detections, RGBDFrame
 from liftnav.service_runtime import handle_safely
 from services.detector.settings import DetectorSettings
-from services.detector.sim_backend import SimDetectorParams, detect_instances
+from services.detector.sim_backend import SimDetectorParams, SimNoise, detect_instances
 
 log = logging.getLogger(__name__)
 
@@ -20,7 +20,15 @@ class DetectorService:
     def __init__(self, settings: DetectorSettings, session: zenoh.Session) -> None:
         self.settings = settings
         self.session = session
-        self.params = SimDetectorParams(min_area_px=settings.min_area_px, labels=settings.labels)
+        noise = SimNoise(
+            miss_probability=settings.sim_miss_probability,
+            box_jitter_px=settings.sim_box_jitter_px,
+            mask_jitter_px=settings.sim_mask_jitter_px,
+            label_confusion_probability=settings.sim_label_confusion_probability,
+            false_positives_per_frame=settings.sim_false_positives_per_frame,
+            seed=settings.sim_seed,
+        )
+        self.params = SimDetectorParams(min_area_px=settings.min_area_px, labels=settings.labels, noise=noise)
         self.counters = BusCounters()
         self.inbox = Inbox({"frame": settings.frame_queue})
 
@@ -57,7 +65,7 @@ class DetectorService:
             self.counters.count("dropped", key)
             log.warning("dropped frame %d on %s: %s", frame.frame_id, key, exc)
             return
-        found = detect_instances(instance, frame.instance_labels, self.params)
+        found = detect_instances(instance, frame.instance_labels, self.params, frame_id=frame.frame_id)
         message = Detections(
             robot_id=frame.robot_id,
             frame_id=frame.frame_id,

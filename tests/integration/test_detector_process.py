@@ -20,7 +20,17 @@ ROBOT = "robot1"
 def test_detector_answers_every_frame_once_and_survives_bad_messages(tmp_path, demo_dataset):
     dataset = open_dataset(demo_dataset)
     frames = [dataset[i] for i in range(0, 60, 6)]
-    with running_stack(tmp_path, ("detector",)) as stack:
+    exact = {
+        f"DETECTOR_SIM_{name}": "0"
+        for name in (
+            "MISS_PROBABILITY",
+            "BOX_JITTER_PX",
+            "MASK_JITTER_PX",
+            "LABEL_CONFUSION_PROBABILITY",
+            "FALSE_POSITIVES_PER_FRAME",
+        )
+    }
+    with running_stack(tmp_path, ("detector",), service_env={"detector": exact}) as stack:
         collected = Collector()
         subscription = subscribe(stack.session, keys.detections(ROBOT), Detections, collected, BusCounters())
         publisher = stack.session.declare_publisher(keys.rgbd(ROBOT))

@@ -4,8 +4,12 @@ import pytest
 from liftnav.map_grid import apply_slices
 from liftnav.masks import crop_mask, full_mask
 from liftnav.messages import ArrayBlob, MapSlices
-from services.detector.sim_backend import SimDetectorParams, detect_instances
+from services.detector.sim_backend import SimDetectorParams, SimNoise, detect_instances
 from services.gateway.phrases import resolve_label
+
+EXACT = SimNoise(
+    miss_probability=0, box_jitter_px=0, mask_jitter_px=0, label_confusion_probability=0, false_positives_per_frame=0
+)
 
 
 @pytest.mark.parametrize(
@@ -34,7 +38,8 @@ def test_sim_detector_finds_each_prompted_instance_with_its_exact_box_and_mask()
     instance[5:15, 10:30] = 7  # tv, 200 px
     instance[20:40, 0:10] = 3  # wall, not prompted
     instance[30:32, 50:52] = 9  # chair, too small
-    detections = detect_instances(instance, {7: "tv", 3: "wall", 9: "chair"}, SimDetectorParams(min_area_px=10))
+    exact = SimDetectorParams(min_area_px=10, noise=EXACT)
+    detections = detect_instances(instance, {7: "tv", 3: "wall", 9: "chair"}, exact)
     assert [d.label for d in detections] == ["tv"]
     assert detections[0].box_xyxy_px == (10.0, 5.0, 30.0, 15.0)
     blob = crop_mask(detections[0].mask, detections[0].box_xyxy_px)
@@ -77,3 +82,21 @@ def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
     assert apply_slices(grid, moved) is None  # the planner then asks for the full map
     with pytest.raises(ValueError):
         apply_slices(grid, partial.model_copy(update={"z_indices": [5]}))
+
+
+def test_sim_noise_is_seeded_per_frame_and_not_zero_by_default():
+    instance = np.zeros((120, 160), np.uint16)
+    instance[20:80, 30:110] = 7
+    labels = {7: "tv"}
+    runs = [[detect_instances(instance, labels, SimDetectorParams(), frame_id=f) for f in range(200)] for _ in range(2)]
+    assert [[d.box_xyxy_px for d in frame] for frame in runs[0]] == [
+        [d.box_xyxy_px for d in frame] for frame in runs[1]
+    ]
+    frames = runs[0]
+    tv = [d for frame in frames for d in frame if d.label == "tv"]
+    assert 150 < len(tv) < 195  # about 10 % missed
+    assert any(d.box_xyxy_px != (30.0, 20.0, 110.0, 80.0) for d in tv)  # jittered boxes
+    assert any(d.label != "tv" for frame in frames for d in frame)  # confusions and false positives
+    assert all(0.5 <= d.score <= 0.95 for frame in frames for d in frame)
+    exact = detect_instances(instance, labels, SimDetectorParams(noise=EXACT), frame_id=3)
+    assert [(d.label, d.box_xyxy_px) for d in exact] == [("tv", (30.0, 20.0, 110.0, 80.0))]
