@@ -14,7 +14,7 @@ demo: $(STAMP)
 	$(PY) -m liftnav.cli demo --out out
 
 test: $(STAMP)
-	$(VENV)/bin/ruff check liftnav services tests
+	$(VENV)/bin/ruff check liftnav services benchmarks tests
 	$(PY) -m pytest -q tests
 
 clean:

@@ -79,10 +79,10 @@ def _demo(args) -> None:
         print(f"  {key:22s} {value}")
 
 
-def _bench_mapper(args) -> None:
+def _bench(args) -> None:
     import importlib
 
-    importlib.import_module("services.mapper.bench").run(args)
+    importlib.import_module(f"benchmarks.{args.bench_command}").run(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -131,7 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     mapper.add_argument("--width", type=int, default=640)
     mapper.add_argument("--height", type=int, default=480)
     mapper.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
-    mapper.set_defaults(func=_bench_mapper)
+    mapper.set_defaults(func=_bench)
+    lifting = bench.add_parser("lifting", help="lifting precision, recall and centroid error on a rendered world")
+    lifting.add_argument("--world", default="demo")
+    lifting.add_argument("--frames", type=int, default=120)
+    lifting.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+    lifting.set_defaults(func=_bench)
 
     demo = commands.add_parser("demo", help='"go to the tv" on the demo world, with a summary and a picture')
     demo.add_argument("--out", default="out")

@@ -30,6 +30,12 @@ def lift_pixels(
     v, u = np.nonzero(mask & (depth_m > 0))
     if len(u) < min_pixels:
         return None
-    points_world = transform_points(world_from_camera, backproject(u, v, depth_m[v, u], camera_matrix))
+    depth = depth_m[v, u]
+    # Mask pixels that see past the object (between a chair's legs, over an edge) lie far behind
+    # it: keep depths within 3 robust standard deviations (MAD) of the median, plus 10 cm.
+    median = np.median(depth)
+    keep = np.abs(depth - median) <= 3 * 1.4826 * np.median(np.abs(depth - median)) + 0.1
+    u, v, depth = u[keep], v[keep], depth[keep]
+    points_world = transform_points(world_from_camera, backproject(u, v, depth, camera_matrix))
     low, median, high = np.percentile(points_world, [5, 50, 95], axis=0)
     return median, low, high

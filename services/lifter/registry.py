@@ -8,17 +8,22 @@ import collections
 from dataclasses import dataclass
 
 import numpy as np
+import sklearn
 from sklearn.cluster import DBSCAN
 
 from services.lifter.lifting import Observation
 
+EXTENT_PERCENTILE = 10
+MERGE_OVERLAP = 0.3
+
 
 @dataclass(frozen=True)
 class RegistryParams:
-    eps_m: float = 0.5
+    eps_m: float = 0.3
     min_samples: int = 3
     max_points_per_label: int = 2000
     match_radius_m: float = 0.75
+    recluster_batch: int = 3  # re-cluster a label once this many new observations wait (bounds the cost)
 
 
 @dataclass
@@ -38,7 +43,45 @@ def cluster_points(points: np.ndarray, *, eps_m: float, min_samples: int) -> np.
     """DBSCAN labels for (N, 3) points; -1 is noise."""
     if len(points) == 0:
         return np.zeros(0, int)
-    return DBSCAN(eps=eps_m, min_samples=min_samples).fit_predict(points)
+    # The inputs are ours and finite: skip scikit-learn's per-call validation, which costs more
+    # than clustering a few hundred points.
+    with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
+        return DBSCAN(eps=eps_m, min_samples=min_samples).fit_predict(points)
+
+
+def robust_extent(members: list[Observation]) -> tuple[np.ndarray, np.ndarray]:
+    """The extent of a cluster: robust bounds of its views' boxes (10th / 90th percentile, so one
+    bad view does not stretch it). Its centre is the instance's centroid: the median of the views'
+    points lies on the side the camera saw, up to half an object away from the object's centre."""
+    low = np.percentile([m.aabb_min_world_m for m in members], EXTENT_PERCENTILE, axis=0)
+    high = np.percentile([m.aabb_max_world_m for m in members], 100 - EXTENT_PERCENTILE, axis=0)
+    return low, high
+
+
+def overlap_fraction(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
+    """Volume of the intersection of two boxes over the smaller box's volume."""
+    intersection = np.prod(np.clip(np.minimum(a[1], b[1]) - np.maximum(a[0], b[0]), 0, None))
+    smaller = min(np.prod(a[1] - a[0]), np.prod(b[1] - b[0]))
+    return float(intersection / smaller) if smaller > 0 else 0.0
+
+
+def merge_overlapping(groups: list[list[Observation]], min_overlap: float = MERGE_OVERLAP) -> list[list[Observation]]:
+    """Merges clusters whose extents overlap by min_overlap of the smaller one: a large object seen
+    from opposite sides gives point clusters farther apart than eps whose boxes are the same object."""
+    groups = [list(g) for g in groups]
+    merged = True
+    while merged:
+        merged = False
+        extents = [robust_extent(g) for g in groups]
+        for i in range(len(groups)):
+            for j in range(i + 1, len(groups)):
+                if overlap_fraction(extents[i], extents[j]) >= min_overlap:
+                    groups[i] += groups.pop(j)
+                    merged = True
+                    break
+            if merged:
+                break
+    return groups
 
 
 class ObjectRegistry:
@@ -47,48 +90,61 @@ class ObjectRegistry:
         self._history: dict[str, collections.deque[Observation]] = {}
         self._instances: dict[int, Instance] = {}
         self._next_id = 1
+        self._waiting: collections.Counter[str] = collections.Counter()
         self.version = 0
 
     def instances(self) -> list[Instance]:
         return sorted(self._instances.values(), key=lambda i: i.id)
 
-    def add(self, observations: list[Observation]) -> None:
-        touched = set()
+    def add(self, observations: list[Observation]) -> bool:
+        """Adds a frame's observations; re-clusters the labels with enough new ones. True when the
+        instances changed."""
         for obs in observations:
             history = self._history.setdefault(obs.label, collections.deque(maxlen=self.params.max_points_per_label))
             history.append(obs)
-            touched.add(obs.label)
-        for label in touched:
+            self._waiting[obs.label] += 1
+        due = [label for label, waiting in self._waiting.items() if waiting >= self.params.recluster_batch]
+        return self._recluster_labels(due)
+
+    def flush(self) -> bool:
+        """Re-clusters every label with observations waiting (e.g. at the end of a stream)."""
+        return self._recluster_labels([label for label, waiting in self._waiting.items() if waiting])
+
+    def _recluster_labels(self, labels: list[str]) -> bool:
+        for label in labels:
             self._recluster(label)
-        if touched:
+            self._waiting[label] = 0
+        if labels:
             self.version += 1
+        return bool(labels)
 
     def _recluster(self, label: str) -> None:
         history = list(self._history[label])
         points = np.array([o.point_world_m for o in history])
         labels = cluster_points(points, eps_m=self.params.eps_m, min_samples=self.params.min_samples)
-        clusters = []
-        for cluster in sorted(set(labels.tolist()) - {-1}):
-            members = [history[i] for i in np.flatnonzero(labels == cluster)]
-            clusters.append(
-                Instance(
-                    id=-1,
-                    label=label,
-                    centroid_world_m=np.median([m.point_world_m for m in members], axis=0),
-                    aabb_min_world_m=np.min([m.aabb_min_world_m for m in members], axis=0),
-                    aabb_max_world_m=np.max([m.aabb_max_world_m for m in members], axis=0),
-                    score=float(np.mean([m.score for m in members])),
-                    observations=len(members),
-                    first_seen_ns=min(m.stamp_ns for m in members),
-                    last_seen_ns=max(m.stamp_ns for m in members),
-                )
-            )
+        groups = [[history[i] for i in np.flatnonzero(labels == c)] for c in sorted(set(labels.tolist()) - {-1})]
+        clusters = [self._instance_of(label, members) for members in merge_overlapping(groups)]
         previous = [i for i in self._instances.values() if i.label == label]
         for instance in previous:
             del self._instances[instance.id]
         for cluster, instance_id in zip(clusters, self._match_ids(clusters, previous)):
             cluster.id = instance_id
             self._instances[instance_id] = cluster
+
+    @staticmethod
+    def _instance_of(label: str, members: list[Observation]) -> Instance:
+        low, high = robust_extent(members)
+        return Instance(
+            id=-1,
+            label=label,
+            centroid_world_m=(low + high) / 2,
+            aabb_min_world_m=low,
+            aabb_max_world_m=high,
+            score=float(np.mean([m.score for m in members])),
+            observations=len(members),
+            first_seen_ns=min(m.stamp_ns for m in members),
+            last_seen_ns=max(m.stamp_ns for m in members),
+        )
 
     def _match_ids(self, clusters: list[Instance], previous: list[Instance]) -> list[int]:
         """Greedy nearest-centroid matching: a cluster inherits the id of the old instance it

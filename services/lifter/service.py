@@ -2,6 +2,7 @@
 change, and answered on query with an optional `label` filter: `.../objects?label=tv`)."""
 
 import logging
+import time
 
 import numpy as np
 import zenoh
@@ -58,11 +59,16 @@ class LifterService:
         declared += [self._objects_pub, declare_presence(self.session, "lifter")]
         log.info("lifter for %s ready", robot)
         try:
+            last_data = time.monotonic()
             while not stop.is_set():
-                item = self.inbox.get(timeout_s=0.1)
-                if item is None:
-                    continue
-                handle_safely(self._on_item, item, what=f"a {item[0]} item")
+                item = self.inbox.get(timeout_s=0.25)
+                if item is not None:
+                    handle_safely(self._on_item, item, what=f"a {item[0]} item")
+                    if item[0] != "query":
+                        last_data = time.monotonic()
+                if time.monotonic() - last_data > 0.5 and self.registry.flush():
+                    # The stream paused: cluster the observations still waiting for a batch.
+                    self._objects_pub.put(self._object_list().encode())
         finally:
             for entity in declared:
                 entity.undeclare()
@@ -97,8 +103,7 @@ class LifterService:
             lifted = lift_pixels(mask, depth_m, camera_matrix, world_from_camera, min_pixels=self.settings.min_pixels)
             if lifted is not None:
                 observations.append(Observation(detection.label, detection.score, *lifted, detections.stamp_ns))
-        if observations:
-            self.registry.add(observations)
+        if self.registry.add(observations):
             self._objects_pub.put(self._object_list().encode())
 
     def _object_list(self, label: str | None = None) -> ObjectList:

@@ -13,7 +13,7 @@ class LifterSettings(BaseSettings):
 
     robot_id: str = "robot1"
     zenoh: ZenohSettings = ZenohSettings()
-    dbscan_eps_m: Annotated[float, Field(gt=0)] = 0.5
+    dbscan_eps_m: Annotated[float, Field(gt=0)] = 0.3
     dbscan_min_samples: Annotated[int, Field(ge=1)] = 3
     max_points_per_label: Annotated[int, Field(ge=10)] = 2000
     match_radius_m: Annotated[float, Field(gt=0)] = 0.75

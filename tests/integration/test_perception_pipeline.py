@@ -2,6 +2,7 @@
 per frame, a registry that finds the demo world's objects, a full map for late joiners."""
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -37,7 +38,14 @@ def test_frames_become_depth_detections_objects_and_a_map(tmp_path, demo_dataset
         assert play(session, frames, robot_id=ROBOT, rate_hz=5.0, show_progress=False) == len(frames)
         depth.wait_for(len(frames), timeout_s=20)
         detections.wait_for(len(frames), timeout_s=20)
-        replies = [r.ok for r in session.get(keys.objects(ROBOT), timeout=5.0) if r.ok is not None]
+        expected_labels = {"tv", "couch", "dining table", "potted plant", "refrigerator"}
+        deadline = time.monotonic() + 10
+        while True:  # the lifter clusters the last observations once the stream pauses
+            replies = [r.ok for r in session.get(keys.objects(ROBOT), timeout=5.0) if r.ok is not None]
+            labels = {o.label for o in ObjectList.decode(replies[0].payload.to_bytes()).objects}
+            if expected_labels <= labels or time.monotonic() > deadline:
+                break
+            time.sleep(0.2)
         tables = [
             r.ok for r in session.get(keys.objects(ROBOT) + "?label=dining table", timeout=5.0) if r.ok is not None
         ]
@@ -52,12 +60,12 @@ def test_frames_become_depth_detections_objects_and_a_map(tmp_path, demo_dataset
     assert registry.items, "the lifter published no registry"
 
     objects = ObjectList.decode(replies[0].payload.to_bytes()).objects
+    print("lifted:", [(o.id, o.label, o.observations, np.round(o.centroid_world_m, 2).tolist()) for o in objects])
     for label in ("tv", "couch", "dining table", "potted plant", "refrigerator"):
         instances = [o for o in objects if o.label == label]
         assert instances, f"no {label} lifted"
         instance = max(instances, key=lambda o: o.observations)  # as the gateway picks
         assert np.linalg.norm(np.asarray(instance.centroid_world_m) - truth[label]["centroid"]) < 0.5, label
-    print("lifted:", [(o.id, o.label, o.observations, np.round(o.centroid_world_m, 2).tolist()) for o in objects])
     assert {o.label for o in ObjectList.decode(tables[0].payload.to_bytes()).objects} == {"dining table"}
 
     robot_map = apply_slices(None, MapSlices.decode(maps[0].payload.to_bytes()))
