@@ -90,6 +90,8 @@ class LocalStack:
             env[f"{prefix}ROBOT_ID"] = self.robot_id
         if name == "mapper" and self.state_dir is not None:
             env["MAPPER_SNAPSHOT_DIR"] = str(self.state_dir / f"mapper-{self.robot_id}")
+        if name == "lifter" and self.state_dir is not None:
+            env["LIFTER_REGISTRY_PATH"] = str(self.state_dir / f"registry-{self.robot_id}.sqlite")
         if name == "gateway":
             env["GATEWAY_PORT"] = str(self.http_port)
         env.update(self.service_env.get(name, {}))

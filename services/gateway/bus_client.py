@@ -17,6 +17,10 @@ class ServiceUnavailable(Exception):
     """A service did not answer on the bus."""
 
 
+class QueryRefused(Exception):
+    """A service answered that the query itself is wrong (its sentence is the message)."""
+
+
 class GatewayBus:
     def __init__(self, session: zenoh.Session, *, plan_timeout_s: float, registry_timeout_s: float) -> None:
         self.session = session
@@ -43,14 +47,22 @@ class GatewayBus:
         return None if pose is None else np.asarray(pose.world_from_base)[:3, 3]
 
     def _get_one(self, selector: str, payload: bytes | None, timeout_s: float, what: str) -> bytes:
+        refusal = None
         for reply in self.session.get(selector, payload=payload, timeout=timeout_s):
             if reply.ok is not None:
                 return reply.ok.payload.to_bytes()
-            log.warning("%s answered with an error: %s", what, reply.err.payload.to_string())
+            refusal = reply.err.payload.to_string()
+        if refusal is not None:
+            raise QueryRefused(refusal)
         raise ServiceUnavailable(f"the {what} did not answer within {timeout_s:.1f} s")
 
-    def objects(self, robot_id: str, label: str | None = None) -> list[ObjectInstance]:
-        selector = keys.objects(robot_id) + (f"?label={label}" if label else "")
+    def objects(
+        self, robot_id: str, *, label: str | None = None, near: str | None = None, radius_m: float | None = None
+    ) -> list[ObjectInstance]:
+        """The lifter's registry, filtered by it: label, near=x,y,z (nearest first), radius_m."""
+        filters = {"label": label, "near": near, "radius_m": radius_m}
+        parameters = ";".join(f"{k}={v}" for k, v in filters.items() if v is not None)
+        selector = keys.objects(robot_id) + (f"?{parameters}" if parameters else "")
         payload = self._get_one(selector, None, self.registry_timeout_s, f"lifter of {robot_id}")
         message = decode_or_drop(payload, ObjectList, keys.objects(robot_id), self.counters)
         if message is None:

@@ -1,9 +1,11 @@
 """/v1/robots/{robot_id}/objects: the lifter's registry."""
 
-from fastapi import APIRouter, HTTPException
+from typing import Annotated
+
+from fastapi import APIRouter, HTTPException, Query
 
 from liftnav.messages import ObjectInstance
-from services.gateway.bus_client import ServiceUnavailable
+from services.gateway.bus_client import QueryRefused, ServiceUnavailable
 from services.gateway.deps import BusDep, require_robot, unavailable
 from services.gateway.schemas import ObjectOut
 
@@ -23,14 +25,22 @@ def object_out(instance: ObjectInstance) -> ObjectOut:
 
 
 @router.get("/{robot_id}/objects", response_model=list[ObjectOut])
-def read_objects(robot_id: str, bus: BusDep, label: str | None = None) -> list[ObjectOut]:
-    """Every object instance the robot's lifter holds, optionally only those of one label."""
+def read_objects(
+    robot_id: str,
+    bus: BusDep,
+    label: Annotated[str | None, Query(max_length=64, description="only this label, e.g. tv")] = None,
+    near: Annotated[str | None, Query(max_length=100, description="x,y,z in metres: nearest first")] = None,
+    radius_m: Annotated[float | None, Query(gt=0, le=1000, description="with near: only within this distance")] = None,
+) -> list[ObjectOut]:
+    """The object instances the robot's lifter holds, filtered by the lifter itself."""
     require_robot(bus, robot_id)
     try:
-        objects = bus.objects(robot_id)
+        objects = bus.objects(robot_id, label=label, near=near, radius_m=radius_m)
     except ServiceUnavailable as exc:
         raise unavailable(exc) from None
-    return [object_out(o) for o in objects if label is None or o.label == label]
+    except QueryRefused as exc:
+        raise HTTPException(422, str(exc)) from None
+    return [object_out(o) for o in objects]
 
 
 @router.get("/{robot_id}/objects/{object_id}", response_model=ObjectOut)

@@ -92,9 +92,26 @@ class ObjectRegistry:
         self._next_id = 1
         self._waiting: collections.Counter[str] = collections.Counter()
         self.version = 0
+        self.unsaved: list[Observation] = []  # observations a store has not written yet
 
     def instances(self) -> list[Instance]:
         return sorted(self._instances.values(), key=lambda i: i.id)
+
+    @property
+    def next_id(self) -> int:
+        return self._next_id
+
+    def restore(
+        self, instances: list[Instance], observations: list[Observation], *, next_id: int, version: int
+    ) -> None:
+        """Puts back a stored registry: its instances as they were, its observation history."""
+        self._instances = {i.id: i for i in instances}
+        self._history = {}
+        for obs in observations:
+            self._history.setdefault(obs.label, collections.deque(maxlen=self.params.max_points_per_label)).append(obs)
+        self._next_id, self.version = next_id, version
+        self._waiting.clear()
+        self.unsaved.clear()
 
     def add(self, observations: list[Observation]) -> bool:
         """Adds a frame's observations; re-clusters the labels with enough new ones. True when the
@@ -103,6 +120,7 @@ class ObjectRegistry:
             history = self._history.setdefault(obs.label, collections.deque(maxlen=self.params.max_points_per_label))
             history.append(obs)
             self._waiting[obs.label] += 1
+        self.unsaved += observations
         due = [label for label, waiting in self._waiting.items() if waiting >= self.params.recluster_batch]
         return self._recluster_labels(due)
 

@@ -14,8 +14,10 @@ from liftnav.messages import Detections, FusedDepth, ObjectInstance, ObjectList
 from liftnav.service_runtime import handle_safely
 from services.lifter.frame_join import FrameJoiner
 from services.lifter.lifting import Observation, lift_pixels
+from services.lifter.queries import ObjectQuery
 from services.lifter.registry import ObjectRegistry, RegistryParams
 from services.lifter.settings import LifterSettings
+from services.lifter.store import RegistryStore
 
 log = logging.getLogger(__name__)
 
@@ -32,6 +34,11 @@ class LifterService:
                 match_radius_m=settings.match_radius_m,
             )
         )
+        self.store = None
+        if settings.registry_path is not None:
+            self.store = RegistryStore(settings.registry_path)
+            count = self.store.load_into(self.registry)
+            log.info("registry of %d instances loaded from %s", count, settings.registry_path)
         self.joiner = FrameJoiner(settings.max_pending_frames)
         self.counters = BusCounters()
         self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16})
@@ -68,10 +75,12 @@ class LifterService:
                         last_data = time.monotonic()
                 if time.monotonic() - last_data > 0.5 and self.registry.flush():
                     # The stream paused: cluster the observations still waiting for a batch.
-                    self._objects_pub.put(self._object_list().encode())
+                    self._publish_registry()
         finally:
             for entity in declared:
                 entity.undeclare()
+            if self.store is not None:
+                self.store.close()
 
     def _on_item(self, item) -> None:
         kind, message = item
@@ -104,9 +113,9 @@ class LifterService:
             if lifted is not None:
                 observations.append(Observation(detection.label, detection.score, *lifted, detections.stamp_ns))
         if self.registry.add(observations):
-            self._objects_pub.put(self._object_list().encode())
+            self._publish_registry()
 
-    def _object_list(self, label: str | None = None) -> ObjectList:
+    def _object_list(self, query: ObjectQuery | None = None) -> ObjectList:
         objects = [
             ObjectInstance(
                 id=i.id,
@@ -119,11 +128,20 @@ class LifterService:
                 first_seen_ns=i.first_seen_ns,
                 last_seen_ns=i.last_seen_ns,
             )
-            for i in self.registry.instances()
-            if label is None or i.label == label
+            for i in (query or ObjectQuery()).select(self.registry.instances())
         ]
         return ObjectList(robot_id=self.settings.robot_id, version=self.registry.version, objects=objects)
 
     def _on_query(self, query: zenoh.Query) -> None:
-        query.reply(keys.objects(self.settings.robot_id), self._object_list(query.parameters.get("label")).encode())
+        try:
+            selection = ObjectQuery.parse(query.parameters.get)
+        except ValueError as exc:
+            query.reply_err(str(exc).encode())
+        else:
+            query.reply(keys.objects(self.settings.robot_id), self._object_list(selection).encode())
         query.drop()
+
+    def _publish_registry(self) -> None:
+        if self.store is not None:
+            self.store.save(self.registry)  # committed before anyone hears of it
+        self._objects_pub.put(self._object_list().encode())

@@ -1,5 +1,6 @@
 """Lifter settings, from LIFTER_* environment variables."""
 
+from pathlib import Path
 from typing import Annotated
 
 from pydantic import Field
@@ -12,6 +13,7 @@ class LifterSettings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="LIFTER_", env_nested_delimiter="__")
 
     robot_id: str = "robot1"
+    registry_path: Path | None = Field(None, description="SQLite file of the registry; none: kept in memory only")
     zenoh: ZenohSettings = ZenohSettings()
     dbscan_eps_m: Annotated[float, Field(gt=0)] = 0.3
     dbscan_min_samples: Annotated[int, Field(ge=1)] = 3

@@ -75,6 +75,12 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
             assert far.status_code == 201 and (far.json()["status"], far.json()["reason"]) == ("failed", "goal_blocked")
             assert client.post(f"/v1/robots/{ROBOT}/goals", json={"position": [1.0, "NaN", 1.0]}).status_code == 422
             objects = client.get(f"/v1/robots/{ROBOT}/objects").json()
+            tvs = client.get(f"/v1/robots/{ROBOT}/objects", params={"label": "tv"}).json()
+            assert [o["label"] for o in tvs] == ["tv"]
+            near_tv = client.get(f"/v1/robots/{ROBOT}/objects", params={"near": "3.0,4.9,1.3", "radius_m": 0.6})
+            assert [o["label"] for o in near_tv.json()] == ["tv"]
+            bad = client.get(f"/v1/robots/{ROBOT}/objects", params={"near": "3.0,north"})
+            assert bad.status_code == 422 and "three finite numbers" in bad.json()["detail"]
             assert {"id", "label", "centroid", "aabb_min", "aabb_max", "observations"} <= set(objects[0])
 
             # The planner not answering: 503 with a sentence, the gateway stays up.

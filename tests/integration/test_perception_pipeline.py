@@ -2,6 +2,8 @@
 per frame, a registry that finds the demo world's objects, a full map for late joiners."""
 
 import json
+import os
+import signal
 import time
 
 import numpy as np
@@ -75,3 +77,35 @@ def test_frames_become_depth_detections_objects_and_a_map(tmp_path, demo_dataset
     room_middle = np.array([3.0, 3.9, 1.35])
     cell = np.floor((room_middle - robot_map.origin_world_m) / robot_map.cell_size_m).astype(int)
     assert robot_map.states[tuple(cell)] == MapSlices.FREE
+
+
+def registry_of(session) -> list:
+    replies = [r.ok for r in session.get(keys.objects(ROBOT), timeout=5.0) if r.ok is not None]
+    assert len(replies) == 1
+    return ObjectList.decode(replies[0].payload.to_bytes()).objects
+
+
+def test_a_killed_lifter_restarts_with_every_committed_instance(tmp_path, demo_dataset):
+    dataset = open_dataset(demo_dataset)
+    frames = [dataset[i] for i in range(0, len(dataset), 4)]
+    with running_stack(
+        tmp_path,
+        ("mapper", "detector", "lifter"),
+        robot_id=ROBOT,
+        service_env=world_service_env("demo"),
+        state_dir=tmp_path / "state",
+    ) as stack:
+        play(stack.session, frames, robot_id=ROBOT, rate_hz=5.0, show_progress=False)
+        deadline, before = time.monotonic() + 10, []
+        while time.monotonic() < deadline:  # until the lifter has clustered the last observations
+            current = registry_of(stack.session)
+            if current and current == before:
+                break
+            before = current
+            time.sleep(1.0)
+        os.killpg(stack.processes["lifter"].pid, signal.SIGKILL)
+        stack.processes["lifter"].wait()
+        stack.restart("lifter")
+        after = registry_of(stack.session)
+    assert len(before) >= 5
+    assert after == before  # ids, labels, centroids, extents, counts: all of it

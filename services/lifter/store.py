@@ -1,0 +1,120 @@
+"""The object registry on disk (SQLite, WAL): instances as last committed, the observation history
+clustering goes on from, and the id counter. Every change is one transaction, so a lifter killed
+at any moment restarts with every instance it had committed."""
+
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+
+from services.lifter.lifting import Observation
+from services.lifter.registry import Instance, ObjectRegistry
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS instances (
+    id INTEGER PRIMARY KEY, label TEXT NOT NULL, centroid TEXT NOT NULL, aabb_min TEXT NOT NULL,
+    aabb_max TEXT NOT NULL, score REAL NOT NULL, observations INTEGER NOT NULL,
+    first_seen_ns INTEGER NOT NULL, last_seen_ns INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS observations (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT, label TEXT NOT NULL, score REAL NOT NULL,
+    x REAL, y REAL, z REAL, min_x REAL, min_y REAL, min_z REAL, max_x REAL, max_y REAL, max_z REAL,
+    stamp_ns INTEGER NOT NULL);
+CREATE INDEX IF NOT EXISTS observations_by_label ON observations (label, seq);
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value INTEGER NOT NULL);
+"""
+
+
+def _vector(text: str) -> np.ndarray:
+    return np.array([float(v) for v in text.split(",")])
+
+
+def _text(vector) -> str:
+    return ",".join(repr(float(v)) for v in vector)
+
+
+class RegistryStore:
+    def __init__(self, path: Path) -> None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        self._db = sqlite3.connect(path, isolation_level=None, check_same_thread=False)
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=NORMAL")  # durable against a killed process
+        self._db.executescript(SCHEMA)
+
+    def close(self) -> None:
+        self._db.close()
+
+    def save(self, registry: ObjectRegistry) -> None:
+        """Writes the registry's instances, its unsaved observations and counters in one transaction."""
+        rows = [
+            (o.label, o.score, *o.point_world_m, *o.aabb_min_world_m, *o.aabb_max_world_m, o.stamp_ns)
+            for o in registry.unsaved
+        ]
+        with self._db:  # BEGIN ... COMMIT
+            self._db.execute("BEGIN")
+            self._db.executemany(
+                "INSERT INTO observations (label, score, x, y, z, min_x, min_y, min_z, max_x, max_y,"
+                " max_z, stamp_ns) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                rows,
+            )
+            self._db.execute("DELETE FROM instances")
+            self._db.executemany(
+                "INSERT INTO instances VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                [
+                    (
+                        i.id,
+                        i.label,
+                        _text(i.centroid_world_m),
+                        _text(i.aabb_min_world_m),
+                        _text(i.aabb_max_world_m),
+                        i.score,
+                        i.observations,
+                        i.first_seen_ns,
+                        i.last_seen_ns,
+                    )
+                    for i in registry.instances()
+                ],
+            )
+            self._db.executemany(
+                "INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                [("next_id", registry.next_id), ("version", registry.version)],
+            )
+        registry.unsaved.clear()
+
+    def load_into(self, registry: ObjectRegistry) -> int:
+        """Restores the stored registry (the newest max_points_per_label observations of each label);
+        returns how many instances it held."""
+        meta = dict(self._db.execute("SELECT key, value FROM meta"))
+        instances = [
+            Instance(
+                id=row[0],
+                label=row[1],
+                centroid_world_m=_vector(row[2]),
+                aabb_min_world_m=_vector(row[3]),
+                aabb_max_world_m=_vector(row[4]),
+                score=row[5],
+                observations=row[6],
+                first_seen_ns=row[7],
+                last_seen_ns=row[8],
+            )
+            for row in self._db.execute("SELECT * FROM instances ORDER BY id")
+        ]
+        keep = registry.params.max_points_per_label
+        rows = self._db.execute(
+            "SELECT label, score, x, y, z, min_x, min_y, min_z, max_x, max_y, max_z, stamp_ns FROM ("
+            " SELECT *, ROW_NUMBER() OVER (PARTITION BY label ORDER BY seq DESC) AS newest FROM observations)"
+            " WHERE newest <= ? ORDER BY seq",
+            (keep,),
+        ).fetchall()
+        observations = [
+            Observation(r[0], r[1], np.array(r[2:5]), np.array(r[5:8]), np.array(r[8:11]), r[11]) for r in rows
+        ]
+        registry.restore(instances, observations, next_id=meta.get("next_id", 1), version=meta.get("version", 0))
+        with self._db:  # what clustering no longer uses need not stay on disk
+            self._db.execute("BEGIN")
+            self._db.execute(
+                "DELETE FROM observations WHERE seq IN (SELECT seq FROM ("
+                " SELECT seq, ROW_NUMBER() OVER (PARTITION BY label ORDER BY seq DESC) AS newest"
+                " FROM observations) WHERE newest > ?)",
+                (keep,),
+            )
+        return len(instances)

@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+
+from services.lifter.lifting import Observation
+from services.lifter.queries import ObjectQuery
+from services.lifter.registry import ObjectRegistry, RegistryParams
+from services.lifter.store import RegistryStore
+
+
+def blob(centre, label, n=6, seed=0):
+    rng = np.random.default_rng(seed)
+    points = np.asarray(centre, float) + rng.normal(scale=0.03, size=(n, 3))
+    return [Observation(label, 0.8, p, p - 0.2, p + 0.2, 10 + i) for i, p in enumerate(points)]
+
+
+def test_store_round_trip_keeps_instances_ids_and_history(tmp_path):
+    registry = ObjectRegistry(RegistryParams())
+    store = RegistryStore(tmp_path / "registry.sqlite")
+    registry.add(blob([1, 1, 1], "tv") + blob([4, 1, 0.5], "couch"))
+    store.save(registry)
+    store.close()  # as if the process died: only what was committed is on disk
+
+    restored = ObjectRegistry(RegistryParams())
+    assert RegistryStore(tmp_path / "registry.sqlite").load_into(restored) == 2
+    assert [(i.id, i.label, i.observations) for i in restored.instances()] == [
+        (i.id, i.label, i.observations) for i in registry.instances()
+    ]
+    np.testing.assert_allclose(restored.instances()[0].centroid_world_m, registry.instances()[0].centroid_world_m)
+    # Clustering goes on from the stored history; ids stay; new objects get fresh ids.
+    restored.add(blob([1, 1, 1], "tv", seed=1) + blob([8, 8, 1], "tv", seed=2))
+    tv_ids = sorted(i.id for i in restored.instances() if i.label == "tv")
+    assert tv_ids[0] == registry.instances()[0].id and tv_ids[1] == registry.next_id
+
+
+def test_object_queries_filter_by_label_and_distance():
+    registry = ObjectRegistry(RegistryParams())
+    registry.add(blob([0, 0, 1], "chair") + blob([3, 0, 1], "chair", seed=1) + blob([0, 4, 1], "tv", seed=2))
+    instances = registry.instances()
+    assert {i.label for i in ObjectQuery(label="chair").select(instances)} == {"chair"}
+    near = ObjectQuery(near_world_m=np.array([2.5, 0.0, 1.0]), radius_m=1.0).select(instances)
+    assert [i.label for i in near] == ["chair"] and abs(near[0].centroid_world_m[0] - 3) < 0.2
+    ordered = ObjectQuery(near_world_m=np.array([0.0, 3.5, 1.0])).select(instances)
+    assert ordered[0].label == "tv"
+
+
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ({"near": "1,2"}, "three finite"),
+        ({"radius_m": "2"}, "needs near"),
+        ({"near": "1,2,3", "radius_m": "-1"}, "positive"),
+    ],
+)
+def test_bad_object_queries_are_sentences(params, message):
+    with pytest.raises(ValueError, match=message):
+        ObjectQuery.parse(params.get)
