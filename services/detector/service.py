@@ -6,12 +6,13 @@ import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, subscribe
-from liftnav.images import decode_uint16_png
+from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.masks import crop_mask
 from liftnav.messages import Detection, Detections, RGBDFrame
 from liftnav.service_runtime import handle_safely
 from services.detector.settings import DetectorSettings
 from services.detector.sim_backend import SimDetectorParams, SimNoise, detect_instances
+from services.detector.yolo_backend import YoloDetector, YoloParams
 
 log = logging.getLogger(__name__)
 
@@ -33,6 +34,23 @@ class DetectorService:
         self.inbox = Inbox({"frame": settings.frame_queue})
 
     def run(self, stop) -> None:
+        self.backend = None
+        if self.settings.backend == "yolo":  # weights load here, never at import
+            self.backend = YoloDetector(
+                self.settings.model_path,
+                names_path=self.settings.names_path,
+                prompt_labels=self.settings.labels,
+                params=YoloParams(
+                    confidence_threshold=self.settings.confidence_threshold, iou_threshold=self.settings.iou_threshold
+                ),
+            )
+            log.info(
+                "yolo model %s (%s, %d classes, input %s)",
+                self.settings.model_path,
+                self.backend.run.engine,
+                len(self.backend.names),
+                self.backend.input_hw,
+            )
         declared = [
             subscribe(
                 self.session,
@@ -53,31 +71,40 @@ class DetectorService:
             for entity in declared:
                 entity.undeclare()
 
+    def _detect(self, frame: RGBDFrame):
+        """(image size (H, W), detections with .label .score .box_xyxy_px .mask); ValueError if unusable."""
+        if self.backend is not None:
+            image = decode_rgb(frame.color)
+            return image.shape[:2], self.backend.detect(image)
+        if frame.instance_png is None:
+            raise ValueError("the sim backend needs the frame's instance image")
+        instance = decode_uint16_png(frame.instance_png)
+        return instance.shape, detect_instances(instance, frame.instance_labels, self.params, frame_id=frame.frame_id)
+
     def _on_frame(self, frame: RGBDFrame) -> None:
         key = keys.rgbd(frame.robot_id)
-        if frame.instance_png is None:
-            self.counters.count("dropped", key)
-            log.warning("dropped frame %d on %s: the sim backend needs an instance image", frame.frame_id, key)
-            return
         try:
-            instance = decode_uint16_png(frame.instance_png)
+            (height, width), found = self._detect(frame)
         except ValueError as exc:
             self.counters.count("dropped", key)
             log.warning("dropped frame %d on %s: %s", frame.frame_id, key, exc)
             return
-        found = detect_instances(instance, frame.instance_labels, self.params, frame_id=frame.frame_id)
+        detections = [
+            Detection(
+                label=d.label,
+                score=d.score,
+                box_xyxy_px=d.box_xyxy_px,
+                mask=None if d.mask is None else crop_mask(d.mask, d.box_xyxy_px),
+            )
+            for d in found
+        ]
         message = Detections(
             robot_id=frame.robot_id,
             frame_id=frame.frame_id,
             stamp_ns=frame.stamp_ns,
-            width_px=instance.shape[1],
-            height_px=instance.shape[0],
+            width_px=width,
+            height_px=height,
             backend=self.settings.backend,
-            detections=[
-                Detection(
-                    label=d.label, score=d.score, box_xyxy_px=d.box_xyxy_px, mask=crop_mask(d.mask, d.box_xyxy_px)
-                )
-                for d in found
-            ],
+            detections=detections,
         )
         self.session.put(keys.detections(frame.robot_id), message.encode())

@@ -1,8 +1,9 @@
 """Detector settings, from DETECTOR_* environment variables."""
 
+from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus import ZenohSettings
@@ -14,7 +15,11 @@ class DetectorSettings(BaseSettings):
 
     robots: str = Field("*", description="robot namespace to serve; '*' serves every robot")
     zenoh: ZenohSettings = ZenohSettings()
-    backend: Literal["sim"] = "sim"
+    backend: Literal["sim", "yolo"] = "sim"
+    model_path: Path | None = Field(None, description="yolo: an Ultralytics YOLOv8/YOLO11 ONNX export")
+    names_path: Path | None = Field(None, description="yolo: class names (one per line) instead of the metadata")
+    confidence_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.25
+    iou_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.45
     labels: tuple[str, ...] = COCO_NAVIGATION_LABELS
     min_area_px: Annotated[int, Field(ge=1)] = 150
     # The sim backend's noise model (services/detector/sim_backend.py, SimNoise); all 0: exact.
@@ -25,3 +30,9 @@ class DetectorSettings(BaseSettings):
     sim_false_positives_per_frame: Annotated[float, Field(ge=0)] = 0.05
     sim_seed: int = 0
     frame_queue: Annotated[int, Field(ge=1)] = 4
+
+    @model_validator(mode="after")
+    def _model_for_yolo(self) -> "DetectorSettings":
+        if self.backend == "yolo" and (self.model_path is None or not self.model_path.is_file()):
+            raise ValueError(f"the yolo backend needs DETECTOR_MODEL_PATH to name an ONNX file (got {self.model_path})")
+        return self

@@ -8,7 +8,7 @@ import numpy as np
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, Inbox, declare_presence, subscribe
+from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
 from liftnav.masks import full_mask
 from liftnav.messages import Detections, FusedDepth, ObjectInstance, ObjectList
 from liftnav.service_runtime import handle_safely
@@ -40,6 +40,7 @@ class LifterService:
             count = self.store.load_into(self.registry)
             log.info("registry of %d instances loaded from %s", count, settings.registry_path)
         self.joiner = FrameJoiner(settings.max_pending_frames)
+        self._instance_count = len(self.registry.instances())
         self.counters = BusCounters()
         self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16})
 
@@ -63,7 +64,11 @@ class LifterService:
             self.session.declare_queryable(keys.objects(robot), lambda q: self.inbox.put("query", q)),
         ]
         self._objects_pub = self.session.declare_publisher(keys.objects(robot))
-        declared += [self._objects_pub, declare_presence(self.session, "lifter")]
+        declared += [
+            self._objects_pub,
+            declare_status(self.session, "lifter", self.status),
+            declare_presence(self.session, "lifter"),
+        ]
         log.info("lifter for %s ready", robot)
         try:
             last_data = time.monotonic()
@@ -81,6 +86,17 @@ class LifterService:
                 entity.undeclare()
             if self.store is not None:
                 self.store.close()
+
+    def status(self) -> dict:
+        return {
+            "service": "lifter",
+            "robot_id": self.settings.robot_id,
+            "instances": self._instance_count,
+            "registry_version": self.registry.version,
+            "stale_frames": self.joiner.stale,
+            "persistent": self.store is not None,
+            **self.counters.as_dict(),
+        }
 
     def _on_item(self, item) -> None:
         kind, message = item
@@ -142,6 +158,7 @@ class LifterService:
         query.drop()
 
     def _publish_registry(self) -> None:
+        self._instance_count = len(self.registry.instances())  # what status() reports from the bus thread
         if self.store is not None:
             self.store.save(self.registry)  # committed before anyone hears of it
         self._objects_pub.put(self._object_list().encode())

@@ -58,3 +58,22 @@ def test_detector_answers_every_frame_once_and_survives_bad_messages(tmp_path, d
         )
         assert sorted(d.label for d in message.detections) == expected
         assert all(d.mask is not None for d in message.detections)
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+def test_yolo_backend_serves_an_onnx_model_over_the_bus(tmp_path, demo_dataset):
+    from tests.unit.test_yolo_backend import export
+
+    model = export(tmp_path / "seg.onnx", seg=True)
+    frame = open_dataset(demo_dataset)[0]  # 320 x 240, as the tiny model's test image
+    env = {"detector": {"DETECTOR_BACKEND": "yolo", "DETECTOR_MODEL_PATH": str(model)}}
+    with running_stack(tmp_path, ("detector",), service_env=env) as stack:
+        collected = Collector()
+        subscription = subscribe(stack.session, keys.detections(ROBOT), Detections, collected, BusCounters())
+        stack.session.put(keys.rgbd(ROBOT), frame_message(frame, ROBOT, time.time_ns()).encode())
+        received = collected.wait_for(1, timeout_s=20)
+        subscription.undeclare()
+        stack.check_alive()
+    assert len(received) == 1 and received[0].backend == "yolo"
+    assert [d.label for d in received[0].detections] == ["person", "tv", "couch", "couch"]  # person is prompted
+    assert all(d.mask is not None for d in received[0].detections)

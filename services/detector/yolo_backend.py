@@ -1,0 +1,217 @@
+"""The `yolo` detector backend: Ultralytics YOLOv8 / YOLO11 ONNX exports, detect and seg heads.
+
+    detect: output0 [1, 4 + C, N]            (cx, cy, w, h in input pixels, then C class scores)
+    seg:    output0 [1, 4 + C + 32, N] and   (... then 32 mask coefficients)
+            output1 [1, 32, H/4, W/4]         mask prototypes
+
+Run with onnxruntime when it is installed, else OpenCV DNN. Pre-processing is Ultralytics'
+letterbox (aspect kept, grey 114 padding, centred); decoding, class-aware NMS and mask assembly
+(sigmoid(coefficients . prototypes), cropped to the box, unletterboxed) are ours. Class names come
+from the model's metadata (`names`, as Ultralytics writes it) or a names file; a prompt list keeps
+only the classes navigation cares about. No weights are downloaded: the model is a file you give.
+"""
+
+import ast
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+MASK_CHANNELS = 32
+LETTERBOX_GREY = 114
+
+
+@dataclass(frozen=True)
+class YoloParams:
+    confidence_threshold: float = 0.25
+    iou_threshold: float = 0.45
+    mask_threshold: float = 0.5
+    max_detections: int = 100
+
+
+@dataclass(frozen=True)
+class YoloDetection:
+    label: str
+    score: float
+    box_xyxy_px: tuple[float, float, float, float]  # in the original image
+    mask: np.ndarray | None  # (H, W) bool of the original image, seg models only
+
+
+def read_class_names(model_path: Path, names_path: Path | None = None) -> list[str]:
+    """Class names by index: from a names file (one per line, or a JSON list/dict), else from the
+    ONNX metadata `names` ("{0: 'person', 1: 'bicycle', ...}")."""
+    if names_path is not None:
+        text = Path(names_path).read_text()
+        if text.lstrip().startswith(("[", "{")):
+            parsed = json.loads(text)
+            return list(parsed) if isinstance(parsed, list) else [parsed[k] for k in sorted(parsed, key=int)]
+        return [line.strip() for line in text.splitlines() if line.strip()]
+    import onnx
+
+    model = onnx.load(str(model_path), load_external_data=False)
+    metadata = {p.key: p.value for p in model.metadata_props}
+    if "names" not in metadata:
+        raise ValueError(f"{model_path} has no class names in its metadata; give a names file")
+    names = ast.literal_eval(metadata["names"])
+    return [names[i] for i in sorted(names)] if isinstance(names, dict) else list(names)
+
+
+def model_input_size(model_path: Path, default: int = 640) -> tuple[int, int]:
+    """(height, width) of the model's image input (its static dims, else default)."""
+    import onnx
+
+    dims = onnx.load(str(model_path), load_external_data=False).graph.input[0].type.tensor_type.shape.dim
+    height, width = (d.dim_value for d in dims[2:4])
+    return (height or default, width or default)
+
+
+def letterbox(image: np.ndarray, size_hw: tuple[int, int]) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """Resized with its aspect kept and padded to size_hw: (image, scale, (pad_left, pad_top))."""
+    height, width = image.shape[:2]
+    scale = min(size_hw[0] / height, size_hw[1] / width)
+    new_h, new_w = round(height * scale), round(width * scale)
+    left, top = round((size_hw[1] - new_w) / 2 - 0.1), round((size_hw[0] - new_h) / 2 - 0.1)
+    padded = np.full((*size_hw, 3), LETTERBOX_GREY, np.uint8)
+    padded[top : top + new_h, left : left + new_w] = cv2.resize(image, (new_w, new_h), interpolation=cv2.INTER_LINEAR)
+    return padded, scale, (left, top)
+
+
+def box_iou(box: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """IoU of one xyxy box with (N, 4) boxes."""
+    top_left, bottom_right = np.maximum(box[:2], boxes[:, :2]), np.minimum(box[2:], boxes[:, 2:])
+    intersection = np.prod(np.clip(bottom_right - top_left, 0, None), axis=1)
+    area = np.prod(box[2:] - box[:2])
+    areas = np.prod(boxes[:, 2:] - boxes[:, :2], axis=1)
+    return intersection / np.maximum(area + areas - intersection, 1e-9)
+
+
+def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
+    """Greedy non-maximum suppression: indices kept, highest score first."""
+    order = np.argsort(-scores, kind="stable")
+    kept = []
+    while len(order):
+        best, order = order[0], order[1:]
+        kept.append(best)
+        order = order[box_iou(boxes[best], boxes[order]) <= iou_threshold]
+    return np.array(kept, int)
+
+
+def decode(predictions: np.ndarray, num_classes: int, params: YoloParams, allowed_classes: np.ndarray | None):
+    """[1, 4 + C (+ 32), N] -> (boxes xyxy in input pixels, scores, class ids, mask coefficients or None)."""
+    rows = predictions[0].T  # (N, 4 + C (+ 32))
+    class_scores = rows[:, 4 : 4 + num_classes]
+    class_ids = np.argmax(class_scores, axis=1)
+    scores = class_scores[np.arange(len(rows)), class_ids]
+    keep = scores >= params.confidence_threshold
+    if allowed_classes is not None:
+        keep &= np.isin(class_ids, allowed_classes)
+    rows, class_ids, scores = rows[keep], class_ids[keep], scores[keep]
+    centre, size = rows[:, 0:2], rows[:, 2:4]
+    boxes = np.concatenate([centre - size / 2, centre + size / 2], axis=1)
+    # Class-aware NMS: boxes of different classes never suppress each other.
+    offset = class_ids[:, None] * (float(boxes.max(initial=0.0)) + 1.0)
+    kept = nms(boxes + offset, scores, params.iou_threshold)[: params.max_detections]
+    coefficients = rows[kept, 4 + num_classes :] if rows.shape[1] > 4 + num_classes else None
+    return boxes[kept], scores[kept], class_ids[kept], coefficients
+
+
+def assemble_masks(
+    coefficients: np.ndarray,
+    prototypes: np.ndarray,
+    boxes_input: np.ndarray,
+    input_hw: tuple[int, int],
+    scale: float,
+    pad: tuple[int, int],
+    image_hw: tuple[int, int],
+    threshold: float,
+) -> np.ndarray:
+    """(K, H, W) bool masks in the original image from (K, 32) coefficients and (32, h, w) prototypes."""
+    channels, proto_h, proto_w = prototypes.shape
+    logits = (coefficients @ prototypes.reshape(channels, -1)).reshape(-1, proto_h, proto_w)
+    left, top = pad
+    new_h, new_w = round(image_hw[0] * scale), round(image_hw[1] * scale)
+    cutoff = np.log(threshold / (1 - threshold))  # sigmoid(x) > threshold
+    masks = np.zeros((len(logits), *image_hw), bool)
+    columns, rows = np.arange(input_hw[1])[None, :], np.arange(input_hw[0])[:, None]
+    for k, (logit, box) in enumerate(zip(logits, boxes_input)):
+        upsampled = cv2.resize(logit.astype(np.float32), (input_hw[1], input_hw[0]), interpolation=cv2.INTER_LINEAR)
+        inside = (columns >= box[0]) & (columns < box[2]) & (rows >= box[1]) & (rows < box[3])
+        upsampled = np.where(inside, upsampled, -np.inf)[top : top + new_h, left : left + new_w]
+        original = cv2.resize(np.maximum(upsampled, -1e4), (image_hw[1], image_hw[0]), interpolation=cv2.INTER_LINEAR)
+        masks[k] = original > cutoff
+    return masks
+
+
+class OnnxRunner:
+    """onnxruntime when installed, OpenCV DNN otherwise; outputs in the model's order."""
+
+    def __init__(self, model_path: Path) -> None:
+        try:
+            import onnxruntime
+
+            self._session = onnxruntime.InferenceSession(str(model_path), providers=["CPUExecutionProvider"])
+            self.engine = "onnxruntime"
+        except ImportError:
+            self._session = None
+            self._net = cv2.dnn.readNetFromONNX(str(model_path))
+            self._outputs = self._net.getUnconnectedOutLayersNames()
+            self.engine = "opencv-dnn"
+
+    def __call__(self, blob: np.ndarray) -> list[np.ndarray]:
+        if self._session is not None:
+            return self._session.run(None, {self._session.get_inputs()[0].name: blob})
+        self._net.setInput(blob)
+        return list(self._net.forward(self._outputs))
+
+
+class YoloDetector:
+    def __init__(
+        self,
+        model_path: Path,
+        *,
+        names_path: Path | None = None,
+        prompt_labels: tuple[str, ...] | None = None,
+        params: YoloParams = YoloParams(),
+    ) -> None:
+        self.names = read_class_names(model_path, names_path)
+        self.input_hw = model_input_size(model_path)
+        self.params = params
+        self.allowed_classes = None
+        if prompt_labels is not None:
+            self.allowed_classes = np.array([i for i, name in enumerate(self.names) if name in prompt_labels], int)
+        self.run = OnnxRunner(model_path)
+
+    def detect(self, image_rgb: np.ndarray) -> list[YoloDetection]:
+        padded, scale, pad = letterbox(image_rgb, self.input_hw)
+        blob = np.ascontiguousarray(padded.transpose(2, 0, 1)[None], np.float32) / 255.0
+        outputs = self.run(blob)
+        predictions = next(o for o in outputs if o.ndim == 3)
+        prototypes = next((o for o in outputs if o.ndim == 4), None)
+        channels, expected = predictions.shape[1], 4 + len(self.names)
+        if channels not in (expected, expected + MASK_CHANNELS):
+            raise ValueError(
+                f"the model outputs {channels} channels per candidate; {len(self.names)} classes need "
+                f"{expected} (detect) or {expected + MASK_CHANNELS} (seg)"
+            )
+        boxes, scores, class_ids, coefficients = decode(predictions, len(self.names), self.params, self.allowed_classes)
+        height, width = image_rgb.shape[:2]
+        masks = [None] * len(boxes)
+        if coefficients is not None and prototypes is not None and len(boxes):
+            masks = assemble_masks(
+                coefficients,
+                prototypes[0],
+                boxes,
+                self.input_hw,
+                scale,
+                pad,
+                (height, width),
+                self.params.mask_threshold,
+            )
+        original = (boxes - np.array([pad[0], pad[1], pad[0], pad[1]])) / scale
+        original = np.clip(original, 0, [width, height, width, height])
+        return [
+            YoloDetection(self.names[c], float(s), tuple(float(v) for v in b), m)
+            for b, s, c, m in zip(original, scores, class_ids, masks)
+        ]

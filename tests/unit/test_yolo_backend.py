@@ -1,0 +1,122 @@
+"""The yolo backend on tiny ONNX models with the Ultralytics output layout, exported here by torch,
+whose outputs are known exactly: decoded boxes, labels, scores and masks are checked."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from services.detector.yolo_backend import YoloDetector, YoloParams, letterbox, nms
+
+onnx = pytest.importorskip("onnx")
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # torch's legacy exporter, chosen on purpose
+
+NAMES = {0: "tv", 1: "couch", 2: "person"}
+INPUT = 320  # the model's square input; the image is 320 x 240, so letterboxing pads 40 px top and bottom
+# Candidates (cx, cy, w, h in input pixels; class; score)
+CANDIDATES = [
+    (100, 140, 60, 40, 0, 0.90),  # tv: kept
+    (102, 141, 60, 40, 0, 0.80),  # the same tv again: suppressed by NMS
+    (200, 200, 80, 60, 1, 0.70),  # couch: kept
+    (260, 100, 40, 80, 2, 0.95),  # person: not in the prompt list
+    (40, 60, 20, 20, 1, 0.10),  # below the confidence threshold
+    (101, 140, 58, 40, 1, 0.60),  # a couch where the tv is: another class, kept
+]
+
+
+class FixedHead(torch.nn.Module):
+    """Emits constant YOLO outputs (connected to the input so the export keeps it)."""
+
+    def __init__(self, predictions: torch.Tensor, prototypes: torch.Tensor | None) -> None:
+        super().__init__()
+        self.register_buffer("predictions", predictions)
+        self.prototypes = None if prototypes is None else torch.nn.Parameter(prototypes, requires_grad=False)
+
+    def forward(self, images):
+        zero = 0 * images.mean()
+        if self.prototypes is None:
+            return self.predictions + zero
+        return self.predictions + zero, self.prototypes + zero
+
+
+def export(path, *, seg: bool):
+    channels = 4 + len(NAMES) + (32 if seg else 0)
+    predictions = torch.zeros(1, channels, len(CANDIDATES))
+    for n, (cx, cy, w, h, cls, score) in enumerate(CANDIDATES):
+        predictions[0, :4, n] = torch.tensor([cx, cy, w, h], dtype=torch.float32)
+        predictions[0, 4 + cls, n] = score
+        if seg:
+            predictions[0, 4 + len(NAMES) + cls, n] = 1.0  # class c's mask is prototype c
+    prototypes = None
+    if seg:
+        prototypes = torch.full((1, 32, INPUT // 4, INPUT // 4), -8.0)
+        prototypes[0, 0, 30:36, 20:28] = 8.0  # a tv-shaped blob: input rows 120-144, columns 80-112
+        prototypes[0, 1, :, :] = 8.0  # the couch prototype covers everything: its mask is its box
+    outputs = ["output0", "output1"] if seg else ["output0"]
+    torch.onnx.export(FixedHead(predictions, prototypes).eval(), torch.zeros(1, 3, INPUT, INPUT), str(path),
+                      dynamo=False, input_names=["images"], output_names=outputs)
+    model = onnx.load(str(path))
+    model.metadata_props.add(key="names", value=str(NAMES))  # as Ultralytics writes it
+    onnx.save(model, str(path))
+    return path
+
+
+IMAGE = np.zeros((240, 320, 3), np.uint8)
+PROMPT = ("tv", "couch", "chair")
+
+
+def expected_box(cx, cy, w, h):
+    return (cx - w / 2, cy - h / 2 - 40, cx + w / 2, cy + h / 2 - 40)  # minus the top padding
+
+
+def test_detect_head_decodes_boxes_labels_and_scores_exactly(tmp_path):
+    detector = YoloDetector(export(tmp_path / "detect.onnx", seg=False), prompt_labels=PROMPT)
+    assert detector.names == ["tv", "couch", "person"] and detector.input_hw == (INPUT, INPUT)
+    found = detector.detect(IMAGE)
+    assert [(d.label, round(d.score, 6)) for d in found] == [("tv", 0.9), ("couch", 0.7), ("couch", 0.6)]
+    for detection, candidate in zip(found, (CANDIDATES[0], CANDIDATES[2], CANDIDATES[5])):
+        np.testing.assert_allclose(detection.box_xyxy_px, expected_box(*candidate[:4]), atol=1e-4)
+        assert detection.mask is None
+    everything = YoloDetector(tmp_path / "detect.onnx", params=YoloParams(confidence_threshold=0.05)).detect(IMAGE)
+    assert sorted(d.label for d in everything) == ["couch", "couch", "couch", "person", "tv"]
+
+
+def test_seg_head_assembles_masks_cropped_to_their_boxes(tmp_path):
+    detector = YoloDetector(export(tmp_path / "seg.onnx", seg=True), prompt_labels=PROMPT)
+    tv, couch, couch_on_tv = detector.detect(IMAGE)
+    assert tv.mask.shape == (240, 320)
+    # The tv prototype blob covers input rows 120-144 (image rows 80-104), columns 80-112, inside its box
+    # (image x 70-130, y 80-120): the mask is the blob.
+    expected = np.zeros((240, 320), bool)
+    expected[80:104, 80:112] = True
+    assert (tv.mask & ~expected).sum() <= 2 * (24 + 32)  # at most the bilinear edge
+    assert tv.mask[82:102, 82:110].all() and not tv.mask[110:, :].any()
+    # The couch prototype is everywhere: the mask is exactly its box.
+    x0, y0, x1, y1 = (int(v) for v in expected_box(*CANDIDATES[2][:4]))
+    box = np.zeros((240, 320), bool)
+    box[y0:y1, x0:x1] = True
+    assert (couch.mask ^ box).sum() <= 2 * ((x1 - x0) + (y1 - y0))
+    assert couch.mask[y0 + 2:y1 - 2, x0 + 2:x1 - 2].all() and not couch.mask[:y0 - 2].any()
+
+
+def test_names_file_overrides_the_metadata(tmp_path):
+    model = export(tmp_path / "detect.onnx", seg=False)
+    (tmp_path / "names.txt").write_text("television\nsofa\nhuman\n")
+    assert YoloDetector(model, names_path=tmp_path / "names.txt").names == ["television", "sofa", "human"]
+    (tmp_path / "names.json").write_text(json.dumps({"0": "a", "1": "b", "2": "c"}))
+    assert YoloDetector(model, names_path=tmp_path / "names.json").names == ["a", "b", "c"]
+    (tmp_path / "two.txt").write_text("a\nb\n")
+    with pytest.raises(ValueError, match="channels"):
+        YoloDetector(model, names_path=tmp_path / "two.txt").detect(IMAGE)
+
+
+def test_letterbox_keeps_the_aspect_and_centres():
+    padded, scale, pad = letterbox(np.full((240, 320, 3), 200, np.uint8), (320, 320))
+    assert scale == 1.0 and pad == (0, 40)
+    assert (padded[:40] == 114).all() and (padded[40:280] == 200).all() and (padded[280:] == 114).all()
+
+
+def test_nms_keeps_the_best_of_overlapping_boxes():
+    boxes = np.array([[0, 0, 10, 10], [1, 1, 11, 11], [20, 20, 30, 30]], float)
+    assert nms(boxes, np.array([0.5, 0.9, 0.3]), 0.45).tolist() == [1, 2]
