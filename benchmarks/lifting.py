@@ -19,9 +19,11 @@ from services.detector.sim_backend import SimDetectorParams, detect_instances
 from services.lifter.lifting import Observation, lift_pixels
 from services.lifter.registry import ObjectRegistry, RegistryParams
 from services.mapper.mapping import Mapper
+from services.mapper.settings import MapperSettings
 from services.mapper.tsdf import TsdfParams
 
 MATCH_RADIUS_M = 0.5
+FUSED_DEPTH_STRIDE_PX = MapperSettings.model_fields["fused_depth_stride_px"].default  # as the mapper serves it
 
 
 def match(instances, truth: list[dict]) -> list[tuple[object, dict]]:
@@ -69,8 +71,13 @@ def run(args) -> dict:
             frame.world_from_camera,
             color_rgb=np.zeros((*depth.shape, 3), np.uint8),
         )
-        fused = mapper.fused_depth(
-            mapper.last_block_keys, camera_matrix, frame.world_from_camera, depth.shape[1], depth.shape[0]
+        fused = mapper.tsdf.raycast_depth(
+            mapper.last_block_keys,
+            camera_matrix,
+            frame.world_from_camera,
+            depth.shape[1],
+            depth.shape[0],
+            stride_px=FUSED_DEPTH_STRIDE_PX,
         )
         detections = detect_instances(
             decode_uint16_png(frame.instance_png), frame.instance_labels, params, frame_id=frame.frame_id

@@ -23,10 +23,11 @@ from liftnav.stack import LocalStack, free_tcp_ports
 ROBOT = "robot1"
 
 
-def wait_for_label(client: httpx.Client, label: str, timeout_s: float) -> None:
+def wait_for_label(client: httpx.Client, label: str, timeout_s: float, *, robot_id: str = ROBOT) -> None:
+    """Polls the gateway until the robot's registry holds an object of the label."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        response = client.get(f"/v1/robots/{ROBOT}/objects")
+        response = client.get(f"/v1/robots/{robot_id}/objects")
         if response.status_code == 200 and any(o["label"] == label for o in response.json()):
             return
         time.sleep(0.5)

@@ -85,21 +85,6 @@ class Mapper:
             )
         )
 
-    def fused_depth(
-        self,
-        block_keys: np.ndarray,
-        camera_matrix: np.ndarray,
-        world_from_camera: np.ndarray,
-        width_px: int,
-        height_px: int,
-        *,
-        stride_px: int = 1,
-    ) -> np.ndarray:
-        """(H, W) float32 depth raycast from the TSDF at a pose, over the blocks that frame touched."""
-        return self.tsdf.raycast_depth(
-            block_keys, camera_matrix, world_from_camera, width_px, height_px, stride_px=stride_px
-        )
-
     def take_dirty_blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The voxels (copies) of the blocks fused since the last call, for grid.update_blocks."""
         keys = unique_block_keys(np.concatenate(self._dirty_blocks)) if self._dirty_blocks else np.zeros((0, 3), int)

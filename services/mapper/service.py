@@ -217,7 +217,7 @@ class MapperService:
     def fused_depth(self, frame_id: int, *, stride_px: int | None = None) -> FusedDepth:
         recent = self.recent[frame_id]
         with self.timer.stage("raycast"):
-            depth_m = self.mapper.fused_depth(
+            depth_m = self.mapper.tsdf.raycast_depth(
                 recent.block_keys,
                 recent.intrinsics.matrix(),
                 np.asarray(recent.world_from_camera),

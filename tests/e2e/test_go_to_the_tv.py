@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from liftnav.datasets import open_dataset
+from liftnav.demo import wait_for_label
 from liftnav.evaluation import SurfaceDistance
 from liftnav.play import play
 from liftnav.polyline import resample
@@ -30,16 +31,6 @@ def object_distance(world: World, label: str) -> SurfaceDistance:
     return SurfaceDistance(
         np.concatenate([p.vertices for p in parts]), np.concatenate([p.triangles + o for p, o in zip(parts, offsets)])
     )
-
-
-def wait_for_label(client: httpx.Client, label: str, timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        response = client.get(f"/v1/robots/{ROBOT}/objects")
-        if response.status_code == 200 and any(o["label"] == label for o in response.json()):
-            return
-        time.sleep(0.5)
-    pytest.fail(f"no {label} in the registry after {timeout_s} s")
 
 
 def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):

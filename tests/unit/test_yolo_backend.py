@@ -54,8 +54,14 @@ def export(path, *, seg: bool):
         prototypes[0, 0, 30:36, 20:28] = 8.0  # a tv-shaped blob: input rows 120-144, columns 80-112
         prototypes[0, 1, :, :] = 8.0  # the couch prototype covers everything: its mask is its box
     outputs = ["output0", "output1"] if seg else ["output0"]
-    torch.onnx.export(FixedHead(predictions, prototypes).eval(), torch.zeros(1, 3, INPUT, INPUT), str(path),
-                      dynamo=False, input_names=["images"], output_names=outputs)
+    torch.onnx.export(
+        FixedHead(predictions, prototypes).eval(),
+        torch.zeros(1, 3, INPUT, INPUT),
+        str(path),
+        dynamo=False,
+        input_names=["images"],
+        output_names=outputs,
+    )
     model = onnx.load(str(path))
     model.metadata_props.add(key="names", value=str(NAMES))  # as Ultralytics writes it
     onnx.save(model, str(path))
@@ -97,7 +103,7 @@ def test_seg_head_assembles_masks_cropped_to_their_boxes(tmp_path):
     box = np.zeros((240, 320), bool)
     box[y0:y1, x0:x1] = True
     assert (couch.mask ^ box).sum() <= 2 * ((x1 - x0) + (y1 - y0))
-    assert couch.mask[y0 + 2:y1 - 2, x0 + 2:x1 - 2].all() and not couch.mask[:y0 - 2].any()
+    assert couch.mask[y0 + 2 : y1 - 2, x0 + 2 : x1 - 2].all() and not couch.mask[: y0 - 2].any()
 
 
 def test_names_file_overrides_the_metadata(tmp_path):
