@@ -30,6 +30,9 @@ services:
       MAPPER_DEVICE: "CUDA:0"
       MAPPER_ZENOH__MODE: client
       MAPPER_ZENOH__CONNECT: *router
+      MAPPER_SNAPSHOT_DIR: /data/mapper-robot1
+    volumes:
+      - maps:/data
     deploy: *gpu
 
   detector:
@@ -50,6 +53,9 @@ services:
       LIFTER_ROBOT_ID: robot1
       LIFTER_ZENOH__MODE: client
       LIFTER_ZENOH__CONNECT: *router
+      LIFTER_REGISTRY_PATH: /data/registry-robot1.sqlite
+    volumes:
+      - registry:/data
 
   planner:
     build: {context: ., dockerfile: services/planner/Dockerfile}
@@ -78,3 +84,7 @@ services:
     volumes:
       - ${LIFTNAV_DATASET:-./data/demo}:/dataset:ro
     command: ["liftnav", "play", "/dataset", "--robot", "robot1", "--mode", "client", "--connect", "tcp/zenoh:7447"]
+
+volumes:
+  maps: {}
+  registry: {}
