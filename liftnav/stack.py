@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+from liftnav import keys
 from liftnav.bus import ZenohSettings, open_session, wait_for_services
 
 log = logging.getLogger(__name__)
@@ -134,7 +135,14 @@ class LocalStack:
         if process.poll() is None:
             raise RuntimeError(f"{name} is still running")
         self._spawn(name)
-        self._wait_alive([name], timeout_s)
+        # Wait for the new process's own token: the dead one's may linger until its link times out.
+        token = keys.alive(name, f"{socket.gethostname()}-{self.processes[name].pid}")
+        deadline = time.monotonic() + timeout_s
+        while not any(r.ok is not None for r in self.session.liveliness().get(token, timeout=0.5)):
+            self.check_alive()
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{name} did not come back within {timeout_s:.0f} s; logs in {self.log_dir}")
+            time.sleep(0.05)
 
     def check_alive(self) -> None:
         for name, process in self.processes.items():
