@@ -15,6 +15,7 @@ from scipy import ndimage
 
 from liftnav.distance_field import distance_to_obstacles_m
 from liftnav.messages import MapSlices
+from services.planner.costs import SurfaceDistanceField
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,7 @@ class InflatedGrid:
         self.shape = states.shape
         half_diagonal_m = cell_size_m * np.sqrt(3) / 2
         self.blocked = distance_m - half_diagonal_m < params.inflation_m
+        self.surface_distance = SurfaceDistanceField(distance_m, self.origin_world_m, cell_size_m)
         # The grid's border is treated as blocked: nothing is known beyond it.
         for axis in range(3):
             index = [slice(None)] * 3

@@ -18,6 +18,7 @@ from liftnav.geometry import point_to_aabb_distance
 from liftnav.polyline import prune_line_of_sight, resample, trim_ends
 from services.planner.astar import SearchTimeout, astar
 from services.planner.grid import GridParams, InflatedGrid
+from services.planner.spline_optimizer import PROFILES, optimise_spline
 from services.planner.timing import trapezoidal_times_s
 
 NAME = "astar-seed"
@@ -31,6 +32,7 @@ class PlannerParams:
     output_spacing_m: float = 0.05
     v_max_mps: float = 1.0
     a_max_mps2: float = 1.0
+    profile: str = NAME  # or a B-spline profile of spline_optimizer.PROFILES: "fast", "paper"
 
 
 class PlanFailure(Exception):
@@ -44,6 +46,7 @@ class PlannedPath:
     points_world_m: np.ndarray  # (N, 3)
     times_s: np.ndarray  # (N,)
     goal_world_m: np.ndarray  # (3,) the goal actually planned to
+    planner: str = NAME  # the profile whose path this is
 
 
 def _project(grid: InflatedGrid, point: np.ndarray, params: PlannerParams, what: str, reason: str):
@@ -99,7 +102,23 @@ def plan_path(
             "goal_unreachable", "no collision-free path connects the start to the goal in the current map"
         )
     skeleton = prune_line_of_sight(grid.centres(np.array(cells)), grid.segment_is_free)
-    inner = trim_ends(skeleton, params.grid.inflation_m)
+    planner, inner = NAME, trim_ends(skeleton, params.grid.inflation_m)
+    if params.profile in PROFILES:
+        planner, inner = _optimised(grid, np.vstack([start, skeleton, goal]), inner, params, deadline_s)
     points = resample(np.vstack([start, inner, goal]), params.output_spacing_m)
     times = trapezoidal_times_s(points, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
-    return PlannedPath(points, times, goal)
+    return PlannedPath(points, times, goal, planner)
+
+
+def _optimised(
+    grid: InflatedGrid, seed: np.ndarray, seed_inner: np.ndarray, params: PlannerParams, deadline_s: float | None
+) -> tuple[str, np.ndarray]:
+    """(planner name, trimmed path) of the B-spline profile (step 4), or of the A* seed when the
+    optimised spline comes closer than the robot radius to a surface (the reply says so)."""
+    profile = PROFILES[params.profile]
+    _, samples = optimise_spline(seed, grid.surface_distance, profile, deadline_s=deadline_s)
+    inner = trim_ends(samples, params.grid.inflation_m)
+    clearance_m = grid.surface_distance.sample(resample(inner, grid.cell_size_m / 2))[0].min()
+    if clearance_m < params.grid.robot_radius_m:
+        return f"{NAME} (the {profile.name} spline came {clearance_m:.2f} m from a surface)", seed_inner
+    return profile.name, inner

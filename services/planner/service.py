@@ -15,6 +15,7 @@ from liftnav.service_runtime import handle_safely
 from services.planner import seed_planner
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.settings import PlannerSettings
+from services.planner.spline_optimizer import PROFILES
 
 log = logging.getLogger(__name__)
 
@@ -30,6 +31,7 @@ class PlannerService:
             output_spacing_m=settings.output_spacing_m,
             v_max_mps=settings.v_max_mps,
             a_max_mps2=settings.a_max_mps2,
+            profile=settings.profile,
         )
         self.counters = BusCounters()
         self.inbox = Inbox({"query": settings.max_queued_queries})
@@ -114,7 +116,7 @@ class PlannerService:
 
     def _plan(self, request: PlanRequest) -> PlanReply:
         started = time.monotonic()
-        common = dict(request_id=request.request_id, planner=seed_planner.NAME)
+        common = dict(request_id=request.request_id, planner=self.params.profile)
         grid = self._grid(request.robot_id)
         if grid is None:
             return PlanReply(
@@ -148,13 +150,19 @@ class PlannerService:
                 planning_time_ms=(time.monotonic() - started) * 1000,
                 **common,
             )
+        optimised = path.planner in PROFILES
         return PlanReply(
             ok=True,
-            message="A* seed path on the inflated grid (no B-spline optimisation yet)",
+            message=(
+                "degree-8 B-spline optimised from the A* seed"
+                if optimised
+                else "A* seed path on the inflated grid, not optimised"
+            ),
             map_version=self.maps[request.robot_id].version,
             planning_time_ms=(time.monotonic() - started) * 1000,
             goal_world_m=tuple(path.goal_world_m),
             points_world_m=ArrayBlob.from_array(path.points_world_m),
             times_s=ArrayBlob.from_array(path.times_s),
-            **common,
+            request_id=request.request_id,
+            planner=path.planner,
         )

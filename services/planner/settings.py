@@ -1,6 +1,6 @@
 """Planner settings, from PLANNER_* environment variables."""
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -15,6 +15,9 @@ class PlannerSettings(BaseSettings):
 
     robots: str = Field("*", description="robot namespace to serve; '*' serves every robot")
     zenoh: ZenohSettings = ZenohSettings()
+    profile: Literal["astar-seed", "fast", "paper"] = Field(
+        "astar-seed", description="astar-seed: A* only; fast / paper: the B-spline optimiser (issue 5 in progress)"
+    )
     robot_radius_m: Positive = 0.1
     inflation_factor: Annotated[float, Field(ge=1.0)] = 1.5
     max_projection_m: Positive = 1.0

@@ -100,3 +100,14 @@ def test_trapezoidal_profile_respects_speed_and_acceleration_limits():
     assert np.abs(acceleration).max() <= 0.5 + 1e-6
     # 2 s to reach 1 m/s over 1 m, 1 s cruising over 1 m, 2 s braking: 5 s in all.
     assert times[-1] == pytest.approx(5.0, abs=0.02)
+
+
+@pytest.mark.parametrize("profile", ["fast", "paper"])
+def test_spline_profiles_plan_around_the_pillar_and_say_so(profile):
+    states = box_room_states()
+    grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
+    start, goal = np.array([0.5, 1.25, 0.75]), np.array([2.5, 1.25, 0.75])
+    path = plan_path(grid, start, goal, params=PlannerParams(profile=profile))
+    assert path.planner == profile
+    np.testing.assert_allclose(path.points_world_m[[0, -1]], [start, goal])
+    assert distance_to_occupied_m(states, resample(path.points_world_m, 0.01)).min() >= GridParams().robot_radius_m

@@ -1,0 +1,127 @@
+"""B-spline trajectory optimisation (paper III-B): control points seeded from the A* path,
+the first and last fixed at the exact start and goal, the rest moved to minimise the cost of
+costs.py. Two profiles of the same cost:
+
+- `paper`: Adam on PyTorch autograd, as the paper does (300 iterations, learning rate 0.02 m;
+  the distance field sampled by grid_sample);
+- `fast`: L-BFGS (scipy) on the analytic gradient, stopping when the gradient is flat.
+"""
+
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from scipy.optimize import minimize
+
+from liftnav.polyline import arclength_m, point_at
+from services.planner.bspline import basis_matrices
+from services.planner.costs import CostParams, SurfaceDistanceField, cost_and_gradient
+
+
+@dataclass(frozen=True)
+class SplineProfile:
+    name: str
+    method: Literal["adam", "lbfgs"]
+    iterations: int
+    learning_rate_m: float = 0.02
+    degree: int = 8
+    control_spacing_m: float = 0.3
+    min_control_points: int = 12
+    max_control_points: int = 40
+    samples: int = 200
+    cost: CostParams = field(default_factory=CostParams)
+
+
+PAPER = SplineProfile("paper", method="adam", iterations=300)
+FAST = SplineProfile("fast", method="lbfgs", iterations=150)
+PROFILES = {p.name: p for p in (PAPER, FAST)}
+
+
+def seed_control_points(path_world_m: np.ndarray, profile: SplineProfile) -> np.ndarray:
+    """Control points evenly spaced along the seed path, its ends included."""
+    length = arclength_m(path_world_m)[-1]
+    n = int(
+        np.clip(np.ceil(length / profile.control_spacing_m) + 1, profile.min_control_points, profile.max_control_points)
+    )
+    return point_at(path_world_m, np.linspace(0.0, length, n))
+
+
+def _adam(
+    control: np.ndarray,
+    bases,
+    field: SurfaceDistanceField,
+    profile: SplineProfile,
+    seed_length_m: float,
+    deadline_s: float | None,
+) -> np.ndarray:
+    import torch
+    import torch.nn.functional as functional
+
+    b0, _, b2, b3 = (torch.tensor(np.array(b), dtype=torch.float64) for b in bases)
+    distance = torch.as_tensor(field.distance_m, dtype=torch.float64).permute(2, 1, 0)[None, None]  # (1,1,Z,Y,X)
+    shape = torch.tensor(field.distance_m.shape, dtype=torch.float64)
+    origin = torch.as_tensor(field.origin_world_m)
+    start, goal = torch.as_tensor(control[:1]), torch.as_tensor(control[-1:])
+    free = torch.nn.Parameter(torch.as_tensor(control[1:-1].copy()))
+    optimiser = torch.optim.Adam([free], lr=profile.learning_rate_m)
+    params = profile.cost
+    n = b0.shape[0]
+    for iteration in range(profile.iterations):
+        q = torch.cat([start, free, goal])
+        points = b0 @ q
+        index = ((points - origin) / field.cell_size_m - 0.5).clamp(min=0).minimum(shape - 1)
+        grid = (2 * index / (shape - 1) - 1)[None, None, None]  # (1,1,1,N,3) as x, y, z
+        d = functional.grid_sample(distance, grid, mode="bilinear", align_corners=True).reshape(-1)
+        collision = (torch.relu(1 - d / params.margin_m) + params.alpha * torch.exp(-params.beta * d)).sum()
+        steps = points[1:] - points[:-1]
+        loss = (
+            params.w_coll * collision
+            + params.w_dist * (steps**2).sum() / seed_length_m
+            + params.w_acc * ((b2 @ q) ** 2).sum() / n
+            + params.w_jerk * ((b3 @ q) ** 2).sum() / n
+        )
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        if deadline_s is not None and iteration % 20 == 0 and time.monotonic() > deadline_s:
+            break
+    return torch.cat([start, free.detach(), goal]).numpy()
+
+
+def _lbfgs(
+    control: np.ndarray, bases, field: SurfaceDistanceField, profile: SplineProfile, seed_length_m: float
+) -> np.ndarray:
+    start, goal = control[:1], control[-1:]
+
+    def objective(x: np.ndarray):
+        q = np.vstack([start, x.reshape(-1, 3), goal])
+        cost, gradient = cost_and_gradient(q, bases, field, profile.cost, seed_length_m)
+        return cost, gradient[1:-1].ravel()
+
+    result = minimize(
+        objective,
+        control[1:-1].ravel(),
+        jac=True,
+        method="L-BFGS-B",
+        options={"maxiter": profile.iterations, "gtol": 1e-5},
+    )
+    return np.vstack([start, result.x.reshape(-1, 3), goal])
+
+
+def optimise_spline(
+    seed_path_world_m: np.ndarray,
+    field: SurfaceDistanceField,
+    profile: SplineProfile,
+    *,
+    deadline_s: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(control points (n, 3), spline samples (profile.samples, 3)) of the optimised trajectory."""
+    control = seed_control_points(seed_path_world_m, profile)
+    bases = basis_matrices(len(control), profile.degree, profile.samples)
+    seed_length = max(float(arclength_m(seed_path_world_m)[-1]), 1e-3)
+    if profile.method == "adam":
+        control = _adam(control, bases, field, profile, seed_length, deadline_s)
+    else:
+        control = _lbfgs(control, bases, field, profile, seed_length)
+    return control, bases[0] @ control
