@@ -11,13 +11,6 @@ def encode_png(image: np.ndarray) -> bytes:
     return data.tobytes()
 
 
-def encode_jpeg_rgb(rgb: np.ndarray, quality: int = 90) -> bytes:
-    ok, data = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
-    if not ok:
-        raise ValueError(f"cannot JPEG-encode an image of shape {rgb.shape}")
-    return data.tobytes()
-
-
 def _decode(data: bytes, flags: int) -> np.ndarray | None:
     if not data:
         return None

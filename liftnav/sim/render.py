@@ -56,8 +56,3 @@ class Renderer:
         shade = 0.35 + 0.65 * np.abs(np.sum(normals * unit_dirs, axis=-1))
         rgb = self._palette[instance] * np.where(valid, shade, 0.0)[..., None]
         return RenderedFrame(np.clip(rgb, 0, 255).astype(np.uint8), depth_m, instance)
-
-    def distance_to_surface_m(self, points_world: np.ndarray) -> np.ndarray:
-        """Unsigned distance of points (N, 3) to the world mesh."""
-        query = o3c.Tensor(np.asarray(points_world, np.float32))
-        return self._scene.compute_distance(query).numpy()
