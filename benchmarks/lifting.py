@@ -6,24 +6,15 @@ counted in the lifting time). A lifted instance matches a GT object of the same 
 centroid lies within 0.5 m of the object's box; matching is one to one, nearest first."""
 
 import json
-import time
 
 import numpy as np
-from tqdm import tqdm
 
-from liftnav.datasets import open_dataset
+from benchmarks.perception import Perception, perceive
 from liftnav.geometry import point_to_aabb_distance
-from liftnav.images import decode_uint16_png
 from liftnav.sim.cache import rendered_world
-from services.detector.sim_backend import SimDetectorParams, detect_instances
-from services.lifter.lifting import Observation, lift_pixels
-from services.lifter.registry import ObjectRegistry, RegistryParams
-from services.mapper.mapping import Mapper
-from services.mapper.settings import MapperSettings
-from services.mapper.tsdf import TsdfParams
+from liftnav.sim.worlds import build_world
 
 MATCH_RADIUS_M = 0.5
-FUSED_DEPTH_STRIDE_PX = MapperSettings.model_fields["fused_depth_stride_px"].default  # as the mapper serves it
 
 
 def match(instances, truth: list[dict]) -> list[tuple[object, dict]]:
@@ -52,56 +43,31 @@ def match(instances, truth: list[dict]) -> list[tuple[object, dict]]:
 
 def run(args) -> dict:
     dataset_dir = rendered_world(args.world, n_frames=args.frames)
-    dataset = open_dataset(dataset_dir)
-    params = SimDetectorParams()
-    truth = [o for o in json.loads((dataset_dir / "objects.json").read_text()) if o["label"] in params.labels]
-    size = np.max([o["aabb_max"] for o in truth], axis=0)
-    mapper = Mapper(
-        TsdfParams(block_count=100_000), planning_cell_m=0.05, bounds_min_m=(-0.5, -0.5, -0.5), bounds_max_m=size + 1.0
-    )
-    registry = ObjectRegistry(RegistryParams())
-    lift_ms, ids_seen, id_changes, detections_total = [], {}, 0, 0
-    for frame in tqdm(dataset, desc=f"lifting {args.world}", unit="frame"):
-        depth = decode_uint16_png(frame.depth_png)
-        camera_matrix = frame.intrinsics.matrix()
-        mapper.integrate_frame(
-            depth,
-            frame.depth_scale_per_m,
-            camera_matrix,
-            frame.world_from_camera,
-            color_rgb=np.zeros((*depth.shape, 3), np.uint8),
-        )
-        fused = mapper.tsdf.raycast_depth(
-            mapper.last_block_keys,
-            camera_matrix,
-            frame.world_from_camera,
-            depth.shape[1],
-            depth.shape[0],
-            stride_px=FUSED_DEPTH_STRIDE_PX,
-        )
-        detections = detect_instances(
-            decode_uint16_png(frame.instance_png), frame.instance_labels, params, frame_id=frame.frame_id
-        )
-        detections_total += len(detections)
-        started = time.perf_counter()
-        observations = []
-        for detection in detections:
-            lifted = lift_pixels(detection.mask, fused, camera_matrix, frame.world_from_camera)
-            if lifted is not None:
-                observations.append(Observation(detection.label, detection.score, *lifted, frame.frame_id))
-        registry.add(observations)
-        lift_ms.append((time.perf_counter() - started) * 1000)
-        for instance, obj in match(registry.instances(), truth):
+    lift_ms, ids_seen = [], {}
+    id_changes = 0
+
+    def track_ids(perception: Perception, frame_lift_ms: float) -> None:
+        nonlocal id_changes
+        lift_ms.append(frame_lift_ms)
+        for instance, obj in match(perception.registry.instances(), perception.truth):
             if obj["id"] in ids_seen and ids_seen[obj["id"]] != instance.id:
                 id_changes += 1
             ids_seen[obj["id"]] = instance.id
-    registry.flush()
+
+    perception = perceive(
+        dataset_dir,
+        bounds_max_m=build_world(args.world).size_m,
+        lift=True,
+        on_frame=track_ids,
+        label=f"lifting {args.world}",
+    )
+    registry, truth, detections_total = perception.registry, perception.truth, perception.detections
     instances = registry.instances()
     pairs = match(instances, truth)
     errors = [float(np.linalg.norm(np.asarray(i.centroid_world_m) - o["centroid"])) for i, o in pairs]
     result = {
         "world": args.world,
-        "frames": len(dataset),
+        "frames": len(lift_ms),
         "detections": detections_total,
         "instances": len(instances),
         "gt_objects": len(truth),
@@ -111,7 +77,7 @@ def run(args) -> dict:
         "id_changes": id_changes,
         "lift_ms_per_frame": round(float(np.mean(lift_ms)), 2),
     }
-    print(f"lifting benchmark: world {args.world}, {len(dataset)} frames, sim detector with its default noise")
+    print(f"lifting benchmark: world {args.world}, {len(lift_ms)} frames, sim detector with its default noise")
     print(
         f"  instances {len(instances)} for {len(truth)} GT objects: precision {result['precision']:.2f}, "
         f"recall {result['recall']:.2f}"

@@ -1,4 +1,4 @@
-"""Operations on polylines (N, 3) in metres: length, cutting back the ends, resampling, pruning."""
+"""Operations on polylines (N, 3) in metres: length, cutting back the ends, resampling."""
 
 import numpy as np
 
@@ -34,15 +34,3 @@ def resample(points: np.ndarray, spacing_m: float) -> np.ndarray:
         n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
         out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
     return np.concatenate(out)
-
-
-def prune_line_of_sight(points: np.ndarray, segment_is_free) -> np.ndarray:
-    """Drops waypoints that a straight, free segment can skip (greedy, from the start)."""
-    kept = [0]
-    while kept[-1] < len(points) - 1:
-        i = kept[-1]
-        j = len(points) - 1
-        while j > i + 1 and not segment_is_free(points[i], points[j]):
-            j -= 1
-        kept.append(j)
-    return points[kept]

@@ -1,80 +1,218 @@
-"""3D A* on a voxel grid, 26-connected, Euclidean costs and heuristic (admissible, consistent).
+"""3D A* on a voxel grid, 26-connected, Euclidean step costs and the 26-connected "octile"
+distance as heuristic (admissible and consistent: it is the exact path cost without obstacles).
 
 Hart, Nilsson, Raphael, "A Formal Basis for the Heuristic Determination of Minimum Cost Paths",
-1968. Cells are flattened into a padded array so neighbour tests need no bounds checks.
+1968. The search is compiled with numba (a binary heap over flat cell indices, lazy deletion,
+ties broken towards the deeper node); compiled code is cached on disk, so only the first process
+on a machine pays the compilation (about 2 s; `warm_up()` does it at start-up).
 """
 
-import heapq
-import itertools
-import math
+import threading
 import time
 
+import numba
 import numpy as np
+
+SQRT2, SQRT3 = float(np.sqrt(2.0)), float(np.sqrt(3.0))
+_DEADLINE_CHECK_EXPANSIONS = 65536
 
 
 class SearchTimeout(Exception):
     """A* ran past its time budget."""
 
 
-def astar(
-    blocked: np.ndarray, start: tuple[int, int, int], goal: tuple[int, int, int], *, deadline_s: float | None = None
-) -> list[tuple[int, int, int]] | None:
-    """The cells of a shortest 26-connected path from start to goal avoiding blocked cells,
-    or None when there is none. Raises SearchTimeout past time.monotonic() > deadline_s."""
-    for name, cell in (("start", start), ("goal", goal)):
-        if not all(0 <= c < n for c, n in zip(cell, blocked.shape)):
-            raise ValueError(f"{name} {cell} lies outside the grid {blocked.shape}")
-    if blocked[start] or blocked[goal]:
-        return None
-    padded = np.pad(blocked, 1, constant_values=True)
-    free = ~padded.reshape(-1)
-    sy, sz = padded.shape[1] * padded.shape[2], padded.shape[2]
+@numba.njit(cache=True, inline="always")
+def _octile(x, y, z, gx, gy, gz):
+    a, b, c = abs(x - gx), abs(y - gy), abs(z - gz)
+    if a < b:
+        a, b = b, a
+    if b < c:
+        b, c = c, b
+    if a < b:
+        a, b = b, a
+    return SQRT3 * c + SQRT2 * (b - c) + (a - b)
 
-    def flat(cell):
-        return (cell[0] + 1) * sy + (cell[1] + 1) * sz + (cell[2] + 1)
 
-    def unflat(index):
-        return index // sy - 1, (index % sy) // sz - 1, index % sz - 1
+@numba.njit(cache=True, inline="always")
+def _before(f, g, i, j):
+    """Heap order: lower f first, then higher g (deeper nodes)."""
+    return f[i] < f[j] or (f[i] == f[j] and g[i] > g[j])
 
-    moves = [
-        (dx * sy + dy * sz + dz, math.sqrt(dx * dx + dy * dy + dz * dz))
-        for dx, dy, dz in itertools.product((-1, 0, 1), repeat=3)
-        if (dx, dy, dz) != (0, 0, 0)
-    ]
-    gx, gy, gz = goal
-    start_index, goal_index = flat(start), flat(goal)
 
-    def heuristic(index):
-        x, y, z = index // sy, (index % sy) // sz, index % sz
-        return math.sqrt((x - gx - 1) ** 2 + (y - gy - 1) ** 2 + (z - gz - 1) ** 2)
+@numba.njit(cache=True)
+def _search(blocked, start, goal, max_expansions, weight, g_cost, parent, stamp, generation):
+    """(path cells (K, 3) or empty, expansions); expansions == -1 when max_expansions was hit.
 
-    cost = {start_index: 0.0}
-    parent = {start_index: -1}
-    frontier = [(heuristic(start_index), -0.0, start_index)]  # ties: deepest first
-    closed = set()
+    g_cost, parent and stamp are per-cell work arrays kept between calls: a cell's entries are
+    valid in this search only where stamp == generation (open), or -generation (closed)."""
+    nx, ny, nz = blocked.shape
+    flat_blocked = blocked.ravel()
+    capacity = 1024
+    heap_f = np.empty(capacity)
+    heap_g = np.empty(capacity)
+    heap_i = np.empty(capacity, np.int64)
+    size = 0
+    moves = np.empty((26, 3), np.int64)
+    step = np.empty(26)
+    k = 0
+    for dx in range(-1, 2):
+        for dy in range(-1, 2):
+            for dz in range(-1, 2):
+                if dx != 0 or dy != 0 or dz != 0:
+                    moves[k, 0], moves[k, 1], moves[k, 2] = dx, dy, dz
+                    step[k] = np.sqrt(dx * dx + dy * dy + dz * dz)
+                    k += 1
+    gx, gy, gz = goal[0], goal[1], goal[2]
+    start_index = (start[0] * ny + start[1]) * nz + start[2]
+    goal_index = (gx * ny + gy) * nz + gz
+    g_cost[start_index] = 0.0
+    parent[start_index] = -1
+    stamp[start_index] = generation
+    heap_f[0], heap_g[0], heap_i[0] = weight * _octile(start[0], start[1], start[2], gx, gy, gz), 0.0, start_index
+    size = 1
     expansions = 0
-    while frontier:
-        _, negative_g, index = heapq.heappop(frontier)
-        g = -negative_g
-        if index in closed:
+    found = False
+    while size > 0:
+        # pop the root
+        index, g = heap_i[0], heap_g[0]
+        size -= 1
+        heap_f[0], heap_g[0], heap_i[0] = heap_f[size], heap_g[size], heap_i[size]
+        hole = 0
+        while True:
+            left = 2 * hole + 1
+            if left >= size:
+                break
+            child = left
+            if left + 1 < size and _before(heap_f, heap_g, left + 1, left):
+                child = left + 1
+            if _before(heap_f, heap_g, child, hole):
+                heap_f[child], heap_f[hole] = heap_f[hole], heap_f[child]
+                heap_g[child], heap_g[hole] = heap_g[hole], heap_g[child]
+                heap_i[child], heap_i[hole] = heap_i[hole], heap_i[child]
+                hole = child
+            else:
+                break
+        if stamp[index] == -generation:
             continue
         if index == goal_index:
-            path = []
-            while index != -1:
-                path.append(unflat(index))
-                index = parent[index]
-            return path[::-1]
-        closed.add(index)
+            found = True
+            break
+        stamp[index] = -generation
         expansions += 1
-        if deadline_s is not None and expansions % 512 == 0 and time.monotonic() > deadline_s:
-            raise SearchTimeout(f"A* expanded {expansions} cells without reaching the goal")
-        for offset, step in moves:
-            neighbour = index + offset
-            if not free[neighbour] or neighbour in closed:
+        if expansions > max_expansions:
+            return np.empty((0, 3), np.int64), -1
+        x, rest = divmod(index, ny * nz)
+        y, z = divmod(rest, nz)
+        for m in range(26):
+            cx, cy, cz = x + moves[m, 0], y + moves[m, 1], z + moves[m, 2]
+            if cx < 0 or cy < 0 or cz < 0 or cx >= nx or cy >= ny or cz >= nz:
                 continue
-            g_new = g + step
-            if g_new < cost.get(neighbour, math.inf):
-                cost[neighbour] = g_new
-                parent[neighbour] = index
-                heapq.heappush(frontier, (g_new + heuristic(neighbour), -g_new, neighbour))
-    return None
+            neighbour = (cx * ny + cy) * nz + cz
+            if flat_blocked[neighbour] or stamp[neighbour] == -generation:
+                continue
+            g_new = g + step[m]
+            if stamp[neighbour] == generation and g_new >= g_cost[neighbour]:
+                continue
+            stamp[neighbour] = generation
+            g_cost[neighbour] = g_new
+            parent[neighbour] = index
+            if size == capacity:
+                capacity *= 2
+                heap_f = np.concatenate((heap_f, np.empty(capacity - size)))
+                heap_g = np.concatenate((heap_g, np.empty(capacity - size)))
+                heap_i = np.concatenate((heap_i, np.empty(capacity - size, np.int64)))
+            hole = size
+            heap_f[hole], heap_g[hole], heap_i[hole] = (
+                g_new + weight * _octile(cx, cy, cz, gx, gy, gz),
+                g_new,
+                neighbour,
+            )
+            size += 1
+            while hole > 0:
+                up = (hole - 1) // 2
+                if _before(heap_f, heap_g, hole, up):
+                    heap_f[up], heap_f[hole] = heap_f[hole], heap_f[up]
+                    heap_g[up], heap_g[hole] = heap_g[hole], heap_g[up]
+                    heap_i[up], heap_i[hole] = heap_i[hole], heap_i[up]
+                    hole = up
+                else:
+                    break
+    if not found:
+        return np.empty((0, 3), np.int64), expansions
+    length = 1
+    index = goal_index
+    while parent[index] != -1:
+        index = parent[index]
+        length += 1
+    path = np.empty((length, 3), np.int64)
+    index = goal_index
+    for k in range(length - 1, -1, -1):
+        x, rest = divmod(index, ny * nz)
+        path[k, 0], path[k, 1], path[k, 2] = x, rest // nz, rest % nz
+        index = parent[index]
+    return path, expansions
+
+
+class _Workspace:
+    """Per-cell work arrays reused across searches on grids of one size (one search at a time)."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.size = 0
+        self.generation = 0
+
+    def arrays(self, size: int):
+        if size != self.size or self.generation >= 2**31 - 2:
+            self.g_cost = np.empty(size)
+            self.parent = np.empty(size, np.int64)
+            self.stamp = np.zeros(size, np.int32)
+            self.size, self.generation = size, 0
+        self.generation += 1
+        return self.g_cost, self.parent, self.stamp, self.generation
+
+
+_WORKSPACE = _Workspace()
+
+
+def astar(
+    blocked: np.ndarray,
+    start: tuple[int, int, int],
+    goal: tuple[int, int, int],
+    *,
+    deadline_s: float | None = None,
+    heuristic_weight: float = 1.0,
+) -> np.ndarray | None:
+    """The cells (K, 3) of a shortest 26-connected path from start to goal avoiding blocked cells,
+    or None when there is none. Raises SearchTimeout when time.monotonic() passes deadline_s.
+
+    heuristic_weight > 1 is weighted A* (Pohl 1970): the path costs at most that factor more than
+    the shortest, for far fewer expansions in open 3D space.
+
+    The budget is enforced by running the compiled search in rounds of growing expansion limits
+    (each round repeats the last, so at most twice the work), checking the clock in between."""
+    blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
+    if blocked.ndim != 3:
+        raise ValueError(f"blocked must be a 3D grid, got shape {blocked.shape}")
+    for name, cell in (("start", start), ("goal", goal)):
+        if len(cell) != 3 or not all(0 <= c < n for c, n in zip(cell, blocked.shape)):
+            raise ValueError(f"{name} {tuple(cell)} lies outside the grid {blocked.shape}")
+    if heuristic_weight < 1.0:
+        raise ValueError(f"heuristic_weight must be >= 1 (admissible at 1), got {heuristic_weight}")
+    if blocked[tuple(start)] or blocked[tuple(goal)]:
+        return None
+    start_array, goal_array = np.asarray(start, np.int64), np.asarray(goal, np.int64)
+    limit = blocked.size if deadline_s is None else _DEADLINE_CHECK_EXPANSIONS
+    while True:
+        with _WORKSPACE.lock:
+            work = _WORKSPACE.arrays(blocked.size)
+            path, expansions = _search(blocked, start_array, goal_array, limit, float(heuristic_weight), *work)
+        if expansions >= 0:
+            return path if len(path) else None
+        if deadline_s is not None and time.monotonic() > deadline_s:
+            raise SearchTimeout(f"A* expanded {limit} cells without reaching the goal")
+        limit *= 4
+
+
+def warm_up() -> None:
+    """Compiles (or loads from the cache) the search, so the first query does not pay for it."""
+    astar(np.zeros((3, 3, 3), bool), (0, 0, 0), (2, 2, 2))

@@ -11,6 +11,7 @@ cell centres, less the cell's half diagonal: a surface may lie anywhere in an ob
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -34,30 +35,42 @@ class SurfaceDistanceField:
         self.cell_size_m = cell_size_m
 
     def sample(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        shape = np.array(self.distance_m.shape)
-        f = (points - self.origin_world_m) / self.cell_size_m - 0.5  # continuous index of cell centres
-        f = np.clip(f, 0.0, shape - 1.000001)
-        i0 = np.floor(f).astype(int)
-        w = f - i0
-        value = np.zeros(len(points))
-        gradient = np.zeros((len(points), 3))
-        for corner in np.ndindex(2, 2, 2):
-            offset = np.array(corner)
-            d = self.distance_m[tuple((i0 + offset).T)]
-            weights = np.where(offset, w, 1 - w)  # (N, 3)
-            value += d * weights.prod(axis=1)
-            for axis in range(3):
-                others = np.prod(np.delete(weights, axis, axis=1), axis=1)
-                gradient[:, axis] += d * others * (1.0 if corner[axis] else -1.0)
-        return value, gradient / self.cell_size_m
+        return _trilinear(
+            self.distance_m, np.ascontiguousarray(points, np.float64), self.origin_world_m, self.cell_size_m
+        )
 
 
-def collision_terms(distance_m: np.ndarray, params: CostParams) -> tuple[np.ndarray, np.ndarray]:
-    """Per-sample L_coll terms and their derivative with respect to d."""
-    hinge = np.maximum(0.0, 1.0 - distance_m / params.margin_m)
-    decay = params.alpha * np.exp(-params.beta * distance_m)
-    slope = np.where(distance_m < params.margin_m, -1.0 / params.margin_m, 0.0) - params.beta * decay
-    return hinge + decay, slope
+@numba.njit(cache=True)
+def _trilinear(field, points, origin, cell_size_m):
+    """Values and gradients of a field given at cell centres, clamped at the grid's border cells."""
+    n = points.shape[0]
+    value = np.zeros(n)
+    gradient = np.zeros((n, 3))
+    shape = field.shape
+    for k in range(n):
+        i0 = np.empty(3, np.int64)
+        w = np.empty(3)
+        for a in range(3):
+            f = (points[k, a] - origin[a]) / cell_size_m - 0.5
+            f = min(max(f, 0.0), shape[a] - 1.000001)
+            i0[a] = int(np.floor(f))
+            w[a] = f - i0[a]
+        x, y, z = i0[0], i0[1], i0[2]
+        c000, c100 = field[x, y, z], field[x + 1, y, z]
+        c010, c110 = field[x, y + 1, z], field[x + 1, y + 1, z]
+        c001, c101 = field[x, y, z + 1], field[x + 1, y, z + 1]
+        c011, c111 = field[x, y + 1, z + 1], field[x + 1, y + 1, z + 1]
+        wx, wy, wz = w[0], w[1], w[2]
+        c00, c10 = c000 + wx * (c100 - c000), c010 + wx * (c110 - c010)
+        c01, c11 = c001 + wx * (c101 - c001), c011 + wx * (c111 - c011)
+        c0, c1 = c00 + wy * (c10 - c00), c01 + wy * (c11 - c01)
+        value[k] = c0 + wz * (c1 - c0)
+        dx0 = (c100 - c000) + wy * ((c110 - c010) - (c100 - c000))
+        dx1 = (c101 - c001) + wy * ((c111 - c011) - (c101 - c001))
+        gradient[k, 0] = (dx0 + wz * (dx1 - dx0)) / cell_size_m
+        gradient[k, 1] = ((c10 - c00) + wz * ((c11 - c01) - (c10 - c00))) / cell_size_m
+        gradient[k, 2] = (c1 - c0) / cell_size_m
+    return value, gradient
 
 
 def cost_and_gradient(
@@ -69,21 +82,47 @@ def cost_and_gradient(
 ) -> tuple[float, np.ndarray]:
     """J and dJ/dQ for control points Q (n, 3)."""
     b0, _, b2, b3 = bases
-    points = b0 @ control_points
-    distance, distance_gradient = field.sample(points)
-    terms, slope = collision_terms(distance, params)
-    steps = np.diff(points, axis=0)
-    acceleration, jerk = b2 @ control_points, b3 @ control_points
-    n = len(points)
-    cost = (
-        params.w_coll * terms.sum()
-        + params.w_dist * (steps**2).sum() / seed_length_m
-        + params.w_acc * (acceleration**2).sum() / n
-        + params.w_jerk * (jerk**2).sum() / n
+    return _cost_and_gradient(
+        np.ascontiguousarray(control_points, np.float64),
+        b0,
+        b2,
+        b3,
+        field.distance_m,
+        field.origin_world_m,
+        field.cell_size_m,
+        np.array(
+            [params.margin_m, params.alpha, params.beta, params.w_coll, params.w_dist, params.w_acc, params.w_jerk]
+        ),
+        seed_length_m,
     )
-    d_points = params.w_coll * slope[:, None] * distance_gradient
-    d_steps = 2 * params.w_dist * steps / seed_length_m
-    d_points[1:] += d_steps
-    d_points[:-1] -= d_steps
-    gradient = b0.T @ d_points + b2.T @ (2 * params.w_acc * acceleration / n) + b3.T @ (2 * params.w_jerk * jerk / n)
-    return float(cost), gradient
+
+
+@numba.njit(cache=True)
+def _cost_and_gradient(q, b0, b2, b3, field, origin, cell_size_m, weights, seed_length_m):
+    margin_m, alpha, beta, w_coll, w_dist, w_acc, w_jerk = weights
+    points = b0 @ q
+    acceleration = b2 @ q
+    jerk = b3 @ q
+    distance, distance_gradient = _trilinear(field, points, origin, cell_size_m)
+    n = points.shape[0]
+    d_points = np.zeros_like(points)
+    cost = 0.0
+    for k in range(n):
+        decay = alpha * np.exp(-beta * distance[k])
+        slope = -beta * decay
+        cost += w_coll * decay
+        if distance[k] < margin_m:
+            cost += w_coll * (1.0 - distance[k] / margin_m)
+            slope -= 1.0 / margin_m
+        for a in range(3):
+            d_points[k, a] = w_coll * slope * distance_gradient[k, a]
+    for k in range(n - 1):
+        for a in range(3):
+            step = points[k + 1, a] - points[k, a]
+            cost += w_dist * step * step / seed_length_m
+            d_step = 2.0 * w_dist * step / seed_length_m
+            d_points[k + 1, a] += d_step
+            d_points[k, a] -= d_step
+    cost += (w_acc * (acceleration * acceleration).sum() + w_jerk * (jerk * jerk).sum()) / n
+    gradient = b0.T @ d_points + b2.T @ (2.0 * w_acc / n * acceleration) + b3.T @ (2.0 * w_jerk / n * jerk)
+    return cost, gradient

@@ -10,6 +10,7 @@ full inflation radius from any surface.
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -77,15 +78,18 @@ class InflatedGrid:
         """World coordinates (N, 3) of cell centres (N, 3)."""
         return self.origin_world_m + (np.asarray(cells) + 0.5) * self.cell_size_m
 
-    @cached_property
-    def _nearest_free(self) -> np.ndarray:
-        return ndimage.distance_transform_edt(self.blocked, return_distances=False, return_indices=True)
-
-    def nearest_free(self, cell: tuple[int, int, int]) -> tuple[int, int, int] | None:
+    def nearest_free(self, cell: tuple[int, int, int], *, max_distance_m: float) -> tuple[int, int, int] | None:
+        """The free cell nearest a cell (itself when free) within max_distance_m, else None."""
         if not self.blocked[cell]:
             return cell
-        nearest = tuple(int(self._nearest_free[a][cell]) for a in range(3))
-        return None if self.blocked[nearest] else nearest
+        radius = int(np.ceil(max_distance_m / self.cell_size_m))
+        lo = np.maximum(np.asarray(cell) - radius, 0)
+        hi = np.minimum(np.asarray(cell) + radius + 1, self.shape)
+        free = np.argwhere(~self.blocked[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]) + lo
+        if len(free) == 0:
+            return None
+        nearest = free[np.argmin(((free - np.asarray(cell)) ** 2).sum(axis=1))]
+        return tuple(int(c) for c in nearest)
 
     @cached_property
     def _components(self) -> np.ndarray:
@@ -98,10 +102,38 @@ class InflatedGrid:
 
     def segment_is_free(self, a_world: np.ndarray, b_world: np.ndarray) -> bool:
         """True when every point of the segment, sampled at a quarter cell, lies in a free cell."""
-        length = float(np.linalg.norm(b_world - a_world))
-        n = max(2, int(np.ceil(length / (self.cell_size_m / 4))) + 1)
-        points = a_world + np.linspace(0.0, 1.0, n)[:, None] * (b_world - a_world)
-        cells = np.floor((points - self.origin_world_m) / self.cell_size_m).astype(int)
-        if np.any(cells < 0) or np.any(cells >= self.shape):
+        return _segment_is_free(self.blocked, self.origin_world_m, self.cell_size_m, a_world, b_world)
+
+    def prune_line_of_sight(self, points_world_m: np.ndarray) -> np.ndarray:
+        """The path without the waypoints a straight, free segment can skip (greedy from the
+        start: from each kept point, the farthest later point in free line of sight)."""
+        keep = _prune(self.blocked, self.origin_world_m, self.cell_size_m, np.ascontiguousarray(points_world_m))
+        return points_world_m[keep]
+
+
+@numba.njit(cache=True)
+def _segment_is_free(blocked, origin, cell_size_m, a, b):
+    length = np.sqrt(((b - a) ** 2).sum())
+    n = max(2, int(np.ceil(length / (cell_size_m / 4))) + 1)
+    for k in range(n):
+        t = k / (n - 1)
+        cell = np.floor((a + t * (b - a) - origin) / cell_size_m)
+        x, y, z = int(cell[0]), int(cell[1]), int(cell[2])
+        if x < 0 or y < 0 or z < 0 or x >= blocked.shape[0] or y >= blocked.shape[1] or z >= blocked.shape[2]:
             return False
-        return not self.blocked[cells[:, 0], cells[:, 1], cells[:, 2]].any()
+        if blocked[x, y, z]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _prune(blocked, origin, cell_size_m, points):
+    kept = [0]
+    last = len(points) - 1
+    while kept[-1] < last:
+        i = kept[-1]
+        j = last
+        while j > i + 1 and not _segment_is_free(blocked, origin, cell_size_m, points[i], points[j]):
+            j -= 1
+        kept.append(j)
+    return np.array(kept)

@@ -12,7 +12,7 @@ from liftnav.bus import BusCounters, Inbox, declare_presence, decode_or_drop, su
 from liftnav.map_grid import RobotMap, apply_slices
 from liftnav.messages import ArrayBlob, MapSlices, PlanReply, PlanRequest
 from liftnav.service_runtime import handle_safely
-from services.planner import seed_planner
+from services.planner import planning
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.settings import PlannerSettings
 from services.planner.spline_optimizer import PROFILES
@@ -24,7 +24,7 @@ class PlannerService:
     def __init__(self, settings: PlannerSettings, session: zenoh.Session) -> None:
         self.settings = settings
         self.session = session
-        self.params = seed_planner.PlannerParams(
+        self.params = planning.PlannerParams(
             grid=GridParams(robot_radius_m=settings.robot_radius_m, inflation_factor=settings.inflation_factor),
             max_projection_m=settings.max_projection_m,
             approach_max_m=settings.approach_max_m,
@@ -47,7 +47,7 @@ class PlannerService:
             declare_presence(self.session, "planner"),
         ]
         self._fetch_full_maps(keys.map_slices(robots))  # a late joiner plans at once
-        log.info("planner (%s) ready for robots %r", seed_planner.NAME, robots)
+        log.info("planner (%s) ready for robots %r", planning.NAME, robots)
         try:
             while not stop.is_set():
                 for robot in list(self._needs_full):
@@ -106,7 +106,7 @@ class PlannerService:
                 request_id="?",
                 ok=False,
                 reason="invalid_request",
-                planner=seed_planner.NAME,
+                planner=planning.NAME,
                 message="the request is not a valid liftnav.PlanRequest/1 message",
             )
         else:
@@ -133,7 +133,7 @@ class PlannerService:
                 np.asarray(request.goal_object.aabb_max_world_m),
             )
         try:
-            path = seed_planner.plan_path(
+            path = planning.plan_path(
                 grid,
                 request.start_world_m,
                 request.goal_world_m,
@@ -141,7 +141,7 @@ class PlannerService:
                 goal_box_world_m=goal_box,
                 deadline_s=started + request.timeout_s,
             )
-        except seed_planner.PlanFailure as failure:
+        except planning.PlanFailure as failure:
             return PlanReply(
                 ok=False,
                 reason=failure.reason,

@@ -2,13 +2,21 @@
 the first and last fixed at the exact start and goal, the rest moved to minimise the cost of
 costs.py. Two profiles of the same cost:
 
-- `paper`: Adam on PyTorch autograd, as the paper does (300 iterations, learning rate 0.02 m;
-  the distance field sampled by grid_sample);
-- `fast`: L-BFGS (scipy) on the analytic gradient, stopping when the gradient is flat.
+- `paper`: as the paper: the raw A* cell path resampled into the control points, Adam on
+  PyTorch autograd (300 iterations at a learning rate of 0.02 m: Adam moves each coordinate by
+  up to about the learning rate per step, so 300 steps can carry a control point 6 m, and the
+  cost stopped falling within 1 % by iteration ~250 on the built-in worlds), the distance field
+  sampled by grid_sample; no check of the result.
+- `fast`: the A* path pruned by line of sight as the seed (fewer, better placed control points),
+  weighted A* (heuristic x 1.2: at most 20 % longer seeds, typically 1 %, for far fewer
+  expansions), L-BFGS (scipy) on the analytic gradient with the distance field sampled by
+  compiled trilinear code, stopping when the gradient or the cost is flat; the result is then
+  checked against the map (clearance >= r along the spline), and the planner falls back when
+  it fails (planning.py).
 """
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -31,10 +39,15 @@ class SplineProfile:
     max_control_points: int = 40
     samples: int = 200
     cost: CostParams = field(default_factory=CostParams)
+    astar_heuristic_weight: float = 1.0
+    prune_seed: bool = False  # line-of-sight pruning of the A* path before it seeds the control points
+    verify_clearance: bool = False  # check the spline against the map and fall back when it fails
 
 
 PAPER = SplineProfile("paper", method="adam", iterations=300)
-FAST = SplineProfile("fast", method="lbfgs", iterations=150)
+FAST = SplineProfile(
+    "fast", method="lbfgs", iterations=100, astar_heuristic_weight=1.2, prune_seed=True, verify_clearance=True
+)
 PROFILES = {p.name: p for p in (PAPER, FAST)}
 
 
@@ -90,7 +103,12 @@ def _adam(
 
 
 def _lbfgs(
-    control: np.ndarray, bases, field: SurfaceDistanceField, profile: SplineProfile, seed_length_m: float
+    control: np.ndarray,
+    bases,
+    field: SurfaceDistanceField,
+    profile: SplineProfile,
+    seed_length_m: float,
+    deadline_s: float | None,
 ) -> np.ndarray:
     start, goal = control[:1], control[-1:]
 
@@ -99,12 +117,17 @@ def _lbfgs(
         cost, gradient = cost_and_gradient(q, bases, field, profile.cost, seed_length_m)
         return cost, gradient[1:-1].ravel()
 
+    def stop_at_deadline(_intermediate) -> None:
+        if deadline_s is not None and time.monotonic() > deadline_s:
+            raise StopIteration
+
     result = minimize(
         objective,
         control[1:-1].ravel(),
         jac=True,
         method="L-BFGS-B",
-        options={"maxiter": profile.iterations, "gtol": 1e-5},
+        callback=stop_at_deadline,
+        options={"maxiter": profile.iterations, "gtol": 1e-3, "ftol": 1e-5},
     )
     return np.vstack([start, result.x.reshape(-1, 3), goal])
 
@@ -115,13 +138,16 @@ def optimise_spline(
     profile: SplineProfile,
     *,
     deadline_s: float | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(control points (n, 3), spline samples (profile.samples, 3)) of the optimised trajectory."""
+    control_spacing_m: float | None = None,
+) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """(control points (n, 3), bases (B0..B3 at profile.samples evenly spaced u)) of the optimised spline."""
+    if control_spacing_m is not None:
+        profile = replace(profile, control_spacing_m=control_spacing_m)
     control = seed_control_points(seed_path_world_m, profile)
     bases = basis_matrices(len(control), profile.degree, profile.samples)
     seed_length = max(float(arclength_m(seed_path_world_m)[-1]), 1e-3)
     if profile.method == "adam":
         control = _adam(control, bases, field, profile, seed_length, deadline_s)
     else:
-        control = _lbfgs(control, bases, field, profile, seed_length)
-    return control, bases[0] @ control
+        control = _lbfgs(control, bases, field, profile, seed_length, deadline_s)
+    return control, bases

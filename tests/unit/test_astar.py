@@ -25,7 +25,7 @@ def parse(drawing: str):
 
 def test_path_through_a_hand_drawn_maze_is_shortest_and_free():
     blocked, start, goal = parse(MAZE)
-    path = astar(blocked, start, goal)
+    path = [tuple(int(c) for c in cell) for cell in astar(blocked, start, goal)]
     assert path[0] == start and path[-1] == goal
     for a, b in zip(path[:-1], path[1:]):
         assert max(abs(i - j) for i, j in zip(a, b)) == 1  # 26-connected steps

@@ -13,7 +13,7 @@ from services.planner.costs import CostParams, SurfaceDistanceField, cost_and_gr
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.spline_optimizer import FAST, PAPER, optimise_spline
 from tests.conftest import box_room_states
-from tests.unit.test_seed_planner import distance_to_occupied_m
+from tests.unit.test_planning import distance_to_occupied_m
 
 CELL = 0.05
 
@@ -54,8 +54,9 @@ def test_optimised_spline_goes_around_a_pillar_with_clearance(profile):
     grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
     field = SurfaceDistanceField(distance_to_obstacles_m(states == MapSlices.OCCUPIED, CELL, 1.0), np.zeros(3), CELL)
     start, goal = grid.cell_of([0.5, 1.25, 0.75]), grid.cell_of([2.5, 1.25, 0.75])
-    seed = grid.centres(np.array(astar(grid.blocked, start, goal)))
-    control, samples = optimise_spline(seed, field, profile)
+    seed = grid.centres(astar(grid.blocked, start, goal))
+    control, bases = optimise_spline(seed, field, profile)
+    samples = bases[0] @ control
     np.testing.assert_allclose(samples[0], seed[0])
     np.testing.assert_allclose(samples[-1], seed[-1])
     clearance = distance_to_occupied_m(states, resample(samples, 0.01))

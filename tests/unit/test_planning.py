@@ -4,7 +4,7 @@ import pytest
 from liftnav.messages import MapSlices
 from liftnav.polyline import path_length_m, resample, trim_ends
 from services.planner.grid import GridParams, InflatedGrid
-from services.planner.seed_planner import PlanFailure, PlannerParams, plan_path
+from services.planner.planning import PlanFailure, PlannerParams, plan_path
 from services.planner.timing import trapezoidal_times_s
 from tests.conftest import box_room_states
 

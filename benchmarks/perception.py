@@ -1,0 +1,89 @@
+"""The perception pipeline of the services run in one process, for benchmarks: a dataset's frames
+fused into the mapper's TSDF and planning grid (free space carved every `carve_every_n` frames,
+as the mapper does at MAPPER_CARVE_RATE_HZ), and, when asked, the sim detector (default noise)
+and the lifter on the mapper's fused depth (cast as the mapper serves it)."""
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from liftnav.datasets import open_dataset
+from liftnav.images import decode_uint16_png
+from services.detector.sim_backend import SimDetectorParams, detect_instances
+from services.lifter.lifting import Observation, lift_pixels
+from services.lifter.registry import ObjectRegistry, RegistryParams
+from services.mapper.mapping import Mapper
+from services.mapper.settings import MapperSettings
+from services.mapper.tsdf import TsdfParams
+
+FUSED_DEPTH_STRIDE_PX = MapperSettings.model_fields["fused_depth_stride_px"].default
+PLANNING_CELL_M = MapperSettings.model_fields["planning_cell_m"].default
+
+
+@dataclass
+class Perception:
+    mapper: Mapper
+    registry: ObjectRegistry | None
+    truth: list[dict]  # objects.json
+    detections: int = 0
+
+
+def perceive(
+    dataset_dir: Path,
+    *,
+    bounds_max_m,
+    lift: bool,
+    carve_every_n: int = 3,
+    on_frame: Callable[[Perception, float], None] | None = None,
+    label: str = "",
+) -> Perception:
+    """Runs every frame through the pipeline; on_frame(perception, lift_ms) after each one."""
+    dataset = open_dataset(dataset_dir)
+    mapper = Mapper(
+        TsdfParams(block_count=100_000, integrate_color=False),
+        planning_cell_m=PLANNING_CELL_M,
+        bounds_min_m=(-0.4, -0.4, -0.4),
+        bounds_max_m=np.asarray(bounds_max_m, float) + 0.4,
+    )
+    params = SimDetectorParams()
+    truth = [o for o in json.loads((dataset_dir / "objects.json").read_text()) if o["label"] in params.labels]
+    perception = Perception(mapper, ObjectRegistry(RegistryParams()) if lift else None, truth)
+    for i, frame in enumerate(tqdm(dataset, desc=label or f"perceiving {dataset_dir.name}", unit="frame")):
+        depth = decode_uint16_png(frame.depth_png)
+        camera_matrix = frame.intrinsics.matrix()
+        mapper.integrate_frame(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
+        if i % carve_every_n == 0:
+            mapper.carve(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
+        lift_ms = 0.0
+        if lift:
+            fused = mapper.tsdf.raycast_depth(
+                mapper.last_block_keys,
+                camera_matrix,
+                frame.world_from_camera,
+                depth.shape[1],
+                depth.shape[0],
+                stride_px=FUSED_DEPTH_STRIDE_PX,
+            )
+            detections = detect_instances(
+                decode_uint16_png(frame.instance_png), frame.instance_labels, params, frame_id=frame.frame_id
+            )
+            perception.detections += len(detections)
+            started = time.perf_counter()
+            observations = []
+            for detection in detections:
+                lifted = lift_pixels(detection.mask, fused, camera_matrix, frame.world_from_camera)
+                if lifted is not None:
+                    observations.append(Observation(detection.label, detection.score, *lifted, frame.frame_id))
+            perception.registry.add(observations)
+            lift_ms = (time.perf_counter() - started) * 1000
+        if on_frame is not None:
+            on_frame(perception, lift_ms)
+    mapper.update_grid()
+    if lift:
+        perception.registry.flush()
+    return perception

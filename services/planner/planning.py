@@ -1,0 +1,221 @@
+"""The planning pipeline (DESIGN.md "Planning", paper III-B), one query at a time:
+
+1. the inflated occupancy grid (grid.py);
+2. start and goal projected to the nearest free cell; an object goal in `approach` mode goes
+   instead to the reachable free cell nearest the object's box (a free cell keeps the inflation
+   radius, 1.5 r, from every mapped surface: that is the standoff), facing its centre, on the
+   robot's side, so the trajectory never enters the safety margin;
+3. 26-connected A* between them (astar.py), its path resampled into the control points;
+4. the degree-8 B-spline optimised by the profile's optimiser (spline_optimizer.py), the first
+   and last control points fixed at the exact start and goal;
+5. the spline cut back by 1.5 r at both ends and joined straight to the exact start and goal;
+then time-parameterised under v_max and a_max (timing.py).
+
+Profile `astar-seed` stops after step 3 (the A* path pruned by line of sight, ends as in 5).
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from liftnav.geometry import point_to_aabb_distance
+from liftnav.polyline import arclength_m, path_length_m, resample, trim_ends
+from services.planner.astar import SearchTimeout, astar
+from services.planner.grid import GridParams, InflatedGrid
+from services.planner.spline_optimizer import PROFILES, optimise_spline
+from services.planner.timing import time_spline, trapezoidal_times_s
+
+SEED_ONLY = "astar-seed"
+PROFILE_NAMES = (SEED_ONLY, *PROFILES)
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    grid: GridParams = field(default_factory=GridParams)
+    max_projection_m: float = 1.0  # farther than this from free space, a start or goal is blocked
+    approach_max_m: float = 1.5  # an approach point must lie this close to the object's box
+    output_spacing_m: float = 0.05  # of the A* seed path when it is the answer
+    v_max_mps: float = 1.0
+    a_max_mps2: float = 1.0
+    profile: str = "fast"  # one of PROFILE_NAMES
+
+
+class PlanFailure(Exception):
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason, self.message = reason, message
+
+
+@dataclass
+class PlannedPath:
+    points_world_m: np.ndarray  # (N, 3): the whole trajectory, exact start to exact goal
+    times_s: np.ndarray  # (N,)
+    goal_world_m: np.ndarray  # (3,) the goal actually planned to
+    planner: str  # the profile whose path this is (a fallback says why)
+    spline_world_m: np.ndarray | None = None  # (M, 3) the optimised spline between the cut-back ends
+    spline_u: np.ndarray | None = None  # (M,) their spline parameters
+    jerk_per_u3: np.ndarray | None = None  # (M,) |d3p/du3| there, metres
+    seconds_per_u: float = float("nan")  # the time parameterisation's rate on the spline (timing.py)
+    stage_ms: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def spline_duration_s(self) -> float:
+        return float(self.seconds_per_u * (self.spline_u[-1] - self.spline_u[0])) if self.spline_u is not None else 0.0
+
+    def jerk_mps3(self, spline_duration_s: float | None = None) -> np.ndarray | None:
+        """(M,) |jerk| along the spline under the time parameterisation, or run in spline_duration_s
+        (no shorter than its own, so that v_max and a_max still hold)."""
+        if self.spline_u is None:
+            return None
+        seconds_per_u = self.seconds_per_u
+        if spline_duration_s is not None:
+            if spline_duration_s < self.spline_duration_s - 1e-9:
+                raise ValueError(f"{spline_duration_s} s is shorter than the spline's {self.spline_duration_s} s")
+            seconds_per_u = spline_duration_s / (self.spline_u[-1] - self.spline_u[0])
+        return self.jerk_per_u3 / seconds_per_u**3
+
+    @property
+    def path_length_m(self) -> float:
+        """Path Len: the optimised spline's length (the whole path's for the A* seed)."""
+        return path_length_m(self.points_world_m if self.spline_world_m is None else self.spline_world_m)
+
+    @property
+    def le_length_m(self) -> float:
+        """LE-Len: the length including the straight end links."""
+        return path_length_m(self.points_world_m)
+
+
+def _project(grid: InflatedGrid, point: np.ndarray, params: PlannerParams, what: str, reason: str):
+    cell = grid.nearest_free(grid.cell_of(point), max_distance_m=params.max_projection_m)
+    if cell is None or np.linalg.norm(grid.centres(np.array(cell)) - point) > params.max_projection_m:
+        raise PlanFailure(
+            reason,
+            f"the {what} {np.round(point, 2).tolist()} has no free space within "
+            f"{params.max_projection_m} m in the current map",
+        )
+    return cell
+
+
+def approach_cell(grid: InflatedGrid, start_cell, start: np.ndarray, box, centre: np.ndarray, params: PlannerParams):
+    """(cell, centre) of the reachable free cell nearest the box, facing its centre, on the robot's side."""
+    reachable = grid.reachable_from(start_cell)
+    centres = grid.centres(reachable)
+    distance = point_to_aabb_distance(centres, *box)
+    nearest_m = float(distance.min())
+    if nearest_m > params.approach_max_m:
+        raise PlanFailure(
+            "goal_unreachable",
+            f"no free point reachable from the start lies within "
+            f"{params.approach_max_m} m of the object (nearest: {nearest_m:.2f} m)",
+        )
+    # Among the cells (nearly) nearest the box, the one facing its centre (in front of a tv, not
+    # at its corner); among those, the one on the robot's side.
+    candidates = np.flatnonzero(distance <= nearest_m + grid.cell_size_m)
+    to_centre_cells = np.round(np.linalg.norm(centres[candidates] - centre, axis=1) / grid.cell_size_m)
+    to_start_m = np.linalg.norm(centres[candidates] - start, axis=1)
+    best = int(candidates[np.lexsort((to_start_m, to_centre_cells))[0]])
+    return tuple(int(c) for c in reachable[best]), centres[best]
+
+
+def plan_path(
+    grid: InflatedGrid,
+    start_world_m,
+    goal_world_m,
+    *,
+    params: PlannerParams,
+    goal_box_world_m: tuple[np.ndarray, np.ndarray] | None = None,
+    deadline_s: float | None = None,
+) -> PlannedPath:
+    """Plans to goal_world_m, or with goal_box_world_m to the approach point of that box (its
+    centre being goal_world_m). Raises PlanFailure with a reason code when there is no path."""
+    if params.profile not in PROFILE_NAMES:
+        raise ValueError(f"unknown planner profile {params.profile!r}; profiles: {', '.join(PROFILE_NAMES)}")
+    profile = PROFILES.get(params.profile)
+    stage_ms: dict[str, float] = {}
+    clock = time.perf_counter()
+    start = np.asarray(start_world_m, float)
+    goal = np.asarray(goal_world_m, float)
+    start_cell = _project(grid, start, params, "start", "start_blocked")
+    if goal_box_world_m is not None:
+        goal_cell, goal = approach_cell(grid, start_cell, start, goal_box_world_m, goal, params)
+    else:
+        goal_cell = _project(grid, goal, params, "goal", "goal_blocked")
+    stage_ms["project"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
+    try:
+        weight = profile.astar_heuristic_weight if profile else 1.0
+        cells = astar(grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=weight)
+    except SearchTimeout as exc:
+        raise PlanFailure("timeout", f"the search ran out of its time budget: {exc}") from None
+    if cells is None:
+        raise PlanFailure(
+            "goal_unreachable", "no collision-free path connects the start to the goal in the current map"
+        )
+    skeleton = grid.centres(cells)
+    stage_ms["astar"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
+    if profile is None or profile.prune_seed:
+        skeleton = grid.prune_line_of_sight(skeleton)
+        stage_ms["prune"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
+    path = None
+    if profile is not None:
+        path = _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage_ms)
+    if path is None:
+        path = _seed_path(
+            start, skeleton, goal, params, planner=SEED_ONLY if profile is None else _fallback_name(profile)
+        )
+    path.goal_world_m, path.stage_ms = goal, stage_ms
+    return path
+
+
+def _fallback_name(profile) -> str:
+    return f"{SEED_ONLY} (the {profile.name} spline came closer than the robot radius to a mapped surface)"
+
+
+def _seed_path(start, skeleton, goal, params: PlannerParams, *, planner: str) -> PlannedPath:
+    inner = trim_ends(np.vstack([start, skeleton, goal]), params.grid.inflation_m)
+    points = resample(np.vstack([start, inner, goal]), params.output_spacing_m)
+    times = trapezoidal_times_s(points, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
+    return PlannedPath(points, times, goal, planner)
+
+
+def _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage_ms) -> PlannedPath | None:
+    """The optimised spline trajectory, or None when the profile verifies it and it fails (also
+    after one retry with control points twice as dense)."""
+    seed = np.vstack([start, skeleton, goal])
+    clock = time.perf_counter()
+    spacings = [profile.control_spacing_m]
+    if profile.verify_clearance:
+        spacings.append(profile.control_spacing_m / 2)
+    for spacing_m in spacings:
+        control, bases = optimise_spline(
+            seed, grid.surface_distance, profile, deadline_s=deadline_s, control_spacing_m=spacing_m
+        )
+        samples = bases[0] @ control
+        s = arclength_m(samples)
+        cut = params.grid.inflation_m
+        kept = np.flatnonzero((s >= cut) & (s <= s[-1] - cut))
+        if len(kept) < 2:  # shorter than the two cut-backs: keep its middle
+            kept = np.array([len(s) // 2 - 1, len(s) // 2])
+        inner = samples[kept]
+        clear = True
+        if profile.verify_clearance:
+            clearance_m = grid.surface_distance.sample(resample(inner, grid.cell_size_m / 2))[0].min()
+            clear = clearance_m >= params.grid.robot_radius_m
+        if clear:
+            break
+    stage_ms["optimise"] = (time.perf_counter() - clock) * 1000
+    if not clear:
+        return None
+    u = np.linspace(0.0, 1.0, len(samples))[kept]
+    derivatives = tuple(b[kept] @ control for b in bases)
+    timed = time_spline(start, u, derivatives, goal, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
+    return PlannedPath(
+        timed.points_world_m,
+        timed.times_s,
+        goal,
+        profile.name,
+        spline_world_m=inner,
+        spline_u=u,
+        jerk_per_u3=np.linalg.norm(derivatives[3], axis=1),
+        seconds_per_u=timed.seconds_per_u,
+    )
