@@ -14,10 +14,16 @@ def _world_export(args) -> None:
     from liftnav.sim.export import export_world
     from liftnav.sim.worlds import build_world
 
-    out = export_world(
-        build_world(args.name), Path(args.dir), n_frames=args.frames, width_px=args.width, height_px=args.height
-    )
-    print(f"wrote {args.frames} frames of {args.name!r} and its ground truth to {out}")
+    world = build_world(args.name)
+    frames = args.frames or world.camera_frames
+    out = export_world(world, Path(args.dir), n_frames=frames, width_px=args.width, height_px=args.height)
+    print(f"wrote {frames} frames of {args.name!r} ({len(world.furniture())} objects) and its ground truth to {out}")
+
+
+def _builtin_worlds() -> list[str]:
+    from liftnav.sim.worlds import WORLDS
+
+    return list(WORLDS)
 
 
 def _world_list(_args) -> None:
@@ -93,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     export = world.add_parser("export", help="render a world as a Replica-layout dataset with ground truth")
     export.add_argument("name")
     export.add_argument("dir")
-    export.add_argument("--frames", type=int, default=120)
+    export.add_argument("--frames", type=int, default=None, help="the world's own default if unset")
     export.add_argument("--width", type=int, default=320)
     export.add_argument("--height", type=int, default=240)
     export.set_defaults(func=_world_export)
@@ -137,6 +143,20 @@ def build_parser() -> argparse.ArgumentParser:
     lifting.add_argument("--frames", type=int, default=120)
     lifting.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
     lifting.set_defaults(func=_bench)
+    planner = bench.add_parser(
+        "planner", help="the paper's planner benchmark (Tables I and II, Figs. 3 and 4), every profile side by side"
+    )
+    planner.add_argument("--worlds", default=",".join(_builtin_worlds()), help="comma-separated; procedural:SEED too")
+    planner.add_argument("--profiles", default="paper,fast")
+    planner.add_argument("--scenario", default="A,B", help="A, B or A,B")
+    planner.add_argument("--repeats", type=int, default=3)
+    planner.add_argument("--pairs", type=int, default=10, help="Scenario A start/goal pairs per world")
+    planner.add_argument("--seed", type=int, default=0, help="seed of the start/goal sampling")
+    planner.add_argument("--budget", type=float, default=5.0, help="time budget per plan, seconds")
+    planner.add_argument("--frames", type=int, default=None, help="frames rendered per world (its default if unset)")
+    planner.add_argument("--out", default="out/bench-planner", help="pictures, results.csv and tables.md ('' for none)")
+    planner.add_argument("--json", action="store_true", help="also print the summary as one JSON object, last line")
+    planner.set_defaults(func=_bench)
 
     demo = commands.add_parser("demo", help='"go to the tv" on the demo world, with a summary and a picture')
     demo.add_argument("--out", default="out")

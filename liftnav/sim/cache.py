@@ -12,10 +12,13 @@ def cache_root() -> Path:
     return Path(os.environ.get("LIFTNAV_CACHE", Path.home() / ".cache" / "liftnav"))
 
 
-def rendered_world(name: str, *, n_frames: int = 120, width_px: int = 320, height_px: int = 240) -> Path:
-    """The dataset directory of a built-in world, rendering it when not cached yet."""
+def rendered_world(name: str, *, n_frames: int | None = None, width_px: int = 320, height_px: int = 240) -> Path:
+    """The dataset directory of a built-in or procedural world, rendering it when not cached yet
+    (n_frames: the world's own default when None)."""
     world = build_world(name)
-    directory = cache_root() / "worlds" / f"{name}-{width_px}x{height_px}-{n_frames}"
+    n_frames = n_frames or world.camera_frames
+    label = name.replace(":", "-")
+    directory = cache_root() / "worlds" / f"{label}-{world.fingerprint()}-{width_px}x{height_px}-{n_frames}"
     marker = directory / ".complete"
     if not marker.exists():
         export_world(world, directory, n_frames=n_frames, width_px=width_px, height_px=height_px)

@@ -1,12 +1,25 @@
-"""Camera paths that cover a room: a slow orbit looking outwards, the pitch swinging down and up."""
+"""Camera paths that cover a world: a slow orbit looking outwards at each of the world's camera
+stations in turn (one for an open room, one per room or corridor otherwise), the pitch swinging
+down and up."""
 
 import numpy as np
 
 from liftnav.geometry import look_at
 
 
+def station_path(stations, *, n_frames: int, height_m: float = 1.4) -> list[np.ndarray]:
+    """Orbits at each (x, y, radius_m) station, the frames shared out evenly."""
+    if not stations:
+        raise ValueError("a camera path needs at least one station")
+    counts = np.diff(np.round(np.linspace(0, n_frames, len(stations) + 1)).astype(int))
+    poses = []
+    for (x, y, radius_m), count in zip(stations, counts):
+        poses += orbit_path((x, y), n_frames=int(count), height_m=height_m, radius_m=radius_m)
+    return poses
+
+
 def orbit_path(
-    room_size_m,
+    centre_xy_m,
     *,
     n_frames: int,
     height_m: float = 1.4,
@@ -14,10 +27,10 @@ def orbit_path(
     turns: float = 1.25,
     pitch_range_rad=(-0.05, -0.55),
 ) -> list[np.ndarray]:
-    """world_from_camera poses (OpenCV convention) around the room centre, looking away from it."""
+    """world_from_camera poses (OpenCV convention) around a centre, looking away from it."""
     if n_frames < 2:
         raise ValueError("a camera path needs at least 2 frames")
-    centre = np.array([room_size_m[0] / 2, room_size_m[1] / 2 + 0.3, height_m])
+    centre = np.array([centre_xy_m[0], centre_xy_m[1], height_m])
     poses = []
     for i in range(n_frames):
         s = i / (n_frames - 1)

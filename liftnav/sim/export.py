@@ -18,7 +18,7 @@ import numpy as np
 import open3d as o3d
 from tqdm import tqdm
 
-from liftnav.sim.camera_path import orbit_path
+from liftnav.sim.camera_path import station_path
 from liftnav.sim.render import Renderer, default_intrinsics
 from liftnav.sim.world import World
 
@@ -29,7 +29,7 @@ def export_world(
     world: World,
     out_dir: Path,
     *,
-    n_frames: int = 120,
+    n_frames: int | None = None,
     width_px: int = 320,
     height_px: int = 240,
     show_progress: bool = True,
@@ -39,7 +39,7 @@ def export_world(
     results.mkdir(parents=True, exist_ok=True)
     intrinsics = default_intrinsics(width_px, height_px)
     renderer = Renderer(world)
-    poses = orbit_path(world.size_m, n_frames=n_frames, radius_m=world.camera_orbit_radius_m)
+    poses = station_path(world.camera_stations, n_frames=n_frames or world.camera_frames)
     lines = []
     for i, world_from_camera in enumerate(
         tqdm(poses, desc=f"rendering {world.name}", unit="frame", disable=not show_progress)

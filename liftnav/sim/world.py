@@ -58,7 +58,23 @@ class World:
     name: str
     size_m: tuple[float, float, float]  # the room spans [0, size] on each axis
     objects: list[WorldObject] = field(default_factory=list)
-    camera_orbit_radius_m: float = 0.6
+    camera_stations: list[tuple[float, float, float]] = field(default_factory=list)  # (x, y, orbit radius), m
+    camera_frames: int = 120  # frames rendered by default
+
+    def __post_init__(self) -> None:
+        if not self.camera_stations:  # one orbit near the room's centre
+            self.camera_stations = [(self.size_m[0] / 2, self.size_m[1] / 2 + 0.3, 0.6)]
+
+    def fingerprint(self) -> str:
+        """A short hash of the geometry and the camera path, so caches notice a changed world."""
+        import hashlib
+
+        vertices, triangles, instance = self.mesh_arrays()
+        digest = hashlib.sha256()
+        for array in (vertices.round(5), triangles, instance, np.asarray(self.camera_stations, float).round(5)):
+            digest.update(np.ascontiguousarray(array).tobytes())
+        digest.update(str(self.camera_frames).encode())
+        return digest.hexdigest()[:10]
 
     def mesh_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """vertices (V, 3) float32, triangles (T, 3) uint32, triangle instance ids (T,) uint16."""

@@ -1,84 +1,45 @@
-"""The built-in worlds, by name. Objects carry COCO class names (tv, couch, chair, ...)."""
+"""The built-in worlds, by name, and procedural ones (`procedural:SEED`, procedural.py).
+
+Replica-like rooms and offices of 5-10 m with 8-20 objects of COCO classes: two rooms joined by
+a doorway (`two_rooms`), corridors where most straight lines are blocked (`maze`), low tables a
+trajectory can pass over and tall shelves it must pass around (`office`, `kitchen`), objects
+flush against walls (every tv, the clocks) and large ones whose centroid lies deep inside (bed,
+couch). Interior walls are structure, not goals.
+"""
 
 from collections.abc import Callable
 
-from liftnav.sim.world import World, WorldObject, box, cylinder, room_structure, sphere
+from liftnav.sim import furniture as f
+from liftnav.sim.furniture import Footprint as F
+from liftnav.sim.world import World, room_structure
 
 
-def _table_legs(x0, y0, x1, y1, height_m, inset_m=0.05, radius_m=0.03):
-    return [
-        cylinder((x, y, 0.0), radius_m, height_m)
-        for x in (x0 + inset_m, x1 - inset_m)
-        for y in (y0 + inset_m, y1 - inset_m)
-    ]
+class _Ids:
+    """Instance ids from after the room's structure on."""
 
+    def __init__(self, first: int) -> None:
+        self.next = first
 
-def _chair(obj_id: int, x0: float, y0: float, back_at_high_y: bool) -> WorldObject:
-    x1, y1 = x0 + 0.45, y0 + 0.45
-    back_y0 = y1 - 0.05 if back_at_high_y else y0
-    parts = [
-        box((x0, y0, 0.42), (x1, y1, 0.47)),
-        box((x0, back_y0, 0.47), (x1, back_y0 + 0.05, 0.92)),
-        *_table_legs(x0, y0, x1, y1, 0.42, inset_m=0.04, radius_m=0.02),
-    ]
-    return WorldObject(obj_id, "chair", parts, (150, 70, 50))
-
-
-def _couch(obj_id: int, x0: float, y0: float) -> WorldObject:
-    """A 2 x 0.9 m couch with its back at y0, facing +y. Parts touch but never overlap, so the
-    mesh's inside is well defined (signed distances by ray parity)."""
-    x1, y1 = x0 + 2.0, y0 + 0.9
-    parts = [
-        box((x0, y0, 0.0), (x1, y1, 0.45)),
-        box((x0, y0, 0.45), (x1, y0 + 0.22, 0.90)),
-        box((x0, y0 + 0.22, 0.45), (x0 + 0.2, y1, 0.65)),
-        box((x1 - 0.2, y0 + 0.22, 0.45), (x1, y1, 0.65)),
-    ]
-    return WorldObject(obj_id, "couch", parts, (60, 90, 160))
-
-
-def _dining_table(obj_id: int, x0: float, y0: float, x1: float, y1: float) -> WorldObject:
-    return WorldObject(
-        obj_id,
-        "dining table",
-        [box((x0, y0, 0.72), (x1, y1, 0.76)), *_table_legs(x0, y0, x1, y1, 0.72)],
-        (140, 100, 60),
-    )
-
-
-def _tv_on_wall(obj_id: int, x0: float, wall_y: float) -> WorldObject:
-    return WorldObject(obj_id, "tv", [box((x0, wall_y - 0.10, 1.00), (x0 + 1.2, wall_y - 0.04, 1.70))], (25, 25, 30))
-
-
-def _potted_plant(obj_id: int, x: float, y: float) -> WorldObject:
-    return WorldObject(
-        obj_id, "potted plant", [cylinder((x, y, 0.0), 0.18, 0.40), sphere((x, y, 0.72), 0.32)], (50, 140, 60)
-    )
-
-
-def _refrigerator(obj_id: int, x0: float, y0: float) -> WorldObject:
-    return WorldObject(obj_id, "refrigerator", [box((x0, y0, 0.0), (x0 + 0.7, y0 + 0.7, 1.80))], (225, 228, 232))
-
-
-def _bed(obj_id: int, x0: float, y0: float) -> WorldObject:
-    parts = [box((x0, y0, 0.0), (x0 + 2.0, y0 + 1.6, 0.50)), box((x0, y0, 0.50), (x0 + 0.08, y0 + 1.6, 1.10))]
-    return WorldObject(obj_id, "bed", parts, (200, 180, 220))
+    def __call__(self) -> int:
+        self.next += 1
+        return self.next - 1
 
 
 def demo_world() -> World:
     """A 6 x 5 x 2.7 m living room: a wall-mounted tv, a couch facing it, a dining table with
-    two chairs, a potted plant and a refrigerator."""
+    two chairs, a potted plant, a refrigerator and a bench."""
     size = (6.0, 5.0, 2.7)
     structure = room_structure(size)
-    n = len(structure) + 1
+    i = _Ids(len(structure) + 1)
     furniture = [
-        _tv_on_wall(n, 2.4, 5.0),
-        _couch(n + 1, 2.1, 1.0),
-        _dining_table(n + 2, 0.6, 3.2, 1.8, 4.2),
-        _chair(n + 3, 0.95, 2.6, back_at_high_y=False),
-        _chair(n + 4, 1.05, 4.35, back_at_high_y=True),
-        _potted_plant(n + 5, 5.35, 4.35),
-        _refrigerator(n + 6, 5.25, 0.10),
+        f.on_wall(i(), "tv", "y=max", (2.4, 3.6), (1.0, 1.7), size),
+        f.couch(i(), F(2.1, 1.0, 4.1, 1.9, "+y")),
+        f.table(i(), F(0.6, 3.2, 1.8, 4.2)),
+        f.chair(i(), F(0.95, 2.6, 1.4, 3.05, "+y")),
+        f.chair(i(), F(1.05, 4.35, 1.5, 4.8, "-y")),
+        f.potted_plant(i(), 5.35, 4.35),
+        f.refrigerator(i(), F(5.25, 0.10, 5.95, 0.80, "-x")),
+        f.bench(i(), F(0.3, 0.3, 1.5, 0.7, "+y")),
     ]
     return World("demo", size, structure + furniture)
 
@@ -88,29 +49,174 @@ def hall_world() -> World:
     with four chairs, a bed, two potted plants and a refrigerator."""
     size = (10.0, 8.0, 3.0)
     structure = room_structure(size)
-    n = len(structure) + 1
+    i = _Ids(len(structure) + 1)
     furniture = [
-        _tv_on_wall(n, 4.4, 8.0),
-        _couch(n + 1, 4.0, 5.2),
-        _couch(n + 2, 1.0, 3.2),
-        _dining_table(n + 3, 7.0, 1.0, 8.4, 2.0),
-        _chair(n + 4, 7.1, 0.4, back_at_high_y=False),
-        _chair(n + 5, 7.8, 0.4, back_at_high_y=False),
-        _chair(n + 6, 7.1, 2.15, back_at_high_y=True),
-        _chair(n + 7, 7.8, 2.15, back_at_high_y=True),
-        _bed(n + 8, 0.2, 0.3),
-        _potted_plant(n + 9, 9.5, 4.5),
-        _potted_plant(n + 10, 0.5, 7.5),
-        _refrigerator(n + 11, 9.2, 7.2),
+        f.on_wall(i(), "tv", "y=max", (4.4, 5.6), (1.0, 1.7), size),
+        f.couch(i(), F(4.0, 5.2, 6.0, 6.1, "+y")),
+        f.couch(i(), F(1.0, 3.2, 3.0, 4.1, "+y")),
+        f.table(i(), F(7.0, 1.0, 8.4, 2.0)),
+        f.chair(i(), F(7.1, 0.4, 7.55, 0.85, "+y")),
+        f.chair(i(), F(7.8, 0.4, 8.25, 0.85, "+y")),
+        f.chair(i(), F(7.1, 2.15, 7.55, 2.6, "-y")),
+        f.chair(i(), F(7.8, 2.15, 8.25, 2.6, "-y")),
+        f.bed(i(), F(0.2, 0.3, 2.2, 1.9, "+x")),
+        f.potted_plant(i(), 9.5, 4.5),
+        f.potted_plant(i(), 0.5, 7.5),
+        f.refrigerator(i(), F(9.2, 7.2, 9.9, 7.9, "-y")),
     ]
-    return World("hall", size, structure + furniture, camera_orbit_radius_m=1.5)
+    return World("hall", size, structure + furniture, camera_stations=[(5.0, 4.3, 1.5)])
 
 
-WORLDS: dict[str, Callable[[], World]] = {"demo": demo_world, "hall": hall_world}
+def two_rooms_world() -> World:
+    """A 9 x 5 x 2.8 m flat: a living room and a bedroom joined by a 1 m doorway (2.1 m high)."""
+    size = (9.0, 5.0, 2.8)
+    structure = room_structure(size)
+    i = _Ids(len(structure) + 1)
+    wall = [
+        f.partition(i(), (4.45, 0.0, 0.0), (4.55, 2.0, 2.8)),
+        f.partition(i(), (4.45, 3.0, 0.0), (4.55, 5.0, 2.8)),
+        f.partition(i(), (4.45, 2.0, 2.1), (4.55, 3.0, 2.8)),  # the lintel
+    ]
+    furniture = [
+        f.on_wall(i(), "tv", "y=max", (1.6, 2.8), (1.0, 1.7), size),
+        f.couch(i(), F(1.2, 1.2, 3.2, 2.1, "+y")),
+        f.potted_plant(i(), 0.4, 4.5),
+        f.bench(i(), F(0.2, 0.3, 1.4, 0.7, "+y")),
+        f.on_wall(i(), "clock", "x=0", (2.2, 2.5), (1.9, 2.2), size),
+        f.bed(i(), F(6.4, 3.0, 8.0, 4.95, "-y")),
+        f.on_wall(i(), "tv", "y=0", (6.6, 7.8), (1.0, 1.7), size),
+        f.chair(i(), F(8.3, 0.4, 8.75, 0.85, "+y")),
+        f.bookshelf(i(), F(4.6, 0.05, 5.6, 0.45, "+y")),
+        f.potted_plant(i(), 8.6, 2.4),
+    ]
+    stations = [(2.4, 3.2, 0.5), (6.6, 1.8, 0.5)]
+    return World("two_rooms", size, structure + wall + furniture, camera_stations=stations, camera_frames=180)
+
+
+def office_world() -> World:
+    """An 8 x 6 x 2.8 m office: four desks with laptops and chairs, monitors on the walls, tall
+    bookshelves to go around, a kitchenette with a refrigerator, plants."""
+    size = (8.0, 6.0, 2.8)
+    structure = room_structure(size)
+    i = _Ids(len(structure) + 1)
+    furniture = []
+    for x0, y0 in ((1.0, 1.0), (3.2, 1.0), (1.0, 3.6), (3.2, 3.6)):
+        furniture += [
+            f.table(i(), F(x0, y0, x0 + 1.4, y0 + 0.7), height_m=0.74),
+            f.laptop(i(), F(x0 + 0.5, y0 + 0.2, x0 + 0.85, y0 + 0.45, "-y"), on_z_m=0.74),
+            f.chair(i(), F(x0 + 0.45, y0 + 0.85, x0 + 0.9, y0 + 1.3, "-y")),
+        ]
+    furniture += [
+        f.on_wall(i(), "tv", "x=max", (2.4, 3.6), (1.1, 1.8), size),
+        f.bookshelf(i(), F(5.6, 0.05, 6.6, 0.45, "+y")),
+        f.bookshelf(i(), F(5.6, 5.55, 6.6, 5.95, "-y")),
+        f.refrigerator(i(), F(7.25, 0.1, 7.95, 0.8, "-x")),
+        f.potted_plant(i(), 0.4, 5.6),
+        f.potted_plant(i(), 5.2, 3.0),
+    ]
+    stations = [(2.3, 2.7, 0.5), (6.4, 3.0, 0.5)]
+    return World("office", size, structure + furniture, camera_stations=stations, camera_frames=180)
+
+
+def maze_world() -> World:
+    """An 8 x 6 x 2.7 m storage floor split by three floor-to-ceiling partitions into a
+    serpentine: most straight lines between two points are blocked."""
+    size = (8.0, 6.0, 2.7)
+    structure = room_structure(size)
+    i = _Ids(len(structure) + 1)
+    walls = [
+        f.partition(i(), (2.0, 0.0, 0.0), (2.1, 4.6, 2.7)),
+        f.partition(i(), (4.0, 1.4, 0.0), (4.1, 6.0, 2.7)),
+        f.partition(i(), (6.0, 0.0, 0.0), (6.1, 4.6, 2.7)),
+    ]
+    furniture = [
+        f.bookshelf(i(), F(0.05, 0.6, 0.45, 1.6, "+x")),
+        f.potted_plant(i(), 0.5, 5.4),
+        f.bench(i(), F(2.3, 5.4, 3.5, 5.8, "-y")),
+        f.chair(i(), F(3.4, 0.3, 3.85, 0.75, "+y")),
+        f.refrigerator(i(), F(4.2, 5.2, 4.9, 5.9, "-y")),
+        f.table(i(), F(4.4, 0.3, 5.6, 1.1)),
+        f.bookshelf(i(), F(7.55, 2.0, 7.95, 3.0, "-x")),
+        f.potted_plant(i(), 7.5, 0.5),
+        f.on_wall(i(), "clock", "y=max", (6.8, 7.1), (1.9, 2.2), size),
+    ]
+    stations = [(1.0, 3.3, 0.4), (3.05, 2.6, 0.4), (5.05, 3.2, 0.4), (7.0, 4.2, 0.4)]
+    return World("maze", size, structure + walls + furniture, camera_stations=stations, camera_frames=240)
+
+
+def kitchen_world() -> World:
+    """A 7 x 5 x 2.6 m kitchen-diner: a counter with an oven, a sink and a microwave along one
+    wall, a refrigerator, a dining table with four chairs, a tv and a clock on the walls."""
+    size = (7.0, 5.0, 2.6)
+    structure = room_structure(size)
+    i = _Ids(len(structure) + 1)
+    furniture = [
+        f.refrigerator(i(), F(0.1, 4.25, 0.8, 4.95, "-y")),
+        f.cabinet(i(), F(0.9, 4.35, 1.5, 4.95, "-y"), "oven", (60, 60, 65)),
+        f.cabinet(i(), F(1.5, 4.35, 2.7, 4.95, "-y"), "sink", (200, 200, 205)),
+        f.microwave(i(), F(1.6, 4.55, 2.1, 4.9, "-y"), on_z_m=0.9),
+        f.table(i(), F(2.6, 1.6, 4.2, 2.5)),
+        f.chair(i(), F(2.8, 1.0, 3.25, 1.45, "+y")),
+        f.chair(i(), F(3.55, 1.0, 4.0, 1.45, "+y")),
+        f.chair(i(), F(2.8, 2.65, 3.25, 3.1, "-y")),
+        f.chair(i(), F(3.55, 2.65, 4.0, 3.1, "-y")),
+        f.on_wall(i(), "tv", "x=max", (1.8, 3.0), (1.0, 1.7), size),
+        f.on_wall(i(), "clock", "y=0", (1.2, 1.5), (1.8, 2.1), size),
+        f.potted_plant(i(), 6.5, 4.5),
+        f.bench(i(), F(5.2, 0.2, 6.4, 0.6, "+y")),
+    ]
+    return World(
+        "kitchen", size, structure + furniture, camera_stations=[(3.4, 3.6, 0.6), (5.6, 2.0, 0.5)], camera_frames=160
+    )
+
+
+def bedroom_world() -> World:
+    """A 6 x 5 x 2.6 m bedroom: a double bed against the wall, a tv facing it, a desk with a
+    laptop and a chair, a bookshelf, a couch, a bench at the bed's foot, a plant and a clock."""
+    size = (6.0, 5.0, 2.6)
+    structure = room_structure(size)
+    i = _Ids(len(structure) + 1)
+    furniture = [
+        f.bed(i(), F(0.05, 1.4, 2.15, 3.0, "+x")),
+        f.bench(i(), F(2.35, 1.6, 2.75, 2.8, "+x")),
+        f.on_wall(i(), "tv", "x=max", (1.6, 2.8), (1.0, 1.7), size),
+        f.table(i(), F(3.6, 4.2, 5.0, 4.9), height_m=0.74, label="dining table"),
+        f.laptop(i(), F(4.1, 4.45, 4.45, 4.7, "-y"), on_z_m=0.74),
+        f.chair(i(), F(4.1, 3.55, 4.55, 4.0, "+y")),
+        f.bookshelf(i(), F(0.05, 4.0, 0.45, 4.95, "+x")),
+        f.couch(i(), F(3.3, 0.05, 5.3, 0.95, "+y")),
+        f.potted_plant(i(), 0.4, 0.4),
+        f.on_wall(i(), "clock", "y=max", (2.0, 2.3), (1.8, 2.1), size),
+    ]
+    return World("bedroom", size, structure + furniture, camera_stations=[(3.3, 2.4, 0.6)])
+
+
+WORLDS: dict[str, Callable[[], World]] = {
+    "demo": demo_world,
+    "hall": hall_world,
+    "two_rooms": two_rooms_world,
+    "office": office_world,
+    "maze": maze_world,
+    "kitchen": kitchen_world,
+    "bedroom": bedroom_world,
+}
+PROCEDURAL_PREFIX = "procedural:"
 
 
 def build_world(name: str) -> World:
+    """A built-in world by name, or `procedural:SEED` (any integer seed)."""
+    if name.startswith(PROCEDURAL_PREFIX):
+        from liftnav.sim.procedural import procedural_world
+
+        seed = name[len(PROCEDURAL_PREFIX) :]
+        if not seed.isdigit():
+            raise ValueError(
+                f"a procedural world is named procedural:SEED with a non-negative integer seed, not {name!r}"
+            )
+        return procedural_world(int(seed))
     try:
         return WORLDS[name]()
     except KeyError:
-        raise ValueError(f"unknown world {name!r}; built-in worlds: {', '.join(sorted(WORLDS))}") from None
+        raise ValueError(
+            f"unknown world {name!r}; built-in worlds: {', '.join(sorted(WORLDS))}, or procedural:SEED"
+        ) from None

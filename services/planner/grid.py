@@ -92,13 +92,14 @@ class InflatedGrid:
         return tuple(int(c) for c in nearest)
 
     @cached_property
-    def _components(self) -> np.ndarray:
+    def components(self) -> np.ndarray:
+        """Labels of the 26-connected free regions (0 where blocked), computed once per grid."""
         labels, _ = ndimage.label(~self.blocked, structure=np.ones((3, 3, 3), bool))
         return labels
 
     def reachable_from(self, cell: tuple[int, int, int]) -> np.ndarray:
         """(M, 3) free cells connected (26-neighbourhood) to a free cell."""
-        return np.argwhere(self._components == self._components[cell])
+        return np.argwhere(self.components == self.components[cell])
 
     def segment_is_free(self, a_world: np.ndarray, b_world: np.ndarray) -> bool:
         """True when every point of the segment, sampled at a quarter cell, lies in a free cell."""

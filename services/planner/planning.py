@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from liftnav.geometry import point_to_aabb_distance
+from liftnav.messages import MapSlices
 from liftnav.polyline import arclength_m, path_length_m, resample, trim_ends
 from services.planner.astar import SearchTimeout, astar
 from services.planner.grid import GridParams, InflatedGrid
@@ -219,3 +220,15 @@ def _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage
         jerk_per_u3=np.linalg.norm(derivatives[3], axis=1),
         seconds_per_u=timed.seconds_per_u,
     )
+
+
+def warm_up(profiles=PROFILE_NAMES) -> None:
+    """Compiles (or loads from numba's cache) the search, the cost and the pruning, and
+    initialises torch for the paper profile, so that no query pays for it: a plan around a
+    pillar in a 1.5 m box."""
+    states = np.full((30, 30, 20), MapSlices.FREE, np.uint8)
+    states[12:18, 12:18, :] = MapSlices.OCCUPIED
+    states[[0, -1], :, :] = states[:, [0, -1], :] = states[:, :, [0, -1]] = MapSlices.OCCUPIED
+    grid = InflatedGrid.from_states(states, np.zeros(3), 0.05, GridParams())
+    for profile in profiles:
+        plan_path(grid, [0.35, 0.75, 0.5], [1.15, 0.75, 0.5], params=PlannerParams(profile=profile))

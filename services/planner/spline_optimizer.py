@@ -51,6 +51,14 @@ FAST = SplineProfile(
 PROFILES = {p.name: p for p in (PAPER, FAST)}
 
 
+def configure_torch(threads: int = 1) -> None:
+    """Sets torch's CPU threads; call once at process start (changing it later slows loops
+    3-15x). One thread is the fastest for the paper profile's small tensors on this CPU."""
+    import torch
+
+    torch.set_num_threads(threads)
+
+
 def seed_control_points(path_world_m: np.ndarray, profile: SplineProfile) -> np.ndarray:
     """Control points evenly spaced along the seed path, its ends included."""
     length = arclength_m(path_world_m)[-1]

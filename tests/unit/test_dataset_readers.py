@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from liftnav.datasets import RedwoodDataset, TumDataset, open_dataset
 from liftnav.images import decode_uint16_png
 from liftnav.messages import CameraIntrinsics
-from liftnav.sim.camera_path import orbit_path
+from liftnav.sim.camera_path import station_path
 from liftnav.sim.render import Renderer
 
 
@@ -19,7 +19,7 @@ def rendered(demo_world):
     """Three 640 x 480 frames of the demo world with the freiburg1 camera."""
     intrinsics = CameraIntrinsics(width_px=640, height_px=480, fx_px=517.3, fy_px=516.5, cx_px=318.6, cy_px=255.3)
     renderer = Renderer(demo_world)
-    poses = orbit_path(demo_world.size_m, n_frames=3)
+    poses = station_path(demo_world.camera_stations, n_frames=3)
     return intrinsics, poses, [renderer.render(p, intrinsics) for p in poses]
 
 

@@ -1,0 +1,202 @@
+"""`liftnav bench planner`: the paper's planner benchmark (DESIGN.md "Evaluation", paper IV,
+Tables I and II) on the built-in and procedural worlds, every profile side by side.
+
+Each world is rendered, fused by the mapper's code and, for Scenario B, run through the sim
+detector and the lifter (benchmarks/perception.py); the planner plans on the mapped grid (its
+distance field quantised to millimetres as MapSlices carries it); the GT mesh only judges.
+Per-map-version work (the grid, its connected regions) is done once per world and reported
+apart, as the planner service does it once per map version. Jerk figures are compared at a
+common time parameterisation: per query, every profile's spline runs in the longest of their
+own minimum durations (timing.py), so each still respects v_max and a_max and the figures
+compare shapes at equal time.
+"""
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from benchmarks.perception import perceive
+from benchmarks.planner_figures import draw_world_trajectories
+from benchmarks.planner_queries import Outcome, Query, free_points, scenario_a, scenario_b
+from benchmarks.planner_tables import summarise, write_tables
+from liftnav.evaluation import SurfaceDistance
+from liftnav.polyline import resample
+from liftnav.sim.cache import rendered_world
+from liftnav.sim.worlds import build_world
+from services.planner.grid import GridParams, InflatedGrid
+from services.planner.planning import PlanFailure, PlannedPath, PlannerParams, plan_path, warm_up
+from services.planner.spline_optimizer import configure_torch
+
+
+def _plan_once(grid, query: Query, params: PlannerParams, budget_s: float) -> tuple[float, PlannedPath | None, str]:
+    started = time.perf_counter()
+    try:
+        path = plan_path(
+            grid,
+            query.start_world_m,
+            query.goal_world_m,
+            params=params,
+            goal_box_world_m=query.goal_box_world_m,
+            deadline_s=time.monotonic() + budget_s,
+        )
+        return time.perf_counter() - started, path, ""
+    except PlanFailure as failure:
+        return time.perf_counter() - started, None, failure.reason
+
+
+def prepare_world(name: str, *, lift: bool, frames: int | None):
+    world = build_world(name)
+    dataset_dir = rendered_world(name, n_frames=frames)
+    perception = perceive(dataset_dir, bounds_max_m=world.size_m, lift=lift, label=f"mapping {name}")
+    mapped = perception.mapper.grid
+    started = time.perf_counter()
+    distance_m = np.round(mapped.distance_m * 1000.0) / 1000.0  # as MapSlices carries it (uint16 mm)
+    grid = InflatedGrid(mapped.states, distance_m, mapped.origin_m, mapped.cell_size_m, GridParams())
+    _ = grid.components
+    prepare_ms = (time.perf_counter() - started) * 1000
+    surface = SurfaceDistance.from_ply(dataset_dir / "mesh.ply")
+    return world, perception, grid, surface, prepare_ms
+
+
+def run_world(name: str, args, profiles: list[str], scenarios: list[str]) -> tuple[list[Outcome], dict]:
+    world, perception, grid, surface, prepare_ms = prepare_world(name, lift="B" in scenarios, frames=args.frames)
+    radius = GridParams().robot_radius_m
+    points = free_points(grid, surface, (0.3, world.size_m[2] - 0.4))
+    queries: list[Query] = []
+    if "A" in scenarios:
+        queries += scenario_a(points, surface, n_pairs=args.pairs, seed=args.seed, robot_radius_m=radius)
+    if "B" in scenarios:
+        queries += scenario_b(points, perception.registry.instances(), seed=args.seed)
+    outcomes = []
+    total = len(queries) * len(profiles) * args.repeats
+    with tqdm(total=total, desc=f"planning {name}", unit="plan") as bar:
+        for index, query in enumerate(queries):
+            for profile in profiles:
+                params = PlannerParams(profile=profile)
+                runs = [_plan_once(grid, query, params, args.budget) for _ in range(args.repeats)]
+                bar.update(args.repeats)
+                path, reason = runs[-1][1], runs[-1][2]
+                outcome = Outcome(name, profile, query, index, [r[0] for r in runs], path, reason)
+                if path is not None:
+                    outcome.clearance_m = float(surface(resample(path.points_world_m, 0.01)).min())
+                outcomes.append(outcome)
+    _common_jerk(outcomes)
+    n_a = sum(q.scenario == "A" for q in queries)
+    info = {
+        "world": name,
+        "prepare_ms": prepare_ms,
+        "grid_shape": grid.shape,
+        "pairs_without_line_of_sight": sum(not q.line_of_sight for q in queries if q.scenario == "A"),
+        "pairs": n_a,
+        "targets": sorted({q.target for q in queries if q.scenario == "B"}),
+    }
+    if args.out:
+        for scenario in scenarios:
+            chosen = [o for o in outcomes if o.query.scenario == scenario]
+            if chosen:
+                draw_world_trajectories(
+                    Path(args.out), world, surface, chosen, scenario=scenario, robot_radius_m=radius
+                )
+    return outcomes, info
+
+
+def _common_jerk(outcomes: list[Outcome]) -> None:
+    by_query: dict[int, list[Outcome]] = {}
+    for outcome in outcomes:
+        if outcome.path is not None and outcome.path.spline_u is not None:
+            by_query.setdefault(outcome.query_index, []).append(outcome)
+    for group in by_query.values():
+        duration_s = max(o.path.spline_duration_s for o in group)
+        for outcome in group:
+            jerk = outcome.path.jerk_mps3(duration_s)
+            outcome.avg_jerk, outcome.max_jerk = float(jerk.mean()), float(jerk.max())
+
+
+def run(args) -> dict:
+    profiles = [p.strip() for p in args.profiles.split(",") if p.strip()]
+    scenarios = [s.strip().upper() for s in args.scenario.split(",") if s.strip()]
+    worlds = [w.strip() for w in args.worlds.split(",") if w.strip()]
+    for name in worlds:
+        build_world(name)  # unknown names fail before any work
+    if not set(scenarios) <= {"A", "B"}:
+        raise ValueError(f"--scenario takes A, B or A,B, not {args.scenario!r}")
+    configure_torch(1)
+    warm_up(profiles)
+    radius = GridParams().robot_radius_m
+    outcomes, infos = [], []
+    for name in worlds:
+        world_outcomes, info = run_world(name, args, profiles, scenarios)
+        outcomes += world_outcomes
+        infos.append(info)
+    out_dir = Path(args.out) if args.out else None
+    markdown, rows = write_tables(outcomes, worlds, profiles, radius, out_dir)
+    print(
+        f"planner benchmark: {len(worlds)} worlds, profiles {', '.join(profiles)}, scenarios {', '.join(scenarios)}, "
+        f"{args.repeats} repeats, this machine"
+    )
+    for info in infos:
+        print(
+            f"  {info['world']}: grid {info['grid_shape']} prepared in {info['prepare_ms']:.0f} ms (once per map "
+            f"version); {info['pairs']} pairs, {info['pairs_without_line_of_sight']} without line of sight; "
+            f"{len(info['targets'])} lifted targets"
+        )
+    print(markdown)
+    summary = _summary(outcomes, profiles, radius)
+    for line in summary.pop("lines"):
+        print(line)
+    if out_dir is not None:
+        print(f"\nwrote {out_dir / 'results.csv'}, {out_dir / 'tables.md'} and the pictures in {out_dir}")
+    if args.json:
+        print(json.dumps(summary))
+    return summary
+
+
+def _summary(outcomes, profiles, radius_m) -> dict:
+    """The headline figures: speed of each profile, the ratio, A*, and the quality targets."""
+    lines = ["", "### Summary (all worlds)"]
+    result: dict = {}
+    for profile in profiles:
+        mine = [o for o in outcomes if o.profile == profile]
+        times = [t for o in mine for t in o.times_s]
+        astar_ms = [o.path.stage_ms["astar"] for o in mine if o.path is not None]
+        a = summarise([o for o in mine if o.query.scenario == "A"], radius_m)
+        b = summarise([o for o in mine if o.query.goal_mode == "approach"], radius_m)
+        figures = {
+            "time_ms_mean": float(np.mean(times)) * 1000,
+            "time_ms_p50": float(np.percentile(times, 50)) * 1000,
+            "time_ms_p95": float(np.percentile(times, 95)) * 1000,
+            "astar_ms_p50": float(np.percentile(astar_ms, 50)) if astar_ms else float("nan"),
+            "astar_ms_p95": float(np.percentile(astar_ms, 95)) if astar_ms else float("nan"),
+            "astar_ms_max": float(np.max(astar_ms)) if astar_ms else float("nan"),
+            "a_feasibility_pct": a["feasibility_pct"],
+            "a_success_gt_pct": a["success_gt_pct"],
+            "a_le_len_m": a["le_len_m"][0],
+            "a_max_jerk": a["max_jerk"][0],
+            "b_approach_success_gt_pct": b["success_gt_pct"],
+            "fallbacks": sum(
+                summarise([o for o in mine if o.world == w], radius_m)["fallbacks"] for w in {o.world for o in mine}
+            ),
+        }
+        result[profile] = figures
+        lines.append(
+            f"  {profile:6s} per plan: mean {figures['time_ms_mean']:.1f} ms, p50 {figures['time_ms_p50']:.1f} ms, "
+            f"p95 {figures['time_ms_p95']:.1f} ms; A* p50 {figures['astar_ms_p50']:.2f} ms, p95 "
+            f"{figures['astar_ms_p95']:.2f} ms, max {figures['astar_ms_max']:.2f} ms; Scenario A feasibility "
+            f"{figures['a_feasibility_pct']:.0f} %, GT success {figures['a_success_gt_pct']:.1f} %, LE-Len "
+            f"{figures['a_le_len_m']:.3f} m, max jerk {figures['a_max_jerk']:.4f} m/s³; Scenario B approach GT "
+            f"success {figures['b_approach_success_gt_pct']:.1f} %; fallbacks to the A* seed {figures['fallbacks']}"
+        )
+    if "paper" in result and "fast" in result:
+        paper, fast = result["paper"], result["fast"]
+        result["speedup_mean"] = paper["time_ms_mean"] / fast["time_ms_mean"]
+        result["le_len_ratio_a"] = fast["a_le_len_m"] / paper["a_le_len_m"]
+        lines.append(
+            f"  fast vs paper, same run: {result['speedup_mean']:.1f}x faster (mean time); Scenario A LE-Len "
+            f"{result['le_len_ratio_a']:.3f} x the paper's; max jerk {fast['a_max_jerk']:.4f} vs "
+            f"{paper['a_max_jerk']:.4f} m/s³"
+        )
+    result["lines"] = lines
+    return result

@@ -1,0 +1,130 @@
+"""The planner benchmark's tables: the paper's columns (Tables I and II) as mean ± std in
+markdown, and DIR/results.csv with one row per world x profile x scenario x goal mode (and an
+`all` row over the worlds)."""
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.planner_queries import Outcome
+
+COLUMNS = [
+    "world",
+    "profile",
+    "scenario",
+    "goal_mode",
+    "queries",
+    "feasibility_pct",
+    "success_gt_pct",
+    "time_s_mean",
+    "time_s_p50",
+    "time_s_p95",
+    "margin_m",
+    "path_len_m",
+    "le_len_m",
+    "avg_jerk",
+    "max_jerk",
+]
+
+
+def _mean_std(values) -> tuple[float, float]:
+    values = np.asarray([v for v in values if np.isfinite(v)], float)
+    return (float(values.mean()), float(values.std())) if len(values) else (float("nan"), float("nan"))
+
+
+def summarise(outcomes: list[Outcome], radius_m: float) -> dict:
+    feasible = [o for o in outcomes if o.path is not None]
+    times = [t for o in outcomes for t in o.times_s]
+    n = max(len(outcomes), 1)
+    return {
+        "queries": len(outcomes),
+        "feasibility_pct": 100.0 * len(feasible) / n,
+        "success_gt_pct": 100.0 * sum(o.clearance_m >= radius_m for o in feasible) / n,
+        "time_s": _mean_std(times),
+        "time_s_p50": float(np.percentile(times, 50)) if times else float("nan"),
+        "time_s_p95": float(np.percentile(times, 95)) if times else float("nan"),
+        "margin_m": _mean_std([o.clearance_m - radius_m for o in feasible]),
+        "path_len_m": _mean_std([o.path.path_length_m for o in feasible]),
+        "le_len_m": _mean_std([o.path.le_length_m for o in feasible]),
+        "avg_jerk": _mean_std([o.avg_jerk for o in feasible]),
+        "max_jerk": _mean_std([o.max_jerk for o in feasible]),
+        "fallbacks": sum(o.path.planner != o.profile for o in feasible),
+        "reasons": sorted({o.reason for o in outcomes if o.path is None}),
+        "astar_ms": [o.path.stage_ms.get("astar", np.nan) for o in feasible],
+    }
+
+
+def _groups(outcomes: list[Outcome], worlds: list[str], profiles: list[str]):
+    """(world, profile, scenario, goal_mode, outcomes) for every combination present, and 'all' worlds."""
+    keys = sorted({(o.query.scenario, o.query.goal_mode) for o in outcomes}, key=lambda k: (k[0], k[1] != "approach"))
+    for scenario, mode in keys:
+        for world in [*worlds, "all"]:
+            for profile in profiles:
+                chosen = [
+                    o
+                    for o in outcomes
+                    if o.profile == profile
+                    and o.query.scenario == scenario
+                    and o.query.goal_mode == mode
+                    and (world == "all" or o.world == world)
+                ]
+                if chosen:
+                    yield world, profile, scenario, mode, chosen
+
+
+def _fmt(pair, digits=2) -> str:
+    mean, std = pair
+    return "—" if not np.isfinite(mean) else f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+def write_tables(outcomes, worlds, profiles, radius_m, out_dir: Path | None) -> str:
+    lines, rows = [], []
+    current = None
+    for world, profile, scenario, mode, chosen in _groups(outcomes, worlds, profiles):
+        s = summarise(chosen, radius_m)
+        if (scenario, mode) != current:
+            current = (scenario, mode)
+            title = "Table I — Scenario A (start/goal pairs)" if scenario == "A" else f"Table II — Scenario B ({mode})"
+            lines += [
+                "",
+                f"### {title}",
+                "",
+                "| World | Profile | Feasibility % | Success (GT) % | Time (s) | Margin (m) | Path Len (m) "
+                "| LE-Len (m) | Avg Jerk (m/s³) | Max Jerk (m/s³) |",
+                "|---|---|---|---|---|---|---|---|---|---|",
+            ]
+        name = f"**{world}**" if world == "all" else world
+        lines.append(
+            f"| {name} | {profile} | {s['feasibility_pct']:.0f} | {s['success_gt_pct']:.0f} | {_fmt(s['time_s'], 3)} "
+            f"| {_fmt(s['margin_m'])} | {_fmt(s['path_len_m'])} | {_fmt(s['le_len_m'])} | {_fmt(s['avg_jerk'], 4)} "
+            f"| {_fmt(s['max_jerk'], 4)} |"
+        )
+        rows.append(
+            {
+                "world": world,
+                "profile": profile,
+                "scenario": scenario,
+                "goal_mode": mode,
+                "queries": s["queries"],
+                "feasibility_pct": round(s["feasibility_pct"], 2),
+                "success_gt_pct": round(s["success_gt_pct"], 2),
+                "time_s_mean": round(s["time_s"][0], 5),
+                "time_s_p50": round(s["time_s_p50"], 5),
+                "time_s_p95": round(s["time_s_p95"], 5),
+                "margin_m": round(s["margin_m"][0], 4),
+                "path_len_m": round(s["path_len_m"][0], 4),
+                "le_len_m": round(s["le_len_m"][0], 4),
+                "avg_jerk": round(s["avg_jerk"][0], 6),
+                "max_jerk": round(s["max_jerk"][0], 6),
+            }
+        )
+    markdown = "\n".join(lines)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with open(out_dir / "results.csv", "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+            writer.writeheader()
+            writer.writerows(rows)
+        (out_dir / "tables.md").write_text(markdown + "\n")
+    return markdown, rows
