@@ -21,7 +21,7 @@ from tqdm import tqdm
 from benchmarks.perception import perceive
 from benchmarks.planner_figures import draw_world_trajectories
 from benchmarks.planner_queries import Outcome, Query, free_points, scenario_a, scenario_b
-from benchmarks.planner_tables import summarise, write_tables
+from benchmarks.planner_tables import summarise, write_queries, write_tables
 from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
 from liftnav.sim.cache import rendered_world
@@ -133,6 +133,8 @@ def run(args) -> dict:
         infos.append(info)
     out_dir = Path(args.out) if args.out else None
     markdown, rows = write_tables(outcomes, worlds, profiles, radius, out_dir)
+    if out_dir is not None:
+        write_queries(outcomes, out_dir)
     print(
         f"planner benchmark: {len(worlds)} worlds, profiles {', '.join(profiles)}, scenarios {', '.join(scenarios)}, "
         f"{args.repeats} repeats, this machine"
@@ -148,7 +150,7 @@ def run(args) -> dict:
     for line in summary.pop("lines"):
         print(line)
     if out_dir is not None:
-        print(f"\nwrote {out_dir / 'results.csv'}, {out_dir / 'tables.md'} and the pictures in {out_dir}")
+        print(f"\nwrote {out_dir / 'results.csv'}, tables.md, queries.csv and the pictures in {out_dir}")
     if args.json:
         print(json.dumps(summary))
     return summary

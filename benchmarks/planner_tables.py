@@ -128,3 +128,37 @@ def write_tables(outcomes, worlds, profiles, radius_m, out_dir: Path | None) -> 
             writer.writerows(rows)
         (out_dir / "tables.md").write_text(markdown + "\n")
     return markdown, rows
+
+
+def write_queries(outcomes: list[Outcome], out_dir: Path) -> Path:
+    """DIR/queries.csv: one row per query and profile (times: the median over the repeats)."""
+    path = out_dir / "queries.csv"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fields = [
+        "world", "profile", "scenario", "goal_mode", "query", "target", "line_of_sight", "time_s", "planner",
+        "reason", "clearance_m", "path_len_m", "le_len_m", "max_jerk", "stage_ms",
+    ]  # fmt: skip
+    with open(path, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=fields)
+        writer.writeheader()
+        for o in outcomes:
+            writer.writerow(
+                {
+                    "world": o.world,
+                    "profile": o.profile,
+                    "scenario": o.query.scenario,
+                    "goal_mode": o.query.goal_mode,
+                    "query": o.query_index,
+                    "target": o.query.target,
+                    "line_of_sight": o.query.line_of_sight,
+                    "time_s": round(float(np.median(o.times_s)), 5),
+                    "planner": o.path.planner if o.path else "",
+                    "reason": o.reason,
+                    "clearance_m": round(o.clearance_m, 4),
+                    "path_len_m": round(o.path.path_length_m, 4) if o.path else "",
+                    "le_len_m": round(o.path.le_length_m, 4) if o.path else "",
+                    "max_jerk": round(o.max_jerk, 6),
+                    "stage_ms": " ".join(f"{k}={v:.1f}" for k, v in o.path.stage_ms.items()) if o.path else "",
+                }
+            )
+    return path

@@ -10,7 +10,7 @@ import zlib
 from typing import Annotated, ClassVar, Literal, Self
 
 import numpy as np
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from liftnav import wire
 
@@ -222,16 +222,28 @@ class ObjectList(Message):
 
 
 class PlanRequest(Message):
-    """Plan from start to a goal position, or to an object (then `goal_world_m` is its centroid)."""
+    """Plan from start to a goal given as a position (`goal_world_m`), as an object the caller
+    resolved (`goal_object`; `goal_world_m` is then its centroid unless given), or as the id of an
+    object in the robot's registry (`goal_object_id`, resolved by the planner). An object goal is
+    planned to its approach point, or to its centroid with `goal_mode="centroid"` (the paper's)."""
 
     SCHEMA: ClassVar[str] = "liftnav.PlanRequest/1"
     robot_id: Id
     request_id: Annotated[str, Field(min_length=1, max_length=64)]
     start_world_m: Vec3
-    goal_world_m: Vec3
+    goal_world_m: Vec3 | None = None
     goal_object: ObjectInstance | None = None
+    goal_object_id: Annotated[int, Field(ge=0)] | None = None
     goal_mode: Literal["approach", "centroid"] = "approach"
     timeout_s: Annotated[float, Field(gt=0, le=60)] = 5.0
+
+    @model_validator(mode="after")
+    def _one_goal(self) -> Self:
+        if self.goal_object is not None and self.goal_object_id is not None:
+            raise ValueError("give goal_object or goal_object_id, not both")
+        if self.goal_world_m is None and self.goal_object is None and self.goal_object_id is None:
+            raise ValueError("a plan request needs a goal: goal_world_m, goal_object or goal_object_id")
+        return self
 
 
 REASON_CODES = (
@@ -241,6 +253,7 @@ REASON_CODES = (
     "goal_unreachable",
     "timeout",
     "invalid_request",
+    "unknown_object",
     "internal_error",
 )
 

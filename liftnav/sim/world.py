@@ -73,7 +73,9 @@ class World:
         digest = hashlib.sha256()
         for array in (vertices.round(5), triangles, instance, np.asarray(self.camera_stations, float).round(5)):
             digest.update(np.ascontiguousarray(array).tobytes())
-        digest.update(str(self.camera_frames).encode())
+        from liftnav.sim.camera_path import CAMERA_PATH_VERSION
+
+        digest.update(f"{self.camera_frames} {CAMERA_PATH_VERSION}".encode())
         return digest.hexdigest()[:10]
 
     def mesh_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -97,6 +97,19 @@ class InflatedGrid:
         labels, _ = ndimage.label(~self.blocked, structure=np.ones((3, 3, 3), bool))
         return labels
 
+    @cached_property
+    def coarse_blocked(self) -> np.ndarray:
+        """Blocked cells of the grid at twice the cell size: a coarse cell is blocked when any of
+        its 2 x 2 x 2 cells is (conservative: a coarse path is free at full resolution)."""
+        shape = (np.array(self.shape) + 1) // 2
+        padded = np.ones(tuple(shape * 2), bool)
+        padded[: self.shape[0], : self.shape[1], : self.shape[2]] = self.blocked
+        return padded.reshape(shape[0], 2, shape[1], 2, shape[2], 2).any(axis=(1, 3, 5))
+
+    def coarse_centres(self, coarse_cells: np.ndarray) -> np.ndarray:
+        """World coordinates (N, 3) of coarse cell centres (the shared corner of their 8 cells)."""
+        return self.origin_world_m + (2 * np.asarray(coarse_cells) + 1) * self.cell_size_m
+
     def reachable_from(self, cell: tuple[int, int, int]) -> np.ndarray:
         """(M, 3) free cells connected (26-neighbourhood) to a free cell."""
         return np.argwhere(self.components == self.components[cell])

@@ -142,17 +142,21 @@ def plan_path(
         goal_cell, goal = approach_cell(grid, start_cell, start, goal_box_world_m, goal, params)
     else:
         goal_cell = _project(grid, goal, params, "goal", "goal_blocked")
+        if grid.components[goal_cell] != grid.components[start_cell]:
+            raise PlanFailure(
+                "goal_unreachable",
+                f"the goal {np.round(goal, 2).tolist()} lies in free space that no free path connects to the start "
+                "in the current map",
+            )
     stage_ms["project"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
     try:
-        weight = profile.astar_heuristic_weight if profile else 1.0
-        cells = astar(grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=weight)
+        skeleton = _search(grid, start_cell, goal_cell, profile, deadline_s)
     except SearchTimeout as exc:
         raise PlanFailure("timeout", f"the search ran out of its time budget: {exc}") from None
-    if cells is None:
+    if skeleton is None:
         raise PlanFailure(
             "goal_unreachable", "no collision-free path connects the start to the goal in the current map"
         )
-    skeleton = grid.centres(cells)
     stage_ms["astar"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
     if profile is None or profile.prune_seed:
         skeleton = grid.prune_line_of_sight(skeleton)
@@ -166,6 +170,37 @@ def plan_path(
         )
     path.goal_world_m, path.stage_ms = goal, stage_ms
     return path
+
+
+def _search(grid: InflatedGrid, start_cell, goal_cell, profile, deadline_s) -> np.ndarray | None:
+    """The A* path's cell centres (K, 3), first on the coarse grid when the profile asks for it
+    (8x fewer cells: mazes stay fast), else, or when the coarse grid has no path (a passage
+    narrower than a coarse cell), at full resolution."""
+    weight = profile.astar_heuristic_weight if profile else 1.0
+    if profile is not None and profile.coarse_search:
+        path = _coarse_search(grid, start_cell, goal_cell, weight, deadline_s)
+        if path is not None:
+            return path
+    cells = astar(grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=weight)
+    return None if cells is None else grid.centres(cells)
+
+
+def _coarse_search(grid: InflatedGrid, start_cell, goal_cell, weight: float, deadline_s) -> np.ndarray | None:
+    coarse = grid.coarse_blocked
+    start, goal = grid.centres(np.array(start_cell)), grid.centres(np.array(goal_cell))
+    ends = []
+    for point in (start, goal):
+        cell = np.asarray(grid.cell_of(point)) // 2
+        candidates = np.argwhere(~coarse[tuple(slice(max(c - 2, 0), c + 3) for c in cell)]) + np.maximum(cell - 2, 0)
+        if len(candidates) == 0:
+            return None
+        nearest = candidates[np.argsort(np.linalg.norm(grid.coarse_centres(candidates) - point, axis=1))]
+        reachable = [c for c in nearest[:8] if grid.segment_is_free(point, grid.coarse_centres(c))]
+        if not reachable:
+            return None
+        ends.append(tuple(int(v) for v in reachable[0]))
+    cells = astar(coarse, ends[0], ends[1], deadline_s=deadline_s, heuristic_weight=weight)
+    return None if cells is None else np.vstack([start, grid.coarse_centres(cells), goal])
 
 
 def _fallback_name(profile) -> str:

@@ -10,12 +10,12 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, decode_or_drop, subscribe
 from liftnav.map_grid import RobotMap, apply_slices
-from liftnav.messages import ArrayBlob, MapSlices, PlanReply, PlanRequest
+from liftnav.messages import ArrayBlob, MapSlices, ObjectInstance, ObjectList, PlanReply, PlanRequest
 from liftnav.service_runtime import handle_safely
 from services.planner import planning
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.settings import PlannerSettings
-from services.planner.spline_optimizer import PROFILES
+from services.planner.spline_optimizer import PROFILES, configure_torch
 
 log = logging.getLogger(__name__)
 
@@ -36,18 +36,22 @@ class PlannerService:
         self.counters = BusCounters()
         self.inbox = Inbox({"query": settings.max_queued_queries})
         self.maps: dict[str, RobotMap] = {}
+        self.objects: dict[str, dict[int, ObjectInstance]] = {}
         self._grids: dict[str, tuple[int, InflatedGrid]] = {}
         self._needs_full: set[str] = set()
 
     def run(self, stop) -> None:
+        configure_torch(self.settings.torch_threads)  # once, at start (see spline_optimizer)
+        planning.warm_up([self.params.profile])
         robots = self.settings.robots
         declared = [
             subscribe(self.session, keys.map_slices(robots), MapSlices, self._on_slices, self.counters),
+            subscribe(self.session, keys.objects(robots), ObjectList, self._on_objects, self.counters),
             self.session.declare_queryable(keys.plan(robots), lambda q: self.inbox.put("query", q)),
             declare_presence(self.session, "planner"),
         ]
         self._fetch_full_maps(keys.map_slices(robots))  # a late joiner plans at once
-        log.info("planner (%s) ready for robots %r", planning.NAME, robots)
+        log.info("planner (%s) ready for robots %r", self.params.profile, robots)
         try:
             while not stop.is_set():
                 for robot in list(self._needs_full):
@@ -56,6 +60,8 @@ class PlannerService:
                 item = self.inbox.get(timeout_s=0.1)
                 if item is not None:
                     handle_safely(self._on_query, item[1], what="a plan query")
+                else:
+                    self._prepare_grids()
         finally:
             for entity in declared:
                 entity.undeclare()
@@ -66,6 +72,17 @@ class PlannerService:
             self._needs_full.add(message.robot_id)
         else:
             self.maps[message.robot_id] = updated
+
+    def _on_objects(self, _key: str, message: ObjectList) -> None:
+        self.objects[message.robot_id] = {o.id: o for o in message.objects}
+
+    def _prepare_grids(self) -> None:
+        """While idle: the inflated grid and its connected regions of every new map version, so
+        that queries do not pay for them."""
+        for robot_id in list(self.maps):
+            grid = self._grid(robot_id)
+            if grid is not None:
+                _ = grid.components
 
     def _fetch_full_maps(self, key_expr: str) -> None:
         for reply in self.session.get(key_expr, timeout=2.0):
@@ -106,8 +123,8 @@ class PlannerService:
                 request_id="?",
                 ok=False,
                 reason="invalid_request",
-                planner=planning.NAME,
-                message="the request is not a valid liftnav.PlanRequest/1 message",
+                planner=self.params.profile,
+                message="the request is not a valid liftnav.PlanRequest/1 message (the planner's log says why)",
             )
         else:
             reply = self._plan(request)
@@ -126,20 +143,33 @@ class PlannerService:
                 f"{request.robot_id!r} yet; is its mapper running and fed frames?",
                 **common,
             )
+        goal_object = request.goal_object
+        if request.goal_object_id is not None:
+            goal_object = self.objects.get(request.robot_id, {}).get(request.goal_object_id)
+            if goal_object is None:
+                known = sorted(self.objects.get(request.robot_id, {}))
+                return PlanReply(
+                    ok=False,
+                    reason="unknown_object",
+                    message=f"robot {request.robot_id!r} has no object {request.goal_object_id} in its registry "
+                    f"(known ids: {known[:20]})",
+                    **common,
+                )
+        goal_world_m = request.goal_world_m
         goal_box = None
-        if request.goal_object is not None and request.goal_mode == "approach":
-            goal_box = (
-                np.asarray(request.goal_object.aabb_min_world_m),
-                np.asarray(request.goal_object.aabb_max_world_m),
-            )
+        if goal_object is not None:
+            goal_world_m = goal_world_m or goal_object.centroid_world_m
+            if request.goal_mode == "approach":
+                goal_box = (np.asarray(goal_object.aabb_min_world_m), np.asarray(goal_object.aabb_max_world_m))
+        budget_s = min(request.timeout_s, self.settings.max_planning_s)
         try:
             path = planning.plan_path(
                 grid,
                 request.start_world_m,
-                request.goal_world_m,
+                goal_world_m,
                 params=self.params,
                 goal_box_world_m=goal_box,
-                deadline_s=started + request.timeout_s,
+                deadline_s=started + budget_s,
             )
         except planning.PlanFailure as failure:
             return PlanReply(
@@ -154,9 +184,10 @@ class PlannerService:
         return PlanReply(
             ok=True,
             message=(
-                "degree-8 B-spline optimised from the A* seed"
+                f"degree-8 B-spline optimised from the A* seed ({path.planner} profile), "
+                f"{path.le_length_m:.2f} m in {path.times_s[-1]:.1f} s"
                 if optimised
-                else "A* seed path on the inflated grid, not optimised"
+                else f"A* seed path on the inflated grid, not optimised: {path.planner}"
             ),
             map_version=self.maps[request.robot_id].version,
             planning_time_ms=(time.monotonic() - started) * 1000,

@@ -15,9 +15,15 @@ class PlannerSettings(BaseSettings):
 
     robots: str = Field("*", description="robot namespace to serve; '*' serves every robot")
     zenoh: ZenohSettings = ZenohSettings()
-    profile: Literal["astar-seed", "fast", "paper"] = Field(
-        "astar-seed", description="astar-seed: A* only; fast / paper: the B-spline optimiser (issue 5 in progress)"
+    profile: Literal["fast", "paper", "astar-seed"] = Field(
+        "fast",
+        description="fast: the B-spline optimiser made fast (default); paper: the paper's Adam/autograd "
+        "configuration; astar-seed: the A* path only",
     )
+    max_planning_s: Annotated[float, Field(gt=0, le=60)] = Field(
+        2.0, description="time budget per query; a request's own timeout_s can only shorten it"
+    )
+    torch_threads: Annotated[int, Field(ge=1)] = 1
     robot_radius_m: Positive = 0.1
     inflation_factor: Annotated[float, Field(ge=1.0)] = 1.5
     max_projection_m: Positive = 1.0

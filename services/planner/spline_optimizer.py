@@ -7,12 +7,14 @@ costs.py. Two profiles of the same cost:
   up to about the learning rate per step, so 300 steps can carry a control point 6 m, and the
   cost stopped falling within 1 % by iteration ~250 on the built-in worlds), the distance field
   sampled by grid_sample; no check of the result.
-- `fast`: the A* path pruned by line of sight as the seed (fewer, better placed control points),
-  weighted A* (heuristic x 1.2: at most 20 % longer seeds, typically 1 %, for far fewer
-  expansions), L-BFGS (scipy) on the analytic gradient with the distance field sampled by
-  compiled trilinear code, stopping when the gradient or the cost is flat; the result is then
-  checked against the map (clearance >= r along the spline), and the planner falls back when
-  it fails (planning.py).
+- `fast`: A* first on the grid at twice the cell size (8x fewer cells; the full-resolution
+  search when a passage is narrower than that), weighted (heuristic x 1.2: at most 20 % longer
+  seeds, typically 1 %, for far fewer expansions), its path pruned by line of sight as the seed
+  (fewer, better placed control points: one per 0.25 m, up to 160), L-BFGS (scipy) on the
+  analytic gradient with the distance field sampled by compiled trilinear code, at most 100
+  iterations, stopping earlier when the gradient or the cost is flat; the result is then checked
+  against the map (clearance >= r along the spline), and the planner falls back when it fails
+  (planning.py).
 """
 
 import time
@@ -37,16 +39,26 @@ class SplineProfile:
     control_spacing_m: float = 0.3
     min_control_points: int = 12
     max_control_points: int = 40
-    samples: int = 200
+    samples: int = 200  # spline samples for the cost, at least
+    samples_per_control_point: int = 4  # ... and at least this many per control point
     cost: CostParams = field(default_factory=CostParams)
     astar_heuristic_weight: float = 1.0
     prune_seed: bool = False  # line-of-sight pruning of the A* path before it seeds the control points
+    coarse_search: bool = False  # A* on the grid at twice the cell size first (planning.py)
     verify_clearance: bool = False  # check the spline against the map and fall back when it fails
 
 
 PAPER = SplineProfile("paper", method="adam", iterations=300)
 FAST = SplineProfile(
-    "fast", method="lbfgs", iterations=100, astar_heuristic_weight=1.2, prune_seed=True, verify_clearance=True
+    "fast",
+    method="lbfgs",
+    iterations=100,
+    control_spacing_m=0.25,
+    max_control_points=160,
+    astar_heuristic_weight=1.2,
+    coarse_search=True,
+    prune_seed=True,
+    verify_clearance=True,
 )
 PROFILES = {p.name: p for p in (PAPER, FAST)}
 
@@ -148,14 +160,16 @@ def optimise_spline(
     deadline_s: float | None = None,
     control_spacing_m: float | None = None,
 ) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
-    """(control points (n, 3), bases (B0..B3 at profile.samples evenly spaced u)) of the optimised spline."""
+    """(control points (n, 3), bases (B0..B3 at evenly spaced u)) of the optimised spline."""
     if control_spacing_m is not None:
         profile = replace(profile, control_spacing_m=control_spacing_m)
     control = seed_control_points(seed_path_world_m, profile)
-    bases = basis_matrices(len(control), profile.degree, profile.samples)
+    samples = max(profile.samples, profile.samples_per_control_point * len(control))
+    bases = basis_matrices(len(control), profile.degree, samples)
     seed_length = max(float(arclength_m(seed_path_world_m)[-1]), 1e-3)
     if profile.method == "adam":
         control = _adam(control, bases, field, profile, seed_length, deadline_s)
     else:
         control = _lbfgs(control, bases, field, profile, seed_length, deadline_s)
     return control, bases
+

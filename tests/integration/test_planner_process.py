@@ -8,7 +8,7 @@ import pytest
 
 from liftnav import keys
 from liftnav.distance_field import distance_to_obstacles_m
-from liftnav.messages import ArrayBlob, MapSlices, PlanReply, PlanRequest
+from liftnav.messages import ArrayBlob, MapSlices, ObjectInstance, ObjectList, PlanReply, PlanRequest
 from tests.conftest import box_room_states
 from tests.stack_fixture import running_stack
 
@@ -56,7 +56,7 @@ def test_planner_plans_on_published_and_queried_maps_and_answers_failures_as_dat
         )
         reply = ask(session, "robotq", request("robotq"))
         assert reply.ok, reply.message
-        assert reply.planner == "astar-seed" and reply.map_version == 7
+        assert reply.planner == "fast" and reply.map_version == 7
         points = reply.points_world_m.to_array()
         np.testing.assert_allclose(points[0], [0.5, 1.25, 0.75])
         np.testing.assert_allclose(points[-1], [2.5, 1.25, 0.75])
@@ -76,4 +76,32 @@ def test_planner_plans_on_published_and_queried_maps_and_answers_failures_as_dat
         assert (blocked.ok, blocked.reason) == (False, "start_blocked")
         assert ask(session, "robotp", request("robotp")).ok  # still serving after bad input
         late.undeclare()
+        stack.check_alive()
+
+
+def test_planner_resolves_object_ids_from_the_registry_and_stops_at_the_approach_point(tmp_path):
+    pillar = ObjectInstance(
+        id=4,
+        label="refrigerator",
+        centroid_world_m=(1.5, 1.25, 0.75),
+        aabb_min_world_m=(1.25, 1.0, 0.0),
+        aabb_max_world_m=(1.75, 1.5, 1.5),
+        score=0.9,
+        observations=10,
+        first_seen_ns=0,
+        last_seen_ns=0,
+    )
+    with running_stack(tmp_path, ("planner",)) as stack:
+        session = stack.session
+        session.put(keys.map_slices("robotp"), full_map("robotp").encode())
+        session.put(keys.objects("robotp"), ObjectList(robot_id="robotp", version=1, objects=[pillar]).encode())
+        time.sleep(0.3)
+        reply = ask(session, "robotp", request("robotp", goal_world_m=None, goal_object_id=4))
+        assert reply.ok, reply.message
+        end = reply.points_world_m.to_array()[-1]
+        assert end[0] < 1.25 and abs(end[1] - 1.25) <= 0.05  # in front of the pillar, on the robot's side
+        np.testing.assert_allclose(reply.goal_world_m, end)
+        unknown = ask(session, "robotp", request("robotp", goal_world_m=None, goal_object_id=99))
+        assert (unknown.ok, unknown.reason) == (False, "unknown_object")
+        assert "99" in unknown.message and "[4]" in unknown.message
         stack.check_alive()

@@ -111,3 +111,60 @@ def test_spline_profiles_plan_around_the_pillar_and_say_so(profile):
     assert path.planner == profile
     np.testing.assert_allclose(path.points_world_m[[0, -1]], [start, goal])
     assert distance_to_occupied_m(states, resample(path.points_world_m, 0.01)).min() >= GridParams().robot_radius_m
+
+
+def test_spline_timing_respects_the_limits_and_starts_and_ends_at_rest():
+    grid = room_grid()
+    start, goal = np.array([0.5, 1.25, 0.75]), np.array([2.5, 1.25, 0.75])
+    v_max, a_max = 0.8, 0.5
+    path = plan_path(grid, start, goal, params=PlannerParams(profile="fast", v_max_mps=v_max, a_max_mps2=a_max))
+    points, times = path.points_world_m, path.times_s
+    dt = np.diff(times)
+    assert np.all(dt > 0)
+    steps = np.diff(points, axis=0)
+    ds = np.linalg.norm(steps, axis=1)
+    assert np.all(ds / dt <= v_max * 1.01)
+    for end in (0, -1):  # from rest and to rest under a <= a_max: mean speed <= sqrt(2 a ds) / 2
+        assert ds[end] / dt[end] <= np.sqrt(2 * a_max * ds[end]) / 2 * 1.01
+    # Along the spline (junctions with the links excluded) the acceleration stays within a_max.
+    first = int(np.flatnonzero(np.all(points == path.spline_world_m[0], axis=1))[0])
+    last = first + len(path.spline_world_m) - 1
+    velocity = steps / dt[:, None]
+    acceleration = np.linalg.norm(np.diff(velocity, axis=0), axis=1) / ((dt[:-1] + dt[1:]) / 2)
+    assert acceleration[first + 1 : last - 2].max() <= a_max * 1.05
+    assert path.jerk_mps3().max() > 0 and path.jerk_mps3(2 * path.spline_duration_s).max() < path.jerk_mps3().max()
+    with pytest.raises(ValueError):
+        path.jerk_mps3(0.5 * path.spline_duration_s)  # faster than the limits allow
+
+
+def test_plan_requests_need_exactly_one_kind_of_object_goal():
+    from liftnav.messages import PlanRequest
+
+    common = dict(robot_id="r", request_id="q", start_world_m=(0, 0, 0))
+    assert PlanRequest(**common, goal_object_id=3).goal_world_m is None
+    with pytest.raises(ValueError, match="needs a goal"):
+        PlanRequest(**common)
+    with pytest.raises(ValueError, match="not both"):
+        PlanRequest(**common, goal_object_id=3, goal_object=_instance())
+
+
+def _instance():
+    return dict(
+        id=1,
+        label="tv",
+        centroid_world_m=(1, 1, 1),
+        aabb_min_world_m=(0.9, 0.9, 0.9),
+        aabb_max_world_m=(1.1, 1.1, 1.1),
+        score=1.0,
+        observations=1,
+        first_seen_ns=0,
+        last_seen_ns=0,
+    )
+
+
+def test_nearest_free_cell_is_searched_within_the_projection_radius():
+    grid = room_grid()
+    inside_pillar = grid.cell_of([1.5, 1.25, 0.75])
+    near = grid.nearest_free(inside_pillar, max_distance_m=1.0)
+    assert near is not None and not grid.blocked[near]
+    assert grid.nearest_free(inside_pillar, max_distance_m=0.1) is None
