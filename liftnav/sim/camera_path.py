@@ -43,7 +43,8 @@ def orbit_path(
         s = i / (n_frames - 1)
         angle = 2 * np.pi * turns * s
         outward = np.array([np.cos(angle), np.sin(angle), 0.0])
-        pitch = pitch_range_rad[0] + (pitch_range_rad[1] - pitch_range_rad[0]) * 0.5 * (1 - np.cos(2 * np.pi * (2 * turns + 1) * s))
+        swing = 0.5 * (1 - np.cos(2 * np.pi * (2 * turns + 1) * s))
+        pitch = pitch_range_rad[0] + (pitch_range_rad[1] - pitch_range_rad[0]) * swing
         eye = centre + radius_m * outward
         target = eye + outward * np.cos(pitch) + np.array([0.0, 0.0, np.sin(pitch)])
         poses.append(look_at(eye, target))

@@ -25,6 +25,10 @@ class CostParams:
     w_acc: float = 0.5
     w_jerk: float = 0.5
 
+    def as_array(self) -> np.ndarray:
+        """The parameters in the order the compiled cost takes them."""
+        return np.array([self.margin_m, self.alpha, self.beta, self.w_coll, self.w_dist, self.w_acc, self.w_jerk])
+
 
 class SurfaceDistanceField:
     """Trilinear samples of a distance field given at cell centres: (distance_m (N,), gradient (N, 3))."""
@@ -48,19 +52,15 @@ def _trilinear(field, points, origin, cell_size_m):
     gradient = np.zeros((n, 3))
     shape = field.shape
     for k in range(n):
-        i0 = np.empty(3, np.int64)
-        w = np.empty(3)
-        for a in range(3):
-            f = (points[k, a] - origin[a]) / cell_size_m - 0.5
-            f = min(max(f, 0.0), shape[a] - 1.000001)
-            i0[a] = int(np.floor(f))
-            w[a] = f - i0[a]
-        x, y, z = i0[0], i0[1], i0[2]
+        fx = min(max((points[k, 0] - origin[0]) / cell_size_m - 0.5, 0.0), shape[0] - 1.000001)
+        fy = min(max((points[k, 1] - origin[1]) / cell_size_m - 0.5, 0.0), shape[1] - 1.000001)
+        fz = min(max((points[k, 2] - origin[2]) / cell_size_m - 0.5, 0.0), shape[2] - 1.000001)
+        x, y, z = int(fx), int(fy), int(fz)
+        wx, wy, wz = fx - x, fy - y, fz - z
         c000, c100 = field[x, y, z], field[x + 1, y, z]
         c010, c110 = field[x, y + 1, z], field[x + 1, y + 1, z]
         c001, c101 = field[x, y, z + 1], field[x + 1, y, z + 1]
         c011, c111 = field[x, y + 1, z + 1], field[x + 1, y + 1, z + 1]
-        wx, wy, wz = w[0], w[1], w[2]
         c00, c10 = c000 + wx * (c100 - c000), c010 + wx * (c110 - c010)
         c01, c11 = c001 + wx * (c101 - c001), c011 + wx * (c111 - c011)
         c0, c1 = c00 + wy * (c10 - c00), c01 + wy * (c11 - c01)
@@ -87,24 +87,41 @@ def cost_and_gradient(
         b0,
         b2,
         b3,
+        basis_band(b0, b2, b3),
         field.distance_m,
         field.origin_world_m,
         field.cell_size_m,
-        np.array(
-            [params.margin_m, params.alpha, params.beta, params.w_coll, params.w_dist, params.w_acc, params.w_jerk]
-        ),
+        params.as_array(),
         seed_length_m,
     )
 
 
+def basis_band(*bases: np.ndarray) -> np.ndarray:
+    """(samples, 2) [first, last + 1) control point index with a non-zero weight in any of the
+    basis matrices: a degree-p B-spline sample depends on p + 1 control points only."""
+    nonzero = np.zeros(bases[0].shape, bool)
+    for b in bases:
+        nonzero |= b != 0
+    first = np.argmax(nonzero, axis=1)
+    last = nonzero.shape[1] - np.argmax(nonzero[:, ::-1], axis=1)
+    return np.stack([first, last], axis=1).astype(np.int64)
+
+
 @numba.njit(cache=True)
-def _cost_and_gradient(q, b0, b2, b3, field, origin, cell_size_m, weights, seed_length_m):
+def _cost_and_gradient(q, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m):
+    """The cost and its gradient, the basis products taken over each sample's band only."""
     margin_m, alpha, beta, w_coll, w_dist, w_acc, w_jerk = weights
-    points = b0 @ q
-    acceleration = b2 @ q
-    jerk = b3 @ q
+    n = b0.shape[0]
+    points = np.zeros((n, 3))
+    acceleration = np.zeros((n, 3))
+    jerk = np.zeros((n, 3))
+    for k in range(n):
+        for j in range(band[k, 0], band[k, 1]):
+            for a in range(3):
+                points[k, a] += b0[k, j] * q[j, a]
+                acceleration[k, a] += b2[k, j] * q[j, a]
+                jerk[k, a] += b3[k, j] * q[j, a]
     distance, distance_gradient = _trilinear(field, points, origin, cell_size_m)
-    n = points.shape[0]
     d_points = np.zeros_like(points)
     cost = 0.0
     for k in range(n):
@@ -123,6 +140,12 @@ def _cost_and_gradient(q, b0, b2, b3, field, origin, cell_size_m, weights, seed_
             d_step = 2.0 * w_dist * step / seed_length_m
             d_points[k + 1, a] += d_step
             d_points[k, a] -= d_step
-    cost += (w_acc * (acceleration * acceleration).sum() + w_jerk * (jerk * jerk).sum()) / n
-    gradient = b0.T @ d_points + b2.T @ (2.0 * w_acc / n * acceleration) + b3.T @ (2.0 * w_jerk / n * jerk)
+    gradient = np.zeros_like(q)
+    for k in range(n):
+        for a in range(3):
+            cost += (w_acc * acceleration[k, a] ** 2 + w_jerk * jerk[k, a] ** 2) / n
+            d_acc = 2.0 * w_acc / n * acceleration[k, a]
+            d_jerk = 2.0 * w_jerk / n * jerk[k, a]
+            for j in range(band[k, 0], band[k, 1]):
+                gradient[j, a] += b0[k, j] * d_points[k, a] + b2[k, j] * d_acc + b3[k, j] * d_jerk
     return cost, gradient

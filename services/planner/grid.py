@@ -110,10 +110,6 @@ class InflatedGrid:
         """World coordinates (N, 3) of coarse cell centres (the shared corner of their 8 cells)."""
         return self.origin_world_m + (2 * np.asarray(coarse_cells) + 1) * self.cell_size_m
 
-    def reachable_from(self, cell: tuple[int, int, int]) -> np.ndarray:
-        """(M, 3) free cells connected (26-neighbourhood) to a free cell."""
-        return np.argwhere(self.components == self.components[cell])
-
     def segment_is_free(self, a_world: np.ndarray, b_world: np.ndarray) -> bool:
         """True when every point of the segment, sampled at a quarter cell, lies in a free cell."""
         return _segment_is_free(self.blocked, self.origin_world_m, self.cell_size_m, a_world, b_world)

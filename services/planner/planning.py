@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from liftnav.geometry import point_to_aabb_distance
 from liftnav.messages import MapSlices
 from liftnav.polyline import arclength_m, path_length_m, resample, trim_ends
 from services.planner.astar import SearchTimeout, astar
@@ -99,24 +98,34 @@ def _project(grid: InflatedGrid, point: np.ndarray, params: PlannerParams, what:
 
 
 def approach_cell(grid: InflatedGrid, start_cell, start: np.ndarray, box, centre: np.ndarray, params: PlannerParams):
-    """(cell, centre) of the reachable free cell nearest the box, facing its centre, on the robot's side."""
-    reachable = grid.reachable_from(start_cell)
-    centres = grid.centres(reachable)
-    distance = point_to_aabb_distance(centres, *box)
-    nearest_m = float(distance.min())
-    if nearest_m > params.approach_max_m:
+    """(cell, centre) of the free cell nearest the object's box from outside it (a table's
+    underside is no place to stop), reachable from the start, facing the box's centre, on the
+    robot's side. Only the cells within approach_max_m of the box are looked at."""
+    lo_m, hi_m = np.asarray(box[0], float), np.asarray(box[1], float)
+    lo = np.clip(np.floor((lo_m - params.approach_max_m - grid.origin_world_m) / grid.cell_size_m), 0, grid.shape)
+    hi = np.clip(np.ceil((hi_m + params.approach_max_m - grid.origin_world_m) / grid.cell_size_m) + 1, 0, grid.shape)
+    window = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
+    axes = [grid.centres(np.stack([np.arange(w.start, w.stop)] * 3, axis=1))[:, a] for a, w in enumerate(window)]
+    gaps = [np.maximum(np.maximum(lo_m[a] - x, x - hi_m[a]), 0.0) for a, x in enumerate(axes)]
+    distance = np.sqrt(gaps[0][:, None, None] ** 2 + gaps[1][None, :, None] ** 2 + gaps[2][None, None, :] ** 2)
+    usable = (grid.components[window] == grid.components[start_cell]) & (distance >= grid.cell_size_m / 2)
+    if not usable.any():
         raise PlanFailure(
             "goal_unreachable",
-            f"no free point reachable from the start lies within "
-            f"{params.approach_max_m} m of the object (nearest: {nearest_m:.2f} m)",
+            f"no free point reachable from the start lies within {params.approach_max_m} m of the object",
         )
+    cells = np.argwhere(usable)
+    distance = distance[usable]
+    nearest_m = float(distance.min())
     # Among the cells (nearly) nearest the box, the one facing its centre (in front of a tv, not
     # at its corner); among those, the one on the robot's side.
     candidates = np.flatnonzero(distance <= nearest_m + grid.cell_size_m)
-    to_centre_cells = np.round(np.linalg.norm(centres[candidates] - centre, axis=1) / grid.cell_size_m)
-    to_start_m = np.linalg.norm(centres[candidates] - start, axis=1)
-    best = int(candidates[np.lexsort((to_start_m, to_centre_cells))[0]])
-    return tuple(int(c) for c in reachable[best]), centres[best]
+    cells = cells[candidates] + [w.start for w in window]
+    centres = grid.centres(cells)
+    to_centre_cells = np.round(np.linalg.norm(centres - centre, axis=1) / grid.cell_size_m)
+    to_start_m = np.linalg.norm(centres - start, axis=1)
+    best = int(np.lexsort((to_start_m, to_centre_cells))[0])
+    return tuple(int(c) for c in cells[best]), centres[best]
 
 
 def plan_path(

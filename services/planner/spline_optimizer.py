@@ -10,9 +10,9 @@ costs.py. Two profiles of the same cost:
 - `fast`: A* first on the grid at twice the cell size (8x fewer cells; the full-resolution
   search when a passage is narrower than that), weighted (heuristic x 1.2: at most 20 % longer
   seeds, typically 1 %, for far fewer expansions), its path pruned by line of sight as the seed
-  (fewer, better placed control points: one per 0.25 m, up to 160), L-BFGS (scipy) on the
-  analytic gradient with the distance field sampled by compiled trilinear code, at most 100
-  iterations, stopping earlier when the gradient or the cost is flat; the result is then checked
+  (fewer, better placed control points: one per 0.25 m, up to 160), L-BFGS on the analytic
+  gradient, compiled with the cost (lbfgs.py), at most 150 iterations, stopping earlier when
+  the gradient or the cost is flat; the result is then checked
   against the map (clearance >= r along the spline), and the planner falls back when it fails
   (planning.py).
 """
@@ -22,11 +22,11 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import minimize
 
 from liftnav.polyline import arclength_m, point_at
 from services.planner.bspline import basis_matrices
-from services.planner.costs import CostParams, SurfaceDistanceField, cost_and_gradient
+from services.planner.costs import CostParams, SurfaceDistanceField, basis_band
+from services.planner.lbfgs import CONVERGED, LbfgsState, run_chunk
 
 
 @dataclass(frozen=True)
@@ -45,14 +45,19 @@ class SplineProfile:
     astar_heuristic_weight: float = 1.0
     prune_seed: bool = False  # line-of-sight pruning of the A* path before it seeds the control points
     coarse_search: bool = False  # A* on the grid at twice the cell size first (planning.py)
+    lbfgs_memory: int = 10
+    first_step_m: float = 0.05  # L-BFGS: the first step moves the most-pushed control point this far
+    gtol: float = 1e-3  # L-BFGS stops when no gradient component exceeds this ...
+    ftol: float = 1e-6  # ... or when an iteration lowers the cost by less than this fraction
     verify_clearance: bool = False  # check the spline against the map and fall back when it fails
 
 
 PAPER = SplineProfile("paper", method="adam", iterations=300)
+LBFGS_CHUNK = 25  # iterations between two looks at the clock
 FAST = SplineProfile(
     "fast",
     method="lbfgs",
-    iterations=100,
+    iterations=150,
     control_spacing_m=0.25,
     max_control_points=160,
     astar_heuristic_weight=1.2,
@@ -130,26 +135,22 @@ def _lbfgs(
     seed_length_m: float,
     deadline_s: float | None,
 ) -> np.ndarray:
-    start, goal = control[:1], control[-1:]
-
-    def objective(x: np.ndarray):
-        q = np.vstack([start, x.reshape(-1, 3), goal])
-        cost, gradient = cost_and_gradient(q, bases, field, profile.cost, seed_length_m)
-        return cost, gradient[1:-1].ravel()
-
-    def stop_at_deadline(_intermediate) -> None:
-        if deadline_s is not None and time.monotonic() > deadline_s:
-            raise StopIteration
-
-    result = minimize(
-        objective,
-        control[1:-1].ravel(),
-        jac=True,
-        method="L-BFGS-B",
-        callback=stop_at_deadline,
-        options={"maxiter": profile.iterations, "gtol": 1e-3, "ftol": 1e-5},
-    )
-    return np.vstack([start, result.x.reshape(-1, 3), goal])
+    b0, _, b2, b3 = bases
+    band = basis_band(b0, b2, b3)
+    state = LbfgsState(control[1:-1].ravel(), profile.lbfgs_memory)
+    weights = profile.cost.as_array()
+    done = 0
+    while done < profile.iterations:
+        chunk = min(LBFGS_CHUNK, profile.iterations - done)
+        status = run_chunk(
+            state.x, state.f, state.g, state.s, state.y, state.rho, state.counters, chunk,
+            profile.first_step_m, profile.gtol, profile.ftol, control[0], control[-1], b0, b2, b3, band,
+            field.distance_m, field.origin_world_m, field.cell_size_m, weights, seed_length_m,
+        )  # fmt: skip
+        done += chunk
+        if status == CONVERGED or (deadline_s is not None and time.monotonic() > deadline_s):
+            break
+    return np.vstack([control[:1], state.x.reshape(-1, 3), control[-1:]])
 
 
 def optimise_spline(
@@ -172,4 +173,3 @@ def optimise_spline(
     else:
         control = _lbfgs(control, bases, field, profile, seed_length, deadline_s)
     return control, bases
-
