@@ -156,22 +156,31 @@ def _search(blocked, start, goal, max_expansions, weight, g_cost, parent, stamp,
 class _Workspace:
     """Per-cell work arrays reused across searches on grids of one size (one search at a time)."""
 
-    def __init__(self) -> None:
+    def __init__(self, size: int) -> None:
         self.lock = threading.Lock()
-        self.size = 0
+        self.g_cost = np.empty(size)
+        self.parent = np.empty(size, np.int64)
+        self.stamp = np.zeros(size, np.int32)
         self.generation = 0
 
-    def arrays(self, size: int):
-        if size != self.size or self.generation >= 2**31 - 2:
-            self.g_cost = np.empty(size)
-            self.parent = np.empty(size, np.int64)
-            self.stamp = np.zeros(size, np.int32)
-            self.size, self.generation = size, 0
+    def arrays(self):
+        if self.generation >= 2**31 - 2:
+            self.stamp[:] = 0
+            self.generation = 0
         self.generation += 1
         return self.g_cost, self.parent, self.stamp, self.generation
 
 
-_WORKSPACE = _Workspace()
+_WORKSPACES: dict[int, _Workspace] = {}  # by grid size: a map's grid and its coarse versions
+_MAX_WORKSPACES = 6
+
+
+def _workspace(size: int) -> _Workspace:
+    if size not in _WORKSPACES:
+        while len(_WORKSPACES) >= _MAX_WORKSPACES:
+            _WORKSPACES.pop(next(iter(_WORKSPACES)))
+        _WORKSPACES[size] = _Workspace(size)
+    return _WORKSPACES[size]
 
 
 def astar(
@@ -203,8 +212,9 @@ def astar(
     start_array, goal_array = np.asarray(start, np.int64), np.asarray(goal, np.int64)
     limit = blocked.size if deadline_s is None else _DEADLINE_CHECK_EXPANSIONS
     while True:
-        with _WORKSPACE.lock:
-            work = _WORKSPACE.arrays(blocked.size)
+        workspace = _workspace(blocked.size)
+        with workspace.lock:
+            work = workspace.arrays()
             path, expansions = _search(blocked, start_array, goal_array, limit, float(heuristic_weight), *work)
         if expansions >= 0:
             return path if len(path) else None

@@ -45,6 +45,7 @@ class InflatedGrid:
         half_diagonal_m = cell_size_m * np.sqrt(3) / 2
         self.blocked = distance_m - half_diagonal_m < params.inflation_m
         self.surface_distance = SurfaceDistanceField(distance_m, self.origin_world_m, cell_size_m)
+        self._coarse: dict[int, np.ndarray] = {}
         # The grid's border is treated as blocked: nothing is known beyond it.
         for axis in range(3):
             index = [slice(None)] * 3
@@ -97,18 +98,21 @@ class InflatedGrid:
         labels, _ = ndimage.label(~self.blocked, structure=np.ones((3, 3, 3), bool))
         return labels
 
-    @cached_property
-    def coarse_blocked(self) -> np.ndarray:
-        """Blocked cells of the grid at twice the cell size: a coarse cell is blocked when any of
-        its 2 x 2 x 2 cells is (conservative: a coarse path is free at full resolution)."""
-        shape = (np.array(self.shape) + 1) // 2
-        padded = np.ones(tuple(shape * 2), bool)
-        padded[: self.shape[0], : self.shape[1], : self.shape[2]] = self.blocked
-        return padded.reshape(shape[0], 2, shape[1], 2, shape[2], 2).any(axis=(1, 3, 5))
+    def coarse_blocked(self, factor: int) -> np.ndarray:
+        """Blocked cells of the grid at `factor` times the cell size: a coarse cell is blocked when
+        any of its factor^3 cells is (conservative: a coarse path is free at full resolution).
+        Computed once per grid and factor."""
+        if factor not in self._coarse:
+            shape = -(-np.array(self.shape) // factor)
+            padded = np.ones(tuple(shape * factor), bool)
+            padded[: self.shape[0], : self.shape[1], : self.shape[2]] = self.blocked
+            blocks = padded.reshape(shape[0], factor, shape[1], factor, shape[2], factor)
+            self._coarse[factor] = blocks.any(axis=(1, 3, 5))
+        return self._coarse[factor]
 
-    def coarse_centres(self, coarse_cells: np.ndarray) -> np.ndarray:
-        """World coordinates (N, 3) of coarse cell centres (the shared corner of their 8 cells)."""
-        return self.origin_world_m + (2 * np.asarray(coarse_cells) + 1) * self.cell_size_m
+    def coarse_centres(self, coarse_cells: np.ndarray, factor: int) -> np.ndarray:
+        """World coordinates (N, 3) of the centres of coarse cells."""
+        return self.origin_world_m + (np.asarray(coarse_cells) + 0.5) * factor * self.cell_size_m
 
     def segment_is_free(self, a_world: np.ndarray, b_world: np.ndarray) -> bool:
         """True when every point of the segment, sampled at a quarter cell, lies in a free cell."""

@@ -182,34 +182,36 @@ def plan_path(
 
 
 def _search(grid: InflatedGrid, start_cell, goal_cell, profile, deadline_s) -> np.ndarray | None:
-    """The A* path's cell centres (K, 3), first on the coarse grid when the profile asks for it
-    (8x fewer cells: mazes stay fast), else, or when the coarse grid has no path (a passage
-    narrower than a coarse cell), at full resolution."""
+    """The A* path's cell centres (K, 3), first on the coarse grids the profile names (2x the
+    cell size: 8x fewer cells, so mazes stay fast), each finer one when a coarser one has no
+    path (a passage narrower than its cells), at full resolution last."""
     weight = profile.astar_heuristic_weight if profile else 1.0
-    if profile is not None and profile.coarse_search:
-        path = _coarse_search(grid, start_cell, goal_cell, weight, deadline_s)
+    for factor in profile.coarse_factors if profile is not None else ():
+        path = _coarse_search(grid, start_cell, goal_cell, factor, weight, deadline_s)
         if path is not None:
             return path
     cells = astar(grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=weight)
     return None if cells is None else grid.centres(cells)
 
 
-def _coarse_search(grid: InflatedGrid, start_cell, goal_cell, weight: float, deadline_s) -> np.ndarray | None:
-    coarse = grid.coarse_blocked
+def _coarse_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, weight: float, deadline_s):
+    """A* on the coarse grid between the free coarse cells nearest the start and the goal that a
+    free segment reaches from them; None when there are none or no coarse path."""
+    coarse = grid.coarse_blocked(factor)
     start, goal = grid.centres(np.array(start_cell)), grid.centres(np.array(goal_cell))
     ends = []
     for point in (start, goal):
-        cell = np.asarray(grid.cell_of(point)) // 2
-        candidates = np.argwhere(~coarse[tuple(slice(max(c - 2, 0), c + 3) for c in cell)]) + np.maximum(cell - 2, 0)
-        if len(candidates) == 0:
-            return None
-        nearest = candidates[np.argsort(np.linalg.norm(grid.coarse_centres(candidates) - point, axis=1))]
-        reachable = [c for c in nearest[:8] if grid.segment_is_free(point, grid.coarse_centres(c))]
+        cell = np.asarray(grid.cell_of(point)) // factor
+        lo = np.maximum(cell - 2, 0)
+        candidates = np.argwhere(~coarse[tuple(slice(a, c + 3) for a, c in zip(lo, cell))]) + lo
+        centres = grid.coarse_centres(candidates, factor)
+        order = np.argsort(np.linalg.norm(centres - point, axis=1))[:8]
+        reachable = [candidates[k] for k in order if grid.segment_is_free(point, centres[k])]
         if not reachable:
             return None
         ends.append(tuple(int(v) for v in reachable[0]))
     cells = astar(coarse, ends[0], ends[1], deadline_s=deadline_s, heuristic_weight=weight)
-    return None if cells is None else np.vstack([start, grid.coarse_centres(cells), goal])
+    return None if cells is None else np.vstack([start, grid.coarse_centres(cells, factor), goal])
 
 
 def _fallback_name(profile) -> str:

@@ -2,18 +2,20 @@
 the first and last fixed at the exact start and goal, the rest moved to minimise the cost of
 costs.py. Two profiles of the same cost:
 
-- `paper`: as the paper: the raw A* cell path resampled into the control points, Adam on
-  PyTorch autograd (300 iterations at a learning rate of 0.02 m: Adam moves each coordinate by
-  up to about the learning rate per step, so 300 steps can carry a control point 6 m, and the
-  cost stopped falling within 1 % by iteration ~250 on the built-in worlds), the distance field
-  sampled by grid_sample; no check of the result.
-- `fast`: A* first on the grid at twice the cell size (8x fewer cells; the full-resolution
-  search when a passage is narrower than that), weighted (heuristic x 1.2: at most 20 % longer
-  seeds, typically 1 %, for far fewer expansions), its path pruned by line of sight as the seed
-  (fewer, better placed control points: one per 0.25 m, up to 160), L-BFGS on the analytic
-  gradient, compiled with the cost (lbfgs.py), at most 150 iterations, stopping earlier when
-  the gradient or the cost is flat; the result is then checked
-  against the map (clearance >= r along the spline), and the planner falls back when it fails
+- `paper`: as the paper: the raw A* cell path resampled into the control points (one per
+  0.3 m, 12-40), Adam on PyTorch autograd, the distance field sampled by grid_sample, no check
+  of the result. 300 iterations at a learning rate of 0.02 m (Adam moves a coordinate by about
+  the learning rate per step). Measured on 10 demo-world queries (median cost relative to 500
+  iterations): 0.01 m gives 1.45 / 1.19 / 1.11 at 100 / 200 / 300 iterations, 0.02 m
+  1.40 / 1.28 / 1.17, 0.05 m 1.53 / 1.34 / 1.18: Adam is still descending at 300, which keeps the
+  reference at ~0.4 s a plan, as the paper's GPU figure is.
+- `fast`: A* first on the grid at twice the cell size (8x fewer cells; 4x fragmented the maze's
+  free space), at full resolution when that has no path (a passage narrower than its cells),
+  weighted (heuristic x 1.2: at most 20 % longer seeds, typically 1 %, for fewer expansions);
+  its path pruned by line of sight as the seed (fewer, better placed control points: one per
+  0.25 m, up to 160); L-BFGS on the analytic gradient, compiled with the cost (lbfgs.py), at most
+  150 iterations, stopping earlier when the gradient or the cost is flat; the result checked
+  against the map (clearance >= r along the spline), the planner falling back when it fails
   (planning.py).
 """
 
@@ -44,7 +46,7 @@ class SplineProfile:
     cost: CostParams = field(default_factory=CostParams)
     astar_heuristic_weight: float = 1.0
     prune_seed: bool = False  # line-of-sight pruning of the A* path before it seeds the control points
-    coarse_search: bool = False  # A* on the grid at twice the cell size first (planning.py)
+    coarse_factors: tuple[int, ...] = ()  # A* on the grid at these multiples of the cell size first (planning.py)
     lbfgs_memory: int = 10
     first_step_m: float = 0.05  # L-BFGS: the first step moves the most-pushed control point this far
     gtol: float = 1e-3  # L-BFGS stops when no gradient component exceeds this ...
@@ -61,7 +63,7 @@ FAST = SplineProfile(
     control_spacing_m=0.25,
     max_control_points=160,
     astar_heuristic_weight=1.2,
-    coarse_search=True,
+    coarse_factors=(2,),
     prune_seed=True,
     verify_clearance=True,
 )

@@ -83,7 +83,7 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
             assert client.get("/healthz").status_code == 200
         del stack.processes["planner"]  # killed on purpose
 
-    assert goal["target"]["label"] == "tv" and goal["planner"] == "astar-seed"
+    assert goal["target"]["label"] == "tv" and goal["planner"] == "fast"
     points = np.array(goal["trajectory"]["points"])
     assert len(goal["trajectory"]["times_s"]) == len(points)
     assert np.all(np.diff(goal["trajectory"]["times_s"]) > 0)
