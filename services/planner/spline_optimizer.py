@@ -8,7 +8,7 @@ costs.py. Two profiles of the same cost:
   the learning rate per step). Measured on 10 demo-world queries (median cost relative to 500
   iterations): 0.01 m gives 1.45 / 1.19 / 1.11 at 100 / 200 / 300 iterations, 0.02 m
   1.40 / 1.28 / 1.17, 0.05 m 1.53 / 1.34 / 1.18: Adam is still descending at 300, which keeps the
-  reference at ~0.4 s a plan, as the paper's GPU figure is.
+  reference at ~0.4 s a plan on this CPU, near the paper's 0.36 s on an RTX 3090 (Table I).
 - `fast`: A* first on the grid at twice the cell size (8x fewer cells; 4x fragmented the maze's
   free space), at full resolution when that has no path (a passage narrower than its cells),
   weighted (heuristic x 1.2: at most 20 % longer seeds, typically 1 %, for fewer expansions);

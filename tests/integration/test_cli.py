@@ -33,7 +33,12 @@ def test_world_export_writes_dataset_and_ground_truth(tmp_path):
 
 def test_unknown_world_is_a_clear_error(tmp_path):
     result = liftnav("world", "export", "atlantis", str(tmp_path / "x"))
-    assert result.returncode == 1 and "built-in worlds: demo" in result.stderr
+    assert (
+        result.returncode == 1
+        and "built-in worlds: " in result.stderr
+        and "demo" in result.stderr
+        and "procedural:SEED" in result.stderr
+    )
 
 
 def test_play_publishes_every_frame(tmp_path, demo_dataset):

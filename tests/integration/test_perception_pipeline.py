@@ -24,7 +24,7 @@ ROBOT = "robot1"
 
 def test_frames_become_depth_detections_objects_and_a_map(tmp_path, demo_dataset):
     dataset = open_dataset(demo_dataset)
-    frames = [dataset[i] for i in range(0, len(dataset), 4)]
+    frames = [dataset[i] for i in range(0, len(dataset), 3)]
     truth = {o["label"]: o for o in json.loads((demo_dataset / "objects.json").read_text())}
     with running_stack(
         tmp_path, ("mapper", "detector", "lifter"), robot_id=ROBOT, service_env=world_service_env("demo")
@@ -87,7 +87,7 @@ def registry_of(session) -> list:
 
 def test_a_killed_lifter_restarts_with_every_committed_instance(tmp_path, demo_dataset):
     dataset = open_dataset(demo_dataset)
-    frames = [dataset[i] for i in range(0, len(dataset), 4)]
+    frames = [dataset[i] for i in range(0, len(dataset), 3)]
     with running_stack(
         tmp_path,
         ("mapper", "detector", "lifter"),
