@@ -1,0 +1,43 @@
+"""`liftnav bench planner` as a user runs it: a small run on the demo world writes the paper's
+tables, results.csv with the documented columns, per-query rows and pictures, and a JSON line."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from benchmarks.planner_tables import COLUMNS
+
+pytestmark = pytest.mark.integration
+
+
+def test_bench_planner_writes_tables_csv_and_pictures(tmp_path):
+    out = tmp_path / "bench"
+    result = subprocess.run(
+        [sys.executable, "-m", "liftnav.cli", "bench", "planner", "--worlds", "demo", "--profiles", "paper,fast",
+         "--repeats", "1", "--pairs", "4", "--out", str(out), "--json"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "Table I" in result.stdout and "Table II — Scenario B (approach)" in result.stdout
+    with open(out / "results.csv") as handle:
+        reader = csv.DictReader(handle)
+        assert reader.fieldnames == COLUMNS
+        rows = list(reader)
+    keys = {(r["world"], r["profile"], r["scenario"], r["goal_mode"]) for r in rows}
+    for world in ("demo", "all"):
+        for profile in ("paper", "fast"):
+            for scenario, mode in (("A", "position"), ("B", "approach"), ("B", "centroid")):
+                assert (world, profile, scenario, mode) in keys
+    fast_a = next(r for r in rows if (r["world"], r["profile"], r["scenario"]) == ("demo", "fast", "A"))
+    assert int(fast_a["queries"]) == 4 and float(fast_a["feasibility_pct"]) == 100.0
+    approach = next(r for r in rows if (r["world"], r["profile"], r["goal_mode"]) == ("demo", "fast", "approach"))
+    assert float(approach["success_gt_pct"]) == 100.0  # approach points never enter the margin
+    with open(out / "queries.csv") as handle:
+        assert len(list(csv.DictReader(handle))) == sum(int(r["queries"]) for r in rows if r["world"] == "demo")
+    for name in ("demo-A-top.png", "demo-A-side.png", "demo-B-top.png", "demo-B-side.png"):
+        assert (out / name).stat().st_size > 10_000, name
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["fast"]["a_feasibility_pct"] == 100.0 and "speedup_mean" in summary  # figures, not asserted
