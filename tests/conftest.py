@@ -29,3 +29,21 @@ def box_room_states(shape=(60, 50, 30), pillar=True) -> np.ndarray:
     if pillar:
         states[25:35, 20:30, :] = MapSlices.OCCUPIED
     return states
+
+
+def object_instance(**fields):
+    """A lifted ObjectInstance (a tv at (1, 2, 3) unless fields say otherwise)."""
+    from liftnav.messages import ObjectInstance
+
+    defaults = dict(
+        id=3,
+        label="tv",
+        centroid_world_m=(1, 2, 3),
+        aabb_min_world_m=(0, 1, 2),
+        aabb_max_world_m=(2, 3, 4),
+        score=0.9,
+        observations=5,
+        first_seen_ns=1,
+        last_seen_ns=2,
+    )
+    return ObjectInstance(**(defaults | fields))

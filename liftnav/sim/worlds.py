@@ -25,12 +25,17 @@ class _Ids:
         return self.next - 1
 
 
+def _room(size_m) -> tuple[list, _Ids]:
+    """The room's structure (floor, ceiling, walls) and the ids for what comes next."""
+    structure = room_structure(size_m)
+    return structure, _Ids(len(structure) + 1)
+
+
 def demo_world() -> World:
     """A 6 x 5 x 2.7 m living room: a wall-mounted tv, a couch facing it, a dining table with
     two chairs, a potted plant, a refrigerator and a bench."""
     size = (6.0, 5.0, 2.7)
-    structure = room_structure(size)
-    i = _Ids(len(structure) + 1)
+    structure, i = _room(size)
     furniture = [
         f.on_wall(i(), "tv", "y=max", (2.4, 3.6), (1.0, 1.7), size),
         f.couch(i(), F(2.1, 1.0, 4.1, 1.9, "+y")),
@@ -48,8 +53,7 @@ def hall_world() -> World:
     """A 10 x 8 x 3 m open-plan flat (the mapper's memory target): tv, two couches, a dining table
     with four chairs, a bed, two potted plants and a refrigerator."""
     size = (10.0, 8.0, 3.0)
-    structure = room_structure(size)
-    i = _Ids(len(structure) + 1)
+    structure, i = _room(size)
     furniture = [
         f.on_wall(i(), "tv", "y=max", (4.4, 5.6), (1.0, 1.7), size),
         f.couch(i(), F(4.0, 5.2, 6.0, 6.1, "+y")),
@@ -70,8 +74,7 @@ def hall_world() -> World:
 def two_rooms_world() -> World:
     """A 9 x 5 x 2.8 m flat: a living room and a bedroom joined by a 1 m doorway (2.1 m high)."""
     size = (9.0, 5.0, 2.8)
-    structure = room_structure(size)
-    i = _Ids(len(structure) + 1)
+    structure, i = _room(size)
     wall = [
         f.partition(i(), (4.45, 0.0, 0.0), (4.55, 2.0, 2.8)),
         f.partition(i(), (4.45, 3.0, 0.0), (4.55, 5.0, 2.8)),
@@ -97,8 +100,7 @@ def office_world() -> World:
     """An 8 x 6 x 2.8 m office: four desks with laptops and chairs, monitors on the walls, tall
     bookshelves to go around, a kitchenette with a refrigerator, plants."""
     size = (8.0, 6.0, 2.8)
-    structure = room_structure(size)
-    i = _Ids(len(structure) + 1)
+    structure, i = _room(size)
     furniture = []
     for x0, y0 in ((1.0, 1.0), (3.2, 1.0), (1.0, 3.6), (3.2, 3.6)):
         furniture += [
@@ -122,8 +124,7 @@ def maze_world() -> World:
     """An 8 x 6 x 2.7 m storage floor split by three floor-to-ceiling partitions into a
     serpentine: most straight lines between two points are blocked."""
     size = (8.0, 6.0, 2.7)
-    structure = room_structure(size)
-    i = _Ids(len(structure) + 1)
+    structure, i = _room(size)
     walls = [
         f.partition(i(), (2.0, 0.0, 0.0), (2.1, 4.6, 2.7)),
         f.partition(i(), (4.0, 1.4, 0.0), (4.1, 6.0, 2.7)),
@@ -148,8 +149,7 @@ def kitchen_world() -> World:
     """A 7 x 5 x 2.6 m kitchen-diner: a counter with an oven, a sink and a microwave along one
     wall, a refrigerator, a dining table with four chairs, a tv and a clock on the walls."""
     size = (7.0, 5.0, 2.6)
-    structure = room_structure(size)
-    i = _Ids(len(structure) + 1)
+    structure, i = _room(size)
     furniture = [
         f.refrigerator(i(), F(0.1, 4.25, 0.8, 4.95, "-y")),
         f.cabinet(i(), F(0.9, 4.35, 1.5, 4.95, "-y"), "oven", (60, 60, 65)),
@@ -174,8 +174,7 @@ def bedroom_world() -> World:
     """A 6 x 5 x 2.6 m bedroom: a double bed against the wall, a tv facing it, a desk with a
     laptop and a chair, a bookshelf, a couch, a bench at the bed's foot, a plant and a clock."""
     size = (6.0, 5.0, 2.6)
-    structure = room_structure(size)
-    i = _Ids(len(structure) + 1)
+    structure, i = _room(size)
     furniture = [
         f.bed(i(), F(0.05, 1.4, 2.15, 3.0, "+x")),
         f.bench(i(), F(2.35, 1.6, 2.75, 2.8, "+x")),

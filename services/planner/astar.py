@@ -39,6 +39,13 @@ def _before(f, g, i, j):
     return f[i] < f[j] or (f[i] == f[j] and g[i] > g[j])
 
 
+@numba.njit(cache=True, inline="always")
+def _swap(heap_f, heap_g, heap_i, a, b):
+    heap_f[a], heap_f[b] = heap_f[b], heap_f[a]
+    heap_g[a], heap_g[b] = heap_g[b], heap_g[a]
+    heap_i[a], heap_i[b] = heap_i[b], heap_i[a]
+
+
 @numba.njit(cache=True)
 def _search(blocked, start, goal, max_expansions, weight, g_cost, parent, stamp, generation):
     """(path cells (K, 3) or empty, expansions); expansions == -1 when max_expansions was hit.
@@ -86,9 +93,7 @@ def _search(blocked, start, goal, max_expansions, weight, g_cost, parent, stamp,
             if left + 1 < size and _before(heap_f, heap_g, left + 1, left):
                 child = left + 1
             if _before(heap_f, heap_g, child, hole):
-                heap_f[child], heap_f[hole] = heap_f[hole], heap_f[child]
-                heap_g[child], heap_g[hole] = heap_g[hole], heap_g[child]
-                heap_i[child], heap_i[hole] = heap_i[hole], heap_i[child]
+                _swap(heap_f, heap_g, heap_i, child, hole)
                 hole = child
             else:
                 break
@@ -131,9 +136,7 @@ def _search(blocked, start, goal, max_expansions, weight, g_cost, parent, stamp,
             while hole > 0:
                 up = (hole - 1) // 2
                 if _before(heap_f, heap_g, hole, up):
-                    heap_f[up], heap_f[hole] = heap_f[hole], heap_f[up]
-                    heap_g[up], heap_g[hole] = heap_g[hole], heap_g[up]
-                    heap_i[up], heap_i[hole] = heap_i[hole], heap_i[up]
+                    _swap(heap_f, heap_g, heap_i, up, hole)
                     hole = up
                 else:
                     break

@@ -10,7 +10,6 @@ from liftnav.messages import (
     FusedDepth,
     MapSlices,
     MessageError,
-    ObjectInstance,
     ObjectList,
     PlanReply,
     PlanRequest,
@@ -18,21 +17,12 @@ from liftnav.messages import (
     RobotPose,
     Trajectory,
 )
+from tests.conftest import object_instance
 
 INTRINSICS = CameraIntrinsics(width_px=4, height_px=3, fx_px=2.0, fy_px=2.0, cx_px=1.5, cy_px=1.0)
 POSE = np.eye(4).tolist()
 BLOB = ArrayBlob.from_array(np.arange(12, dtype=np.float32).reshape(3, 4), compress=True)
-OBJECT = ObjectInstance(
-    id=3,
-    label="tv",
-    centroid_world_m=(1, 2, 3),
-    aabb_min_world_m=(0, 1, 2),
-    aabb_max_world_m=(2, 3, 4),
-    score=0.9,
-    observations=5,
-    first_seen_ns=1,
-    last_seen_ns=2,
-)
+OBJECT = object_instance()
 
 EXAMPLES = [
     RGBDFrame(

@@ -6,7 +6,7 @@ from liftnav.polyline import path_length_m, resample, trim_ends
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlanFailure, PlannerParams, plan_path
 from services.planner.timing import trapezoidal_times_s
-from tests.conftest import box_room_states
+from tests.conftest import box_room_states, object_instance
 
 CELL = 0.05
 
@@ -145,21 +145,7 @@ def test_plan_requests_need_exactly_one_kind_of_object_goal():
     with pytest.raises(ValueError, match="needs a goal"):
         PlanRequest(**common)
     with pytest.raises(ValueError, match="not both"):
-        PlanRequest(**common, goal_object_id=3, goal_object=_instance())
-
-
-def _instance():
-    return dict(
-        id=1,
-        label="tv",
-        centroid_world_m=(1, 1, 1),
-        aabb_min_world_m=(0.9, 0.9, 0.9),
-        aabb_max_world_m=(1.1, 1.1, 1.1),
-        score=1.0,
-        observations=1,
-        first_seen_ns=0,
-        last_seen_ns=0,
-    )
+        PlanRequest(**common, goal_object_id=3, goal_object=object_instance())
 
 
 def test_nearest_free_cell_is_searched_within_the_projection_radius():
