@@ -57,12 +57,25 @@ def declare_presence(session: zenoh.Session, service: str):
     return session.liveliness().declare_token(keys.alive(service, instance_name()))
 
 
+_STARTED_NS = time.time_ns()
+
+
 def declare_status(session: zenoh.Session, service: str, describe: Callable[[], dict]):
-    """A queryable answering this instance's status as JSON (describe() is called per query)."""
+    """A queryable answering this instance's status as JSON: describe() (called per query) and
+    the fields every service has: service, host, pid, version, started_ns, uptime_s."""
+    from liftnav import __version__
 
     def on_query(query: zenoh.Query) -> None:
         try:
-            query.reply(keys.status(service, instance_name()), json.dumps(describe()).encode())
+            common = {
+                "service": service,
+                "host": socket.gethostname(),
+                "pid": os.getpid(),
+                "version": __version__,
+                "started_ns": _STARTED_NS,
+                "uptime_s": round((time.time_ns() - _STARTED_NS) / 1e9, 1),
+            }
+            query.reply(keys.status(service, instance_name()), json.dumps(common | describe()).encode())
         except Exception:
             log.exception("could not describe %s's status", service)
             query.reply_err(b"status unavailable: see the service's log")
@@ -94,20 +107,31 @@ def wait_for_services(session: zenoh.Session, names: list[str], timeout_s: float
 
 
 class BusCounters:
-    """Received / dropped counts per key expression, thread-safe."""
+    """Received / dropped counts per key expression and received rates over the last
+    RATE_WINDOW_S seconds, thread-safe."""
+
+    RATE_WINDOW_S = 10.0
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self.received: collections.Counter[str] = collections.Counter()
         self.dropped: collections.Counter[str] = collections.Counter()
+        self._recent: dict[str, collections.deque] = collections.defaultdict(lambda: collections.deque(maxlen=2000))
 
     def as_dict(self) -> dict:
+        now = time.monotonic()
         with self._lock:
-            return {"received": dict(self.received), "dropped": dict(self.dropped)}
+            rates = {
+                key: sum(1 for t in stamps if now - t <= self.RATE_WINDOW_S) / self.RATE_WINDOW_S
+                for key, stamps in self._recent.items()
+            }
+            return {"received": dict(self.received), "dropped": dict(self.dropped), "rates_hz": rates}
 
     def count(self, counter: str, key: str) -> None:
         with self._lock:
             getattr(self, counter)[key] += 1
+            if counter == "received":
+                self._recent[key].append(time.monotonic())
 
 
 def decode_or_drop(payload: bytes, message_type: type[Message], key: str, counters: BusCounters):

@@ -5,7 +5,7 @@ import logging
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, Inbox, declare_presence, subscribe
+from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.masks import crop_mask
 from liftnav.messages import Detection, Detections, RGBDFrame
@@ -60,6 +60,7 @@ class DetectorService:
                 self.counters,
             ),
             declare_presence(self.session, "detector"),
+            declare_status(self.session, "detector", self.status),
         ]
         log.info("detector (%s backend) ready for robots %r", self.settings.backend, self.settings.robots)
         try:
@@ -70,6 +71,17 @@ class DetectorService:
         finally:
             for entity in declared:
                 entity.undeclare()
+
+    def status(self) -> dict:
+        engine = self.backend.run.engine if self.backend is not None else "sim"
+        return {
+            "robot_id": self.settings.robots,
+            "device": "GPU" if "cuda" in str(engine).lower() else "CPU",
+            "backend": self.settings.backend,
+            "engine": str(engine),
+            "frames_coalesced": self.inbox.dropped["frame"],
+            **self.counters.as_dict(),
+        }
 
     def _detect(self, frame: RGBDFrame):
         """(image size (H, W), detections with .label .score .box_xyxy_px .mask); ValueError if unusable."""

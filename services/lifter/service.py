@@ -89,8 +89,8 @@ class LifterService:
 
     def status(self) -> dict:
         return {
-            "service": "lifter",
             "robot_id": self.settings.robot_id,
+            "device": "CPU",
             "instances": self._instance_count,
             "registry_version": self.registry.version,
             "stale_frames": self.joiner.stale,

@@ -162,7 +162,6 @@ class MapperService:
 
     def status(self) -> dict:
         return {
-            "service": "mapper",
             "robot_id": self.settings.robot_id,
             "device": self.settings.device,
             "map_version": self.map_version,

@@ -8,8 +8,8 @@ import numpy as np
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, Inbox, declare_presence, decode_or_drop, subscribe
-from liftnav.map_grid import RobotMap, apply_slices
+from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, decode_or_drop, subscribe
+from liftnav.map_follower import MapFollower
 from liftnav.messages import ArrayBlob, MapSlices, ObjectInstance, ObjectList, PlanReply, PlanRequest
 from liftnav.service_runtime import handle_safely
 from services.planner import planning
@@ -35,28 +35,26 @@ class PlannerService:
         )
         self.counters = BusCounters()
         self.inbox = Inbox({"query": settings.max_queued_queries})
-        self.maps: dict[str, RobotMap] = {}
+        self.maps = MapFollower(session, self.counters)
         self.objects: dict[str, dict[int, ObjectInstance]] = {}
         self._grids: dict[str, tuple[int, InflatedGrid]] = {}
-        self._needs_full: set[str] = set()
 
     def run(self, stop) -> None:
         configure_torch(self.settings.torch_threads)  # once, at start (see spline_optimizer)
         planning.warm_up([self.params.profile])
         robots = self.settings.robots
         declared = [
-            subscribe(self.session, keys.map_slices(robots), MapSlices, self._on_slices, self.counters),
+            subscribe(self.session, keys.map_slices(robots), MapSlices, self.maps.on_slices, self.counters),
             subscribe(self.session, keys.objects(robots), ObjectList, self._on_objects, self.counters),
             self.session.declare_queryable(keys.plan(robots), lambda q: self.inbox.put("query", q)),
             declare_presence(self.session, "planner"),
+            declare_status(self.session, "planner", self.status),
         ]
-        self._fetch_full_maps(keys.map_slices(robots))  # a late joiner plans at once
+        self.maps.fetch_full(robots)  # a late joiner plans at once
         log.info("planner (%s) ready for robots %r", self.params.profile, robots)
         try:
             while not stop.is_set():
-                for robot in list(self._needs_full):
-                    self._needs_full.discard(robot)
-                    self._fetch_full_maps(keys.map_slices(robot))
+                self.maps.fetch_pending()
                 item = self.inbox.get(timeout_s=0.1)
                 if item is not None:
                     handle_safely(self._on_query, item[1], what="a plan query")
@@ -66,12 +64,15 @@ class PlannerService:
             for entity in declared:
                 entity.undeclare()
 
-    def _on_slices(self, _key: str, message: MapSlices) -> None:
-        updated = apply_slices(self.maps.get(message.robot_id), message)
-        if updated is None:
-            self._needs_full.add(message.robot_id)
-        else:
-            self.maps[message.robot_id] = updated
+    def status(self) -> dict:
+        return {
+            "robot_id": self.settings.robots,
+            "device": "CPU",
+            "profile": self.params.profile,
+            "maps": {robot: self.maps.held(robot).version for robot in self.maps.robots()},
+            "queries_dropped": self.inbox.dropped["query"],
+            **self.counters.as_dict(),
+        }
 
     def _on_objects(self, _key: str, message: ObjectList) -> None:
         self.objects[message.robot_id] = {o.id: o for o in message.objects}
@@ -79,26 +80,15 @@ class PlannerService:
     def _prepare_grids(self) -> None:
         """While idle: the inflated grid and its connected regions of every new map version, so
         that queries do not pay for them."""
-        for robot_id in list(self.maps):
+        for robot_id in self.maps.robots():
             grid = self._grid(robot_id)
             if grid is not None:
                 _ = grid.components
 
-    def _fetch_full_maps(self, key_expr: str) -> None:
-        for reply in self.session.get(key_expr, timeout=2.0):
-            if reply.ok is None:
-                continue
-            message = decode_or_drop(reply.ok.payload.to_bytes(), MapSlices, str(reply.ok.key_expr), self.counters)
-            if message is not None and message.full:
-                self._on_slices(str(reply.ok.key_expr), message)
-
     def _grid(self, robot_id: str) -> InflatedGrid | None:
         robot_map = self.maps.get(robot_id)
         if robot_map is None:
-            self._fetch_full_maps(keys.map_slices(robot_id))
-            robot_map = self.maps.get(robot_id)
-            if robot_map is None:
-                return None
+            return None
         cached = self._grids.get(robot_id)
         if cached is None or cached[0] != robot_map.version:
             cached = (
@@ -176,7 +166,7 @@ class PlannerService:
                 ok=False,
                 reason=failure.reason,
                 message=failure.message,
-                map_version=self.maps[request.robot_id].version,
+                map_version=self._grids[request.robot_id][0],
                 planning_time_ms=(time.monotonic() - started) * 1000,
                 **common,
             )
@@ -189,7 +179,7 @@ class PlannerService:
                 if optimised
                 else f"A* seed path on the inflated grid, not optimised: {path.planner}"
             ),
-            map_version=self.maps[request.robot_id].version,
+            map_version=self._grids[request.robot_id][0],
             planning_time_ms=(time.monotonic() - started) * 1000,
             goal_world_m=tuple(path.goal_world_m),
             points_world_m=ArrayBlob.from_array(path.points_world_m),
