@@ -1,14 +1,14 @@
-"""The gateway's FastAPI application: REST under /v1, OpenAPI docs at /docs."""
+"""The gateway's FastAPI application: REST under /v1 (OpenAPI docs at /docs), live events,
+Prometheus metrics."""
 
 from fastapi import FastAPI
 
 import liftnav
 from liftnav.bus import alive_services
-from services.gateway import goals, objects
+from services.gateway import events, fleet, goals, maps, metrics, objects
 from services.gateway.bus_client import GatewayBus
 from services.gateway.deps import BusDep
 from services.gateway.goal_store import GoalStore
-from services.gateway.schemas import RobotOut
 from services.gateway.settings import GatewaySettings
 
 
@@ -16,20 +16,14 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
     app = FastAPI(
         title="LiftNav gateway",
         version=liftnav.__version__,
-        description='Semantic goals ("go to the tv") for robots mapped by LiftNav.',
+        description='Semantic goals ("go to the tv") for robots mapped by LiftNav, and their fleet.',
     )
-    app.state.settings, app.state.bus, app.state.goals = settings, bus, GoalStore()
-    app.include_router(goals.router)
-    app.include_router(objects.router)
-
-    @app.get("/v1/robots", response_model=list[RobotOut], tags=["robots"])
-    def read_robots(bus: BusDep) -> list[RobotOut]:
-        return [
-            RobotOut(
-                robot_id=robot_id, position=[row[3] for row in pose.world_from_base[:3]], pose_stamp_ns=pose.stamp_ns
-            )
-            for robot_id, pose in sorted(bus.robots().items())
-        ]
+    app.state.settings, app.state.bus, app.state.events = settings, bus, bus.events
+    app.state.goals = GoalStore(on_change=lambda goal: bus.events.publish("goal", goal.model_dump()))
+    app.state.metrics = metrics.GatewayMetrics(bus)
+    app.state.metrics.install(app)
+    for module in (goals, objects, fleet, maps, events, metrics):
+        app.include_router(module.router)
 
     @app.get("/healthz", tags=["health"])
     def healthz(bus: BusDep) -> dict:

@@ -1,5 +1,6 @@
 """The gateway's side of the bus: latest robot poses, registry and plan queries, trajectories."""
 
+import json
 import logging
 import threading
 
@@ -8,7 +9,10 @@ import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, decode_or_drop, subscribe
-from liftnav.messages import ObjectInstance, ObjectList, PlanReply, PlanRequest, RobotPose, Trajectory
+from liftnav.map_follower import MapFollower
+from liftnav.messages import MapSlices, ObjectInstance, ObjectList, PlanReply, PlanRequest, RobotPose, Trajectory
+from services.gateway.events import EventHub
+from services.gateway.schemas import ObjectOut
 
 log = logging.getLogger(__name__)
 
@@ -22,21 +26,77 @@ class QueryRefused(Exception):
 
 
 class GatewayBus:
-    def __init__(self, session: zenoh.Session, *, plan_timeout_s: float, registry_timeout_s: float) -> None:
+    """Poses, registries and maps of every robot as they are published (each change also goes to
+    the event hub), and the queries the REST handlers make."""
+
+    def __init__(
+        self, session: zenoh.Session, *, plan_timeout_s: float, registry_timeout_s: float, events: EventHub
+    ) -> None:
         self.session = session
         self.plan_timeout_s = plan_timeout_s
         self.registry_timeout_s = registry_timeout_s
+        self.events = events
         self.counters = BusCounters()
+        self.maps = MapFollower(session, self.counters)
         self._lock = threading.Lock()
         self._poses: dict[str, RobotPose] = {}
-        self._subscriber = subscribe(session, keys.pose(keys.ANY_ROBOT), RobotPose, self._on_pose, self.counters)
+        self._registries: dict[str, ObjectList] = {}
+        self._subscribers = [
+            subscribe(session, keys.pose(keys.ANY_ROBOT), RobotPose, self._on_pose, self.counters),
+            subscribe(session, keys.objects(keys.ANY_ROBOT), ObjectList, self._on_objects, self.counters),
+            subscribe(session, keys.map_slices(keys.ANY_ROBOT), MapSlices, self._on_slices, self.counters),
+        ]
 
     def close(self) -> None:
-        self._subscriber.undeclare()
+        for subscriber in self._subscribers:
+            subscriber.undeclare()
 
     def _on_pose(self, _key: str, message: RobotPose) -> None:
         with self._lock:
             self._poses[message.robot_id] = message
+        position = [row[3] for row in message.world_from_base[:3]]
+        self.events.publish("pose", {"robot_id": message.robot_id, "position": position, "stamp_ns": message.stamp_ns})
+
+    def _on_objects(self, _key: str, message: ObjectList) -> None:
+        with self._lock:
+            previous = self._registries.get(message.robot_id)
+            self._registries[message.robot_id] = message
+        if previous is None or previous.version != message.version:
+            objects = [ObjectOut.from_instance(o).model_dump() for o in message.objects]
+            self.events.publish(
+                "objects", {"robot_id": message.robot_id, "version": message.version, "objects": objects}
+            )
+
+    def _on_slices(self, key: str, message: MapSlices) -> None:
+        self.maps.on_slices(key, message)
+        self.events.publish(
+            "map", {"robot_id": message.robot_id, "map_version": message.map_version, "stamp_ns": message.stamp_ns}
+        )
+
+    def registry(self, robot_id: str) -> ObjectList | None:
+        """The last registry the robot's lifter published."""
+        with self._lock:
+            return self._registries.get(robot_id)
+
+    def services(self, timeout_s: float = 1.0) -> list[dict]:
+        """Every running service instance (live presence token), with what its status query says."""
+        instances: dict[tuple[str, str], dict] = {}
+        for reply in self.session.liveliness().get(keys.ALIVE_ALL, timeout=timeout_s):
+            if reply.ok is not None:
+                service, instance = str(reply.ok.key_expr).split("/")[3:5]
+                instances[(service, instance)] = {"service": service, "instance": instance, "alive": True}
+        for reply in self.session.get(keys.STATUS_ALL, timeout=timeout_s):
+            if reply.ok is None:
+                continue
+            service, instance = str(reply.ok.key_expr).split("/")[3:5]
+            try:
+                status = json.loads(reply.ok.payload.to_bytes())
+            except ValueError:
+                log.warning("%s/%s answered a status that is not JSON", service, instance)
+                continue
+            row = instances.setdefault((service, instance), {"service": service, "instance": instance, "alive": False})
+            row["status"] = status
+        return [instances[k] for k in sorted(instances)]
 
     def robots(self) -> dict[str, RobotPose]:
         with self._lock:

@@ -2,14 +2,16 @@
 planned through the planner's bus queryable. A goal moves accepted -> planning -> succeeded |
 failed (reason code + sentence); the reply carries the trajectory."""
 
+from typing import Annotated
+
 import numpy as np
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Query, Request
 
 from liftnav.messages import ArrayBlob, ObjectInstance, PlanRequest, Trajectory
 from services.gateway.bus_client import GatewayBus, ServiceUnavailable
 from services.gateway.deps import BusDep, GoalsDep, require_robot, unavailable
 from services.gateway.phrases import resolve_label
-from services.gateway.schemas import GoalCreate, GoalOut, Target, TrajectoryOut
+from services.gateway.schemas import GoalCreate, GoalOut, Target, TrajectoryOut, TrajectoryRecord
 
 router = APIRouter(prefix="/v1/robots", tags=["goals"])
 
@@ -50,7 +52,7 @@ def _target_object(bus: GatewayBus, robot_id: str, body: GoalCreate, start: np.n
 
 
 @router.post("/{robot_id}/goals", status_code=201, response_model=GoalOut)
-def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep) -> GoalOut:
+def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, request: Request) -> GoalOut:
     """Plan from the robot's current pose to the goal; the reply holds the outcome."""
     require_robot(bus, robot_id)
     start = bus.position_of(robot_id)
@@ -64,7 +66,7 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep) -
     )
     goal = goal.model_copy(update={"status": "planning", "target": target})
     goals.save(goal)
-    request = PlanRequest(
+    plan_request = PlanRequest(
         robot_id=robot_id,
         request_id=goal.goal_id,
         start_world_m=tuple(start),
@@ -74,10 +76,12 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep) -
         timeout_s=bus.plan_timeout_s,
     )
     try:
-        reply = bus.plan(request)
+        reply = bus.plan(plan_request)
     except ServiceUnavailable as exc:
         goals.save(goal.model_copy(update={"status": "failed", "reason": "planner_unavailable", "message": str(exc)}))
         raise unavailable(exc) from None
+    outcome = "succeeded" if reply.ok else str(reply.reason)
+    request.app.state.metrics.plans.labels(reply.planner.split(" ")[0], outcome).observe(reply.planning_time_ms / 1000)
     update = {"planner": reply.planner, "planning_time_ms": reply.planning_time_ms, "message": reply.message}
     if reply.ok:
         points, times = reply.points_world_m.to_array(), reply.times_s.to_array()
@@ -113,3 +117,33 @@ def read_goal(robot_id: str, goal_id: str, goals: GoalsDep) -> GoalOut:
     if goal is None or goal.robot_id != robot_id:
         raise HTTPException(404, f"robot {robot_id!r} has no goal {goal_id!r}.")
     return goal
+
+
+TERMINAL = ("failed", "canceled")
+
+
+@router.post("/{robot_id}/goals/{goal_id}/cancel", response_model=GoalOut)
+def cancel_goal(robot_id: str, goal_id: str, goals: GoalsDep) -> GoalOut:
+    """Cancels a goal that is accepted, planning or succeeded (its trajectory handed out);
+    a failed or canceled goal answers 409."""
+    goal = read_goal(robot_id, goal_id, goals)
+    if goal.status in TERMINAL:
+        raise HTTPException(409, f"goal {goal_id!r} is already {goal.status}; there is nothing to cancel.")
+    goal = goal.model_copy(update={"status": "canceled", "message": f"canceled after {goal.status}"})
+    goals.save(goal)
+    return goal
+
+
+@router.get("/{robot_id}/trajectories", response_model=list[TrajectoryRecord])
+def read_trajectories(
+    robot_id: str, goals: GoalsDep, limit: Annotated[int, Query(ge=1, le=1000)] = 20
+) -> list[TrajectoryRecord]:
+    """The robot's planned trajectories, newest first (its current one first)."""
+    records = [
+        TrajectoryRecord(
+            goal_id=g.goal_id, status=g.status, planner=g.planner, created_ns=g.created_ns, trajectory=g.trajectory
+        )
+        for g in reversed(goals.for_robot(robot_id))
+        if g.trajectory is not None
+    ]
+    return records[:limit]

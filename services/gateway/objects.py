@@ -4,24 +4,11 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query
 
-from liftnav.messages import ObjectInstance
 from services.gateway.bus_client import QueryRefused, ServiceUnavailable
 from services.gateway.deps import BusDep, require_robot, unavailable
 from services.gateway.schemas import ObjectOut
 
 router = APIRouter(prefix="/v1/robots", tags=["objects"])
-
-
-def object_out(instance: ObjectInstance) -> ObjectOut:
-    return ObjectOut(
-        id=instance.id,
-        label=instance.label,
-        centroid=list(instance.centroid_world_m),
-        aabb_min=list(instance.aabb_min_world_m),
-        aabb_max=list(instance.aabb_max_world_m),
-        score=instance.score,
-        observations=instance.observations,
-    )
 
 
 @router.get("/{robot_id}/objects", response_model=list[ObjectOut])
@@ -40,7 +27,7 @@ def read_objects(
         raise unavailable(exc) from None
     except QueryRefused as exc:
         raise HTTPException(422, str(exc)) from None
-    return [object_out(o) for o in objects]
+    return [ObjectOut.from_instance(o) for o in objects]
 
 
 @router.get("/{robot_id}/objects/{object_id}", response_model=ObjectOut)
@@ -52,7 +39,7 @@ def read_object(robot_id: str, object_id: int, bus: BusDep) -> ObjectOut:
         raise unavailable(exc) from None
     for instance in objects:
         if instance.id == object_id:
-            return object_out(instance)
+            return ObjectOut.from_instance(instance)
     raise HTTPException(
         404,
         f"robot {robot_id!r} has no object {object_id}; "

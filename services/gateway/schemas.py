@@ -5,6 +5,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, field_validator, model_validator
 
+from liftnav.messages import ObjectInstance
+
 Position = Annotated[list[float], Field(min_length=3, max_length=3, description="[x, y, z] world frame, metres")]
 
 
@@ -42,6 +44,18 @@ class ObjectOut(BaseModel):
     score: float
     observations: int
 
+    @classmethod
+    def from_instance(cls, instance: ObjectInstance) -> "ObjectOut":
+        return cls(
+            id=instance.id,
+            label=instance.label,
+            centroid=list(instance.centroid_world_m),
+            aabb_min=list(instance.aabb_min_world_m),
+            aabb_max=list(instance.aabb_max_world_m),
+            score=instance.score,
+            observations=instance.observations,
+        )
+
 
 class Target(BaseModel):
     object_id: int | None
@@ -74,5 +88,41 @@ class GoalOut(BaseModel):
 
 class RobotOut(BaseModel):
     robot_id: str
-    position: list[float]
+    position: list[float] = Field(description="last pose's position, world frame, metres")
     pose_stamp_ns: int
+    pose_age_s: float
+    map_version: int | None = None
+    map_age_s: float | None = Field(None, description="seconds since the last map update the gateway saw")
+    object_count: int | None = None
+    services_alive: list[str] = Field(default_factory=list, description="services serving this robot (or all)")
+
+
+class ServiceOut(BaseModel):
+    name: str
+    instance: str = Field(description="host-pid")
+    robot_id: str = Field(description="the robot it serves, '*' for all")
+    host: str
+    pid: int
+    device: str = Field(description="CPU or GPU")
+    version: str | None
+    alive: bool
+    uptime_s: float | None
+    received_per_s: float = Field(description="messages received per second over the last 10 s")
+    received: int
+    dropped: int
+
+
+class MapOut(BaseModel):
+    robot_id: str
+    map_version: int
+    origin: list[float] = Field(description="corner of cell (0, 0, 0), world frame, metres")
+    cell_size_m: float
+    shape: list[int] = Field(description="cells along x, y, z")
+
+
+class TrajectoryRecord(BaseModel):
+    goal_id: str
+    status: GoalStatus
+    planner: str | None
+    created_ns: int
+    trajectory: TrajectoryOut

@@ -7,9 +7,10 @@ import time
 import uvicorn
 import zenoh
 
-from liftnav.bus import declare_presence
+from liftnav.bus import declare_presence, declare_status
 from services.gateway.app import create_app
 from services.gateway.bus_client import GatewayBus
+from services.gateway.events import EventHub
 from services.gateway.settings import GatewaySettings
 
 log = logging.getLogger(__name__)
@@ -25,6 +26,7 @@ class GatewayService:
             self.session,
             plan_timeout_s=self.settings.plan_timeout_s,
             registry_timeout_s=self.settings.registry_timeout_s,
+            events=EventHub(),
         )
         server = uvicorn.Server(
             uvicorn.Config(
@@ -39,6 +41,9 @@ class GatewayService:
                 raise RuntimeError(f"the HTTP server could not start on {self.settings.host}:{self.settings.port}")
             time.sleep(0.05)
         token = declare_presence(self.session, "gateway")
+        status = declare_status(
+            self.session, "gateway", lambda: {"robot_id": "*", "device": "CPU", **bus.counters.as_dict()}
+        )
         log.info("gateway serving http://%s:%d", self.settings.host, self.settings.port)
         try:
             while not stop.wait(0.2) and thread.is_alive():
@@ -47,4 +52,5 @@ class GatewayService:
             server.should_exit = True
             thread.join(timeout=5)
             token.undeclare()
+            status.undeclare()
             bus.close()

@@ -163,7 +163,8 @@ class MapperService:
     def status(self) -> dict:
         return {
             "robot_id": self.settings.robot_id,
-            "device": self.settings.device,
+            "device": "GPU" if "CUDA" in self.settings.device.upper() else "CPU",
+            "device_name": self.settings.device,
             "map_version": self.map_version,
             "frames_integrated": self.mapper.frames_integrated,
             "frames_coalesced": self.inbox.dropped["frame"],

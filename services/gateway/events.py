@@ -1,0 +1,94 @@
+"""Live updates for dashboards: `GET /v1/events` is a Server-Sent Events stream of robot poses,
+registry changes, goal state changes and new map versions (event types `pose`, `objects`,
+`goal`, `map`), each a JSON object with `robot_id`; `?robot_id=` narrows it to one robot.
+
+Bus callbacks run on Zenoh's threads; the hub hands each event to every client's bounded
+asyncio queue on the server's loop (a slow client loses its oldest events, never the server's
+memory). Poses are forwarded at most `POSE_RATE_HZ` per robot.
+"""
+
+import asyncio
+import json
+import threading
+import time
+from typing import Annotated
+
+from fastapi import APIRouter, Query, Request
+from fastapi.responses import StreamingResponse
+
+POSE_RATE_HZ = 5.0
+CLIENT_QUEUE = 256
+KEEPALIVE_S = 10.0
+
+
+class EventHub:
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._clients: set[tuple[asyncio.AbstractEventLoop, asyncio.Queue]] = set()
+        self._last_pose_s: dict[str, float] = {}
+        self.published = 0
+
+    def attach(self, loop: asyncio.AbstractEventLoop) -> asyncio.Queue:
+        queue: asyncio.Queue = asyncio.Queue(maxsize=CLIENT_QUEUE)
+        with self._lock:
+            self._clients.add((loop, queue))
+        return queue
+
+    def detach(self, loop: asyncio.AbstractEventLoop, queue: asyncio.Queue) -> None:
+        with self._lock:
+            self._clients.discard((loop, queue))
+
+    def publish(self, kind: str, data: dict) -> None:
+        """Thread-safe: queues the event for every client."""
+        if kind == "pose":
+            now = time.monotonic()
+            last = self._last_pose_s.get(data["robot_id"], 0.0)
+            if now - last < 1.0 / POSE_RATE_HZ:
+                return
+            self._last_pose_s[data["robot_id"]] = now
+        event = (kind, json.dumps(data))
+        with self._lock:
+            clients = list(self._clients)
+            self.published += 1
+        for loop, queue in clients:
+            try:
+                loop.call_soon_threadsafe(_offer, queue, event)
+            except RuntimeError:  # the client's loop has closed
+                self.detach(loop, queue)
+
+
+def _offer(queue: asyncio.Queue, event) -> None:
+    if queue.full():
+        queue.get_nowait()  # the oldest goes
+    queue.put_nowait(event)
+
+
+router = APIRouter(tags=["events"])
+
+
+@router.get("/v1/events", response_class=StreamingResponse)
+async def read_events(
+    request: Request,
+    robot_id: Annotated[str | None, Query(max_length=64, description="only this robot's events")] = None,
+) -> StreamingResponse:
+    """Server-Sent Events: `event: pose|objects|goal|map`, `data: {json}`."""
+    hub: EventHub = request.app.state.events
+    loop = asyncio.get_running_loop()
+    queue = hub.attach(loop)
+
+    async def stream():
+        try:
+            yield ": connected\n\n"
+            while not await request.is_disconnected():
+                try:
+                    kind, data = await asyncio.wait_for(queue.get(), timeout=KEEPALIVE_S)
+                except TimeoutError:
+                    yield ": keep-alive\n\n"
+                    continue
+                if robot_id is not None and json.loads(data).get("robot_id") != robot_id:
+                    continue
+                yield f"event: {kind}\ndata: {data}\n\n"
+        finally:
+            hub.detach(loop, queue)
+
+    return StreamingResponse(stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"})

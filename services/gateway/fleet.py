@@ -1,0 +1,76 @@
+"""/v1/robots (the fleet, each robot's status) and /v1/services (every service instance on the
+bus: name, robot, host, device, version, alive, message rates)."""
+
+import time
+
+from fastapi import APIRouter, HTTPException
+
+from services.gateway.bus_client import GatewayBus
+from services.gateway.deps import BusDep
+from services.gateway.schemas import RobotOut, ServiceOut
+
+router = APIRouter(tags=["fleet"])
+
+
+def service_rows(bus: GatewayBus) -> list[ServiceOut]:
+    rows = []
+    for entry in bus.services():
+        status = entry.get("status", {})
+        host, _, pid = entry["instance"].rpartition("-")
+        rates = status.get("rates_hz", {})
+        rows.append(
+            ServiceOut(
+                name=entry["service"],
+                instance=entry["instance"],
+                robot_id=str(status.get("robot_id", "*")),
+                host=status.get("host", host),
+                pid=int(status.get("pid", pid or 0)),
+                device=status.get("device", "CPU"),
+                version=status.get("version"),
+                alive=entry["alive"],
+                uptime_s=status.get("uptime_s"),
+                received_per_s=round(sum(rates.values()), 2),
+                received=sum(status.get("received", {}).values()),
+                dropped=sum(status.get("dropped", {}).values()),
+            )
+        )
+    return rows
+
+
+def robot_out(bus: GatewayBus, robot_id: str, services: list[ServiceOut]) -> RobotOut:
+    pose = bus.robots()[robot_id]
+    now_ns = time.time_ns()
+    robot_map = bus.maps.held(robot_id)
+    map_stamp = bus.maps.stamp_ns(robot_id)
+    registry = bus.registry(robot_id)
+    return RobotOut(
+        robot_id=robot_id,
+        position=[row[3] for row in pose.world_from_base[:3]],
+        pose_stamp_ns=pose.stamp_ns,
+        pose_age_s=round((now_ns - pose.stamp_ns) / 1e9, 3),
+        map_version=None if robot_map is None else robot_map.version,
+        map_age_s=None if map_stamp is None else round((now_ns - map_stamp) / 1e9, 3),
+        object_count=None if registry is None else len(registry.objects),
+        services_alive=sorted({s.name for s in services if s.alive and s.robot_id in (robot_id, "*")}),
+    )
+
+
+@router.get("/v1/robots", response_model=list[RobotOut])
+def read_robots(bus: BusDep) -> list[RobotOut]:
+    """Every robot that has published a pose, with its map, registry and services."""
+    services = service_rows(bus)
+    return [robot_out(bus, robot_id, services) for robot_id in sorted(bus.robots())]
+
+
+@router.get("/v1/robots/{robot_id}", response_model=RobotOut)
+def read_robot(robot_id: str, bus: BusDep) -> RobotOut:
+    if robot_id not in bus.robots():
+        known = ", ".join(sorted(bus.robots())) or "none yet"
+        raise HTTPException(404, f"robot {robot_id!r} is unknown: it has published no pose. Known robots: {known}.")
+    return robot_out(bus, robot_id, service_rows(bus))
+
+
+@router.get("/v1/services", response_model=list[ServiceOut])
+def read_services(bus: BusDep) -> list[ServiceOut]:
+    """Every service instance with a presence token or a status queryable on the bus."""
+    return service_rows(bus)

@@ -1,0 +1,69 @@
+"""Prometheus metrics at /metrics: REST request counts and latencies (by route template), plan
+times and outcomes as the planner reports them, and the gateway's bus message counters."""
+
+import time
+
+from fastapi import APIRouter, FastAPI, Request, Response
+from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, Histogram, generate_latest
+from prometheus_client.core import CounterMetricFamily
+
+from services.gateway.bus_client import GatewayBus
+
+LATENCY_BUCKETS_S = (0.005, 0.01, 0.025, 0.05, 0.1, 0.15, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0)
+
+
+class _BusCollector:
+    def __init__(self, bus: GatewayBus) -> None:
+        self.bus = bus
+
+    def collect(self):
+        counts = self.bus.counters.as_dict()
+        for name, help_text in (("received", "messages decoded"), ("dropped", "malformed messages dropped")):
+            family = CounterMetricFamily(f"liftnav_gateway_bus_{name}", f"Bus {help_text}, by key", labels=["key"])
+            for key, value in counts[name].items():
+                family.add_metric([key], value)
+            yield family
+
+
+class GatewayMetrics:
+    def __init__(self, bus: GatewayBus) -> None:
+        self.registry = CollectorRegistry()
+        self.requests = Counter(
+            "liftnav_gateway_requests", "REST requests", ["method", "route", "status"], registry=self.registry
+        )
+        self.latency = Histogram(
+            "liftnav_gateway_request_seconds",
+            "REST request latency",
+            ["method", "route"],
+            buckets=LATENCY_BUCKETS_S,
+            registry=self.registry,
+        )
+        self.plans = Histogram(
+            "liftnav_plan_seconds",
+            "Planning time the planner reports, by planner and outcome",
+            ["planner", "outcome"],
+            buckets=LATENCY_BUCKETS_S,
+            registry=self.registry,
+        )
+        self.registry.register(_BusCollector(bus))
+
+    def install(self, app: FastAPI) -> None:
+        @app.middleware("http")
+        async def measure(request: Request, call_next):
+            started = time.perf_counter()
+            response = await call_next(request)
+            route = request.scope.get("route")
+            template = getattr(route, "path", "unmatched")
+            if template != "/v1/events":  # a stream: its duration is no latency
+                self.latency.labels(request.method, template).observe(time.perf_counter() - started)
+            self.requests.labels(request.method, template, str(response.status_code)).inc()
+            return response
+
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/metrics", response_class=Response)
+def read_metrics(request: Request) -> Response:
+    """Prometheus text exposition."""
+    return Response(generate_latest(request.app.state.metrics.registry), media_type=CONTENT_TYPE_LATEST)
