@@ -19,6 +19,18 @@ if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
     fi
 fi
 
+# The dashboard's browser test drives Debian's chromium through chromium-driver.
+if ! command -v chromedriver >/dev/null 2>&1; then
+    if [ "$(id -u)" = "0" ]; then
+        echo "bootstrap: installing chromium and chromium-driver (the dashboard's browser test)"
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium chromium-driver >/dev/null
+    else
+        echo "bootstrap: chromium-driver is missing; the dashboard's browser test will be skipped" >&2
+        echo "bootstrap: (as root: apt-get install chromium chromium-driver)" >&2
+    fi
+fi
+
 if [ ! -x "$VENV/bin/python" ]; then
     echo "bootstrap: creating the virtual environment $VENV"
     "$PYTHON" -m venv "$VENV"

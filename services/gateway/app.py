@@ -5,7 +5,7 @@ from fastapi import FastAPI
 
 import liftnav
 from liftnav.bus import alive_services
-from services.gateway import events, fleet, goals, maps, metrics, objects
+from services.gateway import dashboard, events, fleet, goals, maps, metrics, objects
 from services.gateway.bus_client import GatewayBus
 from services.gateway.deps import BusDep
 from services.gateway.goal_store import GoalStore
@@ -22,7 +22,7 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
     app.state.goals = GoalStore(on_change=lambda goal: bus.events.publish("goal", goal.model_dump()))
     app.state.metrics = metrics.GatewayMetrics(bus)
     app.state.metrics.install(app)
-    for module in (goals, objects, fleet, maps, events, metrics):
+    for module in (goals, objects, fleet, maps, events, metrics, dashboard):
         app.include_router(module.router)
 
     @app.get("/healthz", tags=["health"])

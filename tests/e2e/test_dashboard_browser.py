@@ -1,0 +1,82 @@
+"""The dashboard in a real headless Chromium (Debian's chromium and chromium-driver, installed by
+scripts/bootstrap.sh when run as root): the page loads against a running stack, lists the robot
+and the services, a typed "go to the tv" draws a trajectory; the screenshot is kept in out/."""
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from liftnav.datasets import open_dataset
+from liftnav.demo import wait_for_label
+from liftnav.play import play
+from liftnav.sim.cache import world_service_env
+from liftnav.stack import SERVICES, free_tcp_ports
+from tests.stack_fixture import running_stack
+
+pytestmark = pytest.mark.e2e
+ROBOT = "robot1"
+SCREENSHOT = Path("out/dashboard.png")
+
+
+def chromium_driver():
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    driver_path, browser_path = shutil.which("chromedriver"), shutil.which("chromium")
+    if driver_path is None or browser_path is None:
+        pytest.skip(
+            "Debian's chromium and chromium-driver are not installed (scripts/bootstrap.sh installs them as root)"
+        )
+    options = webdriver.ChromeOptions()
+    options.binary_location = browser_path
+    for flag in (
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        "--window-size=1400,900",
+    ):
+        options.add_argument(flag)  # fmt: skip
+    options.add_argument(f"--user-data-dir={tempfile.mkdtemp(prefix='liftnav-chromium-')}")
+    return webdriver.Chrome(service=Service(driver_path), options=options)
+
+
+def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(tmp_path, demo_dataset):
+    import httpx
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as ec
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    port = free_tcp_ports(1)[0]
+    base_url = f"http://127.0.0.1:{port}"
+    with running_stack(
+        tmp_path, SERVICES, robot_id=ROBOT, http_port=port, service_env=world_service_env("demo")
+    ) as stack:
+        play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, show_progress=False)
+        with httpx.Client(base_url=base_url, timeout=30.0) as client:
+            wait_for_label(client, "tv", timeout_s=30)
+        driver = chromium_driver()
+        try:
+            driver.get(base_url + "/")
+            wait = WebDriverWait(driver, 30)
+            wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, f'.robot[data-robot-id="{ROBOT}"]')))
+            wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-map-version")) > 0)
+            wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#services tbody tr")) >= 5)
+            box = driver.find_element(By.ID, "goal-query")
+            box.send_keys("go to the tv")
+            driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
+            wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-trajectories")) >= 1)
+            wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "tv"))
+            assert "ms" in driver.find_element(By.ID, "status").text
+            assert "succeeded" in driver.find_element(By.ID, "goals").text
+            SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+            assert driver.save_screenshot(str(SCREENSHOT))
+            assert SCREENSHOT.stat().st_size > 20_000
+        finally:
+            driver.quit()
+        stack.check_alive()
