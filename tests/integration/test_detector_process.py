@@ -4,6 +4,7 @@ import time
 
 import numpy as np
 import pytest
+import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, subscribe
@@ -33,7 +34,8 @@ def test_detector_answers_every_frame_once_and_survives_bad_messages(tmp_path, d
     with running_stack(tmp_path, ("detector",), service_env={"detector": exact}) as stack:
         collected = Collector()
         subscription = subscribe(stack.session, keys.detections(ROBOT), Detections, collected, BusCounters())
-        publisher = stack.session.declare_publisher(keys.rgbd(ROBOT))
+        # BLOCK: the test counts every message, so none may be dropped under load (the default drops).
+        publisher = stack.session.declare_publisher(keys.rgbd(ROBOT), congestion_control=zenoh.CongestionControl.BLOCK)
         good = [frame_message(f, ROBOT, time.time_ns()).encode() for f in frames]
         publisher.put(b"not a liftnav message")
         publisher.put(good[0][:-10])  # truncated

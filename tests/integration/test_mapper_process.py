@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+import zenoh
 
 from liftnav import keys, wire
 from liftnav.datasets import open_dataset
@@ -66,7 +67,8 @@ def bad_frames(frame) -> list[bytes]:
 def test_bad_frames_are_dropped_and_counted_and_the_mapper_keeps_mapping(tmp_path, demo_dataset):
     frame = open_dataset(demo_dataset)[10]
     with running_stack(tmp_path, ("mapper",), robot_id=ROBOT, service_env=world_service_env("demo")) as stack:
-        publisher = stack.session.declare_publisher(keys.rgbd(ROBOT))
+        # BLOCK: the test counts every message, so none may be dropped under load (the default drops).
+        publisher = stack.session.declare_publisher(keys.rgbd(ROBOT), congestion_control=zenoh.CongestionControl.BLOCK)
         for payload in bad_frames(frame):
             publisher.put(payload)
         publisher.put(frame_message(frame, ROBOT, 2).encode())
