@@ -61,8 +61,13 @@ def _up(args) -> None:
         log_dir=Path(args.log_dir),
         service_env=service_env,
         state_dir=Path(args.state_dir) if args.state_dir else None,
+        topology="router" if args.router else "mesh",
     ) as stack:
-        print(f"LiftNav is up: http://127.0.0.1:{args.port}/docs (robot {args.robot}); Ctrl-C stops it", flush=True)
+        topology = f"router on {stack.endpoint('control')}" if args.router else "peer mesh"
+        print(
+            f"LiftNav is up: http://127.0.0.1:{args.port}/ (robot {args.robot}, {topology}); Ctrl-C stops it",
+            flush=True,
+        )
         player = threading.Thread(
             target=play,
             args=(stack.session, open_dataset(dataset_dir)),
@@ -125,6 +130,11 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--loops", type=int, default=1)
     up.add_argument("--log-dir", default="out/logs")
     up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
+    up.add_argument(
+        "--router",
+        action="store_true",
+        help="the deployment's topology: a Python router session in place of zenohd, every service its client",
+    )
     up.set_defaults(func=_up)
 
     bench = commands.add_parser("bench", help="benchmarks that print figures").add_subparsers(
@@ -143,6 +153,12 @@ def build_parser() -> argparse.ArgumentParser:
     lifting.add_argument("--frames", type=int, default=120)
     lifting.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
     lifting.set_defaults(func=_bench)
+    gateway = bench.add_parser("gateway", help='"go to the tv" REST latency and the dashboard update delay')
+    gateway.add_argument("--requests", type=int, default=50)
+    gateway.add_argument("--poses", type=int, default=40, help="poses sent for the update-delay probe")
+    gateway.add_argument("--log-dir", default="out/logs-bench-gateway")
+    gateway.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+    gateway.set_defaults(func=_bench)
     planner = bench.add_parser(
         "planner", help="the paper's planner benchmark (Tables I and II, Figs. 3 and 4), every profile side by side"
     )

@@ -1,8 +1,12 @@
-"""The embedded stack of `liftnav up`: every service as its own process, peers on loopback.
+"""The embedded stack of `liftnav up`: every service as its own process, on loopback.
 
-Each process listens on its own loopback port and connects to every other one (an explicit
-full mesh, multicast scouting off), so no router is needed. Children run in their own process
-groups; stop() ends them with SIGTERM, then SIGKILL after a grace period, so none is orphaned.
+Two topologies, multicast scouting off in both:
+- `mesh` (default): each process listens on its own loopback port and connects to every other
+  one, so no router is needed;
+- `router`: the deployment's topology (docker-compose.yml) — this process's session runs in
+  router mode in place of zenohd and every service is a client of it.
+Children run in their own process groups; stop() ends them with SIGTERM, then SIGKILL after a
+grace period, so none is orphaned.
 """
 
 import json
@@ -52,11 +56,15 @@ class LocalStack:
         service_env: dict[str, dict[str, str]] | None = None,
         services: tuple[str, ...] = SERVICES,
         state_dir: Path | None = None,
+        topology: str = "mesh",
     ) -> None:
         unknown = set(services) - set(SERVICES)
         if unknown:
             raise ValueError(f"unknown services {sorted(unknown)}; LiftNav has {', '.join(SERVICES)}")
+        if topology not in ("mesh", "router"):
+            raise ValueError(f"topology must be 'mesh' or 'router', not {topology!r}")
         self.services = services
+        self.topology = topology
         self.state_dir = None if state_dir is None else Path(state_dir)
         self.robot_id = robot_id
         self.http_port = http_port
@@ -73,6 +81,10 @@ class LocalStack:
 
     def zenoh_settings(self, name: str) -> ZenohSettings:
         me = self._endpoints[name]
+        if self.topology == "router":
+            if name == "control":
+                return ZenohSettings(mode="router", listen=[me])
+            return ZenohSettings(mode="client", connect=[self._endpoints["control"]])
         return ZenohSettings(mode="peer", listen=[me], connect=[e for e in self._endpoints.values() if e != me])
 
     def _env(self, name: str) -> dict[str, str]:
@@ -81,7 +93,7 @@ class LocalStack:
         env = dict(os.environ)
         env.update(
             {
-                f"{prefix}ZENOH__MODE": "peer",
+                f"{prefix}ZENOH__MODE": zenoh_settings.mode,
                 f"{prefix}ZENOH__LISTEN": json.dumps(zenoh_settings.listen),
                 f"{prefix}ZENOH__CONNECT": json.dumps(zenoh_settings.connect),
                 "PYTHONUNBUFFERED": "1",
@@ -123,10 +135,13 @@ class LocalStack:
 
     def start(self, timeout_s: float = 90.0) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
+        if self.topology == "router":  # the router first: clients connect to it
+            self.session = open_session(self.zenoh_settings("control"))
         for name in self.services:
             (self.log_dir / f"{name}.log").unlink(missing_ok=True)
             self._spawn(name)
-        self.session = open_session(self.zenoh_settings("control"))
+        if self.session is None:
+            self.session = open_session(self.zenoh_settings("control"))
         self._wait_alive(list(self.services), timeout_s)
 
     def restart(self, name: str, timeout_s: float = 60.0) -> None:

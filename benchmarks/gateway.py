@@ -1,0 +1,97 @@
+"""`liftnav bench gateway`: "go to the tv" from REST request to reply on the whole local stack
+(the demo world played and mapped first), and the dashboard's update delay.
+
+Goal latency: wall time of `POST /v1/robots/robot1/goals {"query": "go to the tv"}` as a client
+sees it, the map built and unchanged (a real user's request after the robot has looked around).
+Update delay: poses published on the bus with the wall-clock time as their stamp; the time until
+each arrives on the `/v1/events` stream a dashboard reads (same machine, same clock).
+"""
+
+import json
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+from tqdm import tqdm
+
+from liftnav import keys
+from liftnav.datasets import open_dataset
+from liftnav.demo import wait_for_label
+from liftnav.messages import RobotPose
+from liftnav.play import play
+from liftnav.sim.cache import rendered_world, world_service_env
+from liftnav.stack import LocalStack, free_tcp_ports
+
+ROBOT = "robot1"
+POSE_ROBOT = "probe"  # poses for the delay probe go to a robot of their own
+
+
+def _read_pose_delays(base_url: str, delays_ms: list, stop: threading.Event) -> None:
+    with httpx.Client(base_url=base_url, timeout=httpx.Timeout(5.0, read=30.0)) as client:
+        try:
+            with client.stream("GET", "/v1/events", params={"robot_id": POSE_ROBOT}) as response:
+                for line in response.iter_lines():
+                    if line.startswith("data: "):
+                        stamp_ns = json.loads(line[6:])["stamp_ns"]
+                        delays_ms.append((time.time_ns() - stamp_ns) / 1e6)
+                    if stop.is_set():
+                        return
+        except httpx.HTTPError:
+            if not stop.is_set():
+                raise
+
+
+def run(args) -> dict:
+    port = free_tcp_ports(1)[0]
+    base_url = f"http://127.0.0.1:{port}"
+    dataset = open_dataset(rendered_world("demo"))
+    goal_ms, delays_ms, statuses = [], [], []
+    with LocalStack(
+        robot_id=ROBOT, http_port=port, log_dir=Path(args.log_dir), service_env=world_service_env("demo")
+    ) as stack:
+        play(stack.session, dataset, robot_id=ROBOT, rate_hz=10.0)
+        with httpx.Client(base_url=base_url, timeout=30.0) as client:
+            wait_for_label(client, "tv", timeout_s=30)
+            time.sleep(1.0)  # the last map slices
+            client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})  # warm the grid cache
+            for _ in tqdm(range(args.requests), desc="goals", unit="request"):
+                started = time.perf_counter()
+                response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
+                goal_ms.append((time.perf_counter() - started) * 1000)
+                statuses.append(response.status_code)
+        stop = threading.Event()
+        reader = threading.Thread(target=_read_pose_delays, args=(base_url, delays_ms, stop), daemon=True)
+        reader.start()
+        time.sleep(0.5)
+        publisher = stack.session.declare_publisher(keys.pose(POSE_ROBOT))
+        for _ in range(args.poses):
+            pose = RobotPose(robot_id=POSE_ROBOT, stamp_ns=time.time_ns(), world_from_base=np.eye(4).tolist())
+            publisher.put(pose.encode())
+            time.sleep(0.25)  # under the stream's 5 Hz per-robot pose rate, so none is thinned out
+        time.sleep(0.5)
+        stop.set()
+        publisher.undeclare()
+    result = {
+        "requests": len(goal_ms),
+        "status_counts": {str(code): statuses.count(code) for code in sorted(set(statuses))},
+        "goal_p50_ms": round(float(np.percentile(goal_ms, 50)), 1),
+        "goal_p95_ms": round(float(np.percentile(goal_ms, 95)), 1),
+        "update_delay_ms": round(float(np.median(delays_ms)), 2) if delays_ms else None,
+        "update_delay_p95_ms": round(float(np.percentile(delays_ms, 95)), 2) if delays_ms else None,
+        "poses_received": len(delays_ms),
+        "poses_sent": args.poses,
+    }
+    print(f"gateway benchmark: demo world mapped, {len(goal_ms)} sequential goals, this machine")
+    print(
+        f"  'go to the tv' REST request to reply: p50 {result['goal_p50_ms']} ms, p95 {result['goal_p95_ms']} ms "
+        f"(statuses {result['status_counts']})"
+    )
+    print(
+        f"  dashboard update delay (bus pose -> /v1/events): median {result['update_delay_ms']} ms, "
+        f"p95 {result['update_delay_p95_ms']} ms ({len(delays_ms)} of {args.poses} poses)"
+    )
+    if args.json:
+        print(json.dumps(result))
+    return result
