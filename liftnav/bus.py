@@ -94,18 +94,6 @@ def alive_services(session: zenoh.Session, timeout_s: float = 1.0) -> list[str]:
     return names
 
 
-def wait_for_services(session: zenoh.Session, names: list[str], timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    missing = set(names)
-    while True:
-        missing = set(names) - set(alive_services(session, timeout_s=0.5))
-        if not missing:
-            return
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"services not alive after {timeout_s:.0f} s: {sorted(missing)}")
-        time.sleep(0.1)
-
-
 class BusCounters:
     """Received / dropped counts per key expression and received rates over the last
     RATE_WINDOW_S seconds, thread-safe."""

@@ -44,40 +44,57 @@ def _play(args) -> None:
         session.close()
 
 
+def _fleet(args) -> dict[str, tuple[Path, dict]]:
+    """robot -> (dataset directory, its services' settings) from --world/--dataset and --robot."""
+    from liftnav.sim.cache import rendered_world, world_service_env
+
+    sources = args.dataset or args.world or ["demo"]
+    robots = args.robot or [f"robot{i + 1}" for i in range(len(sources))]
+    if len(robots) != len(sources):
+        raise ValueError(f"give one --robot per world or dataset: {len(robots)} robots for {len(sources)} sources")
+    if len(set(robots)) != len(robots):
+        raise ValueError(f"robot names must differ: {robots}")
+    if args.dataset:
+        return {robot: (Path(source), {}) for robot, source in zip(robots, sources)}
+    return {robot: (rendered_world(world), world_service_env(world)) for robot, world in zip(robots, sources)}
+
+
 def _up(args) -> None:
     from liftnav.datasets import open_dataset
     from liftnav.play import play
-    from liftnav.sim.cache import rendered_world, world_service_env
     from liftnav.stack import LocalStack
 
-    dataset_dir = Path(args.dataset) if args.dataset else rendered_world(args.world)
-    service_env = world_service_env(args.world) if not args.dataset else {}
+    fleet = _fleet(args)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     with LocalStack(
-        robot_id=args.robot,
+        robots={robot: env for robot, (_, env) in fleet.items()},
         http_port=args.port,
         log_dir=Path(args.log_dir),
-        service_env=service_env,
         state_dir=Path(args.state_dir) if args.state_dir else None,
         topology="router" if args.router else "mesh",
     ) as stack:
         topology = f"router on {stack.endpoint('control')}" if args.router else "peer mesh"
         print(
-            f"LiftNav is up: http://127.0.0.1:{args.port}/ (robot {args.robot}, {topology}); Ctrl-C stops it",
+            f"LiftNav is up: http://127.0.0.1:{args.port}/ (robots {', '.join(fleet)}, {topology}); Ctrl-C stops it",
             flush=True,
         )
-        player = threading.Thread(
-            target=play,
-            args=(stack.session, open_dataset(dataset_dir)),
-            daemon=True,
-            kwargs={"robot_id": args.robot, "rate_hz": args.rate_hz, "loops": args.loops, "stop": stop},
-        )
-        player.start()
+        players = [
+            threading.Thread(
+                target=play,
+                args=(stack.session, open_dataset(dataset_dir)),
+                daemon=True,
+                kwargs={"robot_id": robot, "rate_hz": args.rate_hz, "loops": args.loops, "stop": stop},
+            )
+            for robot, (dataset_dir, _) in fleet.items()
+        ]
+        for player in players:
+            player.start()
         while not stop.wait(0.5):
             stack.check_alive()
-        player.join(timeout=2)
+        for player in players:
+            player.join(timeout=2)
     print("LiftNav stopped")
 
 
@@ -122,10 +139,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     up = commands.add_parser("up", help="run every service locally, play a world or dataset, serve REST")
     source = up.add_mutually_exclusive_group()
-    source.add_argument("--world", default="demo")
-    source.add_argument("--dataset")
+    source.add_argument("--world", action="append", help="a world per robot (repeat for a fleet); default demo")
+    source.add_argument("--dataset", action="append", help="a dataset per robot (repeat for a fleet)")
     up.add_argument("--port", type=int, default=8000)
-    up.add_argument("--robot", default="robot1")
+    up.add_argument("--robot", action="append", help="robot names in order (default robot1, robot2, ...)")
     up.add_argument("--rate-hz", type=float, default=10.0)
     up.add_argument("--loops", type=int, default=1)
     up.add_argument("--log-dir", default="out/logs")

@@ -20,11 +20,12 @@ import time
 from pathlib import Path
 
 from liftnav import keys
-from liftnav.bus import ZenohSettings, open_session, wait_for_services
+from liftnav.bus import ZenohSettings, open_session
 
 log = logging.getLogger(__name__)
 
 SERVICES = ("mapper", "detector", "lifter", "planner", "gateway")
+PER_ROBOT = ("mapper", "lifter")  # one of each per robot; the others serve the whole fleet
 ENV_PREFIX = {
     "mapper": "MAPPER_",
     "detector": "DETECTOR_",
@@ -46,7 +47,15 @@ def free_tcp_ports(count: int) -> list[int]:
             s.close()
 
 
+def instance_name(service: str, robot_id: str, first_robot: str) -> str:
+    """A process's name in the stack: the service's name, `mapper@robot2` for further robots."""
+    return service if service not in PER_ROBOT or robot_id == first_robot else f"{service}@{robot_id}"
+
+
 class LocalStack:
+    """robots: the fleet, each robot's own service settings ({robot: {service: {VAR: value}}});
+    by default the one robot `robot_id` with `service_env`."""
+
     def __init__(
         self,
         *,
@@ -57,6 +66,7 @@ class LocalStack:
         services: tuple[str, ...] = SERVICES,
         state_dir: Path | None = None,
         topology: str = "mesh",
+        robots: dict[str, dict[str, dict[str, str]]] | None = None,
     ) -> None:
         unknown = set(services) - set(SERVICES)
         if unknown:
@@ -66,12 +76,16 @@ class LocalStack:
         self.services = services
         self.topology = topology
         self.state_dir = None if state_dir is None else Path(state_dir)
-        self.robot_id = robot_id
+        self.robots = robots or {robot_id: service_env or {}}
+        self.robot_id = next(iter(self.robots))
         self.http_port = http_port
         self.log_dir = Path(log_dir)
-        self.service_env = service_env or {}
-        ports = free_tcp_ports(len(services) + 1)
-        self._endpoints = {name: f"tcp/127.0.0.1:{port}" for name, port in zip((*services, "control"), ports)}
+        self._instances: dict[str, tuple[str, str]] = {}  # instance -> (service, robot)
+        for robot in self.robots:
+            for service in services:
+                self._instances.setdefault(instance_name(service, robot, self.robot_id), (service, robot))
+        ports = free_tcp_ports(len(self._instances) + 1)
+        self._endpoints = {name: f"tcp/127.0.0.1:{port}" for name, port in zip((*self._instances, "control"), ports)}
         self.processes: dict[str, subprocess.Popen] = {}
         self.session = None
 
@@ -87,9 +101,10 @@ class LocalStack:
             return ZenohSettings(mode="client", connect=[self._endpoints["control"]])
         return ZenohSettings(mode="peer", listen=[me], connect=[e for e in self._endpoints.values() if e != me])
 
-    def _env(self, name: str) -> dict[str, str]:
+    def _env(self, instance: str) -> dict[str, str]:
+        name, robot = self._instances[instance]
         prefix = ENV_PREFIX[name]
-        zenoh_settings = self.zenoh_settings(name)
+        zenoh_settings = self.zenoh_settings(instance)
         env = dict(os.environ)
         env.update(
             {
@@ -99,50 +114,55 @@ class LocalStack:
                 "PYTHONUNBUFFERED": "1",
             }
         )
-        if name in ("mapper", "lifter"):
-            env[f"{prefix}ROBOT_ID"] = self.robot_id
+        if name in PER_ROBOT:
+            env[f"{prefix}ROBOT_ID"] = robot
         if name == "mapper" and self.state_dir is not None:
-            env["MAPPER_SNAPSHOT_DIR"] = str(self.state_dir / f"mapper-{self.robot_id}")
+            env["MAPPER_SNAPSHOT_DIR"] = str(self.state_dir / f"mapper-{robot}")
         if name == "lifter" and self.state_dir is not None:
-            env["LIFTER_REGISTRY_PATH"] = str(self.state_dir / f"registry-{self.robot_id}.sqlite")
+            env["LIFTER_REGISTRY_PATH"] = str(self.state_dir / f"registry-{robot}.sqlite")
         if name == "gateway":
             env["GATEWAY_PORT"] = str(self.http_port)
-        env.update(self.service_env.get(name, {}))
+        env.update(self.robots[robot].get(name, {}))
         return env
 
-    def _spawn(self, name: str) -> None:
-        with open(self.log_dir / f"{name}.log", "ab") as log_file:
-            self.processes[name] = subprocess.Popen(
+    def _spawn(self, instance: str) -> None:
+        name, _ = self._instances[instance]
+        with open(self.log_dir / f"{instance}.log", "ab") as log_file:
+            self.processes[instance] = subprocess.Popen(
                 [sys.executable, "-m", f"services.{name}"],
                 cwd=REPO_ROOT,
-                env=self._env(name),
+                env=self._env(instance),
                 stdout=log_file,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
                 start_new_session=True,
             )
 
-    def _wait_alive(self, names: list[str], timeout_s: float) -> None:
+    def _wait_alive(self, timeout_s: float) -> None:
+        """Until every process's own presence token is up."""
+        host = socket.gethostname()
+        expected = {keys.alive(self._instances[i][0], f"{host}-{p.pid}"): i for i, p in self.processes.items()}
         deadline = time.monotonic() + timeout_s
         while True:
             self.check_alive()
-            try:
-                wait_for_services(self.session, names, timeout_s=1.0)
+            seen = {str(r.ok.key_expr) for r in self.session.liveliness().get(keys.ALIVE_ALL, timeout=1.0) if r.ok}
+            missing = sorted(instance for token, instance in expected.items() if token not in seen)
+            if not missing:
                 return
-            except TimeoutError as exc:
-                if time.monotonic() > deadline:
-                    raise TimeoutError(f"{exc}; logs in {self.log_dir}") from None
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"services not alive after {timeout_s:.0f} s: {missing}; logs in {self.log_dir}")
+            time.sleep(0.1)
 
     def start(self, timeout_s: float = 90.0) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         if self.topology == "router":  # the router first: clients connect to it
             self.session = open_session(self.zenoh_settings("control"))
-        for name in self.services:
-            (self.log_dir / f"{name}.log").unlink(missing_ok=True)
-            self._spawn(name)
+        for instance in self._instances:
+            (self.log_dir / f"{instance}.log").unlink(missing_ok=True)
+            self._spawn(instance)
         if self.session is None:
             self.session = open_session(self.zenoh_settings("control"))
-        self._wait_alive(list(self.services), timeout_s)
+        self._wait_alive(timeout_s)
 
     def restart(self, name: str, timeout_s: float = 60.0) -> None:
         """Starts a service again (after it died or was killed) on the same endpoint and waits for it."""
@@ -151,7 +171,7 @@ class LocalStack:
             raise RuntimeError(f"{name} is still running")
         self._spawn(name)
         # Wait for the new process's own token: the dead one's may linger until its link times out.
-        token = keys.alive(name, f"{socket.gethostname()}-{self.processes[name].pid}")
+        token = keys.alive(self._instances[name][0], f"{socket.gethostname()}-{self.processes[name].pid}")
         deadline = time.monotonic() + timeout_s
         while not any(r.ok is not None for r in self.session.liveliness().get(token, timeout=0.5)):
             self.check_alive()

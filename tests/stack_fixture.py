@@ -17,7 +17,7 @@ def running_stack(tmp_path, services, **kwargs):
         yield stack
     finally:
         stack.stop()
-        for name in services:
+        for name in stack.processes:
             print(f"----- {name} log -----\n{stack.log_tail(name, lines=60)}")
 
 

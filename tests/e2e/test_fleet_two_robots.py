@@ -1,0 +1,83 @@
+"""A fleet in one stack, in the deployment's topology: `liftnav up --router` with two robots on
+two worlds (a mapper and a lifter each, detector and planner shared); both are sent to different
+objects at the same time and both trajectories keep clear of their own world's GT mesh."""
+
+import json
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import httpx
+import numpy as np
+import pytest
+
+from liftnav.evaluation import SurfaceDistance
+from liftnav.polyline import resample
+from liftnav.sim.cache import rendered_world
+from liftnav.stack import free_tcp_ports
+
+pytestmark = pytest.mark.e2e
+FLEET = {"robot1": ("demo", "go to the tv", "tv"), "robot2": ("bedroom", "go to the bed", "bed")}
+
+
+def wait_for_labels(client: httpx.Client, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    missing = dict(FLEET)
+    while missing and time.monotonic() < deadline:
+        for robot, (_, _, label) in list(missing.items()):
+            try:
+                response = client.get(f"/v1/robots/{robot}/objects", params={"label": label})
+                if response.status_code == 200 and response.json():
+                    del missing[robot]
+            except httpx.HTTPError:
+                pass
+        time.sleep(0.5)
+    assert not missing, f"not lifted in time: {missing}"
+
+
+def test_two_robots_reach_two_objects_at_once(tmp_path):
+    port = free_tcp_ports(1)[0]
+    command = [sys.executable, "-m", "liftnav.cli", "up", "--router", "--port", str(port),
+               "--log-dir", str(tmp_path / "logs"), "--state-dir", ""]  # fmt: skip
+    for robot, (world, _, _) in FLEET.items():
+        command += ["--world", world, "--robot", robot]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    goals = {}
+    try:
+        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
+            wait_for_labels(client, timeout_s=120)
+            time.sleep(1.0)  # the last map slices
+            robots = {r["robot_id"]: r for r in client.get("/v1/robots").json()}
+            assert set(robots) == set(FLEET)
+            for robot in FLEET:
+                assert {"mapper", "lifter", "planner", "detector", "gateway"} <= set(robots[robot]["services_alive"])
+            mappers = [s for s in client.get("/v1/services").json() if s["name"] == "mapper"]
+            assert sorted(s["robot_id"] for s in mappers) == sorted(FLEET)
+
+            def send(robot: str) -> None:
+                goals[robot] = client.post(f"/v1/robots/{robot}/goals", json={"query": FLEET[robot][1]})
+
+            senders = [threading.Thread(target=send, args=(robot,)) for robot in FLEET]
+            for sender in senders:
+                sender.start()
+            for sender in senders:
+                sender.join()
+        process.send_signal(signal.SIGINT)
+        output, _ = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, output
+    for robot, (world, _, label) in FLEET.items():
+        assert goals[robot].status_code == 201, goals[robot].text
+        goal = goals[robot].json()
+        assert goal["status"] == "succeeded" and goal["target"]["label"] == label, goal
+        dataset_dir = rendered_world(world)
+        points = np.array(goal["trajectory"]["points"])
+        clearance_m = SurfaceDistance.from_ply(dataset_dir / "mesh.ply")(resample(points, 0.01))
+        assert clearance_m.min() >= 0.1, f"{robot}: {clearance_m.min():.3f} m from {world}'s surfaces"
+        truth = next(o for o in json.loads((dataset_dir / "objects.json").read_text()) if o["label"] == label)
+        gap = np.maximum(np.maximum(np.array(truth["aabb_min"]) - points[-1], points[-1] - truth["aabb_max"]), 0)
+        assert np.linalg.norm(gap) < 0.6, f"{robot} stops {np.linalg.norm(gap):.2f} m from the {label}"
