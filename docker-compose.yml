@@ -1,6 +1,8 @@
 # LiftNav deployed: a Zenoh router and every service as its client.
 # Mapper and detector reserve a GPU; on a machine without one add the CPU override:
 #   docker compose -f docker-compose.yml -f docker-compose.cpu.yml up --build
+# A fleet: one mapper and one lifter per robot (copy both with MAPPER_ROBOT_ID / LIFTER_ROBOT_ID and
+# their data paths set to robot2); the detector, planner and gateway serve every robot.
 # Replay a dataset into it (profile "play"), e.g. one written by `liftnav world export demo data/demo`:
 #   LIFTNAV_DATASET=./data/demo docker compose --profile play up --build
 name: liftnav

@@ -18,10 +18,19 @@ class _BusCollector:
 
     def collect(self):
         counts = self.bus.counters.as_dict()
+        services = self.bus.services(timeout_s=0.5)
         for name, help_text in (("received", "messages decoded"), ("dropped", "malformed messages dropped")):
             family = CounterMetricFamily(f"liftnav_gateway_bus_{name}", f"Bus {help_text}, by key", labels=["key"])
             for key, value in counts[name].items():
                 family.add_metric([key], value)
+            yield family
+            # Every service's own counters, from its status query.
+            family = CounterMetricFamily(
+                f"liftnav_service_messages_{name}", f"Bus {help_text} by each service", labels=["service", "instance"]
+            )
+            for entry in services:
+                total = sum(entry.get("status", {}).get(name, {}).values())
+                family.add_metric([entry["service"], entry["instance"]], total)
             yield family
 
 
