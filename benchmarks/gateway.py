@@ -7,6 +7,7 @@ Update delay: poses published on the bus with the wall-clock time as their stamp
 each arrives on the `/v1/events` stream a dashboard reads (same machine, same clock).
 """
 
+import contextlib
 import json
 import threading
 import time
@@ -43,19 +44,25 @@ def _read_pose_delays(base_url: str, delays_ms: list, stop: threading.Event) -> 
                 raise
 
 
-def run(args) -> dict:
+@contextlib.contextmanager
+def mapped_demo_stack(log_dir: Path):
+    """(stack, base_url): the whole stack with the demo world played, the tv lifted, the map
+    settled and the planner's grid for it prepared."""
     port = free_tcp_ports(1)[0]
     base_url = f"http://127.0.0.1:{port}"
-    dataset = open_dataset(rendered_world("demo"))
-    goal_ms, delays_ms, statuses = [], [], []
-    with LocalStack(
-        robot_id=ROBOT, http_port=port, log_dir=Path(args.log_dir), service_env=world_service_env("demo")
-    ) as stack:
-        play(stack.session, dataset, robot_id=ROBOT, rate_hz=10.0)
+    with LocalStack(robot_id=ROBOT, http_port=port, log_dir=log_dir, service_env=world_service_env("demo")) as stack:
+        play(stack.session, open_dataset(rendered_world("demo")), robot_id=ROBOT, rate_hz=10.0)
         with httpx.Client(base_url=base_url, timeout=30.0) as client:
             wait_for_label(client, "tv", timeout_s=30)
             time.sleep(1.0)  # the last map slices
-            client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})  # warm the grid cache
+            client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})  # the grid of this map
+        yield stack, base_url
+
+
+def run(args) -> dict:
+    goal_ms, delays_ms, statuses = [], [], []
+    with mapped_demo_stack(Path(args.log_dir)) as (stack, base_url):
+        with httpx.Client(base_url=base_url, timeout=30.0) as client:
             for _ in tqdm(range(args.requests), desc="goals", unit="request"):
                 started = time.perf_counter()
                 response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})

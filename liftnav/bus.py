@@ -191,6 +191,17 @@ class Inbox:
             self._counts[kind] += 1
             self._cond.notify()
 
+    def offer(self, kind: str, item: object) -> bool:
+        """Queues the item unless its kind is at capacity (then False: the caller says no)."""
+        with self._cond:
+            if self._counts[kind] >= self._capacity[kind]:
+                self.dropped[kind] += 1
+                return False
+            self._items.append((kind, item))
+            self._counts[kind] += 1
+            self._cond.notify()
+            return True
+
     def get(self, timeout_s: float) -> tuple[str, object] | None:
         with self._cond:
             if not self._items and not self._cond.wait_for(lambda: bool(self._items), timeout_s):

@@ -176,6 +176,13 @@ def build_parser() -> argparse.ArgumentParser:
     gateway.add_argument("--log-dir", default="out/logs-bench-gateway")
     gateway.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
     gateway.set_defaults(func=_bench)
+    load = bench.add_parser("load", help="concurrent goal requests: none lost, 2xx or a clean 429 / 503, memory")
+    load.add_argument("--requests", type=int, default=500)
+    load.add_argument("--clients", type=int, default=25)
+    load.add_argument("--timeout-s", type=float, default=30.0, help="a request unanswered by then is lost")
+    load.add_argument("--log-dir", default="out/logs-bench-load")
+    load.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+    load.set_defaults(func=_bench)
     planner = bench.add_parser(
         "planner", help="the paper's planner benchmark (Tables I and II, Figs. 3 and 4), every profile side by side"
     )

@@ -254,6 +254,7 @@ REASON_CODES = (
     "timeout",
     "invalid_request",
     "unknown_object",
+    "busy",
     "internal_error",
 )
 

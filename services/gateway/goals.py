@@ -80,6 +80,9 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, r
     except ServiceUnavailable as exc:
         goals.save(goal.model_copy(update={"status": "failed", "reason": "planner_unavailable", "message": str(exc)}))
         raise unavailable(exc) from None
+    if reply.reason == "busy":  # back-pressure: the goal is refused, not failed
+        goals.save(goal.model_copy(update={"status": "failed", "reason": "busy", "message": reply.message}))
+        raise HTTPException(429, f"{reply.message}.", headers={"Retry-After": "1"})
     outcome = "succeeded" if reply.ok else str(reply.reason)
     request.app.state.metrics.plans.labels(reply.planner.split(" ")[0], outcome).observe(reply.planning_time_ms / 1000)
     update = {"planner": reply.planner, "planning_time_ms": reply.planning_time_ms, "message": reply.message}

@@ -10,7 +10,7 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, decode_or_drop, subscribe
 from liftnav.map_follower import MapFollower
-from liftnav.messages import ArrayBlob, MapSlices, ObjectInstance, ObjectList, PlanReply, PlanRequest
+from liftnav.messages import ArrayBlob, MapSlices, MessageError, ObjectInstance, ObjectList, PlanReply, PlanRequest
 from liftnav.service_runtime import handle_safely
 from services.planner import planning
 from services.planner.grid import GridParams, InflatedGrid
@@ -46,7 +46,7 @@ class PlannerService:
         declared = [
             subscribe(self.session, keys.map_slices(robots), MapSlices, self.maps.on_slices, self.counters),
             subscribe(self.session, keys.objects(robots), ObjectList, self._on_objects, self.counters),
-            self.session.declare_queryable(keys.plan(robots), lambda q: self.inbox.put("query", q)),
+            self.session.declare_queryable(keys.plan(robots), self._on_query_arrival),
             declare_presence(self.session, "planner"),
             declare_status(self.session, "planner", self.status),
         ]
@@ -64,13 +64,33 @@ class PlannerService:
             for entity in declared:
                 entity.undeclare()
 
+    def _on_query_arrival(self, query: zenoh.Query) -> None:
+        """On Zenoh's thread: queue the query, or answer `busy` at once when the queue is full
+        (explicit back-pressure: a caller is never left waiting for a reply that will not come)."""
+        if self.inbox.offer("query", query):
+            return
+        try:
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            request_id = PlanRequest.decode(payload).request_id
+        except MessageError:
+            request_id = "?"
+        busy = PlanReply(
+            request_id=request_id,
+            ok=False,
+            reason="busy",
+            planner=self.params.profile,
+            message=f"the planner has {self.settings.max_queued_queries} queries waiting; try again shortly",
+        )
+        query.reply(str(query.key_expr), busy.encode())
+        query.drop()
+
     def status(self) -> dict:
         return {
             "robot_id": self.settings.robots,
             "device": "CPU",
             "profile": self.params.profile,
             "maps": {robot: self.maps.held(robot).version for robot in self.maps.robots()},
-            "queries_dropped": self.inbox.dropped["query"],
+            "queries_refused_busy": self.inbox.dropped["query"],
             **self.counters.as_dict(),
         }
 

@@ -31,4 +31,6 @@ class PlannerSettings(BaseSettings):
     output_spacing_m: Positive = 0.05
     v_max_mps: Positive = 1.0
     a_max_mps2: Positive = 1.0
-    max_queued_queries: Annotated[int, Field(ge=1)] = 16
+    max_queued_queries: Annotated[int, Field(ge=1)] = Field(
+        16, description="queries waiting beyond this are answered `busy` at once (the gateway's 429)"
+    )

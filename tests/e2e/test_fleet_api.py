@@ -86,7 +86,7 @@ def test_fleet_api_and_live_events(tmp_path, demo_dataset):
             )
             assert 'liftnav_plan_seconds_count{outcome="succeeded",planner="fast"} 1.0' in metrics
             assert "liftnav_gateway_bus_received_total" in metrics
-            assert 'liftnav_service_messages_dropped_total{instance=' in metrics
+            assert "liftnav_service_messages_dropped_total{instance=" in metrics
             time.sleep(0.5)
         stop.set()
         stack.check_alive()

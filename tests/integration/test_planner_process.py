@@ -101,3 +101,21 @@ def test_planner_resolves_object_ids_from_the_registry_and_stops_at_the_approach
         assert (unknown.ok, unknown.reason) == (False, "unknown_object")
         assert "99" in unknown.message and "[4]" in unknown.message
         stack.check_alive()
+
+
+def test_a_full_planner_answers_busy_at_once_and_loses_no_query(tmp_path):
+    with running_stack(tmp_path, ("planner",), service_env={"planner": {"PLANNER_MAX_QUEUED_QUERIES": "1"}}) as stack:
+        session = stack.session
+        session.put(keys.map_slices("robotb"), full_map("robotb").encode())
+        time.sleep(0.3)
+        pending = [
+            session.get(keys.plan("robotb"), payload=request("robotb", request_id=f"q{i}"), timeout=20.0)
+            for i in range(24)
+        ]  # all sent before any is answered
+        replies = [[PlanReply.decode(r.ok.payload.to_bytes()) for r in handler] for handler in pending]
+        stack.check_alive()
+    assert all(len(r) == 1 for r in replies), "every query gets exactly one reply"
+    reasons = [r[0].reason if not r[0].ok else "ok" for r in replies]
+    assert set(reasons) == {"ok", "busy"}, reasons
+    busy = next(r[0] for r in replies if r[0].reason == "busy")
+    assert busy.request_id.startswith("q") and "try again" in busy.message
