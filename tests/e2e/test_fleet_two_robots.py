@@ -37,6 +37,21 @@ def wait_for_labels(client: httpx.Client, timeout_s: float) -> None:
     assert not missing, f"not lifted in time: {missing}"
 
 
+def wait_for_settled_maps(client: httpx.Client, timeout_s: float, quiet_s: float = 2.0) -> None:
+    """Until no robot's map version has changed for quiet_s: both mappers caught up with their streams
+    (two worlds mapped at once on a small machine take a while)."""
+    deadline = time.monotonic() + timeout_s
+    last, changed = None, time.monotonic()
+    while time.monotonic() < deadline:
+        versions = {r["robot_id"]: r["map_version"] for r in client.get("/v1/robots").json()}
+        if versions != last:
+            last, changed = versions, time.monotonic()
+        elif time.monotonic() - changed >= quiet_s:
+            return
+        time.sleep(0.25)
+    raise AssertionError(f"the maps kept changing for {timeout_s:.0f} s: {last}")
+
+
 def test_two_robots_reach_two_objects_at_once(tmp_path):
     port = free_tcp_ports(1)[0]
     command = [sys.executable, "-m", "liftnav.cli", "up", "--router", "--port", str(port),
@@ -48,7 +63,7 @@ def test_two_robots_reach_two_objects_at_once(tmp_path):
     try:
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
             wait_for_labels(client, timeout_s=120)
-            time.sleep(1.0)  # the last map slices
+            wait_for_settled_maps(client, timeout_s=60)
             robots = {r["robot_id"]: r for r in client.get("/v1/robots").json()}
             assert set(robots) == set(FLEET)
             for robot in FLEET:
@@ -73,7 +88,8 @@ def test_two_robots_reach_two_objects_at_once(tmp_path):
     for robot, (world, _, label) in FLEET.items():
         assert goals[robot].status_code == 201, goals[robot].text
         goal = goals[robot].json()
-        assert goal["status"] == "succeeded" and goal["target"]["label"] == label, goal
+        assert goal["status"] == "succeeded", f"{robot}: {goal['reason']}: {goal['message']}"
+        assert goal["target"]["label"] == label
         dataset_dir = rendered_world(world)
         points = np.array(goal["trajectory"]["points"])
         clearance_m = SurfaceDistance.from_ply(dataset_dir / "mesh.ply")(resample(points, 0.01))
