@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from liftnav import keys
 from liftnav.datasets import open_dataset
-from liftnav.demo import wait_for_label
+from liftnav.gateway_client import follow_events, wait_until_lifted
 from liftnav.messages import RobotPose
 from liftnav.play import play
 from liftnav.sim.cache import rendered_world, world_service_env
@@ -29,19 +29,11 @@ ROBOT = "robot1"
 POSE_ROBOT = "probe"  # poses for the delay probe go to a robot of their own
 
 
-def _read_pose_delays(base_url: str, delays_ms: list, stop: threading.Event) -> None:
-    with httpx.Client(base_url=base_url, timeout=httpx.Timeout(5.0, read=30.0)) as client:
-        try:
-            with client.stream("GET", "/v1/events", params={"robot_id": POSE_ROBOT}) as response:
-                for line in response.iter_lines():
-                    if line.startswith("data: "):
-                        stamp_ns = json.loads(line[6:])["stamp_ns"]
-                        delays_ms.append((time.time_ns() - stamp_ns) / 1e6)
-                    if stop.is_set():
-                        return
-        except httpx.HTTPError:
-            if not stop.is_set():
-                raise
+def _pose_delay_ms(delays_ms: list):
+    def on_event(_kind: str, data: dict) -> None:
+        delays_ms.append((time.time_ns() - data["stamp_ns"]) / 1e6)
+
+    return on_event
 
 
 @contextlib.contextmanager
@@ -53,8 +45,7 @@ def mapped_demo_stack(log_dir: Path):
     with LocalStack(robot_id=ROBOT, http_port=port, log_dir=log_dir, service_env=world_service_env("demo")) as stack:
         play(stack.session, open_dataset(rendered_world("demo")), robot_id=ROBOT, rate_hz=10.0)
         with httpx.Client(base_url=base_url, timeout=30.0) as client:
-            wait_for_label(client, "tv", timeout_s=30)
-            time.sleep(1.0)  # the last map slices
+            wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})  # the grid of this map
         yield stack, base_url
 
@@ -69,7 +60,12 @@ def run(args) -> dict:
                 goal_ms.append((time.perf_counter() - started) * 1000)
                 statuses.append(response.status_code)
         stop = threading.Event()
-        reader = threading.Thread(target=_read_pose_delays, args=(base_url, delays_ms, stop), daemon=True)
+        reader = threading.Thread(
+            target=follow_events,
+            args=(base_url, _pose_delay_ms(delays_ms), stop),
+            kwargs={"robot_id": POSE_ROBOT},
+            daemon=True,
+        )
         reader.start()
         time.sleep(0.5)
         publisher = stack.session.declare_publisher(keys.pose(POSE_ROBOT))

@@ -187,9 +187,7 @@ class Inbox:
                         break
                 self._counts[kind] -= 1
                 self.dropped[kind] += 1
-            self._items.append((kind, item))
-            self._counts[kind] += 1
-            self._cond.notify()
+            self._append(kind, item)
 
     def offer(self, kind: str, item: object) -> bool:
         """Queues the item unless its kind is at capacity (then False: the caller says no)."""
@@ -197,10 +195,14 @@ class Inbox:
             if self._counts[kind] >= self._capacity[kind]:
                 self.dropped[kind] += 1
                 return False
-            self._items.append((kind, item))
-            self._counts[kind] += 1
-            self._cond.notify()
+            self._append(kind, item)
             return True
+
+    def _append(self, kind: str, item: object) -> None:
+        """With the lock held."""
+        self._items.append((kind, item))
+        self._counts[kind] += 1
+        self._cond.notify()
 
     def get(self, timeout_s: float) -> tuple[str, object] | None:
         with self._cond:

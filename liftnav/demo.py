@@ -11,6 +11,7 @@ import numpy as np
 from liftnav import keys
 from liftnav.datasets import open_dataset
 from liftnav.evaluation import SurfaceDistance, min_clearance_m
+from liftnav.gateway_client import wait_until_lifted
 from liftnav.geometry import point_to_aabb_distance
 from liftnav.map_grid import apply_slices
 from liftnav.messages import MapSlices, ObjectList
@@ -21,17 +22,6 @@ from liftnav.sim.cache import rendered_world, world_service_env
 from liftnav.stack import LocalStack, free_tcp_ports
 
 ROBOT = "robot1"
-
-
-def wait_for_label(client: httpx.Client, label: str, timeout_s: float, *, robot_id: str = ROBOT) -> None:
-    """Polls the gateway until the robot's registry holds an object of the label."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        response = client.get(f"/v1/robots/{robot_id}/objects")
-        if response.status_code == 200 and any(o["label"] == label for o in response.json()):
-            return
-        time.sleep(0.5)
-    raise TimeoutError(f"no {label} in the registry after {timeout_s:.0f} s")
 
 
 def fetch(stack: LocalStack, key: str, message_type):
@@ -58,8 +48,7 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
         player.join()
         stack.check_alive()
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
-            wait_for_label(client, "tv", timeout_s=60.0)
-            time.sleep(1.0)  # the mapper publishes slices at 2 Hz: let the last ones land
+            wait_until_lifted(client, "tv", timeout_s=60.0, robot_id=ROBOT)
             response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
             if response.status_code != 201:
                 raise RuntimeError(f"goal request failed: {response.status_code} {response.text}")

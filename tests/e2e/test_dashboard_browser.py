@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from liftnav.datasets import open_dataset
-from liftnav.demo import wait_for_label
+from liftnav.gateway_client import wait_for_label
 from liftnav.play import play
 from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, free_tcp_ports
@@ -59,7 +59,7 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(tmp_path, de
     ) as stack:
         play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, show_progress=False)
         with httpx.Client(base_url=base_url, timeout=30.0) as client:
-            wait_for_label(client, "tv", timeout_s=30)
+            wait_for_label(client, "tv", timeout_s=30, robot_id=ROBOT)
         driver = chromium_driver()
         try:
             driver.get(base_url + "/")

@@ -1,7 +1,6 @@
 """The gateway's fleet API on the whole stack: robot status, services, the map as PNG,
 trajectories, cancel, Prometheus metrics and the live event stream."""
 
-import json
 import threading
 import time
 
@@ -9,7 +8,7 @@ import httpx
 import pytest
 
 from liftnav.datasets import open_dataset
-from liftnav.demo import wait_for_label
+from liftnav.gateway_client import follow_events, wait_until_lifted
 from liftnav.play import play
 from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, free_tcp_ports
@@ -19,24 +18,6 @@ pytestmark = pytest.mark.e2e
 ROBOT = "robot1"
 
 
-def collect_events(base_url: str, events: list, stop: threading.Event) -> None:
-    """Reads the SSE stream into (event, data) pairs until stop is set."""
-    with httpx.Client(base_url=base_url, timeout=httpx.Timeout(5.0, read=15.0)) as client:
-        try:
-            with client.stream("GET", "/v1/events") as response:
-                kind = None
-                for line in response.iter_lines():
-                    if line.startswith("event: "):
-                        kind = line[len("event: ") :]
-                    elif line.startswith("data: "):
-                        events.append((kind, json.loads(line[len("data: ") :])))
-                    if stop.is_set():
-                        return
-        except httpx.HTTPError:
-            if not stop.is_set():  # the gateway going away at the end of the test is expected
-                raise
-
-
 def test_fleet_api_and_live_events(tmp_path, demo_dataset):
     port = free_tcp_ports(1)[0]
     base_url = f"http://127.0.0.1:{port}"
@@ -44,12 +25,13 @@ def test_fleet_api_and_live_events(tmp_path, demo_dataset):
         tmp_path, SERVICES, robot_id=ROBOT, http_port=port, service_env=world_service_env("demo")
     ) as stack:
         events, stop = [], threading.Event()
-        reader = threading.Thread(target=collect_events, args=(base_url, events, stop), daemon=True)
+        reader = threading.Thread(
+            target=follow_events, args=(base_url, lambda kind, data: events.append((kind, data)), stop), daemon=True
+        )
         reader.start()
         play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, show_progress=False)
         with httpx.Client(base_url=base_url, timeout=30.0) as client:
-            wait_for_label(client, "tv", timeout_s=30)
-            time.sleep(1.0)
+            wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             services = client.get("/v1/services").json()
             names = {s["name"] for s in services if s["alive"]}
             assert names == {"mapper", "detector", "lifter", "planner", "gateway"}

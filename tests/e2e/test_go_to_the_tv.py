@@ -4,15 +4,14 @@ import json
 import os
 import signal
 import threading
-import time
 
 import httpx
 import numpy as np
 import pytest
 
 from liftnav.datasets import open_dataset
-from liftnav.demo import wait_for_label
 from liftnav.evaluation import SurfaceDistance
+from liftnav.gateway_client import wait_until_lifted
 from liftnav.play import play
 from liftnav.polyline import resample
 from liftnav.sim.cache import world_service_env
@@ -46,8 +45,7 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
         player.start()
         player.join()
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
-            wait_for_label(client, "tv", timeout_s=30)
-            time.sleep(1.0)  # the last map slices (2 Hz)
+            wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
             assert response.status_code == 201, response.text
             goal = response.json()

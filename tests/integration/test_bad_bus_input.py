@@ -11,7 +11,7 @@ import pytest
 
 from liftnav import keys, wire
 from liftnav.datasets import open_dataset
-from liftnav.demo import wait_for_label
+from liftnav.gateway_client import wait_until_lifted
 from liftnav.messages import Detections, ObjectList, RobotPose
 from liftnav.play import frame_message, play
 from liftnav.sim.cache import world_service_env
@@ -84,8 +84,7 @@ def test_every_subscriber_drops_and_counts_bad_messages_and_keeps_serving(tmp_pa
         frames = [dataset[i] for i in range(0, len(dataset), 3)]
         play(stack.session, frames, robot_id=ROBOT, rate_hz=8.0, show_progress=False)
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
-            wait_for_label(client, "tv", timeout_s=30)
-            time.sleep(1.0)
+            wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             goal = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
             assert goal.status_code == 201 and goal.json()["status"] == "succeeded", goal.text
         stack.check_alive()
