@@ -13,7 +13,6 @@ import threading
 import time
 from pathlib import Path
 
-import httpx
 import numpy as np
 from tqdm import tqdm
 
@@ -38,22 +37,21 @@ def _pose_delay_ms(delays_ms: list):
 
 @contextlib.contextmanager
 def mapped_demo_stack(log_dir: Path):
-    """(stack, base_url): the whole stack with the demo world played, the tv lifted, the map
-    settled and the planner's grid for it prepared."""
+    """The whole stack with the demo world played, the tv lifted, the map settled and the
+    planner's grid for it prepared."""
     port = free_tcp_ports(1)[0]
-    base_url = f"http://127.0.0.1:{port}"
     with LocalStack(robot_id=ROBOT, http_port=port, log_dir=log_dir, service_env=world_service_env("demo")) as stack:
         play(stack.session, open_dataset(rendered_world("demo")), robot_id=ROBOT, rate_hz=10.0)
-        with httpx.Client(base_url=base_url, timeout=30.0) as client:
+        with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})  # the grid of this map
-        yield stack, base_url
+        yield stack
 
 
 def run(args) -> dict:
     goal_ms, delays_ms, statuses = [], [], []
-    with mapped_demo_stack(Path(args.log_dir)) as (stack, base_url):
-        with httpx.Client(base_url=base_url, timeout=30.0) as client:
+    with mapped_demo_stack(Path(args.log_dir)) as stack:
+        with stack.client(timeout=30.0) as client:
             for _ in tqdm(range(args.requests), desc="goals", unit="request"):
                 started = time.perf_counter()
                 response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
@@ -62,8 +60,8 @@ def run(args) -> dict:
         stop = threading.Event()
         reader = threading.Thread(
             target=follow_events,
-            args=(base_url, _pose_delay_ms(delays_ms), stop),
-            kwargs={"robot_id": POSE_ROBOT},
+            args=(stack.base_url, _pose_delay_ms(delays_ms), stop),
+            kwargs={"robot_id": POSE_ROBOT, "token": stack.read_token},
             daemon=True,
         )
         reader.start()

@@ -26,10 +26,10 @@ def rss_mb(pid: int) -> float:
 
 
 def run(args) -> dict:
-    with mapped_demo_stack(Path(args.log_dir)) as (stack, base_url):
+    with mapped_demo_stack(Path(args.log_dir)) as stack:
         pids = {name: stack.processes[name].pid for name in ("gateway", "planner")}
         before = {name: rss_mb(pid) for name, pid in pids.items()}
-        clients = [httpx.Client(base_url=base_url, timeout=args.timeout_s) for _ in range(args.clients)]
+        clients = [stack.client(timeout=args.timeout_s) for _ in range(args.clients)]
 
         def send(index: int) -> tuple[int | str, float]:
             client = clients[index % args.clients]

@@ -60,6 +60,8 @@ def _fleet(args) -> dict[str, tuple[Path, dict]]:
 
 
 def _up(args) -> None:
+    import os
+
     from liftnav.datasets import open_dataset
     from liftnav.play import play
     from liftnav.stack import LocalStack
@@ -74,10 +76,16 @@ def _up(args) -> None:
         log_dir=Path(args.log_dir),
         state_dir=Path(args.state_dir) if args.state_dir else None,
         topology="router" if args.router else "mesh",
+        token=args.token or os.environ.get("LIFTNAV_TOKEN") or None,
+        supervise=True,
     ) as stack:
         topology = f"router on {stack.endpoint('control')}" if args.router else "peer mesh"
         print(
-            f"LiftNav is up: http://127.0.0.1:{args.port}/ (robots {', '.join(fleet)}, {topology}); Ctrl-C stops it",
+            f"LiftNav is up: {stack.base_url}/ (robots {', '.join(fleet)}, {topology}); Ctrl-C stops it\n"
+            f"  write token (goals):  {stack.token}\n"
+            f"  dashboard, read-only: {stack.base_url}/?token={stack.read_token}\n"
+            f"  e.g. curl -H 'Authorization: Bearer {stack.token}' -H 'Content-Type: application/json' "
+            f'-d \'{{"query": "go to the tv"}}\' {stack.base_url}/v1/robots/{next(iter(fleet))}/goals',
             flush=True,
         )
         players = [
@@ -91,8 +99,8 @@ def _up(args) -> None:
         ]
         for player in players:
             player.start()
-        while not stop.wait(0.5):
-            stack.check_alive()
+        while not stop.wait(0.5):  # the supervisor restarts a service that dies
+            pass
         for player in players:
             player.join(timeout=2)
     print("LiftNav stopped")
@@ -147,6 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--loops", type=int, default=1)
     up.add_argument("--log-dir", default="out/logs")
     up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
+    up.add_argument(
+        "--token", help="the gateway's write token (default: $LIFTNAV_TOKEN, else a new one, printed at start)"
+    )
     up.add_argument(
         "--router",
         action="store_true",

@@ -5,7 +5,6 @@ import threading
 import time
 from pathlib import Path
 
-import httpx
 import numpy as np
 
 from liftnav import keys
@@ -47,7 +46,7 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
         player.start()
         player.join()
         stack.check_alive()
-        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
+        with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=60.0, robot_id=ROBOT)
             response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
             if response.status_code != 201:

@@ -29,12 +29,18 @@ def wait_until_lifted(client: httpx.Client, label: str, timeout_s: float, *, rob
 
 
 def follow_events(
-    base_url: str, on_event: Callable[[str, dict], None], stop: threading.Event, *, robot_id: str | None = None
+    base_url: str,
+    on_event: Callable[[str, dict], None],
+    stop: threading.Event,
+    *,
+    token: str,
+    robot_id: str | None = None,
 ) -> None:
     """Reads /v1/events, calling on_event(kind, data) per event, until stop is set. The stream
     ending because the gateway went away after stop was set is no error."""
     params = {} if robot_id is None else {"robot_id": robot_id}
-    with httpx.Client(base_url=base_url, timeout=httpx.Timeout(5.0, read=30.0)) as client:
+    headers = {"Authorization": f"Bearer {token}"}
+    with httpx.Client(base_url=base_url, headers=headers, timeout=httpx.Timeout(5.0, read=30.0)) as client:
         try:
             with client.stream("GET", "/v1/events", params=params) as response:
                 kind = None

@@ -18,6 +18,10 @@ class RobotMap:
     max_distance_m: float
     unknown_is_occupied: bool
 
+    def extent_world_m(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lowest, highest) corner of the grid, world frame, metres."""
+        return self.origin_world_m, self.origin_world_m + np.asarray(self.states.shape) * self.cell_size_m
+
 
 def apply_slices(current: RobotMap | None, message: MapSlices) -> RobotMap | None:
     """The map after a MapSlices message; None when it cannot be applied (a partial update

@@ -6,12 +6,17 @@ Two topologies, multicast scouting off in both:
 - `router`: the deployment's topology (docker-compose.yml) — this process's session runs in
   router mode in place of zenohd and every service is a client of it.
 Children run in their own process groups; stop() ends them with SIGTERM, then SIGKILL after a
-grace period, so none is orphaned.
+grace period, so none is orphaned. With `supervise=True` (`liftnav up`) a service that dies is
+started again with back-off (supervision.py).
+
+The gateway gets two tokens: `token` (write, every robot) and `read_token` (read-only, the
+dashboard's link); `client()` is an HTTP client that sends one.
 """
 
 import json
 import logging
 import os
+import secrets
 import signal
 import socket
 import subprocess
@@ -19,8 +24,11 @@ import sys
 import time
 from pathlib import Path
 
+import httpx
+
 from liftnav import keys
-from liftnav.bus import ZenohSettings, open_session
+from liftnav.bus import ZenohSettings, declare_presence, declare_status, open_session
+from liftnav.supervision import InstanceRecord, RestartPolicy, Supervisor
 
 log = logging.getLogger(__name__)
 
@@ -67,6 +75,9 @@ class LocalStack:
         state_dir: Path | None = None,
         topology: str = "mesh",
         robots: dict[str, dict[str, dict[str, str]]] | None = None,
+        token: str | None = None,
+        supervise: bool = False,
+        restart_policy: RestartPolicy | None = None,
     ) -> None:
         unknown = set(services) - set(SERVICES)
         if unknown:
@@ -88,6 +99,21 @@ class LocalStack:
         self._endpoints = {name: f"tcp/127.0.0.1:{port}" for name, port in zip((*self._instances, "control"), ports)}
         self.processes: dict[str, subprocess.Popen] = {}
         self.session = None
+        self.token = token or secrets.token_urlsafe(24)
+        self.read_token = secrets.token_urlsafe(24)
+        self.supervise = supervise
+        self.restart_policy = restart_policy or RestartPolicy()
+        self.supervisor: Supervisor | None = None
+        self._declared = []
+
+    @property
+    def base_url(self) -> str:
+        return f"http://127.0.0.1:{self.http_port}"
+
+    def client(self, *, read_only: bool = False, **kwargs) -> httpx.Client:
+        """An HTTP client of the gateway that sends the write token (or the read-only one)."""
+        token = self.read_token if read_only else self.token
+        return httpx.Client(base_url=self.base_url, headers={"Authorization": f"Bearer {token}"}, **kwargs)
 
     def endpoint(self, name: str) -> str:
         """The loopback endpoint a service (or "control", this process's session) listens on."""
@@ -122,13 +148,21 @@ class LocalStack:
             env["LIFTER_REGISTRY_PATH"] = str(self.state_dir / f"registry-{robot}.sqlite")
         if name == "gateway":
             env["GATEWAY_PORT"] = str(self.http_port)
+            env["GATEWAY_TOKENS"] = json.dumps(
+                [
+                    {"name": "operator", "token": self.token, "scope": "write"},
+                    {"name": "dashboard", "token": self.read_token, "scope": "read"},
+                ]
+            )
+            if self.state_dir is not None:
+                env["GATEWAY_GOALS_PATH"] = str(self.state_dir / "goals.sqlite")
         env.update(self.robots[robot].get(name, {}))
         return env
 
-    def _spawn(self, instance: str) -> None:
+    def _spawn(self, instance: str) -> subprocess.Popen:
         name, _ = self._instances[instance]
         with open(self.log_dir / f"{instance}.log", "ab") as log_file:
-            self.processes[instance] = subprocess.Popen(
+            self.processes[instance] = process = subprocess.Popen(
                 [sys.executable, "-m", f"services.{name}"],
                 cwd=REPO_ROOT,
                 env=self._env(instance),
@@ -137,6 +171,7 @@ class LocalStack:
                 stdin=subprocess.DEVNULL,
                 start_new_session=True,
             )
+        return process
 
     def _wait_alive(self, timeout_s: float) -> None:
         """Until every process's own presence token is up."""
@@ -163,18 +198,44 @@ class LocalStack:
         if self.session is None:
             self.session = open_session(self.zenoh_settings("control"))
         self._wait_alive(timeout_s)
+        if self.supervise:  # from here on: a crash at start-up is a failed start, not a restart loop
+            records = {
+                name: InstanceRecord(service=service, robot_id=robot, process=self.processes[name])
+                for name, (service, robot) in self._instances.items()
+            }
+            self.supervisor = Supervisor(records, self._spawn, self.restart_policy)
+            self.supervisor.start()
+            self._declared = [
+                declare_presence(self.session, "supervisor"),
+                declare_status(self.session, "supervisor", lambda: {"robot_id": "*", **self.supervisor.describe()}),
+            ]
 
     def restart(self, name: str, timeout_s: float = 60.0) -> None:
         """Starts a service again (after it died or was killed) on the same endpoint and waits for it."""
-        process = self.processes[name]
-        if process.poll() is None:
+        if self.supervisor is not None:
+            raise RuntimeError("the supervisor restarts services of this stack: use wait_restarted()")
+        if self.processes[name].poll() is None:
             raise RuntimeError(f"{name} is still running")
         self._spawn(name)
-        # Wait for the new process's own token: the dead one's may linger until its link times out.
-        token = keys.alive(self._instances[name][0], f"{socket.gethostname()}-{self.processes[name].pid}")
+        self._wait_token(name, timeout_s)
+
+    def wait_restarted(self, name: str, old_pid: int, timeout_s: float = 60.0) -> None:
+        """Until the supervisor has started `name` again (a pid other than old_pid) and it is up."""
+        deadline = time.monotonic() + timeout_s
+        while self.processes[name].pid == old_pid:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"the supervisor did not restart {name} within {timeout_s:.0f} s")
+            time.sleep(0.05)
+        self._wait_token(name, max(1.0, deadline - time.monotonic()))
+
+    def _wait_token(self, name: str, timeout_s: float) -> None:
+        # The new process's own token: the dead one's may linger until its link times out.
+        process = self.processes[name]
+        token = keys.alive(self._instances[name][0], f"{socket.gethostname()}-{process.pid}")
         deadline = time.monotonic() + timeout_s
         while not any(r.ok is not None for r in self.session.liveliness().get(token, timeout=0.5)):
-            self.check_alive()
+            if process.poll() is not None:
+                raise RuntimeError(f"{name} exited with code {process.returncode}:\n{self.log_tail(name)}")
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{name} did not come back within {timeout_s:.0f} s; logs in {self.log_dir}")
             time.sleep(0.05)
@@ -189,6 +250,11 @@ class LocalStack:
         return "\n".join(path.read_text(errors="replace").splitlines()[-lines:]) if path.exists() else ""
 
     def stop(self, grace_s: float = 10.0) -> None:
+        if self.supervisor is not None:
+            self.supervisor.stop()
+        for declared in self._declared:
+            declared.undeclare()
+        self._declared = []
         for process in self.processes.values():
             if process.poll() is None:
                 os.killpg(process.pid, signal.SIGTERM)

@@ -1,14 +1,19 @@
 """The gateway's FastAPI application: REST under /v1 (OpenAPI docs at /docs), live events,
-Prometheus metrics."""
+Prometheus metrics. Everything but /healthz and the dashboard page needs a token (auth.py)."""
 
-from fastapi import FastAPI
+from fastapi import Depends, FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse
 
 import liftnav
 from liftnav.bus import alive_services
 from services.gateway import dashboard, events, fleet, goals, maps, metrics, objects
+from services.gateway.auth import Authorizer, authorize
 from services.gateway.bus_client import GatewayBus
 from services.gateway.deps import BusDep
 from services.gateway.goal_store import GoalStore
+from services.gateway.limits import BodyLimit
 from services.gateway.settings import GatewaySettings
 
 
@@ -16,17 +21,47 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
     app = FastAPI(
         title="LiftNav gateway",
         version=liftnav.__version__,
-        description='Semantic goals ("go to the tv") for robots mapped by LiftNav, and their fleet.',
+        description='Semantic goals ("go to the tv") for robots mapped by LiftNav, and their fleet. '
+        "Send a token as `Authorization: Bearer <token>`: a read token for GET, a write token for goals.",
     )
     app.state.settings, app.state.bus, app.state.events = settings, bus, bus.events
-    app.state.goals = GoalStore(on_change=lambda goal: bus.events.publish("goal", goal.model_dump()))
+    app.state.authorizer = Authorizer(settings.grants(), enabled=not settings.auth_disabled)
+    app.state.goals = GoalStore(
+        path=settings.goals_path, on_change=lambda goal: bus.events.publish("goal", goal.model_dump())
+    )
     app.state.metrics = metrics.GatewayMetrics(bus)
     app.state.metrics.install(app)
-    for module in (goals, objects, fleet, maps, events, metrics, dashboard):
-        app.include_router(module.router)
+    for module in (goals, objects, fleet, maps, events, metrics):
+        app.include_router(module.router, dependencies=[Depends(authorize)])
+    app.include_router(dashboard.router)  # the page itself holds no data; it asks with the token it is given
+    app.add_middleware(BodyLimit, max_body_bytes=settings.max_body_bytes)
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST"],
+            allow_headers=["Authorization", "Content-Type"],
+        )
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        return JSONResponse(status_code=422, content=validation_problem(exc))
 
     @app.get("/healthz", tags=["health"])
     def healthz(bus: BusDep) -> dict:
         return {"status": "ok", "services_alive": sorted(alive_services(bus.session, timeout_s=0.5))}
 
     return app
+
+
+def validation_problem(exc: RequestValidationError) -> dict:
+    """A 422 body a client can act on: one sentence in `detail`, each problem in `errors` (the
+    offending input left out: it may be megabytes)."""
+    errors = [
+        {"loc": [str(p) for p in e.get("loc", ())], "msg": e.get("msg", ""), "type": e.get("type", "")}
+        for e in exc.errors()
+    ]
+    places = [".".join(p for p in e["loc"] if p != "body") or "the body" for e in errors]
+    problems = "; ".join(f"{place}: {e['msg']}" for place, e in zip(places[:5], errors))
+    more = f" (and {len(errors) - 5} more)" if len(errors) > 5 else ""
+    return {"detail": f"the request is invalid: {problems}{more}.", "errors": errors}

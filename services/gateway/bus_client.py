@@ -136,5 +136,9 @@ class GatewayBus:
             raise ServiceUnavailable("the planner answered with a malformed reply")
         return reply
 
+    def snapshot(self, robot_id: str, timeout_s: float = 30.0) -> str:
+        """Has the robot's mapper save a snapshot now; the path it wrote, on the mapper's disk."""
+        return self._get_one(keys.map_snapshot(robot_id), None, timeout_s, f"mapper of {robot_id}").decode()
+
     def publish_trajectory(self, trajectory: Trajectory) -> None:
         self.session.put(keys.trajectory(trajectory.robot_id), trajectory.encode())

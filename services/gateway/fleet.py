@@ -1,5 +1,6 @@
 """/v1/robots (the fleet, each robot's status) and /v1/services (every service instance on the
-bus: name, robot, host, device, version, alive, message rates)."""
+bus: name, robot, host, device, version, alive, message rates; and, where a supervisor runs the
+services, each one's restarts and state — an instance waiting out its back-off is listed too)."""
 
 import time
 
@@ -12,9 +13,22 @@ from services.gateway.schemas import RobotOut, ServiceOut
 router = APIRouter(tags=["fleet"])
 
 
+def _supervised(entries: list[dict]) -> dict[tuple[str, int], dict]:
+    """(host, pid) -> the supervisor's record of that process, from every supervisor's status."""
+    records = {}
+    for entry in entries:
+        if entry["service"] == "supervisor":
+            status = entry.get("status", {})
+            for instance, record in status.get("instances", {}).items():
+                records[(status.get("host"), record["pid"])] = {"instance_name": instance, **record}
+    return records
+
+
 def service_rows(bus: GatewayBus) -> list[ServiceOut]:
+    entries = bus.services()
+    supervised = _supervised(entries)
     rows = []
-    for entry in bus.services():
+    for entry in entries:
         status = entry.get("status", {})
         host, _, pid = entry["instance"].rpartition("-")
         rates = status.get("rates_hz", {})
@@ -32,6 +46,37 @@ def service_rows(bus: GatewayBus) -> list[ServiceOut]:
                 received_per_s=round(sum(rates.values()), 2),
                 received=sum(status.get("received", {}).values()),
                 dropped=sum(status.get("dropped", {}).values()),
+            )
+        )
+        record = supervised.pop((rows[-1].host, rows[-1].pid), None)
+        if record is not None:
+            rows[-1] = rows[-1].model_copy(
+                update={
+                    "state": record["state"],
+                    "restarts": record["restarts"],
+                    "last_exit_code": record["last_exit_code"],
+                }
+            )
+    for (host, pid), record in supervised.items():  # down: exited, or started and not up yet
+        state = "backing_off" if record["state"] == "backing_off" else "starting"
+        rows.append(
+            ServiceOut(
+                name=record["service"],
+                instance=f"{host}-{pid}",
+                robot_id=record["robot_id"],
+                host=host,
+                pid=pid,
+                device="CPU",
+                version=None,
+                alive=False,
+                uptime_s=None,
+                received_per_s=0.0,
+                received=0,
+                dropped=0,
+                state=state,
+                restarts=record["restarts"],
+                last_exit_code=record["last_exit_code"],
+                restart_in_s=record["restart_in_s"],
             )
         )
     return rows

@@ -1,22 +1,52 @@
-"""Goal records kept by the gateway, newest last, bounded."""
+"""Goal records kept by the gateway, newest last, bounded; persisted in SQLite when given a path,
+so a restarted gateway still answers for the goals it had recorded. A goal the restart caught
+mid-planning is recorded as failed (`gateway_restarted`): its reply went to a process now gone."""
 
 import collections
+import sqlite3
 import threading
 import time
 import uuid
 from collections.abc import Callable
+from pathlib import Path
 
 from services.gateway.schemas import GoalOut
+
+SCHEMA = "CREATE TABLE IF NOT EXISTS goals (seq INTEGER PRIMARY KEY AUTOINCREMENT, goal_id TEXT UNIQUE, body TEXT)"
+UNFINISHED = ("accepted", "planning")
 
 
 class GoalStore:
     """on_change(goal) is called after every save (the event stream's goal events)."""
 
-    def __init__(self, max_goals: int = 1000, on_change: Callable[[GoalOut], None] | None = None) -> None:
+    def __init__(
+        self, max_goals: int = 1000, on_change: Callable[[GoalOut], None] | None = None, path: Path | None = None
+    ) -> None:
         self._goals: collections.OrderedDict[str, GoalOut] = collections.OrderedDict()
         self._lock = threading.Lock()
         self._max_goals = max_goals
         self._on_change = on_change
+        self._db = None if path is None else self._open(Path(path))
+
+    def _open(self, path: Path) -> sqlite3.Connection:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        db = sqlite3.connect(path, isolation_level=None, check_same_thread=False)
+        db.execute("PRAGMA journal_mode=WAL")
+        db.execute("PRAGMA synchronous=NORMAL")  # durable against a killed process
+        db.execute(SCHEMA)
+        rows = db.execute("SELECT body FROM goals ORDER BY seq DESC LIMIT ?", (self._max_goals,)).fetchall()
+        for (body,) in reversed(rows):
+            goal = GoalOut.model_validate_json(body)
+            if goal.status in UNFINISHED:
+                goal = goal.model_copy(
+                    update={
+                        "status": "failed",
+                        "reason": "gateway_restarted",
+                        "message": "the gateway restarted while this goal was being planned; send it again",
+                    }
+                )
+            self._goals[goal.goal_id] = goal
+        return db
 
     def create(self, robot_id: str, query: str | None) -> GoalOut:
         goal = GoalOut(
@@ -28,8 +58,18 @@ class GoalStore:
     def save(self, goal: GoalOut) -> None:
         with self._lock:
             self._goals[goal.goal_id] = goal
+            evicted = []
             while len(self._goals) > self._max_goals:
-                self._goals.popitem(last=False)
+                evicted.append(self._goals.popitem(last=False)[0])
+            if self._db is not None:
+                with self._db:
+                    self._db.execute("BEGIN")
+                    self._db.execute(  # an update keeps the goal's place (seq)
+                        "INSERT INTO goals (goal_id, body) VALUES (?, ?)"
+                        " ON CONFLICT (goal_id) DO UPDATE SET body = excluded.body",
+                        (goal.goal_id, goal.model_dump_json()),
+                    )
+                    self._db.executemany("DELETE FROM goals WHERE goal_id = ?", [(g,) for g in evicted])
         if self._on_change is not None:
             self._on_change(goal)
 
@@ -40,3 +80,7 @@ class GoalStore:
     def for_robot(self, robot_id: str) -> list[GoalOut]:
         with self._lock:
             return [g for g in self._goals.values() if g.robot_id == robot_id]
+
+    def close(self) -> None:
+        if self._db is not None:
+            self._db.close()

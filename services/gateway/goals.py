@@ -51,10 +51,22 @@ def _target_object(bus: GatewayBus, robot_id: str, body: GoalCreate, start: np.n
     )
 
 
+def _check_in_map(bus: GatewayBus, robot_id: str, position: list[float]) -> None:
+    robot_map = bus.maps.get(robot_id)
+    if robot_map is None:
+        return  # the planner answers no_map, recorded with the goal
+    low, high = robot_map.extent_world_m()
+    if np.any(np.asarray(position) < low) or np.any(np.asarray(position) >= high):
+        spans = ", ".join(f"{axis} {a:.2f} to {b:.2f}" for axis, a, b in zip("xyz", low, high))
+        raise HTTPException(422, f"position {position} is outside the map of {robot_id}, which spans {spans} m.")
+
+
 @router.post("/{robot_id}/goals", status_code=201, response_model=GoalOut)
 def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, request: Request) -> GoalOut:
     """Plan from the robot's current pose to the goal; the reply holds the outcome."""
     require_robot(bus, robot_id)
+    if body.position is not None:
+        _check_in_map(bus, robot_id, body.position)
     start = bus.position_of(robot_id)
     target_object = _target_object(bus, robot_id, body, start)
     position = body.position if target_object is None else list(target_object.centroid_world_m)

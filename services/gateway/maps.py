@@ -1,5 +1,6 @@
-"""/v1/robots/{robot_id}/map: the planning map's geometry, and a z-slice of it as PNG
-(unknown grey, free white, occupied black; +x right, +y up)."""
+"""/v1/robots/{robot_id}/map: the planning map's geometry, a z-slice of it as PNG (unknown grey,
+free white, occupied black; +x right, +y up), and POST .../map/snapshot to have the mapper save
+its map now (a write token)."""
 
 from typing import Annotated
 
@@ -9,8 +10,9 @@ from fastapi import APIRouter, HTTPException, Query, Response
 
 from liftnav.map_grid import RobotMap
 from liftnav.messages import MapSlices
-from services.gateway.deps import BusDep, require_robot
-from services.gateway.schemas import MapOut
+from services.gateway.bus_client import QueryRefused, ServiceUnavailable
+from services.gateway.deps import BusDep, require_robot, unavailable
+from services.gateway.schemas import MapOut, SnapshotOut
 
 router = APIRouter(prefix="/v1/robots", tags=["maps"])
 STATE_GREY = {MapSlices.UNKNOWN: 184, MapSlices.FREE: 255, MapSlices.OCCUPIED: 32}
@@ -60,3 +62,16 @@ def read_map_png(
     if not ok:
         raise HTTPException(500, "the map slice could not be encoded as PNG")
     return Response(png.tobytes(), media_type="image/png", headers={"X-Map-Version": str(robot_map.version)})
+
+
+@router.post("/{robot_id}/map/snapshot", response_model=SnapshotOut)
+def create_snapshot(robot_id: str, bus: BusDep) -> SnapshotOut:
+    """The robot's mapper saves its TSDF and planning grid now; it resumes from them after a restart."""
+    require_robot(bus, robot_id)
+    try:
+        path = bus.snapshot(robot_id)
+    except ServiceUnavailable as exc:
+        raise unavailable(exc) from None
+    except QueryRefused as exc:
+        raise HTTPException(409, f"the mapper of {robot_id} did not save: {exc}.") from None
+    return SnapshotOut(robot_id=robot_id, path=path)

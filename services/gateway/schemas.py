@@ -110,6 +110,12 @@ class ServiceOut(BaseModel):
     received_per_s: float = Field(description="messages received per second over the last 10 s")
     received: int
     dropped: int
+    state: str | None = Field(
+        None, description="under a supervisor: running, starting, or backing_off (exited, restart pending)"
+    )
+    restarts: int | None = Field(None, description="times its supervisor started it again; none: unsupervised")
+    last_exit_code: int | None = Field(None, description="how its last run ended (negative: killed by that signal)")
+    restart_in_s: float | None = Field(None, description="backing_off: seconds until the restart")
 
 
 class MapOut(BaseModel):
@@ -118,6 +124,11 @@ class MapOut(BaseModel):
     origin: list[float] = Field(description="corner of cell (0, 0, 0), world frame, metres")
     cell_size_m: float
     shape: list[int] = Field(description="cells along x, y, z")
+
+
+class SnapshotOut(BaseModel):
+    robot_id: str
+    path: str = Field(description="the snapshot's directory on the mapper's machine")
 
 
 class TrajectoryRecord(BaseModel):

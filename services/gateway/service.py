@@ -28,10 +28,11 @@ class GatewayService:
             registry_timeout_s=self.settings.registry_timeout_s,
             events=EventHub(),
         )
+        app = create_app(self.settings, bus)
+        if self.settings.auth_disabled:
+            log.warning("GATEWAY_AUTH_DISABLED: every request is served without a token")
         server = uvicorn.Server(
-            uvicorn.Config(
-                create_app(self.settings, bus), host=self.settings.host, port=self.settings.port, log_level="warning"
-            )
+            uvicorn.Config(app, host=self.settings.host, port=self.settings.port, log_level="warning")
         )
         # Served from a thread so this process's own signal handling (the stop event) stays in charge.
         thread = threading.Thread(target=server.run, name="uvicorn", daemon=True)
@@ -54,3 +55,4 @@ class GatewayService:
             token.undeclare()
             status.undeclare()
             bus.close()
+            app.state.goals.close()

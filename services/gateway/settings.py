@@ -1,11 +1,13 @@
 """Gateway settings, from GATEWAY_* environment variables."""
 
+from pathlib import Path
 from typing import Annotated
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus import ZenohSettings
+from services.gateway.auth import TokenGrant, load_grants
 
 
 class GatewaySettings(BaseSettings):
@@ -16,3 +18,12 @@ class GatewaySettings(BaseSettings):
     zenoh: ZenohSettings = ZenohSettings()
     plan_timeout_s: Annotated[float, Field(gt=0, le=60)] = 5.0
     registry_timeout_s: Annotated[float, Field(gt=0, le=30)] = 1.0
+    tokens: list[TokenGrant] = Field(default_factory=list, description="JSON list of {name, token, scope, robots}")
+    tokens_file: Path | None = Field(None, description="a JSON file of the same list (a mounted secret)")
+    auth_disabled: bool = Field(False, description="serve every request without a token: a trusted network only")
+    cors_origins: list[str] = Field(default_factory=list, description="browser origins allowed to call the API")
+    max_body_bytes: Annotated[int, Field(ge=1024)] = 65536
+    goals_path: Path | None = Field(None, description="SQLite file the goal records persist in; none: memory only")
+
+    def grants(self) -> list[TokenGrant]:
+        return [*self.tokens, *(load_grants(self.tokens_file) if self.tokens_file is not None else [])]

@@ -47,23 +47,29 @@ def chromium_driver():
 
 
 def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(tmp_path, demo_dataset):
-    import httpx
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support import expected_conditions as ec
     from selenium.webdriver.support.ui import WebDriverWait
 
     port = free_tcp_ports(1)[0]
-    base_url = f"http://127.0.0.1:{port}"
     with running_stack(
         tmp_path, SERVICES, robot_id=ROBOT, http_port=port, service_env=world_service_env("demo")
     ) as stack:
         play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, show_progress=False)
-        with httpx.Client(base_url=base_url, timeout=30.0) as client:
+        with stack.client(timeout=30.0) as client:
             wait_for_label(client, "tv", timeout_s=30, robot_id=ROBOT)
         driver = chromium_driver()
         try:
-            driver.get(base_url + "/")
+            # The read-only link: the fleet, its map and services, and a goal refused with a sentence.
+            driver.get(f"{stack.base_url}/?token={stack.read_token}")
             wait = WebDriverWait(driver, 30)
+            wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-map-version")) > 0)
+            wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#services tbody tr")) >= 5)
+            driver.find_element(By.ID, "goal-query").send_keys("go to the tv")
+            driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
+            wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "read-only"))
+            # The operator's link plans.
+            driver.get(f"{stack.base_url}/?token={stack.token}")
             wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, f'.robot[data-robot-id="{ROBOT}"]')))
             wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-map-version")) > 0)
             wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#services tbody tr")) >= 5)

@@ -4,7 +4,6 @@ trajectories, cancel, Prometheus metrics and the live event stream."""
 import threading
 import time
 
-import httpx
 import pytest
 
 from liftnav.datasets import open_dataset
@@ -20,17 +19,19 @@ ROBOT = "robot1"
 
 def test_fleet_api_and_live_events(tmp_path, demo_dataset):
     port = free_tcp_ports(1)[0]
-    base_url = f"http://127.0.0.1:{port}"
     with running_stack(
         tmp_path, SERVICES, robot_id=ROBOT, http_port=port, service_env=world_service_env("demo")
     ) as stack:
         events, stop = [], threading.Event()
         reader = threading.Thread(
-            target=follow_events, args=(base_url, lambda kind, data: events.append((kind, data)), stop), daemon=True
+            target=follow_events,
+            args=(stack.base_url, lambda kind, data: events.append((kind, data)), stop),
+            kwargs={"token": stack.read_token},
+            daemon=True,
         )
         reader.start()
         play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, show_progress=False)
-        with httpx.Client(base_url=base_url, timeout=30.0) as client:
+        with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             services = client.get("/v1/services").json()
             names = {s["name"] for s in services if s["alive"]}

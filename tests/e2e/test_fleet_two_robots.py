@@ -19,6 +19,7 @@ from liftnav.sim.cache import rendered_world
 from liftnav.stack import free_tcp_ports
 
 pytestmark = pytest.mark.e2e
+TOKEN = "fleet-test-operator-token"
 FLEET = {"robot1": ("demo", "go to the tv", "tv"), "robot2": ("bedroom", "go to the bed", "bed")}
 
 
@@ -58,10 +59,12 @@ def test_two_robots_reach_two_objects_at_once(tmp_path):
                "--log-dir", str(tmp_path / "logs"), "--state-dir", ""]  # fmt: skip
     for robot, (world, _, _) in FLEET.items():
         command += ["--world", world, "--robot", robot]
+    command += ["--token", TOKEN]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     goals = {}
     try:
-        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
+        headers = {"Authorization": f"Bearer {TOKEN}"}
+        with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=30.0) as client:
             wait_for_labels(client, timeout_s=120)
             wait_for_settled_maps(client, timeout_s=60)
             robots = {r["robot_id"]: r for r in client.get("/v1/robots").json()}

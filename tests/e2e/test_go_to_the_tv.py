@@ -5,7 +5,6 @@ import os
 import signal
 import threading
 
-import httpx
 import numpy as np
 import pytest
 
@@ -44,7 +43,7 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
         )
         player.start()
         player.join()
-        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
+        with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
             assert response.status_code == 201, response.text
@@ -61,7 +60,7 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
             assert client.post(f"/v1/robots/{ROBOT}/goals", content=b"{not json").status_code == 422
             assert client.post("/v1/robots/robot9/goals", json={"query": "tv"}).status_code == 404
             far = client.post(f"/v1/robots/{ROBOT}/goals", json={"position": [100.0, 100.0, 100.0]})
-            assert far.status_code == 201 and (far.json()["status"], far.json()["reason"]) == ("failed", "goal_blocked")
+            assert far.status_code == 422 and "outside the map" in far.json()["detail"]
             assert client.post(f"/v1/robots/{ROBOT}/goals", json={"position": [1.0, "NaN", 1.0]}).status_code == 422
             objects = client.get(f"/v1/robots/{ROBOT}/objects").json()
             tvs = client.get(f"/v1/robots/{ROBOT}/objects", params={"label": "tv"}).json()

@@ -1,4 +1,5 @@
-"""`liftnav up` as a user runs it: serves the gateway, and Ctrl-C stops every child, no orphans."""
+"""`liftnav up` as a user runs it: serves the gateway to the token it was given (LIFTNAV_TOKEN),
+prints a read-only dashboard link, and Ctrl-C stops every child, no orphans."""
 
 import os
 import signal
@@ -35,6 +36,9 @@ def alive(pid: int) -> bool:
     return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
 
 
+TOKEN = "a-token-of-the-operators-own-choosing"
+
+
 def test_up_serves_the_world_and_stops_cleanly(tmp_path):
     port = free_tcp_ports(1)[0]
     process = subprocess.Popen(
@@ -55,18 +59,25 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        env={**os.environ, "LIFTNAV_TOKEN": TOKEN},
     )
     try:
         deadline = time.monotonic() + 90
         objects = []
         while time.monotonic() < deadline and not objects:
             try:
-                response = httpx.get(f"http://127.0.0.1:{port}/v1/robots/robot1/objects", timeout=2)
+                response = httpx.get(
+                    f"http://127.0.0.1:{port}/v1/robots/robot1/objects",
+                    headers={"Authorization": f"Bearer {TOKEN}"},
+                    timeout=2,
+                )
                 objects = response.json() if response.status_code == 200 else []
             except httpx.HTTPError:
                 pass
             time.sleep(0.5)
         assert objects, "liftnav up never served a registry"
+        anonymous = httpx.post(f"http://127.0.0.1:{port}/v1/robots/robot1/goals", json={"query": "go to the tv"})
+        assert anonymous.status_code == 401
         services = children_of(process.pid)
         assert len(services) == 5
         process.send_signal(signal.SIGINT)
@@ -76,5 +87,8 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
             process.kill()
     assert process.returncode == 0, output
     assert "LiftNav stopped" in output
+    assert f"write token (goals):  {TOKEN}" in output
+    read_link = next(line for line in output.splitlines() if "dashboard, read-only" in line)
+    assert "?token=" in read_link and TOKEN not in read_link
     assert not [pid for pid in services if alive(pid)]
     assert (tmp_path / "state" / "mapper-robot1" / "LATEST").is_file()  # the map was saved at shutdown

@@ -5,7 +5,6 @@ and the stack serves "go to the tv" from correct messages afterwards."""
 import json
 import time
 
-import httpx
 import numpy as np
 import pytest
 
@@ -83,7 +82,7 @@ def test_every_subscriber_drops_and_counts_bad_messages_and_keeps_serving(tmp_pa
         # Correct messages afterwards: the whole pipeline still works.
         frames = [dataset[i] for i in range(0, len(dataset), 3)]
         play(stack.session, frames, robot_id=ROBOT, rate_hz=8.0, show_progress=False)
-        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
+        with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             goal = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
             assert goal.status_code == 201 and goal.json()["status"] == "succeeded", goal.text
