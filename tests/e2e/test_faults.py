@@ -1,0 +1,131 @@
+"""Faults under supervision, as `liftnav up` runs the stack: each service SIGKILLed in turn is
+restarted by the supervisor (with back-off, reported on /v1/services) and comes back with its
+state — the lifter's registry, the mapper's map from its snapshot, the gateway's goal records —
+while a dead planner costs a clean 503 within 2 s, not a hung request."""
+
+import json
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+from liftnav import keys
+from liftnav.datasets import open_dataset
+from liftnav.gateway_client import wait_for_label
+from liftnav.play import play
+from liftnav.sim.cache import world_service_env
+from liftnav.stack import SERVICES, free_tcp_ports
+from liftnav.supervision import RestartPolicy
+from tests.stack_fixture import running_stack
+
+pytestmark = pytest.mark.e2e
+ROBOT = "robot1"
+BACKOFF_S = 2.0  # long enough to see the back-off on /v1/services
+GOAL = {"query": "go to the tv"}
+
+
+def kill(stack, name: str) -> int:
+    pid = stack.processes[name].pid
+    os.killpg(pid, signal.SIGKILL)
+    return pid
+
+
+def service_row(client, name: str) -> dict:
+    rows = [s for s in client.get("/v1/services").json() if s["name"] == name]
+    return max(rows, key=lambda s: (s["alive"], s["pid"]))
+
+
+def mapper_status(stack) -> dict:
+    pid = stack.processes["mapper"].pid
+    for reply in stack.session.get(keys.status("mapper", "*"), timeout=3.0):
+        if reply.ok is not None and json.loads(reply.ok.payload.to_bytes())["pid"] == pid:
+            return json.loads(reply.ok.payload.to_bytes())
+    raise AssertionError("the mapper answered no status")
+
+
+def until(predicate, timeout_s: float, what: str):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.2)
+    raise AssertionError(f"not within {timeout_s:.0f} s: {what}")
+
+
+def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset):
+    port = free_tcp_ports(1)[0]
+    with running_stack(
+        tmp_path,
+        SERVICES,
+        robot_id=ROBOT,
+        http_port=port,
+        service_env=world_service_env("demo"),
+        state_dir=tmp_path / "state",
+        supervise=True,
+        restart_policy=RestartPolicy(initial_backoff_s=BACKOFF_S),
+    ) as stack:
+        client = stack.client(timeout=30.0)
+        player = threading.Thread(
+            target=play,
+            args=(stack.session, open_dataset(demo_dataset)),
+            kwargs={"robot_id": ROBOT, "rate_hz": 8.0, "show_progress": False},
+        )
+        player.start()
+
+        # The lifter, mid-stream: every instance it had committed is there after the restart.
+        held = until(lambda: len(client.get(f"/v1/robots/{ROBOT}/objects").json()) >= 3, 60, "3 objects lifted")
+        held = {o["id"]: o["label"] for o in client.get(f"/v1/robots/{ROBOT}/objects").json()}
+        assert player.is_alive(), "the stream ended before the lifter was killed"
+        old_pid = kill(stack, "lifter")
+        backing_off = until(lambda: service_row(client, "lifter")["state"] == "backing_off", 5, "lifter backing off")
+        row = service_row(client, "lifter")
+        assert backing_off and not row["alive"] and row["last_exit_code"] == -signal.SIGKILL
+        assert 0 < row["restart_in_s"] <= BACKOFF_S
+        stack.wait_restarted("lifter", old_pid)
+        after = {o["id"]: o["label"] for o in client.get(f"/v1/robots/{ROBOT}/objects").json()}
+        assert held.items() <= after.items(), f"lost {set(held.items()) - set(after.items())}"
+        player.join()
+        wait_for_label(client, "tv", timeout_s=30, robot_id=ROBOT)
+        time.sleep(1.0)  # the last map slices
+        first = client.post(f"/v1/robots/{ROBOT}/goals", json=GOAL)
+        assert first.status_code == 201 and first.json()["status"] == "succeeded", first.text
+
+        # The planner: a clean 503 at once, success again once it is back, the same gateway.
+        gateway_pid = stack.processes["gateway"].pid
+        kill(stack, "planner")
+        started = time.monotonic()
+        refused = client.post(f"/v1/robots/{ROBOT}/goals", json=GOAL)
+        refused_s = time.monotonic() - started
+        assert refused.status_code == 503 and "planner" in refused.json()["detail"], refused.text
+        assert refused_s < 2.0, f"503 after {refused_s:.2f} s"
+        back = until(
+            lambda: (r := client.post(f"/v1/robots/{ROBOT}/goals", json=GOAL)).status_code == 201 and r, 60, "planning"
+        )
+        assert back.json()["status"] == "succeeded" and stack.processes["gateway"].pid == gateway_pid
+        back_s = time.monotonic() - started
+        print(f"planner killed: 503 after {refused_s * 1000:.0f} ms, planning again after {back_s:.1f} s")
+
+        # The mapper: resumes from the snapshot it saved on request, frames and map version kept.
+        saved = client.post(f"/v1/robots/{ROBOT}/map/snapshot")
+        assert saved.status_code == 200 and "snapshot-" in saved.json()["path"], saved.text
+        before = mapper_status(stack)
+        stack.wait_restarted("mapper", kill(stack, "mapper"))
+        resumed = mapper_status(stack)
+        assert resumed["frames_integrated"] == before["frames_integrated"] > 0
+        assert resumed["map_version"] >= before["map_version"] > 0
+
+        # The gateway: the goals it recorded are still readable from the new process.
+        recorded = client.get(f"/v1/robots/{ROBOT}/goals").json()
+        stack.wait_restarted("gateway", kill(stack, "gateway"))
+        until(lambda: client.get("/healthz").status_code == 200, 10, "the gateway serving")
+        assert client.get(f"/v1/robots/{ROBOT}/goals").json() == recorded
+        goal_id = first.json()["goal_id"]
+        assert client.get(f"/v1/robots/{ROBOT}/goals/{goal_id}").json() == first.json()
+
+        restarts = {name: service_row(client, name)["restarts"] for name in ("lifter", "planner", "mapper", "gateway")}
+        assert restarts == {"lifter": 1, "planner": 1, "mapper": 1, "gateway": 1}
+        assert service_row(client, "detector")["restarts"] == 0
+        client.close()
