@@ -5,6 +5,9 @@
 # their data paths set to robot2); the detector, planner and gateway serve every robot.
 # Replay a dataset into it (profile "play"), e.g. one written by `liftnav world export demo data/demo`:
 #   LIFTNAV_DATASET=./data/demo docker compose --profile play up --build
+# The gateway serves only token holders: create its tokens file first (readable by uid 10001):
+#   liftnav token new --name operator --scope write   # writes deploy/gateway-tokens.json
+# The bus with mutual TLS and an access-control list: add -f docker-compose.secure.yml (see there).
 name: liftnav
 
 x-router: &router '["tcp/zenoh:7447"]'
@@ -76,6 +79,11 @@ services:
       GATEWAY_PORT: "8000"
       GATEWAY_ZENOH__MODE: client
       GATEWAY_ZENOH__CONNECT: *router
+      GATEWAY_TOKENS_FILE: /run/secrets/gateway_tokens
+      GATEWAY_GOALS_PATH: /data/goals.sqlite
+    secrets: [gateway_tokens]
+    volumes:
+      - goals:/data
     ports:
       - "8000:8000"
 
@@ -90,3 +98,8 @@ services:
 volumes:
   maps: {}
   registry: {}
+  goals: {}
+
+secrets:
+  gateway_tokens:
+    file: ./deploy/gateway-tokens.json

@@ -11,10 +11,11 @@ import socket
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Literal
 
 import zenoh
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_validator
 
 from liftnav import keys
 from liftnav.messages import Message, MessageError
@@ -23,16 +24,39 @@ log = logging.getLogger(__name__)
 
 
 class ZenohSettings(BaseModel):
-    """How a process joins the bus. Local: peers on loopback; deployed: clients of a router."""
+    """How a process joins the bus. Local: peers on loopback; deployed: clients of a router,
+    over `tls/...` endpoints with mutual TLS when the three tls_* files are given (the
+    certificate's common name is who the router's access-control list knows this process as)."""
 
     mode: Literal["peer", "client", "router"] = "peer"
     connect: list[str] = Field(default_factory=list, description="endpoints such as tcp/127.0.0.1:7447")
     listen: list[str] = Field(default_factory=list)
     multicast_scouting: bool = False
+    tls_root_ca_certificate: Path | None = Field(None, description="the bus CA's certificate (PEM)")
+    tls_certificate: Path | None = Field(None, description="this process's certificate (PEM), signed by the CA")
+    tls_private_key: Path | None = Field(None, description="its private key (PEM)")
+    config_file: Path | None = Field(None, description="a Zenoh JSON5 config read first, e.g. a router's ACL")
+
+    @model_validator(mode="after")
+    def _tls_complete(self) -> "ZenohSettings":
+        given = [self.tls_root_ca_certificate, self.tls_certificate, self.tls_private_key]
+        if any(given) and not all(given):
+            raise ValueError("mutual TLS needs all of tls_root_ca_certificate, tls_certificate and tls_private_key")
+        return self
 
 
 def make_config(settings: ZenohSettings) -> zenoh.Config:
-    config = zenoh.Config()
+    config = zenoh.Config.from_file(str(settings.config_file)) if settings.config_file else zenoh.Config()
+    if settings.tls_certificate is not None:
+        tls = {
+            "root_ca_certificate": str(settings.tls_root_ca_certificate),
+            "enable_mtls": True,
+            "connect_certificate": str(settings.tls_certificate),
+            "connect_private_key": str(settings.tls_private_key),
+            "listen_certificate": str(settings.tls_certificate),
+            "listen_private_key": str(settings.tls_private_key),
+        }
+        config.insert_json5("transport/link/tls", json.dumps(tls))
     config.insert_json5("mode", json.dumps(settings.mode))
     config.insert_json5("connect/endpoints", json.dumps(settings.connect))
     config.insert_json5("listen/endpoints", json.dumps(settings.listen))

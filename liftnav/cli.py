@@ -37,6 +37,15 @@ def _play(args) -> None:
     from liftnav.play import play
 
     settings = ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen)
+    if args.tls_dir:  # the layout of deploy/zenoh/make-certs.sh
+        tls_dir = Path(args.tls_dir)
+        settings = settings.model_copy(
+            update={
+                "tls_root_ca_certificate": tls_dir / "ca.pem",
+                "tls_certificate": tls_dir / f"{args.tls_name}.pem",
+                "tls_private_key": tls_dir / f"{args.tls_name}-key.pem",
+            }
+        )
     session = open_session(settings)
     try:
         play(session, open_dataset(args.dataset), robot_id=args.robot, rate_hz=args.rate_hz, loops=args.loops)
@@ -115,6 +124,41 @@ def _demo(args) -> None:
         print(f"  {key:22s} {value}")
 
 
+def _router_config(args) -> None:
+    import json
+
+    from liftnav.bus_acl import router_config
+
+    text = json.dumps(router_config(listen=args.listen, certs_dir=args.certs_dir), indent=2) + "\n"
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"wrote {args.out}")
+    else:
+        print(text, end="")
+
+
+def _token_new(args) -> None:
+    import json
+    import os
+    import secrets
+
+    from services.gateway.auth import TokenGrant, load_grants
+
+    path = Path(args.file)
+    grants = load_grants(path) if path.exists() else []
+    if any(g.name == args.name for g in grants):
+        raise ValueError(f"{path} already has a token named {args.name!r}")
+    token = secrets.token_urlsafe(32)
+    grant = TokenGrant(name=args.name, token=token, scope=args.scope, robots=args.robots.split(","))
+    rows = [g.model_dump(mode="json") | {"token": g.token.get_secret_value()} for g in (*grants, grant)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(descriptor, "w") as file:
+        json.dump(rows, file, indent=2)
+        file.write("\n")
+    print(f"added {args.scope} token {args.name!r} for robots {args.robots} to {path}:\n{token}")
+
+
 def _bench(args) -> None:
     import importlib
 
@@ -143,6 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
     playback.add_argument("--mode", choices=["peer", "client"], default="peer")
     playback.add_argument("--connect", nargs="*", default=[], help="zenoh endpoints, e.g. tcp/127.0.0.1:7447")
     playback.add_argument("--listen", nargs="*", default=[])
+    playback.add_argument("--tls-dir", default="", help="mutual TLS: ca.pem, NAME.pem and NAME-key.pem are here")
+    playback.add_argument("--tls-name", default="player", help="the certificate to use (the ACL's subject)")
     playback.set_defaults(func=_play)
 
     up = commands.add_parser("up", help="run every service locally, play a world or dataset, serve REST")
@@ -164,6 +210,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="the deployment's topology: a Python router session in place of zenohd, every service its client",
     )
     up.set_defaults(func=_up)
+
+    bus = commands.add_parser("bus", help="the deployment's bus").add_subparsers(dest="bus_command", required=True)
+    router = bus.add_parser("router-config", help="zenohd's config: mutual TLS and the access-control list")
+    router.add_argument("--listen", default="tls/0.0.0.0:7447")
+    router.add_argument("--certs-dir", default="/etc/zenoh/certs", help="where the router finds its certificates")
+    router.add_argument("--out", default="", help="file to write (default: print it)")
+    router.set_defaults(func=_router_config)
+
+    token = commands.add_parser("token", help="gateway tokens").add_subparsers(dest="token_command", required=True)
+    new = token.add_parser("new", help="add a new random token to a gateway tokens file (GATEWAY_TOKENS_FILE)")
+    new.add_argument("--name", required=True, help="who holds it")
+    new.add_argument("--scope", choices=["read", "write"], default="read")
+    new.add_argument("--robots", default="*", help="comma-separated robot ids it may touch, '*' for all")
+    new.add_argument("--file", default="deploy/gateway-tokens.json")
+    new.set_defaults(func=_token_new)
 
     bench = commands.add_parser("bench", help="benchmarks that print figures").add_subparsers(
         dest="bench_command", required=True

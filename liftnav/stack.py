@@ -28,6 +28,7 @@ import httpx
 
 from liftnav import keys
 from liftnav.bus import ZenohSettings, declare_presence, declare_status, open_session
+from liftnav.bus_acl import router_config
 from liftnav.supervision import InstanceRecord, RestartPolicy, Supervisor
 
 log = logging.getLogger(__name__)
@@ -78,12 +79,16 @@ class LocalStack:
         token: str | None = None,
         supervise: bool = False,
         restart_policy: RestartPolicy | None = None,
+        tls_dir: Path | None = None,
     ) -> None:
         unknown = set(services) - set(SERVICES)
         if unknown:
             raise ValueError(f"unknown services {sorted(unknown)}; LiftNav has {', '.join(SERVICES)}")
         if topology not in ("mesh", "router"):
             raise ValueError(f"topology must be 'mesh' or 'router', not {topology!r}")
+        if tls_dir is not None and topology != "router":
+            raise ValueError("TLS and the access-control list are the router topology's: give topology='router'")
+        self.tls_dir = None if tls_dir is None else Path(tls_dir)
         self.services = services
         self.topology = topology
         self.state_dir = None if state_dir is None else Path(state_dir)
@@ -96,7 +101,8 @@ class LocalStack:
             for service in services:
                 self._instances.setdefault(instance_name(service, robot, self.robot_id), (service, robot))
         ports = free_tcp_ports(len(self._instances) + 1)
-        self._endpoints = {name: f"tcp/127.0.0.1:{port}" for name, port in zip((*self._instances, "control"), ports)}
+        link = "tcp/127.0.0.1" if self.tls_dir is None else "tls/localhost"  # the router certificate's name
+        self._endpoints = {name: f"{link}:{port}" for name, port in zip((*self._instances, "control"), ports)}
         self.processes: dict[str, subprocess.Popen] = {}
         self.session = None
         self.token = token or secrets.token_urlsafe(24)
@@ -123,23 +129,30 @@ class LocalStack:
         me = self._endpoints[name]
         if self.topology == "router":
             if name == "control":
-                return ZenohSettings(mode="router", listen=[me])
-            return ZenohSettings(mode="client", connect=[self._endpoints["control"]])
+                if self.tls_dir is None:
+                    return ZenohSettings(mode="router", listen=[me])
+                config = self.log_dir / "router.json5"  # what zenohd reads in the deployment
+                config.write_text(json.dumps(router_config(listen=me, certs_dir=str(self.tls_dir)), indent=2))
+                return ZenohSettings(mode="router", listen=[me], config_file=config)
+            client = ZenohSettings(mode="client", connect=[self._endpoints["control"]])
+            if self.tls_dir is None:
+                return client
+            service = self._instances[name][0]
+            return client.model_copy(
+                update={
+                    "tls_root_ca_certificate": self.tls_dir / "ca.pem",
+                    "tls_certificate": self.tls_dir / f"{service}.pem",
+                    "tls_private_key": self.tls_dir / f"{service}-key.pem",
+                }
+            )
         return ZenohSettings(mode="peer", listen=[me], connect=[e for e in self._endpoints.values() if e != me])
 
     def _env(self, instance: str) -> dict[str, str]:
         name, robot = self._instances[instance]
         prefix = ENV_PREFIX[name]
-        zenoh_settings = self.zenoh_settings(instance)
-        env = dict(os.environ)
-        env.update(
-            {
-                f"{prefix}ZENOH__MODE": zenoh_settings.mode,
-                f"{prefix}ZENOH__LISTEN": json.dumps(zenoh_settings.listen),
-                f"{prefix}ZENOH__CONNECT": json.dumps(zenoh_settings.connect),
-                "PYTHONUNBUFFERED": "1",
-            }
-        )
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        for field, value in self.zenoh_settings(instance).model_dump(exclude_none=True).items():
+            env[f"{prefix}ZENOH__{field.upper()}"] = json.dumps(value) if isinstance(value, list) else str(value)
         if name in PER_ROBOT:
             env[f"{prefix}ROBOT_ID"] = robot
         if name == "mapper" and self.state_dir is not None:

@@ -31,6 +31,18 @@ if ! command -v chromedriver >/dev/null 2>&1; then
     fi
 fi
 
+# The bus-security test makes its certificates with openssl (deploy/zenoh/make-certs.sh).
+if ! command -v openssl >/dev/null 2>&1; then
+    if [ "$(id -u)" = "0" ]; then
+        echo "bootstrap: installing openssl (certificates for the TLS bus test)"
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends openssl >/dev/null
+    else
+        echo "bootstrap: openssl is missing; install it (apt-get install openssl) for the TLS bus test" >&2
+        exit 1
+    fi
+fi
+
 if [ ! -x "$VENV/bin/python" ]; then
     echo "bootstrap: creating the virtual environment $VENV"
     "$PYTHON" -m venv "$VENV"

@@ -1,5 +1,6 @@
 """Static checks of the compose deployment (no Docker engine runs here)."""
 
+import json
 from pathlib import Path
 
 import pytest
@@ -41,7 +42,7 @@ def test_every_service_builds_from_its_own_dockerfile_and_runs_its_entry_point()
         assert (ROOT / "services" / name / "__main__.py").is_file()
 
 
-@pytest.mark.parametrize("name", ["docker-compose.yml", "docker-compose.cpu.yml"])
+@pytest.mark.parametrize("name", ["docker-compose.yml", "docker-compose.cpu.yml", "docker-compose.secure.yml"])
 def test_every_environment_variable_is_a_real_setting(name, monkeypatch):
     for service in load(name)["services"].values():
         for variable, value in (service.get("environment") or {}).items():
@@ -62,3 +63,34 @@ def test_gpu_services_reserve_a_gpu_and_the_cpu_override_drops_it():
         assert "deploy" not in services[name]
     override = load("docker-compose.cpu.yml")["services"]
     assert override["mapper"]["environment"]["MAPPER_DEVICE"] == "CPU:0"
+
+
+def test_the_committed_router_config_is_the_generated_one():
+    from liftnav.bus_acl import router_config
+
+    committed = json.loads((ROOT / "deploy/zenoh/router.json5").read_text())
+    assert committed == router_config(listen="tls/0.0.0.0:7447", certs_dir="/etc/zenoh/certs")
+
+
+def test_the_secure_overlay_gives_each_service_its_own_certificate_and_key_only():
+    from liftnav.bus_acl import BUS_USE
+
+    overlay = load("docker-compose.secure.yml")["services"]
+    assert "/etc/zenoh/router.json5" in " ".join(overlay["zenoh"]["command"])
+    for name in ("mapper", "detector", "lifter", "planner", "gateway", "player"):
+        assert name in BUS_USE  # its certificate's common name is an ACL subject
+        keys_mounted = [v for v in overlay[name]["volumes"] if "-key.pem" in v]
+        assert keys_mounted == [f"./deploy/zenoh/certs/{name}-key.pem:/certs/{name}-key.pem:ro"]
+        settings = overlay[name].get("environment", {})
+        for variable, value in settings.items():
+            if variable.endswith("TLS_CERTIFICATE"):
+                assert value == f"/certs/{name}.pem"
+            if variable.endswith("ZENOH__CONNECT"):
+                assert json.loads(value) == ["tls/zenoh:7447"]
+
+
+def test_the_gateway_reads_its_tokens_from_a_secret_and_keeps_goals_on_a_volume():
+    gateway = load("docker-compose.yml")["services"]["gateway"]
+    assert gateway["environment"]["GATEWAY_TOKENS_FILE"] == "/run/secrets/gateway_tokens"
+    assert gateway["secrets"] == ["gateway_tokens"]
+    assert gateway["environment"]["GATEWAY_GOALS_PATH"].startswith("/data/")
