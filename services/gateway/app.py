@@ -27,7 +27,9 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
     app.state.settings, app.state.bus, app.state.events = settings, bus, bus.events
     app.state.authorizer = Authorizer(settings.grants(), enabled=not settings.auth_disabled)
     app.state.goals = GoalStore(
-        path=settings.goals_path, on_change=lambda goal: bus.events.publish("goal", goal.model_dump())
+        max_goals=settings.max_goals,
+        path=settings.goals_path,
+        on_change=lambda goal: bus.events.publish("goal", goal.model_dump()),
     )
     app.state.metrics = metrics.GatewayMetrics(bus)
     app.state.metrics.install(app)

@@ -23,6 +23,7 @@ class GatewaySettings(BaseSettings):
     auth_disabled: bool = Field(False, description="serve every request without a token: a trusted network only")
     cors_origins: list[str] = Field(default_factory=list, description="browser origins allowed to call the API")
     max_body_bytes: Annotated[int, Field(ge=1024)] = 65536
+    max_goals: Annotated[int, Field(ge=1)] = Field(1000, description="goal records kept; the oldest go first")
     goals_path: Path | None = Field(None, description="SQLite file the goal records persist in; none: memory only")
 
     def grants(self) -> list[TokenGrant]:
