@@ -37,10 +37,17 @@ def stop_event_on_signals() -> threading.Event:
 
 def run_service(name: str, settings_type, service_type) -> None:
     """The body of every `python -m services.<name>`: settings, logging, session, run, close."""
+    from pydantic import ValidationError
+
     from liftnav.bus import open_session  # zenoh is imported by services only, not by algorithm code
 
     configure_logging(name)
-    settings = settings_type()
+    try:
+        settings = settings_type()
+    except ValidationError as exc:  # the values left out: a setting may hold a secret
+        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors(include_input=False))
+        logging.getLogger(name).error("invalid settings (environment variables with its prefix): %s", problems)
+        raise SystemExit(2) from None
     stop = stop_event_on_signals()
     session = open_session(settings.zenoh)
     try:

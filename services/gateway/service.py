@@ -28,7 +28,12 @@ class GatewayService:
             registry_timeout_s=self.settings.registry_timeout_s,
             events=EventHub(),
         )
-        app = create_app(self.settings, bus)
+        try:
+            app = create_app(self.settings, bus)
+        except ValueError as exc:  # no tokens, an unreadable tokens file
+            bus.close()
+            log.error("cannot serve: %s", exc)
+            raise SystemExit(2) from None
         if self.settings.auth_disabled:
             log.warning("GATEWAY_AUTH_DISABLED: every request is served without a token")
         server = uvicorn.Server(
