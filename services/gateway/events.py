@@ -16,6 +16,8 @@ from typing import Annotated
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import StreamingResponse
 
+from services.gateway.auth import PrincipalDep
+
 POSE_RATE_HZ = 5.0
 CLIENT_QUEUE = 256
 KEEPALIVE_S = 10.0
@@ -69,9 +71,10 @@ router = APIRouter(tags=["events"])
 @router.get("/v1/events", response_class=StreamingResponse)
 async def read_events(
     request: Request,
+    principal: PrincipalDep,
     robot_id: Annotated[str | None, Query(max_length=64, description="only this robot's events")] = None,
 ) -> StreamingResponse:
-    """Server-Sent Events: `event: pose|objects|goal|map`, `data: {json}`."""
+    """Server-Sent Events: `event: pose|objects|goal|map`, `data: {json}` (of the robots the token may see)."""
     hub: EventHub = request.app.state.events
     loop = asyncio.get_running_loop()
     queue = hub.attach(loop)
@@ -85,7 +88,8 @@ async def read_events(
                 except TimeoutError:
                     yield ": keep-alive\n\n"
                     continue
-                if robot_id is not None and json.loads(data).get("robot_id") != robot_id:
+                about = json.loads(data).get("robot_id")
+                if (robot_id is not None and about != robot_id) or not principal.may_touch(about):
                     continue
                 yield f"event: {kind}\ndata: {data}\n\n"
         finally:

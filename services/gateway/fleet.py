@@ -6,6 +6,7 @@ import time
 
 from fastapi import APIRouter, HTTPException
 
+from services.gateway.auth import PrincipalDep
 from services.gateway.bus_client import GatewayBus
 from services.gateway.deps import BusDep
 from services.gateway.schemas import RobotOut, ServiceOut
@@ -101,10 +102,10 @@ def robot_out(bus: GatewayBus, robot_id: str, services: list[ServiceOut]) -> Rob
 
 
 @router.get("/v1/robots", response_model=list[RobotOut])
-def read_robots(bus: BusDep) -> list[RobotOut]:
-    """Every robot that has published a pose, with its map, registry and services."""
+def read_robots(bus: BusDep, principal: PrincipalDep) -> list[RobotOut]:
+    """Every robot that has published a pose (and the token may see), with its map, registry and services."""
     services = service_rows(bus)
-    return [robot_out(bus, robot_id, services) for robot_id in sorted(bus.robots())]
+    return [robot_out(bus, robot_id, services) for robot_id in sorted(bus.robots()) if principal.may_touch(robot_id)]
 
 
 @router.get("/v1/robots/{robot_id}", response_model=RobotOut)
@@ -116,6 +117,7 @@ def read_robot(robot_id: str, bus: BusDep) -> RobotOut:
 
 
 @router.get("/v1/services", response_model=list[ServiceOut])
-def read_services(bus: BusDep) -> list[ServiceOut]:
-    """Every service instance with a presence token or a status queryable on the bus."""
-    return service_rows(bus)
+def read_services(bus: BusDep, principal: PrincipalDep) -> list[ServiceOut]:
+    """Every service instance with a presence token or a status queryable on the bus (those of
+    robots the token may not see left out)."""
+    return [row for row in service_rows(bus) if row.robot_id == "*" or principal.may_touch(row.robot_id)]

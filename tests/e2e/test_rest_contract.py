@@ -3,6 +3,8 @@ bad input answered 4xx with a sentence, and a schemathesis fuzz of its own OpenA
 which no input gets a 5xx."""
 
 import json
+import threading
+import time
 
 import httpx
 import pytest
@@ -13,7 +15,7 @@ from schemathesis import GenerationMode
 from schemathesis.checks import not_a_server_error
 
 from liftnav.datasets import open_dataset
-from liftnav.gateway_client import wait_until_lifted
+from liftnav.gateway_client import follow_events, wait_until_lifted
 from liftnav.play import play
 from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, free_tcp_ports
@@ -75,6 +77,10 @@ def test_tokens_scopes_and_robots(stack):
     elsewhere = call(stack, "POST", f"/v1/robots/{ROBOT}/goals", token=OTHER_FLEET, json=goal)
     assert elsewhere.status_code == 403 and "may not touch robot 'robot1'" in elsewhere.json()["detail"]
     assert call(stack, "GET", f"/v1/robots/{ROBOT}/objects", token=OTHER_FLEET).status_code == 403
+    assert call(stack, "GET", "/v1/robots", token=OTHER_FLEET).json() == []  # robot1 is not its to see
+    assert ROBOT not in {s["robot_id"] for s in call(stack, "GET", "/v1/services", token=OTHER_FLEET).json()}
+    assert ROBOT in {s["robot_id"] for s in call(stack, "GET", "/v1/services", token=VIEWER).json()}
+    assert [r["robot_id"] for r in call(stack, "GET", "/v1/robots", token=VIEWER).json()] == [ROBOT]
 
     planned = call(stack, "POST", f"/v1/robots/{ROBOT}/goals", token=OPERATOR, json=goal)
     assert planned.status_code == 201 and planned.json()["status"] == "succeeded", planned.text
@@ -90,6 +96,27 @@ def test_tokens_scopes_and_robots(stack):
     for name in stack.processes:
         log = stack.log_tail(name, lines=10_000)
         assert not any(token in log for token in (OPERATOR, VIEWER, OTHER_FLEET)), name
+
+
+def test_the_event_stream_shows_a_token_only_its_robots(stack):
+    seen = {VIEWER: [], OTHER_FLEET: []}
+    stop = threading.Event()
+    for token, kinds in seen.items():
+        threading.Thread(
+            target=follow_events,
+            args=(stack.base_url, lambda kind, _data, kinds=kinds: kinds.append(kind), stop),
+            kwargs={"token": token},
+            daemon=True,
+        ).start()
+    time.sleep(1.0)
+    assert call(stack, "POST", f"/v1/robots/{ROBOT}/goals", token=OPERATOR, json={"query": "tv"}).status_code == 201
+    deadline = time.monotonic() + 10
+    while "goal" not in seen[VIEWER] and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(0.5)
+    stop.set()
+    assert "goal" in seen[VIEWER]
+    assert seen[OTHER_FLEET] == []
 
 
 def test_cors_allows_only_the_configured_origins(stack):
