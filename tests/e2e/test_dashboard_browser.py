@@ -60,6 +60,9 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(tmp_path, de
             wait_for_label(client, "tv", timeout_s=30, robot_id=ROBOT)
         driver = chromium_driver()
         try:
+            driver.get(f"{stack.base_url}/")  # no token: the page says how to open it
+            wait = WebDriverWait(driver, 30)
+            wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "?token="))
             # The read-only link: the fleet, its map and services, and a goal refused with a sentence.
             driver.get(f"{stack.base_url}/?token={stack.read_token}")
             wait = WebDriverWait(driver, 30)
