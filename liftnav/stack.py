@@ -147,7 +147,8 @@ class LocalStack:
             )
         return ZenohSettings(mode="peer", listen=[me], connect=[e for e in self._endpoints.values() if e != me])
 
-    def _env(self, instance: str) -> dict[str, str]:
+    def environment(self, instance: str) -> dict[str, str]:
+        """The environment a service instance runs with (its settings, its bus endpoints)."""
         name, robot = self._instances[instance]
         prefix = ENV_PREFIX[name]
         env = dict(os.environ, PYTHONUNBUFFERED="1")
@@ -178,7 +179,7 @@ class LocalStack:
             self.processes[instance] = process = subprocess.Popen(
                 [sys.executable, "-m", f"services.{name}"],
                 cwd=REPO_ROOT,
-                env=self._env(instance),
+                env=self.environment(instance),
                 stdout=log_file,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,

@@ -55,7 +55,8 @@ def until(predicate, timeout_s: float, what: str):
     raise AssertionError(f"not within {timeout_s:.0f} s: {what}")
 
 
-def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset):
+@pytest.mark.parametrize("topology", ["mesh", "router"])
+def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topology):
     port = free_tcp_ports(1)[0]
     with running_stack(
         tmp_path,
@@ -63,6 +64,7 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset):
         robot_id=ROBOT,
         http_port=port,
         service_env=world_service_env("demo"),
+        topology=topology,
         state_dir=tmp_path / "state",
         supervise=True,
         restart_policy=RestartPolicy(initial_backoff_s=BACKOFF_S),

@@ -4,6 +4,7 @@ certificate; "go to the tv" works end to end, a service's certificate lets it pu
 own outputs, and a process without a certificate of the bus CA cannot join."""
 
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -65,6 +66,17 @@ def test_the_stack_over_mutual_tls_with_the_acl(tmp_path, certs, demo_dataset):
             assert goal.status_code == 201 and goal.json()["status"] == "succeeded", goal.text
             services = {s["name"] for s in client.get("/v1/services").json() if s["alive"]}
             assert set(SERVICES) <= services
+
+        # The containers' healthcheck, with a service's own certificate, under the ACL.
+        for service in ("mapper", "lifter", "planner"):
+            check = subprocess.run(
+                [sys.executable, "-m", "liftnav.healthcheck", service],
+                env=stack.environment(service),
+                capture_output=True,
+                text=True,
+                timeout=30,
+            )
+            assert check.returncode == 0, check.stderr
 
         # What reaches the router from a client with the detector's certificate.
         seen, lock = [], threading.Lock()

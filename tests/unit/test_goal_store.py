@@ -1,0 +1,32 @@
+"""Goal records on disk: what a restarted gateway reads back."""
+
+from services.gateway.goal_store import GoalStore
+
+
+def test_goals_survive_a_restart_in_order_and_an_interrupted_one_is_failed(tmp_path):
+    path = tmp_path / "goals.sqlite"
+    store = GoalStore(path=path)
+    done = store.create("robot1", "go to the tv")
+    store.save(done.model_copy(update={"status": "succeeded", "planner": "fast"}))
+    interrupted = store.create("robot1", "go to the bed")
+    store.save(interrupted.model_copy(update={"status": "planning"}))
+    other = store.create("robot2", None)
+    store.close()  # as good as killed: every save is a committed transaction
+
+    reopened = GoalStore(path=path)
+    assert [g.goal_id for g in reopened.for_robot("robot1")] == [done.goal_id, interrupted.goal_id]
+    assert reopened.get(done.goal_id).status == "succeeded" and reopened.get(done.goal_id).planner == "fast"
+    after = reopened.get(interrupted.goal_id)
+    assert (after.status, after.reason) == ("failed", "gateway_restarted") and "send it again" in after.message
+    assert reopened.get(other.goal_id).robot_id == "robot2"
+    reopened.close()
+
+
+def test_the_bound_holds_on_disk_too(tmp_path):
+    path = tmp_path / "goals.sqlite"
+    store = GoalStore(max_goals=3, path=path)
+    goals = [store.create("robot1", f"goal {i}") for i in range(5)]
+    store.close()
+    reopened = GoalStore(max_goals=10, path=path)
+    assert [g.goal_id for g in reopened.for_robot("robot1")] == [g.goal_id for g in goals[2:]]
+    reopened.close()
