@@ -11,4 +11,5 @@ router = APIRouter(tags=["dashboard"])
 
 @router.get("/", response_class=HTMLResponse, include_in_schema=False)
 def read_dashboard() -> HTMLResponse:
-    return HTMLResponse(resources.files("services.gateway").joinpath("static/dashboard.html").read_text())
+    page = resources.files("services.gateway").joinpath("static/dashboard.html").read_text()
+    return HTMLResponse(page, headers={"Referrer-Policy": "no-referrer", "Cache-Control": "no-store"})

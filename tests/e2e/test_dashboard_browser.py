@@ -71,6 +71,7 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(tmp_path, de
             driver.find_element(By.ID, "goal-query").send_keys("go to the tv")
             driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
             wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "read-only"))
+            assert "token" not in driver.current_url  # out of the address bar and the history
             # The operator's link plans.
             driver.get(f"{stack.base_url}/?token={stack.token}")
             wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, f'.robot[data-robot-id="{ROBOT}"]')))
