@@ -152,6 +152,7 @@ class LocalStack:
         name, robot = self._instances[instance]
         prefix = ENV_PREFIX[name]
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env.pop("LIFTNAV_TOKEN", None)  # the gateway gets its grants in GATEWAY_TOKENS; no other service a token
         for field, value in self.zenoh_settings(instance).model_dump(exclude_none=True).items():
             env[f"{prefix}ZENOH__{field.upper()}"] = json.dumps(value) if isinstance(value, list) else str(value)
         if name in PER_ROBOT:
