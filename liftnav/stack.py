@@ -89,6 +89,8 @@ class LocalStack:
         if tls_dir is not None and topology != "router":
             raise ValueError("TLS and the access-control list are the router topology's: give topology='router'")
         self.tls_dir = None if tls_dir is None else Path(tls_dir)
+        if token is not None and len(token) < 16:
+            raise ValueError("the gateway token must have 16 characters or more; leave it out and liftnav up makes one")
         self.services = services
         self.topology = topology
         self.state_dir = None if state_dir is None else Path(state_dir)
