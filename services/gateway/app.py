@@ -10,7 +10,7 @@ import liftnav
 from liftnav.bus import alive_services
 from services.gateway import dashboard, events, fleet, goals, maps, metrics, objects
 from services.gateway.auth import Authorizer, authorize
-from services.gateway.bus_client import GatewayBus
+from services.gateway.bus_client import GatewayBus, ServiceUnavailable
 from services.gateway.deps import BusDep
 from services.gateway.goal_store import GoalStore
 from services.gateway.limits import BodyLimit
@@ -44,6 +44,11 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
             allow_methods=["GET", "POST"],
             allow_headers=["Authorization", "Content-Type"],
         )
+
+    @app.exception_handler(ServiceUnavailable)  # a service not answering, from any handler
+    async def service_unavailable(_request: Request, exc: ServiceUnavailable) -> JSONResponse:
+        detail = f"{exc}; it may be starting or down, try again shortly."
+        return JSONResponse(status_code=503, content={"detail": detail})
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -4,7 +4,7 @@ from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request
 
-from services.gateway.bus_client import GatewayBus, ServiceUnavailable
+from services.gateway.bus_client import GatewayBus
 from services.gateway.goal_store import GoalStore
 from services.gateway.settings import GatewaySettings
 
@@ -31,7 +31,3 @@ def require_robot(bus: GatewayBus, robot_id: str) -> None:
     if robot_id not in robots:
         known = ", ".join(sorted(robots)) or "none yet"
         raise HTTPException(404, f"robot {robot_id!r} is unknown: it has published no pose. Known robots: {known}.")
-
-
-def unavailable(exc: ServiceUnavailable) -> HTTPException:
-    return HTTPException(503, f"{exc}; it may be starting or down, try again shortly.")

@@ -4,11 +4,11 @@ services, each one's restarts and state — an instance waiting out its back-off
 
 import time
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 
 from services.gateway.auth import PrincipalDep
 from services.gateway.bus_client import GatewayBus
-from services.gateway.deps import BusDep
+from services.gateway.deps import BusDep, require_robot
 from services.gateway.schemas import RobotOut, ServiceOut
 
 router = APIRouter(tags=["fleet"])
@@ -110,9 +110,7 @@ def read_robots(bus: BusDep, principal: PrincipalDep) -> list[RobotOut]:
 
 @router.get("/v1/robots/{robot_id}", response_model=RobotOut)
 def read_robot(robot_id: str, bus: BusDep) -> RobotOut:
-    if robot_id not in bus.robots():
-        known = ", ".join(sorted(bus.robots())) or "none yet"
-        raise HTTPException(404, f"robot {robot_id!r} is unknown: it has published no pose. Known robots: {known}.")
+    require_robot(bus, robot_id)
     return robot_out(bus, robot_id, service_rows(bus))
 
 

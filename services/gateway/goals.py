@@ -9,7 +9,7 @@ from fastapi import APIRouter, HTTPException, Query, Request
 
 from liftnav.messages import ArrayBlob, ObjectInstance, PlanRequest, Trajectory
 from services.gateway.bus_client import GatewayBus, ServiceUnavailable
-from services.gateway.deps import BusDep, GoalsDep, require_robot, unavailable
+from services.gateway.deps import BusDep, GoalsDep, require_robot
 from services.gateway.phrases import resolve_label
 from services.gateway.schemas import GoalCreate, GoalOut, Target, TrajectoryOut, TrajectoryRecord
 
@@ -24,10 +24,7 @@ def _target_object(bus: GatewayBus, robot_id: str, body: GoalCreate, start: np.n
     """The object a goal names, or None for a position goal; HTTPException when there is none."""
     if body.position is not None:
         return None
-    try:
-        objects = bus.objects(robot_id)
-    except ServiceUnavailable as exc:
-        raise unavailable(exc) from None
+    objects = bus.objects(robot_id)
     if body.object_id is not None:
         for instance in objects:
             if instance.id == body.object_id:
@@ -91,7 +88,7 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, r
         reply = bus.plan(plan_request)
     except ServiceUnavailable as exc:
         goals.save(goal.model_copy(update={"status": "failed", "reason": "planner_unavailable", "message": str(exc)}))
-        raise unavailable(exc) from None
+        raise
     if reply.reason == "busy":  # back-pressure: the goal is refused, not failed
         goals.save(goal.model_copy(update={"status": "failed", "reason": "busy", "message": reply.message}))
         raise HTTPException(429, f"{reply.message}.", headers={"Retry-After": "1"})

@@ -10,8 +10,8 @@ from fastapi import APIRouter, HTTPException, Query, Response
 
 from liftnav.map_grid import RobotMap
 from liftnav.messages import MapSlices
-from services.gateway.bus_client import QueryRefused, ServiceUnavailable
-from services.gateway.deps import BusDep, require_robot, unavailable
+from services.gateway.bus_client import QueryRefused
+from services.gateway.deps import BusDep, require_robot
 from services.gateway.schemas import MapOut, SnapshotOut
 
 router = APIRouter(prefix="/v1/robots", tags=["maps"])
@@ -70,8 +70,6 @@ def create_snapshot(robot_id: str, bus: BusDep) -> SnapshotOut:
     require_robot(bus, robot_id)
     try:
         path = bus.snapshot(robot_id)
-    except ServiceUnavailable as exc:
-        raise unavailable(exc) from None
     except QueryRefused as exc:
         raise HTTPException(409, f"the mapper of {robot_id} did not save: {exc}.") from None
     return SnapshotOut(robot_id=robot_id, path=path)

@@ -4,8 +4,8 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query
 
-from services.gateway.bus_client import QueryRefused, ServiceUnavailable
-from services.gateway.deps import BusDep, require_robot, unavailable
+from services.gateway.bus_client import QueryRefused
+from services.gateway.deps import BusDep, require_robot
 from services.gateway.schemas import ObjectOut
 
 router = APIRouter(prefix="/v1/robots", tags=["objects"])
@@ -23,8 +23,6 @@ def read_objects(
     require_robot(bus, robot_id)
     try:
         objects = bus.objects(robot_id, label=label, near=near, radius_m=radius_m)
-    except ServiceUnavailable as exc:
-        raise unavailable(exc) from None
     except QueryRefused as exc:
         raise HTTPException(422, str(exc)) from None
     return [ObjectOut.from_instance(o) for o in objects]
@@ -33,10 +31,7 @@ def read_objects(
 @router.get("/{robot_id}/objects/{object_id}", response_model=ObjectOut)
 def read_object(robot_id: str, object_id: int, bus: BusDep) -> ObjectOut:
     require_robot(bus, robot_id)
-    try:
-        objects = bus.objects(robot_id)
-    except ServiceUnavailable as exc:
-        raise unavailable(exc) from None
+    objects = bus.objects(robot_id)
     for instance in objects:
         if instance.id == object_id:
             return ObjectOut.from_instance(instance)
