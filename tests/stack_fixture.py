@@ -1,8 +1,12 @@
 """Running real service processes for integration and end-to-end tests."""
 
 import contextlib
+import signal
+import subprocess
+import sys
 import threading
 import time
+from dataclasses import dataclass
 
 from liftnav.stack import LocalStack
 
@@ -19,6 +23,27 @@ def running_stack(tmp_path, services, **kwargs):
         stack.stop()
         for name in stack.processes:
             print(f"----- {name} log -----\n{stack.log_tail(name, lines=60)}")
+
+
+@dataclass
+class UpRun:
+    process: subprocess.Popen
+    output: str = ""
+
+
+@contextlib.contextmanager
+def liftnav_up(args: list[str], **popen_kwargs):
+    """`liftnav up ARGS` as a user runs it, stopped with Ctrl-C (SIGINT) when the block ends and
+    its output read; killed if the block fails."""
+    command = [sys.executable, "-m", "liftnav.cli", "up", *args]
+    run = UpRun(subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **popen_kwargs))
+    try:
+        yield run
+        run.process.send_signal(signal.SIGINT)
+        run.output, _ = run.process.communicate(timeout=30)
+    finally:
+        if run.process.poll() is None:
+            run.process.kill()
 
 
 class Collector:

@@ -3,9 +3,6 @@ two worlds (a mapper and a lifter each, detector and planner shared); both are s
 objects at the same time and both trajectories keep clear of their own world's GT mesh."""
 
 import json
-import signal
-import subprocess
-import sys
 import threading
 import time
 
@@ -17,6 +14,7 @@ from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
 from liftnav.sim.cache import rendered_world
 from liftnav.stack import free_tcp_ports
+from tests.stack_fixture import liftnav_up
 
 pytestmark = pytest.mark.e2e
 TOKEN = "fleet-test-operator-token"
@@ -55,14 +53,12 @@ def wait_for_settled_maps(client: httpx.Client, timeout_s: float, quiet_s: float
 
 def test_two_robots_reach_two_objects_at_once(tmp_path):
     port = free_tcp_ports(1)[0]
-    command = [sys.executable, "-m", "liftnav.cli", "up", "--router", "--port", str(port),
-               "--log-dir", str(tmp_path / "logs"), "--state-dir", ""]  # fmt: skip
+    args = ["--router", "--port", str(port), "--log-dir", str(tmp_path / "logs"), "--state-dir", "",
+            "--token", TOKEN]  # fmt: skip
     for robot, (world, _, _) in FLEET.items():
-        command += ["--world", world, "--robot", robot]
-    command += ["--token", TOKEN]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        args += ["--world", world, "--robot", robot]
     goals = {}
-    try:
+    with liftnav_up(args) as up:
         headers = {"Authorization": f"Bearer {TOKEN}"}
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=30.0) as client:
             wait_for_labels(client, timeout_s=120)
@@ -82,12 +78,7 @@ def test_two_robots_reach_two_objects_at_once(tmp_path):
                 sender.start()
             for sender in senders:
                 sender.join()
-        process.send_signal(signal.SIGINT)
-        output, _ = process.communicate(timeout=30)
-    finally:
-        if process.poll() is None:
-            process.kill()
-    assert process.returncode == 0, output
+    assert up.process.returncode == 0, up.output
     for robot, (world, _, label) in FLEET.items():
         assert goals[robot].status_code == 201, goals[robot].text
         goal = goals[robot].json()

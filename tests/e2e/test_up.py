@@ -2,9 +2,6 @@
 prints a read-only dashboard link, and Ctrl-C stops every child, no orphans."""
 
 import os
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -12,6 +9,7 @@ import httpx
 import pytest
 
 from liftnav.stack import free_tcp_ports
+from tests.stack_fixture import liftnav_up
 
 pytestmark = pytest.mark.e2e
 
@@ -41,27 +39,9 @@ TOKEN = "a-token-of-the-operators-own-choosing"
 
 def test_up_serves_the_world_and_stops_cleanly(tmp_path):
     port = free_tcp_ports(1)[0]
-    process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "liftnav.cli",
-            "up",
-            "--world",
-            "demo",
-            "--port",
-            str(port),
-            "--log-dir",
-            str(tmp_path / "logs"),
-            "--state-dir",
-            str(tmp_path / "state"),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        env={**os.environ, "LIFTNAV_TOKEN": TOKEN},
-    )
-    try:
+    args = ["--world", "demo", "--port", str(port), "--log-dir", str(tmp_path / "logs"),
+            "--state-dir", str(tmp_path / "state")]  # fmt: skip
+    with liftnav_up(args, env={**os.environ, "LIFTNAV_TOKEN": TOKEN}) as up:
         deadline = time.monotonic() + 90
         objects = []
         while time.monotonic() < deadline and not objects:
@@ -78,14 +58,10 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
         assert objects, "liftnav up never served a registry"
         anonymous = httpx.post(f"http://127.0.0.1:{port}/v1/robots/robot1/goals", json={"query": "go to the tv"})
         assert anonymous.status_code == 401
-        services = children_of(process.pid)
+        services = children_of(up.process.pid)
         assert len(services) == 5
-        process.send_signal(signal.SIGINT)
-        output, _ = process.communicate(timeout=30)
-    finally:
-        if process.poll() is None:
-            process.kill()
-    assert process.returncode == 0, output
+    output = up.output
+    assert up.process.returncode == 0, output
     assert "LiftNav stopped" in output
     assert f"write token (goals):  {TOKEN}" in output
     read_link = next(line for line in output.splitlines() if "dashboard, read-only" in line)
