@@ -133,9 +133,7 @@ class LocalStack:
             if name == "control":
                 if self.tls_dir is None:
                     return ZenohSettings(mode="router", listen=[me])
-                config = self.log_dir / "router.json5"  # what zenohd reads in the deployment
-                config.write_text(json.dumps(router_config(listen=me, certs_dir=str(self.tls_dir)), indent=2))
-                return ZenohSettings(mode="router", listen=[me], config_file=config)
+                return ZenohSettings(mode="router", listen=[me], config_file=self.log_dir / "router.json5")
             client = ZenohSettings(mode="client", connect=[self._endpoints["control"]])
             if self.tls_dir is None:
                 return client
@@ -208,6 +206,9 @@ class LocalStack:
     def start(self, timeout_s: float = 90.0) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         if self.topology == "router":  # the router first: clients connect to it
+            if self.tls_dir is not None:  # zenohd's config in the deployment: mutual TLS and the ACL
+                config = router_config(listen=self.endpoint("control"), certs_dir=str(self.tls_dir))
+                (self.log_dir / "router.json5").write_text(json.dumps(config, indent=2))
             self.session = open_session(self.zenoh_settings("control"))
         for instance in self._instances:
             (self.log_dir / f"{instance}.log").unlink(missing_ok=True)
