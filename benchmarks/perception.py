@@ -1,6 +1,7 @@
 """The perception pipeline of the services run in one process, for benchmarks: a dataset's frames
 fused into the mapper's TSDF and planning grid (free space carved every `carve_every_n` frames,
-as the mapper does at MAPPER_CARVE_RATE_HZ), and, when asked, the sim detector (default noise)
+as the mapper does at MAPPER_CARVE_RATE_HZ; the robot's body volume cleared at every pose, as the
+mapper does), and, when asked, the sim detector (default noise)
 and the lifter on the mapper's fused depth (cast as the mapper serves it)."""
 
 import json
@@ -57,6 +58,7 @@ def perceive(
         depth = decode_uint16_png(frame.depth_png)
         camera_matrix = frame.intrinsics.matrix()
         mapper.integrate_frame(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
+        mapper.clear_body(frame.world_from_camera)
         if i % carve_every_n == 0:
             mapper.carve(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
         lift_ms = 0.0

@@ -248,6 +248,8 @@ class PlanRequest(Message):
 
 REASON_CODES = (
     "no_map",
+    "start_outside_map",
+    "goal_outside_map",
     "start_blocked",
     "goal_blocked",
     "goal_unreachable",
@@ -257,6 +259,23 @@ REASON_CODES = (
     "busy",
     "internal_error",
 )
+# Nav2's nav2_msgs/action/ComputePathToPose error codes for our reasons (0: none), so that a ROS 2
+# client can branch as it does on Nav2's planner server; a reason without a counterpart is UNKNOWN.
+NAV2_UNKNOWN = 200
+NAV2_ERROR_CODES = {
+    "start_outside_map": 203,  # START_OUTSIDE_MAP
+    "goal_outside_map": 204,  # GOAL_OUTSIDE_MAP
+    "start_blocked": 205,  # START_OCCUPIED
+    "goal_blocked": 206,  # GOAL_OCCUPIED
+    "timeout": 207,  # TIMEOUT
+    "goal_unreachable": 208,  # NO_VALID_PATH
+    "unsafe_trajectory": 208,  # NO_VALID_PATH: the only path found does not keep the robot radius
+}
+
+
+def nav2_error_code(reason: str | None) -> int:
+    """Nav2's ComputePathToPose code for a reason code (None: success, 0)."""
+    return 0 if reason is None else NAV2_ERROR_CODES.get(reason, NAV2_UNKNOWN)
 
 
 class PlanReply(Message):
@@ -273,6 +292,24 @@ class PlanReply(Message):
     goal_world_m: Vec3 | None = None
     points_world_m: ArrayBlob | None = Field(None, description="(N, 3) float64, world frame, metres")
     times_s: ArrayBlob | None = Field(None, description="(N,) float64 seconds from the start")
+    min_clearance_m: FiniteFloat | None = Field(
+        None, description="least distance from the map's surfaces along the whole trajectory, sampled every <= 2 cm"
+    )
+    verified: bool = Field(False, description="min_clearance_m keeps the robot radius: safe to fly in this map")
+    nav2_error_code: int = Field(0, description="Nav2 ComputePathToPose error code of `reason` (0: none)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _nav2_code_from_reason(cls, data):
+        if isinstance(data, dict) and "nav2_error_code" not in data:
+            data = data | {"nav2_error_code": nav2_error_code(data.get("reason"))}
+        return data
+
+    @model_validator(mode="after")
+    def _nav2_code_follows_reason(self) -> Self:
+        if self.nav2_error_code != nav2_error_code(self.reason):
+            raise ValueError(f"nav2_error_code {self.nav2_error_code} does not match reason {self.reason!r}")
+        return self
 
 
 class Trajectory(Message):

@@ -1,13 +1,15 @@
 """/v1/robots/{robot_id}/goals: semantic goals ("go to the tv"), object ids or positions,
 planned through the planner's bus queryable. A goal moves accepted -> planning -> succeeded |
-failed (reason code + sentence); the reply carries the trajectory."""
+failed (reason code + sentence, and Nav2's code for it); the reply carries the trajectory. Only a
+trajectory the planner verified (it keeps the robot radius from the map all along) succeeds and
+is published to the robot; any other is `unsafe_trajectory`."""
 
 from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query, Request
 
-from liftnav.messages import ArrayBlob, ObjectInstance, PlanRequest, Trajectory
+from liftnav.messages import ArrayBlob, ObjectInstance, PlanRequest, Trajectory, nav2_error_code
 from services.gateway.bus_client import GatewayBus, ServiceUnavailable
 from services.gateway.deps import BusDep, GoalsDep, require_robot
 from services.gateway.phrases import resolve_label
@@ -87,15 +89,24 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, r
     try:
         reply = bus.plan(plan_request)
     except ServiceUnavailable as exc:
-        goals.save(goal.model_copy(update={"status": "failed", "reason": "planner_unavailable", "message": str(exc)}))
+        unavailable = {"status": "failed", "reason": "planner_unavailable", "message": str(exc)}
+        goals.save(goal.model_copy(update=unavailable | {"nav2_error_code": nav2_error_code("planner_unavailable")}))
         raise
     if reply.reason == "busy":  # back-pressure: the goal is refused, not failed
         goals.save(goal.model_copy(update={"status": "failed", "reason": "busy", "message": reply.message}))
         raise HTTPException(429, f"{reply.message}.", headers={"Retry-After": "1"})
-    outcome = "succeeded" if reply.ok else str(reply.reason)
+    safe = reply.ok and reply.verified
+    outcome = "succeeded" if safe else ("unsafe_trajectory" if reply.ok else str(reply.reason))
     request.app.state.metrics.plans.labels(reply.planner.split(" ")[0], outcome).observe(reply.planning_time_ms / 1000)
-    update = {"planner": reply.planner, "planning_time_ms": reply.planning_time_ms, "message": reply.message}
-    if reply.ok:
+    update = {
+        "planner": reply.planner,
+        "planning_time_ms": reply.planning_time_ms,
+        "message": reply.message,
+        "min_clearance_m": reply.min_clearance_m,
+        "verified": reply.verified if reply.ok else None,
+        "nav2_error_code": nav2_error_code(None if safe else outcome),
+    }
+    if safe:
         points, times = reply.points_world_m.to_array(), reply.times_s.to_array()
         update |= {
             "status": "succeeded",
@@ -111,6 +122,13 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, r
                 times_s=ArrayBlob.from_array(times),
             )
         )
+    elif reply.ok:  # never handed to the robot: it does not keep the robot radius in the map
+        update |= {
+            "status": "failed",
+            "reason": "unsafe_trajectory",
+            "message": f"the planner's trajectory comes {reply.min_clearance_m:.3f} m from a mapped surface, "
+            f"closer than the robot radius, so it was not handed to the robot ({reply.planner}: {reply.message})",
+        }
     else:
         update |= {"status": "failed", "reason": reply.reason}
     goal = goal.model_copy(update=update)

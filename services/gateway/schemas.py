@@ -81,7 +81,14 @@ class GoalOut(BaseModel):
     trajectory: TrajectoryOut | None = None
     planning_time_ms: float | None = None
     planner: str | None = None
+    min_clearance_m: float | None = Field(
+        None, description="least distance of the planned trajectory from the map's surfaces, every <= 2 cm"
+    )
+    verified: bool | None = Field(None, description="the trajectory keeps the robot radius from the map")
     reason: str | None = None
+    nav2_error_code: int | None = Field(
+        None, description="Nav2 ComputePathToPose error code of the outcome (0: succeeded; 205 START_OCCUPIED, …)"
+    )
     message: str = ""
     created_ns: int
 

@@ -6,6 +6,7 @@ run on another (see services/mapper/service.py)."""
 
 import numpy as np
 
+from services.mapper.body_space import BodyParams, BodyTrail
 from services.mapper.free_space import free_cells
 from services.mapper.occupancy import PlanningGrid
 from services.mapper.tsdf import TsdfMap, TsdfParams
@@ -33,6 +34,7 @@ class Mapper:
         carve_rays_per_row: int = 80,
         unknown_is_occupied: bool = True,
         max_distance_m: float = 1.0,
+        body: BodyParams | None = None,
     ) -> None:
         self.tsdf = TsdfMap(tsdf_params)
         self.grid = PlanningGrid(
@@ -45,6 +47,7 @@ class Mapper:
             max_distance_m=max_distance_m,
         )
         self.carve_rays_per_row = carve_rays_per_row
+        self.body_trail = BodyTrail(body or BodyParams())
         self.frames_integrated = 0
         self.last_block_keys = np.zeros((0, 3), np.int32)
         self._dirty_blocks: list[np.ndarray] = []
@@ -84,6 +87,15 @@ class Mapper:
                 stop_short_m=cell,
             )
         )
+
+    def clear_body(self, world_from_camera: np.ndarray) -> None:
+        """Marks the robot's body volume at this camera pose, and the trail since the last one, free
+        (planning grid only; body_space.py says what that assumes)."""
+        grid = self.grid
+        cells = self.body_trail.swept_cells(
+            world_from_camera, origin_m=grid.origin_m, shape=grid.shape, cell_size_m=grid.cell_size_m
+        )
+        grid.mark_cells_free(cells)
 
     def take_dirty_blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The voxels (copies) of the blocks fused since the last call, for grid.update_blocks."""

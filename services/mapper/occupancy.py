@@ -82,6 +82,13 @@ class PlanningGrid:
         _, ny, nz = self.shape
         self._touch(np.array([[lo // (ny * nz), 0, 0], [hi // (ny * nz), ny - 1, nz - 1]]))
 
+    def mark_cells_free(self, cells: np.ndarray) -> None:
+        """Marks cells ((N, 3) ints inside the grid) free: the robot's body volume (body_space.py)."""
+        if len(cells) == 0:
+            return
+        self.carved_free[cells[:, 0], cells[:, 1], cells[:, 2]] = True
+        self._touch(cells)
+
     def _reduce(self, fine: np.ndarray) -> np.ndarray:
         """(n, R, R, R) bool [z, y, x] -> (n, c, c, c) bool [x, y, z]: any fine voxel in each cell."""
         coarse = fine

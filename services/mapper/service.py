@@ -18,6 +18,7 @@ from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, su
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import ArrayBlob, CameraIntrinsics, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
+from services.mapper.body_space import BodyParams
 from services.mapper.mapping import Mapper
 from services.mapper.settings import MapperSettings
 from services.mapper.slices import SliceTracker
@@ -84,6 +85,11 @@ class MapperService:
             carve_rays_per_row=settings.carve_rays_per_row,
             unknown_is_occupied=settings.unknown_is_occupied,
             max_distance_m=settings.max_distance_m,
+            body=BodyParams(
+                radius_m=settings.robot_body_radius_m,
+                centre_in_camera_m=settings.body_centre_in_camera_m,
+                max_trail_step_m=settings.body_trail_max_step_m,
+            ),
         )
         self.map_version = 0
         if settings.snapshot_dir is not None:
@@ -203,6 +209,7 @@ class MapperService:
             self.mapper.integrate_frame(
                 depth, frame.depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color
             )
+        self._grid_job("body", self.mapper.clear_body, world_from_camera)
         if frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz:
             self._last_carve_ns = frame.stamp_ns
             self._grid_job("carve", self.mapper.carve, depth, frame.depth_scale_per_m, camera_matrix, world_from_camera)

@@ -29,6 +29,13 @@ class MapperSettings(BaseSettings):
     unknown_is_occupied: bool = True
     max_distance_m: Annotated[float, Field(gt=0, le=65.0)] = 1.0
     carve_rays_per_row: Annotated[int, Field(ge=8)] = 80
+    robot_body_radius_m: Annotated[float, Field(ge=0)] = Field(
+        0.15, description="the body volume cleared at every pose (1.5 x the planner's 0.1 m radius); 0: off"
+    )
+    body_centre_in_camera_m: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0), description="body-from-camera: the body centre in the camera frame (x right, y down, z ahead)"
+    )
+    body_trail_max_step_m: Annotated[float, Field(ge=0)] = 0.5  # a longer step between poses is a jump, not travel
     carve_rate_hz: Positive = 3.0  # by frame stamps: every 10th frame at 30 frames/s
     publish_rate_hz: Positive = 2.0
     fused_depth_every_n: Annotated[int, Field(ge=1)] = 1

@@ -1,7 +1,10 @@
 """The planning pipeline (DESIGN.md "Planning", paper III-B), one query at a time:
 
 1. the inflated occupancy grid (grid.py);
-2. start and goal projected to the nearest free cell; an object goal in `approach` mode goes
+2. a start inside the inflation layer but at least r from every surface is planned out of
+   through cells where the robot fits (escape.py; the `paper` profile projects it to the nearest
+   free cell instead), a start closer than r is blocked; the goal is projected to the nearest
+   free cell; an object goal in `approach` mode goes
    instead to the reachable free cell nearest the object's box (a free cell keeps the inflation
    radius, 1.5 r, from every mapped surface: that is the standoff), facing its centre, on the
    robot's side, so the trajectory never enters the safety margin;
@@ -9,7 +12,9 @@
 4. the degree-8 B-spline optimised by the profile's optimiser (spline_optimizer.py), the first
    and last control points fixed at the exact start and goal;
 5. the spline cut back by 1.5 r at both ends and joined straight to the exact start and goal;
-then time-parameterised under v_max and a_max (timing.py).
+then timed time-optimally under v_max and a_max (timing.py, time_optimal.py), and checked: its
+clearance from the map along the whole trajectory, every <= 2 cm (`min_clearance_m`; `verified`
+when it keeps the robot radius).
 
 Profile `astar-seed` stops after step 3 (the A* path pruned by line of sight, ends as in 5).
 """
@@ -22,18 +27,22 @@ import numpy as np
 from liftnav.messages import MapSlices
 from liftnav.polyline import arclength_m, path_length_m, resample, trim_ends
 from services.planner.astar import SearchTimeout, astar
+from services.planner.escape import escape_path
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.spline_optimizer import PROFILES, optimise_spline
-from services.planner.timing import time_spline, trapezoidal_times_s
+from services.planner.time_optimal import time_optimal_times_s
+from services.planner.timing import time_spline
 
 SEED_ONLY = "astar-seed"
 PROFILE_NAMES = (SEED_ONLY, *PROFILES)
+CLEARANCE_SPACING_M = 0.02  # the trajectory is checked against the map at least this densely
 
 
 @dataclass(frozen=True)
 class PlannerParams:
     grid: GridParams = field(default_factory=GridParams)
     max_projection_m: float = 1.0  # farther than this from free space, a start or goal is blocked
+    escape_max_m: float = 0.5  # a start in the inflation layer must reach free space within this (escape.py)
     approach_max_m: float = 1.5  # an approach point must lie this close to the object's box
     output_spacing_m: float = 0.05  # of the A* seed path when it is the answer
     v_max_mps: float = 1.0
@@ -56,8 +65,14 @@ class PlannedPath:
     spline_world_m: np.ndarray | None = None  # (M, 3) the optimised spline between the cut-back ends
     spline_u: np.ndarray | None = None  # (M,) their spline parameters
     jerk_per_u3: np.ndarray | None = None  # (M,) |d3p/du3| there, metres
-    seconds_per_u: float = float("nan")  # the time parameterisation's rate on the spline (timing.py)
+    seconds_per_u: float = float("nan")  # the uniform-rate timing's T on the spline, for jerk (timing.py)
     stage_ms: dict[str, float] = field(default_factory=dict)
+    min_clearance_m: float = float("nan")  # to the map's surfaces along the whole trajectory
+    verified: bool = False  # min_clearance_m >= the robot radius
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.times_s[-1])
 
     @property
     def spline_duration_s(self) -> float:
@@ -84,6 +99,55 @@ class PlannedPath:
     def le_length_m(self) -> float:
         """LE-Len: the length including the straight end links."""
         return path_length_m(self.points_world_m)
+
+
+def trajectory_clearance_m(grid: InflatedGrid, points_world_m: np.ndarray) -> float:
+    """The least distance from the map's surfaces (obstacle cells, unknown ones included when the
+    map treats them so) along the polyline, sampled every CLEARANCE_SPACING_M or closer."""
+    return float(grid.surface_distance.sample(resample(points_world_m, CLEARANCE_SPACING_M))[0].min())
+
+
+def _check_inside(grid: InflatedGrid, point: np.ndarray, what: str, reason: str) -> None:
+    low, high = grid.origin_world_m, grid.origin_world_m + np.array(grid.shape) * grid.cell_size_m
+    if np.any(point < low) or np.any(point >= high):
+        spans = ", ".join(f"{axis} {a:.2f} to {b:.2f}" for axis, a, b in zip("xyz", low, high))
+        raise PlanFailure(reason, f"the {what} {np.round(point, 2).tolist()} lies outside the map ({spans} m)")
+
+
+def _start_way_out(grid: InflatedGrid, start: np.ndarray, toward: np.ndarray, params: PlannerParams, component=None):
+    """(K, 3) the way out of the inflation layer from a start inside it (escape.py), empty when the
+    start cell is free; PlanFailure start_blocked when the start is within r of a surface."""
+    if not grid.blocked[grid.cell_of(start)]:
+        return np.zeros((0, 3))
+    radius_m = params.grid.robot_radius_m
+    clearance_m = float(grid.surface_distance.sample(start[None])[0][0])
+    if clearance_m < radius_m:
+        raise PlanFailure(
+            "start_blocked",
+            f"the start {np.round(start, 2).tolist()} is {max(clearance_m, 0.0):.2f} m from a mapped surface or "
+            f"unknown space, closer than the robot radius {radius_m} m",
+        )
+    way_out = escape_path(
+        grid, start, toward, robot_radius_m=radius_m, max_distance_m=params.escape_max_m, component=component
+    )
+    if way_out is None:
+        if (
+            component is not None
+            and escape_path(grid, start, toward, robot_radius_m=radius_m, max_distance_m=params.escape_max_m)
+            is not None
+        ):
+            raise PlanFailure(
+                "goal_unreachable",
+                f"the goal {np.round(toward, 2).tolist()} lies in free space that no free path connects to the "
+                "start in the current map",
+            )
+        raise PlanFailure(
+            "start_blocked",
+            f"the start {np.round(start, 2).tolist()} is {clearance_m:.2f} m from a surface, but no way out of "
+            f"the {params.grid.inflation_m} m safety margin within {params.escape_max_m} m keeps the robot "
+            f"radius {radius_m} m",
+        )
+    return way_out
 
 
 def _project(grid: InflatedGrid, point: np.ndarray, params: PlannerParams, what: str, reason: str):
@@ -146,11 +210,24 @@ def plan_path(
     clock = time.perf_counter()
     start = np.asarray(start_world_m, float)
     goal = np.asarray(goal_world_m, float)
-    start_cell = _project(grid, start, params, "start", "start_blocked")
+    _check_inside(grid, start, "start", "start_outside_map")
+    escapes = profile is None or profile.start_escape
+    way_out = np.zeros((0, 3))
     if goal_box_world_m is not None:
+        if escapes:
+            way_out = _start_way_out(grid, start, goal, params)
+            start_cell = grid.cell_of(way_out[-1]) if len(way_out) else grid.cell_of(start)
+        else:
+            start_cell = _project(grid, start, params, "start", "start_blocked")
         goal_cell, goal = approach_cell(grid, start_cell, start, goal_box_world_m, goal, params)
     else:
+        _check_inside(grid, goal, "goal", "goal_outside_map")
         goal_cell = _project(grid, goal, params, "goal", "goal_blocked")
+        if escapes:
+            way_out = _start_way_out(grid, start, goal, params, component=grid.components[goal_cell])
+            start_cell = grid.cell_of(way_out[-1]) if len(way_out) else grid.cell_of(start)
+        else:
+            start_cell = _project(grid, start, params, "start", "start_blocked")
         if grid.components[goal_cell] != grid.components[start_cell]:
             raise PlanFailure(
                 "goal_unreachable",
@@ -170,6 +247,7 @@ def plan_path(
     if profile is None or profile.prune_seed:
         skeleton = grid.prune_line_of_sight(skeleton)
         stage_ms["prune"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
+    skeleton = np.vstack([way_out[:-1], skeleton])  # the way out of the inflation layer first
     path = None
     if profile is not None:
         path = _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage_ms)
@@ -178,6 +256,11 @@ def plan_path(
             start, skeleton, goal, params, planner=SEED_ONLY if profile is None else _fallback_name(profile)
         )
     path.goal_world_m, path.stage_ms = goal, stage_ms
+    clock = time.perf_counter()
+    if path.min_clearance_m != path.min_clearance_m:  # not yet checked (NaN)
+        path.min_clearance_m = trajectory_clearance_m(grid, path.points_world_m)
+    path.verified = path.min_clearance_m >= params.grid.robot_radius_m
+    stage_ms["check"] = (time.perf_counter() - clock) * 1000
     return path
 
 
@@ -221,13 +304,14 @@ def _fallback_name(profile) -> str:
 def _seed_path(start, skeleton, goal, params: PlannerParams, *, planner: str) -> PlannedPath:
     inner = trim_ends(np.vstack([start, skeleton, goal]), params.grid.inflation_m)
     points = resample(np.vstack([start, inner, goal]), params.output_spacing_m)
-    times = trapezoidal_times_s(points, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
+    times = time_optimal_times_s(points, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
     return PlannedPath(points, times, goal, planner)
 
 
 def _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage_ms) -> PlannedPath | None:
-    """The optimised spline trajectory, or None when the profile verifies it and it fails (also
-    after one retry with control points twice as dense)."""
+    """The optimised spline trajectory, or None when the profile verifies it and it fails: the
+    whole trajectory, end links included, must keep the robot radius from the map (also after one
+    retry with control points twice as dense)."""
     seed = np.vstack([start, skeleton, goal])
     clock = time.perf_counter()
     spacings = [profile.control_spacing_m]
@@ -243,28 +327,24 @@ def _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage
         kept = np.flatnonzero((s >= cut) & (s <= s[-1] - cut))
         if len(kept) < 2:  # shorter than the two cut-backs: keep its middle
             kept = np.array([len(s) // 2 - 1, len(s) // 2])
-        inner = samples[kept]
-        clear = True
-        if profile.verify_clearance:
-            clearance_m = grid.surface_distance.sample(resample(inner, grid.cell_size_m / 2))[0].min()
-            clear = clearance_m >= params.grid.robot_radius_m
-        if clear:
+        derivatives = tuple(b[kept] @ control for b in bases)
+        timed = time_spline(start, derivatives, goal, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
+        clearance_m = trajectory_clearance_m(grid, timed.points_world_m)
+        if not profile.verify_clearance or clearance_m >= params.grid.robot_radius_m:
             break
     stage_ms["optimise"] = (time.perf_counter() - clock) * 1000
-    if not clear:
+    if profile.verify_clearance and clearance_m < params.grid.robot_radius_m:
         return None
-    u = np.linspace(0.0, 1.0, len(samples))[kept]
-    derivatives = tuple(b[kept] @ control for b in bases)
-    timed = time_spline(start, u, derivatives, goal, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
     return PlannedPath(
         timed.points_world_m,
         timed.times_s,
         goal,
         profile.name,
-        spline_world_m=inner,
-        spline_u=u,
+        spline_world_m=samples[kept],
+        spline_u=np.linspace(0.0, 1.0, len(samples))[kept],
         jerk_per_u3=np.linalg.norm(derivatives[3], axis=1),
         seconds_per_u=timed.seconds_per_u,
+        min_clearance_m=clearance_m,
     )
 
 

@@ -137,7 +137,18 @@ class PlannerService:
                 message="the request is not a valid liftnav.PlanRequest/1 message (the planner's log says why)",
             )
         else:
-            reply = self._plan(request)
+            try:
+                reply = self._plan(request)
+            except Exception as exc:  # a bug must not leave the caller waiting for its timeout
+                log.exception("planning request %s for %s failed", request.request_id, request.robot_id)
+                reply = PlanReply(
+                    request_id=request.request_id,
+                    ok=False,
+                    reason="internal_error",
+                    planner=self.params.profile,
+                    message=f"the planner failed on this request ({type(exc).__name__}: {exc}); "
+                    "its log has the traceback",
+                )
         query.reply(key, reply.encode())
         query.drop()
 
@@ -198,7 +209,11 @@ class PlannerService:
                 f"{path.le_length_m:.2f} m in {path.times_s[-1]:.1f} s"
                 if optimised
                 else f"A* seed path on the inflated grid, not optimised: {path.planner}"
-            ),
+            )
+            + f"; it keeps {path.min_clearance_m:.3f} m from the map"
+            + ("" if path.verified else f", less than the robot radius {self.params.grid.robot_radius_m} m"),
+            min_clearance_m=path.min_clearance_m,
+            verified=path.verified,
             map_version=self._grids[request.robot_id][0],
             planning_time_ms=(time.monotonic() - started) * 1000,
             goal_world_m=tuple(path.goal_world_m),

@@ -15,8 +15,9 @@ costs.py. Two profiles of the same cost:
   its path pruned by line of sight as the seed (fewer, better placed control points: one per
   0.25 m, up to 160); L-BFGS on the analytic gradient, compiled with the cost (lbfgs.py), at most
   150 iterations, stopping earlier when the gradient or the cost is flat; the result checked
-  against the map (clearance >= r along the spline), the planner falling back when it fails
-  (planning.py).
+  against the map (clearance >= r along the whole trajectory), the planner falling back when it
+  fails (planning.py); a start inside the inflation layer but at least r from every surface is
+  planned out of (escape.py) instead of being projected to the nearest free cell.
 """
 
 import time
@@ -52,6 +53,7 @@ class SplineProfile:
     gtol: float = 1e-3  # L-BFGS stops when no gradient component exceeds this ...
     ftol: float = 1e-6  # ... or when an iteration lowers the cost by less than this fraction
     verify_clearance: bool = False  # check the spline against the map and fall back when it fails
+    start_escape: bool = False  # a start in the inflation layer leaves it keeping r (escape.py), not projected
 
 
 PAPER = SplineProfile("paper", method="adam", iterations=300)
@@ -66,6 +68,7 @@ FAST = SplineProfile(
     coarse_factors=(2,),
     prune_seed=True,
     verify_clearance=True,
+    start_escape=True,
 )
 PROFILES = {p.name: p for p in (PAPER, FAST)}
 

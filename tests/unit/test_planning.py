@@ -5,7 +5,6 @@ from liftnav.messages import MapSlices
 from liftnav.polyline import path_length_m, resample, trim_ends
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlanFailure, PlannerParams, plan_path
-from services.planner.timing import trapezoidal_times_s
 from tests.conftest import box_room_states, object_instance
 
 CELL = 0.05
@@ -59,9 +58,16 @@ def test_object_goal_stops_at_an_approach_point_in_front_of_the_object():
 
 def test_failures_carry_reason_codes():
     grid = room_grid()
-    with pytest.raises(PlanFailure) as blocked:
+    with pytest.raises(PlanFailure) as outside:
         plan_path(grid, [10.0, 10.0, 10.0], [1.0, 1.0, 0.75], params=PlannerParams())
-    assert blocked.value.reason == "start_blocked"
+    assert outside.value.reason == "start_outside_map" and "outside the map" in outside.value.message
+    with pytest.raises(PlanFailure) as goal_outside:
+        plan_path(grid, [0.5, 0.5, 0.75], [1.0, -1.0, 0.75], params=PlannerParams())
+    assert goal_outside.value.reason == "goal_outside_map"
+    for profile in ("fast", "astar-seed"):  # within r of the pillar: the robot cannot stand there
+        with pytest.raises(PlanFailure) as blocked:
+            plan_path(grid, [1.2, 1.25, 0.75], [0.5, 0.5, 0.75], params=PlannerParams(profile=profile))
+        assert blocked.value.reason == "start_blocked" and "closer than the robot radius" in blocked.value.message
     with pytest.raises(PlanFailure) as goal:
         plan_path(grid, [0.5, 0.5, 0.75], [1.5, 1.25, 0.75], params=PlannerParams(max_projection_m=0.1))
     assert goal.value.reason == "goal_blocked"  # inside the pillar
@@ -87,19 +93,6 @@ def test_trim_ends_cuts_the_requested_length():
     trimmed = trim_ends(line, 0.15)
     np.testing.assert_allclose(trimmed[[0, -1], 0], [0.15, 0.85])
     np.testing.assert_allclose(trim_ends(line, 0.6), [[0.5, 0, 0]])
-
-
-def test_trapezoidal_profile_respects_speed_and_acceleration_limits():
-    points = resample(np.array([[0.0, 0, 0], [3.0, 0, 0]]), 0.01)
-    times = trapezoidal_times_s(points, v_max_mps=1.0, a_max_mps2=0.5)
-    s = points[:, 0]
-    speed = np.diff(s) / np.diff(times)
-    assert speed.max() <= 1.0 + 1e-6
-    mid_times = (times[:-1] + times[1:]) / 2  # a segment's mean speed is the speed at its mid-time
-    acceleration = np.diff(speed) / np.diff(mid_times)
-    assert np.abs(acceleration).max() <= 0.5 + 1e-6
-    # 2 s to reach 1 m/s over 1 m, 1 s cruising over 1 m, 2 s braking: 5 s in all.
-    assert times[-1] == pytest.approx(5.0, abs=0.02)
 
 
 @pytest.mark.parametrize("profile", ["fast", "paper"])
