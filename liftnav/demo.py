@@ -9,7 +9,7 @@ import numpy as np
 
 from liftnav import keys
 from liftnav.datasets import open_dataset
-from liftnav.evaluation import SurfaceDistance, min_clearance_m
+from liftnav.evaluation import SurfaceDistance, min_clearance_m, rest_to_rest_bound_s
 from liftnav.gateway_client import wait_until_lifted
 from liftnav.geometry import point_to_aabb_distance
 from liftnav.map_grid import apply_slices
@@ -21,6 +21,7 @@ from liftnav.sim.cache import rendered_world, world_service_env
 from liftnav.stack import LocalStack, free_tcp_ports
 
 ROBOT = "robot1"
+V_MAX_MPS = A_MAX_MPS2 = 1.0  # the planner's defaults (PLANNER_V_MAX_MPS, PLANNER_A_MAX_MPS2), as the demo runs it
 
 
 def fetch(stack: LocalStack, key: str, message_type):
@@ -58,6 +59,10 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
         raise RuntimeError(f"the goal failed: {goal['reason']}: {goal['message']}")
     points = np.array(goal["trajectory"]["points"])
     ground_truth = SurfaceDistance.from_ply(dataset_dir / "mesh.ply")
+    straight_m = float(np.linalg.norm(points[-1] - points[0]))
+    length_m = path_length_m(points)
+    duration_s = goal["trajectory"]["times_s"][-1]
+    bound_s = rest_to_rest_bound_s(length_m, v_max_mps=V_MAX_MPS, a_max_mps2=A_MAX_MPS2)
     tv = next(o for o in json.loads((dataset_dir / "objects.json").read_text()) if o["label"] == "tv")
     summary = {
         "target_label": goal["target"]["label"],
@@ -65,8 +70,15 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
         "goal_position_m": np.round(goal["goal_position"], 3).tolist(),
         "planner": goal["planner"],
         "planning_time_ms": round(goal["planning_time_ms"], 1),
-        "path_length_m": round(path_length_m(points), 3),
-        "duration_s": round(goal["trajectory"]["times_s"][-1], 2),
+        "path_length_m": round(length_m, 3),
+        "straight_distance_m": round(straight_m, 3),
+        "path_to_straight": round(length_m / straight_m, 3),
+        "straight_line_clear_gt": bool(min_clearance_m(np.array([points[0], points[-1]]), ground_truth) >= 0.1),
+        "duration_s": round(duration_s, 2),
+        "duration_bound_s": round(bound_s, 2),  # rest to rest along the path's length at v_max, a_max
+        "duration_to_bound": round(duration_s / bound_s, 3),
+        "min_clearance_map_m": round(goal["min_clearance_m"], 3),
+        "verified": goal["verified"],
         "min_clearance_gt_m": round(min_clearance_m(points, ground_truth), 3),
         "end_to_tv_surface_m": round(
             float(point_to_aabb_distance(points[-1:], np.array(tv["aabb_min"]), np.array(tv["aabb_max"]))[0]), 3
@@ -79,7 +91,11 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
         height_m=float(np.median(points[:, 2])),
         objects=registry,
         trajectory_world_m=points,
-        title=f'"go to the tv": {summary["planner"]}, {summary["path_length_m"]} m',
+        title=(
+            f'"go to the tv": {summary["planner"]}, {summary["path_length_m"]} m '
+            f"({summary['path_to_straight']}x straight) in {summary['duration_s']} s "
+            f"({summary['duration_to_bound']}x bound)"
+        ),
     )
     summary["picture"] = str(picture)
     summary["demo_wall_time_s"] = round(time.monotonic() - started, 1)

@@ -30,3 +30,10 @@ class SurfaceDistance:
 
 def min_clearance_m(points: np.ndarray, distance: SurfaceDistance) -> float:
     return float(distance(resample(points, 0.01)).min())
+
+
+def rest_to_rest_bound_s(length_m: float, *, v_max_mps: float, a_max_mps2: float) -> float:
+    """The least time to travel length_m in a straight line from rest to rest."""
+    if length_m <= v_max_mps**2 / a_max_mps2:  # too short to reach v_max: accelerate half, brake half
+        return 2.0 * float(np.sqrt(length_m / a_max_mps2))
+    return length_m / v_max_mps + v_max_mps / a_max_mps2

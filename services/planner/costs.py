@@ -73,15 +73,33 @@ def _trilinear(field, points, origin, cell_size_m):
     return value, gradient
 
 
+def end_weights(samples_world_m: np.ndarray, cut_m: float) -> np.ndarray:
+    """(N,) weights of the collision term per spline sample: 0 within cut_m / 2 of the path's ends
+    by arclength, rising linearly to 1 at cut_m. Those samples are cut back and replaced by the
+    straight links to the exact start and goal (planning.py), which are checked on their own; a
+    start the robot occupies inside the margin would otherwise push the whole spline away from
+    it, the margin being unreachable there."""
+    steps = np.linalg.norm(np.diff(samples_world_m, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(steps)])
+    to_end = np.minimum(s, s[-1] - s)
+    if cut_m <= 0:
+        return np.ones(len(s))
+    return np.clip((to_end - cut_m / 2) / (cut_m / 2), 0.0, 1.0)
+
+
 def cost_and_gradient(
     control_points: np.ndarray,
     bases: tuple[np.ndarray, ...],
     field: SurfaceDistanceField,
     params: CostParams,
     seed_length_m: float,
+    collision_weight: np.ndarray | None = None,
 ) -> tuple[float, np.ndarray]:
-    """J and dJ/dQ for control points Q (n, 3)."""
+    """J and dJ/dQ for control points Q (n, 3); collision_weight (samples,) scales the collision
+    term per sample (1 everywhere by default)."""
     b0, _, b2, b3 = bases
+    if collision_weight is None:
+        collision_weight = np.ones(b0.shape[0])
     return _cost_and_gradient(
         np.ascontiguousarray(control_points, np.float64),
         b0,
@@ -93,6 +111,7 @@ def cost_and_gradient(
         field.cell_size_m,
         params.as_array(),
         seed_length_m,
+        np.ascontiguousarray(collision_weight, np.float64),
     )
 
 
@@ -108,7 +127,7 @@ def basis_band(*bases: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _cost_and_gradient(q, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m):
+def _cost_and_gradient(q, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, collision_weight):
     """The cost and its gradient, the basis products taken over each sample's band only."""
     margin_m, alpha, beta, w_coll, w_dist, w_acc, w_jerk = weights
     n = b0.shape[0]
@@ -125,14 +144,15 @@ def _cost_and_gradient(q, b0, b2, b3, band, field, origin, cell_size_m, weights,
     d_points = np.zeros_like(points)
     cost = 0.0
     for k in range(n):
+        w = w_coll * collision_weight[k]
         decay = alpha * np.exp(-beta * distance[k])
         slope = -beta * decay
-        cost += w_coll * decay
+        cost += w * decay
         if distance[k] < margin_m:
-            cost += w_coll * (1.0 - distance[k] / margin_m)
+            cost += w * (1.0 - distance[k] / margin_m)
             slope -= 1.0 / margin_m
         for a in range(3):
-            d_points[k, a] = w_coll * slope * distance_gradient[k, a]
+            d_points[k, a] = w * slope * distance_gradient[k, a]
     for k in range(n - 1):
         for a in range(3):
             step = points[k + 1, a] - points[k, a]

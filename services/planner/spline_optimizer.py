@@ -13,11 +13,16 @@ costs.py. Two profiles of the same cost:
   free space), at full resolution when that has no path (a passage narrower than its cells),
   weighted (heuristic x 1.2: at most 20 % longer seeds, typically 1 %, for fewer expansions);
   its path pruned by line of sight as the seed (fewer, better placed control points: one per
-  0.25 m, up to 160); L-BFGS on the analytic gradient, compiled with the cost (lbfgs.py), at most
+  0.15 m, up to 160: at 0.25 m the degree-8 spline, each sample weighing 9 control points, could
+  not follow the seed round a corner: the demo's "go to the tv" bulged 0.3 m out, 2.67 m against
+  2.19 m at 0.15 m, in the same time); L-BFGS on the analytic gradient, compiled with the cost (lbfgs.py), at most
   150 iterations, stopping earlier when the gradient or the cost is flat; the result checked
   against the map (clearance >= r along the whole trajectory), the planner falling back when it
   fails (planning.py); a start inside the inflation layer but at least r from every surface is
-  planned out of (escape.py) instead of being projected to the nearest free cell.
+  planned out of (escape.py) instead of being projected to the nearest free cell, and the spline
+  samples that the cut-back replaces by straight links carry no collision cost (costs.end_weights):
+  a pinned start inside the margin pushed the whole spline sideways (the demo's "go to the tv"
+  swung 1.3 m out).
 """
 
 import time
@@ -28,7 +33,7 @@ import numpy as np
 
 from liftnav.polyline import arclength_m, point_at
 from services.planner.bspline import basis_matrices
-from services.planner.costs import CostParams, SurfaceDistanceField, basis_band
+from services.planner.costs import CostParams, SurfaceDistanceField, basis_band, end_weights
 from services.planner.lbfgs import CONVERGED, LbfgsState, run_chunk
 
 
@@ -54,6 +59,7 @@ class SplineProfile:
     ftol: float = 1e-6  # ... or when an iteration lowers the cost by less than this fraction
     verify_clearance: bool = False  # check the spline against the map and fall back when it fails
     start_escape: bool = False  # a start in the inflation layer leaves it keeping r (escape.py), not projected
+    free_ends_m: float = 0.0  # no collision cost within this arclength of the ends (cut back; costs.end_weights)
 
 
 PAPER = SplineProfile("paper", method="adam", iterations=300)
@@ -62,13 +68,14 @@ FAST = SplineProfile(
     "fast",
     method="lbfgs",
     iterations=150,
-    control_spacing_m=0.25,
+    control_spacing_m=0.15,
     max_control_points=160,
     astar_heuristic_weight=1.2,
     coarse_factors=(2,),
     prune_seed=True,
     verify_clearance=True,
     start_escape=True,
+    free_ends_m=0.15,  # the cut-back, 1.5 r
 )
 PROFILES = {p.name: p for p in (PAPER, FAST)}
 
@@ -142,6 +149,7 @@ def _lbfgs(
 ) -> np.ndarray:
     b0, _, b2, b3 = bases
     band = basis_band(b0, b2, b3)
+    collision_weight = end_weights(b0 @ control, profile.free_ends_m)
     state = LbfgsState(control[1:-1].ravel(), profile.lbfgs_memory)
     weights = profile.cost.as_array()
     done = 0
@@ -150,7 +158,7 @@ def _lbfgs(
         status = run_chunk(
             state.x, state.f, state.g, state.s, state.y, state.rho, state.counters, chunk,
             profile.first_step_m, profile.gtol, profile.ftol, control[0], control[-1], b0, b2, b3, band,
-            field.distance_m, field.origin_world_m, field.cell_size_m, weights, seed_length_m,
+            field.distance_m, field.origin_world_m, field.cell_size_m, weights, seed_length_m, collision_weight,
         )  # fmt: skip
         done += chunk
         if status == CONVERGED or (deadline_s is not None and time.monotonic() > deadline_s):

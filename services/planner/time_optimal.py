@@ -22,13 +22,6 @@ import numba
 import numpy as np
 
 
-def rest_to_rest_bound_s(length_m: float, *, v_max_mps: float, a_max_mps2: float) -> float:
-    """The least time to travel length_m in a straight line from rest to rest."""
-    if length_m <= v_max_mps**2 / a_max_mps2:  # too short to reach v_max: accelerate half, brake half
-        return 2.0 * float(np.sqrt(length_m / a_max_mps2))
-    return length_m / v_max_mps + v_max_mps / a_max_mps2
-
-
 def time_optimal_times_s(points_world_m: np.ndarray, *, v_max_mps: float, a_max_mps2: float) -> np.ndarray:
     """(N,) seconds at which the path's points (N, 3) are reached, at rest at both ends."""
     if not (v_max_mps > 0 and a_max_mps2 > 0):

@@ -6,13 +6,13 @@ sim's outward-looking orbits leave it, the body sphere cleared at the pose on it
 import numpy as np
 import pytest
 
+from liftnav.evaluation import rest_to_rest_bound_s
 from liftnav.messages import MapSlices
 from liftnav.polyline import path_length_m
 from services.mapper.body_space import BodyParams, BodyTrail, capsule_cells
 from services.mapper.occupancy import PlanningGrid
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlanFailure, PlannerParams, plan_path
-from services.planner.time_optimal import rest_to_rest_bound_s
 
 CELL = 0.05
 RADIUS = GridParams().robot_radius_m

@@ -4,8 +4,9 @@ circle's curvature speed limit sqrt(a R), and the limits held everywhere."""
 import numpy as np
 import pytest
 
+from liftnav.evaluation import rest_to_rest_bound_s
 from liftnav.polyline import resample
-from services.planner.time_optimal import rest_to_rest_bound_s, speeds_mps, time_optimal_times_s
+from services.planner.time_optimal import speeds_mps, time_optimal_times_s
 
 
 def finite_difference_limits(points, times):
