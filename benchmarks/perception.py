@@ -32,6 +32,7 @@ class Perception:
     registry: ObjectRegistry | None
     truth: list[dict]  # objects.json
     detections: int = 0
+    last_world_from_camera: np.ndarray | None = None  # where the robot stands after the run (4x4)
 
 
 def perceive(
@@ -59,6 +60,7 @@ def perceive(
         camera_matrix = frame.intrinsics.matrix()
         mapper.integrate_frame(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
         mapper.clear_body(frame.world_from_camera)
+        perception.last_world_from_camera = np.asarray(frame.world_from_camera, float)
         if i % carve_every_n == 0:
             mapper.carve(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
         lift_ms = 0.0

@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from benchmarks.perception import perceive
 from benchmarks.planner_figures import draw_world_trajectories
-from benchmarks.planner_queries import Outcome, Query, free_points, scenario_a, scenario_b
+from benchmarks.planner_queries import Outcome, Query, free_points, scenario_a, scenario_b, scenario_c
 from benchmarks.planner_tables import summarise, write_queries, write_tables
 from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
@@ -62,14 +62,19 @@ def prepare_world(name: str, *, lift: bool, frames: int | None):
 
 
 def run_world(name: str, args, profiles: list[str], scenarios: list[str]) -> tuple[list[Outcome], dict]:
-    world, perception, grid, surface, prepare_ms = prepare_world(name, lift="B" in scenarios, frames=args.frames)
+    lift = "B" in scenarios or "C" in scenarios
+    world, perception, grid, surface, prepare_ms = prepare_world(name, lift=lift, frames=args.frames)
     radius = GridParams().robot_radius_m
     points = free_points(grid, surface, (0.3, world.size_m[2] - 0.4))
     queries: list[Query] = []
+    pairs = scenario_a(points, surface, n_pairs=args.pairs, seed=args.seed, robot_radius_m=radius)
     if "A" in scenarios:
-        queries += scenario_a(points, surface, n_pairs=args.pairs, seed=args.seed, robot_radius_m=radius)
+        queries += pairs
     if "B" in scenarios:
         queries += scenario_b(points, perception.registry.instances(), seed=args.seed)
+    if "C" in scenarios:
+        start = perception.last_world_from_camera[:3, 3]
+        queries += scenario_c(start, pairs, perception.registry.instances())
     outcomes = []
     total = len(queries) * len(profiles) * args.repeats
     with tqdm(total=total, desc=f"planning {name}", unit="plan") as bar:
@@ -121,8 +126,8 @@ def run(args) -> dict:
     worlds = [w.strip() for w in args.worlds.split(",") if w.strip()]
     for name in worlds:
         build_world(name)  # unknown names fail before any work
-    if not set(scenarios) <= {"A", "B"}:
-        raise ValueError(f"--scenario takes A, B or A,B, not {args.scenario!r}")
+    if not scenarios or not set(scenarios) <= {"A", "B", "C"}:
+        raise ValueError(f"--scenario takes A, B, C or a list of them (A,B,C), not {args.scenario!r}")
     configure_torch(1)
     warm_up(profiles)
     radius = GridParams().robot_radius_m
@@ -165,11 +170,17 @@ def _summary(outcomes, profiles, radius_m) -> dict:
         times = [t for o in mine for t in o.times_s]
         astar_ms = [o.path.stage_ms["astar"] for o in mine if o.path is not None]
         a = summarise([o for o in mine if o.query.scenario == "A"], radius_m)
-        b = summarise([o for o in mine if o.query.goal_mode == "approach"], radius_m)
+        b = summarise([o for o in mine if o.query.scenario == "B" and o.query.goal_mode == "approach"], radius_m)
+        c = summarise([o for o in mine if o.query.scenario == "C"], radius_m)
+        ab_times = [t for o in mine if o.query.scenario in "AB" for t in o.times_s]
+        flown = [o for o in mine if o.query.scenario in "AC" or o.query.goal_mode == "approach"]
+        every = summarise(flown, radius_m)
         figures = {
             "time_ms_mean": float(np.mean(times)) * 1000,
             "time_ms_p50": float(np.percentile(times, 50)) * 1000,
             "time_ms_p95": float(np.percentile(times, 95)) * 1000,
+            "ab_time_ms_p50": float(np.percentile(ab_times, 50)) * 1000 if ab_times else float("nan"),
+            "ab_time_ms_p95": float(np.percentile(ab_times, 95)) * 1000 if ab_times else float("nan"),
             "astar_ms_p50": float(np.percentile(astar_ms, 50)) if astar_ms else float("nan"),
             "astar_ms_p95": float(np.percentile(astar_ms, 95)) if astar_ms else float("nan"),
             "astar_ms_max": float(np.max(astar_ms)) if astar_ms else float("nan"),
@@ -178,6 +189,13 @@ def _summary(outcomes, profiles, radius_m) -> dict:
             "a_le_len_m": a["le_len_m"][0],
             "a_max_jerk": a["max_jerk"][0],
             "b_approach_success_gt_pct": b["success_gt_pct"],
+            "c_feasibility_pct": c["feasibility_pct"],
+            "c_success_gt_pct": c["success_gt_pct"],
+            "fallback_pct": {"A": a["fallback_pct"], "B_approach": b["fallback_pct"], "C": c["fallback_pct"]},
+            "fallback_pct_a_b_approach_c": every["fallback_pct"],
+            "success_gt_pct_a_b_approach_c": every["success_gt_pct"],
+            "verified_pct_a_b_approach_c": every["verified_pct"],
+            "duration_to_bound_mean": every["duration_to_bound"][0],
             "fallbacks": sum(
                 summarise([o for o in mine if o.world == w], radius_m)["fallbacks"] for w in {o.world for o in mine}
             ),
@@ -185,11 +203,20 @@ def _summary(outcomes, profiles, radius_m) -> dict:
         result[profile] = figures
         lines.append(
             f"  {profile:6s} per plan: mean {figures['time_ms_mean']:.1f} ms, p50 {figures['time_ms_p50']:.1f} ms, "
-            f"p95 {figures['time_ms_p95']:.1f} ms; A* p50 {figures['astar_ms_p50']:.2f} ms, p95 "
+            f"p95 {figures['time_ms_p95']:.1f} ms (Scenarios A and B: p50 {figures['ab_time_ms_p50']:.1f}, p95 "
+            f"{figures['ab_time_ms_p95']:.1f} ms); A* p50 {figures['astar_ms_p50']:.2f} ms, p95 "
             f"{figures['astar_ms_p95']:.2f} ms, max {figures['astar_ms_max']:.2f} ms; Scenario A feasibility "
             f"{figures['a_feasibility_pct']:.0f} %, GT success {figures['a_success_gt_pct']:.1f} %, LE-Len "
             f"{figures['a_le_len_m']:.3f} m, max jerk {figures['a_max_jerk']:.4f} m/s³; Scenario B approach GT "
-            f"success {figures['b_approach_success_gt_pct']:.1f} %; fallbacks to the A* seed {figures['fallbacks']}"
+            f"success {figures['b_approach_success_gt_pct']:.1f} %; Scenario C feasibility "
+            f"{figures['c_feasibility_pct']:.0f} %, GT success {figures['c_success_gt_pct']:.1f} %"
+        )
+        lines.append(
+            f"  {profile:6s} A + B approach + C ({every['queries']} queries): fallbacks to the A* seed "
+            f"{figures['fallback_pct_a_b_approach_c']:.1f} % (A {a['fallback_pct']:.1f}, B approach "
+            f"{b['fallback_pct']:.1f}, C {c['fallback_pct']:.1f} %), GT success "
+            f"{figures['success_gt_pct_a_b_approach_c']:.1f} %, verified {figures['verified_pct_a_b_approach_c']:.1f} "
+            f"%, duration / rest-to-rest bound {figures['duration_to_bound_mean']:.3f} (mean)"
         )
     if "paper" in result and "fast" in result:
         paper, fast = result["paper"], result["fast"]

@@ -5,6 +5,9 @@ each other) and at least 0.3 m from the GT surface — at least 2 m apart, at le
 without line of sight (the straight segment comes closer than r to the GT surface).
 Scenario B: semantic targets from the lifted registry (never the GT), each from a fixed-seed
 start at least 1.5 m from the object's box, in `approach` and `centroid` goal modes.
+Scenario C, "from where the robot stands": as a REST user gets them, from the last pose of the
+mapping run (inside whatever the camera left unseen around it): the Scenario A goals and the
+approach point of every lifted object.
 """
 
 from dataclasses import dataclass
@@ -23,7 +26,7 @@ MIN_TARGET_DISTANCE_M = 1.5
 
 @dataclass(frozen=True)
 class Query:
-    scenario: str  # "A" or "B"
+    scenario: str  # "A", "B" or "C"
     goal_mode: str  # "position" (A), "approach" or "centroid" (B)
     start_world_m: np.ndarray
     goal_world_m: np.ndarray
@@ -80,6 +83,17 @@ def scenario_b(points: np.ndarray, instances, *, seed: int) -> list[Query]:
         name = f"{instance.label} #{instance.id}"
         queries.append(Query("B", "approach", start, centroid, box, name))
         queries.append(Query("B", "centroid", start, centroid, None, name))
+    return queries
+
+
+def scenario_c(start_world_m: np.ndarray, pairs: list[Query], instances) -> list[Query]:
+    """From the robot's last pose: every Scenario A goal (position), every lifted instance (approach)."""
+    start = np.asarray(start_world_m, float)
+    queries = [Query("C", "position", start, pair.goal_world_m) for pair in pairs]
+    for instance in instances:
+        box = (np.asarray(instance.aabb_min_world_m, float), np.asarray(instance.aabb_max_world_m, float))
+        centroid = np.asarray(instance.centroid_world_m, float)
+        queries.append(Query("C", "approach", start, centroid, box, f"{instance.label} #{instance.id}"))
     return queries
 
 

@@ -1,6 +1,7 @@
 """The planner benchmark's tables: the paper's columns (Tables I and II) as mean ± std in
-markdown, and DIR/results.csv with one row per world x profile x scenario x goal mode (and an
-`all` row over the worlds)."""
+markdown, with the trajectory's duration against the straight rest-to-rest bound for its length
+and the share of plans that fell back to the A* seed; DIR/results.csv with one row per world x
+profile x scenario x goal mode (and an `all` row over the worlds)."""
 
 import csv
 from pathlib import Path
@@ -8,6 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.planner_queries import Outcome
+from liftnav.evaluation import rest_to_rest_bound_s
+from services.planner.planning import PlannerParams
+
+LIMITS = {"v_max_mps": PlannerParams.v_max_mps, "a_max_mps2": PlannerParams.a_max_mps2}
 
 COLUMNS = [
     "world",
@@ -25,12 +30,22 @@ COLUMNS = [
     "le_len_m",
     "avg_jerk",
     "max_jerk",
+    "duration_s",
+    "duration_bound_s",
+    "duration_to_bound",
+    "fallback_pct",
+    "verified_pct",
 ]
 
 
 def _mean_std(values) -> tuple[float, float]:
     values = np.asarray([v for v in values if np.isfinite(v)], float)
     return (float(values.mean()), float(values.std())) if len(values) else (float("nan"), float("nan"))
+
+
+def _bound_s(outcome: Outcome) -> float:
+    """The least rest-to-rest time for the trajectory's length (LE-Len) in a straight line."""
+    return rest_to_rest_bound_s(outcome.path.le_length_m, **LIMITS)
 
 
 def summarise(outcomes: list[Outcome], radius_m: float) -> dict:
@@ -49,7 +64,12 @@ def summarise(outcomes: list[Outcome], radius_m: float) -> dict:
         "le_len_m": _mean_std([o.path.le_length_m for o in feasible]),
         "avg_jerk": _mean_std([o.avg_jerk for o in feasible]),
         "max_jerk": _mean_std([o.max_jerk for o in feasible]),
+        "duration_s": _mean_std([o.path.duration_s for o in feasible]),
+        "duration_bound_s": _mean_std([_bound_s(o) for o in feasible]),
+        "duration_to_bound": _mean_std([o.path.duration_s / _bound_s(o) for o in feasible]),
         "fallbacks": sum(o.path.planner != o.profile for o in feasible),
+        "fallback_pct": 100.0 * sum(o.path.planner != o.profile for o in feasible) / n,
+        "verified_pct": 100.0 * sum(o.path.verified for o in feasible) / n,
         "reasons": sorted({o.reason for o in outcomes if o.path is None}),
         "astar_ms": [o.path.stage_ms.get("astar", np.nan) for o in feasible],
     }
@@ -85,20 +105,25 @@ def write_tables(outcomes, worlds, profiles, radius_m, out_dir: Path | None) -> 
         s = summarise(chosen, radius_m)
         if (scenario, mode) != current:
             current = (scenario, mode)
-            title = "Table I — Scenario A (start/goal pairs)" if scenario == "A" else f"Table II — Scenario B ({mode})"
+            title = {
+                "A": "Table I — Scenario A (start/goal pairs)",
+                "B": f"Table II — Scenario B ({mode})",
+                "C": f"Table III — Scenario C, from where the robot stands ({mode})",
+            }[scenario]
             lines += [
                 "",
                 f"### {title}",
                 "",
                 "| World | Profile | Feasibility % | Success (GT) % | Time (s) | Margin (m) | Path Len (m) "
-                "| LE-Len (m) | Avg Jerk (m/s³) | Max Jerk (m/s³) |",
-                "|---|---|---|---|---|---|---|---|---|---|",
+                "| LE-Len (m) | Avg Jerk (m/s³) | Max Jerk (m/s³) | Duration (s) | Duration / bound | Fallback % |",
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
             ]
         name = f"**{world}**" if world == "all" else world
         lines.append(
             f"| {name} | {profile} | {s['feasibility_pct']:.0f} | {s['success_gt_pct']:.0f} | {_fmt(s['time_s'], 3)} "
             f"| {_fmt(s['margin_m'])} | {_fmt(s['path_len_m'])} | {_fmt(s['le_len_m'])} | {_fmt(s['avg_jerk'], 4)} "
-            f"| {_fmt(s['max_jerk'], 4)} |"
+            f"| {_fmt(s['max_jerk'], 4)} | {_fmt(s['duration_s'])} | {_fmt(s['duration_to_bound'])} "
+            f"| {s['fallback_pct']:.0f} |"
         )
         rows.append(
             {
@@ -117,6 +142,11 @@ def write_tables(outcomes, worlds, profiles, radius_m, out_dir: Path | None) -> 
                 "le_len_m": round(s["le_len_m"][0], 4),
                 "avg_jerk": round(s["avg_jerk"][0], 6),
                 "max_jerk": round(s["max_jerk"][0], 6),
+                "duration_s": round(s["duration_s"][0], 4),
+                "duration_bound_s": round(s["duration_bound_s"][0], 4),
+                "duration_to_bound": round(s["duration_to_bound"][0], 4),
+                "fallback_pct": round(s["fallback_pct"], 2),
+                "verified_pct": round(s["verified_pct"], 2),
             }
         )
     markdown = "\n".join(lines)
@@ -136,7 +166,8 @@ def write_queries(outcomes: list[Outcome], out_dir: Path) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     fields = [
         "world", "profile", "scenario", "goal_mode", "query", "target", "line_of_sight", "time_s", "planner",
-        "reason", "clearance_m", "path_len_m", "le_len_m", "max_jerk", "stage_ms",
+        "reason", "clearance_m", "map_clearance_m", "verified", "path_len_m", "le_len_m", "duration_s",
+        "duration_bound_s", "max_jerk", "stage_ms",
     ]  # fmt: skip
     with open(path, "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=fields)
@@ -155,6 +186,10 @@ def write_queries(outcomes: list[Outcome], out_dir: Path) -> Path:
                     "planner": o.path.planner if o.path else "",
                     "reason": o.reason,
                     "clearance_m": round(o.clearance_m, 4),
+                    "map_clearance_m": round(o.path.min_clearance_m, 4) if o.path else "",
+                    "verified": o.path.verified if o.path else "",
+                    "duration_s": round(o.path.duration_s, 3) if o.path else "",
+                    "duration_bound_s": round(_bound_s(o), 3) if o.path else "",
                     "path_len_m": round(o.path.path_length_m, 4) if o.path else "",
                     "le_len_m": round(o.path.le_length_m, 4) if o.path else "",
                     "max_jerk": round(o.max_jerk, 6),

@@ -261,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     planner.add_argument("--worlds", default=",".join(_builtin_worlds()), help="comma-separated; procedural:SEED too")
     planner.add_argument("--profiles", default="paper,fast")
-    planner.add_argument("--scenario", default="A,B", help="A, B or A,B")
+    planner.add_argument("--scenario", default="A,B,C", help="A, B, C or a list of them (A,B,C)")
     planner.add_argument("--repeats", type=int, default=3)
     planner.add_argument("--pairs", type=int, default=10, help="Scenario A start/goal pairs per world")
     planner.add_argument("--seed", type=int, default=0, help="seed of the start/goal sampling")

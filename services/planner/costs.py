@@ -73,18 +73,26 @@ def _trilinear(field, points, origin, cell_size_m):
     return value, gradient
 
 
-def end_weights(samples_world_m: np.ndarray, cut_m: float) -> np.ndarray:
-    """(N,) weights of the collision term per spline sample: 0 within cut_m / 2 of the path's ends
-    by arclength, rising linearly to 1 at cut_m. Those samples are cut back and replaced by the
-    straight links to the exact start and goal (planning.py), which are checked on their own; a
-    start the robot occupies inside the margin would otherwise push the whole spline away from
-    it, the margin being unreachable there."""
+def end_margins(
+    samples_world_m: np.ndarray, *, margin_m: float, start_margin_m: float, goal_margin_m: float, ramp_m: float
+) -> np.ndarray:
+    """(N,) the collision hinge's margin per spline sample: margin_m, except within ramp_m (by
+    arclength) of the ends, where it falls linearly to start_margin_m / goal_margin_m at the ends.
+
+    A robot standing inside the margin (its start) pins the spline's first control point there:
+    with the full margin, every sample near it is pushed out and, since the margin cannot be
+    reached at the pinned end, the whole degree-8 spline swung sideways (the demo's "go to the tv":
+    1.3 m). Near the ends the spline need only keep what the robot itself has there (planning.py
+    passes the start's and goal's clearance, at least r, at most the margin)."""
     steps = np.linalg.norm(np.diff(samples_world_m, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(steps)])
-    to_end = np.minimum(s, s[-1] - s)
-    if cut_m <= 0:
-        return np.ones(len(s))
-    return np.clip((to_end - cut_m / 2) / (cut_m / 2), 0.0, 1.0)
+    margins = np.full(len(s), float(margin_m))
+    if ramp_m <= 0:
+        return margins
+    for end_margin_m, distance_m in ((start_margin_m, s), (goal_margin_m, s[-1] - s)):
+        ramp = np.clip(distance_m / ramp_m, 0.0, 1.0)
+        margins = np.minimum(margins, end_margin_m + (margin_m - end_margin_m) * ramp)
+    return margins
 
 
 def cost_and_gradient(
@@ -93,13 +101,13 @@ def cost_and_gradient(
     field: SurfaceDistanceField,
     params: CostParams,
     seed_length_m: float,
-    collision_weight: np.ndarray | None = None,
+    margins_m: np.ndarray | None = None,
 ) -> tuple[float, np.ndarray]:
-    """J and dJ/dQ for control points Q (n, 3); collision_weight (samples,) scales the collision
-    term per sample (1 everywhere by default)."""
+    """J and dJ/dQ for control points Q (n, 3); margins_m (samples,): the hinge's margin per sample
+    (params.margin_m everywhere by default; end_margins)."""
     b0, _, b2, b3 = bases
-    if collision_weight is None:
-        collision_weight = np.ones(b0.shape[0])
+    if margins_m is None:
+        margins_m = np.full(b0.shape[0], params.margin_m)
     return _cost_and_gradient(
         np.ascontiguousarray(control_points, np.float64),
         b0,
@@ -111,7 +119,7 @@ def cost_and_gradient(
         field.cell_size_m,
         params.as_array(),
         seed_length_m,
-        np.ascontiguousarray(collision_weight, np.float64),
+        np.ascontiguousarray(margins_m, np.float64),
     )
 
 
@@ -127,9 +135,10 @@ def basis_band(*bases: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _cost_and_gradient(q, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, collision_weight):
-    """The cost and its gradient, the basis products taken over each sample's band only."""
-    margin_m, alpha, beta, w_coll, w_dist, w_acc, w_jerk = weights
+def _cost_and_gradient(q, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m):
+    """The cost and its gradient, the basis products taken over each sample's band only (the
+    hinge's margin per sample from margins_m; weights[0], the profile's margin, is not used)."""
+    _, alpha, beta, w_coll, w_dist, w_acc, w_jerk = weights
     n = b0.shape[0]
     points = np.zeros((n, 3))
     acceleration = np.zeros((n, 3))
@@ -144,15 +153,15 @@ def _cost_and_gradient(q, b0, b2, b3, band, field, origin, cell_size_m, weights,
     d_points = np.zeros_like(points)
     cost = 0.0
     for k in range(n):
-        w = w_coll * collision_weight[k]
+        margin_m = margins_m[k]
         decay = alpha * np.exp(-beta * distance[k])
         slope = -beta * decay
-        cost += w * decay
+        cost += w_coll * decay
         if distance[k] < margin_m:
-            cost += w * (1.0 - distance[k] / margin_m)
+            cost += w_coll * (1.0 - distance[k] / margin_m)
             slope -= 1.0 / margin_m
         for a in range(3):
-            d_points[k, a] = w * slope * distance_gradient[k, a]
+            d_points[k, a] = w_coll * slope * distance_gradient[k, a]
     for k in range(n - 1):
         for a in range(3):
             step = points[k + 1, a] - points[k, a]

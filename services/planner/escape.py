@@ -5,8 +5,11 @@ the mapper's body clearing leaves it a bubble of about that radius. The paper pr
 start to the nearest free cell, which may lie behind an obstacle; instead the path leaves the
 start through cells that keep at least the robot radius r from every surface (the robot fits
 there, without the margin) to a free cell, chosen nearest along start -> cell -> goal so the way
-out heads towards the goal. A start closer than r to a surface is blocked: the robot cannot be
-there as the map says.
+out heads towards the goal. That way out is flown as a polyline, pruned where a straight segment
+keeps r, and the spline starts where it ends: the channels out of a camera's unseen
+surroundings can be narrower than a degree-8 spline can follow (the maze world's last pose: 5
+of 28 plans fell back to the A* seed when the spline began at the exact start). A start closer
+than r to a surface is blocked: the robot cannot be there as the map says.
 """
 
 import numpy as np
@@ -14,6 +17,8 @@ from scipy import ndimage
 
 from services.planner.astar import astar
 from services.planner.grid import InflatedGrid
+
+FIT_SLACK_M = 0.01
 
 
 def escape_path(
@@ -25,16 +30,18 @@ def escape_path(
     max_distance_m: float,
     component: int | None = None,
 ) -> np.ndarray | None:
-    """(K, 3) cell centres from the start's cell to a free cell (the last one), through cells at
-    least robot_radius_m from every surface, within max_distance_m of the start; in the free
-    region `component` when given. None when there is no such way out."""
+    """(K, 3) the way out: the start, then cell centres through cells at least robot_radius_m from
+    every surface to a free cell (the last point), pruned by prune_keeping; within max_distance_m
+    of the start, into the free region `component` when given. None when there is no way out."""
     start_cell = np.array(grid.cell_of(start_world_m))
     reach = int(np.ceil(max_distance_m / grid.cell_size_m))
     lo = np.maximum(start_cell - reach, 0)
     hi = np.minimum(start_cell + reach + 1, grid.shape)
     window = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
     local_start = tuple(int(c) for c in start_cell - lo)
-    fits = grid.surface_distance.distance_m[window] >= robot_radius_m  # the robot fits, without the margin
+    # The robot fits there, without the margin; the slack keeps the segments between neighbouring
+    # cells (diagonals interpolate over other cells) from dipping below r.
+    fits = grid.surface_distance.distance_m[window] >= robot_radius_m + FIT_SLACK_M
     fits[local_start] = True
     labels, _ = ndimage.label(fits, structure=np.ones((3, 3, 3), bool))
     region = labels == labels[local_start]
@@ -48,4 +55,25 @@ def escape_path(
     cost = np.linalg.norm(centres - start_world_m, axis=1) + np.linalg.norm(centres - toward_world_m, axis=1)
     target = tuple(int(c) for c in cells[int(np.argmin(cost))])
     path = astar(np.ascontiguousarray(~region), local_start, target)
-    return None if path is None else grid.centres(path + lo)
+    if path is None:
+        return None
+    return prune_keeping(grid, np.vstack([start_world_m, grid.centres(path + lo)[1:]]), robot_radius_m)
+
+
+def prune_keeping(grid: InflatedGrid, points_world_m: np.ndarray, clearance_m: float) -> np.ndarray:
+    """The polyline without the points a straight segment keeping clearance_m from the map can skip
+    (greedy from the first point, as InflatedGrid.prune_line_of_sight does on free cells)."""
+    kept = [0]
+    while kept[-1] < len(points_world_m) - 1:
+        i = kept[-1]
+        j = len(points_world_m) - 1
+        while j > i + 1 and not _segment_keeps(grid, points_world_m[i], points_world_m[j], clearance_m):
+            j -= 1
+        kept.append(j)
+    return points_world_m[kept]
+
+
+def _segment_keeps(grid: InflatedGrid, a: np.ndarray, b: np.ndarray, clearance_m: float) -> bool:
+    n = max(2, int(np.ceil(np.linalg.norm(b - a) / (grid.cell_size_m / 4))) + 1)
+    points = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    return bool(grid.surface_distance.sample(points)[0].min() >= clearance_m)

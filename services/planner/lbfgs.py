@@ -30,28 +30,26 @@ class LbfgsState:
 
 
 @numba.njit(cache=True)
-def _objective(x, start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, collision_weight):
+def _objective(x, start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m):
     n_free = x.size // 3
     q = np.empty((n_free + 2, 3))
     q[0] = start
     q[1:-1] = x.reshape(n_free, 3)
     q[-1] = goal
-    f, gradient = _cost_and_gradient(
-        q, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, collision_weight
-    )
+    f, gradient = _cost_and_gradient(q, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m)
     return f, gradient[1:-1].copy().reshape(-1)
 
 
 @numba.njit(cache=True)
 def run_chunk(
     x, f, g, s_mem, y_mem, rho, counters, iterations, first_step_m, gtol, ftol,
-    start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, collision_weight,
+    start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m,
 ):  # fmt: skip
     """Runs up to `iterations` more iterations in place; CONVERGED or RUNNING."""
     memory = rho.size
     if counters[2] == 0:
         f[0], g[:] = _objective(
-            x, start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, collision_weight
+            x, start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m
         )
     alpha = np.zeros(memory)
     for _ in range(iterations):
@@ -95,7 +93,7 @@ def run_chunk(
                 cell_size_m,
                 weights,
                 seed_length_m,
-                collision_weight,
+                margins_m,
             )
             if f_new <= f[0] + 1e-4 * step * slope:
                 accepted = True

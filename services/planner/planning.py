@@ -115,10 +115,11 @@ def _check_inside(grid: InflatedGrid, point: np.ndarray, what: str, reason: str)
 
 
 def _start_way_out(grid: InflatedGrid, start: np.ndarray, toward: np.ndarray, params: PlannerParams, component=None):
-    """(K, 3) the way out of the inflation layer from a start inside it (escape.py), empty when the
-    start cell is free; PlanFailure start_blocked when the start is within r of a surface."""
+    """(K, 3) the way out of the inflation layer from a start inside it, the start first and a free
+    cell's centre last (escape.py); just the start when its cell is free. PlanFailure
+    start_blocked when the start is within r of a surface."""
     if not grid.blocked[grid.cell_of(start)]:
-        return np.zeros((0, 3))
+        return start[None]
     radius_m = params.grid.robot_radius_m
     clearance_m = float(grid.surface_distance.sample(start[None])[0][0])
     if clearance_m < radius_m:
@@ -212,11 +213,11 @@ def plan_path(
     goal = np.asarray(goal_world_m, float)
     _check_inside(grid, start, "start", "start_outside_map")
     escapes = profile is None or profile.start_escape
-    way_out = np.zeros((0, 3))
+    way_out = start[None]  # the polyline flown before the planned path, ending where that starts
     if goal_box_world_m is not None:
         if escapes:
             way_out = _start_way_out(grid, start, goal, params)
-            start_cell = grid.cell_of(way_out[-1]) if len(way_out) else grid.cell_of(start)
+            start_cell = grid.cell_of(way_out[-1])
         else:
             start_cell = _project(grid, start, params, "start", "start_blocked")
         goal_cell, goal = approach_cell(grid, start_cell, start, goal_box_world_m, goal, params)
@@ -225,7 +226,7 @@ def plan_path(
         goal_cell = _project(grid, goal, params, "goal", "goal_blocked")
         if escapes:
             way_out = _start_way_out(grid, start, goal, params, component=grid.components[goal_cell])
-            start_cell = grid.cell_of(way_out[-1]) if len(way_out) else grid.cell_of(start)
+            start_cell = grid.cell_of(way_out[-1])
         else:
             start_cell = _project(grid, start, params, "start", "start_blocked")
         if grid.components[goal_cell] != grid.components[start_cell]:
@@ -247,13 +248,18 @@ def plan_path(
     if profile is None or profile.prune_seed:
         skeleton = grid.prune_line_of_sight(skeleton)
         stage_ms["prune"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
-    skeleton = np.vstack([way_out[:-1], skeleton])  # the way out of the inflation layer first
     path = None
+    path_start = way_out[-1]  # the exact start, or where the way out of the inflation layer ends
     if profile is not None:
-        path = _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage_ms)
+        path = _spline_path(grid, path_start, skeleton, goal, profile, params, deadline_s, stage_ms, way_out)
     if path is None:
         path = _seed_path(
-            start, skeleton, goal, params, planner=SEED_ONLY if profile is None else _fallback_name(profile)
+            path_start, skeleton, goal, params, planner=SEED_ONLY if profile is None else _fallback_name(profile)
+        )
+    if len(way_out) > 1:  # fly the way out first, the whole trajectory timed from rest at the start
+        path.points_world_m = np.vstack([way_out[:-1], path.points_world_m])
+        path.times_s = time_optimal_times_s(
+            path.points_world_m, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2
         )
     path.goal_world_m, path.stage_ms = goal, stage_ms
     clock = time.perf_counter()
@@ -308,10 +314,11 @@ def _seed_path(start, skeleton, goal, params: PlannerParams, *, planner: str) ->
     return PlannedPath(points, times, goal, planner)
 
 
-def _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage_ms) -> PlannedPath | None:
-    """The optimised spline trajectory, or None when the profile verifies it and it fails: the
-    whole trajectory, end links included, must keep the robot radius from the map (also after one
-    retry with control points twice as dense)."""
+def _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage_ms, way_out) -> PlannedPath | None:
+    """The optimised spline trajectory from start (where the way out (K, 3) ends), or None when the
+    profile verifies it and it fails: the whole trajectory, end links and the way out included,
+    must keep the robot radius from the map (also after one retry with control points twice as
+    dense)."""
     seed = np.vstack([start, skeleton, goal])
     clock = time.perf_counter()
     spacings = [profile.control_spacing_m]
@@ -329,7 +336,7 @@ def _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage
             kept = np.array([len(s) // 2 - 1, len(s) // 2])
         derivatives = tuple(b[kept] @ control for b in bases)
         timed = time_spline(start, derivatives, goal, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
-        clearance_m = trajectory_clearance_m(grid, timed.points_world_m)
+        clearance_m = trajectory_clearance_m(grid, np.vstack([way_out[:-1], timed.points_world_m]))
         if not profile.verify_clearance or clearance_m >= params.grid.robot_radius_m:
             break
     stage_ms["optimise"] = (time.perf_counter() - clock) * 1000

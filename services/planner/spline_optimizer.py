@@ -19,10 +19,10 @@ costs.py. Two profiles of the same cost:
   150 iterations, stopping earlier when the gradient or the cost is flat; the result checked
   against the map (clearance >= r along the whole trajectory), the planner falling back when it
   fails (planning.py); a start inside the inflation layer but at least r from every surface is
-  planned out of (escape.py) instead of being projected to the nearest free cell, and the spline
-  samples that the cut-back replaces by straight links carry no collision cost (costs.end_weights):
-  a pinned start inside the margin pushed the whole spline sideways (the demo's "go to the tv"
-  swung 1.3 m out).
+  planned out of (escape.py) instead of being projected to the nearest free cell, and near the
+  ends the collision margin eases to the start's and goal's own clearance (costs.end_margins): a
+  pinned start inside the margin pushed the whole spline sideways (the demo's "go to the tv" swung
+  1.3 m out).
 """
 
 import time
@@ -33,7 +33,7 @@ import numpy as np
 
 from liftnav.polyline import arclength_m, point_at
 from services.planner.bspline import basis_matrices
-from services.planner.costs import CostParams, SurfaceDistanceField, basis_band, end_weights
+from services.planner.costs import CostParams, SurfaceDistanceField, basis_band, end_margins
 from services.planner.lbfgs import CONVERGED, LbfgsState, run_chunk
 
 
@@ -59,7 +59,7 @@ class SplineProfile:
     ftol: float = 1e-6  # ... or when an iteration lowers the cost by less than this fraction
     verify_clearance: bool = False  # check the spline against the map and fall back when it fails
     start_escape: bool = False  # a start in the inflation layer leaves it keeping r (escape.py), not projected
-    free_ends_m: float = 0.0  # no collision cost within this arclength of the ends (cut back; costs.end_weights)
+    end_ramp_m: float = 0.0  # the margin eases to the start's and goal's own clearance within this (costs.end_margins)
 
 
 PAPER = SplineProfile("paper", method="adam", iterations=300)
@@ -75,7 +75,7 @@ FAST = SplineProfile(
     prune_seed=True,
     verify_clearance=True,
     start_escape=True,
-    free_ends_m=0.15,  # the cut-back, 1.5 r
+    end_ramp_m=0.15,  # the cut-back, 1.5 r
 )
 PROFILES = {p.name: p for p in (PAPER, FAST)}
 
@@ -149,7 +149,12 @@ def _lbfgs(
 ) -> np.ndarray:
     b0, _, b2, b3 = bases
     band = basis_band(b0, b2, b3)
-    collision_weight = end_weights(b0 @ control, profile.free_ends_m)
+    margin_m = profile.cost.margin_m
+    start_margin_m, goal_margin_m = np.clip(field.sample(control[[0, -1]])[0], 0.0, margin_m)  # what the ends have
+    margins_m = end_margins(
+        b0 @ control, margin_m=margin_m, start_margin_m=start_margin_m, goal_margin_m=goal_margin_m,
+        ramp_m=profile.end_ramp_m,
+    )  # fmt: skip
     state = LbfgsState(control[1:-1].ravel(), profile.lbfgs_memory)
     weights = profile.cost.as_array()
     done = 0
@@ -158,7 +163,7 @@ def _lbfgs(
         status = run_chunk(
             state.x, state.f, state.g, state.s, state.y, state.rho, state.counters, chunk,
             profile.first_step_m, profile.gtol, profile.ftol, control[0], control[-1], b0, b2, b3, band,
-            field.distance_m, field.origin_world_m, field.cell_size_m, weights, seed_length_m, collision_weight,
+            field.distance_m, field.origin_world_m, field.cell_size_m, weights, seed_length_m, margins_m,
         )  # fmt: skip
         done += chunk
         if status == CONVERGED or (deadline_s is not None and time.monotonic() > deadline_s):

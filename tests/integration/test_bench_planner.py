@@ -22,6 +22,7 @@ def test_bench_planner_writes_tables_csv_and_pictures(tmp_path):
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
     assert "Table I" in result.stdout and "Table II — Scenario B (approach)" in result.stdout
+    assert "Table III — Scenario C, from where the robot stands (approach)" in result.stdout
     with open(out / "results.csv") as handle:
         reader = csv.DictReader(handle)
         assert reader.fieldnames == COLUMNS
@@ -29,15 +30,23 @@ def test_bench_planner_writes_tables_csv_and_pictures(tmp_path):
     keys = {(r["world"], r["profile"], r["scenario"], r["goal_mode"]) for r in rows}
     for world in ("demo", "all"):
         for profile in ("paper", "fast"):
-            for scenario, mode in (("A", "position"), ("B", "approach"), ("B", "centroid")):
+            for scenario, mode in (
+                ("A", "position"), ("B", "approach"), ("B", "centroid"), ("C", "position"), ("C", "approach"),
+            ):  # fmt: skip
                 assert (world, profile, scenario, mode) in keys
     fast_a = next(r for r in rows if (r["world"], r["profile"], r["scenario"]) == ("demo", "fast", "A"))
     assert int(fast_a["queries"]) == 4 and float(fast_a["feasibility_pct"]) == 100.0
     approach = next(r for r in rows if (r["world"], r["profile"], r["goal_mode"]) == ("demo", "fast", "approach"))
     assert float(approach["success_gt_pct"]) == 100.0  # approach points never enter the margin
+    from_robot = next(r for r in rows if (r["world"], r["profile"], r["scenario"]) == ("demo", "fast", "C"))
+    assert int(from_robot["queries"]) >= 4 and float(from_robot["feasibility_pct"]) == 100.0
+    for row in rows:  # a duration never beats the rest-to-rest bound for its length
+        if row["duration_s"] not in ("", "nan"):
+            assert float(row["duration_s"]) >= float(row["duration_bound_s"]) * 0.999
+            assert 0.0 <= float(row["fallback_pct"]) <= 100.0
     with open(out / "queries.csv") as handle:
         assert len(list(csv.DictReader(handle))) == sum(int(r["queries"]) for r in rows if r["world"] == "demo")
-    for name in ("demo-A-top.png", "demo-A-side.png", "demo-B-top.png", "demo-B-side.png"):
+    for name in ("demo-A-top.png", "demo-A-side.png", "demo-B-top.png", "demo-B-side.png", "demo-C-top.png"):
         assert (out / name).stat().st_size > 10_000, name
     summary = json.loads(result.stdout.strip().splitlines()[-1])
     assert summary["fast"]["a_feasibility_pct"] == 100.0 and "speedup_mean" in summary  # figures, not asserted

@@ -72,8 +72,10 @@ def test_planner_plans_on_published_and_queried_maps_and_answers_failures_as_dat
         assert "nobody" in no_map.message
         garbage = ask(session, "robotp", b"\x00garbage")
         assert (garbage.ok, garbage.reason) == (False, "invalid_request")
-        blocked = ask(session, "robotp", request("robotp", start_world_m=(30.0, 30.0, 30.0)))
-        assert (blocked.ok, blocked.reason) == (False, "start_blocked")
+        outside = ask(session, "robotp", request("robotp", start_world_m=(30.0, 30.0, 30.0)))
+        assert (outside.ok, outside.reason, outside.nav2_error_code) == (False, "start_outside_map", 203)
+        blocked = ask(session, "robotp", request("robotp", start_world_m=(1.2, 1.25, 0.75)))  # touching the pillar
+        assert (blocked.ok, blocked.reason, blocked.nav2_error_code) == (False, "start_blocked", 205)
         assert ask(session, "robotp", request("robotp")).ok  # still serving after bad input
         late.undeclare()
         stack.check_alive()
@@ -119,3 +121,46 @@ def test_a_full_planner_answers_busy_at_once_and_loses_no_query(tmp_path):
     assert set(reasons) == {"ok", "busy"}, reasons
     busy = next(r[0] for r in replies if r[0].reason == "busy")
     assert busy.request_id.startswith("q") and "try again" in busy.message
+
+
+def test_an_exception_inside_planning_is_answered_internal_error_at_once(monkeypatch):
+    """The planner's wiring in this process over a real bus, planning made to raise: the caller
+    gets `internal_error` with a sentence, not silence until its timeout, and the next query is
+    served."""
+    import threading
+
+    from liftnav.bus import ZenohSettings, open_session
+    from liftnav.stack import free_tcp_ports
+    from services.planner import planning
+    from services.planner.service import PlannerService
+    from services.planner.settings import PlannerSettings
+
+    endpoint = f"tcp/127.0.0.1:{free_tcp_ports(1)[0]}"
+    planner_session = open_session(ZenohSettings(listen=[endpoint]))
+    client = open_session(ZenohSettings(connect=[endpoint]))
+    stop = threading.Event()
+    service = PlannerService(PlannerSettings(zenoh=ZenohSettings(listen=[endpoint])), planner_session)
+    runner = threading.Thread(target=service.run, args=(stop,))
+    try:
+        runner.start()
+        deadline = time.monotonic() + 60
+        while service.maps.get("roboti") is None and time.monotonic() < deadline:
+            client.put(keys.map_slices("roboti"), full_map("roboti").encode())  # until the planner is subscribed
+            time.sleep(0.2)
+        assert service.maps.get("roboti") is not None, "the planner never received the map"
+
+        def broken(*_args, **_kwargs):
+            raise RuntimeError("a bug inside planning")
+
+        monkeypatch.setattr(planning, "plan_path", broken)
+        failed = ask(client, "roboti", request("roboti"))  # ask() asserts exactly one reply arrived
+        assert (failed.ok, failed.reason, failed.nav2_error_code) == (False, "internal_error", 200)
+        assert "a bug inside planning" in failed.message and failed.request_id == "q1"
+        monkeypatch.undo()
+        served = ask(client, "roboti", request("roboti"))
+        assert served.ok and served.verified and served.min_clearance_m >= 0.1 and served.nav2_error_code == 0
+    finally:
+        stop.set()
+        runner.join(timeout=30)
+        client.close()
+        planner_session.close()
