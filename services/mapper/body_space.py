@@ -3,13 +3,13 @@ footprint from its costmap and nvblox clears the robot's radius around its pose:
 sees the space it stands in, and with unknown space treated as occupied the robot would otherwise
 start every plan inside an obstacle.
 
-At each pose the cells that reach within `radius_m` of the body centre (the camera pose moved by the
-body-from-camera offset) are marked free, and so is the capsule swept since the previous pose
-(the pose trail) when the step between them is short enough to have been travelled; a longer
-jump (a relocalisation, a new recording, the simulator moving between stations) clears only the
-sphere at the new pose. This assumes the robot did occupy those poses: the body volume held no
-obstacle then. A surface that depth shows inside the volume still wins (the planning grid marks a
-cell occupied from the TSDF over any free evidence).
+At each pose the cells within `radius_m` of the body centre, as the planner measures clearance
+(the centre: the camera pose moved by the body-from-camera offset), are marked free, and so is
+the capsule swept since the previous pose (the pose trail) when the step between them is short
+enough to have been travelled; a longer jump (a relocalisation, a new recording, the simulator
+moving between stations) clears only the sphere at the new pose. This assumes the robot did
+occupy those poses: the body volume held no obstacle then. A surface that depth shows inside the
+volume still wins (the planning grid marks a cell occupied from the TSDF over any free evidence).
 """
 
 import logging
@@ -45,13 +45,15 @@ def capsule_cells(
     shape: tuple[int, int, int],
     cell_size_m: float,
 ) -> np.ndarray:
-    """(N, 3) int cells of the grid that the capsule of radius_m around the segment a-b (a sphere
-    when a == b) reaches into, clipped to the grid. A cell counts when its box comes within
-    radius_m of the segment's point nearest the cell centre: the planner treats every obstacle
-    cell as solid to its corners, so cells whose centre alone is inside would leave the body's
-    centre ~half a cell diagonal less clearance than its radius."""
-    lo = np.floor((np.minimum(a_world_m, b_world_m) - radius_m - origin_m) / cell_size_m).astype(int)
-    hi = np.floor((np.maximum(a_world_m, b_world_m) + radius_m - origin_m) / cell_size_m).astype(int) + 1
+    """(N, 3) int cells of the grid whose centres lie within radius_m plus half a cell diagonal of
+    the segment a-b (a sphere when a == b), clipped to the grid. The planner treats an obstacle
+    cell as solid to its corners (a cell's distance less its half diagonal): clearing only the
+    cells inside radius_m left the body's centre ~0.11 m of clearance from a 0.15 m body, and a
+    robot on its own trail only narrow, diagonal ways out; with the half diagonal the planner sees
+    the whole radius at every pose."""
+    reach_m = radius_m + cell_size_m * np.sqrt(3) / 2
+    lo = np.floor((np.minimum(a_world_m, b_world_m) - reach_m - origin_m) / cell_size_m).astype(int)
+    hi = np.floor((np.maximum(a_world_m, b_world_m) + reach_m - origin_m) / cell_size_m).astype(int) + 1
     lo, hi = np.maximum(lo, 0), np.minimum(hi, shape)
     if np.any(hi <= lo):
         return np.zeros((0, 3), np.int64)
@@ -60,9 +62,8 @@ def capsule_cells(
     direction = b_world_m - a_world_m
     length2 = float(direction @ direction)
     t = np.zeros(len(cells)) if length2 < 1e-12 else np.clip((centres - a_world_m) @ direction / length2, 0.0, 1.0)
-    nearest = a_world_m + t[:, None] * direction
-    outside = np.maximum(np.abs(centres - nearest) - cell_size_m / 2, 0.0)  # from that point to the cell's box
-    return cells[np.linalg.norm(outside, axis=1) <= radius_m]
+    distance = np.linalg.norm(centres - (a_world_m + t[:, None] * direction), axis=1)
+    return cells[distance <= reach_m]
 
 
 class BodyTrail:

@@ -18,6 +18,7 @@ import numpy as np
 @dataclass(frozen=True)
 class CostParams:
     margin_m: float = 0.15  # m = 1.5 r
+    min_end_margin_m: float = 0.1  # r: near the ends the margin eases no lower than this (end_margins)
     alpha: float = 0.01
     beta: float = 2.0
     w_coll: float = 2000.0

@@ -18,7 +18,9 @@ from scipy import ndimage
 from services.planner.astar import astar
 from services.planner.grid import InflatedGrid
 
-FIT_SLACK_M = 0.01
+# Slacks over r tried in turn: the way out keeps the most clearance it can (a bottleneck path), so
+# the segments between neighbouring cells (diagonals interpolate over other cells) stay above r.
+FIT_SLACKS_M = (0.05, 0.03, 0.02, 0.01, 0.005, 0.0)
 
 
 def escape_path(
@@ -39,17 +41,19 @@ def escape_path(
     hi = np.minimum(start_cell + reach + 1, grid.shape)
     window = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
     local_start = tuple(int(c) for c in start_cell - lo)
-    # The robot fits there, without the margin; the slack keeps the segments between neighbouring
-    # cells (diagonals interpolate over other cells) from dipping below r.
-    fits = grid.surface_distance.distance_m[window] >= robot_radius_m + FIT_SLACK_M
-    fits[local_start] = True
-    labels, _ = ndimage.label(fits, structure=np.ones((3, 3, 3), bool))
-    region = labels == labels[local_start]
-    exits = region & ~grid.blocked[window]
-    if component is not None:
-        exits &= grid.components[window] == component
-    cells = np.argwhere(exits)
-    if len(cells) == 0:
+    # Where the robot fits, without the margin, with as much slack as a way out allows.
+    for slack_m in FIT_SLACKS_M:
+        fits = grid.surface_distance.distance_m[window] >= robot_radius_m + slack_m
+        fits[local_start] = True
+        labels, _ = ndimage.label(fits, structure=np.ones((3, 3, 3), bool))
+        region = labels == labels[local_start]
+        exits = region & ~grid.blocked[window]
+        if component is not None:
+            exits &= grid.components[window] == component
+        cells = np.argwhere(exits)
+        if len(cells):
+            break
+    else:
         return None
     centres = grid.centres(cells + lo)
     cost = np.linalg.norm(centres - start_world_m, axis=1) + np.linalg.norm(centres - toward_world_m, axis=1)

@@ -145,7 +145,7 @@ def _start_way_out(grid: InflatedGrid, start: np.ndarray, toward: np.ndarray, pa
         raise PlanFailure(
             "start_blocked",
             f"the start {np.round(start, 2).tolist()} is {clearance_m:.2f} m from a surface, but no way out of "
-            f"the {params.grid.inflation_m} m safety margin within {params.escape_max_m} m keeps the robot "
+            f"the {params.grid.inflation_m:.2f} m safety margin within {params.escape_max_m} m keeps the robot "
             f"radius {radius_m} m",
         )
     return way_out

@@ -150,7 +150,8 @@ def _lbfgs(
     b0, _, b2, b3 = bases
     band = basis_band(b0, b2, b3)
     margin_m = profile.cost.margin_m
-    start_margin_m, goal_margin_m = np.clip(field.sample(control[[0, -1]])[0], 0.0, margin_m)  # what the ends have
+    ends_m = field.sample(control[[0, -1]])[0]  # what the start and goal have, within [r, margin]
+    start_margin_m, goal_margin_m = np.clip(ends_m, min(profile.cost.min_end_margin_m, margin_m), margin_m)
     margins_m = end_margins(
         b0 @ control, margin_m=margin_m, start_margin_m=start_margin_m, goal_margin_m=goal_margin_m,
         ramp_m=profile.end_ramp_m,

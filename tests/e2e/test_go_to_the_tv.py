@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from liftnav.datasets import open_dataset
-from liftnav.evaluation import SurfaceDistance
+from liftnav.evaluation import SurfaceDistance, rest_to_rest_bound_s
 from liftnav.gateway_client import wait_until_lifted
 from liftnav.play import play
-from liftnav.polyline import resample
+from liftnav.polyline import path_length_m, resample
 from liftnav.sim.cache import world_service_env
 from liftnav.sim.world import World
 from liftnav.stack import SERVICES, free_tcp_ports
@@ -80,8 +80,15 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
             assert client.get("/healthz").status_code == 200
         del stack.processes["planner"]  # killed on purpose
 
-    assert goal["target"]["label"] == "tv" and goal["planner"] == "fast"
+    assert goal["target"]["label"] == "tv" and goal["planner"] == "fast"  # the spline, not the A* fallback
+    assert goal["verified"] and goal["min_clearance_m"] >= ROBOT_RADIUS_M and goal["nav2_error_code"] == 0
     points = np.array(goal["trajectory"]["points"])
+    # From where the robot stands (inside the camera's unseen surroundings) the path stays direct and
+    # is flown near the fastest the limits allow for its length.
+    straight_m = float(np.linalg.norm(points[-1] - points[0]))
+    assert path_length_m(points) <= 1.2 * straight_m
+    bound_s = rest_to_rest_bound_s(path_length_m(points), v_max_mps=1.0, a_max_mps2=1.0)
+    assert goal["trajectory"]["times_s"][-1] <= 1.3 * bound_s
     assert len(goal["trajectory"]["times_s"]) == len(points)
     assert np.all(np.diff(goal["trajectory"]["times_s"]) > 0)
     ground_truth = SurfaceDistance.from_ply(demo_dataset / "mesh.ply")

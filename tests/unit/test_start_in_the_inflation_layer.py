@@ -75,9 +75,11 @@ def test_the_body_volume_covers_the_pose_trail_but_not_a_jump_or_a_seen_surface(
     trail = BodyTrail(BodyParams(radius_m=0.15, max_trail_step_m=0.5))
     first = trail.swept_cells(camera_at([1.0, 1.0, 0.75]), origin_m=origin, shape=shape, cell_size_m=CELL)
     centres = (first + 0.5) * CELL
-    # Every cell reaching within 0.15 m of the centre, and only those (box distance).
-    gap = np.linalg.norm(np.maximum(np.abs(centres - [1.0, 1.0, 0.75]) - CELL / 2, 0), axis=1)
-    assert gap.max() <= 0.15 and len(first) == len(np.unique(first, axis=0))
+    # The cells the planner counts as within 0.15 m (centre distance less the half diagonal), only those.
+    reach_m = 0.15 + CELL * np.sqrt(3) / 2
+    assert np.linalg.norm(centres - [1.0, 1.0, 0.75], axis=1).max() <= reach_m
+    every = (np.indices((80, 60, 30)).reshape(3, -1).T + 0.5) * CELL
+    assert len(first) == np.sum(np.linalg.norm(every - [1.0, 1.0, 0.75], axis=1) <= reach_m)
     step = trail.swept_cells(camera_at([1.4, 1.0, 0.75]), origin_m=origin, shape=shape, cell_size_m=CELL)
     assert {(x, 20, 15) for x in range(19, 29)} <= {tuple(c) for c in step}  # the capsule between the poses
     jump = trail.swept_cells(camera_at([3.0, 2.0, 0.75]), origin_m=origin, shape=shape, cell_size_m=CELL)
