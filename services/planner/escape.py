@@ -16,6 +16,7 @@ import numpy as np
 from scipy import ndimage
 
 from services.planner.astar import astar
+from services.planner.failures import PlanFailure
 from services.planner.grid import InflatedGrid
 
 # Slacks over r tried in turn: the way out keeps the most clearance it can (a bottleneck path), so
@@ -81,3 +82,43 @@ def _segment_keeps(grid: InflatedGrid, a: np.ndarray, b: np.ndarray, clearance_m
     n = max(2, int(np.ceil(np.linalg.norm(b - a) / (grid.cell_size_m / 4))) + 1)
     points = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
     return bool(grid.surface_distance.sample(points)[0].min() >= clearance_m)
+
+
+def start_way_out(
+    grid: InflatedGrid,
+    start: np.ndarray,
+    toward: np.ndarray,
+    *,
+    robot_radius_m: float,
+    inflation_m: float,
+    escape_max_m: float,
+    component: int | None = None,
+) -> np.ndarray:
+    """(K, 3) the way out of the inflation layer (escape_path), the start first and a free cell's
+    centre last; just the start when its cell is free. PlanFailure start_blocked when the start is
+    within robot_radius_m of a surface or has no way out, goal_unreachable when the way out leads
+    only into other free regions than `component`."""
+    if not grid.blocked[grid.cell_of(start)]:
+        return start[None]
+    clearance_m = float(grid.surface_distance.sample(start[None])[0][0])
+    if clearance_m < robot_radius_m:
+        raise PlanFailure(
+            "start_blocked",
+            f"the start {np.round(start, 2).tolist()} is {max(clearance_m, 0.0):.2f} m from a mapped surface or "
+            f"unknown space, closer than the robot radius {robot_radius_m} m",
+        )
+    reach = dict(robot_radius_m=robot_radius_m, max_distance_m=escape_max_m)
+    way_out = escape_path(grid, start, toward, component=component, **reach)
+    if way_out is not None:
+        return way_out
+    if component is not None and escape_path(grid, start, toward, **reach) is not None:
+        raise PlanFailure(
+            "goal_unreachable",
+            f"the goal {np.round(toward, 2).tolist()} lies in free space that no free path connects to the "
+            "start in the current map",
+        )
+    raise PlanFailure(
+        "start_blocked",
+        f"the start {np.round(start, 2).tolist()} is {clearance_m:.2f} m from a surface, but no way out of the "
+        f"{inflation_m:.2f} m safety margin within {escape_max_m} m keeps the robot radius {robot_radius_m} m",
+    )

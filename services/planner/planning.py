@@ -26,8 +26,10 @@ import numpy as np
 
 from liftnav.messages import MapSlices
 from liftnav.polyline import arclength_m, path_length_m, resample, trim_ends
+from services.planner.approach import approach_cell
 from services.planner.astar import SearchTimeout, astar
-from services.planner.escape import escape_path
+from services.planner.escape import start_way_out
+from services.planner.failures import PlanFailure
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.spline_optimizer import PROFILES, optimise_spline
 from services.planner.time_optimal import time_optimal_times_s
@@ -48,12 +50,6 @@ class PlannerParams:
     v_max_mps: float = 1.0
     a_max_mps2: float = 1.0
     profile: str = "fast"  # one of PROFILE_NAMES
-
-
-class PlanFailure(Exception):
-    def __init__(self, reason: str, message: str) -> None:
-        super().__init__(message)
-        self.reason, self.message = reason, message
 
 
 @dataclass
@@ -114,41 +110,16 @@ def _check_inside(grid: InflatedGrid, point: np.ndarray, what: str, reason: str)
         raise PlanFailure(reason, f"the {what} {np.round(point, 2).tolist()} lies outside the map ({spans} m)")
 
 
-def _start_way_out(grid: InflatedGrid, start: np.ndarray, toward: np.ndarray, params: PlannerParams, component=None):
-    """(K, 3) the way out of the inflation layer from a start inside it, the start first and a free
-    cell's centre last (escape.py); just the start when its cell is free. PlanFailure
-    start_blocked when the start is within r of a surface."""
-    if not grid.blocked[grid.cell_of(start)]:
-        return start[None]
-    radius_m = params.grid.robot_radius_m
-    clearance_m = float(grid.surface_distance.sample(start[None])[0][0])
-    if clearance_m < radius_m:
-        raise PlanFailure(
-            "start_blocked",
-            f"the start {np.round(start, 2).tolist()} is {max(clearance_m, 0.0):.2f} m from a mapped surface or "
-            f"unknown space, closer than the robot radius {radius_m} m",
-        )
-    way_out = escape_path(
-        grid, start, toward, robot_radius_m=radius_m, max_distance_m=params.escape_max_m, component=component
+def _way_out(grid: InflatedGrid, start: np.ndarray, toward: np.ndarray, params: PlannerParams, component=None):
+    return start_way_out(
+        grid,
+        start,
+        toward,
+        robot_radius_m=params.grid.robot_radius_m,
+        inflation_m=params.grid.inflation_m,
+        escape_max_m=params.escape_max_m,
+        component=component,
     )
-    if way_out is None:
-        if (
-            component is not None
-            and escape_path(grid, start, toward, robot_radius_m=radius_m, max_distance_m=params.escape_max_m)
-            is not None
-        ):
-            raise PlanFailure(
-                "goal_unreachable",
-                f"the goal {np.round(toward, 2).tolist()} lies in free space that no free path connects to the "
-                "start in the current map",
-            )
-        raise PlanFailure(
-            "start_blocked",
-            f"the start {np.round(start, 2).tolist()} is {clearance_m:.2f} m from a surface, but no way out of "
-            f"the {params.grid.inflation_m:.2f} m safety margin within {params.escape_max_m} m keeps the robot "
-            f"radius {radius_m} m",
-        )
-    return way_out
 
 
 def _project(grid: InflatedGrid, point: np.ndarray, params: PlannerParams, what: str, reason: str):
@@ -160,37 +131,6 @@ def _project(grid: InflatedGrid, point: np.ndarray, params: PlannerParams, what:
             f"{params.max_projection_m} m in the current map",
         )
     return cell
-
-
-def approach_cell(grid: InflatedGrid, start_cell, start: np.ndarray, box, centre: np.ndarray, params: PlannerParams):
-    """(cell, centre) of the free cell nearest the object's box from outside it (a table's
-    underside is no place to stop), reachable from the start, facing the box's centre, on the
-    robot's side. Only the cells within approach_max_m of the box are looked at."""
-    lo_m, hi_m = np.asarray(box[0], float), np.asarray(box[1], float)
-    lo = np.clip(np.floor((lo_m - params.approach_max_m - grid.origin_world_m) / grid.cell_size_m), 0, grid.shape)
-    hi = np.clip(np.ceil((hi_m + params.approach_max_m - grid.origin_world_m) / grid.cell_size_m) + 1, 0, grid.shape)
-    window = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
-    axes = [grid.centres(np.stack([np.arange(w.start, w.stop)] * 3, axis=1))[:, a] for a, w in enumerate(window)]
-    gaps = [np.maximum(np.maximum(lo_m[a] - x, x - hi_m[a]), 0.0) for a, x in enumerate(axes)]
-    distance = np.sqrt(gaps[0][:, None, None] ** 2 + gaps[1][None, :, None] ** 2 + gaps[2][None, None, :] ** 2)
-    usable = (grid.components[window] == grid.components[start_cell]) & (distance >= grid.cell_size_m / 2)
-    if not usable.any():
-        raise PlanFailure(
-            "goal_unreachable",
-            f"no free point reachable from the start lies within {params.approach_max_m} m of the object",
-        )
-    cells = np.argwhere(usable)
-    distance = distance[usable]
-    nearest_m = float(distance.min())
-    # Among the cells (nearly) nearest the box, the one facing its centre (in front of a tv, not
-    # at its corner); among those, the one on the robot's side.
-    candidates = np.flatnonzero(distance <= nearest_m + grid.cell_size_m)
-    cells = cells[candidates] + [w.start for w in window]
-    centres = grid.centres(cells)
-    to_centre_cells = np.round(np.linalg.norm(centres - centre, axis=1) / grid.cell_size_m)
-    to_start_m = np.linalg.norm(centres - start, axis=1)
-    best = int(np.lexsort((to_start_m, to_centre_cells))[0])
-    return tuple(int(c) for c in cells[best]), centres[best]
 
 
 def plan_path(
@@ -216,16 +156,18 @@ def plan_path(
     way_out = start[None]  # the polyline flown before the planned path, ending where that starts
     if goal_box_world_m is not None:
         if escapes:
-            way_out = _start_way_out(grid, start, goal, params)
+            way_out = _way_out(grid, start, goal, params)
             start_cell = grid.cell_of(way_out[-1])
         else:
             start_cell = _project(grid, start, params, "start", "start_blocked")
-        goal_cell, goal = approach_cell(grid, start_cell, start, goal_box_world_m, goal, params)
+        goal_cell, goal = approach_cell(
+            grid, start_cell, start, goal_box_world_m, goal, approach_max_m=params.approach_max_m
+        )
     else:
         _check_inside(grid, goal, "goal", "goal_outside_map")
         goal_cell = _project(grid, goal, params, "goal", "goal_blocked")
         if escapes:
-            way_out = _start_way_out(grid, start, goal, params, component=grid.components[goal_cell])
+            way_out = _way_out(grid, start, goal, params, component=grid.components[goal_cell])
             start_cell = grid.cell_of(way_out[-1])
         else:
             start_cell = _project(grid, start, params, "start", "start_blocked")
