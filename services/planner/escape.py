@@ -32,10 +32,12 @@ def escape_path(
     robot_radius_m: float,
     max_distance_m: float,
     component: int | None = None,
+    avoid_components: tuple[int, ...] = (),
 ) -> np.ndarray | None:
     """(K, 3) the way out: the start, then cell centres through cells at least robot_radius_m from
     every surface to a free cell (the last point), pruned by prune_keeping; within max_distance_m
-    of the start, into the free region `component` when given. None when there is no way out."""
+    of the start, into the free region `component` when given, or any but `avoid_components`. None
+    when there is no way out."""
     start_cell = np.array(grid.cell_of(start_world_m))
     reach = int(np.ceil(max_distance_m / grid.cell_size_m))
     lo = np.maximum(start_cell - reach, 0)
@@ -51,6 +53,8 @@ def escape_path(
         exits = region & ~grid.blocked[window]
         if component is not None:
             exits &= grid.components[window] == component
+        if avoid_components:
+            exits &= ~np.isin(grid.components[window], avoid_components)
         cells = np.argwhere(exits)
         if len(cells):
             break
@@ -93,12 +97,18 @@ def start_way_out(
     inflation_m: float,
     escape_max_m: float,
     component: int | None = None,
+    avoid_components: tuple[int, ...] = (),
 ) -> np.ndarray:
     """(K, 3) the way out of the inflation layer (escape_path), the start first and a free cell's
-    centre last; just the start when its cell is free. PlanFailure start_blocked when the start is
-    within robot_radius_m of a surface or has no way out, goal_unreachable when the way out leads
-    only into other free regions than `component`."""
-    if not grid.blocked[grid.cell_of(start)]:
+    centre last; just the start when its cell is free and in the free region `component` (when
+    given) and not in `avoid_components`. A free start cell can be a pocket of its own: the bubble
+    the body clearing leaves where the camera never looked around itself (the hall's last pose:
+    6 free cells, cut off from the room by the margin around unseen space); the way out leaves it
+    as from the margin. PlanFailure start_blocked when the start is within robot_radius_m of a
+    surface or has no way out, goal_unreachable when the way out leads only into other free
+    regions than `component`."""
+    region = int(grid.components[grid.cell_of(start)])  # 0 where blocked
+    if region and region not in avoid_components and (component is None or region == component):
         return start[None]
     clearance_m = float(grid.surface_distance.sample(start[None])[0][0])
     if clearance_m < robot_radius_m:
@@ -107,7 +117,7 @@ def start_way_out(
             f"the start {np.round(start, 2).tolist()} is {max(clearance_m, 0.0):.2f} m from a mapped surface or "
             f"unknown space, closer than the robot radius {robot_radius_m} m",
         )
-    reach = dict(robot_radius_m=robot_radius_m, max_distance_m=escape_max_m)
+    reach = dict(robot_radius_m=robot_radius_m, max_distance_m=escape_max_m, avoid_components=avoid_components)
     way_out = escape_path(grid, start, toward, component=component, **reach)
     if way_out is not None:
         return way_out

@@ -38,6 +38,7 @@ from services.planner.timing import time_spline
 SEED_ONLY = "astar-seed"
 PROFILE_NAMES = (SEED_ONLY, *PROFILES)
 CLEARANCE_SPACING_M = 0.02  # the trajectory is checked against the map at least this densely
+MAX_POCKETS = 3  # free regions around the start tried in turn for an object's approach point
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,7 @@ def _check_inside(grid: InflatedGrid, point: np.ndarray, what: str, reason: str)
         raise PlanFailure(reason, f"the {what} {np.round(point, 2).tolist()} lies outside the map ({spans} m)")
 
 
-def _way_out(grid: InflatedGrid, start: np.ndarray, toward: np.ndarray, params: PlannerParams, component=None):
+def _way_out(grid: InflatedGrid, start: np.ndarray, toward: np.ndarray, params: PlannerParams, **regions):
     return start_way_out(
         grid,
         start,
@@ -118,7 +119,7 @@ def _way_out(grid: InflatedGrid, start: np.ndarray, toward: np.ndarray, params: 
         robot_radius_m=params.grid.robot_radius_m,
         inflation_m=params.grid.inflation_m,
         escape_max_m=params.escape_max_m,
-        component=component,
+        **regions,
     )
 
 
@@ -153,6 +154,7 @@ def plan_path(
     goal = np.asarray(goal_world_m, float)
     _check_inside(grid, start, "start", "start_outside_map")
     escapes = profile is None or profile.start_escape
+    approach = dict(approach_max_m=params.approach_max_m)
     way_out = start[None]  # the polyline flown before the planned path, ending where that starts
     if goal_box_world_m is not None:
         if escapes:
@@ -160,9 +162,18 @@ def plan_path(
             start_cell = grid.cell_of(way_out[-1])
         else:
             start_cell = _project(grid, start, params, "start", "start_blocked")
-        goal_cell, goal = approach_cell(
-            grid, start_cell, start, goal_box_world_m, goal, approach_max_m=params.approach_max_m
-        )
+        tried: tuple[int, ...] = ()
+        while True:
+            try:
+                goal_cell, goal = approach_cell(grid, start_cell, start, goal_box_world_m, goal, **approach)
+                break
+            except PlanFailure as failure:
+                if not escapes or failure.reason != "goal_unreachable" or len(tried) >= MAX_POCKETS:
+                    raise
+            # The start's free pocket may be a bubble of its own (escape.py): leave it for another.
+            tried += (int(grid.components[start_cell]),)
+            way_out = _way_out(grid, start, goal, params, avoid_components=tried)
+            start_cell = grid.cell_of(way_out[-1])
     else:
         _check_inside(grid, goal, "goal", "goal_outside_map")
         goal_cell = _project(grid, goal, params, "goal", "goal_blocked")

@@ -100,3 +100,27 @@ def test_capsule_cells_stay_inside_the_grid():
     cells = capsule_cells(np.array([0.02, 0.02, 0.02]), np.array([0.02, 0.02, 0.02]), 0.15, origin_m=np.zeros(3),
                           shape=(10, 10, 10), cell_size_m=CELL)  # fmt: skip
     assert cells.min() >= 0 and cells.max() < 10 and len(cells) > 0
+
+
+def test_a_start_in_a_free_pocket_of_its_own_leaves_it_through_a_gap_the_robot_fits():
+    """The hall's last pose: the start's free cells are a pocket cut off from the room by the margin
+    around unseen space, through a gap 0.3 m wide (wider than the robot, narrower than its margin)."""
+    states = np.full((80, 60, 30), MapSlices.FREE, np.uint8)
+    states[[0, -1], :, :] = states[:, [0, -1], :] = states[:, :, [0, -1]] = MapSlices.OCCUPIED
+    states[20:33, 20, :] = states[20:33, 40, :] = states[20, 20:41, :] = MapSlices.UNKNOWN  # x 1.0-1.6, y 1.0-2.0
+    states[32, 20:41, :] = MapSlices.UNKNOWN
+    states[32, 27:33, :] = MapSlices.FREE  # the gap: y 1.35-1.65
+    grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
+    start = np.array([1.3, 1.5, 0.75])
+    goal = np.array([3.0, 1.5, 0.75])
+    assert not grid.blocked[grid.cell_of(start)]
+    assert grid.components[grid.cell_of(start)] != grid.components[grid.cell_of(goal)]  # a pocket of its own
+    path = plan_path(grid, start, goal, params=PlannerParams(profile="fast"))
+    assert path.planner == "fast" and path.verified
+    np.testing.assert_allclose(path.points_world_m[[0, -1]], [start, goal])
+    box = (np.array([3.4, 1.2, 0.0]), np.array([3.8, 1.8, 1.2]))  # an object beyond the gap
+    approach = plan_path(grid, start, box[0] + 0.2, params=PlannerParams(profile="fast"), goal_box_world_m=box)
+    assert approach.verified and approach.goal_world_m[0] < 3.4
+    with pytest.raises(PlanFailure) as paper:  # the paper's projection stays in the pocket
+        plan_path(grid, start, goal, params=PlannerParams(profile="paper"))
+    assert paper.value.reason == "goal_unreachable"
