@@ -92,8 +92,11 @@ class MapperService:
             ),
         )
         self.map_version = 0
+        self.snapshots_set_aside = 0
         if settings.snapshot_dir is not None:
-            self.map_version = load_snapshot(settings.snapshot_dir, self.mapper) or 0
+            resumed = load_snapshot(settings.snapshot_dir, self.mapper)
+            self.map_version = resumed.version or 0
+            self.snapshots_set_aside = len(resumed.set_aside)
         self.counters = BusCounters()
         self.timer = StageTimer()
         self.inbox = Inbox({"frame": settings.frame_queue, "slices": 16, "depth": 16, "snapshot": 4})
@@ -175,6 +178,7 @@ class MapperService:
             "frames_integrated": self.mapper.frames_integrated,
             "frames_coalesced": self.inbox.dropped["frame"],
             "active_blocks": self.mapper.tsdf.active_block_count(),
+            "snapshots_set_aside": self.snapshots_set_aside,
             "stage_ms": self.timer.mean_ms(),
             **self.counters.as_dict(),
         }

@@ -4,21 +4,25 @@ process killed mid-write never leaves a snapshot that blocks the restart.
     DIR/snapshot-<n>/{tsdf.npz, grid.npz, meta.json}   complete snapshots (the two newest kept)
     DIR/LATEST                                         the name of the newest complete one
     DIR/.tmp-<pid>-<n>/                                one being written; ignored and swept
+    DIR/snapshot-<n>.corrupt-<time>/                    one that could not be read, moved aside
 
 A snapshot is written into a temporary directory, fsynced, renamed into place, and only then is
 LATEST replaced (write to a temporary file, fsync, rename): every step leaves either the old or
-the new snapshot complete.
+the new snapshot complete. A snapshot damaged all the same (a disk error, a person) is moved
+aside when loading and the one before it resumed: bad state on disk never stops the mapper.
 """
 
 import json
 import logging
 import os
 import shutil
-from dataclasses import asdict
+import zipfile
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from liftnav.state_files import UNREADABLE, set_aside
 from services.mapper.mapping import Mapper
 from services.mapper.tsdf import TsdfMap
 
@@ -73,25 +77,81 @@ def save_snapshot(directory: Path, mapper: Mapper, *, map_version: int) -> Path:
     os.rename(tmp, final)
     _fsync_dir(directory)
     _write_atomic(directory / "LATEST", final.name)
-    for old in sorted(directory.glob("snapshot-*"), key=lambda p: int(p.name.split("-")[1]))[:-2]:
+    for old in _numbered(directory)[2:]:  # the two newest kept (set-aside ones are a person's to remove)
         shutil.rmtree(old, ignore_errors=True)
     return final
 
 
+def _numbered(directory: Path) -> list[Path]:
+    """The snapshot-<n> folders, newest first (not the ones set aside)."""
+    numbered = [p for p in directory.glob("snapshot-*") if p.is_dir() and p.name.split("-", 1)[1].isdigit()]
+    return sorted(numbered, key=lambda p: int(p.name.split("-", 1)[1]), reverse=True)
+
+
 def _latest_number(directory: Path) -> int:
-    numbers = [int(p.name.split("-")[1]) for p in directory.glob("snapshot-*") if p.name.split("-")[1].isdigit()]
-    return max(numbers, default=0)
+    numbered = _numbered(directory)
+    return int(numbered[0].name.split("-", 1)[1]) if numbered else 0
 
 
-def load_snapshot(directory: Path, mapper: Mapper) -> int | None:
-    """Restores the newest complete snapshot into mapper; returns its map version, or None when
-    there is none. A snapshot made with other map settings is refused with ValueError."""
-    latest = directory / "LATEST"
-    if not latest.is_file():
-        return None
+class SnapshotMismatch(ValueError):
+    """A readable snapshot made with other map settings: not corrupt, and not silently replaced."""
+
+
+# What a damaged snapshot raises: truncated or garbled files (Open3D's RuntimeError, numpy's zip
+# and pickle errors), missing ones, bad JSON or keys.
+UNREADABLE_SNAPSHOT = (*UNREADABLE, RuntimeError, zipfile.BadZipFile, EOFError)
+
+
+@dataclass
+class Resumed:
+    version: int | None = None  # the map version resumed, None: an empty map
+    set_aside: list[Path] = field(default_factory=list)  # unreadable snapshots moved aside
+
+
+def load_snapshot(directory: Path, mapper: Mapper) -> Resumed:
+    """Restores the newest readable snapshot into mapper. A snapshot that cannot be read is moved
+    aside (snapshot-<n>.corrupt-<time>) with one log sentence naming it, and the one before it is
+    tried, then an empty map; temporaries of killed writers are swept first. A snapshot made with
+    other map settings is refused with SnapshotMismatch (a ValueError) naming it."""
+    directory = Path(directory)
     for stale in directory.glob(".tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)
-    snapshot = directory / latest.read_text().strip()
+    resumed = Resumed()
+    for snapshot in _candidates(directory):
+        try:
+            resumed.version = _load_one(snapshot, mapper)
+            return resumed
+        except SnapshotMismatch:
+            raise
+        except UNREADABLE_SNAPSHOT as exc:
+            moved = set_aside(snapshot)
+            resumed.set_aside.append(moved)
+            log.error(
+                "the map snapshot %s could not be read (%s: %s); moved it aside to %s and trying the one before it",
+                snapshot,
+                type(exc).__name__,
+                str(exc).strip().splitlines()[-1] if str(exc).strip() else "",
+                moved,
+            )
+    if resumed.set_aside:
+        log.error("no readable map snapshot is left in %s: starting with an empty map", directory)
+    return resumed
+
+
+def _candidates(directory: Path) -> list[Path]:
+    """Complete snapshots, the one LATEST names first, then the others newest first."""
+    ordered = _numbered(directory)
+    latest = directory / "LATEST"
+    named = directory / latest.read_text().strip() if latest.is_file() else None
+    if named is not None and named in ordered:
+        ordered.remove(named)
+        ordered.insert(0, named)
+    return ordered
+
+
+def _load_one(snapshot: Path, mapper: Mapper) -> int:
+    """Reads and checks the whole snapshot first, then swaps it into mapper (so a bad file leaves
+    the mapper as it was); its map version."""
     meta = json.loads((snapshot / "meta.json").read_text())
     params = mapper.tsdf.params
     wanted = asdict(params) | {"device": None, "block_count": None}
@@ -102,15 +162,21 @@ def load_snapshot(directory: Path, mapper: Mapper) -> int | None:
         or not np.allclose(meta["grid"]["origin_m"], grid.origin_m)
         or meta["grid"]["cell_size_m"] != grid.cell_size_m
     ):
-        raise ValueError(
+        raise SnapshotMismatch(
             f"the snapshot {snapshot} was made with other map settings ({meta['tsdf']}, grid "
             f"{meta['grid']}); move it away or start with the same settings"
         )
-    mapper.tsdf = TsdfMap.load(snapshot / "tsdf.npz", params)
-    with np.load(snapshot / "grid.npz") as layers:
-        for name in GRID_LAYERS:
-            getattr(grid, name)[...] = layers[name]
+    version, frames = int(meta["map_version"]), int(meta["frames_integrated"])
+    with np.load(snapshot / "grid.npz") as stored:
+        layers = {name: stored[name] for name in GRID_LAYERS}
+    for name, layer in layers.items():
+        if layer.shape != getattr(grid, name).shape:
+            raise ValueError(f"its {name} layer is {layer.shape}, the grid {getattr(grid, name).shape}")
+    tsdf = TsdfMap.load(snapshot / "tsdf.npz", params)
+    mapper.tsdf = tsdf
+    for name, layer in layers.items():
+        getattr(grid, name)[...] = layer
     grid.restore_known_box()
-    mapper.frames_integrated = meta["frames_integrated"]
-    log.info("resumed the map from %s (version %d, %d frames)", snapshot, meta["map_version"], mapper.frames_integrated)
-    return meta["map_version"]
+    mapper.frames_integrated = frames
+    log.info("resumed the map from %s (version %d, %d frames)", snapshot, version, frames)
+    return version

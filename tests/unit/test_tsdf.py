@@ -113,7 +113,7 @@ def test_snapshot_round_trip_resumes_the_same_map(tmp_path):
     save_snapshot(tmp_path, mapper, map_version=5)
     (tmp_path / ".tmp-999-9").mkdir()  # a snapshot whose writer was killed: ignored
     restored = plane_mapper()
-    assert load_snapshot(tmp_path, restored) == 5
+    assert load_snapshot(tmp_path, restored).version == 5
     np.testing.assert_array_equal(restored.grid.states, mapper.grid.states)
     np.testing.assert_array_equal(restored.grid.distance_m, mapper.grid.distance_m)
     assert restored.grid.known_box()[0].tolist() == mapper.grid.known_box()[0].tolist()
@@ -134,7 +134,8 @@ def test_snapshot_round_trip_resumes_the_same_map(tmp_path):
 
 
 def test_no_snapshot_means_a_fresh_map(tmp_path):
-    assert load_snapshot(tmp_path, plane_mapper()) is None
+    resumed = load_snapshot(tmp_path, plane_mapper())
+    assert resumed.version is None and resumed.set_aside == []
 
 
 def test_grid_must_align_with_tsdf_blocks():
@@ -150,3 +151,39 @@ def test_unique_block_keys_matches_numpy():
     keys = np.random.default_rng(0).integers(-3000, 3000, (5000, 3)).astype(np.int32)
     keys = np.concatenate([keys, keys[:100]])
     np.testing.assert_array_equal(unique_block_keys(keys), np.unique(keys, axis=0))
+
+
+@pytest.mark.parametrize("damage", ["truncate the TSDF", "garble the grid", "drop the metadata"])
+def test_a_damaged_newest_snapshot_is_set_aside_and_the_one_before_resumed(tmp_path, damage, caplog):
+    mapper = plane_mapper()
+    mapper.integrate_frame(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
+    mapper.update_grid()
+    older = save_snapshot(tmp_path, mapper, map_version=7)
+    newest = save_snapshot(tmp_path, mapper, map_version=8)
+    if damage == "truncate the TSDF":
+        data = (newest / "tsdf.npz").read_bytes()
+        (newest / "tsdf.npz").write_bytes(data[: len(data) // 2])
+    elif damage == "garble the grid":
+        (newest / "grid.npz").write_bytes(b"\x00" * 100)
+    else:
+        (newest / "meta.json").unlink()
+    (tmp_path / ".tmp-123-9").mkdir()
+    restored = plane_mapper()
+    with caplog.at_level("ERROR"):
+        resumed = load_snapshot(tmp_path, restored)
+    assert resumed.version == 7 and len(resumed.set_aside) == 1
+    assert resumed.set_aside[0].name.startswith("snapshot-2.corrupt-") and resumed.set_aside[0].is_dir()
+    assert not newest.exists() and older.exists() and not (tmp_path / ".tmp-123-9").exists()
+    assert str(newest) in caplog.text and "could not be read" in caplog.text
+    np.testing.assert_array_equal(restored.grid.states, mapper.grid.states)
+    # Both damaged: an empty map, said so; what was set aside stays for a person to look at.
+    (older / "grid.npz").write_bytes(b"garbage")
+    empty = plane_mapper()
+    with caplog.at_level("ERROR"):
+        again = load_snapshot(tmp_path, empty)
+    assert again.version is None and "starting with an empty map" in caplog.text
+    assert empty.frames_integrated == 0 and len(list(tmp_path.glob("snapshot-*.corrupt-*"))) == 2
+    assert load_snapshot(tmp_path, plane_mapper()).version is None  # set-aside ones are never read again
+    for version in (9, 10, 11):  # and do not confuse the numbering or the pruning of old snapshots
+        save_snapshot(tmp_path, mapper, map_version=version)
+    assert load_snapshot(tmp_path, plane_mapper()).version == 11 and len(list(tmp_path.glob("snapshot-*"))) == 4

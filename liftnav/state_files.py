@@ -1,0 +1,55 @@
+"""State on disk that cannot stop a service: a file that cannot be read is moved aside and the
+service starts fresh, with one log sentence naming both paths (issue 13: a corrupted registry made
+the lifter exit with `sqlite3.DatabaseError: file is not a database`, and `liftnav up` with it).
+
+A file moved aside keeps its bytes, `<name>.corrupt-<UTC time>` beside it (and SQLite's `-wal` /
+`-shm` companions with it), for a person to inspect or restore."""
+
+import logging
+import shutil
+import sqlite3
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+log = logging.getLogger(__name__)
+T = TypeVar("T")
+UNREADABLE = (sqlite3.DatabaseError, ValueError, KeyError, OSError)  # corrupt, truncated, not what it should be
+
+
+def set_aside(path: Path) -> Path:
+    """Moves path (file or folder; SQLite companions too) to path.corrupt-<UTC time>; the new path."""
+    path = Path(path)
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    target = path.with_name(f"{path.name}.corrupt-{stamp}")
+    n = 1
+    while target.exists():
+        n += 1
+        target = path.with_name(f"{path.name}.corrupt-{stamp}-{n}")
+    shutil.move(str(path), str(target))
+    for suffix in ("-wal", "-shm"):
+        companion = path.with_name(path.name + suffix)
+        if companion.exists():
+            shutil.move(str(companion), str(target.with_name(target.name + suffix)))
+    return target
+
+
+def load_or_set_aside(path: Path, load: Callable[[Path], T], *, what: str) -> tuple[T, Path | None]:
+    """load(path), or, when path exists and cannot be read, load(path) again after moving it aside.
+    Returns the result and where the unreadable file went (None when it was fine)."""
+    try:
+        return load(path), None
+    except UNREADABLE as exc:
+        if not Path(path).exists():
+            raise
+        moved = set_aside(path)
+        log.error(
+            "the %s %s could not be read (%s: %s); moved it aside to %s and started an empty one",
+            what,
+            path,
+            type(exc).__name__,
+            exc,
+            moved,
+        )
+        return load(path), moved
