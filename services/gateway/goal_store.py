@@ -1,6 +1,7 @@
 """Goal records kept by the gateway, newest last, bounded; persisted in SQLite when given a path,
 so a restarted gateway still answers for the goals it had recorded. A goal the restart caught
-mid-planning is recorded as failed (`gateway_restarted`): its reply went to a process now gone."""
+mid-planning is recorded as failed (`gateway_restarted`): its reply went to a process now gone.
+A store that cannot be read is moved aside and an empty one started (liftnav/state_files.py)."""
 
 import collections
 import sqlite3
@@ -10,6 +11,7 @@ import uuid
 from collections.abc import Callable
 from pathlib import Path
 
+from liftnav.state_files import load_or_set_aside
 from services.gateway.schemas import GoalOut
 
 SCHEMA = "CREATE TABLE IF NOT EXISTS goals (seq INTEGER PRIMARY KEY AUTOINCREMENT, goal_id TEXT UNIQUE, body TEXT)"
@@ -26,27 +28,36 @@ class GoalStore:
         self._lock = threading.Lock()
         self._max_goals = max_goals
         self._on_change = on_change
-        self._db = None if path is None else self._open(Path(path))
+        self._db = None
+        self.set_aside: Path | None = None  # where an unreadable goal store was moved at start
+        if path is not None:
+            (self._db, self._goals), self.set_aside = load_or_set_aside(Path(path), self._open, what="goal store")
 
-    def _open(self, path: Path) -> sqlite3.Connection:
+    def _open(self, path: Path) -> tuple[sqlite3.Connection, collections.OrderedDict[str, GoalOut]]:
+        """The database and its newest goals; an unreadable one raises (sqlite3 or pydantic errors)."""
         path.parent.mkdir(parents=True, exist_ok=True)
         db = sqlite3.connect(path, isolation_level=None, check_same_thread=False)
-        db.execute("PRAGMA journal_mode=WAL")
-        db.execute("PRAGMA synchronous=NORMAL")  # durable against a killed process
-        db.execute(SCHEMA)
-        rows = db.execute("SELECT body FROM goals ORDER BY seq DESC LIMIT ?", (self._max_goals,)).fetchall()
-        for (body,) in reversed(rows):
-            goal = GoalOut.model_validate_json(body)
-            if goal.status in UNFINISHED:
-                goal = goal.model_copy(
-                    update={
-                        "status": "failed",
-                        "reason": "gateway_restarted",
-                        "message": "the gateway restarted while this goal was being planned; send it again",
-                    }
-                )
-            self._goals[goal.goal_id] = goal
-        return db
+        goals: collections.OrderedDict[str, GoalOut] = collections.OrderedDict()
+        try:
+            db.execute("PRAGMA journal_mode=WAL")
+            db.execute("PRAGMA synchronous=NORMAL")  # durable against a killed process
+            db.execute(SCHEMA)
+            rows = db.execute("SELECT body FROM goals ORDER BY seq DESC LIMIT ?", (self._max_goals,)).fetchall()
+            for (body,) in reversed(rows):
+                goal = GoalOut.model_validate_json(body)
+                if goal.status in UNFINISHED:
+                    goal = goal.model_copy(
+                        update={
+                            "status": "failed",
+                            "reason": "gateway_restarted",
+                            "message": "the gateway restarted while this goal was being planned; send it again",
+                        }
+                    )
+                goals[goal.goal_id] = goal
+        except BaseException:
+            db.close()
+            raise
+        return db, goals
 
     def create(self, robot_id: str, query: str | None) -> GoalOut:
         goal = GoalOut(

@@ -47,8 +47,16 @@ class GatewayService:
                 raise RuntimeError(f"the HTTP server could not start on {self.settings.host}:{self.settings.port}")
             time.sleep(0.05)
         token = declare_presence(self.session, "gateway")
+        goals = app.state.goals
         status = declare_status(
-            self.session, "gateway", lambda: {"robot_id": "*", "device": "CPU", **bus.counters.as_dict()}
+            self.session,
+            "gateway",
+            lambda: {
+                "robot_id": "*",
+                "device": "CPU",
+                "goal_store_set_aside": str(goals.set_aside) if goals.set_aside else None,
+                **bus.counters.as_dict(),
+            },
         )
         log.info("gateway serving http://%s:%d", self.settings.host, self.settings.port)
         try:

@@ -35,9 +35,10 @@ class LifterService:
             )
         )
         self.store = None
+        self.registry_files_set_aside = 0
         if settings.registry_path is not None:
-            self.store = RegistryStore(settings.registry_path)
-            count = self.store.load_into(self.registry)
+            self.store, count, moved = RegistryStore.open(settings.registry_path, self.registry)
+            self.registry_files_set_aside = int(moved is not None)
             log.info("registry of %d instances loaded from %s", count, settings.registry_path)
         self.joiner = FrameJoiner(settings.max_pending_frames)
         self._instance_count = len(self.registry.instances())
@@ -95,6 +96,7 @@ class LifterService:
             "registry_version": self.registry.version,
             "stale_frames": self.joiner.stale,
             "persistent": self.store is not None,
+            "registry_files_set_aside": self.registry_files_set_aside,
             **self.counters.as_dict(),
         }
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from liftnav.state_files import load_or_set_aside
 from services.lifter.lifting import Observation
 from services.lifter.registry import Instance, ObjectRegistry
 
@@ -39,6 +40,24 @@ class RegistryStore:
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=NORMAL")  # durable against a killed process
         self._db.executescript(SCHEMA)
+
+    @classmethod
+    def open(cls, path: Path, registry: ObjectRegistry) -> tuple["RegistryStore", int, Path | None]:
+        """The store at path with its registry loaded into `registry`: (store, instances loaded,
+        where an unreadable file was moved aside or None). An unreadable file (not a database,
+        truncated, rows that do not parse) is moved aside and an empty registry started
+        (liftnav/state_files.py)."""
+
+        def load(file: Path) -> tuple[RegistryStore, int]:
+            store = cls(file)
+            try:
+                return store, store.load_into(registry)
+            except BaseException:
+                store.close()
+                raise
+
+        (store, count), moved = load_or_set_aside(Path(path), load, what="object registry")
+        return store, count, moved
 
     def close(self) -> None:
         self._db.close()

@@ -30,3 +30,24 @@ def test_the_bound_holds_on_disk_too(tmp_path):
     reopened = GoalStore(max_goals=10, path=path)
     assert [g.goal_id for g in reopened.for_robot("robot1")] == [g.goal_id for g in goals[2:]]
     reopened.close()
+
+
+def test_an_unreadable_goal_store_is_moved_aside_and_an_empty_one_started(tmp_path, caplog):
+    import sqlite3
+
+    path = tmp_path / "goals.sqlite"
+    store = GoalStore(path=path)
+    store.create("robot1", "go to the tv")
+    store.close()
+    with sqlite3.connect(path) as db:
+        db.execute('UPDATE goals SET body = \'{"not": "a goal"}\'')
+    with caplog.at_level("ERROR"):
+        reopened = GoalStore(path=path)
+    assert reopened.for_robot("robot1") == [] and reopened.set_aside is not None
+    assert reopened.set_aside.name.startswith("goals.sqlite.corrupt-") and str(path) in caplog.text
+    kept = reopened.create("robot1", "go to the couch")
+    reopened.close()
+    assert [g.goal_id for g in GoalStore(path=path).for_robot("robot1")] == [kept.goal_id]
+
+    path.write_bytes(b"\x00" * 4096)  # not a database at all
+    assert GoalStore(path=path).set_aside is not None

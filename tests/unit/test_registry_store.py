@@ -54,3 +54,34 @@ def test_object_queries_filter_by_label_and_distance():
 def test_bad_object_queries_are_sentences(params, message):
     with pytest.raises(ValueError, match=message):
         ObjectQuery.parse(params.get)
+
+
+@pytest.mark.parametrize("damage", ["not a database", "truncated", "a row that does not parse"])
+def test_an_unreadable_registry_is_moved_aside_and_an_empty_one_started(tmp_path, damage, caplog):
+    path = tmp_path / "registry.sqlite"
+    registry = ObjectRegistry(RegistryParams())
+    store = RegistryStore(path)
+    registry.add(blob([1, 1, 1], "tv"))
+    store.save(registry)
+    store.close()
+    if damage == "not a database":
+        path.write_bytes(b"this is not a database" * 100)
+    elif damage == "truncated":
+        path.write_bytes(path.read_bytes()[:1000])
+    else:
+        import sqlite3
+
+        with sqlite3.connect(path) as db:
+            db.execute("UPDATE instances SET centroid = 'north,east'")
+    fresh = ObjectRegistry(RegistryParams())
+    with caplog.at_level("ERROR"):
+        reopened, count, moved = RegistryStore.open(path, fresh)
+    assert count == 0 and fresh.instances() == [] and moved is not None
+    assert moved.name.startswith("registry.sqlite.corrupt-") and moved.exists()
+    assert str(path) in caplog.text and str(moved) in caplog.text and "could not be read" in caplog.text
+    fresh.add(blob([2, 2, 1], "chair"))  # and it works as a store again
+    reopened.save(fresh)
+    reopened.close()
+    again, count, moved_again = RegistryStore.open(path, ObjectRegistry(RegistryParams()))
+    assert count == 1 and moved_again is None
+    again.close()
