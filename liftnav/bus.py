@@ -110,12 +110,13 @@ def declare_status(session: zenoh.Session, service: str, describe: Callable[[], 
 
 
 def alive_services(session: zenoh.Session, timeout_s: float = 1.0) -> list[str]:
-    """Service names (e.g. 'mapper') with a live presence token."""
-    names = []
+    """Service names (e.g. 'mapper') with a live presence token, once per instance (a token can
+    answer twice: from this session and through a router)."""
+    tokens = set()
     for reply in session.liveliness().get(keys.ALIVE_ALL, timeout=timeout_s):
         if reply.ok is not None:
-            names.append(str(reply.ok.key_expr).split("/")[3])
-    return names
+            tokens.add(str(reply.ok.key_expr))
+    return [token.split("/")[3] for token in sorted(tokens)]
 
 
 class BusCounters:

@@ -47,10 +47,17 @@ def _play(args) -> None:
             }
         )
     session = open_session(settings)
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())  # Ctrl-C stops the stream, no traceback
     try:
-        play(session, open_dataset(args.dataset), robot_id=args.robot, rate_hz=args.rate_hz, loops=args.loops)
+        dataset = open_dataset(args.dataset)
+        published = play(session, dataset, robot_id=args.robot, rate_hz=args.rate_hz, loops=args.loops, stop=stop)
     finally:
+        signal.signal(signal.SIGINT, previous)
         session.close()
+    if stop.is_set():
+        print(f"stopped by Ctrl-C after {published} of {len(dataset) * args.loops} frames", file=sys.stderr)
+        raise SystemExit(130)
 
 
 def _fleet(args) -> dict[str, tuple[Path, dict]]:
@@ -83,7 +90,7 @@ def _up(args) -> None:
         robots={robot: env for robot, (_, env) in fleet.items()},
         http_port=args.port,
         log_dir=Path(args.log_dir),
-        state_dir=Path(args.state_dir) if args.state_dir else None,
+        state_dir=Path(args.state_dir).resolve() if args.state_dir else None,  # the caller's, not the services' cwd
         topology="router" if args.router else "mesh",
         token=args.token or os.environ.get("LIFTNAV_TOKEN") or None,
         supervise=True,

@@ -3,6 +3,7 @@
 import json
 import logging
 import threading
+import time
 
 import numpy as np
 import zenoh
@@ -108,12 +109,16 @@ class GatewayBus:
 
     def _get_one(self, selector: str, payload: bytes | None, timeout_s: float, what: str) -> bytes:
         refusal = None
+        started = time.monotonic()
         for reply in self.session.get(selector, payload=payload, timeout=timeout_s):
             if reply.ok is not None:
                 return reply.ok.payload.to_bytes()
             refusal = reply.err.payload.to_string()
         if refusal is not None:
             raise QueryRefused(refusal)
+        waited_s = time.monotonic() - started
+        if waited_s < 0.9 * timeout_s:  # the bus ended the query at once: nothing serves it
+            raise ServiceUnavailable(f"no {what} is running: nothing on the bus serves {selector.split('?')[0]}")
         raise ServiceUnavailable(f"the {what} did not answer within {timeout_s:.1f} s")
 
     def objects(

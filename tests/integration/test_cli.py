@@ -62,3 +62,27 @@ def test_play_publishes_every_frame(tmp_path, demo_dataset):
         received = collected.wait_for(8, timeout_s=10)
         subscription.undeclare()
     assert sorted(m.frame_id for m in received) == list(range(8))
+
+
+def test_ctrl_c_stops_play_with_a_sentence_not_a_traceback(tmp_path, demo_dataset):
+    import signal
+    import time
+
+    log = tmp_path / "play.err"
+    with open(log, "w") as stderr:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "liftnav.cli", "play", str(demo_dataset), "--rate-hz", "5", "--loops", "10"],
+            stdout=subprocess.DEVNULL,
+            stderr=stderr,
+        )
+        try:
+            deadline = time.monotonic() + 60
+            while "playing to" not in log.read_text() and time.monotonic() < deadline:  # frames are flowing
+                time.sleep(0.1)
+            process.send_signal(signal.SIGINT)
+            assert process.wait(timeout=30) == 130
+        finally:
+            if process.poll() is None:
+                process.kill()
+    text = log.read_text()
+    assert "stopped by Ctrl-C after" in text and "Traceback" not in text, text[-2000:]

@@ -2,7 +2,6 @@
 gateway process, and on this side of the bus a planner that answers with a trajectory which
 does not keep the robot radius (as the `paper` profile can), then with a verified one."""
 
-import threading
 import time
 
 import numpy as np
@@ -48,12 +47,12 @@ def test_an_unverified_trajectory_never_reaches_a_client_as_succeeded(tmp_path):
         )
         pose = RobotPose(robot_id=ROBOT, stamp_ns=time.time_ns(), world_from_base=np.eye(4).tolist())
         with stack.client(timeout=20.0) as client:
-            stop = threading.Event()
             deadline = time.monotonic() + 30
             while client.get(f"/v1/robots/{ROBOT}").status_code == 404 and time.monotonic() < deadline:
                 session.put(keys.pose(ROBOT), pose.encode())
                 time.sleep(0.1)
-            stop.set()
+            alive = client.get("/healthz").json()["services_alive"]
+            assert alive.count("gateway") == 1, alive  # once per instance, however many replies carry it
             unsafe = client.post(f"/v1/robots/{ROBOT}/goals", json={"position": [2.0, 0.0, 0.0]})
             assert unsafe.status_code == 201, unsafe.text
             goal = unsafe.json()
