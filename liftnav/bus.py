@@ -36,6 +36,11 @@ class ZenohSettings(BaseModel):
     tls_certificate: Path | None = Field(None, description="this process's certificate (PEM), signed by the CA")
     tls_private_key: Path | None = Field(None, description="its private key (PEM)")
     config_file: Path | None = Field(None, description="a Zenoh JSON5 config read first, e.g. a router's ACL")
+    shared_memory: bool = Field(
+        True,
+        description="Zenoh shared memory for large payloads to co-located processes; off for a robot or player "
+        "that comes and goes (the receivers keep each departed session's segments mapped: see README)",
+    )
 
     @model_validator(mode="after")
     def _tls_complete(self) -> "ZenohSettings":
@@ -62,6 +67,7 @@ def make_config(settings: ZenohSettings) -> zenoh.Config:
     config.insert_json5("listen/endpoints", json.dumps(settings.listen))
     config.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast_scouting))
     config.insert_json5("scouting/delay", "0")  # else every open waits 500 ms
+    config.insert_json5("transport/shared_memory/enabled", json.dumps(settings.shared_memory))
     # Peers started in any order find each other quickly.
     config.insert_json5("connect/retry", '{"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}')
     return config

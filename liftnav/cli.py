@@ -36,7 +36,8 @@ def _play(args) -> None:
     from liftnav.datasets import open_dataset
     from liftnav.play import play
 
-    settings = ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen)
+    # A player comes and goes: with shared memory every receiver would keep its segments (issue 13).
+    settings = ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen, shared_memory=args.shared_memory)
     if args.tls_dir:  # the layout of deploy/zenoh/make-certs.sh
         tls_dir = Path(args.tls_dir)
         settings = settings.model_copy(
@@ -196,6 +197,12 @@ def build_parser() -> argparse.ArgumentParser:
     playback.add_argument("--listen", nargs="*", default=[])
     playback.add_argument("--tls-dir", default="", help="mutual TLS: ca.pem, NAME.pem and NAME-key.pem are here")
     playback.add_argument("--tls-name", default="player", help="the certificate to use (the ACL's subject)")
+    playback.add_argument(
+        "--shared-memory",
+        action="store_true",
+        help="publish through Zenoh shared memory (faster on one machine, but every receiver keeps this run's "
+        "segments mapped after it ends)",
+    )
     playback.set_defaults(func=_play)
 
     up = commands.add_parser("up", help="run every service locally, play a world or dataset, serve REST")

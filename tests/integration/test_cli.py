@@ -86,3 +86,31 @@ def test_ctrl_c_stops_play_with_a_sentence_not_a_traceback(tmp_path, demo_datase
                 process.kill()
     text = log.read_text()
     assert "stopped by Ctrl-C after" in text and "Traceback" not in text, text[-2000:]
+
+
+def test_a_robot_that_reconnects_leaves_no_shared_memory_behind(tmp_path, demo_dataset):
+    """Zenoh keeps a departed sender's shared-memory segments mapped in every receiver
+    (eclipse-zenoh/zenoh#2787): `liftnav play` sends without shared memory, so five runs leave the
+    detector with the segments and open files it had after the first."""
+    import os
+
+    import psutil
+
+    subset = tmp_path / "subset"
+    assert liftnav("world", "export", "demo", str(subset), "--frames", "6").returncode == 0
+
+    def held(pid: int) -> tuple[int, int]:
+        process = psutil.Process(pid)
+        segments = {m.path for m in process.memory_maps(grouped=True) if m.path.startswith("/dev/shm/")}
+        return len(segments), process.num_fds()
+
+    with running_stack(tmp_path, ("detector",)) as stack:
+        pid = stack.processes["detector"].pid
+        counts = []
+        for _ in range(5):
+            result = liftnav("play", str(subset), "--rate-hz", "30", "--connect", stack.endpoint("control"))
+            assert result.returncode == 0, result.stderr
+            counts.append(held(pid))
+        stack.check_alive()
+    assert counts[1:] == [counts[0]] * 4, counts
+    assert os.path.isdir("/dev/shm")
