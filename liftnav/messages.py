@@ -246,6 +246,10 @@ class PlanRequest(Message):
         return self
 
 
+# A query refused because the service cannot write its state (disk full, read-only) starts with
+# this; the gateway answers 507 Insufficient Storage for it.
+STORAGE_ERROR = "storage error: "
+
 REASON_CODES = (
     "no_map",
     "start_outside_map",

@@ -12,7 +12,7 @@ from services.gateway import dashboard, events, fleet, goals, maps, metrics, obj
 from services.gateway.auth import Authorizer, authorize
 from services.gateway.bus_client import GatewayBus, ServiceUnavailable
 from services.gateway.deps import BusDep
-from services.gateway.goal_store import GoalStore
+from services.gateway.goal_store import GoalStore, GoalStoreError
 from services.gateway.limits import BodyLimit
 from services.gateway.settings import GatewaySettings
 
@@ -49,6 +49,11 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
     async def service_unavailable(_request: Request, exc: ServiceUnavailable) -> JSONResponse:
         detail = f"{exc}; it may be starting or down, try again shortly."
         return JSONResponse(status_code=503, content={"detail": detail})
+
+    @app.exception_handler(GoalStoreError)  # the goal store's disk: read-only, full
+    async def goal_store_failed(_request: Request, exc: GoalStoreError) -> JSONResponse:
+        detail = f"{exc}; the goal was not planned. Free disk space or make the file writable, then send it again."
+        return JSONResponse(status_code=507, content={"detail": detail})
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:

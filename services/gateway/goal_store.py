@@ -4,6 +4,7 @@ mid-planning is recorded as failed (`gateway_restarted`): its reply went to a pr
 A store that cannot be read is moved aside and an empty one started (liftnav/state_files.py)."""
 
 import collections
+import logging
 import sqlite3
 import threading
 import time
@@ -16,6 +17,11 @@ from services.gateway.schemas import GoalOut
 
 SCHEMA = "CREATE TABLE IF NOT EXISTS goals (seq INTEGER PRIMARY KEY AUTOINCREMENT, goal_id TEXT UNIQUE, body TEXT)"
 UNFINISHED = ("accepted", "planning")
+log = logging.getLogger(__name__)
+
+
+class GoalStoreError(Exception):
+    """A goal could not be written to disk (read-only file, disk full); it is kept in memory."""
 
 
 class GoalStore:
@@ -29,7 +35,10 @@ class GoalStore:
         self._max_goals = max_goals
         self._on_change = on_change
         self._db = None
+        self._path = None if path is None else Path(path)
         self.set_aside: Path | None = None  # where an unreadable goal store was moved at start
+        self.write_error: str | None = None  # the last write's failure, None once a write succeeds again
+        self.write_failures = 0
         if path is not None:
             (self._db, self._goals), self.set_aside = load_or_set_aside(Path(path), self._open, what="goal store")
 
@@ -73,16 +82,29 @@ class GoalStore:
             while len(self._goals) > self._max_goals:
                 evicted.append(self._goals.popitem(last=False)[0])
             if self._db is not None:
-                with self._db:
-                    self._db.execute("BEGIN")
-                    self._db.execute(  # an update keeps the goal's place (seq)
-                        "INSERT INTO goals (goal_id, body) VALUES (?, ?)"
-                        " ON CONFLICT (goal_id) DO UPDATE SET body = excluded.body",
-                        (goal.goal_id, goal.model_dump_json()),
-                    )
-                    self._db.executemany("DELETE FROM goals WHERE goal_id = ?", [(g,) for g in evicted])
+                self._write(goal, evicted)
         if self._on_change is not None:
             self._on_change(goal)
+
+    def _write(self, goal: GoalOut, evicted: list[str]) -> None:
+        """One transaction; a failure (read-only, disk full) is recorded and raised as GoalStoreError,
+        the goal kept in memory, and the next save tries again."""
+        try:
+            with self._db:
+                self._db.execute("BEGIN")
+                self._db.execute(  # an update keeps the goal's place (seq)
+                    "INSERT INTO goals (goal_id, body) VALUES (?, ?)"
+                    " ON CONFLICT (goal_id) DO UPDATE SET body = excluded.body",
+                    (goal.goal_id, goal.model_dump_json()),
+                )
+                self._db.executemany("DELETE FROM goals WHERE goal_id = ?", [(g,) for g in evicted])
+        except sqlite3.Error as exc:
+            self.write_error, self.write_failures = f"{type(exc).__name__}: {exc}", self.write_failures + 1
+            log.error("could not record goal %s in %s (%s); kept in memory only", goal.goal_id, self._path, exc)
+            raise GoalStoreError(f"the gateway could not record the goal in {self._path} ({exc})") from None
+        if self.write_error is not None:
+            log.info("goal records are written to %s again", self._path)
+        self.write_error = None
 
     def get(self, goal_id: str) -> GoalOut | None:
         with self._lock:

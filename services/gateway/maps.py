@@ -9,7 +9,7 @@ import numpy as np
 from fastapi import APIRouter, HTTPException, Query, Response
 
 from liftnav.map_grid import RobotMap
-from liftnav.messages import MapSlices
+from liftnav.messages import STORAGE_ERROR, MapSlices
 from services.gateway.bus_client import QueryRefused
 from services.gateway.deps import BusDep, require_robot
 from services.gateway.schemas import MapOut, SnapshotOut
@@ -71,5 +71,6 @@ def create_snapshot(robot_id: str, bus: BusDep) -> SnapshotOut:
     try:
         path = bus.snapshot(robot_id)
     except QueryRefused as exc:
-        raise HTTPException(409, f"the mapper of {robot_id} did not save: {exc}.") from None
+        status = 507 if str(exc).startswith(STORAGE_ERROR) else 409  # its disk, or no snapshot folder
+        raise HTTPException(status, f"the mapper of {robot_id} did not save: {exc}.") from None
     return SnapshotOut(robot_id=robot_id, path=path)

@@ -2,6 +2,7 @@
 change, and answered on query with an optional `label` filter: `.../objects?label=tv`)."""
 
 import logging
+import sqlite3
 import time
 
 import numpy as np
@@ -36,6 +37,8 @@ class LifterService:
         )
         self.store = None
         self.registry_files_set_aside = 0
+        self.registry_write_error: str | None = None
+        self.registry_write_failures = 0
         if settings.registry_path is not None:
             self.store, count, moved = RegistryStore.open(settings.registry_path, self.registry)
             self.registry_files_set_aside = int(moved is not None)
@@ -97,6 +100,8 @@ class LifterService:
             "stale_frames": self.joiner.stale,
             "persistent": self.store is not None,
             "registry_files_set_aside": self.registry_files_set_aside,
+            "registry_write_error": self.registry_write_error,
+            "registry_write_failures": self.registry_write_failures,
             **self.counters.as_dict(),
         }
 
@@ -162,5 +167,24 @@ class LifterService:
     def _publish_registry(self) -> None:
         self._instance_count = len(self.registry.instances())  # what status() reports from the bus thread
         if self.store is not None:
-            self.store.save(self.registry)  # committed before anyone hears of it
+            self._save_registry()  # committed before anyone hears of it, when the disk allows
         self._objects_pub.put(self._object_list().encode())
+
+    def _save_registry(self) -> None:
+        """A failing write (read-only file, disk full) is an error in the status, not a crash: the
+        registry goes on in memory and its unsaved observations are written with the next change."""
+        try:
+            self.store.save(self.registry)
+        except sqlite3.Error as exc:
+            self.registry_write_failures += 1
+            if self.registry_write_error is None:
+                log.error(
+                    "could not write the registry to %s (%s); serving it from memory, retrying at every change",
+                    self.settings.registry_path,
+                    exc,
+                )
+            self.registry_write_error = f"{type(exc).__name__}: {exc}"
+            return
+        if self.registry_write_error is not None:
+            log.info("the registry is written to %s again", self.settings.registry_path)
+        self.registry_write_error = None

@@ -16,7 +16,7 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
 from liftnav.images import decode_rgb, decode_uint16_png
-from liftnav.messages import ArrayBlob, CameraIntrinsics, FusedDepth, MapSlices, RGBDFrame
+from liftnav.messages import STORAGE_ERROR, ArrayBlob, CameraIntrinsics, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
 from services.mapper.body_space import BodyParams
 from services.mapper.mapping import Mapper
@@ -93,6 +93,8 @@ class MapperService:
         )
         self.map_version = 0
         self.snapshots_set_aside = 0
+        self.snapshot_error: str | None = None  # the last snapshot's failure, None once one succeeds
+        self.snapshot_failures = 0
         if settings.snapshot_dir is not None:
             resumed = load_snapshot(settings.snapshot_dir, self.mapper)
             self.map_version = resumed.version or 0
@@ -179,6 +181,8 @@ class MapperService:
             "frames_coalesced": self.inbox.dropped["frame"],
             "active_blocks": self.mapper.tsdf.active_block_count(),
             "snapshots_set_aside": self.snapshots_set_aside,
+            "snapshot_error": self.snapshot_error,
+            "snapshot_failures": self.snapshot_failures,
             "stage_ms": self.timer.mean_ms(),
             **self.counters.as_dict(),
         }
@@ -338,15 +342,26 @@ class MapperService:
         query.drop()
 
     def save_snapshot(self):
+        """The snapshot's path, or None when it could not be written (disk full, read-only): an
+        error in the status and the log, the map served from memory, the next interval retries."""
         self._sync()
         started = time.monotonic()
-        path = save_snapshot(self.settings.snapshot_dir, self.mapper, map_version=self.map_version)
+        try:
+            path = save_snapshot(self.settings.snapshot_dir, self.mapper, map_version=self.map_version)
+        except OSError as exc:
+            self.snapshot_failures += 1
+            self.snapshot_error = f"{STORAGE_ERROR}{exc}"
+            log.error("could not save the map to %s (%s); serving it from memory", self.settings.snapshot_dir, exc)
+            return None
+        self.snapshot_error = None
         log.info("saved the map to %s in %.2f s", path, time.monotonic() - started)
         return path
 
     def _answer_snapshot(self, query: zenoh.Query) -> None:
         if self.settings.snapshot_dir is None:
             query.reply_err(b"snapshots are off: set MAPPER_SNAPSHOT_DIR")
+        elif (path := self.save_snapshot()) is None:
+            query.reply_err(self.snapshot_error.encode())
         else:
-            query.reply(keys.map_snapshot(self.settings.robot_id), str(self.save_snapshot()).encode())
+            query.reply(keys.map_snapshot(self.settings.robot_id), str(path).encode())
         query.drop()

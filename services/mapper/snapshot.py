@@ -12,6 +12,7 @@ the new snapshot complete. A snapshot damaged all the same (a disk error, a pers
 aside when loading and the one before it resumed: bad state on disk never stops the mapper.
 """
 
+import errno
 import json
 import logging
 import os
@@ -49,10 +50,29 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def save_snapshot(directory: Path, mapper: Mapper, *, map_version: int) -> Path:
+    """Writes a snapshot; OSError when it cannot (disk full, read-only), with nothing left behind.
+    Free space is checked first: Open3D aborts the process when a write fails inside it."""
     directory.mkdir(parents=True, exist_ok=True)
+    grid = mapper.grid
+    need = mapper.tsdf.saved_size_bytes() + sum(getattr(grid, name).nbytes for name in GRID_LAYERS) + 1_000_000
+    free = shutil.disk_usage(directory).free
+    if free < 1.2 * need:
+        raise OSError(
+            errno.ENOSPC, f"{directory} has {free / 1e6:.1f} MB free, a snapshot needs about {need / 1e6:.1f} MB"
+        )
     number = _latest_number(directory) + 1
     tmp = directory / f".tmp-{os.getpid()}-{number}"
     shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        return _write(directory, tmp, number, mapper, map_version)
+    except (OSError, RuntimeError) as exc:  # Open3D raises RuntimeError for what it could not write
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise
+        raise OSError(errno.EIO, f"the snapshot could not be written to {directory}: {exc}") from exc
+
+
+def _write(directory: Path, tmp: Path, number: int, mapper: Mapper, map_version: int) -> Path:
     tmp.mkdir()
     mapper.tsdf.save(tmp / "tsdf.npz")
     grid = mapper.grid

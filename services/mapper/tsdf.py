@@ -147,6 +147,11 @@ class TsdfMap:
     def active_block_count(self) -> int:
         return int(self._grid.hashmap().size())
 
+    def saved_size_bytes(self) -> int:
+        """About the bytes save() writes: every active block's voxels (tsdf, weight, colour)."""
+        channels = 5 if self.params.integrate_color else 2
+        return self.active_block_count() * (self.params.block_resolution**3 * channels * 4 + 3 * 4)
+
     def save(self, path: Path) -> None:
         self._grid.save(str(path))
 

@@ -51,3 +51,30 @@ def test_an_unreadable_goal_store_is_moved_aside_and_an_empty_one_started(tmp_pa
 
     path.write_bytes(b"\x00" * 4096)  # not a database at all
     assert GoalStore(path=path).set_aside is not None
+
+
+def test_a_goal_store_that_cannot_write_keeps_goals_in_memory_says_so_and_recovers(tmp_path):
+    import pytest
+
+    from services.gateway.goal_store import GoalStoreError
+
+    store = GoalStore(path=tmp_path / "goals.sqlite")
+    store._db.execute("PRAGMA query_only = ON")  # as a read-only file (root ignores file modes)
+    with pytest.raises(GoalStoreError, match="could not record the goal"):
+        store.create("robot1", "go to the tv")
+    assert "readonly" in store.write_error and store.write_failures == 1
+    assert len(store.for_robot("robot1")) == 1  # kept in memory
+    store._db.execute("PRAGMA query_only = OFF")  # writable again: the next save goes through
+    store.create("robot1", "go to the couch")
+    assert store.write_error is None
+
+    pages = store._db.execute("PRAGMA page_count").fetchone()[0]
+    store._db.execute(f"PRAGMA max_page_count = {pages}")  # the disk is full
+    with pytest.raises(GoalStoreError, match="full"):
+        for n in range(2000):
+            store.create("robot1", f"go to the chair #{n} " + "x" * 150)
+    assert "full" in store.write_error
+    store._db.execute("PRAGMA max_page_count = 1000000")
+    store.create("robot1", "go to the bed")
+    assert store.write_error is None
+    store.close()

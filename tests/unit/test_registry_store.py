@@ -85,3 +85,23 @@ def test_an_unreadable_registry_is_moved_aside_and_an_empty_one_started(tmp_path
     again, count, moved_again = RegistryStore.open(path, ObjectRegistry(RegistryParams()))
     assert count == 1 and moved_again is None
     again.close()
+
+
+def test_a_failing_registry_write_keeps_its_observations_for_the_next_one(tmp_path):
+    import sqlite3
+
+    path = tmp_path / "registry.sqlite"
+    store = RegistryStore(path)
+    registry = ObjectRegistry(RegistryParams())
+    registry.add(blob([1, 1, 1], "tv"))
+    store._db.execute("PRAGMA query_only = ON")  # read-only (root ignores file modes)
+    with pytest.raises(sqlite3.OperationalError, match="readonly"):
+        store.save(registry)
+    assert registry.unsaved  # nothing lost: written with the next save
+    store._db.execute("PRAGMA query_only = OFF")
+    store.save(registry)
+    store.close()
+    restored = ObjectRegistry(RegistryParams())
+    reopened, count, _ = RegistryStore.open(path, restored)
+    assert count == 1 and restored.instances()[0].observations == registry.instances()[0].observations
+    reopened.close()

@@ -187,3 +187,33 @@ def test_a_damaged_newest_snapshot_is_set_aside_and_the_one_before_resumed(tmp_p
     for version in (9, 10, 11):  # and do not confuse the numbering or the pruning of old snapshots
         save_snapshot(tmp_path, mapper, map_version=version)
     assert load_snapshot(tmp_path, plane_mapper()).version == 11 and len(list(tmp_path.glob("snapshot-*"))) == 4
+
+
+def test_a_snapshot_that_cannot_be_written_leaves_nothing_behind_and_says_why(tmp_path, monkeypatch):
+    import errno
+    import shutil
+    from collections import namedtuple
+
+    from services.mapper import snapshot
+
+    mapper = plane_mapper()
+    mapper.integrate_frame(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
+    mapper.update_grid()
+    good = save_snapshot(tmp_path, mapper, map_version=3)
+    usage = namedtuple("usage", "total used free")
+    real_disk_usage = shutil.disk_usage
+    monkeypatch.setattr(snapshot.shutil, "disk_usage", lambda _path: usage(5_000_000, 4_900_000, 100_000))
+    with pytest.raises(OSError, match="MB free, a snapshot needs about") as full:
+        save_snapshot(tmp_path, mapper, map_version=4)  # checked before Open3D could abort on a full disk
+    assert full.value.errno == errno.ENOSPC
+    monkeypatch.setattr(snapshot.shutil, "disk_usage", real_disk_usage)
+
+    def failing_savez(*_args, **_kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(snapshot.np, "savez", failing_savez)  # the disk fills while writing
+    with pytest.raises(OSError, match="No space left"):
+        save_snapshot(tmp_path, mapper, map_version=5)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["LATEST", good.name]  # no temporaries
+    monkeypatch.undo()
+    assert load_snapshot(tmp_path, plane_mapper()).version == 3
