@@ -134,8 +134,10 @@ def load_snapshot(directory: Path, mapper: Mapper) -> Resumed:
     tried, then an empty map; temporaries of killed writers are swept first. A snapshot made with
     other map settings is refused with SnapshotMismatch (a ValueError) naming it."""
     directory = Path(directory)
-    for stale in directory.glob(".tmp-*"):
+    for stale in directory.glob(".tmp-*"):  # snapshots whose writer was killed
         shutil.rmtree(stale, ignore_errors=True)
+    for stale in directory.glob(".LATEST.tmp-*"):  # and half-written LATEST files
+        stale.unlink(missing_ok=True)
     resumed = Resumed()
     for snapshot in _candidates(directory):
         try:

@@ -168,12 +168,14 @@ def test_a_damaged_newest_snapshot_is_set_aside_and_the_one_before_resumed(tmp_p
     else:
         (newest / "meta.json").unlink()
     (tmp_path / ".tmp-123-9").mkdir()
+    (tmp_path / ".LATEST.tmp-123").write_text("snapshot-")
     restored = plane_mapper()
     with caplog.at_level("ERROR"):
         resumed = load_snapshot(tmp_path, restored)
     assert resumed.version == 7 and len(resumed.set_aside) == 1
     assert resumed.set_aside[0].name.startswith("snapshot-2.corrupt-") and resumed.set_aside[0].is_dir()
     assert not newest.exists() and older.exists() and not (tmp_path / ".tmp-123-9").exists()
+    assert not (tmp_path / ".LATEST.tmp-123").exists()
     assert str(newest) in caplog.text and "could not be read" in caplog.text
     np.testing.assert_array_equal(restored.grid.states, mapper.grid.states)
     # Both damaged: an empty map, said so; what was set aside stays for a person to look at.
