@@ -25,6 +25,7 @@ from services.mapper.slices import SliceTracker
 from services.mapper.snapshot import load_snapshot, save_snapshot
 from services.mapper.stage_timer import StageTimer
 from services.mapper.tsdf import TsdfParams
+from services.mapper.versions import MapVersions
 
 log = logging.getLogger(__name__)
 
@@ -91,14 +92,16 @@ class MapperService:
                 max_trail_step_m=settings.body_trail_max_step_m,
             ),
         )
-        self.map_version = 0
+        resumed_version = 0
         self.snapshots_set_aside = 0
         self.snapshot_error: str | None = None  # the last snapshot's failure, None once one succeeds
         self.snapshot_failures = 0
         if settings.snapshot_dir is not None:
             resumed = load_snapshot(settings.snapshot_dir, self.mapper)
-            self.map_version = resumed.version or 0
+            resumed_version = resumed.version or 0
             self.snapshots_set_aside = len(resumed.set_aside)
+        self.versions = MapVersions(settings.snapshot_dir, resumed=resumed_version)  # never back in time
+        self.map_version = self.versions.current
         self.counters = BusCounters()
         self.timer = StageTimer()
         self.inbox = Inbox({"frame": settings.frame_queue, "slices": 16, "depth": 16, "snapshot": 4})
@@ -183,6 +186,7 @@ class MapperService:
             "snapshots_set_aside": self.snapshots_set_aside,
             "snapshot_error": self.snapshot_error,
             "snapshot_failures": self.snapshot_failures,
+            "version_reservation_error": self.versions.write_error,
             "stage_ms": self.timer.mean_ms(),
             **self.counters.as_dict(),
         }
@@ -264,7 +268,7 @@ class MapperService:
         """On the grid worker: fold fused blocks into the grid, then publish what changed."""
         self.mapper.grid.update_blocks(*blocks)
         if self.mapper.grid.refresh():
-            self.map_version += 1
+            self.map_version = self.versions.next()
             if publish:
                 self._publish_slices()
 

@@ -38,7 +38,7 @@ def test_damaged_snapshot_registry_and_goal_store_are_set_aside_and_the_stack_se
             assert client.post(f"/v1/robots/{ROBOT}/map/snapshot").status_code == 200
     snapshots = sorted((state / f"mapper-{ROBOT}").glob("snapshot-*"), key=lambda p: int(p.name.split("-")[1]))
     assert len(snapshots) == 2, snapshots
-    older_version = json.loads((snapshots[0] / "meta.json").read_text())["map_version"]
+    newest_version = json.loads((snapshots[-1] / "meta.json").read_text())["map_version"]
     tsdf = snapshots[-1] / "tsdf.npz"
     tsdf.write_bytes(tsdf.read_bytes()[: tsdf.stat().st_size // 2])  # the newest truncated
     (state / f"registry-{ROBOT}.sqlite").write_bytes(b"not a database" * 500)
@@ -49,7 +49,8 @@ def test_damaged_snapshot_registry_and_goal_store_are_set_aside_and_the_stack_se
     with running_stack(tmp_path / "second", SERVICES, robot_id=ROBOT, state_dir=state, service_env=env) as stack:
         counted = statuses(stack.session)
         assert counted["mapper"]["snapshots_set_aside"] == 1
-        assert counted["mapper"]["map_version"] == older_version  # the snapshot before the damaged one
+        assert f"resumed the map from {snapshots[0]}" in stack.log_tail("mapper", lines=200)  # the one before
+        assert counted["mapper"]["map_version"] > newest_version  # and versions never go back
         assert counted["lifter"]["registry_files_set_aside"] == 1
         assert counted["gateway"]["goal_store_set_aside"].startswith(str(state / "goals.sqlite.corrupt-"))
         for name, what in (("mapper", "map snapshot"), ("lifter", "object registry"), ("gateway", "goal store")):
