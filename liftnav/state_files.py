@@ -41,7 +41,9 @@ def load_or_set_aside(path: Path, load: Callable[[Path], T], *, what: str) -> tu
     try:
         return load(path), None
     except UNREADABLE as exc:
-        if not Path(path).exists():
+        # A locked or unopenable database (another process holds it, a read-only folder) is not a
+        # damaged one: nothing is moved, the error stands.
+        if not Path(path).exists() or isinstance(exc, sqlite3.OperationalError):
             raise
         moved = set_aside(path)
         log.error(
