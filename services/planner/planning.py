@@ -202,21 +202,15 @@ def plan_path(
         skeleton = grid.prune_line_of_sight(skeleton)
         stage_ms["prune"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
     path = None
-    path_start = way_out[-1]  # the exact start, or where the way out of the inflation layer ends
     if profile is not None:
-        path = _spline_path(grid, path_start, skeleton, goal, profile, params, deadline_s, stage_ms, way_out)
+        path = _spline_path(grid, way_out, skeleton, goal, profile, params, deadline_s, stage_ms)
     if path is None:
         path = _seed_path(
-            path_start, skeleton, goal, params, planner=SEED_ONLY if profile is None else _fallback_name(profile)
-        )
-    if len(way_out) > 1:  # fly the way out first, the whole trajectory timed from rest at the start
-        path.points_world_m = np.vstack([way_out[:-1], path.points_world_m])
-        path.times_s = time_optimal_times_s(
-            path.points_world_m, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2
+            way_out, skeleton, goal, params, planner=SEED_ONLY if profile is None else _fallback_name(profile)
         )
     path.goal_world_m, path.stage_ms = goal, stage_ms
     clock = time.perf_counter()
-    if path.min_clearance_m != path.min_clearance_m:  # not yet checked (NaN)
+    if np.isnan(path.min_clearance_m):  # the spline path checked itself; the A* path not yet
         path.min_clearance_m = trajectory_clearance_m(grid, path.points_world_m)
     path.verified = path.min_clearance_m >= params.grid.robot_radius_m
     stage_ms["check"] = (time.perf_counter() - clock) * 1000
@@ -260,18 +254,21 @@ def _fallback_name(profile) -> str:
     return f"{SEED_ONLY} (the {profile.name} spline came closer than the robot radius to a mapped surface)"
 
 
-def _seed_path(start, skeleton, goal, params: PlannerParams, *, planner: str) -> PlannedPath:
+def _seed_path(way_out, skeleton, goal, params: PlannerParams, *, planner: str) -> PlannedPath:
+    """The A* path from where the way out (K, 3) ends, the way out flown first."""
+    start = way_out[-1]
     inner = trim_ends(np.vstack([start, skeleton, goal]), params.grid.inflation_m)
-    points = resample(np.vstack([start, inner, goal]), params.output_spacing_m)
+    points = np.vstack([way_out[:-1], resample(np.vstack([start, inner, goal]), params.output_spacing_m)])
     times = time_optimal_times_s(points, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
     return PlannedPath(points, times, goal, planner)
 
 
-def _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage_ms, way_out) -> PlannedPath | None:
-    """The optimised spline trajectory from start (where the way out (K, 3) ends), or None when the
-    profile verifies it and it fails: the whole trajectory, end links and the way out included,
-    must keep the robot radius from the map (also after one retry with control points twice as
-    dense)."""
+def _spline_path(grid, way_out, skeleton, goal, profile, params, deadline_s, stage_ms) -> PlannedPath | None:
+    """The optimised spline trajectory from where the way out (K, 3) ends, the way out flown first,
+    or None when the profile verifies it and it fails: the whole trajectory, end links and the way
+    out included, must keep the robot radius from the map (also after one retry with control
+    points twice as dense)."""
+    start = way_out[-1]  # the exact start, or where the way out of the inflation layer ends
     seed = np.vstack([start, skeleton, goal])
     clock = time.perf_counter()
     spacings = [profile.control_spacing_m]
@@ -288,8 +285,15 @@ def _spline_path(grid, start, skeleton, goal, profile, params, deadline_s, stage
         if len(kept) < 2:  # shorter than the two cut-backs: keep its middle
             kept = np.array([len(s) // 2 - 1, len(s) // 2])
         derivatives = tuple(b[kept] @ control for b in bases)
-        timed = time_spline(start, derivatives, goal, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
-        clearance_m = trajectory_clearance_m(grid, np.vstack([way_out[:-1], timed.points_world_m]))
+        timed = time_spline(
+            start,
+            derivatives,
+            goal,
+            v_max_mps=params.v_max_mps,
+            a_max_mps2=params.a_max_mps2,
+            prefix_world_m=way_out[:-1],
+        )
+        clearance_m = trajectory_clearance_m(grid, timed.points_world_m)
         if not profile.verify_clearance or clearance_m >= params.grid.robot_radius_m:
             break
     stage_ms["optimise"] = (time.perf_counter() - clock) * 1000

@@ -19,7 +19,7 @@ from services.planner.time_optimal import time_optimal_times_s
 
 @dataclass
 class TimedSpline:
-    points_world_m: np.ndarray  # (N, 3): start, start link, the spline samples, goal link, goal
+    points_world_m: np.ndarray  # (N, 3): [the way out,] start, start link, the spline samples, goal link, goal
     times_s: np.ndarray  # (N,) time-optimal
     seconds_per_u: float  # T of the uniform-rate timing (for jerk comparisons)
 
@@ -51,15 +51,19 @@ def time_spline(
     v_max_mps: float,
     a_max_mps2: float,
     link_spacing_m: float = 0.02,
+    prefix_world_m: np.ndarray | None = None,
 ) -> TimedSpline:
     """The spline's samples kept between the cut-back ends, with derivatives (p, dp/du, d2p/du2,
-    d3p/du3), each (M, 3) at evenly spaced u, joined by straight links to the exact start and goal."""
+    d3p/du3), each (M, 3) at evenly spaced u, joined by straight links to the exact start and goal;
+    prefix_world_m (K, 3): the points flown before the start (the way out of the inflation layer),
+    timed with the rest, from rest at its first point."""
     p = derivatives[0]
     if len(p) < 2:
         raise ValueError("a timed spline needs at least 2 samples")
     start_link = _link(start_world_m, p[0], link_spacing_m)
     goal_link = _link(p[-1], goal_world_m, link_spacing_m)
-    points = np.vstack([start_link[:-1], p, goal_link[1:]])
+    prefix = np.zeros((0, 3)) if prefix_world_m is None else np.asarray(prefix_world_m, float)
+    points = np.vstack([prefix, start_link[:-1], p, goal_link[1:]])
     seconds_per_u = uniform_rate_seconds_per_u(
         derivatives,
         float(np.linalg.norm(p[0] - start_world_m)),
