@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from liftnav.polyline import arclength_m
+
 
 @dataclass(frozen=True)
 class CostParams:
@@ -85,8 +87,7 @@ def end_margins(
     reached at the pinned end, the whole degree-8 spline swung sideways (the demo's "go to the tv":
     1.3 m). Near the ends the spline need only keep what the robot itself has there (planning.py
     passes the start's and goal's clearance, at least r, at most the margin)."""
-    steps = np.linalg.norm(np.diff(samples_world_m, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(steps)])
+    s = arclength_m(samples_world_m)
     margins = np.full(len(s), float(margin_m))
     if ramp_m <= 0:
         return margins

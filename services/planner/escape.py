@@ -15,6 +15,7 @@ than r to a surface is blocked: the robot cannot be there as the map says.
 import numpy as np
 from scipy import ndimage
 
+from liftnav.polyline import resample
 from services.planner.astar import astar
 from services.planner.failures import PlanFailure
 from services.planner.grid import InflatedGrid
@@ -83,8 +84,7 @@ def prune_keeping(grid: InflatedGrid, points_world_m: np.ndarray, clearance_m: f
 
 
 def _segment_keeps(grid: InflatedGrid, a: np.ndarray, b: np.ndarray, clearance_m: float) -> bool:
-    n = max(2, int(np.ceil(np.linalg.norm(b - a) / (grid.cell_size_m / 4))) + 1)
-    points = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    points = resample(np.vstack([a, b]), grid.cell_size_m / 4)
     return bool(grid.surface_distance.sample(points)[0].min() >= clearance_m)
 
 

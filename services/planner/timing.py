@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from liftnav.polyline import resample
 from services.planner.time_optimal import time_optimal_times_s
 
 
@@ -22,11 +23,6 @@ class TimedSpline:
     points_world_m: np.ndarray  # (N, 3): [the way out,] start, start link, the spline samples, goal link, goal
     times_s: np.ndarray  # (N,) time-optimal
     seconds_per_u: float  # T of the uniform-rate timing (for jerk comparisons)
-
-
-def _link(a: np.ndarray, b: np.ndarray, spacing_m: float) -> np.ndarray:
-    n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
-    return a + np.linspace(0.0, 1.0, n + 1)[:, None] * (b - a)
 
 
 def uniform_rate_seconds_per_u(
@@ -60,8 +56,8 @@ def time_spline(
     p = derivatives[0]
     if len(p) < 2:
         raise ValueError("a timed spline needs at least 2 samples")
-    start_link = _link(start_world_m, p[0], link_spacing_m)
-    goal_link = _link(p[-1], goal_world_m, link_spacing_m)
+    start_link = resample(np.vstack([start_world_m, p[0]]), link_spacing_m)
+    goal_link = resample(np.vstack([p[-1], goal_world_m]), link_spacing_m)
     prefix = np.zeros((0, 3)) if prefix_world_m is None else np.asarray(prefix_world_m, float)
     points = np.vstack([prefix, start_link[:-1], p, goal_link[1:]])
     seconds_per_u = uniform_rate_seconds_per_u(
