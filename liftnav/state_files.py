@@ -55,3 +55,24 @@ def load_or_set_aside(path: Path, load: Callable[[Path], T], *, what: str) -> tu
             moved,
         )
         return load(path), moved
+
+
+class WriteHealth:
+    """How a service's writes to one place go: the last failure (None once a write succeeds
+    again) and how many failed, for its status; the log says when writing stops and when it works
+    again (not at every failed retry). The caller keeps serving from memory and retries."""
+
+    def __init__(self, what: str, path: Path | None) -> None:
+        self.what, self.path = what, path
+        self.error: str | None = None
+        self.failures = 0
+
+    def failed(self, exc: BaseException) -> None:
+        if self.error is None:
+            log.error("could not write the %s to %s (%s); serving from memory and retrying", self.what, self.path, exc)
+        self.error, self.failures = f"{type(exc).__name__}: {exc}", self.failures + 1
+
+    def succeeded(self) -> None:
+        if self.error is not None:
+            log.info("the %s is written to %s again", self.what, self.path)
+        self.error = None

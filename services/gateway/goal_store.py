@@ -4,7 +4,6 @@ mid-planning is recorded as failed (`gateway_restarted`): its reply went to a pr
 A store that cannot be read is moved aside and an empty one started (liftnav/state_files.py)."""
 
 import collections
-import logging
 import sqlite3
 import threading
 import time
@@ -12,12 +11,11 @@ import uuid
 from collections.abc import Callable
 from pathlib import Path
 
-from liftnav.state_files import load_or_set_aside
+from liftnav.state_files import WriteHealth, load_or_set_aside
 from services.gateway.schemas import GoalOut
 
 SCHEMA = "CREATE TABLE IF NOT EXISTS goals (seq INTEGER PRIMARY KEY AUTOINCREMENT, goal_id TEXT UNIQUE, body TEXT)"
 UNFINISHED = ("accepted", "planning")
-log = logging.getLogger(__name__)
 
 
 class GoalStoreError(Exception):
@@ -37,8 +35,7 @@ class GoalStore:
         self._db = None
         self._path = None if path is None else Path(path)
         self.set_aside: Path | None = None  # where an unreadable goal store was moved at start
-        self.write_error: str | None = None  # the last write's failure, None once a write succeeds again
-        self.write_failures = 0
+        self.writes = WriteHealth("goal records", self._path)
         if path is not None:
             (self._db, self._goals), self.set_aside = load_or_set_aside(Path(path), self._open, what="goal store")
 
@@ -99,12 +96,9 @@ class GoalStore:
                 )
                 self._db.executemany("DELETE FROM goals WHERE goal_id = ?", [(g,) for g in evicted])
         except sqlite3.Error as exc:
-            self.write_error, self.write_failures = f"{type(exc).__name__}: {exc}", self.write_failures + 1
-            log.error("could not record goal %s in %s (%s); kept in memory only", goal.goal_id, self._path, exc)
+            self.writes.failed(exc)
             raise GoalStoreError(f"the gateway could not record the goal in {self._path} ({exc})") from None
-        if self.write_error is not None:
-            log.info("goal records are written to %s again", self._path)
-        self.write_error = None
+        self.writes.succeeded()
 
     def get(self, goal_id: str) -> GoalOut | None:
         with self._lock:

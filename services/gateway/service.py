@@ -55,8 +55,8 @@ class GatewayService:
                 "robot_id": "*",
                 "device": "CPU",
                 "goal_store_set_aside": str(goals.set_aside) if goals.set_aside else None,
-                "goal_store_write_error": goals.write_error,
-                "goal_store_write_failures": goals.write_failures,
+                "goal_store_write_error": goals.writes.error,
+                "goal_store_write_failures": goals.writes.failures,
                 **bus.counters.as_dict(),
             },
         )

@@ -13,6 +13,7 @@ from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, su
 from liftnav.masks import full_mask
 from liftnav.messages import Detections, FusedDepth, ObjectInstance, ObjectList
 from liftnav.service_runtime import handle_safely
+from liftnav.state_files import WriteHealth
 from services.lifter.frame_join import FrameJoiner
 from services.lifter.lifting import Observation, lift_pixels
 from services.lifter.queries import ObjectQuery
@@ -37,8 +38,7 @@ class LifterService:
         )
         self.store = None
         self.registry_files_set_aside = 0
-        self.registry_write_error: str | None = None
-        self.registry_write_failures = 0
+        self.registry_writes = WriteHealth("object registry", settings.registry_path)
         if settings.registry_path is not None:
             self.store, count, moved = RegistryStore.open(settings.registry_path, self.registry)
             self.registry_files_set_aside = int(moved is not None)
@@ -100,8 +100,8 @@ class LifterService:
             "stale_frames": self.joiner.stale,
             "persistent": self.store is not None,
             "registry_files_set_aside": self.registry_files_set_aside,
-            "registry_write_error": self.registry_write_error,
-            "registry_write_failures": self.registry_write_failures,
+            "registry_write_error": self.registry_writes.error,
+            "registry_write_failures": self.registry_writes.failures,
             **self.counters.as_dict(),
         }
 
@@ -176,15 +176,6 @@ class LifterService:
         try:
             self.store.save(self.registry)
         except sqlite3.Error as exc:
-            self.registry_write_failures += 1
-            if self.registry_write_error is None:
-                log.error(
-                    "could not write the registry to %s (%s); serving it from memory, retrying at every change",
-                    self.settings.registry_path,
-                    exc,
-                )
-            self.registry_write_error = f"{type(exc).__name__}: {exc}"
+            self.registry_writes.failed(exc)
             return
-        if self.registry_write_error is not None:
-            log.info("the registry is written to %s again", self.settings.registry_path)
-        self.registry_write_error = None
+        self.registry_writes.succeeded()

@@ -18,6 +18,7 @@ from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, su
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import STORAGE_ERROR, ArrayBlob, CameraIntrinsics, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
+from liftnav.state_files import WriteHealth
 from services.mapper.body_space import BodyParams
 from services.mapper.mapping import Mapper
 from services.mapper.settings import MapperSettings
@@ -94,8 +95,7 @@ class MapperService:
         )
         resumed_version = 0
         self.snapshots_set_aside = 0
-        self.snapshot_error: str | None = None  # the last snapshot's failure, None once one succeeds
-        self.snapshot_failures = 0
+        self.snapshot_writes = WriteHealth("map snapshot", settings.snapshot_dir)
         if settings.snapshot_dir is not None:
             resumed = load_snapshot(settings.snapshot_dir, self.mapper)
             resumed_version = resumed.version or 0
@@ -184,9 +184,9 @@ class MapperService:
             "frames_coalesced": self.inbox.dropped["frame"],
             "active_blocks": self.mapper.tsdf.active_block_count(),
             "snapshots_set_aside": self.snapshots_set_aside,
-            "snapshot_error": self.snapshot_error,
-            "snapshot_failures": self.snapshot_failures,
-            "version_reservation_error": self.versions.write_error,
+            "snapshot_error": self.snapshot_writes.error,
+            "snapshot_failures": self.snapshot_writes.failures,
+            "version_reservation_error": self.versions.writes.error,
             "stage_ms": self.timer.mean_ms(),
             **self.counters.as_dict(),
         }
@@ -353,11 +353,9 @@ class MapperService:
         try:
             path = save_snapshot(self.settings.snapshot_dir, self.mapper, map_version=self.map_version)
         except OSError as exc:
-            self.snapshot_failures += 1
-            self.snapshot_error = f"{STORAGE_ERROR}{exc}"
-            log.error("could not save the map to %s (%s); serving it from memory", self.settings.snapshot_dir, exc)
+            self.snapshot_writes.failed(exc)
             return None
-        self.snapshot_error = None
+        self.snapshot_writes.succeeded()
         log.info("saved the map to %s in %.2f s", path, time.monotonic() - started)
         return path
 
@@ -365,7 +363,7 @@ class MapperService:
         if self.settings.snapshot_dir is None:
             query.reply_err(b"snapshots are off: set MAPPER_SNAPSHOT_DIR")
         elif (path := self.save_snapshot()) is None:
-            query.reply_err(self.snapshot_error.encode())
+            query.reply_err(f"{STORAGE_ERROR}{self.snapshot_writes.error}".encode())
         else:
             query.reply(keys.map_snapshot(self.settings.robot_id), str(path).encode())
         query.drop()

@@ -12,6 +12,8 @@ import logging
 import os
 from pathlib import Path
 
+from liftnav.state_files import WriteHealth
+
 log = logging.getLogger(__name__)
 BLOCK = 1000  # versions reserved per write: one small write every BLOCK map updates
 
@@ -24,7 +26,7 @@ class MapVersions:
         if self.directory is not None:
             self._reserved = self._read()
             self.current = max(resumed, self._reserved)
-        self.write_error: str | None = None
+        self.writes = WriteHealth("map version reservation", self.path)
 
     @property
     def path(self) -> Path | None:
@@ -49,10 +51,9 @@ class MapVersions:
                 self.directory.mkdir(parents=True, exist_ok=True)
                 tmp.write_text(f"{reserved}\n")
                 os.replace(tmp, self.path)
-                self._reserved, self.write_error = reserved, None
+                self._reserved = reserved
+                self.writes.succeeded()
             except OSError as exc:  # versions still rise; only a restart could reuse some
-                if self.write_error is None:
-                    log.error("could not reserve map versions in %s (%s)", self.path, exc)
-                self.write_error = f"{type(exc).__name__}: {exc}"
+                self.writes.failed(exc)
         self.current += 1
         return self.current

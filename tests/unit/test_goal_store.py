@@ -62,19 +62,19 @@ def test_a_goal_store_that_cannot_write_keeps_goals_in_memory_says_so_and_recove
     store._db.execute("PRAGMA query_only = ON")  # as a read-only file (root ignores file modes)
     with pytest.raises(GoalStoreError, match="could not record the goal"):
         store.create("robot1", "go to the tv")
-    assert "readonly" in store.write_error and store.write_failures == 1
+    assert "readonly" in store.writes.error and store.writes.failures == 1
     assert len(store.for_robot("robot1")) == 1  # kept in memory
     store._db.execute("PRAGMA query_only = OFF")  # writable again: the next save goes through
     store.create("robot1", "go to the couch")
-    assert store.write_error is None
+    assert store.writes.error is None
 
     pages = store._db.execute("PRAGMA page_count").fetchone()[0]
     store._db.execute(f"PRAGMA max_page_count = {pages}")  # the disk is full
     with pytest.raises(GoalStoreError, match="full"):
         for n in range(2000):
             store.create("robot1", f"go to the chair #{n} " + "x" * 150)
-    assert "full" in store.write_error
+    assert "full" in store.writes.error
     store._db.execute("PRAGMA max_page_count = 1000000")
     store.create("robot1", "go to the bed")
-    assert store.write_error is None
+    assert store.writes.error is None
     store.close()
