@@ -3,8 +3,13 @@ lifter, judged against the world's ground truth.
 
 Fused depth comes from the mapper's own TSDF code, fused frame by frame as the stream runs (not
 counted in the lifting time). A lifted instance matches a GT object of the same label when its
-centroid lies within 0.5 m of the object's box; matching is one to one, nearest first."""
+centroid lies within 0.5 m of the object's box; matching is one to one, nearest first.
 
+`--passes N` replays the stream's lifter inputs (each frame's observations and view) N - 1 more
+times into the same registry, as a robot driving the same route again does, and compares the
+registry after each pass with the one after the first: the same ids and labels, no phantoms."""
+
+import dataclasses
 import json
 
 import numpy as np
@@ -62,6 +67,7 @@ def run(args) -> dict:
         label=f"lifting {args.world}",
     )
     registry, truth, detections_total = perception.registry, perception.truth, perception.detections
+    passes = replay(perception, args.passes)
     instances = registry.instances()
     pairs = match(instances, truth)
     errors = [float(np.linalg.norm(np.asarray(i.centroid_world_m) - o["centroid"])) for i, o in pairs]
@@ -76,6 +82,9 @@ def run(args) -> dict:
         "centroid_err_median_m": round(float(np.median(errors)) if errors else float("nan"), 3),
         "id_changes": id_changes,
         "lift_ms_per_frame": round(float(np.mean(lift_ms)), 2),
+        "candidates_rejected": registry.rejected,
+        "objects_faded": registry.faded,
+        "passes": passes,
     }
     print(f"lifting benchmark: world {args.world}, {len(lift_ms)} frames, sim detector with its default noise")
     print(
@@ -84,7 +93,9 @@ def run(args) -> dict:
     )
     for instance, obj in pairs:
         print(
-            f"    {instance.label:14s} #{instance.id:<3d} {instance.observations:4d} obs, centroid error "
+            f"    {instance.label:14s} #{instance.id:<3d} {instance.observations:4d} obs from"
+            f" {instance.views:3d} views, detected in {instance.support:4.0%} of {instance.looks:4d} looks,"
+            " centroid error "
             f"{np.linalg.norm(np.asarray(instance.centroid_world_m) - obj['centroid']):.3f} m"
         )
     for instance in instances:
@@ -95,8 +106,52 @@ def run(args) -> dict:
             )
     print(
         f"  median centroid error {result['centroid_err_median_m']} m; id changes {id_changes}; "
-        f"lifting {result['lift_ms_per_frame']} ms per frame"
+        f"lifting {result['lift_ms_per_frame']} ms per frame; candidates rejected {registry.rejected}, "
+        f"objects faded {registry.faded}"
     )
+    for row in passes:
+        print(
+            f"  pass {row['pass']:3d}: {row['objects']} objects, {row['phantoms']} phantoms, "
+            f"{row['candidates']} candidates; same ids and labels as pass 1: {row['same_as_first']}, "
+            f"largest centroid shift {row['max_shift_m']:.3f} m"
+        )
     if args.json:
         print(json.dumps(result))
     return result
+
+
+def replay(perception: Perception, passes: int) -> list[dict]:
+    """Feeds the recorded lifter inputs passes - 1 more times (stamps moved on by the stream's span
+    each time); one row per pass, the first included."""
+    registry, truth = perception.registry, perception.truth
+    first = {i.id: i for i in registry.instances()}
+    stamps = [view.stamp_ns for _, view in perception.lifted_frames]
+    span = (max(stamps) - min(stamps) + 1) if stamps else 1
+    rows = []
+    for n in range(1, passes + 1):
+        if n > 1:
+            for observations, view in perception.lifted_frames:
+                shift = (n - 1) * span
+                copies = [dataclasses.replace(o, stamp_ns=o.stamp_ns + shift) for o in observations]
+                registry.add(copies, dataclasses.replace(view, stamp_ns=view.stamp_ns + shift))
+            registry.flush()
+        now = {i.id: i for i in registry.instances()}
+        matched = {instance.id for instance, _ in match(now.values(), truth)}
+        shared = first.keys() & now.keys()
+        rows.append(
+            {
+                "pass": n,
+                "objects": len(now),
+                "phantoms": len(now.keys() - matched),
+                "candidates": len(registry.clusters()) - len(now),
+                "same_as_first": now.keys() == first.keys() and all(now[i].label == first[i].label for i in shared),
+                "max_shift_m": round(
+                    max(
+                        (float(np.linalg.norm(now[i].centroid_world_m - first[i].centroid_world_m)) for i in shared),
+                        default=0.0,
+                    ),
+                    3,
+                ),
+            }
+        )
+    return rows

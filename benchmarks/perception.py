@@ -7,7 +7,7 @@ and the lifter on the mapper's fused depth (cast as the mapper serves it)."""
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +16,7 @@ from tqdm import tqdm
 from liftnav.datasets import open_dataset
 from liftnav.images import decode_uint16_png
 from services.detector.sim_backend import SimDetectorParams, detect_instances
-from services.lifter.lifting import Observation, lift_pixels
+from services.lifter.lifting import CameraView, Observation, lift_detections
 from services.lifter.registry import ObjectRegistry, RegistryParams
 from services.mapper.mapping import Mapper
 from services.mapper.settings import MapperSettings
@@ -33,6 +33,7 @@ class Perception:
     truth: list[dict]  # objects.json
     detections: int = 0
     last_world_from_camera: np.ndarray | None = None  # where the robot stands after the run (4x4)
+    lifted_frames: list[tuple[list[Observation], CameraView]] = field(default_factory=list)  # what the lifter got
 
 
 def perceive(
@@ -78,12 +79,10 @@ def perceive(
             )
             perception.detections += len(detections)
             started = time.perf_counter()
-            observations = []
-            for detection in detections:
-                lifted = lift_pixels(detection.mask, fused, camera_matrix, frame.world_from_camera)
-                if lifted is not None:
-                    observations.append(Observation(detection.label, detection.score, *lifted, frame.frame_id))
-            perception.registry.add(observations)
+            view = CameraView(frame.frame_id, fused, camera_matrix, frame.world_from_camera)
+            observations = lift_detections(((d.label, d.score, d.mask) for d in detections), view)
+            perception.registry.add(observations, view)
+            perception.lifted_frames.append((observations, view))
             lift_ms = (time.perf_counter() - started) * 1000
         if on_frame is not None:
             on_frame(perception, lift_ms)

@@ -10,6 +10,13 @@ from pathlib import Path
 from liftnav.bus import ZenohSettings, open_session
 
 
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text} is not a positive whole number")
+    return value
+
+
 def _world_export(args) -> None:
     from liftnav.sim.export import export_world
     from liftnav.sim.worlds import build_world
@@ -254,6 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
     lifting = bench.add_parser("lifting", help="lifting precision, recall and centroid error on a rendered world")
     lifting.add_argument("--world", default="demo")
     lifting.add_argument("--frames", type=int, default=120)
+    lifting.add_argument(
+        "--passes", type=_positive_int, default=1, help="replay the stream's lifter inputs this many times (default 1)"
+    )
     lifting.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
     lifting.set_defaults(func=_bench)
     gateway = bench.add_parser("gateway", help='"go to the tv" REST latency and the dashboard update delay')

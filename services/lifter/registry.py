@@ -1,17 +1,31 @@
 """The object registry: per-label observation points clustered with DBSCAN into instances
 whose ids stay stable as clusters grow and re-cluster (paper III-A, "Spatial Consolidation").
 
+Objects must earn their place. A cluster is a candidate until it has been seen from `min_views`
+distinct camera positions and weighed over `min_looks` frames that should have shown it (negative
+evidence, visibility.py): its support is the fraction of those frames whose detections put the
+label there (over the last `support_window` of them). A candidate with support >= `min_support`
+is confirmed and gets an id; a cluster whose support falls below it is removed, its observations
+with it, so the same false positives replayed do not come back: a confirmed object fades
+(logged, counted and recorded), a candidate is rejected (counted). Only confirmed objects are
+published.
+
 Cost per update is bounded: each label keeps at most `max_points_per_label` recent observations.
 """
 
 import collections
+import logging
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import sklearn
 from sklearn.cluster import DBSCAN
 
-from services.lifter.lifting import Observation
+from services.lifter.lifting import CameraView, Observation
+from services.lifter.visibility import VisibilityParams, should_see
+
+log = logging.getLogger(__name__)
 
 EXTENT_PERCENTILE = 10
 MERGE_OVERLAP = 0.3
@@ -24,6 +38,14 @@ class RegistryParams:
     max_points_per_label: int = 2000
     match_radius_m: float = 0.75
     recluster_batch: int = 3  # re-cluster a label once this many new observations wait (bounds the cost)
+    min_views: int = 2  # distinct camera positions (cells of view_cell_m) among a cluster's observations
+    view_cell_m: float = 0.25
+    min_looks: int = 4  # frames that should have shown a cluster before it is judged
+    min_support: float = 0.4  # detection ratio over those frames
+    support_window: int = 50  # the support follows the last this many looks
+    recent_views: int = 300  # past frames kept (downsampled) to weigh a new cluster from its first sighting
+    recent_view_width_px: int = 80
+    visibility: VisibilityParams = VisibilityParams()
 
 
 @dataclass
@@ -37,6 +59,25 @@ class Instance:
     observations: int
     first_seen_ns: int
     last_seen_ns: int
+    views: int = 0  # distinct camera positions it was seen from
+    looks: int = 0  # frames that should have shown it, since it formed
+    support: float = 1.0  # the fraction of them that did (over the last support_window)
+    confirmed: bool = False
+
+    def box_contains(self, point_world_m: np.ndarray, margin_m: float) -> bool:
+        return bool(
+            np.all(point_world_m >= self.aabb_min_world_m - margin_m)
+            and np.all(point_world_m <= self.aabb_max_world_m + margin_m)
+        )
+
+
+@dataclass(frozen=True)
+class Removal:
+    """A confirmed object the registry dropped, for the record."""
+
+    instance: Instance
+    reason: str
+    removed_ns: int
 
 
 def cluster_points(points: np.ndarray, *, eps_m: float, min_samples: int) -> np.ndarray:
@@ -84,76 +125,226 @@ def merge_overlapping(groups: list[list[Observation]], min_overlap: float = MERG
     return groups
 
 
+def distinct_views(members: list[Observation], cell_m: float) -> int:
+    """How many camera-position cells the observations were made from (an observation whose camera
+    position is unknown, from a registry stored before positions were, counts as its own view)."""
+    cameras = np.array([np.full(3, np.nan) if o.camera_world_m is None else o.camera_world_m for o in members])
+    known = np.isfinite(cameras).all(axis=1)
+    cells = np.floor(cameras[known] / cell_m).astype(np.int64)
+    return len(np.unique(cells, axis=0)) + int(np.count_nonzero(~known))
+
+
 class ObjectRegistry:
     def __init__(self, params: RegistryParams) -> None:
         self.params = params
         self._history: dict[str, collections.deque[Observation]] = {}
-        self._instances: dict[int, Instance] = {}
+        self._instances: dict[int, Instance] = {}  # confirmed (id > 0) and candidates (id < 0)
+        self._members: dict[int, list[Observation]] = {}
         self._next_id = 1
+        self._next_candidate_id = -1
         self._waiting: collections.Counter[str] = collections.Counter()
+        self._recent_views: collections.deque[CameraView] = collections.deque(maxlen=params.recent_views)
         self.version = 0
         self.unsaved: list[Observation] = []  # observations a store has not written yet
+        self.rewrite_labels: set[str] = set()  # labels whose stored history lost observations
+        self.removals: list[Removal] = []  # confirmed objects removed since the store last wrote
+        self.faded = 0
+        self.rejected = 0
 
     def instances(self) -> list[Instance]:
+        """The confirmed objects, by id."""
+        return sorted((i for i in self._instances.values() if i.confirmed), key=lambda i: i.id)
+
+    def clusters(self) -> list[Instance]:
+        """Confirmed objects and candidates, by id (candidates first, their ids are negative)."""
         return sorted(self._instances.values(), key=lambda i: i.id)
+
+    def history(self, label: str) -> list[Observation]:
+        return list(self._history.get(label, ()))
 
     @property
     def next_id(self) -> int:
         return self._next_id
 
+    @property
+    def next_candidate_id(self) -> int:
+        return self._next_candidate_id
+
     def restore(
-        self, instances: list[Instance], observations: list[Observation], *, next_id: int, version: int
+        self,
+        instances: list[Instance],
+        observations: list[Observation],
+        *,
+        next_id: int,
+        version: int,
+        next_candidate_id: int = -1,
     ) -> None:
-        """Puts back a stored registry: its instances as they were, its observation history."""
+        """Puts back a stored registry: its objects and candidates as they were, its observation
+        history (re-clustered, so each cluster knows its members again; ids carry over)."""
         self._instances = {i.id: i for i in instances}
         self._history = {}
         for obs in observations:
             self._history.setdefault(obs.label, collections.deque(maxlen=self.params.max_points_per_label)).append(obs)
-        self._next_id, self.version = next_id, version
+        self._next_id, self._next_candidate_id, self.version = next_id, next_candidate_id, version
+        self._members = {}
+        for label in self._history:
+            self._recluster(label)
         self._waiting.clear()
         self.unsaved.clear()
+        self.rewrite_labels.clear()
+        self.removals.clear()
 
-    def add(self, observations: list[Observation]) -> bool:
-        """Adds a frame's observations; re-clusters the labels with enough new ones. True when the
-        instances changed."""
+    def add(self, observations: list[Observation], view: CameraView | None = None) -> bool:
+        """Adds a frame's observations; with the frame's view, weighs every cluster the view should
+        have shown; re-clusters the labels with enough new ones. True when the published objects
+        changed."""
+        changed = False
+        if view is not None:
+            self._weigh(observations, view)
+            self._recent_views.append(view.downsampled(self.params.recent_view_width_px))
         for obs in observations:
             history = self._history.setdefault(obs.label, collections.deque(maxlen=self.params.max_points_per_label))
             history.append(obs)
             self._waiting[obs.label] += 1
         self.unsaved += observations
         due = [label for label, waiting in self._waiting.items() if waiting >= self.params.recluster_batch]
-        return self._recluster_labels(due)
+        changed |= self._recluster_labels(due)
+        return self._judge() or changed
 
     def flush(self) -> bool:
         """Re-clusters every label with observations waiting (e.g. at the end of a stream)."""
-        return self._recluster_labels([label for label, waiting in self._waiting.items() if waiting])
+        changed = self._recluster_labels([label for label, waiting in self._waiting.items() if waiting])
+        return self._judge() or changed
+
+    def _weigh(self, observations: list[Observation], view: CameraView) -> None:
+        """One frame's evidence for every cluster it showed (or should have): a look, and a hit
+        when one of its detections of the cluster's label lies in the cluster's box."""
+        clusters = list(self._instances.values())
+        if not clusters:
+            return
+        shown = should_see(
+            np.array([c.aabb_min_world_m for c in clusters]),
+            np.array([c.aabb_max_world_m for c in clusters]),
+            view,
+            self.params.visibility,
+        )
+        for cluster, expected in zip(clusters, shown):
+            hit = any(
+                o.label == cluster.label and cluster.box_contains(o.point_world_m, self.params.eps_m)
+                for o in observations
+            )
+            if expected or hit:
+                self._look(cluster, hit)
+
+    def _look(self, cluster: Instance, hit: bool) -> None:
+        cluster.looks += 1
+        cluster.support += (float(hit) - cluster.support) / min(cluster.looks, self.params.support_window)
+
+    def _weigh_past(self, cluster: Instance, members: list[Observation]) -> None:
+        """A new cluster's evidence from the kept frames since its first sighting: a hit where one
+        of its observations came from, a look where the frame should have shown it."""
+        hits = {o.stamp_ns for o in members}
+        past = [v for v in self._recent_views if v.stamp_ns >= cluster.first_seen_ns]
+        for view in past:
+            hit = view.stamp_ns in hits
+            if hit or should_see(cluster.aabb_min_world_m, cluster.aabb_max_world_m, view, self.params.visibility)[0]:
+                self._look(cluster, hit)
+
+    def _judge(self) -> bool:
+        """Confirms the candidates that earned it and removes the clusters that lost support.
+        True when the confirmed objects changed."""
+        changed = False
+        for cluster in list(self._instances.values()):
+            if cluster.looks < self.params.min_looks:
+                continue
+            if cluster.support < self.params.min_support:
+                self._remove(cluster)
+                changed |= cluster.confirmed
+            elif not cluster.confirmed and cluster.views >= self.params.min_views:
+                self._confirm(cluster)
+                changed = True
+        if changed:
+            self.version += 1
+        return changed
+
+    def _confirm(self, cluster: Instance) -> None:
+        del self._instances[cluster.id]
+        members = self._members.pop(cluster.id)
+        cluster.id, cluster.confirmed = self._next_id, True
+        self._next_id += 1
+        self._instances[cluster.id], self._members[cluster.id] = cluster, members
+        log.debug(
+            "object %d (%s) confirmed: %d views, support %.2f",
+            cluster.id,
+            cluster.label,
+            cluster.views,
+            cluster.support,
+        )
+
+    def _remove(self, cluster: Instance) -> None:
+        """Drops a cluster and its observations (from memory now, from the store with its next write)."""
+        del self._instances[cluster.id]
+        gone = {id(o) for o in self._members.pop(cluster.id)}
+        history = self._history[cluster.label]
+        kept = [o for o in history if id(o) not in gone]
+        history.clear()
+        history.extend(kept)
+        self.unsaved = [o for o in self.unsaved if id(o) not in gone]
+        self.rewrite_labels.add(cluster.label)
+        reason = (
+            f"detected in {cluster.support:.0%} of the last {min(cluster.looks, self.params.support_window)} frames "
+            f"that should have shown it (needs {self.params.min_support:.0%})"
+        )
+        if not cluster.confirmed:
+            self.rejected += 1
+            log.debug("candidate %s at %s rejected: %s", cluster.label, np.round(cluster.centroid_world_m, 2), reason)
+            return
+        self.faded += 1
+        self.removals.append(Removal(cluster, reason, time.time_ns()))
+        log.info(
+            "object %d (%s) at %s faded and was removed: %s",
+            cluster.id,
+            cluster.label,
+            np.round(cluster.centroid_world_m, 2).tolist(),
+            reason,
+        )
 
     def _recluster_labels(self, labels: list[str]) -> bool:
+        changed = False
         for label in labels:
-            self._recluster(label)
+            changed |= self._recluster(label)
             self._waiting[label] = 0
-        if labels:
+        if changed:
             self.version += 1
-        return bool(labels)
+        return changed
 
-    def _recluster(self, label: str) -> None:
+    def _recluster(self, label: str) -> bool:
+        """Re-clusters one label; True when its confirmed objects changed (moved, grew, went)."""
         history = list(self._history[label])
-        points = np.array([o.point_world_m for o in history])
+        points = np.array([o.point_world_m for o in history]).reshape(-1, 3)
         labels = cluster_points(points, eps_m=self.params.eps_m, min_samples=self.params.min_samples)
         groups = [[history[i] for i in np.flatnonzero(labels == c)] for c in sorted(set(labels.tolist()) - {-1})]
-        clusters = [self._instance_of(label, members) for members in merge_overlapping(groups)]
+        groups = merge_overlapping(groups)
+        clusters = [self._instance_of(label, members) for members in groups]
         previous = [i for i in self._instances.values() if i.label == label]
         for instance in previous:
             del self._instances[instance.id]
-        for cluster, instance_id in zip(clusters, self._match_ids(clusters, previous)):
+            self._members.pop(instance.id, None)
+        by_id = {p.id: p for p in previous}
+        for cluster, members, instance_id in zip(clusters, groups, self._match_ids(clusters, previous)):
             cluster.id = instance_id
-            self._instances[instance_id] = cluster
+            if instance_id in by_id:  # a cluster goes on with the evidence weighed for it
+                before = by_id[instance_id]
+                cluster.looks, cluster.support, cluster.confirmed = before.looks, before.support, before.confirmed
+            else:
+                self._weigh_past(cluster, members)
+            self._instances[instance_id], self._members[instance_id] = cluster, members
+        return any(p.confirmed for p in previous) or any(c.confirmed for c in clusters)
 
-    @staticmethod
-    def _instance_of(label: str, members: list[Observation]) -> Instance:
+    def _instance_of(self, label: str, members: list[Observation]) -> Instance:
         low, high = robust_extent(members)
         return Instance(
-            id=-1,
+            id=0,
             label=label,
             centroid_world_m=(low + high) / 2,
             aabb_min_world_m=low,
@@ -162,27 +353,35 @@ class ObjectRegistry:
             observations=len(members),
             first_seen_ns=min(m.stamp_ns for m in members),
             last_seen_ns=max(m.stamp_ns for m in members),
+            views=distinct_views(members, self.params.view_cell_m),
         )
 
     def _match_ids(self, clusters: list[Instance], previous: list[Instance]) -> list[int]:
         """Greedy nearest-centroid matching: a cluster inherits the id of the old instance it
-        continues (the largest one when clusters merge); the rest get new ids."""
+        continues (a confirmed one before a candidate, the largest one when clusters merge); the
+        rest are new candidates."""
         pairs = sorted(
             (
-                (float(np.linalg.norm(c.centroid_world_m - p.centroid_world_m)), -p.observations, ci, p.id)
+                (
+                    not p.confirmed,
+                    float(np.linalg.norm(c.centroid_world_m - p.centroid_world_m)),
+                    -p.observations,
+                    ci,
+                    p.id,
+                )
                 for ci, c in enumerate(clusters)
                 for p in previous
             ),
-            key=lambda t: (t[0], t[1]),
+            key=lambda t: t[:3],
         )
         ids: list[int | None] = [None] * len(clusters)
         taken = set()
-        for distance, _, ci, pid in pairs:
+        for _, distance, _, ci, pid in pairs:
             if distance <= self.params.match_radius_m and ids[ci] is None and pid not in taken:
                 ids[ci] = pid
                 taken.add(pid)
         for ci in range(len(clusters)):
             if ids[ci] is None:
-                ids[ci] = self._next_id
-                self._next_id += 1
+                ids[ci] = self._next_candidate_id
+                self._next_candidate_id -= 1
         return ids

@@ -15,7 +15,7 @@ from liftnav.messages import Detections, FusedDepth, ObjectInstance, ObjectList
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
 from services.lifter.frame_join import FrameJoiner
-from services.lifter.lifting import Observation, lift_pixels
+from services.lifter.lifting import CameraView, lift_detections
 from services.lifter.queries import ObjectQuery
 from services.lifter.registry import ObjectRegistry, RegistryParams
 from services.lifter.settings import LifterSettings
@@ -45,6 +45,7 @@ class LifterService:
             log.info("registry of %d instances loaded from %s", count, settings.registry_path)
         self.joiner = FrameJoiner(settings.max_pending_frames)
         self._instance_count = len(self.registry.instances())
+        self._candidate_count = len(self.registry.clusters()) - self._instance_count
         self.counters = BusCounters()
         self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16})
 
@@ -96,6 +97,9 @@ class LifterService:
             "robot_id": self.settings.robot_id,
             "device": "CPU",
             "instances": self._instance_count,
+            "candidates": self._candidate_count,
+            "objects_faded": self.registry.faded,
+            "candidates_rejected": self.registry.rejected,
             "registry_version": self.registry.version,
             "stale_frames": self.joiner.stale,
             "persistent": self.store is not None,
@@ -128,14 +132,13 @@ class LifterService:
             self.counters.count("dropped", key)
             log.warning("dropped detections of frame %d on %s: %s", detections.frame_id, key, exc)
             return
-        camera_matrix = depth.intrinsics.matrix()
-        world_from_camera = np.asarray(depth.world_from_camera)
-        observations = []
-        for detection, mask in zip(detections.detections, masks):
-            lifted = lift_pixels(mask, depth_m, camera_matrix, world_from_camera, min_pixels=self.settings.min_pixels)
-            if lifted is not None:
-                observations.append(Observation(detection.label, detection.score, *lifted, detections.stamp_ns))
-        if self.registry.add(observations):
+        view = CameraView(detections.stamp_ns, depth_m, depth.intrinsics.matrix(), np.asarray(depth.world_from_camera))
+        observations = lift_detections(
+            ((d.label, d.score, mask) for d, mask in zip(detections.detections, masks)),
+            view,
+            min_pixels=self.settings.min_pixels,
+        )
+        if self.registry.add(observations, view):
             self._publish_registry()
 
     def _object_list(self, query: ObjectQuery | None = None) -> ObjectList:
@@ -166,6 +169,7 @@ class LifterService:
 
     def _publish_registry(self) -> None:
         self._instance_count = len(self.registry.instances())  # what status() reports from the bus thread
+        self._candidate_count = len(self.registry.clusters()) - self._instance_count
         if self.store is not None:
             self._save_registry()  # committed before anyone hears of it, when the disk allows
         self._objects_pub.put(self._object_list().encode())

@@ -1,6 +1,8 @@
-"""The object registry on disk (SQLite, WAL): instances as last committed, the observation history
-clustering goes on from, and the id counter. Every change is one transaction, so a lifter killed
-at any moment restarts with every instance it had committed."""
+"""The object registry on disk (SQLite, WAL): objects and candidates as last committed with the
+evidence weighed for them, the observation history clustering goes on from, the id counters and
+the record of objects removed for lost support. Every change is one transaction, so a lifter
+killed at any moment restarts with every instance it had committed. A file written before the
+evidence columns existed is given them (its objects stay confirmed)."""
 
 import sqlite3
 from pathlib import Path
@@ -22,7 +24,24 @@ CREATE TABLE IF NOT EXISTS observations (
     stamp_ns INTEGER NOT NULL);
 CREATE INDEX IF NOT EXISTS observations_by_label ON observations (label, seq);
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS removals (
+    id INTEGER NOT NULL, label TEXT NOT NULL, centroid TEXT NOT NULL, observations INTEGER NOT NULL,
+    reason TEXT NOT NULL, removed_ns INTEGER NOT NULL);
 """
+ADDED_COLUMNS = {  # table: [(column, declaration)], added to files written before them
+    "instances": [
+        ("views", "INTEGER NOT NULL DEFAULT 0"),
+        ("looks", "INTEGER NOT NULL DEFAULT 0"),
+        ("support", "REAL NOT NULL DEFAULT 1.0"),
+        ("confirmed", "INTEGER NOT NULL DEFAULT 1"),
+    ],
+    "observations": [("cam_x", "REAL"), ("cam_y", "REAL"), ("cam_z", "REAL")],
+}
+INSTANCE_COLUMNS = (
+    "id, label, centroid, aabb_min, aabb_max, score, observations, first_seen_ns, last_seen_ns,"
+    " views, looks, support, confirmed"
+)
+OBSERVATION_COLUMNS = "label, score, x, y, z, min_x, min_y, min_z, max_x, max_y, max_z, stamp_ns, cam_x, cam_y, cam_z"
 
 
 def _vector(text: str) -> np.ndarray:
@@ -33,6 +52,11 @@ def _text(vector) -> str:
     return ",".join(repr(float(v)) for v in vector)
 
 
+def _observation_row(o: Observation) -> tuple:
+    camera = (None, None, None) if o.camera_world_m is None else tuple(float(v) for v in o.camera_world_m)
+    return (o.label, o.score, *o.point_world_m, *o.aabb_min_world_m, *o.aabb_max_world_m, o.stamp_ns, *camera)
+
+
 class RegistryStore:
     def __init__(self, path: Path) -> None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -40,6 +64,11 @@ class RegistryStore:
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=NORMAL")  # durable against a killed process
         self._db.executescript(SCHEMA)
+        for table, columns in ADDED_COLUMNS.items():
+            present = {row[1] for row in self._db.execute(f"PRAGMA table_info({table})")}
+            for column, declaration in columns:
+                if column not in present:
+                    self._db.execute(f"ALTER TABLE {table} ADD COLUMN {column} {declaration}")
 
     @classmethod
     def open(cls, path: Path, registry: ObjectRegistry) -> tuple["RegistryStore", int, Path | None]:
@@ -63,21 +92,21 @@ class RegistryStore:
         self._db.close()
 
     def save(self, registry: ObjectRegistry) -> None:
-        """Writes the registry's instances, its unsaved observations and counters in one transaction."""
-        rows = [
-            (o.label, o.score, *o.point_world_m, *o.aabb_min_world_m, *o.aabb_max_world_m, o.stamp_ns)
-            for o in registry.unsaved
-        ]
+        """Writes the registry's objects and candidates, its unsaved observations (the whole history
+        of a label that lost observations), its removals and counters in one transaction."""
+        rewritten = sorted(registry.rewrite_labels)
+        observations = [o for o in registry.unsaved if o.label not in registry.rewrite_labels]
+        observations += [o for label in rewritten for o in registry.history(label)]
         with self._db:  # BEGIN ... COMMIT
             self._db.execute("BEGIN")
+            self._db.executemany("DELETE FROM observations WHERE label = ?", [(label,) for label in rewritten])
             self._db.executemany(
-                "INSERT INTO observations (label, score, x, y, z, min_x, min_y, min_z, max_x, max_y,"
-                " max_z, stamp_ns) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                rows,
+                f"INSERT INTO observations ({OBSERVATION_COLUMNS}) VALUES ({', '.join('?' * 15)})",
+                [_observation_row(o) for o in observations],
             )
             self._db.execute("DELETE FROM instances")
             self._db.executemany(
-                "INSERT INTO instances VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                f"INSERT INTO instances ({INSTANCE_COLUMNS}) VALUES ({', '.join('?' * 13)})",
                 [
                     (
                         i.id,
@@ -89,15 +118,43 @@ class RegistryStore:
                         i.observations,
                         i.first_seen_ns,
                         i.last_seen_ns,
+                        i.views,
+                        i.looks,
+                        i.support,
+                        int(i.confirmed),
                     )
-                    for i in registry.instances()
+                    for i in registry.clusters()
+                ],
+            )
+            self._db.executemany(
+                "INSERT INTO removals VALUES (?, ?, ?, ?, ?, ?)",
+                [
+                    (
+                        r.instance.id,
+                        r.instance.label,
+                        _text(r.instance.centroid_world_m),
+                        r.instance.observations,
+                        r.reason,
+                        r.removed_ns,
+                    )
+                    for r in registry.removals
                 ],
             )
             self._db.executemany(
                 "INSERT OR REPLACE INTO meta VALUES (?, ?)",
-                [("next_id", registry.next_id), ("version", registry.version)],
+                [
+                    ("next_id", registry.next_id),
+                    ("next_candidate_id", registry.next_candidate_id),
+                    ("version", registry.version),
+                ],
             )
         registry.unsaved.clear()
+        registry.rewrite_labels.clear()
+        registry.removals.clear()
+
+    def removals(self) -> list[tuple[int, str, str, str]]:
+        """The objects removed for lost support, oldest first: (id, label, centroid, reason)."""
+        return self._db.execute("SELECT id, label, centroid, reason FROM removals ORDER BY rowid").fetchall()
 
     def load_into(self, registry: ObjectRegistry) -> int:
         """Restores the stored registry (the newest max_points_per_label observations of each label);
@@ -114,20 +171,39 @@ class RegistryStore:
                 observations=row[6],
                 first_seen_ns=row[7],
                 last_seen_ns=row[8],
+                views=row[9],
+                looks=row[10],
+                support=row[11],
+                confirmed=bool(row[12]),
             )
-            for row in self._db.execute("SELECT * FROM instances ORDER BY id")
+            for row in self._db.execute(f"SELECT {INSTANCE_COLUMNS} FROM instances ORDER BY id")
         ]
         keep = registry.params.max_points_per_label
         rows = self._db.execute(
-            "SELECT label, score, x, y, z, min_x, min_y, min_z, max_x, max_y, max_z, stamp_ns FROM ("
+            f"SELECT {OBSERVATION_COLUMNS} FROM ("
             " SELECT *, ROW_NUMBER() OVER (PARTITION BY label ORDER BY seq DESC) AS newest FROM observations)"
             " WHERE newest <= ? ORDER BY seq",
             (keep,),
         ).fetchall()
         observations = [
-            Observation(r[0], r[1], np.array(r[2:5]), np.array(r[5:8]), np.array(r[8:11]), r[11]) for r in rows
+            Observation(
+                r[0],
+                r[1],
+                np.array(r[2:5]),
+                np.array(r[5:8]),
+                np.array(r[8:11]),
+                r[11],
+                None if r[12] is None else np.array(r[12:15]),
+            )
+            for r in rows
         ]
-        registry.restore(instances, observations, next_id=meta.get("next_id", 1), version=meta.get("version", 0))
+        registry.restore(
+            instances,
+            observations,
+            next_id=meta.get("next_id", 1),
+            next_candidate_id=meta.get("next_candidate_id", -1),
+            version=meta.get("version", 0),
+        )
         with self._db:  # what clustering no longer uses need not stay on disk
             self._db.execute("BEGIN")
             self._db.execute(

@@ -9,9 +9,13 @@ from services.lifter.registry import ObjectRegistry, RegistryParams, cluster_poi
 CAMERA = CameraIntrinsics(width_px=160, height_px=120, fx_px=100.0, fy_px=100.0, cx_px=79.5, cy_px=59.5).matrix()
 
 
-def observation(point, label="tv", stamp_ns=0) -> Observation:
+# These tests are about clustering: every cluster is confirmed at once (no evidence asked for).
+CLUSTERING_ONLY = {"min_views": 1, "min_looks": 0}
+
+
+def observation(point, label="tv", stamp_ns=0, camera=(0.0, 0.0, 1.4)) -> Observation:
     point = np.asarray(point, float)
-    return Observation(label, 0.9, point, point - 0.1, point + 0.1, stamp_ns)
+    return Observation(label, 0.9, point, point - 0.1, point + 0.1, stamp_ns, np.asarray(camera, float))
 
 
 def test_lifting_a_square_on_a_wall_gives_its_centre():
@@ -38,7 +42,7 @@ def test_median_rejects_boundary_depth_outliers():
 
 def test_noisy_blob_becomes_one_instance_near_its_centre():
     rng = np.random.default_rng(0)
-    registry = ObjectRegistry(RegistryParams())
+    registry = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
     centre = np.array([2.0, 1.0, 0.5])
     registry.add([observation(centre + rng.normal(scale=0.05, size=3)) for _ in range(40)])
     registry.add([observation(rng.uniform(-5, 5, size=3))])  # a lone outlier: noise, not an object
@@ -50,7 +54,7 @@ def test_noisy_blob_becomes_one_instance_near_its_centre():
 
 def test_two_blobs_two_instances_and_ids_stay_stable_as_they_grow():
     rng = np.random.default_rng(1)
-    registry = ObjectRegistry(RegistryParams())
+    registry = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
     a, b = np.array([0.0, 0.0, 1.0]), np.array([3.0, 0.0, 1.0])
     registry.add([observation(p + rng.normal(scale=0.05, size=3), label="chair") for p in [a] * 10 + [b] * 10])
     ids = {tuple(np.round(i.centroid_world_m)): i.id for i in registry.instances()}
@@ -61,7 +65,7 @@ def test_two_blobs_two_instances_and_ids_stay_stable_as_they_grow():
 
 
 def test_merging_clusters_keep_the_larger_ones_id():
-    registry = ObjectRegistry(RegistryParams(eps_m=0.3, min_samples=3))
+    registry = ObjectRegistry(RegistryParams(eps_m=0.3, min_samples=3, **CLUSTERING_ONLY))
     registry.add([observation([0.0, 0, 0], "couch")] * 10 + [observation([0.5, 0, 0], "couch")] * 3)
     assert len(registry.instances()) == 2
     big_id = max(registry.instances(), key=lambda i: i.observations).id
@@ -71,7 +75,7 @@ def test_merging_clusters_keep_the_larger_ones_id():
 
 
 def test_history_is_bounded_per_label():
-    registry = ObjectRegistry(RegistryParams(max_points_per_label=50))
+    registry = ObjectRegistry(RegistryParams(max_points_per_label=50, **CLUSTERING_ONLY))
     registry.add([observation([0.0, 0, 0])] * 200)
     assert registry.instances()[0].observations == 50
 

@@ -5,22 +5,25 @@ from services.lifter.lifting import Observation
 from services.lifter.queries import ObjectQuery
 from services.lifter.registry import ObjectRegistry, RegistryParams
 from services.lifter.store import RegistryStore
+from tests.unit.test_lifting import CLUSTERING_ONLY
 
 
 def blob(centre, label, n=6, seed=0):
     rng = np.random.default_rng(seed)
     points = np.asarray(centre, float) + rng.normal(scale=0.03, size=(n, 3))
-    return [Observation(label, 0.8, p, p - 0.2, p + 0.2, 10 + i) for i, p in enumerate(points)]
+    return [
+        Observation(label, 0.8, p, p - 0.2, p + 0.2, 10 + i, np.array([0.0, 0.0, 1.4])) for i, p in enumerate(points)
+    ]
 
 
 def test_store_round_trip_keeps_instances_ids_and_history(tmp_path):
-    registry = ObjectRegistry(RegistryParams())
+    registry = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
     store = RegistryStore(tmp_path / "registry.sqlite")
     registry.add(blob([1, 1, 1], "tv") + blob([4, 1, 0.5], "couch"))
     store.save(registry)
     store.close()  # as if the process died: only what was committed is on disk
 
-    restored = ObjectRegistry(RegistryParams())
+    restored = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
     assert RegistryStore(tmp_path / "registry.sqlite").load_into(restored) == 2
     assert [(i.id, i.label, i.observations) for i in restored.instances()] == [
         (i.id, i.label, i.observations) for i in registry.instances()
@@ -33,7 +36,7 @@ def test_store_round_trip_keeps_instances_ids_and_history(tmp_path):
 
 
 def test_object_queries_filter_by_label_and_distance():
-    registry = ObjectRegistry(RegistryParams())
+    registry = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
     registry.add(blob([0, 0, 1], "chair") + blob([3, 0, 1], "chair", seed=1) + blob([0, 4, 1], "tv", seed=2))
     instances = registry.instances()
     assert {i.label for i in ObjectQuery(label="chair").select(instances)} == {"chair"}
@@ -59,7 +62,7 @@ def test_bad_object_queries_are_sentences(params, message):
 @pytest.mark.parametrize("damage", ["not a database", "truncated", "a row that does not parse"])
 def test_an_unreadable_registry_is_moved_aside_and_an_empty_one_started(tmp_path, damage, caplog):
     path = tmp_path / "registry.sqlite"
-    registry = ObjectRegistry(RegistryParams())
+    registry = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
     store = RegistryStore(path)
     registry.add(blob([1, 1, 1], "tv"))
     store.save(registry)
@@ -73,7 +76,7 @@ def test_an_unreadable_registry_is_moved_aside_and_an_empty_one_started(tmp_path
 
         with sqlite3.connect(path) as db:
             db.execute("UPDATE instances SET centroid = 'north,east'")
-    fresh = ObjectRegistry(RegistryParams())
+    fresh = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
     with caplog.at_level("ERROR"):
         reopened, count, moved = RegistryStore.open(path, fresh)
     assert count == 0 and fresh.instances() == [] and moved is not None
@@ -82,7 +85,7 @@ def test_an_unreadable_registry_is_moved_aside_and_an_empty_one_started(tmp_path
     fresh.add(blob([2, 2, 1], "chair"))  # and it works as a store again
     reopened.save(fresh)
     reopened.close()
-    again, count, moved_again = RegistryStore.open(path, ObjectRegistry(RegistryParams()))
+    again, count, moved_again = RegistryStore.open(path, ObjectRegistry(RegistryParams(**CLUSTERING_ONLY)))
     assert count == 1 and moved_again is None
     again.close()
 
@@ -92,7 +95,7 @@ def test_a_failing_registry_write_keeps_its_observations_for_the_next_one(tmp_pa
 
     path = tmp_path / "registry.sqlite"
     store = RegistryStore(path)
-    registry = ObjectRegistry(RegistryParams())
+    registry = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
     registry.add(blob([1, 1, 1], "tv"))
     store._db.execute("PRAGMA query_only = ON")  # read-only (root ignores file modes)
     with pytest.raises(sqlite3.OperationalError, match="readonly"):
@@ -101,7 +104,7 @@ def test_a_failing_registry_write_keeps_its_observations_for_the_next_one(tmp_pa
     store._db.execute("PRAGMA query_only = OFF")
     store.save(registry)
     store.close()
-    restored = ObjectRegistry(RegistryParams())
+    restored = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
     reopened, count, _ = RegistryStore.open(path, restored)
     assert count == 1 and restored.instances()[0].observations == registry.instances()[0].observations
     reopened.close()

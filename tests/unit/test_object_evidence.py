@@ -1,0 +1,181 @@
+"""Objects must earn their place: views, negative evidence from the fused depth, fading."""
+
+import sqlite3
+
+import numpy as np
+import pytest
+
+from liftnav.geometry import look_at
+from liftnav.messages import CameraIntrinsics
+from services.lifter.lifting import CameraView, Observation
+from services.lifter.registry import ObjectRegistry, RegistryParams
+from services.lifter.store import RegistryStore
+from services.lifter.visibility import VisibilityParams, should_see
+from tests.unit.test_lifting import CLUSTERING_ONLY
+
+CAMERA = CameraIntrinsics(width_px=160, height_px=120, fx_px=100.0, fy_px=100.0, cx_px=79.5, cy_px=59.5).matrix()
+TV_WORLD_M = np.array([2.0, 0.0, 1.0])  # a 0.6 m box, 2 m in front of the cameras below
+HALF_SIDE_M = 0.3
+PHANTOM_WORLD_M = np.array([2.0, 0.7, 1.0])
+
+
+def view(y_m: float, wall_depth_m: float = 2.5) -> CameraView:
+    """A camera on the line x = 0 looking along +x, a wall wall_depth_m ahead (z-depth)."""
+    world_from_camera = look_at([0.0, y_m, 1.0], [2.0, y_m, 1.0])
+    return CameraView(0, np.full((120, 160), wall_depth_m), CAMERA, world_from_camera)
+
+
+def seen(label: str, centre_world_m: np.ndarray, frame: CameraView, stamp_ns: int, rng) -> Observation:
+    point = centre_world_m + rng.normal(scale=0.03, size=3) - [HALF_SIDE_M, 0, 0]  # the face the camera sees
+    return Observation(
+        label,
+        0.8,
+        point,
+        point - [0, HALF_SIDE_M, HALF_SIDE_M],
+        point + [0.1, HALF_SIDE_M, HALF_SIDE_M],
+        stamp_ns,
+        frame.position_world_m,
+    )
+
+
+STREAM = [view(y) for y in np.linspace(-0.6, 0.6, 24)]  # 24 frames, 5 cm apart: 5 views of 0.25 m
+
+
+def drive(registry: ObjectRegistry, passes: int, *, phantom_frame: int | None = 5, tv_present=True, seed=0) -> None:
+    """The stream driven `passes` times: the tv detected in 9 of 10 frames (when present); a false
+    positive in one frame, the same every pass (a real detector's repeat on the same view)."""
+    rng = np.random.default_rng(seed)
+    for n in range(passes):
+        for i, frame in enumerate(STREAM):
+            stamp_ns = (n * len(STREAM) + i) * 10**8
+            observations = []
+            if tv_present and rng.random() < 0.9:
+                observations.append(seen("tv", TV_WORLD_M, frame, stamp_ns, rng))
+            if i == phantom_frame:
+                observations.append(seen("person", PHANTOM_WORLD_M, frame, stamp_ns, np.random.default_rng(i)))
+            registry.add(observations, frame)
+        registry.flush()
+
+
+def box(centre, half=HALF_SIDE_M):
+    centre = np.asarray(centre, float)
+    return centre - half, centre + half
+
+
+@pytest.mark.parametrize(
+    "centre, depth_m, expected",
+    [
+        (TV_WORLD_M, 2.5, True),  # in front, nothing in the way
+        (TV_WORLD_M, 0.8, False),  # a surface 0.8 m ahead hides it
+        (TV_WORLD_M, 0.0, False),  # no fused depth there: no evidence
+        ([-2.0, 0.0, 1.0], 2.5, False),  # behind the camera
+        ([2.0, 2.5, 1.0], 2.5, False),  # outside the image
+        ([2.0, 1.4, 1.0], 2.5, False),  # in the border band, where detectors cut objects off
+        ([12.0, 0.0, 1.0], 13.0, False),  # 0.6 m at 12 m is 5 px: too small to be detected
+    ],
+)
+def test_which_boxes_a_view_should_show(centre, depth_m, expected):
+    low, high = box(centre)
+    assert should_see(low, high, view(0.0, depth_m), VisibilityParams()).tolist() == [expected]
+
+
+def test_a_false_positive_replayed_any_number_of_times_never_becomes_an_object():
+    registry = ObjectRegistry(RegistryParams())
+    drive(registry, 1)
+    after_one = [(i.id, i.label) for i in registry.instances()]
+    assert after_one == [(1, "tv")]
+    tv = registry.instances()[0]
+    assert tv.views >= 3 and tv.looks >= len(STREAM) - 4 and tv.support > 0.8
+    drive(registry, 40)
+    assert [(i.id, i.label) for i in registry.instances()] == after_one
+    assert registry.rejected >= 1 and registry.faded == 0
+    assert all(o.label == "tv" for o in registry.history("tv"))
+
+    # Without the evidence, the same stream makes the repeat an object after three passes.
+    blind = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
+    drive(blind, 3)
+    assert {i.label for i in blind.instances()} == {"tv", "person"}
+
+
+def test_an_object_that_is_no_longer_there_fades_is_logged_and_recorded(tmp_path, caplog):
+    registry = ObjectRegistry(RegistryParams())
+    store = RegistryStore(tmp_path / "registry.sqlite")
+    drive(registry, 2, phantom_frame=None)
+    store.save(registry)
+    (tv,) = registry.instances()
+    with caplog.at_level("INFO"):
+        drive(registry, 2, phantom_frame=None, tv_present=False)  # the tv was taken away
+    assert registry.instances() == [] and registry.faded == 1 and registry.history("tv") == []
+    assert f"object {tv.id} (tv)" in caplog.text and "faded and was removed" in caplog.text
+    store.save(registry)
+    assert [(row[0], row[1]) for row in store.removals()] == [(tv.id, "tv")]
+    assert "of the last" in store.removals()[0][3]
+    store.close()
+    with sqlite3.connect(tmp_path / "registry.sqlite") as db:
+        assert db.execute("SELECT COUNT(*) FROM observations WHERE label = 'tv'").fetchone() == (0,)
+    drive(registry, 1, phantom_frame=None)  # it comes back: a new object, with a new id
+    assert [(i.id, i.label) for i in registry.instances()] == [(tv.id + 1, "tv")]
+
+
+def test_an_occluded_object_keeps_its_support():
+    registry = ObjectRegistry(RegistryParams())
+    drive(registry, 1, phantom_frame=None)
+    (tv,) = registry.instances()
+    looks = tv.looks
+    for frame in STREAM:  # something stands between the cameras and the tv
+        registry.add([], view(float(frame.position_world_m[1]), wall_depth_m=0.8))
+    assert registry.instances()[0].looks == looks and registry.instances()[0].id == tv.id
+
+
+def test_candidates_and_their_evidence_survive_a_restart(tmp_path):
+    registry = ObjectRegistry(RegistryParams(min_looks=100))  # nothing judged yet: all candidates
+    drive(registry, 1, phantom_frame=None)
+    (candidate,) = registry.clusters()
+    assert registry.instances() == [] and candidate.id < 0 and candidate.looks > 0
+    store = RegistryStore(tmp_path / "registry.sqlite")
+    store.save(registry)
+    store.close()
+    restored = ObjectRegistry(RegistryParams(min_looks=100))
+    RegistryStore(tmp_path / "registry.sqlite").load_into(restored)
+    (again,) = restored.clusters()
+    assert (again.id, again.looks, again.views, again.confirmed) == (
+        candidate.id,
+        candidate.looks,
+        candidate.views,
+        False,
+    )
+    assert again.support == pytest.approx(candidate.support)
+    assert len(restored.history("tv")) == len(registry.history("tv"))
+    assert restored.history("tv")[0].camera_world_m is not None
+
+
+def test_a_registry_file_from_before_the_evidence_opens_with_its_objects(tmp_path):
+    path = tmp_path / "registry.sqlite"
+    with sqlite3.connect(path) as db:  # the schema as the lifter wrote it before
+        db.executescript(
+            """
+            CREATE TABLE instances (id INTEGER PRIMARY KEY, label TEXT NOT NULL, centroid TEXT NOT NULL,
+                aabb_min TEXT NOT NULL, aabb_max TEXT NOT NULL, score REAL NOT NULL,
+                observations INTEGER NOT NULL, first_seen_ns INTEGER NOT NULL, last_seen_ns INTEGER NOT NULL);
+            CREATE TABLE observations (seq INTEGER PRIMARY KEY AUTOINCREMENT, label TEXT NOT NULL,
+                score REAL NOT NULL, x REAL, y REAL, z REAL, min_x REAL, min_y REAL, min_z REAL,
+                max_x REAL, max_y REAL, max_z REAL, stamp_ns INTEGER NOT NULL);
+            CREATE TABLE meta (key TEXT PRIMARY KEY, value INTEGER NOT NULL);
+            INSERT INTO meta VALUES ('next_id', 2), ('version', 7);
+            INSERT INTO instances VALUES (1, 'tv', '2,0,1', '1.7,-0.3,0.7', '2.3,0.3,1.3', 0.8, 3, 1, 3);
+            """
+        )
+        db.executemany(
+            "INSERT INTO observations (label, score, x, y, z, min_x, min_y, min_z, max_x, max_y, max_z, stamp_ns)"
+            " VALUES ('tv', 0.8, ?, 0, 1, 1.7, -0.3, 0.7, 2.3, 0.3, 1.3, ?)",
+            [(1.7 + 0.01 * i, i) for i in range(3)],
+        )
+    registry = ObjectRegistry(RegistryParams())
+    store, count, moved = RegistryStore.open(path, registry)
+    assert (count, moved) == (1, None)
+    assert [(i.id, i.label, i.confirmed) for i in registry.instances()] == [(1, "tv", True)]
+    assert registry.history("tv")[0].camera_world_m is None
+    drive(registry, 1, phantom_frame=None)  # it goes on from there: the stored tv keeps its id
+    assert [i.id for i in registry.instances()] == [1]
+    store.save(registry)
+    store.close()
