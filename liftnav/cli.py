@@ -280,6 +280,20 @@ def build_parser() -> argparse.ArgumentParser:
     load.add_argument("--log-dir", default="out/logs-bench-load")
     load.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
     load.set_defaults(func=_bench)
+    soak = bench.add_parser(
+        "soak", help="the stack for minutes: a reconnecting replay, steady goals, disk faults; leaks, losses, phantoms"
+    )
+    soak.add_argument("--minutes", type=_positive_int, default=10)
+    soak.add_argument("--reconnects", type=_positive_int, default=40, help="liftnav play runs, spread over the run")
+    soak.add_argument("--goal-rate-hz", type=float, default=1.0)
+    soak.add_argument("--rate-hz", type=float, default=10.0, help="each replay's frame rate")
+    soak.add_argument("--fault-s", type=float, default=20.0, help="how long the read-only and full faults last")
+    soak.add_argument("--snapshot-interval-s", type=float, default=20.0, help="the mapper's, for the run")
+    soak.add_argument("--state-mb", type=_positive_int, default=256, help="the state folder's tmpfs")
+    soak.add_argument("--max-goals", type=_positive_int, default=100, help="goal records the gateway keeps (its bound)")
+    soak.add_argument("--out-dir", default="out/soak", help="logs/ and the state folder go here")
+    soak.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+    soak.set_defaults(func=_bench)
     planner = bench.add_parser(
         "planner", help="the paper's planner benchmark (Tables I and II, Figs. 3 and 4), every profile side by side"
     )

@@ -34,15 +34,16 @@ class LifterService:
                 min_samples=settings.dbscan_min_samples,
                 max_points_per_label=settings.max_points_per_label,
                 match_radius_m=settings.match_radius_m,
+                min_views=settings.min_views,
+                min_looks=settings.min_looks,
+                min_support=settings.min_support,
             )
         )
         self.store = None
         self.registry_files_set_aside = 0
         self.registry_writes = WriteHealth("object registry", settings.registry_path)
         if settings.registry_path is not None:
-            self.store, count, moved = RegistryStore.open(settings.registry_path, self.registry)
-            self.registry_files_set_aside = int(moved is not None)
-            log.info("registry of %d instances loaded from %s", count, settings.registry_path)
+            self._open_store()
         self.joiner = FrameJoiner(settings.max_pending_frames)
         self._instance_count = len(self.registry.instances())
         self._candidate_count = len(self.registry.clusters()) - self._instance_count
@@ -102,7 +103,7 @@ class LifterService:
             "candidates_rejected": self.registry.rejected,
             "registry_version": self.registry.version,
             "stale_frames": self.joiner.stale,
-            "persistent": self.store is not None,
+            "persistent": self.settings.registry_path is not None,
             "registry_files_set_aside": self.registry_files_set_aside,
             "registry_write_error": self.registry_writes.error,
             "registry_write_failures": self.registry_writes.failures,
@@ -170,16 +171,36 @@ class LifterService:
     def _publish_registry(self) -> None:
         self._instance_count = len(self.registry.instances())  # what status() reports from the bus thread
         self._candidate_count = len(self.registry.clusters()) - self._instance_count
-        if self.store is not None:
+        if self.settings.registry_path is not None:
             self._save_registry()  # committed before anyone hears of it, when the disk allows
         self._objects_pub.put(self._object_list().encode())
+
+    def _open_store(self) -> None:
+        """The registry's file, its contents loaded. One that cannot be opened for writing (a
+        read-only disk) is read as it is, when it can be, and opened again with the next change."""
+        path = self.settings.registry_path
+        try:
+            self.store, count, moved = RegistryStore.open(path, self.registry)
+        except (sqlite3.OperationalError, OSError) as exc:  # not damaged: it cannot be opened to write
+            self.registry_writes.failed(exc)
+            try:
+                count = RegistryStore.load_read_only(path, self.registry)
+            except sqlite3.Error as read_exc:
+                log.error("could not read the object registry %s either (%s); starting an empty one", path, read_exc)
+                return
+            log.info("registry of %d instances read from %s, which cannot be written yet", count, path)
+            return
+        self.registry_files_set_aside += int(moved is not None)
+        log.info("registry of %d instances loaded from %s", count, path)
 
     def _save_registry(self) -> None:
         """A failing write (read-only file, disk full) is an error in the status, not a crash: the
         registry goes on in memory and its unsaved observations are written with the next change."""
         try:
+            if self.store is None:  # it could not be opened: the registry in memory is the newer
+                self.store = RegistryStore(self.settings.registry_path)
             self.store.save(self.registry)
-        except sqlite3.Error as exc:
+        except (sqlite3.Error, OSError) as exc:
             self.registry_writes.failed(exc)
             return
         self.registry_writes.succeeded()

@@ -19,5 +19,8 @@ class LifterSettings(BaseSettings):
     dbscan_min_samples: Annotated[int, Field(ge=1)] = 3
     max_points_per_label: Annotated[int, Field(ge=10)] = 2000
     match_radius_m: Annotated[float, Field(gt=0)] = 0.75
+    min_views: Annotated[int, Field(ge=1, description="camera positions an object must be seen from")] = 2
+    min_looks: Annotated[int, Field(ge=0, description="frames that should have shown it before it is judged")] = 4
+    min_support: Annotated[float, Field(ge=0, le=1, description="its detection ratio over those frames")] = 0.4
     min_pixels: Annotated[int, Field(ge=1)] = 10
     max_pending_frames: Annotated[int, Field(ge=1)] = 32

@@ -159,51 +159,8 @@ class RegistryStore:
     def load_into(self, registry: ObjectRegistry) -> int:
         """Restores the stored registry (the newest max_points_per_label observations of each label);
         returns how many instances it held."""
-        meta = dict(self._db.execute("SELECT key, value FROM meta"))
-        instances = [
-            Instance(
-                id=row[0],
-                label=row[1],
-                centroid_world_m=_vector(row[2]),
-                aabb_min_world_m=_vector(row[3]),
-                aabb_max_world_m=_vector(row[4]),
-                score=row[5],
-                observations=row[6],
-                first_seen_ns=row[7],
-                last_seen_ns=row[8],
-                views=row[9],
-                looks=row[10],
-                support=row[11],
-                confirmed=bool(row[12]),
-            )
-            for row in self._db.execute(f"SELECT {INSTANCE_COLUMNS} FROM instances ORDER BY id")
-        ]
+        count = _read_into(self._db, registry)
         keep = registry.params.max_points_per_label
-        rows = self._db.execute(
-            f"SELECT {OBSERVATION_COLUMNS} FROM ("
-            " SELECT *, ROW_NUMBER() OVER (PARTITION BY label ORDER BY seq DESC) AS newest FROM observations)"
-            " WHERE newest <= ? ORDER BY seq",
-            (keep,),
-        ).fetchall()
-        observations = [
-            Observation(
-                r[0],
-                r[1],
-                np.array(r[2:5]),
-                np.array(r[5:8]),
-                np.array(r[8:11]),
-                r[11],
-                None if r[12] is None else np.array(r[12:15]),
-            )
-            for r in rows
-        ]
-        registry.restore(
-            instances,
-            observations,
-            next_id=meta.get("next_id", 1),
-            next_candidate_id=meta.get("next_candidate_id", -1),
-            version=meta.get("version", 0),
-        )
         with self._db:  # what clustering no longer uses need not stay on disk
             self._db.execute("BEGIN")
             self._db.execute(
@@ -212,4 +169,69 @@ class RegistryStore:
                 " FROM observations) WHERE newest > ?)",
                 (keep,),
             )
-        return len(instances)
+        return count
+
+    @staticmethod
+    def load_read_only(path: Path, registry: ObjectRegistry) -> int:
+        """Restores the registry stored at path without writing anything (a read-only disk: the
+        lifter serves what it had while it cannot write); returns how many instances it held."""
+        for uri in (f"file:{path}?mode=ro", f"file:{path}?immutable=1"):  # the second: no -shm to read the WAL
+            db = sqlite3.connect(uri, uri=True)
+            try:
+                return _read_into(db, registry)
+            except sqlite3.Error:
+                if "immutable" in uri:
+                    raise
+            finally:
+                db.close()
+        raise AssertionError("the loop returns or raises")
+
+
+def _read_into(db: sqlite3.Connection, registry: ObjectRegistry) -> int:
+    """The stored registry put into `registry`; how many instances it held."""
+    meta = dict(db.execute("SELECT key, value FROM meta"))
+    instances = [
+        Instance(
+            id=row[0],
+            label=row[1],
+            centroid_world_m=_vector(row[2]),
+            aabb_min_world_m=_vector(row[3]),
+            aabb_max_world_m=_vector(row[4]),
+            score=row[5],
+            observations=row[6],
+            first_seen_ns=row[7],
+            last_seen_ns=row[8],
+            views=row[9],
+            looks=row[10],
+            support=row[11],
+            confirmed=bool(row[12]),
+        )
+        for row in db.execute(f"SELECT {INSTANCE_COLUMNS} FROM instances ORDER BY id")
+    ]
+    keep = registry.params.max_points_per_label
+    rows = db.execute(
+        f"SELECT {OBSERVATION_COLUMNS} FROM ("
+        " SELECT *, ROW_NUMBER() OVER (PARTITION BY label ORDER BY seq DESC) AS newest FROM observations)"
+        " WHERE newest <= ? ORDER BY seq",
+        (keep,),
+    ).fetchall()
+    observations = [
+        Observation(
+            r[0],
+            r[1],
+            np.array(r[2:5]),
+            np.array(r[5:8]),
+            np.array(r[8:11]),
+            r[11],
+            None if r[12] is None else np.array(r[12:15]),
+        )
+        for r in rows
+    ]
+    registry.restore(
+        instances,
+        observations,
+        next_id=meta.get("next_id", 1),
+        next_candidate_id=meta.get("next_candidate_id", -1),
+        version=meta.get("version", 0),
+    )
+    return len(instances)
