@@ -98,7 +98,7 @@ class Goals(threading.Thread):
 
     def __init__(self, stack: LocalStack, rate_hz: float, started: float, stop: threading.Event) -> None:
         super().__init__(daemon=True)
-        self.stack, self.period_s, self.started, self.stop = stack, 1.0 / rate_hz, started, stop
+        self.stack, self.period_s, self.started, self.stop = stack, 1.0 / max(rate_hz, 1e-9), started, stop
         self.answers: list[Answer] = []
 
     def run(self) -> None:
@@ -287,6 +287,8 @@ def run(args) -> dict:
             [("mapper", "could not write the map snapshot"), ("gateway", "could not write the goal records")],
         ),
     ]
+    if args.no_faults:
+        faults = []
     replays, registry_after, stop = [], [], threading.Event()
     state = out / "state"
     with Tmpfs(state, args.state_mb) as state_disk, Tmpfs(state / "lifter", 64) as registry_disk:
@@ -314,38 +316,42 @@ def run(args) -> dict:
 
             sampler, goals = Sampler(stack, started, stop), Goals(stack, args.goal_rate_hz, started, stop)
             sampler.start()
-            goals.start()
+            if args.goal_rate_hz > 0:
+                goals.start()
             pending = list(faults)
             period_s = run_s_total / args.reconnects
             player = [sys.executable, "-m", "liftnav.cli", "play", str(dataset), "--robot", ROBOT]
             player += ["--mode", "client", "--connect", stack.endpoint("control"), "--rate-hz", str(args.rate_hz)]
             registry_reset_at = None
-            for n in range(args.reconnects):
-                replay_started = run_s()
-                result = subprocess.run(player, capture_output=True, text=True)
-                replays.append({"n": n + 1, "started_s": round(replay_started, 1), "rc": result.returncode})
-                if result.returncode != 0:
-                    print(f"soak: replay {n + 1} exited {result.returncode}: {result.stderr[-500:]}", flush=True)
-                time.sleep(1.5)  # the lifter clusters what waits once the stream pauses
-                registry_after.append(_objects(stack))
-                print(
-                    f"soak {run_s():6.0f} s: replay {n + 1}/{args.reconnects} done, "
-                    f"{len(registry_after[-1])} objects, {len(goals.answers)} goals sent",
-                    flush=True,
-                )
-                while pending and run_s() >= pending[0].at_fraction * run_s_total:
+            n = 0
+            while run_s() < run_s_total:  # replays and faults when they are due, in turn
+                if n < args.reconnects and run_s() >= n * period_s:
+                    n += 1
+                    replay_started = run_s()
+                    result = subprocess.run(player, capture_output=True, text=True)
+                    replays.append({"n": n, "started_s": round(replay_started, 1), "rc": result.returncode})
+                    if result.returncode != 0:
+                        print(f"soak: replay {n} exited {result.returncode}: {result.stderr[-500:]}", flush=True)
+                    time.sleep(1.5)  # the lifter clusters what waits once the stream pauses
+                    registry_after.append(_objects(stack))
+                    print(
+                        f"soak {run_s():6.0f} s: replay {n}/{args.reconnects} done, "
+                        f"{len(registry_after[-1])} objects, {len(goals.answers)} goals sent",
+                        flush=True,
+                    )
+                elif pending and run_s() >= pending[0].at_fraction * run_s_total:
                     fault = pending.pop(0)
                     if not fault.skipped:
                         print(f"soak {run_s():6.0f} s: fault: {fault.name}", flush=True)
                         _inject(fault, stack, disks, run_s, args.fault_s)
                         if fault.name.startswith("registry overwritten"):
                             registry_reset_at = len(registry_after)
-                wait_s = (n + 1) * period_s - run_s()
-                if wait_s > 0 and n + 1 < args.reconnects:
-                    time.sleep(wait_s)
+                else:
+                    time.sleep(0.2)
             time.sleep(2.0)
             stop.set()
-            goals.join(timeout=40)
+            if goals.is_alive():
+                goals.join(timeout=40)
             sampler.join(timeout=10)
             for fault in faults:
                 if not fault.skipped and fault.cleared_s is not None:

@@ -5,6 +5,8 @@ import os
 import signal
 import threading
 
+from liftnav.memory_probe import install_if_asked
+
 
 def configure_logging(service: str) -> None:
     level = os.environ.get("LIFTNAV_LOG_LEVEL", "INFO").upper()
@@ -42,6 +44,7 @@ def run_service(name: str, settings_type, service_type) -> None:
     from liftnav.bus import open_session  # zenoh is imported by services only, not by algorithm code
 
     configure_logging(name)
+    install_if_asked()
     try:
         settings = settings_type()
     except ValidationError as exc:  # the values left out: a setting may hold a secret

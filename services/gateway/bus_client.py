@@ -22,6 +22,9 @@ class ServiceUnavailable(Exception):
     """A service did not answer on the bus."""
 
 
+ZENOH_TIMEOUT = "Timeout"  # the error reply Zenoh itself gives a query nobody answered in time
+
+
 class QueryRefused(Exception):
     """A service answered that the query itself is wrong (its sentence is the message)."""
 
@@ -114,10 +117,11 @@ class GatewayBus:
             if reply.ok is not None:
                 return reply.ok.payload.to_bytes()
             refusal = reply.err.payload.to_string()
-        if refusal is not None:
-            raise QueryRefused(refusal)
         waited_s = time.monotonic() - started
-        if waited_s < 0.9 * timeout_s:  # the bus ended the query at once: nothing serves it
+        timed_out = waited_s >= 0.9 * timeout_s
+        if refusal is not None and not (timed_out and refusal == ZENOH_TIMEOUT):
+            raise QueryRefused(refusal)
+        if not timed_out:  # the bus ended the query at once: nothing serves it
             raise ServiceUnavailable(f"no {what} is running: nothing on the bus serves {selector.split('?')[0]}")
         raise ServiceUnavailable(f"the {what} did not answer within {timeout_s:.1f} s")
 

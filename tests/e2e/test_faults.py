@@ -9,11 +9,13 @@ import signal
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from liftnav import keys
 from liftnav.datasets import open_dataset
 from liftnav.gateway_client import wait_for_label
+from liftnav.messages import RobotPose
 from liftnav.play import play
 from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, free_tcp_ports
@@ -131,3 +133,26 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         assert restarts == {"lifter": 1, "planner": 1, "mapper": 1, "gateway": 1}
         assert service_row(client, "detector")["restarts"] == 0
         client.close()
+
+
+def test_a_frozen_lifter_costs_a_clean_503_that_says_it_did_not_answer(tmp_path):
+    """Zenoh answers a query nobody answered in time with an error reply of its own ("Timeout"):
+    it is a 503 naming the wait, never a 500 or a 400 with that word."""
+    with running_stack(tmp_path, ("lifter", "gateway"), robot_id=ROBOT, http_port=free_tcp_ports(1)[0]) as stack:
+        client = stack.client(timeout=30.0)
+        pose = RobotPose(robot_id=ROBOT, stamp_ns=time.time_ns(), world_from_base=np.eye(4).tolist())
+        stack.session.put(keys.pose(ROBOT), pose.encode())  # the robot is known to the gateway
+        until(lambda: client.get(f"/v1/robots/{ROBOT}/objects").status_code == 200, 10, "the registry answered")
+        lifter = stack.processes["lifter"].pid
+        os.killpg(lifter, signal.SIGSTOP)  # alive on the bus, answering nothing
+        try:
+            for response in (
+                client.post(f"/v1/robots/{ROBOT}/goals", json=GOAL),
+                client.get(f"/v1/robots/{ROBOT}/objects"),
+            ):
+                assert response.status_code == 503, response.text
+                assert f"the lifter of {ROBOT} did not answer within" in response.json()["detail"]
+        finally:
+            os.killpg(lifter, signal.SIGCONT)
+        assert client.get(f"/v1/robots/{ROBOT}/objects").status_code == 200
+        stack.check_alive()
