@@ -38,6 +38,7 @@ import numpy as np
 
 from benchmarks.lifting import match
 from benchmarks.load import rss_mb
+from benchmarks.soak_figures import draw_memory, write_samples
 from liftnav import keys
 from liftnav.sim.cache import rendered_world, world_service_env
 from liftnav.stack import LocalStack, free_tcp_ports
@@ -324,8 +325,16 @@ def run(args) -> dict:
             player += ["--mode", "client", "--connect", stack.endpoint("control"), "--rate-hz", str(args.rate_hz)]
             registry_reset_at = None
             n = 0
-            while run_s() < run_s_total:  # replays and faults when they are due, in turn
-                if n < args.reconnects and run_s() >= n * period_s:
+            # Faults and replays when they are due, a fault first; every replay runs, late if need be.
+            while run_s() < run_s_total or n < args.reconnects:
+                if pending and run_s() >= pending[0].at_fraction * run_s_total:
+                    fault = pending.pop(0)
+                    if not fault.skipped:
+                        print(f"soak {run_s():6.0f} s: fault: {fault.name}", flush=True)
+                        _inject(fault, stack, disks, run_s, args.fault_s)
+                        if fault.name.startswith("registry overwritten"):
+                            registry_reset_at = len(registry_after)
+                elif n < args.reconnects and run_s() >= n * period_s:
                     n += 1
                     replay_started = run_s()
                     result = subprocess.run(player, capture_output=True, text=True)
@@ -339,13 +348,6 @@ def run(args) -> dict:
                         f"{len(registry_after[-1])} objects, {len(goals.answers)} goals sent",
                         flush=True,
                     )
-                elif pending and run_s() >= pending[0].at_fraction * run_s_total:
-                    fault = pending.pop(0)
-                    if not fault.skipped:
-                        print(f"soak {run_s():6.0f} s: fault: {fault.name}", flush=True)
-                        _inject(fault, stack, disks, run_s, args.fault_s)
-                        if fault.name.startswith("registry overwritten"):
-                            registry_reset_at = len(registry_after)
                 else:
                     time.sleep(0.2)
             time.sleep(2.0)
@@ -363,7 +365,37 @@ def run(args) -> dict:
                     fault.answers_during = dict(sorted(Counter(str(a.status) for a in during).items()))
             supervisor = stack.supervisor.describe()
             stack.check_alive()
-    return _report(args, faults, replays, registry_after, registry_reset_at, sampler, goals, truth, supervisor)
+    csv_path = write_samples(out / "samples.csv", sampler.samples)
+    picture = draw_memory(
+        out / "soak-memory.png",
+        sampler.samples,
+        faults,
+        f"soak: {args.minutes} min, {args.reconnects} reconnecting replays, goals at {args.goal_rate_hz} Hz",
+    )
+    result = _report(args, faults, replays, registry_after, registry_reset_at, sampler, goals, truth, supervisor)
+    for name, row in result["rss_steps_mb"].items():
+        print(f"  RSS change across '{name}' (before it to a minute after it): {row}")
+    print(f"  samples in {csv_path}, the picture in {picture}")
+    if args.json:
+        print(json.dumps(result))
+    return result
+
+
+def _steps(samples: dict[str, list[Sample]], faults: list[Fault]) -> dict[str, dict[str, float]]:
+    """Per fault, each surviving process's RSS change from just before it to a minute after it
+    ended (a process the fault restarted is left out: it started afresh)."""
+    steps = {}
+    for fault in faults:
+        if fault.skipped or fault.cleared_s is None:
+            continue
+        row = {}
+        for name, rows in samples.items():
+            before = [s for s in rows if s.t_s <= fault.injected_s]
+            after = [s for s in rows if s.t_s >= fault.cleared_s + WARM_UP_S]
+            if before and after and before[-1].pid == after[0].pid:
+                row[name] = round(after[0].rss_mb - before[-1].rss_mb, 1)
+        steps[fault.name] = row
+    return steps
 
 
 def _report(args, faults, replays, registry_after, registry_reset_at, sampler, goals, truth, supervisor) -> dict:
@@ -396,6 +428,7 @@ def _report(args, faults, replays, registry_after, registry_reset_at, sampler, g
         "map_version_range": [min(versions), max(versions)] if versions else [],
         "restarts": {name: r["restarts"] for name, r in supervisor["instances"].items()},
         "growth": growth,
+        "rss_steps_mb": _steps(sampler.samples, faults),
         "faults": [
             {
                 "name": f.name,
@@ -448,6 +481,4 @@ def _report(args, faults, replays, registry_after, registry_reset_at, sampler, g
         )
         for line in fault["log_lines"] or ["NO EXPECTED LOG LINE FOUND"]:
             print(f"    {line}")
-    if args.json:
-        print(json.dumps(result))
     return result

@@ -37,9 +37,9 @@ class ZenohSettings(BaseModel):
     tls_private_key: Path | None = Field(None, description="its private key (PEM)")
     config_file: Path | None = Field(None, description="a Zenoh JSON5 config read first, e.g. a router's ACL")
     shared_memory: bool = Field(
-        True,
-        description="Zenoh shared memory for large payloads to co-located processes; off for a robot or player "
-        "that comes and goes (the receivers keep each departed session's segments mapped: see README)",
+        False,
+        description="Zenoh shared memory for large payloads to co-located processes; off by default: every "
+        "receiver keeps each departed or restarted sender's segments mapped (eclipse-zenoh/zenoh#2787, README)",
     )
 
     @model_validator(mode="after")

@@ -27,7 +27,8 @@ def install_if_asked() -> bool:
         traced_mb = tracemalloc.get_traced_memory()[0] / 1e6
         lines = [f"traced {traced_mb:.1f} MB; the sites that grew most since the last probe:"]
         for stat in growth:
-            frames = " <- ".join(f"{f.filename.rsplit('/', 2)[-1]}:{f.lineno}" for f in stat.traceback[:4])
+            innermost = list(stat.traceback)[-4:][::-1]  # a traceback runs from the oldest frame
+            frames = " <- ".join(f"{f.filename.rsplit('/', 2)[-1]}:{f.lineno}" for f in innermost)
             lines.append(f"  {stat.size_diff / 1e6:+8.2f} MB {stat.count_diff:+7d} blocks  {frames}")
         log.info("\n".join(lines))
 

@@ -90,8 +90,8 @@ def test_ctrl_c_stops_play_with_a_sentence_not_a_traceback(tmp_path, demo_datase
 
 def test_a_robot_that_reconnects_leaves_no_shared_memory_behind(tmp_path, demo_dataset):
     """Zenoh keeps a departed sender's shared-memory segments mapped in every receiver
-    (eclipse-zenoh/zenoh#2787): `liftnav play` sends without shared memory, so five runs leave the
-    detector with the segments and open files it had after the first."""
+    (eclipse-zenoh/zenoh#2787): LiftNav's sessions send without shared memory, so five runs of
+    `liftnav play` leave the detector with the open files it had after the first, and no segment."""
     import os
 
     import psutil
@@ -113,4 +113,5 @@ def test_a_robot_that_reconnects_leaves_no_shared_memory_behind(tmp_path, demo_d
             counts.append(held(pid))
         stack.check_alive()
     assert counts[1:] == [counts[0]] * 4, counts
+    assert counts[0][0] == 0, counts  # a service that restarts leaves nothing in the others either
     assert os.path.isdir("/dev/shm")
