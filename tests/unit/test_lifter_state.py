@@ -2,7 +2,10 @@
 says so, and writes again once it can. A real read-only tmpfs, and a full one."""
 
 import numpy as np
+import pytest
 
+from liftnav import keys
+from liftnav.bus import ZenohSettings, open_session
 from services.lifter.lifting import Observation
 from services.lifter.service import LifterService
 from services.lifter.settings import LifterSettings
@@ -16,22 +19,31 @@ def blob(centre, label, n=6):
     return [Observation(label, 0.8, p, p - 0.2, p + 0.2, i, np.zeros(3)) for i, p in enumerate(points)]
 
 
-def lifter(path) -> LifterService:
+@pytest.fixture
+def session():
+    session = open_session(ZenohSettings())  # a real session of its own: the registry is published on it
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+def lifter(path, session) -> LifterService:
     settings = LifterSettings(registry_path=path, **CLUSTERING_ONLY)
-    service = LifterService(settings, session=None)  # the bus is not needed to load and save
-    service._objects_pub = type("Pub", (), {"put": lambda self, payload: None})()
+    service = LifterService(settings, session)
+    service._objects_pub = session.declare_publisher(keys.objects(settings.robot_id))  # as run() declares it
     return service
 
 
-def test_a_read_only_registry_is_read_served_and_written_once_writable(small_disk, caplog):
+def test_a_read_only_registry_is_read_served_and_written_once_writable(small_disk, session, caplog):
     path = small_disk.path / "registry.sqlite"
-    first = lifter(path)
+    first = lifter(path, session)
     first.registry.add(blob([1, 1, 1], "tv"))
     first._publish_registry()
     first.store.close()  # as a lifter that stopped
     small_disk.read_only(True)
     caplog.set_level("INFO")
-    second = lifter(path)
+    second = lifter(path, session)
     assert [(i.id, i.label) for i in second.registry.instances()] == [(1, "tv")]  # what the file held
     assert second.store is None and "unable to open" in second.status()["registry_write_error"]
     assert f"could not write the object registry to {path}" in caplog.text
@@ -45,14 +57,14 @@ def test_a_read_only_registry_is_read_served_and_written_once_writable(small_dis
     assert second.status()["registry_write_error"] is None and not second.registry.unsaved
     assert "is written to" in caplog.text
     second.store.close()
-    restored = lifter(path)
+    restored = lifter(path, session)
     assert sorted(i.label for i in restored.registry.instances()) == ["couch", "tv"]
     restored.store.close()
 
 
-def test_a_full_disk_keeps_the_registry_in_memory_until_it_has_room(small_disk):
+def test_a_full_disk_keeps_the_registry_in_memory_until_it_has_room(small_disk, session):
     path = small_disk.path / "registry.sqlite"
-    service = lifter(path)
+    service = lifter(path, session)
     service.registry.add(blob([1, 1, 1], "tv"))
     service._publish_registry()
     small_disk.fill()
