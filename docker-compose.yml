@@ -27,7 +27,7 @@ services:
       - "7447:7447"
 
   mapper:
-    build: {context: ., dockerfile: services/mapper/Dockerfile}
+    build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: mapper}}
     restart: unless-stopped
     depends_on: [zenoh]
     environment:
@@ -41,7 +41,7 @@ services:
     deploy: *gpu
 
   detector:
-    build: {context: ., dockerfile: services/detector/Dockerfile}
+    build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: detector}}
     restart: unless-stopped
     depends_on: [zenoh]
     environment:
@@ -51,7 +51,7 @@ services:
     deploy: *gpu
 
   lifter:
-    build: {context: ., dockerfile: services/lifter/Dockerfile}
+    build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: lifter}}
     restart: unless-stopped
     depends_on: [zenoh]
     environment:
@@ -63,7 +63,7 @@ services:
       - registry:/data
 
   planner:
-    build: {context: ., dockerfile: services/planner/Dockerfile}
+    build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: planner}}
     restart: unless-stopped
     depends_on: [zenoh]
     environment:
@@ -71,7 +71,7 @@ services:
       PLANNER_ZENOH__CONNECT: *router
 
   gateway:
-    build: {context: ., dockerfile: services/gateway/Dockerfile}
+    build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: gateway}}
     restart: unless-stopped
     depends_on: [zenoh]
     environment:
@@ -89,7 +89,7 @@ services:
 
   player:
     profiles: [play]
-    build: {context: ., dockerfile: services/gateway/Dockerfile}
+    build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: gateway}}  # the player uses the gateway's image
     depends_on: [mapper, detector, lifter]
     volumes:
       - ${LIFTNAV_DATASET:-./data/demo}:/dataset:ro

@@ -1,5 +1,5 @@
 #!/bin/sh
-# Image set-up shared by every service's Dockerfile: system libraries, then the pinned packages.
+# Image set-up of docker/Dockerfile (every service): system libraries, then the pinned packages.
 set -eu
 apt-get update
 apt-get install -y --no-install-recommends libusb-1.0-0 libgomp1 libgl1

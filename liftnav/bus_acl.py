@@ -5,50 +5,12 @@ Every service joins the router with its own TLS certificate, whose common name i
 name; the router lets each one send (ingress) and receive (egress) only the messages of its role,
 and denies everything else — a detector cannot publish a registry, a gateway cannot publish a
 map, a replayed dataset cannot answer plan queries. `liftnav bus router-config` writes the
-router's config (deploy/zenoh/router.json5 is its output, checked by a test).
+router's config (deploy/zenoh/router.json5 is its output, checked by a test). Each service's use
+of the bus is in its entry of liftnav/service_registry.py.
 """
 
-from dataclasses import dataclass
-
 from liftnav import keys
-
-ROBOT = f"{keys.PREFIX}/*"  # any robot's namespace
-
-
-@dataclass(frozen=True)
-class BusUse:
-    publishes: tuple[str, ...] = ()
-    subscribes: tuple[str, ...] = ()
-    serves: tuple[str, ...] = ()  # queryables
-    queries: tuple[str, ...] = ()
-    watches_every_service: bool = False  # asks the presence tokens of all (the fleet view)
-
-
-BUS_USE: dict[str, BusUse] = {
-    "mapper": BusUse(
-        publishes=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth"),
-        subscribes=(f"{ROBOT}/rgbd",),
-        serves=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/snapshot"),
-    ),
-    "detector": BusUse(publishes=(f"{ROBOT}/detections",), subscribes=(f"{ROBOT}/rgbd",)),
-    "lifter": BusUse(
-        publishes=(f"{ROBOT}/objects",),
-        subscribes=(f"{ROBOT}/detections", f"{ROBOT}/map/depth"),
-        serves=(f"{ROBOT}/objects",),
-    ),
-    "planner": BusUse(
-        subscribes=(f"{ROBOT}/map/slices", f"{ROBOT}/objects"),
-        serves=(f"{ROBOT}/plan",),
-        queries=(f"{ROBOT}/map/slices",),
-    ),
-    "gateway": BusUse(
-        publishes=(f"{ROBOT}/trajectory",),
-        subscribes=(f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices"),
-        queries=(f"{ROBOT}/objects", f"{ROBOT}/plan", f"{ROBOT}/map/slices", f"{ROBOT}/map/snapshot", keys.STATUS_ALL),
-        watches_every_service=True,
-    ),
-    "player": BusUse(publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose")),  # a robot, or `liftnav play`
-}
+from liftnav.service_registry import BusUse, bus_uses
 
 
 def _rules(service: str, use: BusUse) -> list[dict]:
@@ -87,11 +49,12 @@ def _rules(service: str, use: BusUse) -> list[dict]:
 def router_acl() -> dict:
     """The router's `access_control` section: deny by default, each service its own rules."""
     rules, policies = [], []
-    for service, use in BUS_USE.items():
+    uses = bus_uses()  # the registry's services and the player
+    for service, use in uses.items():
         own = _rules(service, use)
         rules += own
         policies.append({"id": service, "rules": [r["id"] for r in own], "subjects": [service]})
-    subjects = [{"id": service, "cert_common_names": [service]} for service in BUS_USE]
+    subjects = [{"id": service, "cert_common_names": [service]} for service in uses]
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
 
 

@@ -157,7 +157,7 @@ def _token_new(args) -> None:
     import os
     import secrets
 
-    from services.gateway.auth import TokenGrant, load_grants
+    from liftnav.tokens import TokenGrant, load_grants
 
     path = Path(args.file)
     grants = load_grants(path) if path.exists() else []

@@ -9,6 +9,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav import keys
 from liftnav.bus import ZenohSettings, open_session
+from liftnav.service_registry import spec
 
 
 class BusSettings(BaseSettings):
@@ -20,7 +21,8 @@ class BusSettings(BaseSettings):
 
 def main() -> int:
     service = sys.argv[1]
-    settings = BusSettings(_env_prefix=f"{service.upper()}_").zenoh.model_copy(update={"listen": []})
+    prefix = spec(service).env_prefix  # liftnav/service_registry.py
+    settings = BusSettings(_env_prefix=prefix).zenoh.model_copy(update={"listen": []})
     try:
         session = open_session(settings)
     except zenoh.ZError as exc:

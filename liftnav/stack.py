@@ -29,19 +29,13 @@ import httpx
 from liftnav import keys
 from liftnav.bus import ZenohSettings, declare_presence, declare_status, open_session
 from liftnav.bus_acl import router_config
+from liftnav.service_registry import BUILT_IN, spec
+from liftnav.service_registry import services as registered_services
 from liftnav.supervision import InstanceRecord, RestartPolicy, Supervisor
 
 log = logging.getLogger(__name__)
 
-SERVICES = ("mapper", "detector", "lifter", "planner", "gateway")
-PER_ROBOT = ("mapper", "lifter")  # one of each per robot; the others serve the whole fleet
-ENV_PREFIX = {
-    "mapper": "MAPPER_",
-    "detector": "DETECTOR_",
-    "lifter": "LIFTER_",
-    "planner": "PLANNER_",
-    "gateway": "GATEWAY_",
-}
+SERVICES = tuple(s.name for s in BUILT_IN)  # LiftNav's own; a stack may run registered ones too
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -58,7 +52,7 @@ def free_tcp_ports(count: int) -> list[int]:
 
 def instance_name(service: str, robot_id: str, first_robot: str) -> str:
     """A process's name in the stack: the service's name, `mapper@robot2` for further robots."""
-    return service if service not in PER_ROBOT or robot_id == first_robot else f"{service}@{robot_id}"
+    return service if not spec(service).per_robot or robot_id == first_robot else f"{service}@{robot_id}"
 
 
 class LocalStack:
@@ -72,7 +66,7 @@ class LocalStack:
         http_port: int = 8000,
         log_dir: Path,
         service_env: dict[str, dict[str, str]] | None = None,
-        services: tuple[str, ...] = SERVICES,
+        services: tuple[str, ...] | None = None,
         state_dir: Path | None = None,
         topology: str = "mesh",
         robots: dict[str, dict[str, dict[str, str]]] | None = None,
@@ -81,9 +75,10 @@ class LocalStack:
         restart_policy: RestartPolicy | None = None,
         tls_dir: Path | None = None,
     ) -> None:
-        unknown = set(services) - set(SERVICES)
+        services = tuple(services or registered_services())  # by default every registered service
+        unknown = set(services) - set(registered_services())
         if unknown:
-            raise ValueError(f"unknown services {sorted(unknown)}; LiftNav has {', '.join(SERVICES)}")
+            raise ValueError(f"unknown services {sorted(unknown)}; LiftNav has {', '.join(registered_services())}")
         if topology not in ("mesh", "router"):
             raise ValueError(f"topology must be 'mesh' or 'router', not {topology!r}")
         if tls_dir is not None and topology != "router":
@@ -150,27 +145,25 @@ class LocalStack:
     def environment(self, instance: str) -> dict[str, str]:
         """The environment a service instance runs with (its settings, its bus endpoints)."""
         name, robot = self._instances[instance]
-        prefix = ENV_PREFIX[name]
+        service = spec(name)
+        prefix = service.env_prefix
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         env.pop("LIFTNAV_TOKEN", None)  # the gateway gets its grants in GATEWAY_TOKENS; no other service a token
         for field, value in self.zenoh_settings(instance).model_dump(exclude_none=True).items():
             env[f"{prefix}ZENOH__{field.upper()}"] = json.dumps(value) if isinstance(value, list) else str(value)
-        if name in PER_ROBOT:
+        if service.per_robot:
             env[f"{prefix}ROBOT_ID"] = robot
-        if name == "mapper" and self.state_dir is not None:
-            env["MAPPER_SNAPSHOT_DIR"] = str(self.state_dir / f"mapper-{robot}")
-        if name == "lifter" and self.state_dir is not None:
-            env["LIFTER_REGISTRY_PATH"] = str(self.state_dir / f"registry-{robot}.sqlite")
-        if name == "gateway":
-            env["GATEWAY_PORT"] = str(self.http_port)
-            env["GATEWAY_TOKENS"] = json.dumps(
+        if self.state_dir is not None:
+            for setting, relative in service.state.items():
+                env[setting] = str(self.state_dir / relative.format(robot=robot))
+        if service.serves_http:
+            env[f"{prefix}PORT"] = str(self.http_port)
+            env[f"{prefix}TOKENS"] = json.dumps(
                 [
                     {"name": "operator", "token": self.token, "scope": "write"},
                     {"name": "dashboard", "token": self.read_token, "scope": "read"},
                 ]
             )
-            if self.state_dir is not None:
-                env["GATEWAY_GOALS_PATH"] = str(self.state_dir / "goals.sqlite")
         env.update(self.robots[robot].get(name, {}))
         return env
 
@@ -178,7 +171,7 @@ class LocalStack:
         name, _ = self._instances[instance]
         with open(self.log_dir / f"{instance}.log", "ab") as log_file:
             self.processes[instance] = process = subprocess.Popen(
-                [sys.executable, "-m", f"services.{name}"],
+                [sys.executable, "-m", spec(name).module],
                 cwd=REPO_ROOT,
                 env=self.environment(instance),
                 stdout=log_file,

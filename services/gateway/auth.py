@@ -14,34 +14,15 @@ import hashlib
 import hmac
 import logging
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request
-from pydantic import BaseModel, Field, SecretStr, TypeAdapter
+
+from liftnav.tokens import TokenGrant
 
 log = logging.getLogger(__name__)
 
 READ_METHODS = ("GET", "HEAD", "OPTIONS")
-
-
-class TokenGrant(BaseModel):
-    """One entry of GATEWAY_TOKENS / GATEWAY_TOKENS_FILE."""
-
-    name: Annotated[str, Field(min_length=1, max_length=64, description="who holds it; shown in logs, never the token")]
-    token: Annotated[
-        SecretStr, Field(min_length=16, description="at least 16 characters, e.g. secrets.token_urlsafe()")
-    ]
-    scope: Literal["read", "write"] = "read"
-    robots: list[str] = Field(default_factory=lambda: ["*"], description="robot ids it may touch; '*' for all")
-
-
-def load_grants(path: Path) -> list[TokenGrant]:
-    """A JSON list of grants; a ValueError that names the file when it is not one."""
-    try:
-        return TypeAdapter(list[TokenGrant]).validate_json(Path(path).read_bytes())
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"the token file {path} is not a readable JSON list of grants: {exc}") from None
 
 
 def _digest(token: str) -> bytes:

@@ -7,7 +7,7 @@ from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus import ZenohSettings
-from services.gateway.auth import TokenGrant, load_grants
+from liftnav.tokens import TokenGrant, load_grants
 
 
 class GatewaySettings(BaseSettings):

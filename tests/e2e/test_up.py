@@ -41,7 +41,9 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
     port = free_tcp_ports(1)[0]
     args = ["--world", "demo", "--port", str(port), "--log-dir", str(tmp_path / "logs"),
             "--state-dir", str(tmp_path / "state")]  # fmt: skip
-    with liftnav_up(args, env={**os.environ, "LIFTNAV_TOKEN": TOKEN}) as up:
+    # A service of the test tree's, named in LIFTNAV_EXTRA_SERVICES: `liftnav up` runs it with the rest.
+    env = {**os.environ, "LIFTNAV_TOKEN": TOKEN, "LIFTNAV_EXTRA_SERVICES": "tests.extra_service:SPEC"}
+    with liftnav_up(args, env=env) as up:
         deadline = time.monotonic() + 90
         objects = []
         while time.monotonic() < deadline and not objects:
@@ -59,7 +61,11 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
         anonymous = httpx.post(f"http://127.0.0.1:{port}/v1/robots/robot1/goals", json={"query": "go to the tv"})
         assert anonymous.status_code == 401
         services = children_of(up.process.pid)
-        assert len(services) == 5
+        assert len(services) == 6  # LiftNav's five and the echo service
+        listed = httpx.get(
+            f"http://127.0.0.1:{port}/v1/services", headers={"Authorization": f"Bearer {TOKEN}"}, timeout=5
+        ).json()
+        assert any(s["name"] == "echo" and s["alive"] for s in listed), listed
     output = up.output
     assert up.process.returncode == 0, output
     assert "LiftNav stopped" in output

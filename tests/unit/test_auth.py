@@ -7,7 +7,8 @@ import sys
 
 import pytest
 
-from services.gateway.auth import Authorizer, TokenGrant, load_grants
+from liftnav.tokens import TokenGrant, load_grants
+from services.gateway.auth import Authorizer
 
 TOKEN = "a-long-enough-token-0123"
 

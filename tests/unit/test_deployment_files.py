@@ -1,25 +1,24 @@
-"""Static checks of the compose deployment (no Docker engine runs here)."""
+"""Static checks of the compose deployment (no Docker engine runs here), derived from the
+service registry (liftnav/service_registry.py): every built-in service is deployed as it says."""
 
+import importlib
 import json
 from pathlib import Path
 
 import pytest
 import yaml
 
-from services.detector.settings import DetectorSettings
-from services.gateway.settings import GatewaySettings
-from services.lifter.settings import LifterSettings
-from services.mapper.settings import MapperSettings
-from services.planner.settings import PlannerSettings
+from liftnav.service_registry import BUILT_IN, bus_uses
 
 ROOT = Path(__file__).resolve().parents[2]
-SETTINGS = {
-    "MAPPER_": MapperSettings,
-    "DETECTOR_": DetectorSettings,
-    "LIFTER_": LifterSettings,
-    "PLANNER_": PlannerSettings,
-    "GATEWAY_": GatewaySettings,
-}
+
+
+def settings_class(spec):
+    module, _, name = spec.settings.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+SETTINGS = {spec.env_prefix: settings_class(spec) for spec in BUILT_IN}
 
 
 class ComposeLoader(yaml.SafeLoader):
@@ -33,13 +32,28 @@ def load(name: str) -> dict:
     return yaml.load((ROOT / name).read_text(), Loader=ComposeLoader)
 
 
-def test_every_service_builds_from_its_own_dockerfile_and_runs_its_entry_point():
+def test_every_registered_spec_names_its_real_settings_prefix_and_entry_module():
+    for spec in BUILT_IN:
+        assert settings_class(spec).model_config["env_prefix"] == spec.env_prefix, spec.name
+        assert importlib.util.find_spec(spec.module) is not None and spec.module == f"services.{spec.name}"
+        for setting in spec.state:
+            assert setting.startswith(spec.env_prefix)
+            assert setting[len(spec.env_prefix) :].lower() in settings_class(spec).model_fields, setting
+        if spec.serves_http:
+            assert {"port", "tokens"} <= set(settings_class(spec).model_fields), spec.name
+
+
+def test_every_service_builds_from_the_one_dockerfile_with_its_name_and_runs_its_entry_point():
     services = load("docker-compose.yml")["services"]
-    for name in ("mapper", "detector", "lifter", "planner", "gateway"):
-        dockerfile = ROOT / services[name]["build"]["dockerfile"]
-        assert dockerfile == ROOT / "services" / name / "Dockerfile"
-        assert f'CMD ["python", "-m", "services.{name}"]' in dockerfile.read_text()
-        assert (ROOT / "services" / name / "__main__.py").is_file()
+    dockerfile = (ROOT / "docker" / "Dockerfile").read_text()
+    assert "ENV LIFTNAV_SERVICE=$SERVICE" in dockerfile
+    assert 'CMD exec python -m "services.$LIFTNAV_SERVICE"' in dockerfile
+    assert 'liftnav.healthcheck "$LIFTNAV_SERVICE"' in dockerfile
+    for spec in BUILT_IN:
+        build = services[spec.name]["build"]
+        assert (build["dockerfile"], build["args"]) == ("docker/Dockerfile", {"SERVICE": spec.name})
+        assert (ROOT / "services" / spec.name / "__main__.py").is_file()
+    assert not list(ROOT.glob("services/*/Dockerfile"))
 
 
 @pytest.mark.parametrize("name", ["docker-compose.yml", "docker-compose.cpu.yml", "docker-compose.secure.yml"])
@@ -56,11 +70,12 @@ def test_every_environment_variable_is_a_real_setting(name, monkeypatch):
 
 def test_gpu_services_reserve_a_gpu_and_the_cpu_override_drops_it():
     services = load("docker-compose.yml")["services"]
-    for name in ("mapper", "detector"):
-        devices = services[name]["deploy"]["resources"]["reservations"]["devices"]
-        assert devices[0]["capabilities"] == ["gpu"]
-    for name in ("lifter", "planner", "gateway"):
-        assert "deploy" not in services[name]
+    for spec in BUILT_IN:
+        if spec.placement == "GPU":
+            devices = services[spec.name]["deploy"]["resources"]["reservations"]["devices"]
+            assert devices[0]["capabilities"] == ["gpu"]
+        else:
+            assert "deploy" not in services[spec.name]
     override = load("docker-compose.cpu.yml")["services"]
     assert override["mapper"]["environment"]["MAPPER_DEVICE"] == "CPU:0"
 
@@ -73,12 +88,9 @@ def test_the_committed_router_config_is_the_generated_one():
 
 
 def test_the_secure_overlay_gives_each_service_its_own_certificate_and_key_only():
-    from liftnav.bus_acl import BUS_USE
-
     overlay = load("docker-compose.secure.yml")["services"]
     assert "/etc/zenoh/router.json5" in " ".join(overlay["zenoh"]["command"])
-    for name in ("mapper", "detector", "lifter", "planner", "gateway", "player"):
-        assert name in BUS_USE  # its certificate's common name is an ACL subject
+    for name in bus_uses():  # each one's certificate's common name is an ACL subject
         keys_mounted = [v for v in overlay[name]["volumes"] if "-key.pem" in v]
         assert keys_mounted == [f"./deploy/zenoh/certs/{name}-key.pem:/certs/{name}-key.pem:ro"]
         settings = overlay[name].get("environment", {})
