@@ -25,7 +25,7 @@ from benchmarks.planner_tables import summarise, write_queries, write_tables
 from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
 from liftnav.sim.cache import rendered_world
-from liftnav.sim.worlds import build_world
+from liftnav.sim.worlds import WORLDS, build_world
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlanFailure, PlannedPath, PlannerParams, plan_path, warm_up
 from services.planner.spline_optimizer import configure_torch
@@ -123,7 +123,7 @@ def _common_jerk(outcomes: list[Outcome]) -> None:
 def run(args) -> dict:
     profiles = [p.strip() for p in args.profiles.split(",") if p.strip()]
     scenarios = [s.strip().upper() for s in args.scenario.split(",") if s.strip()]
-    worlds = [w.strip() for w in args.worlds.split(",") if w.strip()]
+    worlds = [w.strip() for w in args.worlds.split(",") if w.strip()] if args.worlds else list(WORLDS)
     for name in worlds:
         build_world(name)  # unknown names fail before any work
     if not scenarios or not set(scenarios) <= {"A", "B", "C"}:

@@ -7,7 +7,7 @@ import sys
 import threading
 from pathlib import Path
 
-from liftnav.bus import ZenohSettings, open_session
+# Each command imports what it uses, in its function: `liftnav --help` loads no Zenoh, NumPy or Open3D.
 
 
 def _positive_int(text: str) -> int:
@@ -27,12 +27,6 @@ def _world_export(args) -> None:
     print(f"wrote {frames} frames of {args.name!r} ({len(world.furniture())} objects) and its ground truth to {out}")
 
 
-def _builtin_worlds() -> list[str]:
-    from liftnav.sim.worlds import WORLDS
-
-    return list(WORLDS)
-
-
 def _world_list(_args) -> None:
     from liftnav.sim.worlds import WORLDS
 
@@ -40,6 +34,7 @@ def _world_list(_args) -> None:
 
 
 def _play(args) -> None:
+    from liftnav.bus import ZenohSettings, open_session
     from liftnav.datasets import open_dataset
     from liftnav.play import play
 
@@ -298,7 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
     planner = bench.add_parser(
         "planner", help="the paper's planner benchmark (Tables I and II, Figs. 3 and 4), every profile side by side"
     )
-    planner.add_argument("--worlds", default=",".join(_builtin_worlds()), help="comma-separated; procedural:SEED too")
+    planner.add_argument(
+        "--worlds", default=None, help="comma-separated; procedural:SEED too (default: every built-in world)"
+    )
     planner.add_argument("--profiles", default="paper,fast")
     planner.add_argument("--scenario", default="A,B,C", help="A, B, C or a list of them (A,B,C)")
     planner.add_argument("--repeats", type=int, default=3)
