@@ -1,4 +1,5 @@
-"""What every service's __main__ does around its run loop: logging, signals, torch threads."""
+"""What every service's __main__ does around its run loop: logging, settings, signals, the session
+(torch's threads are set where torch is used: services/planner/spline_optimizer.py)."""
 
 import logging
 import os

@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from liftnav.bus import ZenohSettings
+from liftnav.bus_settings import ZenohSettings
 from services.detector.sim_backend import COCO_NAVIGATION_LABELS
 
 

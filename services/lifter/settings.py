@@ -6,7 +6,7 @@ from typing import Annotated
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from liftnav.bus import ZenohSettings
+from liftnav.bus_settings import ZenohSettings
 
 
 class LifterSettings(BaseSettings):

@@ -4,7 +4,7 @@ distance as heuristic (admissible and consistent: it is the exact path cost with
 Hart, Nilsson, Raphael, "A Formal Basis for the Heuristic Determination of Minimum Cost Paths",
 1968. The search is compiled with numba (a binary heap over flat cell indices, lazy deletion,
 ties broken towards the deeper node); compiled code is cached on disk, so only the first process
-on a machine pays the compilation (about 2 s; `warm_up()` does it at start-up).
+on a machine pays the compilation (about 2 s; the planner's `planning.warm_up()` plans once at start-up).
 """
 
 import threading
@@ -224,8 +224,3 @@ def astar(
         if deadline_s is not None and time.monotonic() > deadline_s:
             raise SearchTimeout(f"A* expanded {limit} cells without reaching the goal")
         limit *= 4
-
-
-def warm_up() -> None:
-    """Compiles (or loads from the cache) the search, so the first query does not pay for it."""
-    astar(np.zeros((3, 3, 3), bool), (0, 0, 0), (2, 2, 2))

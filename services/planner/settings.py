@@ -5,7 +5,7 @@ from typing import Annotated, Literal
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from liftnav.bus import ZenohSettings
+from liftnav.bus_settings import ZenohSettings
 
 Positive = Annotated[float, Field(gt=0)]
 

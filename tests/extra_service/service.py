@@ -5,7 +5,8 @@ import logging
 import zenoh
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from liftnav.bus import ZenohSettings, declare_presence, declare_status
+from liftnav.bus import declare_presence, declare_status
+from liftnav.bus_settings import ZenohSettings
 from tests.extra_service import echo_key
 
 log = logging.getLogger(__name__)
