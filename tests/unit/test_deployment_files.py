@@ -106,3 +106,14 @@ def test_the_gateway_reads_its_tokens_from_a_secret_and_keeps_goals_on_a_volume(
     assert gateway["environment"]["GATEWAY_TOKENS_FILE"] == "/run/secrets/gateway_tokens"
     assert gateway["secrets"] == ["gateway_tokens"]
     assert gateway["environment"]["GATEWAY_GOALS_PATH"].startswith("/data/")
+
+
+def test_the_readme_services_table_lists_every_registered_service_where_it_runs():
+    rows = {
+        cells[1].strip("` ").removeprefix("services/"): cells[-2].strip()
+        for line in (ROOT / "README.md").read_text().splitlines()
+        if line.startswith("| `services/") and len(cells := line.split("|")) >= 5
+    }
+    assert set(rows) == {spec.name for spec in BUILT_IN}
+    for spec in BUILT_IN:
+        assert spec.placement in rows[spec.name], f"the README says {spec.name} runs on {rows[spec.name]!r}"
