@@ -51,32 +51,11 @@ def object_instance(**fields):
 
 @pytest.fixture
 def small_disk(tmp_path):
-    """A real 4 MB tmpfs at tmp_path/disk, with read_only(on) and fill(); skips where mounting is
-    not allowed (not root, or no CAP_SYS_ADMIN)."""
-    import contextlib
-    import subprocess
+    """A real 4 MB tmpfs at tmp_path/disk, with read_only(on) and fill() (benchmarks/tmpfs.py);
+    skips where mounting is not allowed (not root, or no CAP_SYS_ADMIN)."""
+    from benchmarks.tmpfs import Tmpfs
 
-    path = tmp_path / "disk"
-    path.mkdir()
-    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(path)], capture_output=True)
-    if mounted.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
-
-    class Disk:
-        def __init__(self) -> None:
-            self.path = path
-
-        def read_only(self, on: bool) -> None:
-            subprocess.run(["mount", "-o", f"remount,{'ro' if on else 'rw'}", str(path)], check=True)
-
-        def fill(self) -> None:
-            with open(path / "filler", "wb") as file, contextlib.suppress(OSError):
-                while True:
-                    file.write(b"\0" * (1 << 16))
-                    file.flush()
-
-    try:
-        yield Disk()
-    finally:
-        subprocess.run(["mount", "-o", "remount,rw", str(path)], capture_output=True)
-        subprocess.run(["umount", "-l", str(path)], capture_output=True)
+    with Tmpfs(tmp_path / "disk", size_mb=4) as disk:
+        if not disk.mounted:
+            pytest.skip(disk.why_not)
+        yield disk

@@ -45,8 +45,7 @@ class LifterService:
         if settings.registry_path is not None:
             self._open_store()
         self.joiner = FrameJoiner(settings.max_pending_frames)
-        self._instance_count = len(self.registry.instances())
-        self._candidate_count = len(self.registry.clusters()) - self._instance_count
+        self._count_instances()
         self.counters = BusCounters()
         self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16})
 
@@ -169,11 +168,15 @@ class LifterService:
         query.drop()
 
     def _publish_registry(self) -> None:
-        self._instance_count = len(self.registry.instances())  # what status() reports from the bus thread
-        self._candidate_count = len(self.registry.clusters()) - self._instance_count
+        self._count_instances()
         if self.settings.registry_path is not None:
             self._save_registry()  # committed before anyone hears of it, when the disk allows
         self._objects_pub.put(self._object_list().encode())
+
+    def _count_instances(self) -> None:
+        """What status() reports from the bus thread."""
+        self._instance_count = len(self.registry.instances())
+        self._candidate_count = len(self.registry.clusters()) - self._instance_count
 
     def _open_store(self) -> None:
         """The registry's file, its contents loaded. One that cannot be opened for writing (a
