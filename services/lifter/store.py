@@ -4,6 +4,7 @@ the record of objects removed for lost support. Every change is one transaction,
 killed at any moment restarts with every instance it had committed. A file written before the
 evidence columns existed is given them (its objects stay confirmed)."""
 
+import logging
 import sqlite3
 from pathlib import Path
 
@@ -12,6 +13,8 @@ import numpy as np
 from liftnav.state_files import load_or_set_aside
 from services.lifter.lifting import Observation
 from services.lifter.registry import Instance, ObjectRegistry
+
+log = logging.getLogger(__name__)
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS instances (
@@ -227,6 +230,12 @@ def _read_into(db: sqlite3.Connection, registry: ObjectRegistry) -> int:
         )
         for r in rows
     ]
+    unplaced = sum(1 for o in observations if o.camera_world_m is None)
+    if unplaced:
+        log.info(
+            "%d stored observations predate camera positions in the registry file: each counts as a view of its own",
+            unplaced,
+        )
     registry.restore(
         instances,
         observations,

@@ -149,7 +149,7 @@ def test_candidates_and_their_evidence_survive_a_restart(tmp_path):
     assert restored.history("tv")[0].camera_world_m is not None
 
 
-def test_a_registry_file_from_before_the_evidence_opens_with_its_objects(tmp_path):
+def test_a_registry_file_from_before_the_evidence_opens_with_its_objects(tmp_path, caplog):
     path = tmp_path / "registry.sqlite"
     with sqlite3.connect(path) as db:  # the schema as the lifter wrote it before
         db.executescript(
@@ -171,7 +171,9 @@ def test_a_registry_file_from_before_the_evidence_opens_with_its_objects(tmp_pat
             [(1.7 + 0.01 * i, i) for i in range(3)],
         )
     registry = ObjectRegistry(RegistryParams())
-    store, count, moved = RegistryStore.open(path, registry)
+    with caplog.at_level("INFO"):
+        store, count, moved = RegistryStore.open(path, registry)
+    assert "3 stored observations predate camera positions" in caplog.text
     assert (count, moved) == (1, None)
     assert [(i.id, i.label, i.confirmed) for i in registry.instances()] == [(1, "tv", True)]
     assert registry.history("tv")[0].camera_world_m is None
