@@ -28,7 +28,7 @@ from liftnav.sim.cache import rendered_world
 from liftnav.sim.worlds import WORLDS, build_world
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlanFailure, PlannedPath, PlannerParams, plan_path, warm_up
-from services.planner.spline_optimizer import configure_torch
+from services.planner.adam import configure_torch
 
 
 def _plan_once(grid, query: Query, params: PlannerParams, budget_s: float) -> tuple[float, PlannedPath | None, str]:

@@ -37,7 +37,7 @@ def apply_slices(current: RobotMap | None, message: MapSlices) -> RobotMap | Non
         current is not None
         and current.states.shape == tuple(message.shape_xyz)
         and np.allclose(current.origin_world_m, origin)
-        and current.cell_size_m == message.voxel_size_m
+        and current.cell_size_m == message.cell_size_m
     )
     if message.full:
         states = np.zeros(message.shape_xyz, np.uint8)
@@ -51,7 +51,7 @@ def apply_slices(current: RobotMap | None, message: MapSlices) -> RobotMap | Non
     return RobotMap(
         message.map_version,
         origin,
-        message.voxel_size_m,
+        message.cell_size_m,
         states,
         distance_m,
         message.max_distance_m,

@@ -145,13 +145,14 @@ class MapSlices(Message):
     """z-slices of the planning grid: cell states UNKNOWN / FREE / OCCUPIED and the Euclidean
     distance from each cell centre to the nearest obstacle cell centre, indexed [x, y].
 
-    Cell (i, j, k) covers origin + [i, j, k] * voxel_size_m ... + voxel_size_m (world frame).
+    Cell (i, j, k) covers origin + [i, j, k] * cell_size_m ... + cell_size_m (world frame): the
+    planning cell (5 cm by default), not the mapper's TSDF voxel.
     `slices` is (len(z_indices), nx, ny) uint8; `distance_mm` the same shape, uint16 millimetres,
     clamped at max_distance_m. Obstacles are the occupied cells, and the unknown ones when
     `unknown_is_occupied`. `full` means every slice of the grid is included.
     """
 
-    SCHEMA: ClassVar[str] = "liftnav.MapSlices/2"
+    SCHEMA: ClassVar[str] = "liftnav.MapSlices/3"
     UNKNOWN: ClassVar[int] = 0
     FREE: ClassVar[int] = 1
     OCCUPIED: ClassVar[int] = 2
@@ -160,7 +161,7 @@ class MapSlices(Message):
     map_version: Annotated[int, Field(ge=0)]
     stamp_ns: Annotated[int, Field(ge=0)]
     origin_world_m: Vec3
-    voxel_size_m: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    cell_size_m: Annotated[float, Field(gt=0, allow_inf_nan=False)]
     shape_xyz: tuple[Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)]]
     full: bool
     z_indices: list[Annotated[int, Field(ge=0)]]
@@ -285,12 +286,15 @@ def nav2_error_code(reason: str | None) -> int:
 class PlanReply(Message):
     """A trajectory, or a reason code with a sentence (failures travel as data)."""
 
-    SCHEMA: ClassVar[str] = "liftnav.PlanReply/1"
+    SCHEMA: ClassVar[str] = "liftnav.PlanReply/2"
     request_id: str
     ok: bool
     reason: Literal[REASON_CODES] | None = None
     message: str = ""
-    planner: str
+    planner: str = Field(description="the profile whose path this is: the configured one, or astar-seed on a fallback")
+    fallback_reason: str | None = Field(
+        None, description="why the configured profile's path was not used (None: it was)"
+    )
     map_version: int = -1
     planning_time_ms: FiniteFloat = 0.0
     goal_world_m: Vec3 | None = None

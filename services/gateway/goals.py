@@ -97,9 +97,10 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, r
         raise HTTPException(429, f"{reply.message}.", headers={"Retry-After": "1"})
     safe = reply.ok and reply.verified
     outcome = "succeeded" if safe else ("unsafe_trajectory" if reply.ok else str(reply.reason))
-    request.app.state.metrics.plans.labels(reply.planner.split(" ")[0], outcome).observe(reply.planning_time_ms / 1000)
+    request.app.state.metrics.plans.labels(reply.planner, outcome).observe(reply.planning_time_ms / 1000)
     update = {
         "planner": reply.planner,
+        "fallback_reason": reply.fallback_reason,
         "planning_time_ms": reply.planning_time_ms,
         "message": reply.message,
         "min_clearance_m": reply.min_clearance_m,

@@ -80,7 +80,8 @@ class GoalOut(BaseModel):
     goal_position: list[float] | None = Field(None, description="where the trajectory ends (the approach point)")
     trajectory: TrajectoryOut | None = None
     planning_time_ms: float | None = None
-    planner: str | None = None
+    planner: str | None = Field(None, description="the planner profile whose path this is (astar-seed on a fallback)")
+    fallback_reason: str | None = Field(None, description="why the configured profile's path was not used")
     min_clearance_m: float | None = Field(
         None, description="least distance of the planned trajectory from the map's surfaces, every <= 2 cm"
     )

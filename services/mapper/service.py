@@ -298,7 +298,7 @@ class MapperService:
             map_version=self.map_version,
             stamp_ns=time.time_ns(),
             origin_world_m=tuple(grid.origin_m + lo * grid.cell_size_m),
-            voxel_size_m=grid.cell_size_m,
+            cell_size_m=grid.cell_size_m,
             shape_xyz=states.shape,
             full=full,
             z_indices=z_indices,

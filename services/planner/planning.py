@@ -16,7 +16,9 @@ then timed time-optimally under v_max and a_max (timing.py, time_optimal.py), an
 clearance from the map along the whole trajectory, every <= 2 cm (`min_clearance_m`; `verified`
 when it keeps the robot radius).
 
-Profile `astar-seed` stops after step 3 (the A* path pruned by line of sight, ends as in 5).
+Steps 4 and 5 are the profile's (profiles.py): `astar-seed` answers with the A* path pruned by
+line of sight, its ends as in 5. A plan query names its goal as a point or as an object of the
+robot's registry (resolve_goal).
 """
 
 import time
@@ -24,20 +26,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from liftnav.messages import MapSlices
-from liftnav.polyline import arclength_m, path_length_m, resample, trim_ends
+from liftnav.messages import MapSlices, ObjectInstance, PlanRequest
 from services.planner.approach import approach_cell
 from services.planner.astar import SearchTimeout, astar
 from services.planner.escape import start_way_out
 from services.planner.failures import PlanFailure
 from services.planner.grid import GridParams, InflatedGrid
-from services.planner.spline_optimizer import PROFILES, optimise_spline
-from services.planner.time_optimal import time_optimal_times_s
-from services.planner.timing import time_spline
+from services.planner.profiles import PROFILES, PlannerProfile, profile_named
+from services.planner.trajectory import PathJob, PlannedPath, trajectory_clearance_m
 
-SEED_ONLY = "astar-seed"
-PROFILE_NAMES = (SEED_ONLY, *PROFILES)
-CLEARANCE_SPACING_M = 0.02  # the trajectory is checked against the map at least this densely
+__all__ = ["PlanFailure", "PlannedPath", "PlannerParams", "plan_path", "resolve_goal", "warm_up"]
 MAX_POCKETS = 3  # free regions around the start tried in turn for an object's approach point
 
 
@@ -50,58 +48,7 @@ class PlannerParams:
     output_spacing_m: float = 0.05  # of the A* seed path when it is the answer
     v_max_mps: float = 1.0
     a_max_mps2: float = 1.0
-    profile: str = "fast"  # one of PROFILE_NAMES
-
-
-@dataclass
-class PlannedPath:
-    points_world_m: np.ndarray  # (N, 3): the whole trajectory, exact start to exact goal
-    times_s: np.ndarray  # (N,)
-    goal_world_m: np.ndarray  # (3,) the goal actually planned to
-    planner: str  # the profile whose path this is (a fallback says why)
-    spline_world_m: np.ndarray | None = None  # (M, 3) the optimised spline between the cut-back ends
-    spline_u: np.ndarray | None = None  # (M,) their spline parameters
-    jerk_per_u3: np.ndarray | None = None  # (M,) |d3p/du3| there, metres
-    seconds_per_u: float = float("nan")  # the uniform-rate timing's T on the spline, for jerk (timing.py)
-    stage_ms: dict[str, float] = field(default_factory=dict)
-    min_clearance_m: float = float("nan")  # to the map's surfaces along the whole trajectory
-    verified: bool = False  # min_clearance_m >= the robot radius
-
-    @property
-    def duration_s(self) -> float:
-        return float(self.times_s[-1])
-
-    @property
-    def spline_duration_s(self) -> float:
-        return float(self.seconds_per_u * (self.spline_u[-1] - self.spline_u[0])) if self.spline_u is not None else 0.0
-
-    def jerk_mps3(self, spline_duration_s: float | None = None) -> np.ndarray | None:
-        """(M,) |jerk| along the spline under the time parameterisation, or run in spline_duration_s
-        (no shorter than its own, so that v_max and a_max still hold)."""
-        if self.spline_u is None:
-            return None
-        seconds_per_u = self.seconds_per_u
-        if spline_duration_s is not None:
-            if spline_duration_s < self.spline_duration_s - 1e-9:
-                raise ValueError(f"{spline_duration_s} s is shorter than the spline's {self.spline_duration_s} s")
-            seconds_per_u = spline_duration_s / (self.spline_u[-1] - self.spline_u[0])
-        return self.jerk_per_u3 / seconds_per_u**3
-
-    @property
-    def path_length_m(self) -> float:
-        """Path Len: the optimised spline's length (the whole path's for the A* seed)."""
-        return path_length_m(self.points_world_m if self.spline_world_m is None else self.spline_world_m)
-
-    @property
-    def le_length_m(self) -> float:
-        """LE-Len: the length including the straight end links."""
-        return path_length_m(self.points_world_m)
-
-
-def trajectory_clearance_m(grid: InflatedGrid, points_world_m: np.ndarray) -> float:
-    """The least distance from the map's surfaces (obstacle cells, unknown ones included when the
-    map treats them so) along the polyline, sampled every CLEARANCE_SPACING_M or closer."""
-    return float(grid.surface_distance.sample(resample(points_world_m, CLEARANCE_SPACING_M))[0].min())
+    profile: str = "fast"  # a name in profiles.PROFILES
 
 
 def _check_inside(grid: InflatedGrid, point: np.ndarray, what: str, reason: str) -> None:
@@ -109,6 +56,28 @@ def _check_inside(grid: InflatedGrid, point: np.ndarray, what: str, reason: str)
     if np.any(point < low) or np.any(point >= high):
         spans = ", ".join(f"{axis} {a:.2f} to {b:.2f}" for axis, a, b in zip("xyz", low, high))
         raise PlanFailure(reason, f"the {what} {np.round(point, 2).tolist()} lies outside the map ({spans} m)")
+
+
+def resolve_goal(
+    request: PlanRequest, objects: dict[int, ObjectInstance]
+) -> tuple[tuple[float, float, float], tuple[np.ndarray, np.ndarray] | None]:
+    """(goal point, the object's box for an `approach` goal, else None) of a query; the object of
+    a goal_object_id is looked up in the robot's registry `objects` (PlanFailure unknown_object)."""
+    goal_object = request.goal_object
+    if request.goal_object_id is not None:
+        goal_object = objects.get(request.goal_object_id)
+        if goal_object is None:
+            raise PlanFailure(
+                "unknown_object",
+                f"robot {request.robot_id!r} has no object {request.goal_object_id} in its registry "
+                f"(known ids: {sorted(objects)[:20]})",
+            )
+    if goal_object is None:
+        return request.goal_world_m, None
+    goal_world_m = request.goal_world_m or goal_object.centroid_world_m
+    if request.goal_mode != "approach":
+        return goal_world_m, None
+    return goal_world_m, (np.asarray(goal_object.aabb_min_world_m), np.asarray(goal_object.aabb_max_world_m))
 
 
 def _way_out(grid: InflatedGrid, start: np.ndarray, toward: np.ndarray, params: PlannerParams, **regions):
@@ -145,15 +114,13 @@ def plan_path(
 ) -> PlannedPath:
     """Plans to goal_world_m, or with goal_box_world_m to the approach point of that box (its
     centre being goal_world_m). Raises PlanFailure with a reason code when there is no path."""
-    if params.profile not in PROFILE_NAMES:
-        raise ValueError(f"unknown planner profile {params.profile!r}; profiles: {', '.join(PROFILE_NAMES)}")
-    profile = PROFILES.get(params.profile)
+    profile = profile_named(params.profile)
     stage_ms: dict[str, float] = {}
     clock = time.perf_counter()
     start = np.asarray(start_world_m, float)
     goal = np.asarray(goal_world_m, float)
     _check_inside(grid, start, "start", "start_outside_map")
-    escapes = profile is None or profile.start_escape
+    escapes = profile.start_escape
     approach = dict(approach_max_m=params.approach_max_m)
     way_out = start[None]  # the polyline flown before the planned path, ending where that starts
     if goal_box_world_m is not None:
@@ -198,16 +165,23 @@ def plan_path(
             "goal_unreachable", "no collision-free path connects the start to the goal in the current map"
         )
     stage_ms["astar"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
-    if profile is None or profile.prune_seed:
+    if profile.prune_seed:
         skeleton = grid.prune_line_of_sight(skeleton)
         stage_ms["prune"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
-    path = None
-    if profile is not None:
-        path = _spline_path(grid, way_out, skeleton, goal, profile, params, deadline_s, stage_ms)
-    if path is None:
-        path = _seed_path(
-            way_out, skeleton, goal, params, planner=SEED_ONLY if profile is None else _fallback_name(profile)
-        )
+    job = PathJob(
+        grid,
+        way_out,
+        skeleton,
+        goal,
+        robot_radius_m=params.grid.robot_radius_m,
+        inflation_m=params.grid.inflation_m,
+        output_spacing_m=params.output_spacing_m,
+        v_max_mps=params.v_max_mps,
+        a_max_mps2=params.a_max_mps2,
+        deadline_s=deadline_s,
+        stage_ms=stage_ms,
+    )
+    path = profile.path(job)
     path.goal_world_m, path.stage_ms = goal, stage_ms
     clock = time.perf_counter()
     if np.isnan(path.min_clearance_m):  # the spline path checked itself; the A* path not yet
@@ -217,12 +191,12 @@ def plan_path(
     return path
 
 
-def _search(grid: InflatedGrid, start_cell, goal_cell, profile, deadline_s) -> np.ndarray | None:
+def _search(grid: InflatedGrid, start_cell, goal_cell, profile: PlannerProfile, deadline_s) -> np.ndarray | None:
     """The A* path's cell centres (K, 3), first on the coarse grids the profile names (2x the
     cell size: 8x fewer cells, so mazes stay fast), each finer one when a coarser one has no
     path (a passage narrower than its cells), at full resolution last."""
-    weight = profile.astar_heuristic_weight if profile else 1.0
-    for factor in profile.coarse_factors if profile is not None else ():
+    weight = profile.astar_heuristic_weight
+    for factor in profile.coarse_factors:
         path = _coarse_search(grid, start_cell, goal_cell, factor, weight, deadline_s)
         if path is not None:
             return path
@@ -250,69 +224,7 @@ def _coarse_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, weigh
     return None if cells is None else np.vstack([start, grid.coarse_centres(cells, factor), goal])
 
 
-def _fallback_name(profile) -> str:
-    return f"{SEED_ONLY} (the {profile.name} spline came closer than the robot radius to a mapped surface)"
-
-
-def _seed_path(way_out, skeleton, goal, params: PlannerParams, *, planner: str) -> PlannedPath:
-    """The A* path from where the way out (K, 3) ends, the way out flown first."""
-    start = way_out[-1]
-    inner = trim_ends(np.vstack([start, skeleton, goal]), params.grid.inflation_m)
-    points = np.vstack([way_out[:-1], resample(np.vstack([start, inner, goal]), params.output_spacing_m)])
-    times = time_optimal_times_s(points, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
-    return PlannedPath(points, times, goal, planner)
-
-
-def _spline_path(grid, way_out, skeleton, goal, profile, params, deadline_s, stage_ms) -> PlannedPath | None:
-    """The optimised spline trajectory from where the way out (K, 3) ends, the way out flown first,
-    or None when the profile verifies it and it fails: the whole trajectory, end links and the way
-    out included, must keep the robot radius from the map (also after one retry with control
-    points twice as dense)."""
-    start = way_out[-1]  # the exact start, or where the way out of the inflation layer ends
-    seed = np.vstack([start, skeleton, goal])
-    clock = time.perf_counter()
-    spacings = [profile.control_spacing_m]
-    if profile.verify_clearance:
-        spacings.append(profile.control_spacing_m / 2)
-    for spacing_m in spacings:
-        control, bases = optimise_spline(
-            seed, grid.surface_distance, profile, deadline_s=deadline_s, control_spacing_m=spacing_m
-        )
-        samples = bases[0] @ control
-        s = arclength_m(samples)
-        cut = params.grid.inflation_m
-        kept = np.flatnonzero((s >= cut) & (s <= s[-1] - cut))
-        if len(kept) < 2:  # shorter than the two cut-backs: keep its middle
-            kept = np.array([len(s) // 2 - 1, len(s) // 2])
-        derivatives = tuple(b[kept] @ control for b in bases)
-        timed = time_spline(
-            start,
-            derivatives,
-            goal,
-            v_max_mps=params.v_max_mps,
-            a_max_mps2=params.a_max_mps2,
-            prefix_world_m=way_out[:-1],
-        )
-        clearance_m = trajectory_clearance_m(grid, timed.points_world_m)
-        if not profile.verify_clearance or clearance_m >= params.grid.robot_radius_m:
-            break
-    stage_ms["optimise"] = (time.perf_counter() - clock) * 1000
-    if profile.verify_clearance and clearance_m < params.grid.robot_radius_m:
-        return None
-    return PlannedPath(
-        timed.points_world_m,
-        timed.times_s,
-        goal,
-        profile.name,
-        spline_world_m=samples[kept],
-        spline_u=np.linspace(0.0, 1.0, len(samples))[kept],
-        jerk_per_u3=np.linalg.norm(derivatives[3], axis=1),
-        seconds_per_u=timed.seconds_per_u,
-        min_clearance_m=clearance_m,
-    )
-
-
-def warm_up(profiles=PROFILE_NAMES) -> None:
+def warm_up(profiles=tuple(PROFILES)) -> None:
     """Compiles (or loads from numba's cache) the search, the cost and the pruning, and
     initialises torch for the paper profile, so that no query pays for it: a plan around a
     pillar in a 1.5 m box."""

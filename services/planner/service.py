@@ -4,7 +4,6 @@ a trajectory or a reason code with a sentence."""
 import logging
 import time
 
-import numpy as np
 import zenoh
 
 from liftnav import keys
@@ -13,9 +12,9 @@ from liftnav.map_follower import MapFollower
 from liftnav.messages import ArrayBlob, MapSlices, MessageError, ObjectInstance, ObjectList, PlanReply, PlanRequest
 from liftnav.service_runtime import handle_safely
 from services.planner import planning
+from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.settings import PlannerSettings
-from services.planner.spline_optimizer import PROFILES, configure_torch
 
 log = logging.getLogger(__name__)
 
@@ -164,26 +163,9 @@ class PlannerService:
                 f"{request.robot_id!r} yet; is its mapper running and fed frames?",
                 **common,
             )
-        goal_object = request.goal_object
-        if request.goal_object_id is not None:
-            goal_object = self.objects.get(request.robot_id, {}).get(request.goal_object_id)
-            if goal_object is None:
-                known = sorted(self.objects.get(request.robot_id, {}))
-                return PlanReply(
-                    ok=False,
-                    reason="unknown_object",
-                    message=f"robot {request.robot_id!r} has no object {request.goal_object_id} in its registry "
-                    f"(known ids: {known[:20]})",
-                    **common,
-                )
-        goal_world_m = request.goal_world_m
-        goal_box = None
-        if goal_object is not None:
-            goal_world_m = goal_world_m or goal_object.centroid_world_m
-            if request.goal_mode == "approach":
-                goal_box = (np.asarray(goal_object.aabb_min_world_m), np.asarray(goal_object.aabb_max_world_m))
         budget_s = min(request.timeout_s, self.settings.max_planning_s)
         try:
+            goal_world_m, goal_box = planning.resolve_goal(request, self.objects.get(request.robot_id, {}))
             path = planning.plan_path(
                 grid,
                 request.start_world_m,
@@ -201,14 +183,14 @@ class PlannerService:
                 planning_time_ms=(time.monotonic() - started) * 1000,
                 **common,
             )
-        optimised = path.planner in PROFILES
         return PlanReply(
             ok=True,
             message=(
                 f"degree-8 B-spline optimised from the A* seed ({path.planner} profile), "
                 f"{path.le_length_m:.2f} m in {path.times_s[-1]:.1f} s"
-                if optimised
-                else f"A* seed path on the inflated grid, not optimised: {path.planner}"
+                if path.spline_world_m is not None
+                else "A* seed path on the inflated grid, not optimised"
+                + ("" if path.fallback_reason is None else f": {path.fallback_reason}")
             )
             + f"; it keeps {path.min_clearance_m:.3f} m from the map"
             + ("" if path.verified else f", less than the robot radius {self.params.grid.robot_radius_m} m"),
@@ -221,4 +203,5 @@ class PlannerService:
             times_s=ArrayBlob.from_array(path.times_s),
             request_id=request.request_id,
             planner=path.planner,
+            fallback_reason=path.fallback_reason,
         )

@@ -32,9 +32,12 @@ from typing import Literal
 import numpy as np
 
 from liftnav.polyline import arclength_m, point_at
+from services.planner.adam import adam_control_points
 from services.planner.bspline import basis_matrices
 from services.planner.costs import CostParams, SurfaceDistanceField, basis_band, end_margins
 from services.planner.lbfgs import CONVERGED, LbfgsState, run_chunk
+from services.planner.timing import time_spline
+from services.planner.trajectory import SEED_ONLY, PathJob, PlannedPath, seed_path, trajectory_clearance_m
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,15 @@ class SplineProfile:
     start_escape: bool = False  # a start in the inflation layer leaves it keeping r (escape.py), not projected
     end_ramp_m: float = 0.0  # the margin eases to the start's and goal's own clearance within this (costs.end_margins)
 
+    def path(self, job: PathJob) -> PlannedPath:
+        """The optimised spline trajectory (the planner profile protocol, profiles.py); the A*
+        path instead, with the reason, when the profile verifies the spline and it fails."""
+        path = spline_path(job, self)
+        if path is None:
+            reason = f"the {self.name} spline came closer than the robot radius to a mapped surface"
+            path = seed_path(job, SEED_ONLY, fallback_reason=reason)
+        return path
+
 
 PAPER = SplineProfile("paper", method="adam", iterations=300)
 LBFGS_CHUNK = 25  # iterations between two looks at the clock
@@ -77,15 +89,6 @@ FAST = SplineProfile(
     start_escape=True,
     end_ramp_m=0.15,  # the cut-back, 1.5 r
 )
-PROFILES = {p.name: p for p in (PAPER, FAST)}
-
-
-def configure_torch(threads: int = 1) -> None:
-    """Sets torch's CPU threads; call once at process start (changing it later slows loops
-    3-15x). One thread is the fastest for the paper profile's small tensors on this CPU."""
-    import torch
-
-    torch.set_num_threads(threads)
 
 
 def seed_control_points(path_world_m: np.ndarray, profile: SplineProfile) -> np.ndarray:
@@ -95,48 +98,6 @@ def seed_control_points(path_world_m: np.ndarray, profile: SplineProfile) -> np.
         np.clip(np.ceil(length / profile.control_spacing_m) + 1, profile.min_control_points, profile.max_control_points)
     )
     return point_at(path_world_m, np.linspace(0.0, length, n))
-
-
-def _adam(
-    control: np.ndarray,
-    bases,
-    field: SurfaceDistanceField,
-    profile: SplineProfile,
-    seed_length_m: float,
-    deadline_s: float | None,
-) -> np.ndarray:
-    import torch
-    import torch.nn.functional as functional
-
-    b0, _, b2, b3 = (torch.tensor(np.array(b), dtype=torch.float64) for b in bases)
-    distance = torch.as_tensor(field.distance_m, dtype=torch.float64).permute(2, 1, 0)[None, None]  # (1,1,Z,Y,X)
-    shape = torch.tensor(field.distance_m.shape, dtype=torch.float64)
-    origin = torch.as_tensor(field.origin_world_m)
-    start, goal = torch.as_tensor(control[:1]), torch.as_tensor(control[-1:])
-    free = torch.nn.Parameter(torch.as_tensor(control[1:-1].copy()))
-    optimiser = torch.optim.Adam([free], lr=profile.learning_rate_m)
-    params = profile.cost
-    n = b0.shape[0]
-    for iteration in range(profile.iterations):
-        q = torch.cat([start, free, goal])
-        points = b0 @ q
-        index = ((points - origin) / field.cell_size_m - 0.5).clamp(min=0).minimum(shape - 1)
-        grid = (2 * index / (shape - 1) - 1)[None, None, None]  # (1,1,1,N,3) as x, y, z
-        d = functional.grid_sample(distance, grid, mode="bilinear", align_corners=True).reshape(-1)
-        collision = (torch.relu(1 - d / params.margin_m) + params.alpha * torch.exp(-params.beta * d)).sum()
-        steps = points[1:] - points[:-1]
-        loss = (
-            params.w_coll * collision
-            + params.w_dist * (steps**2).sum() / seed_length_m
-            + params.w_acc * ((b2 @ q) ** 2).sum() / n
-            + params.w_jerk * ((b3 @ q) ** 2).sum() / n
-        )
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
-        if deadline_s is not None and iteration % 20 == 0 and time.monotonic() > deadline_s:
-            break
-    return torch.cat([start, free.detach(), goal]).numpy()
 
 
 def _lbfgs(
@@ -188,7 +149,58 @@ def optimise_spline(
     bases = basis_matrices(len(control), profile.degree, samples)
     seed_length = max(float(arclength_m(seed_path_world_m)[-1]), 1e-3)
     if profile.method == "adam":
-        control = _adam(control, bases, field, profile, seed_length, deadline_s)
+        control = adam_control_points(
+            control, bases, field, profile.cost, iterations=profile.iterations,
+            learning_rate_m=profile.learning_rate_m, seed_length_m=seed_length, deadline_s=deadline_s,
+        )  # fmt: skip
     else:
         control = _lbfgs(control, bases, field, profile, seed_length, deadline_s)
     return control, bases
+
+
+def spline_path(job: PathJob, profile: SplineProfile) -> PlannedPath | None:
+    """The optimised spline trajectory from where the way out ends, the way out flown first,
+    or None when the profile verifies it and it fails: the whole trajectory, end links and the way
+    out included, must keep the robot radius from the map (also after one retry with control
+    points twice as dense)."""
+    start, goal = job.way_out_world_m[-1], job.goal_world_m  # start: exact, or where the way out ends
+    seed = np.vstack([start, job.skeleton_world_m, goal])
+    clock = time.perf_counter()
+    spacings = [profile.control_spacing_m]
+    if profile.verify_clearance:
+        spacings.append(profile.control_spacing_m / 2)
+    for spacing_m in spacings:
+        control, bases = optimise_spline(
+            seed, job.grid.surface_distance, profile, deadline_s=job.deadline_s, control_spacing_m=spacing_m
+        )
+        samples = bases[0] @ control
+        s = arclength_m(samples)
+        kept = np.flatnonzero((s >= job.inflation_m) & (s <= s[-1] - job.inflation_m))
+        if len(kept) < 2:  # shorter than the two cut-backs: keep its middle
+            kept = np.array([len(s) // 2 - 1, len(s) // 2])
+        derivatives = tuple(b[kept] @ control for b in bases)
+        timed = time_spline(
+            start,
+            derivatives,
+            goal,
+            v_max_mps=job.v_max_mps,
+            a_max_mps2=job.a_max_mps2,
+            prefix_world_m=job.way_out_world_m[:-1],
+        )
+        clearance_m = trajectory_clearance_m(job.grid, timed.points_world_m)
+        if not profile.verify_clearance or clearance_m >= job.robot_radius_m:
+            break
+    job.stage_ms["optimise"] = (time.perf_counter() - clock) * 1000
+    if profile.verify_clearance and clearance_m < job.robot_radius_m:
+        return None
+    return PlannedPath(
+        timed.points_world_m,
+        timed.times_s,
+        goal,
+        profile.name,
+        spline_world_m=samples[kept],
+        spline_u=np.linspace(0.0, 1.0, len(samples))[kept],
+        jerk_per_u3=np.linalg.norm(derivatives[3], axis=1),
+        seconds_per_u=timed.seconds_per_u,
+        min_clearance_m=clearance_m,
+    )

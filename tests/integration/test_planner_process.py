@@ -24,7 +24,7 @@ def full_map(robot_id: str) -> MapSlices:
         map_version=7,
         stamp_ns=time.time_ns(),
         origin_world_m=(0, 0, 0),
-        voxel_size_m=0.05,
+        cell_size_m=0.05,
         shape_xyz=states.shape,
         full=True,
         z_indices=list(range(states.shape[2])),

@@ -55,7 +55,7 @@ def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
         map_version=1,
         stamp_ns=0,
         origin_world_m=(0, 0, 0),
-        voxel_size_m=0.05,
+        cell_size_m=0.05,
         shape_xyz=(3, 2, 2),
         full=True,
         z_indices=[0, 1],

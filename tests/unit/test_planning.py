@@ -147,3 +147,40 @@ def test_nearest_free_cell_is_searched_within_the_projection_radius():
     near = grid.nearest_free(inside_pillar, max_distance_m=1.0)
     assert near is not None and not grid.blocked[near]
     assert grid.nearest_free(inside_pillar, max_distance_m=0.1) is None
+
+
+def l_corridor_grid() -> InflatedGrid:
+    """A 35 cm wide corridor with one right-angle corner: its free band is one cell wide."""
+    states = np.full((60, 60, 30), MapSlices.OCCUPIED, np.uint8)
+    states[6:54, 6:13, 6:24] = MapSlices.FREE
+    states[47:54, 6:54, 6:24] = MapSlices.FREE
+    return InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
+
+
+def test_a_fast_spline_that_cuts_the_corner_falls_back_to_the_astar_path(monkeypatch):
+    from dataclasses import replace
+
+    from services.planner.profiles import PROFILES
+    from services.planner.spline_optimizer import FAST
+
+    grid, start, goal = l_corridor_grid(), [0.5, 0.475, 0.75], [2.525, 2.5, 0.75]
+    own = plan_path(grid, start, goal, params=PlannerParams(profile="fast"))
+    assert own.planner == "fast" and own.fallback_reason is None and own.verified
+    # Nine control points along the L, never optimised: the spline cuts the corner through the wall.
+    monkeypatch.setitem(PROFILES, "fast", replace(FAST, iterations=0, control_spacing_m=3.0, min_control_points=9))
+    path = plan_path(grid, start, goal, params=PlannerParams(profile="fast"))
+    assert path.planner == "astar-seed" and path.spline_world_m is None
+    assert path.fallback_reason == "the fast spline came closer than the robot radius to a mapped surface"
+    assert path.verified and path.min_clearance_m >= GridParams().robot_radius_m
+    np.testing.assert_allclose(path.points_world_m[[0, -1]], [start, goal])
+
+
+def test_every_profile_the_settings_accept_is_registered():
+    from typing import get_args
+
+    from services.planner.profiles import PROFILES
+    from services.planner.settings import PlannerSettings
+
+    assert set(get_args(PlannerSettings.model_fields["profile"].annotation)) == set(PROFILES)
+    with pytest.raises(ValueError, match="unknown planner profile 'nope'; profiles: fast, paper, astar-seed"):
+        plan_path(room_grid(), [0.5, 1.25, 0.75], [2.5, 1.25, 0.75], params=PlannerParams(profile="nope"))
