@@ -26,9 +26,9 @@ from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
 from liftnav.sim.cache import rendered_world
 from liftnav.sim.worlds import WORLDS, build_world
+from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlanFailure, PlannedPath, PlannerParams, plan_path, warm_up
-from services.planner.adam import configure_torch
 
 
 def _plan_once(grid, query: Query, params: PlannerParams, budget_s: float) -> tuple[float, PlannedPath | None, str]:

@@ -9,6 +9,11 @@ import threading
 from liftnav.memory_probe import install_if_asked
 
 
+class Unusable(Exception):
+    """Settings that validate but that this machine cannot honour (a GPU it lacks, a model it
+    cannot load): run_service logs the sentence and exits 2, without a traceback."""
+
+
 def configure_logging(service: str) -> None:
     level = os.environ.get("LIFTNAV_LOG_LEVEL", "INFO").upper()
     logging.basicConfig(level=level, format=f"%(asctime)s {service} %(levelname)s %(name)s: %(message)s")
@@ -56,5 +61,8 @@ def run_service(name: str, settings_type, service_type) -> None:
     session = open_session(settings.zenoh)
     try:
         service_type(settings, session).run(stop)
+    except Unusable as exc:  # valid settings this machine cannot honour: a sentence, not a traceback
+        logging.getLogger(name).error("cannot start: %s", exc)
+        raise SystemExit(2) from None
     finally:
         session.close()

@@ -12,6 +12,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from liftnav.images import decode_uint16_png
+from liftnav.messages import RGBDFrame
+
 COCO_NAVIGATION_LABELS = (
     "tv",
     "couch",
@@ -137,3 +140,31 @@ def detect_instances(
     """The simulated detector: exact detections of the instance image, with params.noise added."""
     exact = exact_detections(instance, instance_labels, params)
     return add_noise(exact, instance.shape, params.noise, params.labels, frame_id)
+
+
+class SimBackend:
+    """The detector backend over the frame's instance image (backends.py)."""
+
+    name, engine, device = "sim", "sim", "CPU"
+
+    def __init__(self, params: SimDetectorParams) -> None:
+        self.params = params
+
+    def detect(self, frame: RGBDFrame) -> tuple[tuple[int, int], list[SimDetection]]:
+        if frame.instance_png is None:
+            raise ValueError("the sim backend needs the frame's instance image")
+        instance = decode_uint16_png(frame.instance_png)
+        return instance.shape, detect_instances(instance, frame.instance_labels, self.params, frame_id=frame.frame_id)
+
+
+def from_settings(settings) -> SimBackend:
+    """From DetectorSettings: its labels, minimum area and sim_* noise."""
+    noise = SimNoise(
+        miss_probability=settings.sim_miss_probability,
+        box_jitter_px=settings.sim_box_jitter_px,
+        mask_jitter_px=settings.sim_mask_jitter_px,
+        label_confusion_probability=settings.sim_label_confusion_probability,
+        false_positives_per_frame=settings.sim_false_positives_per_frame,
+        seed=settings.sim_seed,
+    )
+    return SimBackend(SimDetectorParams(min_area_px=settings.min_area_px, labels=settings.labels, noise=noise))

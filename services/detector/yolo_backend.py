@@ -6,19 +6,26 @@
 
 Run with onnxruntime when it is installed, else OpenCV DNN. Pre-processing is Ultralytics'
 letterbox (aspect kept, grey 114 padding, centred); decoding, class-aware NMS and mask assembly
-(sigmoid(coefficients . prototypes), cropped to the box, unletterboxed) are ours. Class names come
+(sigmoid(coefficients . prototypes), cropped to the box, unletterboxed) are ours; the class-aware
+NMS is OpenCV's (cv2.dnn.NMSBoxesBatched). Class names come
 from the model's metadata (`names`, as Ultralytics writes it) or a names file; a prompt list keeps
 only the classes navigation cares about. No weights are downloaded: the model is a file you give.
 """
 
 import ast
 import json
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from liftnav.images import decode_rgb
+from liftnav.messages import RGBDFrame
+from liftnav.service_runtime import Unusable
+
+log = logging.getLogger(__name__)
 MASK_CHANNELS = 32
 LETTERBOX_GREY = 114
 
@@ -78,24 +85,15 @@ def letterbox(image: np.ndarray, size_hw: tuple[int, int]) -> tuple[np.ndarray, 
     return padded, scale, (left, top)
 
 
-def box_iou(box: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """IoU of one xyxy box with (N, 4) boxes."""
-    top_left, bottom_right = np.maximum(box[:2], boxes[:, :2]), np.minimum(box[2:], boxes[:, 2:])
-    intersection = np.prod(np.clip(bottom_right - top_left, 0, None), axis=1)
-    area = np.prod(box[2:] - box[:2])
-    areas = np.prod(boxes[:, 2:] - boxes[:, :2], axis=1)
-    return intersection / np.maximum(area + areas - intersection, 1e-9)
-
-
-def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
-    """Greedy non-maximum suppression: indices kept, highest score first."""
-    order = np.argsort(-scores, kind="stable")
-    kept = []
-    while len(order):
-        best, order = order[0], order[1:]
-        kept.append(best)
-        order = order[box_iou(boxes[best], boxes[order]) <= iou_threshold]
-    return np.array(kept, int)
+def class_aware_nms(boxes: np.ndarray, scores: np.ndarray, class_ids: np.ndarray, iou_threshold: float) -> np.ndarray:
+    """Indices kept by OpenCV's batched NMS (boxes of different classes never suppress each
+    other), highest score first; boxes (N, 4) xyxy."""
+    if len(boxes) == 0:
+        return np.zeros(0, int)
+    xywh = np.concatenate([boxes[:, :2], boxes[:, 2:] - boxes[:, :2]], axis=1)
+    kept = cv2.dnn.NMSBoxesBatched(xywh.tolist(), scores.tolist(), class_ids.tolist(), 0.0, iou_threshold)
+    kept = np.asarray(kept, int).reshape(-1)
+    return kept[np.argsort(-scores[kept], kind="stable")]
 
 
 def decode(predictions: np.ndarray, num_classes: int, params: YoloParams, allowed_classes: np.ndarray | None):
@@ -110,9 +108,7 @@ def decode(predictions: np.ndarray, num_classes: int, params: YoloParams, allowe
     rows, class_ids, scores = rows[keep], class_ids[keep], scores[keep]
     centre, size = rows[:, 0:2], rows[:, 2:4]
     boxes = np.concatenate([centre - size / 2, centre + size / 2], axis=1)
-    # Class-aware NMS: boxes of different classes never suppress each other.
-    offset = class_ids[:, None] * (float(boxes.max(initial=0.0)) + 1.0)
-    kept = nms(boxes + offset, scores, params.iou_threshold)[: params.max_detections]
+    kept = class_aware_nms(boxes, scores, class_ids, params.iou_threshold)[: params.max_detections]
     coefficients = rows[kept, 4 + num_classes :] if rows.shape[1] > 4 + num_classes else None
     return boxes[kept], scores[kept], class_ids[kept], coefficients
 
@@ -215,3 +211,40 @@ class YoloDetector:
             YoloDetection(self.names[c], float(s), tuple(float(v) for v in b), m)
             for b, s, c, m in zip(original, scores, class_ids, masks)
         ]
+
+
+class YoloBackend:
+    """The detector backend over the frame's colour image (backends.py)."""
+
+    name = "yolo"
+
+    def __init__(self, detector: YoloDetector) -> None:
+        self.detector = detector
+        self.engine = detector.run.engine
+        self.device = "GPU" if "cuda" in self.engine.lower() else "CPU"
+
+    def detect(self, frame: RGBDFrame) -> tuple[tuple[int, int], list[YoloDetection]]:
+        image = decode_rgb(frame.color)
+        return image.shape[:2], self.detector.detect(image)
+
+
+def from_settings(settings) -> YoloBackend:
+    """From DetectorSettings: the model, its names, the prompt labels and thresholds; Unusable
+    when the model cannot be loaded."""
+    try:
+        detector = YoloDetector(
+            settings.model_path,
+            names_path=settings.names_path,
+            prompt_labels=settings.labels,
+            params=YoloParams(confidence_threshold=settings.confidence_threshold, iou_threshold=settings.iou_threshold),
+        )
+    except (cv2.error, OSError, ValueError) as exc:
+        raise Unusable(f"the yolo model {settings.model_path} cannot be loaded: {exc}") from None
+    log.info(
+        "yolo model %s (%s, %d classes, input %s)",
+        settings.model_path,
+        detector.run.engine,
+        len(detector.names),
+        detector.input_hw,
+    )
+    return YoloBackend(detector)

@@ -11,16 +11,16 @@ import asyncio
 import json
 import threading
 import time
+from collections.abc import AsyncIterator
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Request
-from fastapi.responses import StreamingResponse
+from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from services.gateway.auth import PrincipalDep
 
 POSE_RATE_HZ = 5.0
 CLIENT_QUEUE = 256
-KEEPALIVE_S = 10.0
 
 
 class EventHub:
@@ -68,31 +68,24 @@ def _offer(queue: asyncio.Queue, event) -> None:
 router = APIRouter(tags=["events"])
 
 
-@router.get("/v1/events", response_class=StreamingResponse)
+@router.get("/v1/events", response_class=EventSourceResponse)
 async def read_events(
     request: Request,
     principal: PrincipalDep,
     robot_id: Annotated[str | None, Query(max_length=64, description="only this robot's events")] = None,
-) -> StreamingResponse:
-    """Server-Sent Events: `event: pose|objects|goal|map`, `data: {json}` (of the robots the token may see)."""
+) -> AsyncIterator[ServerSentEvent]:
+    """Server-Sent Events: `event: pose|objects|goal|map`, `data: {json}` (of the robots the token
+    may see). FastAPI frames them, sends a `: ping` comment after 15 s of silence and stops the
+    stream when the client goes."""
     hub: EventHub = request.app.state.events
     loop = asyncio.get_running_loop()
     queue = hub.attach(loop)
-
-    async def stream():
-        try:
-            yield ": connected\n\n"
-            while not await request.is_disconnected():
-                try:
-                    kind, data = await asyncio.wait_for(queue.get(), timeout=KEEPALIVE_S)
-                except TimeoutError:
-                    yield ": keep-alive\n\n"
-                    continue
-                about = json.loads(data).get("robot_id")
-                if (robot_id is not None and about != robot_id) or not principal.may_touch(about):
-                    continue
-                yield f"event: {kind}\ndata: {data}\n\n"
-        finally:
-            hub.detach(loop, queue)
-
-    return StreamingResponse(stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"})
+    try:
+        yield ServerSentEvent(comment="connected")
+        while True:
+            kind, data = await queue.get()
+            about = json.loads(data).get("robot_id")
+            if (robot_id is None or about == robot_id) and principal.may_touch(about):
+                yield ServerSentEvent(event=kind, raw_data=data)
+    finally:
+        hub.detach(loop, queue)

@@ -5,24 +5,24 @@ Queryables: `map/slices` (the whole current map, for late joiners), `map/depth?f
 """
 
 import collections
-import concurrent.futures
 import logging
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
-from liftnav.images import decode_rgb, decode_uint16_png
-from liftnav.messages import STORAGE_ERROR, ArrayBlob, CameraIntrinsics, FusedDepth, MapSlices, RGBDFrame
+from liftnav.messages import STORAGE_ERROR, ArrayBlob, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
 from services.mapper.body_space import BodyParams
+from services.mapper.devices import open_device
+from services.mapper.frames import PreparedFrame, RecentFrame, decode_images
+from services.mapper.grid_worker import GridWorker
 from services.mapper.mapping import Mapper
 from services.mapper.settings import MapperSettings
-from services.mapper.slices import SliceTracker
+from services.mapper.slices import GridCrop, SliceTracker, crop_known, map_slices_message
 from services.mapper.snapshot import load_snapshot, save_snapshot
 from services.mapper.stage_timer import StageTimer
 from services.mapper.tsdf import TsdfParams
@@ -31,46 +31,11 @@ from services.mapper.versions import MapVersions
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class PreparedFrame:
-    """A frame with its images decoded (done on the bus thread: OpenCV releases the GIL, so
-    decoding overlaps the integration of the previous frame)."""
-
-    frame: RGBDFrame
-    depth: np.ndarray
-    color: np.ndarray | None
-
-
-@dataclass(frozen=True)
-class RecentFrame:
-    stamp_ns: int
-    world_from_camera: tuple
-    intrinsics: CameraIntrinsics
-    block_keys: np.ndarray
-
-
-def decode_images(frame: RGBDFrame, *, with_color: bool) -> tuple[np.ndarray, np.ndarray | None]:
-    """(uint16 depth (H, W), uint8 RGB (H, W, 3) or None); ValueError if they do not fit the frame."""
-    expected = (frame.intrinsics.height_px, frame.intrinsics.width_px)
-    depth = decode_uint16_png(frame.depth_png)
-    if depth.shape != expected:
-        raise ValueError(
-            f"depth image is {depth.shape[1]}x{depth.shape[0]}, intrinsics say {expected[1]}x{expected[0]}"
-        )
-    color = None
-    if with_color:
-        color = decode_rgb(frame.color)
-        if color.shape[:2] != expected:
-            raise ValueError(
-                f"colour image is {color.shape[1]}x{color.shape[0]}, intrinsics say {expected[1]}x{expected[0]}"
-            )
-    return depth, color
-
-
 class MapperService:
     def __init__(self, settings: MapperSettings, session: zenoh.Session) -> None:
         self.settings = settings
         self.session = session
+        self.device = open_device(settings.device)
         self.mapper = Mapper(
             TsdfParams(
                 voxel_size_m=settings.voxel_size_m,
@@ -109,8 +74,7 @@ class MapperService:
         self.recent: collections.OrderedDict[int, RecentFrame] = collections.OrderedDict()
         self.bytes_published = 0
         self._last_carve_ns = -(10**18)
-        self._grid_worker = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="planning-grid")
-        self._pending: concurrent.futures.Future | None = None
+        self.grid_worker = GridWorker(self.timer)
         self._slices_pub = self._depth_pub = None
 
     def run(self, stop) -> None:
@@ -168,7 +132,7 @@ class MapperService:
                 entity.undeclare()
 
     def close(self) -> None:
-        self._grid_worker.shutdown(wait=True)
+        self.grid_worker.close()
 
     def declare_publishers(self) -> None:
         self._slices_pub = self.session.declare_publisher(keys.map_slices(self.settings.robot_id))
@@ -177,8 +141,8 @@ class MapperService:
     def status(self) -> dict:
         return {
             "robot_id": self.settings.robot_id,
-            "device": "GPU" if "CUDA" in self.settings.device.upper() else "CPU",
-            "device_name": self.settings.device,
+            "device": self.device.kind,
+            "device_name": self.device.name,
             "map_version": self.map_version,
             "frames_integrated": self.mapper.frames_integrated,
             "frames_coalesced": self.inbox.dropped["frame"],
@@ -221,10 +185,12 @@ class MapperService:
             self.mapper.integrate_frame(
                 depth, frame.depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color
             )
-        self._grid_job("body", self.mapper.clear_body, world_from_camera)
+        self.grid_worker.submit("body", self.mapper.clear_body, world_from_camera)
         if frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz:
             self._last_carve_ns = frame.stamp_ns
-            self._grid_job("carve", self.mapper.carve, depth, frame.depth_scale_per_m, camera_matrix, world_from_camera)
+            self.grid_worker.submit(
+                "carve", self.mapper.carve, depth, frame.depth_scale_per_m, camera_matrix, world_from_camera
+            )
         self.recent[frame.frame_id] = RecentFrame(
             frame.stamp_ns, frame.world_from_camera, frame.intrinsics, self.mapper.last_block_keys
         )
@@ -253,17 +219,6 @@ class MapperService:
             depth_m=ArrayBlob.from_array(depth_m),  # float depth barely compresses, and zlib took 20 ms
         )
 
-    def _grid_job(self, stage: str, function, *args) -> concurrent.futures.Future:
-        """Runs a planning-grid update on the grid worker: every change to the grid happens there,
-        in order, while this thread goes on fusing frames (numpy and scipy release the GIL)."""
-
-        def job():
-            with self.timer.stage(stage):
-                function(*args)
-
-        self._pending = self._grid_worker.submit(handle_safely, lambda _: job(), None, what=f"a {stage} job")
-        return self._pending
-
     def _update_grid(self, blocks, publish: bool | None) -> None:
         """On the grid worker: fold fused blocks into the grid, then publish what changed."""
         self.mapper.grid.update_blocks(*blocks)
@@ -274,65 +229,38 @@ class MapperService:
 
     def _sync(self) -> None:
         """Brings the whole planning grid up to date now and waits for it (queries, snapshots)."""
-        self._grid_job("slicing", self._update_grid, self.mapper.take_dirty_blocks(), None).result()
+        self.grid_worker.submit("slicing", self._update_grid, self.mapper.take_dirty_blocks(), None).result()
 
-    def _crop(self):
-        box = self.mapper.grid.known_box()
-        if box is None:
-            return None
-        lo, hi = box
-        index = tuple(slice(a, b) for a, b in zip(lo, hi))
-        distance_mm = np.round(self.mapper.grid.distance_m[index] * 1000).astype(np.uint16)
-        return lo, self.mapper.grid.states[index], distance_mm
-
-    def _map_message(
-        self, lo: np.ndarray, states: np.ndarray, distance_mm: np.ndarray, z_indices: list[int], *, full: bool
-    ) -> MapSlices:
-        grid = self.mapper.grid
-
-        def slices_of(layer):
-            return ArrayBlob.from_array(np.ascontiguousarray(np.moveaxis(layer[:, :, z_indices], 2, 0)), compress=True)
-
-        return MapSlices(
-            robot_id=self.settings.robot_id,
-            map_version=self.map_version,
-            stamp_ns=time.time_ns(),
-            origin_world_m=tuple(grid.origin_m + lo * grid.cell_size_m),
-            cell_size_m=grid.cell_size_m,
-            shape_xyz=states.shape,
-            full=full,
-            z_indices=z_indices,
-            slices=slices_of(states),
-            distance_mm=slices_of(distance_mm),
-            max_distance_m=grid.max_distance_m,
-            unknown_is_occupied=grid.unknown_is_occupied,
+    def _map_message(self, crop: GridCrop, z_indices: list[int], *, full: bool) -> MapSlices:
+        return map_slices_message(
+            self.mapper.grid, crop, z_indices, robot_id=self.settings.robot_id, map_version=self.map_version, full=full
         )
 
     def publish_changes(self) -> None:
         """Publishes the z-slices that changed, from the grid worker; skipped while it is busy."""
-        if self._pending is not None and not self._pending.done():
+        if self.grid_worker.busy():
             return
-        self._grid_job("slicing", self._update_grid, self.mapper.take_dirty_blocks(), True)
+        self.grid_worker.submit("slicing", self._update_grid, self.mapper.take_dirty_blocks(), True)
 
     def _publish_slices(self) -> None:
-        crop = self._crop()
+        crop = crop_known(self.mapper.grid)
         if crop is None:
             return
         full, z_indices = self.slices.changed(*crop)
         if not z_indices:
             return
         self.slices.commit(*crop)
-        self._put(self._slices_pub, self._map_message(*crop, z_indices, full=full).encode())
+        self._put(self._slices_pub, self._map_message(crop, z_indices, full=full).encode())
 
     def _answer_slices(self, query: zenoh.Query) -> None:
         self._sync()
-        crop = self._crop()
+        crop = crop_known(self.mapper.grid)
         if crop is None:
             query.reply_err(b"no map yet: no frame has been integrated")
         else:
             query.reply(
                 keys.map_slices(self.settings.robot_id),
-                self._map_message(*crop, list(range(crop[1].shape[2])), full=True).encode(),
+                self._map_message(crop, list(range(crop.states.shape[2])), full=True).encode(),
             )
         query.drop()
 

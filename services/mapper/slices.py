@@ -1,6 +1,55 @@
-"""Which z-slices of the published (cropped) planning grid changed since the last publication."""
+"""The planning grid as MapSlices messages: cropped to its known part, and which z-slices of it
+changed since the last publication."""
+
+import time
+from typing import NamedTuple
 
 import numpy as np
+
+from liftnav.messages import ArrayBlob, MapSlices
+from services.mapper.occupancy import PlanningGrid
+
+
+class GridCrop(NamedTuple):
+    """The known part of the planning grid: its first cell, states and distances (uint16 mm)."""
+
+    lo_cells: np.ndarray  # (3,) index of its first cell in the whole grid
+    states: np.ndarray  # (nx, ny, nz) uint8
+    distance_mm: np.ndarray  # (nx, ny, nz) uint16
+
+
+def crop_known(grid: PlanningGrid) -> GridCrop | None:
+    """The box of cells the mapper has seen; None before the first frame."""
+    box = grid.known_box()
+    if box is None:
+        return None
+    lo, hi = box
+    index = tuple(slice(a, b) for a, b in zip(lo, hi))
+    return GridCrop(lo, grid.states[index], np.round(grid.distance_m[index] * 1000).astype(np.uint16))
+
+
+def map_slices_message(
+    grid: PlanningGrid, crop: GridCrop, z_indices: list[int], *, robot_id: str, map_version: int, full: bool
+) -> MapSlices:
+    """The crop's z-slices `z_indices` as a message (zlib-compressed arrays)."""
+
+    def slices_of(layer):
+        return ArrayBlob.from_array(np.ascontiguousarray(np.moveaxis(layer[:, :, z_indices], 2, 0)), compress=True)
+
+    return MapSlices(
+        robot_id=robot_id,
+        map_version=map_version,
+        stamp_ns=time.time_ns(),
+        origin_world_m=tuple(grid.origin_m + crop.lo_cells * grid.cell_size_m),
+        cell_size_m=grid.cell_size_m,
+        shape_xyz=crop.states.shape,
+        full=full,
+        z_indices=z_indices,
+        slices=slices_of(crop.states),
+        distance_mm=slices_of(crop.distance_mm),
+        max_distance_m=grid.max_distance_m,
+        unknown_is_occupied=grid.unknown_is_occupied,
+    )
 
 
 class SliceTracker:

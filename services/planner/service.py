@@ -9,11 +9,12 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, decode_or_drop, subscribe
 from liftnav.map_follower import MapFollower
-from liftnav.messages import ArrayBlob, MapSlices, MessageError, ObjectInstance, ObjectList, PlanReply, PlanRequest
+from liftnav.messages import MapSlices, MessageError, ObjectInstance, ObjectList, PlanReply, PlanRequest
 from liftnav.service_runtime import handle_safely
 from services.planner import planning
 from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
+from services.planner.replies import answer
 from services.planner.settings import PlannerSettings
 
 log = logging.getLogger(__name__)
@@ -153,55 +154,13 @@ class PlannerService:
 
     def _plan(self, request: PlanRequest) -> PlanReply:
         started = time.monotonic()
-        common = dict(request_id=request.request_id, planner=self.params.profile)
         grid = self._grid(request.robot_id)
-        if grid is None:
-            return PlanReply(
-                ok=False,
-                reason="no_map",
-                message=f"no map has been received for robot "
-                f"{request.robot_id!r} yet; is its mapper running and fed frames?",
-                **common,
-            )
-        budget_s = min(request.timeout_s, self.settings.max_planning_s)
-        try:
-            goal_world_m, goal_box = planning.resolve_goal(request, self.objects.get(request.robot_id, {}))
-            path = planning.plan_path(
-                grid,
-                request.start_world_m,
-                goal_world_m,
-                params=self.params,
-                goal_box_world_m=goal_box,
-                deadline_s=started + budget_s,
-            )
-        except planning.PlanFailure as failure:
-            return PlanReply(
-                ok=False,
-                reason=failure.reason,
-                message=failure.message,
-                map_version=self._grids[request.robot_id][0],
-                planning_time_ms=(time.monotonic() - started) * 1000,
-                **common,
-            )
-        return PlanReply(
-            ok=True,
-            message=(
-                f"degree-8 B-spline optimised from the A* seed ({path.planner} profile), "
-                f"{path.le_length_m:.2f} m in {path.times_s[-1]:.1f} s"
-                if path.spline_world_m is not None
-                else "A* seed path on the inflated grid, not optimised"
-                + ("" if path.fallback_reason is None else f": {path.fallback_reason}")
-            )
-            + f"; it keeps {path.min_clearance_m:.3f} m from the map"
-            + ("" if path.verified else f", less than the robot radius {self.params.grid.robot_radius_m} m"),
-            min_clearance_m=path.min_clearance_m,
-            verified=path.verified,
-            map_version=self._grids[request.robot_id][0],
-            planning_time_ms=(time.monotonic() - started) * 1000,
-            goal_world_m=tuple(path.goal_world_m),
-            points_world_m=ArrayBlob.from_array(path.points_world_m),
-            times_s=ArrayBlob.from_array(path.times_s),
-            request_id=request.request_id,
-            planner=path.planner,
-            fallback_reason=path.fallback_reason,
+        mapped = None if grid is None else (self._grids[request.robot_id][0], grid)
+        return answer(
+            request,
+            mapped,
+            self.objects.get(request.robot_id, {}),
+            self.params,
+            started_s=started,
+            deadline_s=started + min(request.timeout_s, self.settings.max_planning_s),
         )

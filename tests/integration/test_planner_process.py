@@ -131,7 +131,7 @@ def test_an_exception_inside_planning_is_answered_internal_error_at_once(monkeyp
 
     from liftnav.bus import ZenohSettings, open_session
     from liftnav.stack import free_tcp_ports
-    from services.planner import planning
+    from services.planner import replies
     from services.planner.service import PlannerService
     from services.planner.settings import PlannerSettings
 
@@ -152,7 +152,7 @@ def test_an_exception_inside_planning_is_answered_internal_error_at_once(monkeyp
         def broken(*_args, **_kwargs):
             raise RuntimeError("a bug inside planning")
 
-        monkeypatch.setattr(planning, "plan_path", broken)
+        monkeypatch.setattr(replies, "plan_path", broken)
         failed = ask(client, "roboti", request("roboti"))  # ask() asserts exactly one reply arrived
         assert (failed.ok, failed.reason, failed.nav2_error_code) == (False, "internal_error", 200)
         assert "a bug inside planning" in failed.message and failed.request_id == "q1"

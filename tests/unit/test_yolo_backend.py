@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from services.detector.yolo_backend import YoloDetector, YoloParams, letterbox, nms
+from services.detector.yolo_backend import YoloDetector, YoloParams, class_aware_nms, letterbox
 
 onnx = pytest.importorskip("onnx")
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # torch's legacy exporter, chosen on purpose
@@ -123,6 +123,73 @@ def test_letterbox_keeps_the_aspect_and_centres():
     assert (padded[:40] == 114).all() and (padded[40:280] == 200).all() and (padded[280:] == 114).all()
 
 
-def test_nms_keeps_the_best_of_overlapping_boxes():
-    boxes = np.array([[0, 0, 10, 10], [1, 1, 11, 11], [20, 20, 30, 30]], float)
-    assert nms(boxes, np.array([0.5, 0.9, 0.3]), 0.45).tolist() == [1, 2]
+def test_nms_keeps_the_best_of_overlapping_boxes_of_each_class():
+    boxes = np.array([[0, 0, 10, 10], [1, 1, 11, 11], [20, 20, 30, 30], [1, 1, 11, 11]], float)
+    scores = np.array([0.5, 0.9, 0.3, 0.6])
+    assert class_aware_nms(boxes, scores, np.array([0, 0, 0, 0]), 0.45).tolist() == [1, 2]
+    assert class_aware_nms(boxes, scores, np.array([0, 0, 0, 1]), 0.45).tolist() == [1, 3, 2]  # classes apart
+
+
+def greedy_nms_iou(boxes, scores, iou_threshold):
+    """The textbook greedy NMS (IoU of xyxy boxes), as the reference."""
+    order, kept = list(np.argsort(-scores, kind="stable")), []
+    while order:
+        best = order.pop(0)
+        kept.append(best)
+        lo, hi = np.maximum(boxes[best, :2], boxes[order, :2]), np.minimum(boxes[best, 2:], boxes[order, 2:])
+        inter = np.prod(np.clip(hi - lo, 0, None), axis=1)
+        union = np.prod(boxes[best, 2:] - boxes[best, :2]) + np.prod(boxes[order, 2:] - boxes[order, :2], axis=1)
+        order = [o for o, iou in zip(order, inter / (union - inter)) if iou <= iou_threshold]
+    return kept
+
+
+def test_opencv_nms_matches_greedy_nms_on_random_boxes():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        corners = rng.uniform(0, 200, (60, 2))
+        boxes = np.hstack([corners, corners + rng.uniform(10, 80, (60, 2))])
+        scores, classes = rng.uniform(0.3, 1.0, 60), rng.integers(0, 3, 60)
+        expected = sorted(
+            (
+                i
+                for c in range(3)
+                for i in np.flatnonzero(classes == c)[greedy_nms_iou(boxes[classes == c], scores[classes == c], 0.45)]
+            ),
+            key=lambda i: -scores[i],
+        )
+        assert class_aware_nms(boxes, scores, classes, 0.45).tolist() == expected
+
+
+def test_backends_by_name_build_from_the_settings_and_detect_a_frame(tmp_path):
+    from typing import get_args
+
+    from liftnav.images import encode_png
+    from liftnav.messages import CameraIntrinsics, RGBDFrame
+    from services.detector.backends import MODULES, load_backend
+    from services.detector.settings import DetectorSettings
+
+    assert set(get_args(DetectorSettings.model_fields["backend"].annotation)) == set(MODULES)
+    model = export(tmp_path / "detect.onnx", seg=False)
+    height, width = IMAGE.shape[:2]
+    frame = RGBDFrame(
+        robot_id="r1",
+        frame_id=3,
+        stamp_ns=1,
+        intrinsics=CameraIntrinsics(
+            fx_px=300, fy_px=300, cx_px=width / 2, cy_px=height / 2, width_px=width, height_px=height
+        ),
+        world_from_camera=np.eye(4).tolist(),
+        depth_png=encode_png(np.full((height, width), 1000, np.uint16)),
+        depth_scale_per_m=1000.0,
+        color_encoding="png",
+        color=encode_png(IMAGE),
+    )
+    yolo = load_backend(DetectorSettings(backend="yolo", model_path=model))
+    assert (yolo.name, yolo.device) == ("yolo", "CPU") and yolo.engine in ("onnxruntime", "opencv-dnn")
+    shape, found = yolo.detect(frame)
+    assert shape == (height, width) and found == YoloDetector(model, prompt_labels=DetectorSettings().labels).detect(
+        IMAGE
+    )
+    sim = load_backend(DetectorSettings())
+    with pytest.raises(ValueError, match="the sim backend needs the frame's instance image"):
+        sim.detect(frame)
