@@ -1,12 +1,16 @@
 """L-BFGS on the trajectory cost, compiled end to end (numba): the two-loop recursion with a
 backtracking Armijo line search (Nocedal & Wright, "Numerical Optimization", 2nd ed.,
 Algorithms 7.4 and 7.5, and 3.1), updates skipped when the curvature s.y is not positive.
+`run_chunk` minimises the trajectory cost; `on_objective` compiles the same loop for another
+objective (the tests compare it with scipy's L-BFGS-B on Rosenbrock's function).
 
 Why not scipy's L-BFGS-B: on this problem (20-160 control points, a 10 us compiled cost) its
 Python driver spent ~140 us per iteration around the cost, 90 % of a plan. Here the loop and
 the cost run in one compiled function; the caller runs it in chunks of iterations, checking the
 clock in between (numba has no clock), the curvature memory carried across chunks.
 """
+
+import types
 
 import numba
 import numpy as np
@@ -30,7 +34,10 @@ class LbfgsState:
 
 
 @numba.njit(cache=True)
-def _objective(x, start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m):
+def trajectory_objective(x, args):
+    """(cost, gradient) at the free control points x (flattened); args = (start, goal, b0, b2,
+    b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m), as costs.py takes them."""
+    start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m = args
     n_free = x.size // 3
     q = np.empty((n_free + 2, 3))
     q[0] = start
@@ -40,17 +47,12 @@ def _objective(x, start, goal, b0, b2, b3, band, field, origin, cell_size_m, wei
     return f, gradient[1:-1].copy().reshape(-1)
 
 
-@numba.njit(cache=True)
-def run_chunk(
-    x, f, g, s_mem, y_mem, rho, counters, iterations, first_step_m, gtol, ftol,
-    start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m,
-):  # fmt: skip
-    """Runs up to `iterations` more iterations in place; CONVERGED or RUNNING."""
+def _run_chunk(x, f, g, s_mem, y_mem, rho, counters, iterations, first_step_m, gtol, ftol, args):
+    """Runs up to `iterations` more iterations in place on OBJECTIVE(x, args) -> (f, gradient),
+    a compiled global; CONVERGED or RUNNING."""
     memory = rho.size
     if counters[2] == 0:
-        f[0], g[:] = _objective(
-            x, start, goal, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m
-        )
+        f[0], g[:] = OBJECTIVE(x, args)
     alpha = np.zeros(memory)
     for _ in range(iterations):
         if np.max(np.abs(g)) < gtol:
@@ -80,21 +82,7 @@ def run_chunk(
         accepted = False
         for _ in range(30):
             x_new = x + step * d
-            f_new, g_new = _objective(
-                x_new,
-                start,
-                goal,
-                b0,
-                b2,
-                b3,
-                band,
-                field,
-                origin,
-                cell_size_m,
-                weights,
-                seed_length_m,
-                margins_m,
-            )
+            f_new, g_new = OBJECTIVE(x_new, args)
             if f_new <= f[0] + 1e-4 * step * slope:
                 accepted = True
                 break
@@ -117,3 +105,15 @@ def run_chunk(
         if decrease <= ftol * max(abs(f_new), 1.0):
             return CONVERGED
     return RUNNING
+
+
+OBJECTIVE = trajectory_objective
+run_chunk = numba.njit(cache=True)(_run_chunk)
+
+
+def on_objective(objective):
+    """The same L-BFGS loop compiled for objective(x, args) -> (f, gradient), itself njit-compiled."""
+    loop = types.FunctionType(
+        _run_chunk.__code__, {**globals(), "OBJECTIVE": objective}, f"run_chunk_{objective.__name__}"
+    )
+    return numba.njit(loop)

@@ -118,14 +118,16 @@ def _lbfgs(
         ramp_m=profile.end_ramp_m,
     )  # fmt: skip
     state = LbfgsState(control[1:-1].ravel(), profile.lbfgs_memory)
-    weights = profile.cost.as_array()
+    objective_args = (
+        control[0], control[-1], b0, b2, b3, band, field.distance_m, field.origin_world_m, field.cell_size_m,
+        profile.cost.as_array(), seed_length_m, margins_m,
+    )  # fmt: skip
     done = 0
     while done < profile.iterations:
         chunk = min(LBFGS_CHUNK, profile.iterations - done)
         status = run_chunk(
             state.x, state.f, state.g, state.s, state.y, state.rho, state.counters, chunk,
-            profile.first_step_m, profile.gtol, profile.ftol, control[0], control[-1], b0, b2, b3, band,
-            field.distance_m, field.origin_world_m, field.cell_size_m, weights, seed_length_m, margins_m,
+            profile.first_step_m, profile.gtol, profile.ftol, objective_args,
         )  # fmt: skip
         done += chunk
         if status == CONVERGED or (deadline_s is not None and time.monotonic() > deadline_s):

@@ -64,3 +64,60 @@ def test_optimised_spline_goes_around_a_pillar_with_clearance(profile):
     assert path_length_m(samples) < 1.25 * path_length_m(
         seed
     )  # the seed hugs the inflated pillar; the spline keeps its margin
+
+
+def test_the_numba_cost_and_the_torch_cost_agree_in_value_and_gradient():
+    """The fast profile's compiled cost (costs.py) and the paper profile's torch cost (adam.py)
+    are one cost: the same J and dJ/dQ, autograd against the analytic gradient."""
+    import torch
+
+    from services.planner.adam import TorchCost
+
+    states = box_room_states()
+    field = SurfaceDistanceField(distance_to_obstacles_m(states == MapSlices.OCCUPIED, CELL, 1.0), np.zeros(3), CELL)
+    rng = np.random.default_rng(1)
+    bases = basis_matrices(16, 8, 120)
+    torch_cost = TorchCost(bases, field, CostParams(), 2.5)
+    for _ in range(5):  # paths through free space, the pillar's margin and the walls' clamp
+        control = np.linspace([0.3, 1.0, 0.6], [2.7, 1.5, 0.9], 16) + rng.normal(scale=0.15, size=(16, 3))
+        cost, gradient = cost_and_gradient(control, bases, field, CostParams(), 2.5)
+        q = torch.tensor(control, requires_grad=True)
+        loss = torch_cost(q)
+        loss.backward()
+        assert cost > 1.0  # the collision term counts
+        np.testing.assert_allclose(loss.item(), cost, rtol=1e-9)
+        np.testing.assert_allclose(q.grad.numpy(), gradient, rtol=1e-6, atol=1e-6)
+
+
+def test_our_lbfgs_matches_scipy_on_the_rosenbrock_function():
+    """The compiled L-BFGS loop (lbfgs.py) on another objective: it reaches the minimum (1, ..., 1)
+    of the 10-d Rosenbrock function from the classic start, as scipy's L-BFGS-B does."""
+    import numba
+    from scipy.optimize import minimize, rosen, rosen_der
+
+    from services.planner.lbfgs import CONVERGED, LbfgsState, on_objective
+
+    @numba.njit
+    def rosenbrock(x, _args):
+        f, g = 0.0, np.zeros_like(x)
+        for i in range(x.size - 1):
+            r, s = x[i + 1] - x[i] ** 2, 1.0 - x[i]
+            f += 100.0 * r * r + s * s
+            g[i] += -400.0 * x[i] * r - 2.0 * s
+            g[i + 1] += 200.0 * r
+        return f, g
+
+    x0 = np.tile([-1.2, 1.0], 5)
+    np.testing.assert_allclose(rosenbrock(x0, ())[0], rosen(x0))
+    np.testing.assert_allclose(rosenbrock(x0, ())[1], rosen_der(x0))
+    state = LbfgsState(x0, memory=10)
+    status = on_objective(rosenbrock)(
+        state.x, state.f, state.g, state.s, state.y, state.rho, state.counters, 2000, 0.05, 1e-9, 1e-16, ()
+    )
+    reference = minimize(rosen, x0, jac=rosen_der, method="L-BFGS-B", options={"gtol": 1e-9, "ftol": 1e-16})
+    assert status == CONVERGED and reference.success
+    np.testing.assert_allclose(reference.x, 1.0, atol=1e-5)
+    np.testing.assert_allclose(state.x, 1.0, atol=1e-5)
+    assert state.f[0] < 1e-10 and reference.fun < 1e-10
+    assert state.counters[2] < 3 * reference.nit  # iterations: of the same order as scipy's
+    print(f"Rosenbrock 10-d: ours {state.counters[2]} iterations, scipy L-BFGS-B {reference.nit}")
