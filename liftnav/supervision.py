@@ -52,7 +52,7 @@ class InstanceRecord:
 
 class Supervisor:
     """Watches processes[instance] from its own thread; spawn(instance) starts one again and
-    returns its new process."""
+    returns its new process. `clock` (seconds, monotonic) times the back-offs: tests drive it."""
 
     def __init__(
         self,
@@ -60,11 +60,13 @@ class Supervisor:
         spawn: Callable[[str], subprocess.Popen],
         policy: RestartPolicy | None = None,
         poll_s: float = 0.1,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.records = records
         self.policy = policy or RestartPolicy()
         self._spawn = spawn
         self._poll_s = poll_s
+        self._clock = clock
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._watch, name="supervisor", daemon=True)
@@ -79,18 +81,22 @@ class Supervisor:
             self._thread.join()
 
     def describe(self) -> dict:
-        now = time.monotonic()
+        now = self._clock()
         with self._lock:
             return {"instances": {name: record.as_dict(now) for name, record in self.records.items()}}
 
     def _watch(self) -> None:
         while not self._stop.wait(self._poll_s):
-            with self._lock:
-                for name, record in self.records.items():
-                    self._step(name, record)
+            self.step()
+
+    def step(self) -> None:
+        """One look at every instance (the watch thread's, every poll_s)."""
+        with self._lock:
+            for name, record in self.records.items():
+                self._step(name, record)
 
     def _step(self, name: str, record: InstanceRecord) -> None:
-        now = time.monotonic()
+        now = self._clock()
         if record.state == "running" and record.process.poll() is not None:
             healthy = now - record.started_s >= self.policy.healthy_after_s
             record.exits_in_a_row = 1 if healthy else record.exits_in_a_row + 1

@@ -11,7 +11,7 @@ import asyncio
 import json
 import threading
 import time
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Request
@@ -24,7 +24,11 @@ CLIENT_QUEUE = 256
 
 
 class EventHub:
-    def __init__(self) -> None:
+    """Thread-safe fan-out of events to every attached client's queue (`clock`, monotonic
+    seconds, paces the poses)."""
+
+    def __init__(self, clock: Callable[[], float] = time.monotonic) -> None:
+        self._clock = clock
         self._lock = threading.Lock()
         self._clients: set[tuple[asyncio.AbstractEventLoop, asyncio.Queue]] = set()
         self._last_pose_s: dict[str, float] = {}
@@ -43,7 +47,7 @@ class EventHub:
     def publish(self, kind: str, data: dict) -> None:
         """Thread-safe: queues the event for every client."""
         if kind == "pose":
-            now = time.monotonic()
+            now = self._clock()
             last = self._last_pose_s.get(data["robot_id"], 0.0)
             if now - last < 1.0 / POSE_RATE_HZ:
                 return

@@ -149,12 +149,16 @@ def test_nearest_free_cell_is_searched_within_the_projection_radius():
     assert grid.nearest_free(inside_pillar, max_distance_m=0.1) is None
 
 
-def l_corridor_grid() -> InflatedGrid:
+def l_corridor_states() -> np.ndarray:
     """A 35 cm wide corridor with one right-angle corner: its free band is one cell wide."""
     states = np.full((60, 60, 30), MapSlices.OCCUPIED, np.uint8)
     states[6:54, 6:13, 6:24] = MapSlices.FREE
     states[47:54, 6:54, 6:24] = MapSlices.FREE
-    return InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
+    return states
+
+
+def l_corridor_grid() -> InflatedGrid:
+    return InflatedGrid.from_states(l_corridor_states(), np.zeros(3), CELL, GridParams())
 
 
 def test_a_fast_spline_that_cuts_the_corner_falls_back_to_the_astar_path(monkeypatch):

@@ -1,11 +1,21 @@
-"""The supervisor's restart policy on real processes: back-off doubling per exit in a row, capped,
-and reset by a healthy run."""
+"""The supervisor's restart policy on real processes, timed by a clock the test drives: back-off
+doubling per exit in a row, capped, and reset by a healthy run."""
 
 import subprocess
 import sys
-import time
+import threading
 
 from liftnav.supervision import InstanceRecord, RestartPolicy, Supervisor
+
+
+class SteppedClock:
+    """Seconds that pass only when the test says so."""
+
+    def __init__(self, now_s: float = 100.0) -> None:
+        self.now_s = now_s
+
+    def __call__(self) -> float:
+        return self.now_s
 
 
 def test_backoff_doubles_per_exit_in_a_row_up_to_the_cap():
@@ -13,44 +23,59 @@ def test_backoff_doubles_per_exit_in_a_row_up_to_the_cap():
     assert [policy.backoff_s(n) for n in range(1, 6)] == [0.5, 1.0, 2.0, 3.0, 3.0]
 
 
-def crashing() -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"])
+def crashed() -> subprocess.Popen:
+    """A real process that has exited with code 3."""
+    process = subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"])
+    process.wait()
+    return process
 
 
-def test_a_crashing_process_is_restarted_with_growing_waits_and_reported():
-    spawned_at = []
+def test_a_crashing_process_is_restarted_after_doubling_waits_and_reported():
+    clock = SteppedClock()
+    spawned_at_s = []
 
     def spawn(_name: str) -> subprocess.Popen:
-        spawned_at.append(time.monotonic())
-        return crashing()
+        spawned_at_s.append(clock.now_s)
+        return crashed()
 
-    records = {"lifter": InstanceRecord(service="lifter", robot_id="robot1", process=crashing())}
-    supervisor = Supervisor(records, spawn, RestartPolicy(initial_backoff_s=0.2, healthy_after_s=60), poll_s=0.01)
-    started = time.monotonic()
-    supervisor.start()
-    try:
-        deadline = time.monotonic() + 10
-        while len(spawned_at) < 3 and time.monotonic() < deadline:
-            time.sleep(0.01)
-    finally:
-        supervisor.stop()
-    count = len(spawned_at)
-    time.sleep(0.3)
-    assert len(spawned_at) == count, "restarted after stop()"
-    waits = [b - a for a, b in zip([started, *spawned_at], spawned_at)]
-    # Each wait: the process's run (a Python start, ~50 ms) plus 0.2, 0.4, 0.8 s of back-off.
-    for wait, backoff in zip(waits, (0.2, 0.4, 0.8)):
-        assert backoff <= wait < backoff + 1.0, waits
+    records = {"lifter": InstanceRecord(service="lifter", robot_id="robot1", process=crashed(), started_s=clock.now_s)}
+    policy = RestartPolicy(initial_backoff_s=0.25, max_backoff_s=1.0, healthy_after_s=60)
+    supervisor = Supervisor(records, spawn, policy, clock=clock)
+    supervisor.step()  # sees the exit at 100.0: back off 0.25 s
     report = supervisor.describe()["instances"]["lifter"]
-    assert report["restarts"] == count and report["last_exit_code"] == 3
-    assert report["state"] in ("running", "backing_off") and report["pid"] == records["lifter"].process.pid
+    assert (report["state"], report["restart_in_s"], report["last_exit_code"]) == ("backing_off", 0.25, 3)
+    while len(spawned_at_s) < 4:
+        clock.now_s += 0.125
+        supervisor.step()
+    # Each restart is seen exited at the next step (0.125 s later), then waits 0.25, 0.5, 1.0, 1.0 s.
+    assert spawned_at_s == [100.25, 100.875, 102.0, 103.125]
+    report = supervisor.describe()["instances"]["lifter"]
+    assert report["restarts"] == 4 and report["pid"] == records["lifter"].process.pid
 
 
 def test_a_run_longer_than_healthy_after_resets_the_backoff():
-    record = InstanceRecord(service="planner", robot_id="*", process=crashing(), exits_in_a_row=4)
-    record.process.wait()
-    record.started_s -= 120  # it had run two minutes
-    supervisor = Supervisor({"planner": record}, lambda _: crashing(), RestartPolicy(initial_backoff_s=0.5))
-    supervisor._step("planner", record)
+    clock = SteppedClock()
+    record = InstanceRecord(service="planner", robot_id="*", process=crashed(), exits_in_a_row=4, started_s=clock.now_s)
+    clock.now_s += 120  # it had run two minutes
+    supervisor = Supervisor({"planner": record}, lambda _: crashed(), RestartPolicy(initial_backoff_s=0.5), clock=clock)
+    supervisor.step()
     assert record.state == "backing_off" and record.exits_in_a_row == 1
-    assert 0.4 < supervisor.describe()["instances"]["planner"]["restart_in_s"] <= 0.5
+    assert supervisor.describe()["instances"]["planner"]["restart_in_s"] == 0.5
+
+
+def test_the_watch_thread_restarts_until_stopped_and_never_after():
+    restarted = threading.Event()
+
+    def spawn(_name: str) -> subprocess.Popen:
+        restarted.set()
+        return subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+
+    records = {"mapper": InstanceRecord(service="mapper", robot_id="robot1", process=crashed())}
+    supervisor = Supervisor(records, spawn, RestartPolicy(initial_backoff_s=0.01), poll_s=0.01)
+    supervisor.start()
+    try:
+        assert restarted.wait(timeout=10), "the watch thread never restarted the process"
+    finally:
+        supervisor.stop()
+        records["mapper"].process.kill()
+    assert not supervisor._thread.is_alive() and records["mapper"].restarts == 1

@@ -1,0 +1,152 @@
+"""The gateway's routes in this process (FastAPI's TestClient), the bus client replaced at its
+dependency by a fleet held in memory whose plans the planner's own code answers
+(tests/gateway_fleet.py). The same routes over a real bus: tests/e2e."""
+
+import json
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from liftnav.tokens import TokenGrant
+from services.gateway.app import create_app
+from services.gateway.deps import get_bus
+from services.gateway.settings import GatewaySettings
+from tests.conftest import box_room_states, object_instance
+from tests.gateway_fleet import InProcessFleet, PlannerDown
+
+WRITE, READ = "write-token-0123456789", "read-token-0123456789"
+HEADERS = {"Authorization": f"Bearer {WRITE}"}
+PILLAR_TV = object_instance(
+    id=4,
+    label="tv",
+    centroid_world_m=(1.5, 1.25, 0.75),
+    aabb_min_world_m=(1.25, 1.0, 0.0),
+    aabb_max_world_m=(1.75, 1.5, 1.5),
+)
+
+
+def settings() -> GatewaySettings:
+    return GatewaySettings(
+        tokens=[TokenGrant(name="ops", token=WRITE, scope="write"), TokenGrant(name="viewer", token=READ, scope="read")]
+    )
+
+
+@pytest.fixture
+def fleet() -> InProcessFleet:
+    fleet = InProcessFleet()
+    fleet.robot_at("robot1", [0.5, 1.25, 0.75])
+    fleet.mapped("robot1", box_room_states())
+    fleet.objects_seen("robot1", [PILLAR_TV, object_instance(id=7, label="chair", centroid_world_m=(2.5, 0.5, 0.5))])
+    return fleet
+
+
+@pytest.fixture
+def client(fleet):
+    app = create_app(settings(), fleet)
+    with TestClient(app) as client:
+        yield client
+    app.state.goals.close()
+
+
+def test_go_to_the_tv_plans_a_verified_trajectory_and_hands_it_to_the_robot(client, fleet):
+    reply = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"}, headers=HEADERS)
+    assert reply.status_code == 201, reply.text
+    goal = reply.json()
+    assert goal["status"] == "succeeded" and goal["target"] == {
+        "object_id": 4,
+        "label": "tv",
+        "position": [1.5, 1.25, 0.75],
+    }
+    assert goal["planner"] == "fast" and goal["fallback_reason"] is None and goal["verified"] is True
+    assert goal["nav2_error_code"] == 0 and goal["min_clearance_m"] >= 0.1
+    points = np.array(goal["trajectory"]["points"])
+    np.testing.assert_allclose(points[0], [0.5, 1.25, 0.75])
+    assert points[-1][0] < 1.25  # stopped in front of the tv's box, on the robot's side
+    assert [t.goal_id for t in fleet.trajectories] == [goal["goal_id"]]
+    assert fleet.plans[0].goal_object.id == 4 and fleet.plans[0].goal_mode == "approach"
+    again = client.get(f"/v1/robots/robot1/goals/{goal['goal_id']}", headers=HEADERS).json()
+    assert again["status"] == "succeeded" and again["trajectory"] == goal["trajectory"]
+    metrics = client.get("/metrics", headers=HEADERS).text
+    assert 'liftnav_plan_seconds_count{outcome="succeeded",planner="fast"} 1.0' in metrics
+
+
+@pytest.mark.parametrize(
+    ("body", "status", "sentence"),
+    [
+        ({"query": "go to the spaceship"}, 404, "'go to the spaceship' names no object class LiftNav knows"),
+        ({"query": "go to the fridge"}, 404, "no refrigerator has been seen by robot1 yet; known labels: chair, tv."),
+        ({"object_id": 99}, 404, "robot 'robot1' has no object 99; known labels: chair, tv."),
+        ({"position": [9.0, 1.0, 0.5]}, 422, "position [9.0, 1.0, 0.5] is outside the map of robot1"),
+        ({"query": "tv", "position": [1, 1, 1]}, 422, "the request is invalid"),
+    ],
+)
+def test_goals_that_cannot_be_planned_get_a_sentence_to_act_on(client, fleet, body, status, sentence):
+    reply = client.post("/v1/robots/robot1/goals", json=body, headers=HEADERS)
+    assert reply.status_code == status and sentence in reply.json()["detail"], reply.text
+    assert fleet.plans == [] and fleet.trajectories == []
+
+
+def test_an_unknown_robot_a_missing_token_and_a_read_token_are_refused(client):
+    unknown = client.post("/v1/robots/ghost/goals", json={"query": "tv"}, headers=HEADERS)
+    assert unknown.status_code == 404
+    assert unknown.json()["detail"] == "robot 'ghost' is unknown: it has published no pose. Known robots: robot1."
+    assert client.post("/v1/robots/robot1/goals", json={"query": "tv"}).status_code == 401
+    read_only = client.post(
+        "/v1/robots/robot1/goals", json={"query": "tv"}, headers={"Authorization": f"Bearer {READ}"}
+    )
+    assert read_only.status_code == 403
+    assert client.get("/v1/robots/robot1/objects", headers={"Authorization": f"Bearer {READ}"}).status_code == 200
+
+
+def test_with_no_planner_on_the_bus_a_goal_is_a_503_and_recorded_failed(client, fleet):
+    down = PlannerDown(events=fleet.events, maps=fleet.maps, poses=fleet.poses, registries=fleet.registries)
+    client.app.dependency_overrides[get_bus] = lambda: down
+    reply = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"}, headers=HEADERS)
+    assert reply.status_code == 503
+    assert reply.json()["detail"].endswith("it may be starting or down, try again shortly.")
+    (record,) = client.get("/v1/robots/robot1/goals", headers=HEADERS).json()
+    assert (record["status"], record["reason"], record["nav2_error_code"]) == ("failed", "planner_unavailable", 200)
+
+
+def test_a_fallback_is_the_astar_profile_with_its_reason_on_the_goal(client, fleet, monkeypatch):
+    from dataclasses import replace
+
+    from services.planner.profiles import PROFILES
+    from services.planner.spline_optimizer import FAST
+    from tests.unit.test_planning import l_corridor_states
+
+    fleet.mapped("robot1", l_corridor_states())
+    fleet.robot_at("robot1", [0.5, 0.475, 0.75])
+    monkeypatch.setitem(PROFILES, "fast", replace(FAST, iterations=0, control_spacing_m=3.0, min_control_points=9))
+    goal = client.post("/v1/robots/robot1/goals", json={"position": [2.525, 2.5, 0.75]}, headers=HEADERS).json()
+    assert goal["status"] == "succeeded" and goal["planner"] == "astar-seed"
+    assert goal["fallback_reason"] == "the fast spline came closer than the robot radius to a mapped surface"
+    assert fleet.trajectories[0].planner == "astar-seed"
+
+
+def read_events(lines, count: int) -> list[tuple[str, dict]]:
+    events, kind = [], None
+    for line in lines:
+        if line.startswith("event: "):
+            kind = line.removeprefix("event: ")
+        elif line.startswith("data: "):
+            events.append((kind, json.loads(line.removeprefix("data: "))))
+            if len(events) == count:
+                return events
+    raise AssertionError(f"the stream ended after {events}")
+
+
+def test_events_stream_the_robots_changes_as_server_sent_events(client, fleet):
+    with client.stream("GET", "/v1/events?robot_id=robot1", headers=HEADERS) as stream:
+        assert stream.status_code == 200 and stream.headers["content-type"].startswith("text/event-stream")
+        assert stream.headers["cache-control"] == "no-cache"
+        lines = stream.iter_lines()
+        assert next(lines) == ": connected"
+        fleet.events.publish("pose", {"robot_id": "robot2", "position": [0, 0, 0]})  # not the robot asked for
+        fleet.events.publish("map", {"robot_id": "robot1", "map_version": 8})
+        fleet.events.publish("goal", {"robot_id": "robot1", "goal_id": "g1", "status": "succeeded"})
+        assert read_events(lines, 2) == [
+            ("map", {"robot_id": "robot1", "map_version": 8}),
+            ("goal", {"robot_id": "robot1", "goal_id": "g1", "status": "succeeded"}),
+        ]
