@@ -55,7 +55,14 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(tmp_path, de
     with running_stack(
         tmp_path, SERVICES, robot_id=ROBOT, http_port=port, service_env=world_service_env("demo")
     ) as stack:
-        play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, show_progress=False)
+        play(
+            stack.session,
+            open_dataset(demo_dataset),
+            robot_id=ROBOT,
+            rate_hz=10.0,
+            in_step_with_mapper=True,
+            show_progress=False,
+        )
         with stack.client(timeout=30.0) as client:
             wait_for_label(client, "tv", timeout_s=30, robot_id=ROBOT)
         driver = chromium_driver()

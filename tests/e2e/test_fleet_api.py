@@ -30,7 +30,14 @@ def test_fleet_api_and_live_events(tmp_path, demo_dataset):
             daemon=True,
         )
         reader.start()
-        play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, show_progress=False)
+        play(
+            stack.session,
+            open_dataset(demo_dataset),
+            robot_id=ROBOT,
+            rate_hz=10.0,
+            in_step_with_mapper=True,
+            show_progress=False,
+        )
         with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             services = client.get("/v1/services").json()

@@ -39,7 +39,7 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
         player = threading.Thread(
             target=play,
             args=(stack.session, open_dataset(demo_dataset)),
-            kwargs={"robot_id": ROBOT, "rate_hz": 10.0, "show_progress": False},
+            kwargs={"robot_id": ROBOT, "rate_hz": 10.0, "in_step_with_mapper": True, "show_progress": False},
         )
         player.start()
         player.join()

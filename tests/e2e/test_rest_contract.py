@@ -48,7 +48,14 @@ def stack(tmp_path_factory, demo_dataset):
     tmp_path = tmp_path_factory.mktemp("rest")
     port = free_tcp_ports(1)[0]
     with running_stack(tmp_path, SERVICES, robot_id=ROBOT, http_port=port, service_env=env, token=OPERATOR) as stack:
-        play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, show_progress=False)
+        play(
+            stack.session,
+            open_dataset(demo_dataset),
+            robot_id=ROBOT,
+            rate_hz=10.0,
+            in_step_with_mapper=True,
+            show_progress=False,
+        )
         with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
         yield stack

@@ -81,7 +81,7 @@ def test_every_subscriber_drops_and_counts_bad_messages_and_keeps_serving(tmp_pa
 
         # Correct messages afterwards: the whole pipeline still works.
         frames = [dataset[i] for i in range(0, len(dataset), 3)]
-        play(stack.session, frames, robot_id=ROBOT, rate_hz=8.0, show_progress=False)
+        play(stack.session, frames, robot_id=ROBOT, rate_hz=8.0, in_step_with_mapper=True, show_progress=False)
         with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             goal = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})

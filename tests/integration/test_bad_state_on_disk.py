@@ -56,7 +56,7 @@ def test_damaged_snapshot_registry_and_goal_store_are_set_aside_and_the_stack_se
         for name, what in (("mapper", "map snapshot"), ("lifter", "object registry"), ("gateway", "goal store")):
             assert f"the {what} " in stack.log_tail(name, lines=200) and "moved it aside" in stack.log_tail(name, 200)
         pose = frames[-1].world_from_camera
-        play(stack.session, frames[-3:], robot_id=ROBOT, rate_hz=10.0, show_progress=False)
+        play(stack.session, frames[-3:], robot_id=ROBOT, rate_hz=10.0, in_step_with_mapper=True, show_progress=False)
         with stack.client(timeout=30.0) as client:
             robot = client.get(f"/v1/robots/{ROBOT}").json()
             np.testing.assert_allclose(robot["position"], np.asarray(pose)[:3, 3])

@@ -59,7 +59,14 @@ def test_the_stack_over_mutual_tls_with_the_acl(tmp_path, certs, demo_dataset):
         tls_dir=certs,
     ) as stack:
         assert stack.endpoint("control").startswith("tls/")
-        play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, show_progress=False)
+        play(
+            stack.session,
+            open_dataset(demo_dataset),
+            robot_id=ROBOT,
+            rate_hz=10.0,
+            in_step_with_mapper=True,
+            show_progress=False,
+        )
         with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             goal = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})

@@ -89,7 +89,7 @@ def test_a_killed_mapper_resumes_its_map_from_the_snapshot(tmp_path, demo_datase
     with running_stack(
         tmp_path, ("mapper",), robot_id=ROBOT, service_env=world_service_env("demo"), state_dir=tmp_path / "state"
     ) as stack:
-        play(stack.session, frames, robot_id=ROBOT, rate_hz=10.0, show_progress=False)
+        play(stack.session, frames, robot_id=ROBOT, rate_hz=10.0, in_step_with_mapper=True, show_progress=False)
         integrated = wait_handled(stack.session, len(frames))["frames_integrated"]
         before = full_map(stack.session)
         saved = [r.ok for r in stack.session.get(keys.map_snapshot(ROBOT), timeout=20.0) if r.ok is not None]

@@ -37,7 +37,9 @@ def test_frames_become_depth_detections_objects_and_a_map(tmp_path, demo_dataset
             subscribe(session, keys.detections(ROBOT), Detections, detections, counters),
             subscribe(session, keys.objects(ROBOT), ObjectList, registry, counters),
         ]
-        assert play(session, frames, robot_id=ROBOT, rate_hz=5.0, show_progress=False) == len(frames)
+        assert play(session, frames, robot_id=ROBOT, rate_hz=5.0, in_step_with_mapper=True, show_progress=False) == len(
+            frames
+        )
         depth.wait_for(len(frames), timeout_s=20)
         detections.wait_for(len(frames), timeout_s=20)
         expected_labels = {"tv", "couch", "dining table", "potted plant", "refrigerator"}
@@ -95,7 +97,7 @@ def test_a_killed_lifter_restarts_with_every_committed_instance(tmp_path, demo_d
         service_env=world_service_env("demo"),
         state_dir=tmp_path / "state",
     ) as stack:
-        play(stack.session, frames, robot_id=ROBOT, rate_hz=5.0, show_progress=False)
+        play(stack.session, frames, robot_id=ROBOT, rate_hz=5.0, in_step_with_mapper=True, show_progress=False)
         deadline, before = time.monotonic() + 10, []
         while time.monotonic() < deadline:  # until the lifter has clustered the last observations
             current = registry_of(stack.session)
