@@ -10,10 +10,23 @@ from pathlib import Path
 # Each command imports what it uses, in its function: `liftnav --help` loads no Zenoh, NumPy or Open3D.
 
 
+IN_STEP_HELP = (
+    "each frame once the robot's mapper has fused the one before (as fast as it takes them), stamped as a "
+    "recording at --rate-hz"
+)
+
+
 def _positive_int(text: str) -> int:
     value = int(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"{text} is not a positive whole number")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} is not a positive number")
     return value
 
 
@@ -54,7 +67,15 @@ def _play(args) -> None:
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())  # Ctrl-C stops the stream, no traceback
     try:
         dataset = open_dataset(args.dataset)
-        published = play(session, dataset, robot_id=args.robot, rate_hz=args.rate_hz, loops=args.loops, stop=stop)
+        published = play(
+            session,
+            dataset,
+            robot_id=args.robot,
+            rate_hz=args.rate_hz,
+            loops=args.loops,
+            stop=stop,
+            in_step_with_mapper=args.in_step,
+        )
     finally:
         signal.signal(signal.SIGINT, previous)
         session.close()
@@ -112,7 +133,13 @@ def _up(args) -> None:
                 target=play,
                 args=(stack.session, open_dataset(dataset_dir)),
                 daemon=True,
-                kwargs={"robot_id": robot, "rate_hz": args.rate_hz, "loops": args.loops, "stop": stop},
+                kwargs={
+                    "robot_id": robot,
+                    "rate_hz": args.rate_hz,
+                    "loops": args.loops,
+                    "stop": stop,
+                    "in_step_with_mapper": args.in_step,
+                },
             )
             for robot, (dataset_dir, _) in fleet.items()
         ]
@@ -194,6 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
     playback.add_argument("--robot", default="robot1")
     playback.add_argument("--rate-hz", type=float, default=10.0)
     playback.add_argument("--loops", type=int, default=1)
+    playback.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
     playback.add_argument("--mode", choices=["peer", "client"], default="peer")
     playback.add_argument("--connect", nargs="*", default=[], help="zenoh endpoints, e.g. tcp/127.0.0.1:7447")
     playback.add_argument("--listen", nargs="*", default=[])
@@ -215,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--robot", action="append", help="robot names in order (default robot1, robot2, ...)")
     up.add_argument("--rate-hz", type=float, default=10.0)
     up.add_argument("--loops", type=int, default=1)
+    up.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
     up.add_argument("--log-dir", default="out/logs")
     up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
     up.add_argument(
@@ -278,7 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     soak = bench.add_parser(
         "soak", help="the stack for minutes: a reconnecting replay, steady goals, disk faults; leaks, losses, phantoms"
     )
-    soak.add_argument("--minutes", type=_positive_int, default=10)
+    soak.add_argument("--minutes", type=_positive_float, default=10.0)
     soak.add_argument("--reconnects", type=_positive_int, default=40, help="liftnav play runs, spread over the run")
     soak.add_argument("--goal-rate-hz", type=float, default=1.0, help="0: no goals")
     soak.add_argument("--no-faults", action="store_true", help="leaks alone: inject no faults")

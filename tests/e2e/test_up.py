@@ -40,7 +40,7 @@ TOKEN = "a-token-of-the-operators-own-choosing"
 def test_up_serves_the_world_and_stops_cleanly(tmp_path):
     port = free_tcp_ports(1)[0]
     args = ["--world", "demo", "--port", str(port), "--log-dir", str(tmp_path / "logs"),
-            "--state-dir", str(tmp_path / "state")]  # fmt: skip
+            "--state-dir", str(tmp_path / "state"), "--in-step"]  # fmt: skip
     # A service of the test tree's, named in LIFTNAV_EXTRA_SERVICES: `liftnav up` runs it with the rest.
     env = {**os.environ, "LIFTNAV_TOKEN": TOKEN, "LIFTNAV_EXTRA_SERVICES": "tests.extra_service:SPEC"}
     with liftnav_up(args, env=env) as up:
