@@ -35,16 +35,21 @@ def follow_events(
     *,
     token: str,
     robot_id: str | None = None,
+    on_connected: Callable[[], None] | None = None,
 ) -> None:
-    """Reads /v1/events, calling on_event(kind, data) per event, until stop is set. The stream
-    ending because the gateway went away after stop was set is no error."""
+    """Reads /v1/events, calling on_event(kind, data) per event, until stop is set, and
+    on_connected() once the gateway has accepted the stream. The stream ending because the
+    gateway went away after stop was set is no error."""
     params = {} if robot_id is None else {"robot_id": robot_id}
     headers = {"Authorization": f"Bearer {token}"}
     with httpx.Client(base_url=base_url, headers=headers, timeout=httpx.Timeout(5.0, read=30.0)) as client:
         try:
             with client.stream("GET", "/v1/events", params=params) as response:
+                response.raise_for_status()
                 kind = None
                 for line in response.iter_lines():
+                    if line == ": connected" and on_connected is not None:
+                        on_connected()
                     if line.startswith("event: "):
                         kind = line[len("event: ") :]
                     elif line.startswith("data: "):

@@ -1,6 +1,7 @@
 """Running real service processes for integration and end-to-end tests."""
 
 import contextlib
+import json
 import signal
 import subprocess
 import sys
@@ -8,6 +9,7 @@ import threading
 import time
 from dataclasses import dataclass
 
+from liftnav import keys
 from liftnav.stack import LocalStack
 
 
@@ -66,3 +68,27 @@ class Collector:
             time.sleep(0.05)
         with self._lock:
             return list(self.items)
+
+
+def until(predicate, timeout_s: float, what: str, poll_s: float = 0.05):
+    """predicate()'s first truthy value, polled; AssertionError naming `what` after timeout_s."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"not within {timeout_s:.0f} s: {what}")
+        time.sleep(poll_s)
+
+
+def statuses(session) -> dict[str, dict]:
+    """Every service's status answer, by service name (one instance of each)."""
+    replies = [r.ok for r in session.get(keys.STATUS_ALL, timeout=3.0) if r.ok is not None]
+    return {json.loads(r.payload.to_bytes())["service"]: json.loads(r.payload.to_bytes()) for r in replies}
+
+
+def planner_holds(session, robot_id: str, *, objects: int = 0) -> bool:
+    """Whether the planner has robot_id's map (and at least `objects` of its registry)."""
+    planner = statuses(session).get("planner", {})
+    return robot_id in planner.get("maps", {}) and planner.get("objects", {}).get(robot_id, 0) >= objects

@@ -90,6 +90,7 @@ class PlannerService:
             "device": "CPU",
             "profile": self.params.profile,
             "maps": {robot: self.maps.held(robot).version for robot in self.maps.robots()},
+            "objects": {robot: len(objects) for robot, objects in self.objects.items()},
             "queries_refused_busy": self.inbox.dropped["query"],
             **self.counters.as_dict(),
         }

@@ -20,7 +20,7 @@ from liftnav.play import play
 from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, free_tcp_ports
 from liftnav.supervision import RestartPolicy
-from tests.stack_fixture import running_stack
+from tests.stack_fixture import running_stack, until
 
 pytestmark = pytest.mark.e2e
 ROBOT = "robot1"
@@ -45,16 +45,6 @@ def mapper_status(stack) -> dict:
         if reply.ok is not None and json.loads(reply.ok.payload.to_bytes())["pid"] == pid:
             return json.loads(reply.ok.payload.to_bytes())
     raise AssertionError("the mapper answered no status")
-
-
-def until(predicate, timeout_s: float, what: str):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.2)
-    raise AssertionError(f"not within {timeout_s:.0f} s: {what}")
 
 
 @pytest.mark.parametrize("topology", ["mesh", "router"])

@@ -2,9 +2,6 @@
 messages: each is logged, counted (the services' status queries say so, key by key) and dropped,
 and the stack serves "go to the tv" from correct messages afterwards."""
 
-import json
-import time
-
 import numpy as np
 import pytest
 
@@ -17,7 +14,7 @@ from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, free_tcp_ports
 from tests.conftest import object_instance
 from tests.integration.test_planner_process import full_map
-from tests.stack_fixture import running_stack
+from tests.stack_fixture import running_stack, statuses, until
 
 pytestmark = pytest.mark.integration
 ROBOT = "robot1"
@@ -32,11 +29,6 @@ def bad_payloads(good, other) -> list[bytes]:
         wire.pack(f"{name}/{int(version) + 7}", good.model_dump(mode="python")),
         good.encode()[:-7],
     ]
-
-
-def statuses(session) -> dict[str, dict]:
-    replies = [r.ok for r in session.get(keys.STATUS_ALL, timeout=3.0) if r.ok is not None]
-    return {json.loads(r.payload.to_bytes())["service"]: json.loads(r.payload.to_bytes()) for r in replies}
 
 
 def test_every_subscriber_drops_and_counts_bad_messages_and_keeps_serving(tmp_path, demo_dataset):
@@ -71,9 +63,14 @@ def test_every_subscriber_drops_and_counts_bad_messages_and_keeps_serving(tmp_pa
                 payloads[2] = wire.pack("liftnav.FusedDepth/8", {})  # a future version
             for payload in payloads:
                 stack.session.put(key, payload)
-        time.sleep(1.5)
+
+        def all_counted():
+            counted = statuses(stack.session)
+            every = all(counted[s]["dropped"].get(k, 0) >= 4 for k, services in subscribers.items() for s in services)
+            return every and counted
+
+        counted = until(all_counted, 15, "every subscriber counting the 4 bad messages")
         stack.check_alive()
-        counted = statuses(stack.session)
         for key, services in subscribers.items():
             for service in services:
                 dropped = counted[service]["dropped"].get(key, 0)

@@ -9,20 +9,14 @@ import threading
 import numpy as np
 import pytest
 
-from liftnav import keys
 from liftnav.datasets import open_dataset
 from liftnav.play import play
 from liftnav.sim.cache import world_service_env
-from tests.stack_fixture import running_stack
+from tests.stack_fixture import running_stack, statuses
 
 pytestmark = pytest.mark.integration
 ROBOT = "robot1"
 SERVICES = ("mapper", "lifter", "gateway")
-
-
-def statuses(session) -> dict[str, dict]:
-    replies = [r.ok for r in session.get(keys.STATUS_ALL, timeout=3.0) if r.ok is not None]
-    return {json.loads(r.payload.to_bytes())["service"]: json.loads(r.payload.to_bytes()) for r in replies}
 
 
 def test_damaged_snapshot_registry_and_goal_store_are_set_aside_and_the_stack_serves(tmp_path, demo_dataset):

@@ -6,7 +6,6 @@ own outputs, and a process without a certificate of the bus CA cannot join."""
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -19,7 +18,7 @@ from liftnav.gateway_client import wait_until_lifted
 from liftnav.play import play
 from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, free_tcp_ports
-from tests.stack_fixture import running_stack
+from tests.stack_fixture import running_stack, until
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = "robot1"
@@ -90,22 +89,30 @@ def test_the_stack_over_mutual_tls_with_the_acl(tmp_path, certs, demo_dataset):
 
         def on_sample(sample):
             with lock:
-                seen.append(str(sample.key_expr))
+                seen.append((str(sample.key_expr), sample.payload.to_bytes()))
+
+        def arrived(payload: bytes) -> bool:
+            with lock:
+                return any(p == payload for _, p in seen)
 
         subscriber = stack.session.declare_subscriber(f"{keys.PREFIX}/{ROBOT}/**", on_sample)
         rogue = client_as(stack, certs, "detector")
         try:
-            time.sleep(0.5)  # the subscriber's declaration reaches the client
-            rogue.put(keys.detections(ROBOT), b"its own output")
+            # Its own output, until the subscriber's declaration has reached it; then what it may not
+            # publish, then its own output once more: the router forwards a session's puts in order,
+            # so once that last one is here, anything it let through would be too.
+            until(lambda: rogue.put(keys.detections(ROBOT), b"its own output") or arrived(b"its own output"), 10,
+                  "the detector's own output reaching the subscriber")  # fmt: skip
             rogue.put(keys.objects(ROBOT), b"a registry it may not publish")
             rogue.put(keys.map_slices(ROBOT), b"a map it may not publish")
             rogue.put(keys.plan(ROBOT), b"nor this")
-            time.sleep(1.0)
+            rogue.put(keys.detections(ROBOT), b"its last output")
+            until(lambda: arrived(b"its last output"), 10, "the detector's last output reaching the subscriber")
         finally:
             rogue.close()
             subscriber.undeclare()
         with lock:
-            received = set(seen)
+            received = {key for key, _ in seen}
         assert keys.detections(ROBOT) in received
         assert not received & {keys.objects(ROBOT), keys.map_slices(ROBOT), keys.plan(ROBOT)}, received
 

@@ -10,7 +10,7 @@ from liftnav import keys
 from liftnav.distance_field import distance_to_obstacles_m
 from liftnav.messages import ArrayBlob, MapSlices, ObjectList, PlanReply, PlanRequest
 from tests.conftest import box_room_states, object_instance
-from tests.stack_fixture import running_stack
+from tests.stack_fixture import planner_holds, running_stack, until
 
 pytestmark = pytest.mark.integration
 
@@ -64,7 +64,7 @@ def test_planner_plans_on_published_and_queried_maps_and_answers_failures_as_dat
 
         # robotp's map arrives as a publication.
         session.put(keys.map_slices("robotp"), full_map("robotp").encode())
-        time.sleep(0.3)
+        until(lambda: planner_holds(session, "robotp"), 10, "the planner holding robotp's published map")
         assert ask(session, "robotp", request("robotp")).ok
 
         no_map = ask(session, "nobody", request("nobody"))
@@ -93,7 +93,7 @@ def test_planner_resolves_object_ids_from_the_registry_and_stops_at_the_approach
         session = stack.session
         session.put(keys.map_slices("robotp"), full_map("robotp").encode())
         session.put(keys.objects("robotp"), ObjectList(robot_id="robotp", version=1, objects=[pillar]).encode())
-        time.sleep(0.3)
+        until(lambda: planner_holds(session, "robotp", objects=1), 10, "the planner holding robotp's map and registry")
         reply = ask(session, "robotp", request("robotp", goal_world_m=None, goal_object_id=4))
         assert reply.ok, reply.message
         end = reply.points_world_m.to_array()[-1]
@@ -109,7 +109,7 @@ def test_a_full_planner_answers_busy_at_once_and_loses_no_query(tmp_path):
     with running_stack(tmp_path, ("planner",), service_env={"planner": {"PLANNER_MAX_QUEUED_QUERIES": "1"}}) as stack:
         session = stack.session
         session.put(keys.map_slices("robotb"), full_map("robotb").encode())
-        time.sleep(0.3)
+        until(lambda: planner_holds(session, "robotb"), 10, "the planner holding robotb's map")
         pending = [
             session.get(keys.plan("robotb"), payload=request("robotb", request_id=f"q{i}"), timeout=20.0)
             for i in range(24)

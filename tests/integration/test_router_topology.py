@@ -2,14 +2,12 @@
 router (in place of zenohd) and every service is its client; messages, queries and presence
 tokens all pass through it."""
 
-import time
-
 import pytest
 
 from liftnav import keys
 from liftnav.bus import alive_services
 from tests.integration.test_planner_process import ask, full_map, request
-from tests.stack_fixture import running_stack
+from tests.stack_fixture import planner_holds, running_stack, until
 
 pytestmark = pytest.mark.integration
 
@@ -20,7 +18,7 @@ def test_services_talk_through_a_router_session(tmp_path):
         assert stack.zenoh_settings("planner").connect == [stack.endpoint("control")]
         assert set(alive_services(stack.session)) == {"planner", "detector"}
         stack.session.put(keys.map_slices("robotr"), full_map("robotr").encode())
-        time.sleep(0.3)
+        until(lambda: planner_holds(stack.session, "robotr"), 10, "the planner holding robotr's map")
         reply = ask(stack.session, "robotr", request("robotr"))
         assert reply.ok, reply.message
         stack.check_alive()

@@ -1,8 +1,7 @@
-"""The gateway's REST contract on a mapped stack: who may call what (tokens, scopes, robots, CORS),
+"""The gateway's REST contract on the mapped stack (conftest.py): who may call what (tokens, scopes, robots, CORS),
 bad input answered 4xx with a sentence, and a schemathesis fuzz of its own OpenAPI schema in
 which no input gets a 5xx."""
 
-import json
 import threading
 import time
 
@@ -14,22 +13,11 @@ from hypothesis.errors import Unsatisfiable
 from schemathesis import GenerationMode
 from schemathesis.checks import not_a_server_error
 
-from liftnav.datasets import open_dataset
-from liftnav.gateway_client import follow_events, wait_until_lifted
-from liftnav.play import play
-from liftnav.sim.cache import world_service_env
-from liftnav.stack import SERVICES, free_tcp_ports
-from tests.stack_fixture import running_stack
+from liftnav.gateway_client import follow_events
+from tests.e2e.mapped.conftest import ALLOWED_ORIGIN, OPERATOR, OTHER_FLEET, ROBOT, VIEWER
+from tests.stack_fixture import until
 
 pytestmark = pytest.mark.e2e
-ROBOT = "robot1"
-OPERATOR, VIEWER, OTHER_FLEET = "operator-token-0123456789", "viewer-token-0123456789", "robot2-only-token-0123456789"
-GRANTS = [
-    {"name": "operator", "token": OPERATOR, "scope": "write"},
-    {"name": "viewer", "token": VIEWER, "scope": "read"},
-    {"name": "robot2-operator", "token": OTHER_FLEET, "scope": "write", "robots": ["robot2"]},
-]
-ALLOWED_ORIGIN = "http://dashboard.example:3000"
 FUZZ_EXAMPLES = 25  # per operation
 JSON = {"Content-Type": "application/json"}
 CONSTRAINED_INPUTS = {  # the operations with inputs the schema can forbid (bodies, bounded queries)
@@ -41,24 +29,9 @@ CONSTRAINED_INPUTS = {  # the operations with inputs the schema can forbid (bodi
 }
 
 
-@pytest.fixture(scope="module")
-def stack(tmp_path_factory, demo_dataset):
-    env = world_service_env("demo")
-    env["gateway"] = {"GATEWAY_TOKENS": json.dumps(GRANTS), "GATEWAY_CORS_ORIGINS": json.dumps([ALLOWED_ORIGIN])}
-    tmp_path = tmp_path_factory.mktemp("rest")
-    port = free_tcp_ports(1)[0]
-    with running_stack(tmp_path, SERVICES, robot_id=ROBOT, http_port=port, service_env=env, token=OPERATOR) as stack:
-        play(
-            stack.session,
-            open_dataset(demo_dataset),
-            robot_id=ROBOT,
-            rate_hz=10.0,
-            in_step_with_mapper=True,
-            show_progress=False,
-        )
-        with stack.client(timeout=30.0) as client:
-            wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
-        yield stack
+@pytest.fixture
+def stack(mapped):
+    return mapped.stack
 
 
 def call(stack, method: str, path: str, token: str | None = None, **kwargs) -> httpx.Response:
@@ -107,22 +80,19 @@ def test_tokens_scopes_and_robots(stack):
 
 def test_the_event_stream_shows_a_token_only_its_robots(stack):
     seen = {VIEWER: [], OTHER_FLEET: []}
-    stop = threading.Event()
+    stop, connected = threading.Event(), threading.Semaphore(0)
     for token, kinds in seen.items():
         threading.Thread(
             target=follow_events,
             args=(stack.base_url, lambda kind, _data, kinds=kinds: kinds.append(kind), stop),
-            kwargs={"token": token},
+            kwargs={"token": token, "on_connected": connected.release},
             daemon=True,
         ).start()
-    time.sleep(1.0)
+    assert connected.acquire(timeout=10) and connected.acquire(timeout=10), "the event streams never connected"
     assert call(stack, "POST", f"/v1/robots/{ROBOT}/goals", token=OPERATOR, json={"query": "tv"}).status_code == 201
-    deadline = time.monotonic() + 10
-    while "goal" not in seen[VIEWER] and time.monotonic() < deadline:
-        time.sleep(0.1)
-    time.sleep(0.5)
+    until(lambda: "goal" in seen[VIEWER], 10, "the viewer seeing the goal")
+    time.sleep(0.5)  # what the other fleet's stream would have had by now
     stop.set()
-    assert "goal" in seen[VIEWER]
     assert seen[OTHER_FLEET] == []
 
 

@@ -1,0 +1,80 @@
+"""The dashboard in a real headless Chromium (Debian's chromium and chromium-driver, installed by
+scripts/bootstrap.sh when run as root): the page loads against a running stack, lists the robot
+and the services, a typed "go to the tv" draws a trajectory; the screenshot is kept in out/."""
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from tests.e2e.mapped.conftest import ROBOT, VIEWER
+
+pytestmark = pytest.mark.e2e
+SCREENSHOT = Path("out/dashboard.png")
+
+
+def chromium_driver():
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    driver_path, browser_path = shutil.which("chromedriver"), shutil.which("chromium")
+    if driver_path is None or browser_path is None:
+        pytest.skip(
+            "Debian's chromium and chromium-driver are not installed (scripts/bootstrap.sh installs them as root)"
+        )
+    options = webdriver.ChromeOptions()
+    options.binary_location = browser_path
+    for flag in (
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        "--window-size=1400,900",
+    ):
+        options.add_argument(flag)  # fmt: skip
+    options.add_argument(f"--user-data-dir={tempfile.mkdtemp(prefix='liftnav-chromium-')}")
+    return webdriver.Chrome(service=Service(driver_path), options=options)
+
+
+def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as ec
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    stack = mapped.stack
+    driver = chromium_driver()
+    try:
+        driver.get(f"{stack.base_url}/")  # no token: the page says how to open it
+        wait = WebDriverWait(driver, 30)
+        wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "?token="))
+        # The read-only link: the fleet, its map and services, and a goal refused with a sentence.
+        driver.get(f"{stack.base_url}/?token={VIEWER}")
+        wait = WebDriverWait(driver, 30)
+        wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-map-version")) > 0)
+        wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#services tbody tr")) >= 5)
+        driver.find_element(By.ID, "goal-query").send_keys("go to the tv")
+        driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
+        wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "read-only"))
+        assert "token" not in driver.current_url  # out of the address bar and the history
+        # The operator's link plans.
+        driver.get(f"{stack.base_url}/?token={stack.token}")
+        wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, f'.robot[data-robot-id="{ROBOT}"]')))
+        wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-map-version")) > 0)
+        wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#services tbody tr")) >= 5)
+        box = driver.find_element(By.ID, "goal-query")
+        box.send_keys("go to the tv")
+        driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
+        wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-trajectories")) >= 1)
+        wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "tv"))
+        assert "ms" in driver.find_element(By.ID, "status").text
+        assert "succeeded" in driver.find_element(By.ID, "goals").text
+        SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+        assert driver.save_screenshot(str(SCREENSHOT))
+        assert SCREENSHOT.stat().st_size > 20_000
+    finally:
+        driver.quit()
+    stack.check_alive()
