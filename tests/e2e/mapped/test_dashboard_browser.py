@@ -10,7 +10,7 @@ import pytest
 
 from tests.e2e.mapped.conftest import ROBOT, VIEWER
 
-pytestmark = pytest.mark.e2e
+pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
 SCREENSHOT = Path("out/dashboard.png")
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from tests.e2e.mapped.conftest import ROBOT
 
-pytestmark = pytest.mark.e2e
+pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
 PLANS_SUCCEEDED = re.compile(r'liftnav_plan_seconds_count\{outcome="succeeded",planner="fast"\} ([0-9.]+)')
 
 

@@ -17,7 +17,7 @@ from liftnav.gateway_client import follow_events
 from tests.e2e.mapped.conftest import ALLOWED_ORIGIN, OPERATOR, OTHER_FLEET, ROBOT, VIEWER
 from tests.stack_fixture import until
 
-pytestmark = pytest.mark.e2e
+pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
 FUZZ_EXAMPLES = 25  # per operation
 JSON = {"Content-Type": "application/json"}
 CONSTRAINED_INPUTS = {  # the operations with inputs the schema can forbid (bodies, bounded queries)
