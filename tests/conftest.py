@@ -59,3 +59,9 @@ def small_disk(tmp_path):
         if not disk.mounted:
             pytest.skip(disk.why_not)
         yield disk
+
+
+def pillar_object(**fields):
+    """An object instance that is box_room_states()'s pillar (x 1.25-1.75, y 1.0-1.5 m, full height)."""
+    box = dict(centroid_world_m=(1.5, 1.25, 0.75), aabb_min_world_m=(1.25, 1.0, 0.0), aabb_max_world_m=(1.75, 1.5, 1.5))
+    return object_instance(**(box | fields))

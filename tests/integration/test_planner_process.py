@@ -9,7 +9,7 @@ import pytest
 from liftnav import keys
 from liftnav.distance_field import distance_to_obstacles_m
 from liftnav.messages import ArrayBlob, MapSlices, ObjectList, PlanReply, PlanRequest
-from tests.conftest import box_room_states, object_instance
+from tests.conftest import box_room_states, pillar_object
 from tests.stack_fixture import planner_holds, running_stack, until
 
 pytestmark = pytest.mark.integration
@@ -82,13 +82,7 @@ def test_planner_plans_on_published_and_queried_maps_and_answers_failures_as_dat
 
 
 def test_planner_resolves_object_ids_from_the_registry_and_stops_at_the_approach_point(tmp_path):
-    pillar = object_instance(
-        id=4,
-        label="refrigerator",
-        centroid_world_m=(1.5, 1.25, 0.75),
-        aabb_min_world_m=(1.25, 1.0, 0.0),
-        aabb_max_world_m=(1.75, 1.5, 1.5),
-    )
+    pillar = pillar_object(id=4, label="refrigerator")
     with running_stack(tmp_path, ("planner",)) as stack:
         session = stack.session
         session.put(keys.map_slices("robotp"), full_map("robotp").encode())

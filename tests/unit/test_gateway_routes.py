@@ -12,18 +12,12 @@ from liftnav.tokens import TokenGrant
 from services.gateway.app import create_app
 from services.gateway.deps import get_bus
 from services.gateway.settings import GatewaySettings
-from tests.conftest import box_room_states, object_instance
+from tests.conftest import box_room_states, object_instance, pillar_object
 from tests.gateway_fleet import InProcessFleet, PlannerDown
 
 WRITE, READ = "write-token-0123456789", "read-token-0123456789"
 HEADERS = {"Authorization": f"Bearer {WRITE}"}
-PILLAR_TV = object_instance(
-    id=4,
-    label="tv",
-    centroid_world_m=(1.5, 1.25, 0.75),
-    aabb_min_world_m=(1.25, 1.0, 0.0),
-    aabb_max_world_m=(1.75, 1.5, 1.5),
-)
+PILLAR_TV = pillar_object(id=4, label="tv")
 
 
 def settings() -> GatewaySettings:
