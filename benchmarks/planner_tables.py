@@ -166,8 +166,8 @@ def write_queries(outcomes: list[Outcome], out_dir: Path) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     fields = [
         "world", "profile", "scenario", "goal_mode", "query", "target", "line_of_sight", "time_s", "planner",
-        "reason", "clearance_m", "map_clearance_m", "verified", "path_len_m", "le_len_m", "duration_s",
-        "duration_bound_s", "max_jerk", "stage_ms",
+        "fallback_reason", "reason", "clearance_m", "map_clearance_m", "verified", "path_len_m", "le_len_m",
+        "duration_s", "duration_bound_s", "max_jerk", "stage_ms",
     ]  # fmt: skip
     with open(path, "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=fields)
@@ -184,6 +184,7 @@ def write_queries(outcomes: list[Outcome], out_dir: Path) -> Path:
                     "line_of_sight": o.query.line_of_sight,
                     "time_s": round(float(np.median(o.times_s)), 5),
                     "planner": o.path.planner if o.path else "",
+                    "fallback_reason": (o.path.fallback_reason or "") if o.path else "",
                     "reason": o.reason,
                     "clearance_m": round(o.clearance_m, 4),
                     "map_clearance_m": round(o.path.min_clearance_m, 4) if o.path else "",

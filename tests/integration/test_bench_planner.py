@@ -45,7 +45,11 @@ def test_bench_planner_writes_tables_csv_and_pictures(tmp_path):
             assert float(row["duration_s"]) >= float(row["duration_bound_s"]) * 0.999
             assert 0.0 <= float(row["fallback_pct"]) <= 100.0
     with open(out / "queries.csv") as handle:
-        assert len(list(csv.DictReader(handle))) == sum(int(r["queries"]) for r in rows if r["world"] == "demo")
+        queries = list(csv.DictReader(handle))
+    assert len(queries) == sum(int(r["queries"]) for r in rows if r["world"] == "demo")
+    for query in queries:  # a fallback is the A* profile, and says why
+        fell_back = query["planner"] == "astar-seed" and query["profile"] != "astar-seed"
+        assert bool(query["fallback_reason"]) == fell_back, query
     for name in ("demo-A-top.png", "demo-A-side.png", "demo-B-top.png", "demo-B-side.png", "demo-C-top.png"):
         assert (out / name).stat().st_size > 10_000, name
     summary = json.loads(result.stdout.strip().splitlines()[-1])
