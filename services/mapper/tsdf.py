@@ -4,6 +4,7 @@ Open3D stores a block's voxels [z, y, x]; voxel (x, y, z) of block key k has its
 at (k * R + (x, y, z)) * voxel_size_m in the world frame (checked in tests/unit/test_tsdf.py).
 """
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -153,7 +154,23 @@ class TsdfMap:
         return self.active_block_count() * (self.params.block_resolution**3 * channels * 4 + 3 * 4)
 
     def save(self, path: Path) -> None:
-        self._grid.save(str(path))
+        """The grid in Open3D's own npz layout (VoxelBlockGrid.load reads it), written by numpy: a
+        disk that fills while it writes is an OSError here, where VoxelBlockGrid.save aborted the
+        whole process (its file close throws through C++'s std::terminate)."""
+        hashmap = self._grid.hashmap()
+        active = hashmap.active_buf_indices().cpu().numpy()
+        arrays = {"key": hashmap.key_tensor().cpu().numpy()[active]}
+        names = ["tsdf", "weight"] + (["color"] if self.params.integrate_color else [])
+        for index, name in enumerate(names):
+            arrays[f"value_{index:03d}"] = self._grid.attribute(name).cpu().numpy()[active]
+            arrays[f"attr_name_{name}"] = np.array([index], np.int32)
+        arrays[str(self._device)] = np.array(0, np.uint8)  # as Open3D writes it
+        arrays["block_resolution"] = np.array([self.params.block_resolution], np.int64)
+        arrays["voxel_size"] = np.array([self.params.voxel_size_m], np.float32)
+        with open(path, "wb") as handle:
+            np.savez(handle, **arrays)
+            handle.flush()
+            os.fsync(handle.fileno())
 
     @classmethod
     def load(cls, path: Path, params: TsdfParams) -> "TsdfMap":

@@ -206,7 +206,7 @@ def test_a_snapshot_that_cannot_be_written_leaves_nothing_behind_and_says_why(tm
     real_disk_usage = shutil.disk_usage
     monkeypatch.setattr(snapshot.shutil, "disk_usage", lambda _path: usage(5_000_000, 4_900_000, 100_000))
     with pytest.raises(OSError, match="MB free, a snapshot needs about") as full:
-        save_snapshot(tmp_path, mapper, map_version=4)  # checked before Open3D could abort on a full disk
+        save_snapshot(tmp_path, mapper, map_version=4)  # checked before writing: one clear sentence
     assert full.value.errno == errno.ENOSPC
     monkeypatch.setattr(snapshot.shutil, "disk_usage", real_disk_usage)
 
@@ -219,3 +219,29 @@ def test_a_snapshot_that_cannot_be_written_leaves_nothing_behind_and_says_why(tm
     assert sorted(p.name for p in tmp_path.iterdir()) == ["LATEST", good.name]  # no temporaries
     monkeypatch.undo()
     assert load_snapshot(tmp_path, plane_mapper()).version == 3
+
+
+def test_a_disk_that_fills_while_the_tsdf_is_written_is_an_oserror_not_an_abort(small_disk):
+    """Open3D's own VoxelBlockGrid.save aborted the process here (its file close throws through
+    std::terminate: the soak's mapper died of it); TsdfMap.save writes the same npz with numpy."""
+    import errno
+
+    mapper = plane_mapper()
+    mapper.integrate_frame(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
+    small_disk.fill()
+    with pytest.raises(OSError) as full:
+        mapper.tsdf.save(small_disk.path / "tsdf.npz")
+    assert full.value.errno == errno.ENOSPC
+
+
+def test_the_tsdf_is_written_in_open3ds_own_layout(tmp_path):
+    mapper = plane_mapper()
+    mapper.integrate_frame(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
+    mapper.tsdf.save(tmp_path / "ours.npz")
+    mapper.tsdf._grid.save(str(tmp_path / "open3d.npz"))  # Open3D's writer, as the reference
+    with np.load(tmp_path / "ours.npz") as ours, np.load(tmp_path / "open3d.npz") as reference:
+        assert sorted(ours.files) == sorted(reference.files)
+        for name in reference.files:
+            np.testing.assert_array_equal(ours[name], reference[name], err_msg=name)
+    resumed = TsdfMap.load(tmp_path / "ours.npz", mapper.tsdf.params)
+    assert resumed.active_block_count() == mapper.tsdf.active_block_count() > 0
