@@ -57,8 +57,10 @@ def play(
     frames published."""
     if rate_hz <= 0:
         raise ValueError("rate_hz must be positive")
-    rgbd_pub = session.declare_publisher(keys.rgbd(robot_id))
-    pose_pub = session.declare_publisher(keys.pose(robot_id))
+    # A recording reaches the bus whole: under load Zenoh's default (drop) lost frames of 100+ kB
+    # that did not fit its queue within a millisecond; the player waits for room instead.
+    rgbd_pub = session.declare_publisher(keys.rgbd(robot_id), congestion_control=zenoh.CongestionControl.BLOCK)
+    pose_pub = session.declare_publisher(keys.pose(robot_id), congestion_control=zenoh.CongestionControl.BLOCK)
     fused = MapperProgress(session, robot_id) if in_step_with_mapper else None
     period_s = 1.0 / rate_hz
     published = 0
