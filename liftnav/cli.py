@@ -75,6 +75,7 @@ def _play(args) -> None:
             loops=args.loops,
             stop=stop,
             in_step_with_mapper=args.in_step,
+            subscriber_timeout_s=args.wait_for_subscriber_s,
         )
     finally:
         signal.signal(signal.SIGINT, previous)
@@ -222,6 +223,12 @@ def build_parser() -> argparse.ArgumentParser:
     playback.add_argument("--rate-hz", type=float, default=10.0)
     playback.add_argument("--loops", type=int, default=1)
     playback.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
+    playback.add_argument(
+        "--wait-for-subscriber-s",
+        type=float,
+        default=10.0,
+        help="the first frame waits this long for a subscriber of the robot's frames (0: start at once)",
+    )
     playback.add_argument("--mode", choices=["peer", "client"], default="peer")
     playback.add_argument("--connect", nargs="*", default=[], help="zenoh endpoints, e.g. tcp/127.0.0.1:7447")
     playback.add_argument("--listen", nargs="*", default=[])

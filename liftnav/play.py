@@ -50,11 +50,14 @@ def play(
     show_progress: bool = True,
     in_step_with_mapper: bool = False,
     mapper_timeout_s: float = 10.0,
+    subscriber_timeout_s: float = 10.0,
 ) -> int:
     """Publishes every frame `loops` times at rate_hz, or with in_step_with_mapper each frame
     after the mapper's fused depth of the one before, stamped 1/rate_hz apart (a mapper that does
     not answer within mapper_timeout_s is logged and the stream goes on); returns the number of
-    frames published."""
+    frames published. The first frame waits until something subscribes to the robot's frames (a
+    session that has just connected learns of the subscribers a moment later, and its first frames
+    went nowhere), at most subscriber_timeout_s, then plays to whoever is there, saying so."""
     if rate_hz <= 0:
         raise ValueError("rate_hz must be positive")
     # A recording reaches the bus whole: under load Zenoh's default (drop) lost frames of 100+ kB
@@ -62,6 +65,7 @@ def play(
     rgbd_pub = session.declare_publisher(keys.rgbd(robot_id), congestion_control=zenoh.CongestionControl.BLOCK)
     pose_pub = session.declare_publisher(keys.pose(robot_id), congestion_control=zenoh.CongestionControl.BLOCK)
     fused = MapperProgress(session, robot_id) if in_step_with_mapper else None
+    _wait_for_a_subscriber(rgbd_pub, subscriber_timeout_s, stop)
     period_s = 1.0 / rate_hz
     published = 0
     next_time = time.monotonic()
@@ -89,6 +93,17 @@ def play(
             fused.close()
     log.info("published %d frames to %s", published, robot_id)
     return published
+
+
+def _wait_for_a_subscriber(publisher: zenoh.Publisher, timeout_s: float, stop: threading.Event | None) -> None:
+    deadline = time.monotonic() + timeout_s
+    if not publisher.matching_status.matching and timeout_s > 0:
+        log.info("waiting up to %.0f s for a subscriber of %s", timeout_s, publisher.key_expr)
+    while not publisher.matching_status.matching:
+        if time.monotonic() > deadline or (stop is not None and stop.is_set()):
+            log.warning("nothing subscribes to %s after %.0f s; playing anyway", publisher.key_expr, timeout_s)
+            return
+        time.sleep(0.01)
 
 
 def _publish(rgbd_pub, pose_pub, frame: DatasetFrame, robot_id: str, stamp_ns: int) -> None:

@@ -71,7 +71,19 @@ def test_ctrl_c_stops_play_with_a_sentence_not_a_traceback(tmp_path, demo_datase
     log = tmp_path / "play.err"
     with open(log, "w") as stderr:
         process = subprocess.Popen(
-            [sys.executable, "-m", "liftnav.cli", "play", str(demo_dataset), "--rate-hz", "5", "--loops", "10"],
+            [
+                sys.executable,
+                "-m",
+                "liftnav.cli",
+                "play",
+                str(demo_dataset),
+                "--rate-hz",
+                "5",
+                "--loops",
+                "10",
+                "--wait-for-subscriber-s",
+                "0",
+            ],  # nothing subscribes here: start at once
             stdout=subprocess.DEVNULL,
             stderr=stderr,
         )
