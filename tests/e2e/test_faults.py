@@ -20,7 +20,7 @@ from liftnav.play import play
 from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, free_tcp_ports
 from liftnav.supervision import RestartPolicy
-from tests.stack_fixture import running_stack, until
+from tests.stack_fixture import running_stack, statuses, until
 
 pytestmark = pytest.mark.e2e
 ROBOT = "robot1"
@@ -32,6 +32,11 @@ def kill(stack, name: str) -> int:
     pid = stack.processes[name].pid
     os.killpg(pid, signal.SIGKILL)
     return pid
+
+
+def planner_has_the_mappers_map(stack) -> bool:
+    held = statuses(stack.session)
+    return held["planner"]["maps"].get(ROBOT) == held["mapper"]["map_version"]
 
 
 def service_row(client, name: str) -> dict:
@@ -83,7 +88,7 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         assert held.items() <= after.items(), f"lost {set(held.items()) - set(after.items())}"
         player.join()
         wait_for_label(client, "tv", timeout_s=30, robot_id=ROBOT)
-        time.sleep(1.0)  # the last map slices
+        until(lambda: planner_has_the_mappers_map(stack), 10, "the planner holding the mapper's last map version")
         first = client.post(f"/v1/robots/{ROBOT}/goals", json=GOAL)
         assert first.status_code == 201 and first.json()["status"] == "succeeded", first.text
 
