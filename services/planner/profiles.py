@@ -1,6 +1,6 @@
 """Planner profiles by name (PLANNER_PROFILE): how planning.py searches, and what it makes of
-the A* path. Each is a module: `fast` and `paper` optimise the degree-8 B-spline
-(spline_optimizer.py: L-BFGS on the compiled cost, lbfgs.py; Adam on torch autograd, adam.py),
+the A* path. `fast` and `paper` are SplineProfiles (spline_optimizer.py) whose optimisers are
+modules of their own (L-BFGS on the compiled cost, lbfgs.py; Adam on torch autograd, adam.py);
 `astar-seed` answers with the A* path itself (trajectory.seed_path)."""
 
 from dataclasses import dataclass

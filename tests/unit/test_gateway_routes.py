@@ -14,6 +14,7 @@ from services.gateway.deps import get_bus
 from services.gateway.settings import GatewaySettings
 from tests.conftest import box_room_states, object_instance, pillar_object
 from tests.gateway_fleet import InProcessFleet, PlannerDown
+from tests.stack_fixture import until
 
 WRITE, READ = "write-token-0123456789", "read-token-0123456789"
 HEADERS = {"Authorization": f"Bearer {WRITE}"}
@@ -144,3 +145,4 @@ def test_events_stream_the_robots_changes_as_server_sent_events(client, fleet):
             ("map", {"robot_id": "robot1", "map_version": 8}),
             ("goal", {"robot_id": "robot1", "goal_id": "g1", "status": "succeeded"}),
         ]
+    until(lambda: not fleet.events._clients, 10, "the hub letting go of the closed stream")
