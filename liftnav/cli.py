@@ -30,6 +30,26 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _camera_overrides(args):
+    from liftnav.datasets import CameraOverrides
+
+    return CameraOverrides(
+        intrinsics_file=Path(args.intrinsics) if args.intrinsics else None, depth_scale_per_m=args.depth_scale
+    )
+
+
+def _add_camera_arguments(parser) -> None:
+    parser.add_argument(
+        "--intrinsics",
+        default="",
+        help="the camera's intrinsics (Open3D's PinholeCameraIntrinsic JSON, NICE-SLAM's cam_params.json, or "
+        "width/height/fx/fy/cx/cy), over any file in the dataset's folder or its parent",
+    )
+    parser.add_argument(
+        "--depth-scale", type=_positive_float, default=None, help="depth image units per metre, over the layout's own"
+    )
+
+
 def _world_export(args) -> None:
     from liftnav.sim.export import export_world
     from liftnav.sim.worlds import build_world
@@ -66,7 +86,7 @@ def _play(args) -> None:
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())  # Ctrl-C stops the stream, no traceback
     try:
-        dataset = open_dataset(args.dataset)
+        dataset = open_dataset(args.dataset, _camera_overrides(args))
         published = play(
             session,
             dataset,
@@ -132,7 +152,7 @@ def _up(args) -> None:
         players = [
             threading.Thread(
                 target=play,
-                args=(stack.session, open_dataset(dataset_dir)),
+                args=(stack.session, open_dataset(dataset_dir, _camera_overrides(args))),
                 daemon=True,
                 kwargs={
                     "robot_id": robot,
@@ -223,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     playback.add_argument("--rate-hz", type=float, default=10.0)
     playback.add_argument("--loops", type=int, default=1)
     playback.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
+    _add_camera_arguments(playback)
     playback.add_argument(
         "--wait-for-subscriber-s",
         type=float,
@@ -251,6 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--rate-hz", type=float, default=10.0)
     up.add_argument("--loops", type=int, default=1)
     up.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
+    _add_camera_arguments(up)
     up.add_argument("--log-dir", default="out/logs")
     up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
     up.add_argument(

@@ -1,19 +1,20 @@
 """Open3D / Redwood RGB-D folders: color/, depth/ (uint16 PNG, 1000 units per metre),
 trajectory.log (camera-to-world, Open3D's log format) and an intrinsics JSON in Open3D's
-PinholeCameraIntrinsic format (column-major `intrinsic_matrix`); without one, the PrimeSense
-default (fx = fy = 525, cx = 319.5, cy = 239.5 at 640 x 480)."""
+PinholeCameraIntrinsic format (column-major `intrinsic_matrix`) in the folder or its parent
+(calibration.py); without one, the PrimeSense default (fx = fy = 525, cx = 319.5, cy = 239.5 at
+640 x 480), with a warning."""
 
-import json
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
+from liftnav.datasets.calibration import NO_OVERRIDES, CameraOverrides, resolve_camera
 from liftnav.datasets.frame import DatasetFrame
 from liftnav.messages import CameraIntrinsics
 
 REDWOOD_DEPTH_SCALE_PER_M = 1000.0
-INTRINSICS_FILES = ("camera_intrinsic.json", "intrinsic.json", "intrinsics.json")
+PRIMESENSE_DEFAULT = CameraIntrinsics(width_px=640, height_px=480, fx_px=525.0, fy_px=525.0, cx_px=319.5, cy_px=239.5)
 
 
 def read_trajectory_log(path: Path) -> list[np.ndarray]:
@@ -24,26 +25,18 @@ def read_trajectory_log(path: Path) -> list[np.ndarray]:
     return [np.array(lines[i + 1 : i + 5], float) for i in range(0, len(lines), 5)]
 
 
-def read_intrinsics(root: Path) -> CameraIntrinsics:
-    for name in INTRINSICS_FILES:
-        if (root / name).is_file():
-            data = json.loads((root / name).read_text())
-            matrix = np.array(data["intrinsic_matrix"], float).reshape(3, 3, order="F")
-            return CameraIntrinsics(
-                width_px=int(data["width"]),
-                height_px=int(data["height"]),
-                fx_px=matrix[0, 0],
-                fy_px=matrix[1, 1],
-                cx_px=matrix[0, 2],
-                cy_px=matrix[1, 2],
-            )
-    return CameraIntrinsics(width_px=640, height_px=480, fx_px=525.0, fy_px=525.0, cx_px=319.5, cy_px=239.5)
-
-
 class RedwoodDataset:
-    def __init__(self, root: Path) -> None:
+    def __init__(self, root: Path, camera: CameraOverrides = NO_OVERRIDES) -> None:
         self.root = Path(root)
-        self.intrinsics = read_intrinsics(self.root)
+        resolved = resolve_camera(
+            self.root,
+            camera,
+            default=PRIMESENSE_DEFAULT,
+            default_name="the PrimeSense default",
+            depth_scale_per_m=REDWOOD_DEPTH_SCALE_PER_M,
+            depth_scale_name="the Redwood convention",
+        )
+        self.intrinsics, self.depth_scale_per_m = resolved.intrinsics, resolved.depth_scale_per_m
         self.colors = sorted(p for p in (self.root / "color").iterdir() if p.suffix.lower() in (".jpg", ".png"))
         self.depths = sorted((self.root / "depth").glob("*.png"))
         self.poses = read_trajectory_log(self.root / "trajectory.log")
@@ -65,7 +58,7 @@ class RedwoodDataset:
             color_encoding="png" if color.suffix.lower() == ".png" else "jpeg",
             color=color.read_bytes(),
             depth_png=self.depths[i].read_bytes(),
-            depth_scale_per_m=REDWOOD_DEPTH_SCALE_PER_M,
+            depth_scale_per_m=self.depth_scale_per_m,
         )
 
     def __iter__(self) -> Iterator[DatasetFrame]:

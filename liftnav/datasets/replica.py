@@ -1,7 +1,8 @@
 """Replica as NICE-SLAM lays it out (results/frame*.jpg, results/depth*.png, traj.txt).
 
-Camera parameters come from cam_params.json when present, else NICE-SLAM's Replica defaults
-(1200 x 680, fx = fy = 600, cx = 599.5, cy = 339.5, depth scale 6553.5).
+Camera parameters come from cam_params.json (or another calibration file, calibration.py) in the
+folder or its parent, else NICE-SLAM's Replica defaults (1200 x 680, fx = fy = 600, cx = 599.5,
+cy = 339.5, depth scale 6553.5), with a warning.
 """
 
 import json
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from liftnav.datasets.calibration import NO_OVERRIDES, CameraOverrides, resolve_camera
 from liftnav.datasets.frame import DatasetFrame
 from liftnav.messages import CameraIntrinsics
 
@@ -17,20 +19,25 @@ NICE_SLAM_REPLICA_CAMERA = {"w": 1200, "h": 680, "fx": 600.0, "fy": 600.0, "cx":
 
 
 class ReplicaDataset:
-    def __init__(self, root: Path) -> None:
+    def __init__(self, root: Path, camera: CameraOverrides = NO_OVERRIDES) -> None:
         self.root = Path(root)
-        camera = NICE_SLAM_REPLICA_CAMERA
-        if (self.root / "cam_params.json").is_file():
-            camera = json.loads((self.root / "cam_params.json").read_text())["camera"]
-        self.intrinsics = CameraIntrinsics(
-            width_px=int(camera["w"]),
-            height_px=int(camera["h"]),
-            fx_px=camera["fx"],
-            fy_px=camera["fy"],
-            cx_px=camera["cx"],
-            cy_px=camera["cy"],
+        default = NICE_SLAM_REPLICA_CAMERA
+        resolved = resolve_camera(
+            self.root,
+            camera,
+            default=CameraIntrinsics(
+                width_px=default["w"],
+                height_px=default["h"],
+                fx_px=default["fx"],
+                fy_px=default["fy"],
+                cx_px=default["cx"],
+                cy_px=default["cy"],
+            ),
+            default_name="NICE-SLAM's Replica default",
+            depth_scale_per_m=default["scale"],
+            depth_scale_name="NICE-SLAM's Replica default",
         )
-        self.depth_scale_per_m = float(camera["scale"])
+        self.intrinsics, self.depth_scale_per_m = resolved.intrinsics, resolved.depth_scale_per_m
         rows = np.loadtxt(self.root / "traj.txt", ndmin=2)
         if rows.shape[1] != 16:
             raise ValueError(f"{self.root / 'traj.txt'}: expected 16 numbers per line, got {rows.shape[1]}")

@@ -2,8 +2,9 @@
 
 Colour frames are associated with the depth image and the ground-truth pose nearest in time
 (within max_difference_s, 0.02 s as in the benchmark's associate.py); depth is uint16 with 5000
-units per metre; intrinsics are the published defaults of the freiburg1/2/3 cameras, chosen by
-the folder name (the ROS default for others). Poses are camera-to-world (optical frame).
+units per metre; intrinsics come from a calibration file in the folder or its parent
+(calibration.py), else the published calibration of the freiburg1/2/3 camera the folder name
+names, else the ROS default, with a warning. Poses are camera-to-world (optical frame).
 """
 
 from collections.abc import Iterator
@@ -12,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from liftnav.datasets.calibration import NO_OVERRIDES, CameraOverrides, resolve_camera
 from liftnav.datasets.frame import DatasetFrame
 from liftnav.messages import CameraIntrinsics
 
@@ -41,18 +43,30 @@ def nearest(stamps: np.ndarray, stamp: float) -> int:
     return min(candidates, key=lambda j: abs(stamps[j] - stamp))
 
 
-def camera_for(root: Path) -> tuple[float, float, float, float]:
+def camera_for(root: Path) -> tuple[str | None, tuple[float, float, float, float]]:
+    """(the freiburg camera the folder name names, or None, and its fx, fy, cx, cy)."""
     for name, camera in TUM_CAMERAS.items():
         if name in root.name:
-            return camera
-    return ROS_DEFAULT_CAMERA
+            return name, camera
+    return None, ROS_DEFAULT_CAMERA
 
 
 class TumDataset:
-    def __init__(self, root: Path, *, max_difference_s: float = 0.02) -> None:
+    def __init__(self, root: Path, camera: CameraOverrides = NO_OVERRIDES, *, max_difference_s: float = 0.02) -> None:
         self.root = Path(root)
-        fx, fy, cx, cy = camera_for(self.root)
-        self.intrinsics = CameraIntrinsics(width_px=640, height_px=480, fx_px=fx, fy_px=fy, cx_px=cx, cy_px=cy)
+        named, (fx, fy, cx, cy) = camera_for(self.root)
+        resolved = resolve_camera(
+            self.root,
+            camera,
+            default=CameraIntrinsics(width_px=640, height_px=480, fx_px=fx, fy_px=fy, cx_px=cx, cy_px=cy),
+            default_name=f"the {named} calibration"
+            if named
+            else "the ROS default (the folder names no freiburg camera)",
+            default_is_calibrated=named is not None,
+            depth_scale_per_m=TUM_DEPTH_SCALE_PER_M,
+            depth_scale_name="the TUM format",
+        )
+        self.intrinsics, self.depth_scale_per_m = resolved.intrinsics, resolved.depth_scale_per_m
         rgb = read_list(self.root / "rgb.txt")
         depth = read_list(self.root / "depth.txt")
         truth = read_list(self.root / "groundtruth.txt")
@@ -82,7 +96,7 @@ class TumDataset:
             color_encoding="png" if color_file.endswith(".png") else "jpeg",
             color=(self.root / color_file).read_bytes(),
             depth_png=(self.root / depth_file).read_bytes(),
-            depth_scale_per_m=TUM_DEPTH_SCALE_PER_M,
+            depth_scale_per_m=self.depth_scale_per_m,
         )
 
     def __iter__(self) -> Iterator[DatasetFrame]:

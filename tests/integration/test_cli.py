@@ -41,6 +41,16 @@ def test_unknown_world_is_a_clear_error(tmp_path):
     )
 
 
+def test_play_reads_the_intrinsics_and_depth_scale_it_is_given(tmp_path, demo_dataset):
+    """--intrinsics and --depth-scale reach the reader; a file it cannot read is one sentence."""
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"fx": 1}')
+    result = liftnav("play", str(demo_dataset), "--intrinsics", str(broken), "--wait-for-subscriber-s", "0")
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert f"{broken} holds no camera intrinsics LiftNav reads" in result.stderr
+    assert liftnav("play", str(demo_dataset), "--depth-scale", "-3").returncode == 2  # argparse: not positive
+
+
 def test_play_publishes_every_frame(tmp_path, demo_dataset):
     subset = tmp_path / "subset"
     assert liftnav("world", "export", "demo", str(subset), "--frames", "8").returncode == 0

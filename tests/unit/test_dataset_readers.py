@@ -74,12 +74,58 @@ def test_tum_layout_is_associated_by_timestamp(tmp_path, rendered):
     check(dataset, intrinsics, poses, frames, scale=5000.0)
 
 
-def test_tum_intrinsics_follow_the_camera_named_by_the_folder(tmp_path, rendered):
+def test_tum_intrinsics_follow_the_camera_named_by_the_folder(tmp_path, rendered, caplog):
     _, poses, frames = rendered
     write_tum(tmp_path / "rgbd_dataset_freiburg3_x", poses, frames)
-    assert TumDataset(tmp_path / "rgbd_dataset_freiburg3_x").intrinsics.fx_px == 535.4
+    with caplog.at_level("WARNING"):
+        assert TumDataset(tmp_path / "rgbd_dataset_freiburg3_x").intrinsics.fx_px == 535.4
+    assert not caplog.records  # a published calibration is no guess
     write_tum(tmp_path / "mine", poses, frames)
-    assert TumDataset(tmp_path / "mine").intrinsics.fx_px == 525.0
+    with caplog.at_level("WARNING"):
+        assert TumDataset(tmp_path / "mine").intrinsics.fx_px == 525.0
+    (warning,) = caplog.records
+    assert "no intrinsics file in the folder or its parent" in warning.getMessage()
+    assert "the ROS default" in warning.getMessage() and "--intrinsics FILE" in warning.getMessage()
+
+
+def test_intrinsics_one_level_up_in_open3ds_own_file_are_found(tmp_path, rendered, caplog):
+    """As Open3D's ICL-NUIM test sequence keeps them: camera_primesense.json beside the sequence
+    folders, written here by Open3D itself."""
+    import open3d as o3d
+
+    intrinsics, poses, frames = rendered
+    sequence = tmp_path / "icl_nuim" / "living_room_0"
+    write_redwood(sequence, intrinsics, poses, frames)
+    (sequence / "camera_intrinsic.json").unlink()
+    camera = o3d.camera.PinholeCameraIntrinsic(640, 480, 517.3, 516.5, 318.6, 255.3)
+    assert o3d.io.write_pinhole_camera_intrinsic(str(tmp_path / "icl_nuim" / "camera_primesense.json"), camera)
+    with caplog.at_level("WARNING"):
+        dataset = open_dataset(sequence)
+    assert not caplog.records
+    check(dataset, intrinsics, poses, frames, scale=1000.0)
+
+
+def test_a_redwood_folder_without_intrinsics_warns_and_the_user_can_say_them(tmp_path, rendered, caplog):
+    from liftnav.datasets import CameraOverrides
+
+    intrinsics, poses, frames = rendered
+    write_redwood(tmp_path / "r", intrinsics, poses, frames)
+    (tmp_path / "r" / "camera_intrinsic.json").unlink()
+    with caplog.at_level("WARNING"):
+        assert open_dataset(tmp_path / "r").intrinsics.fx_px == 525.0
+    assert "using the PrimeSense default (fx 525.0" in caplog.records[0].getMessage()
+    mine = tmp_path / "calibration.json"  # the plain form, with a depth scale
+    mine.write_text(json.dumps({"width": 640, "height": 480, "fx": 517.3, "fy": 516.5, "cx": 318.6, "cy": 255.3}))
+    caplog.clear()
+    with caplog.at_level("WARNING"):
+        dataset = open_dataset(tmp_path / "r", CameraOverrides(intrinsics_file=mine, depth_scale_per_m=1000.0))
+    assert not caplog.records and dataset.intrinsics == intrinsics
+    check(dataset, intrinsics, poses, frames, scale=1000.0)
+    scaled = open_dataset(tmp_path / "r", CameraOverrides(depth_scale_per_m=2000.0))
+    assert scaled[0].depth_scale_per_m == 2000.0
+    mine.write_text('{"fx": 1}')
+    with pytest.raises(ValueError, match="holds no camera intrinsics LiftNav reads"):
+        open_dataset(tmp_path / "r", CameraOverrides(intrinsics_file=mine))
 
 
 def test_redwood_layout(tmp_path, rendered):
