@@ -20,6 +20,9 @@ class DetectorSettings(BaseSettings):
     names_path: Path | None = Field(None, description="yolo: class names (one per line) instead of the metadata")
     confidence_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.25
     iou_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.45
+    input_size_px: Annotated[int, Field(ge=32, le=4096, multiple_of=32)] | None = Field(
+        None, description="yolo: the square input size, over the model's own and its metadata's imgsz"
+    )
     labels: tuple[str, ...] = COCO_NAVIGATION_LABELS
     min_area_px: Annotated[int, Field(ge=1)] = 150
     # The sim backend's noise model (services/detector/sim_backend.py, SimNoise); all 0: exact.

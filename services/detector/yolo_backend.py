@@ -1,8 +1,13 @@
-"""The `yolo` detector backend: Ultralytics YOLOv8 / YOLO11 ONNX exports, detect and seg heads.
+"""The `yolo` detector backend: Ultralytics YOLOv8 / YOLO11 / YOLO26 ONNX exports, detect and seg
+heads, raw or end-to-end (`nms=True`, YOLO26's default):
 
     detect: output0 [1, 4 + C, N]            (cx, cy, w, h in input pixels, then C class scores)
     seg:    output0 [1, 4 + C + 32, N] and   (... then 32 mask coefficients)
             output1 [1, 32, H/4, W/4]         mask prototypes
+    end-to-end detect: output0 [1, K, 6]     (x0, y0, x1, y1 in input pixels, score, class id;
+    end-to-end seg:    output0 [1, K, 38]     ... then 32 mask coefficients), NMS done by the model
+
+The input size is the model's static one, else the metadata's `imgsz` (a setting overrides both).
 
 Run with onnxruntime when it is installed, else OpenCV DNN. Pre-processing is Ultralytics'
 letterbox (aspect kept, grey 114 padding, centred); decoding, class-aware NMS and mask assembly
@@ -65,13 +70,21 @@ def read_class_names(model_path: Path, names_path: Path | None = None) -> list[s
     return [names[i] for i in sorted(names)] if isinstance(names, dict) else list(names)
 
 
-def model_input_size(model_path: Path, default: int = 640) -> tuple[int, int]:
-    """(height, width) of the model's image input (its static dims, else default)."""
+def model_input_size(model_path: Path, default: int = 640) -> tuple[tuple[int, int], str]:
+    """((height, width) of the model's image input, where it came from): its static dims, else the
+    metadata's `imgsz` (Ultralytics writes "[640, 640]" or "640"), else default."""
     import onnx
 
-    dims = onnx.load(str(model_path), load_external_data=False).graph.input[0].type.tensor_type.shape.dim
-    height, width = (d.dim_value for d in dims[2:4])
-    return (height or default, width or default)
+    model = onnx.load(str(model_path), load_external_data=False)
+    height, width = (d.dim_value for d in model.graph.input[0].type.tensor_type.shape.dim[2:4])
+    if height and width:
+        return (height, width), "the model's input"
+    metadata = {p.key: p.value for p in model.metadata_props}
+    if "imgsz" in metadata:
+        size = ast.literal_eval(metadata["imgsz"])
+        size = [size, size] if isinstance(size, int) else list(size)
+        return (int(size[0]), int(size[-1])), "the metadata's imgsz"
+    return (default, default), f"the default {default} (a dynamic input and no imgsz in the metadata)"
 
 
 def letterbox(image: np.ndarray, size_hw: tuple[int, int]) -> tuple[np.ndarray, float, tuple[int, int]]:
@@ -111,6 +124,35 @@ def decode(predictions: np.ndarray, num_classes: int, params: YoloParams, allowe
     kept = class_aware_nms(boxes, scores, class_ids, params.iou_threshold)[: params.max_detections]
     coefficients = rows[kept, 4 + num_classes :] if rows.shape[1] > 4 + num_classes else None
     return boxes[kept], scores[kept], class_ids[kept], coefficients
+
+
+def _end_to_end_rows(predictions: np.ndarray, num_classes: int) -> bool:
+    """Whether [1, K, 6 | 38] holds end-to-end rows: scores in [0, 1] and, where a row scores,
+    a whole class id of the model's (a raw output of the wrong width would not)."""
+    if predictions.shape[2] not in (6, 6 + MASK_CHANNELS):
+        return False
+    rows = predictions[0]
+    scoring = rows[rows[:, 4] > 0]
+    ids = scoring[:, 5]
+    return bool(
+        np.all((rows[:, 4] >= 0) & (rows[:, 4] <= 1))
+        and np.all(np.abs(ids - np.round(ids)) < 1e-3)
+        and np.all((ids >= 0) & (ids < num_classes))
+    )
+
+
+def decode_end_to_end(predictions: np.ndarray, params: YoloParams, allowed_classes: np.ndarray | None):
+    """[1, K, 6 (+ 32)] of an end-to-end export -> as decode(): its rows are already suppressed."""
+    rows = predictions[0]
+    scores, class_ids = rows[:, 4], rows[:, 5].round().astype(int)
+    keep = scores >= params.confidence_threshold
+    if allowed_classes is not None:
+        keep &= np.isin(class_ids, allowed_classes)
+    rows = rows[keep]
+    order = np.argsort(-rows[:, 4], kind="stable")[: params.max_detections]
+    rows = rows[order]
+    coefficients = rows[:, 6:] if rows.shape[1] > 6 else None
+    return rows[:, :4], rows[:, 4], rows[:, 5].round().astype(int), coefficients
 
 
 def assemble_masks(
@@ -170,9 +212,12 @@ class YoloDetector:
         names_path: Path | None = None,
         prompt_labels: tuple[str, ...] | None = None,
         params: YoloParams = YoloParams(),
+        input_size_px: int | None = None,
     ) -> None:
         self.names = read_class_names(model_path, names_path)
-        self.input_hw = model_input_size(model_path)
+        self.input_hw, self.input_source = model_input_size(model_path)
+        if input_size_px is not None:
+            self.input_hw, self.input_source = (input_size_px, input_size_px), "DETECTOR_INPUT_SIZE"
         self.params = params
         self.allowed_classes = None
         if prompt_labels is not None:
@@ -186,12 +231,17 @@ class YoloDetector:
         predictions = next(o for o in outputs if o.ndim == 3)
         prototypes = next((o for o in outputs if o.ndim == 4), None)
         channels, expected = predictions.shape[1], 4 + len(self.names)
-        if channels not in (expected, expected + MASK_CHANNELS):
-            raise ValueError(
-                f"the model outputs {channels} channels per candidate; {len(self.names)} classes need "
-                f"{expected} (detect) or {expected + MASK_CHANNELS} (seg)"
+        if channels in (expected, expected + MASK_CHANNELS):
+            boxes, scores, class_ids, coefficients = decode(
+                predictions, len(self.names), self.params, self.allowed_classes
             )
-        boxes, scores, class_ids, coefficients = decode(predictions, len(self.names), self.params, self.allowed_classes)
+        elif _end_to_end_rows(predictions, len(self.names)):
+            boxes, scores, class_ids, coefficients = decode_end_to_end(predictions, self.params, self.allowed_classes)
+        else:
+            raise ValueError(
+                f"the model outputs {list(predictions.shape)}; {len(self.names)} classes need [1, {expected}, N] "
+                f"(detect), [1, {expected + MASK_CHANNELS}, N] (seg), or [1, K, 6] / [1, K, 38] (end-to-end)"
+            )
         height, width = image_rgb.shape[:2]
         masks = [None] * len(boxes)
         if coefficients is not None and prototypes is not None and len(boxes):
@@ -237,14 +287,31 @@ def from_settings(settings) -> YoloBackend:
             names_path=settings.names_path,
             prompt_labels=settings.labels,
             params=YoloParams(confidence_threshold=settings.confidence_threshold, iou_threshold=settings.iou_threshold),
+            input_size_px=settings.input_size_px,
         )
     except (cv2.error, OSError, ValueError) as exc:
         raise Unusable(f"the yolo model {settings.model_path} cannot be loaded: {exc}") from None
-    log.info(
-        "yolo model %s (%s, %d classes, input %s)",
+    matched = [label for label in settings.labels if label in detector.names]
+    if not matched:
+        raise Unusable(
+            f"none of DETECTOR_LABELS is a class of {settings.model_path}, so it would detect nothing; its classes: "
+            f"{_listed(detector.names)}; set DETECTOR_LABELS to those to detect (or DETECTOR_NAMES_PATH)"
+        )
+    log.warning(
+        "yolo model %s (%s, input %dx%d from %s): %d classes: %s; detecting %s%s",
         settings.model_path,
         detector.run.engine,
+        detector.input_hw[1],
+        detector.input_hw[0],
+        detector.input_source,
         len(detector.names),
-        detector.input_hw,
-    )
+        _listed(detector.names),
+        ", ".join(matched),
+        "" if len(matched) == len(settings.labels) else
+        f" (not classes of the model: {', '.join(label for label in settings.labels if label not in matched)})",
+    )  # fmt: skip
     return YoloBackend(detector)
+
+
+def _listed(names: list[str], most: int = 12) -> str:
+    return ", ".join(names[:most]) + (f", ... ({len(names) - most} more)" if len(names) > most else "")

@@ -40,7 +40,11 @@ class FixedHead(torch.nn.Module):
         return self.predictions + zero, self.prototypes + zero
 
 
-def export(path, *, seg: bool):
+SUPPRESSED = 1  # the candidate an end-to-end model's own NMS has removed
+
+
+def raw_predictions(seg: bool) -> torch.Tensor:
+    """[1, 4 + C (+ 32), N]: Ultralytics' raw head."""
     channels = 4 + len(NAMES) + (32 if seg else 0)
     predictions = torch.zeros(1, channels, len(CANDIDATES))
     for n, (cx, cy, w, h, cls, score) in enumerate(CANDIDATES):
@@ -48,6 +52,23 @@ def export(path, *, seg: bool):
         predictions[0, 4 + cls, n] = score
         if seg:
             predictions[0, 4 + len(NAMES) + cls, n] = 1.0  # class c's mask is prototype c
+    return predictions
+
+
+def end_to_end_predictions(seg: bool, rows: int = 10) -> torch.Tensor:
+    """[1, K, 6 (+ 32)]: an `nms=True` export's rows (x0, y0, x1, y1, score, class, coefficients),
+    already suppressed, zero-padded to K."""
+    predictions = torch.zeros(1, rows, 6 + (32 if seg else 0))
+    kept = [c for n, c in enumerate(CANDIDATES) if n != SUPPRESSED]
+    for k, (cx, cy, w, h, cls, score) in enumerate(sorted(kept, key=lambda c: -c[5])):
+        predictions[0, k, :6] = torch.tensor([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2, score, cls])
+        if seg:
+            predictions[0, k, 6 + cls] = 1.0
+    return predictions
+
+
+def export(path, *, seg: bool, end_to_end: bool = False, dynamic: bool = False, imgsz: str | None = None):
+    predictions = end_to_end_predictions(seg) if end_to_end else raw_predictions(seg)
     prototypes = None
     if seg:
         prototypes = torch.full((1, 32, INPUT // 4, INPUT // 4), -8.0)
@@ -61,9 +82,12 @@ def export(path, *, seg: bool):
         dynamo=False,
         input_names=["images"],
         output_names=outputs,
+        dynamic_axes={"images": {2: "height", 3: "width"}} if dynamic else None,
     )
     model = onnx.load(str(path))
     model.metadata_props.add(key="names", value=str(NAMES))  # as Ultralytics writes it
+    if imgsz is not None:
+        model.metadata_props.add(key="imgsz", value=imgsz)
     onnx.save(model, str(path))
     return path
 
@@ -113,7 +137,7 @@ def test_names_file_overrides_the_metadata(tmp_path):
     (tmp_path / "names.json").write_text(json.dumps({"0": "a", "1": "b", "2": "c"}))
     assert YoloDetector(model, names_path=tmp_path / "names.json").names == ["a", "b", "c"]
     (tmp_path / "two.txt").write_text("a\nb\n")
-    with pytest.raises(ValueError, match="channels"):
+    with pytest.raises(ValueError, match=r"the model outputs \[1, 7, 6\]; 2 classes need \[1, 6, N\]"):
         YoloDetector(model, names_path=tmp_path / "two.txt").detect(IMAGE)
 
 
@@ -193,3 +217,47 @@ def test_backends_by_name_build_from_the_settings_and_detect_a_frame(tmp_path):
     sim = load_backend(DetectorSettings())
     with pytest.raises(ValueError, match="the sim backend needs the frame's instance image"):
         sim.detect(frame)
+
+
+@pytest.mark.parametrize("seg", [False, True], ids=["detect", "seg"])
+def test_end_to_end_exports_decode_as_the_raw_head_does(tmp_path, seg):
+    """An `nms=True` export ([1, K, 6] detect, [1, K, 38] seg, rows already suppressed): the same
+    boxes, labels, scores and masks as the raw head's after our NMS."""
+    raw = YoloDetector(export(tmp_path / "raw.onnx", seg=seg), prompt_labels=PROMPT).detect(IMAGE)
+    end_to_end = YoloDetector(export(tmp_path / "e2e.onnx", seg=seg, end_to_end=True), prompt_labels=PROMPT)
+    found = end_to_end.detect(IMAGE)
+    assert [(d.label, round(d.score, 6)) for d in found] == [("tv", 0.9), ("couch", 0.7), ("couch", 0.6)]
+    for ours, theirs in zip(found, raw):
+        assert ours.label == theirs.label
+        np.testing.assert_allclose(ours.box_xyxy_px, theirs.box_xyxy_px, atol=1e-4)
+        if seg:
+            np.testing.assert_array_equal(ours.mask, theirs.mask)
+        else:
+            assert ours.mask is None
+
+
+def test_the_input_size_is_the_models_then_the_metadatas_imgsz_then_the_setting(tmp_path):
+    static = YoloDetector(export(tmp_path / "static.onnx", seg=False))
+    assert (static.input_hw, static.input_source) == ((INPUT, INPUT), "the model's input")
+    dynamic = YoloDetector(export(tmp_path / "dynamic.onnx", seg=False, dynamic=True, imgsz=f"[{INPUT}, {INPUT}]"))
+    assert (dynamic.input_hw, dynamic.input_source) == ((INPUT, INPUT), "the metadata's imgsz")
+    assert [d.box_xyxy_px for d in dynamic.detect(IMAGE)] == [d.box_xyxy_px for d in static.detect(IMAGE)]
+    bare = YoloDetector(export(tmp_path / "bare.onnx", seg=False, dynamic=True))
+    assert bare.input_hw == (640, 640) and "no imgsz in the metadata" in bare.input_source
+    chosen = YoloDetector(tmp_path / "bare.onnx", input_size_px=INPUT)
+    assert (chosen.input_hw, chosen.input_source) == ((INPUT, INPUT), "DETECTOR_INPUT_SIZE")
+
+
+def test_a_model_that_knows_none_of_the_labels_is_refused_and_one_that_does_says_so(tmp_path, caplog):
+    from liftnav.service_runtime import Unusable
+    from services.detector.backends import load_backend
+    from services.detector.settings import DetectorSettings
+
+    model = export(tmp_path / "detect.onnx", seg=False)
+    with pytest.raises(Unusable, match="none of DETECTOR_LABELS is a class of .*its classes: tv, couch, person"):
+        load_backend(DetectorSettings(backend="yolo", model_path=model, labels=("refrigerator", "bed")))
+    with caplog.at_level("WARNING"):
+        load_backend(DetectorSettings(backend="yolo", model_path=model, labels=("tv", "bed")))
+    (line,) = [r.getMessage() for r in caplog.records if "yolo model" in r.getMessage()]
+    assert "3 classes: tv, couch, person; detecting tv (not classes of the model: bed)" in line
+    assert f"input {INPUT}x{INPUT} from the model's input" in line
