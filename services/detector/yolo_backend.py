@@ -217,7 +217,7 @@ class YoloDetector:
         self.names = read_class_names(model_path, names_path)
         self.input_hw, self.input_source = model_input_size(model_path)
         if input_size_px is not None:
-            self.input_hw, self.input_source = (input_size_px, input_size_px), "DETECTOR_INPUT_SIZE"
+            self.input_hw, self.input_source = (input_size_px, input_size_px), "DETECTOR_INPUT_SIZE_PX"
         self.params = params
         self.allowed_classes = None
         if prompt_labels is not None:

@@ -245,7 +245,7 @@ def test_the_input_size_is_the_models_then_the_metadatas_imgsz_then_the_setting(
     bare = YoloDetector(export(tmp_path / "bare.onnx", seg=False, dynamic=True))
     assert bare.input_hw == (640, 640) and "no imgsz in the metadata" in bare.input_source
     chosen = YoloDetector(tmp_path / "bare.onnx", input_size_px=INPUT)
-    assert (chosen.input_hw, chosen.input_source) == ((INPUT, INPUT), "DETECTOR_INPUT_SIZE")
+    assert (chosen.input_hw, chosen.input_source) == ((INPUT, INPUT), "DETECTOR_INPUT_SIZE_PX")
 
 
 def test_a_model_that_knows_none_of_the_labels_is_refused_and_one_that_does_says_so(tmp_path, caplog):
