@@ -10,6 +10,7 @@ from liftnav.masks import crop_mask
 from liftnav.messages import Detection, Detections, RGBDFrame
 from liftnav.service_runtime import handle_safely
 from services.detector.backends import load_backend
+from services.detector.pacing import RatePacer
 from services.detector.settings import DetectorSettings
 
 log = logging.getLogger(__name__)
@@ -21,6 +22,7 @@ class DetectorService:
         self.session = session
         self.counters = BusCounters()
         self.inbox = Inbox({"frame": settings.frame_queue})
+        self.pacer = RatePacer(settings.max_rate_hz)
 
     def run(self, stop) -> None:
         self.backend = load_backend(self.settings)  # weights load here, never at import
@@ -38,9 +40,11 @@ class DetectorService:
         log.info("detector (%s backend) ready for robots %r", self.backend.name, self.settings.robots)
         try:
             while not stop.is_set():
-                item = self.inbox.get(timeout_s=0.1)
+                item = self.inbox.get(timeout_s=0.01 if self.pacer.holding else 0.1)
                 if item is not None:
-                    handle_safely(self._on_frame, item[1], what="a frame")
+                    self.pacer.offer(item[1])
+                for frame in self.pacer.due():
+                    handle_safely(self._on_frame, frame, what="a frame")
         finally:
             for entity in declared:
                 entity.undeclare()
@@ -52,6 +56,9 @@ class DetectorService:
             "backend": self.backend.name,
             "engine": self.backend.engine,
             "frames_coalesced": self.inbox.dropped["frame"],
+            "max_rate_hz": self.settings.max_rate_hz,
+            "frames_skipped_for_rate": self.pacer.skipped,
+            "detection_rate_hz": self.pacer.rate_hz(),
             **self.counters.as_dict(),
         }
 

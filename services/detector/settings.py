@@ -33,6 +33,10 @@ class DetectorSettings(BaseSettings):
     sim_false_positives_per_frame: Annotated[float, Field(ge=0)] = 0.05
     sim_seed: int = 0
     frame_queue: Annotated[int, Field(ge=1)] = 4
+    max_rate_hz: Annotated[float, Field(gt=0)] | None = Field(
+        None,
+        description="detect each robot's newest frame at most this often, skipping those between (none: every frame)",
+    )
 
     @model_validator(mode="after")
     def _model_for_yolo(self) -> "DetectorSettings":

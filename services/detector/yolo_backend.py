@@ -7,7 +7,7 @@ heads, raw or end-to-end (`nms=True`, YOLO26's default):
     end-to-end detect: output0 [1, K, 6]     (x0, y0, x1, y1 in input pixels, score, class id;
     end-to-end seg:    output0 [1, K, 38]     ... then 32 mask coefficients), NMS done by the model
 
-The input size is the model's static one, else the metadata's `imgsz` (a setting overrides both).
+The input size is the model's static one, else the metadata's `imgsz` (DETECTOR_INPUT_SIZE_PX overrides both).
 
 Run with onnxruntime when it is installed, else OpenCV DNN. Pre-processing is Ultralytics'
 letterbox (aspect kept, grey 114 padding, centred); decoding, class-aware NMS and mask assembly
