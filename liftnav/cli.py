@@ -217,6 +217,12 @@ def _token_new(args) -> None:
     print(f"added {args.scope} token {args.name!r} for robots {args.robots} to {path}:\n{token}")
 
 
+def _detect(args) -> None:
+    import importlib
+
+    importlib.import_module("services.detector.check_model").run(args)  # the detector's own tool
+
+
 def _bench(args) -> None:
     import importlib
 
@@ -299,6 +305,17 @@ def build_parser() -> argparse.ArgumentParser:
     new.add_argument("--robots", default="*", help="comma-separated robot ids it may touch, '*' for all")
     new.add_argument("--file", default="deploy/gateway-tokens.json")
     new.set_defaults(func=_token_new)
+
+    detect = commands.add_parser("detect", help="a YOLO export checked on pictures before the stack runs it")
+    detect.add_argument("images", nargs="+", help="pictures (any format OpenCV reads)")
+    detect.add_argument("--model", required=True, help="an Ultralytics ONNX export (detect or seg, raw or end-to-end)")
+    detect.add_argument("--labels", default="", help="comma-separated classes to keep (default: every class)")
+    detect.add_argument("--names", default="", help="class names file, over the model's metadata")
+    detect.add_argument("--conf", type=_positive_float, default=0.25, help="confidence threshold")
+    detect.add_argument("--input-size", type=_positive_int, default=None, help="square input size, over the model's")
+    detect.add_argument("--out", default="", help="overlay picture (a folder when several images are given)")
+    detect.add_argument("--json", action="store_true")
+    detect.set_defaults(func=_detect)
 
     bench = commands.add_parser("bench", help="benchmarks that print figures").add_subparsers(
         dest="bench_command", required=True

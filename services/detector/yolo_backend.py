@@ -263,6 +263,17 @@ class YoloDetector:
         ]
 
 
+def open_model(model_path: Path, **options) -> YoloDetector:
+    """YoloDetector(model_path, **options); ValueError with a sentence when the file is not a
+    model it can run (onnx, protobuf and OpenCV each raise their own)."""
+    try:
+        return YoloDetector(model_path, **options)
+    except ValueError:
+        raise
+    except Exception as exc:
+        raise ValueError(f"the yolo model {model_path} cannot be loaded ({type(exc).__name__}: {exc})") from None
+
+
 class YoloBackend:
     """The detector backend over the frame's colour image (backends.py)."""
 
@@ -282,15 +293,15 @@ def from_settings(settings) -> YoloBackend:
     """From DetectorSettings: the model, its names, the prompt labels and thresholds; Unusable
     when the model cannot be loaded."""
     try:
-        detector = YoloDetector(
+        detector = open_model(
             settings.model_path,
             names_path=settings.names_path,
             prompt_labels=settings.labels,
             params=YoloParams(confidence_threshold=settings.confidence_threshold, iou_threshold=settings.iou_threshold),
             input_size_px=settings.input_size_px,
         )
-    except (cv2.error, OSError, ValueError) as exc:
-        raise Unusable(f"the yolo model {settings.model_path} cannot be loaded: {exc}") from None
+    except ValueError as exc:
+        raise Unusable(str(exc)) from None
     matched = [label for label in settings.labels if label in detector.names]
     if not matched:
         raise Unusable(

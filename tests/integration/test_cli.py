@@ -137,3 +137,38 @@ def test_a_robot_that_reconnects_leaves_no_shared_memory_behind(tmp_path, demo_d
     assert counts[1:] == [counts[0]] * 4, counts
     assert counts[0][0] == 0, counts  # a service that restarts leaves nothing in the others either
     assert os.path.isdir("/dev/shm")
+
+
+def test_detect_checks_a_model_on_a_picture(tmp_path):
+    """`liftnav detect` on a seg export made here (tests/unit/test_yolo_backend.py) and a PNG:
+    the JSON is what the detector decodes, the overlay is drawn, bad input is one sentence."""
+    import json
+
+    import cv2
+
+    from services.detector.yolo_backend import YoloDetector
+    from tests.unit.test_yolo_backend import IMAGE, export
+
+    model = export(tmp_path / "seg.onnx", seg=True)
+    picture = tmp_path / "room.png"
+    assert cv2.imwrite(str(picture), IMAGE)
+    result = liftnav("detect", str(picture), "--model", str(model), "--labels", "tv,couch", "--json",
+                     "--out", str(tmp_path / "overlay.png"))  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["classes"] == ["tv", "couch", "person"] and report["kept"] == ["tv", "couch"]
+    expected = YoloDetector(model, prompt_labels=("tv", "couch")).detect(IMAGE)
+    found = report["images"][0]["detections"]
+    assert [(d["label"], d["score"]) for d in found] == [(e.label, round(e.score, 4)) for e in expected]
+    assert [d["mask_px"] for d in found] == [int(e.mask.sum()) for e in expected]
+    drawn = cv2.imread(str(tmp_path / "overlay.png"))
+    assert drawn.shape == (240, 320, 3) and drawn.any()  # boxes and tinted masks on a black picture
+    text = liftnav("detect", str(picture), "--model", str(model))
+    assert text.returncode == 0 and "keeping tv, couch, person" in text.stdout and "tv " in text.stdout
+    for args, sentence in (
+        ((str(tmp_path / "missing.png"), "--model", str(model)), "is not an image OpenCV can read"),
+        ((str(picture), "--model", str(picture)), f"the yolo model {picture} cannot be loaded"),
+        ((str(picture), "--model", str(model), "--labels", "bed"), "none of bed is a class of"),
+    ):
+        failed = liftnav("detect", *args)
+        assert failed.returncode == 1 and sentence in failed.stderr and "Traceback" not in failed.stderr, failed.stderr
