@@ -145,14 +145,18 @@ def _inject(fault: Fault, stack: LocalStack, disks: dict[str, Tmpfs], run_s, fau
     fault.injected_s = run_s()
     state, registry_dir = disks["state"].path, disks["registry"].path
     if fault.name == "truncated newest snapshot, mapper killed":
+        # Killed first, then the newest snapshot truncated: a save the mapper had under way when
+        # the snapshot was truncated first became the newest, and the fault hit nothing.
+        process = stack.processes["mapper"]
+        old = _kill(stack, "mapper")
+        process.wait()
         snapshots = sorted((state / f"mapper-{ROBOT}").glob("snapshot-*[0-9]"), key=lambda p: int(p.name.split("-")[1]))
         if len(snapshots) < 2:
             fault.skipped = f"only {len(snapshots)} snapshot(s) on disk; nothing to fall back to"
-            return
-        tsdf = snapshots[-1] / "tsdf.npz"
-        tsdf.write_bytes(tsdf.read_bytes()[: tsdf.stat().st_size // 2])
-        fault.notes.append(f"truncated {tsdf}")
-        old = _kill(stack, "mapper")
+        else:
+            tsdf = snapshots[-1] / "tsdf.npz"
+            tsdf.write_bytes(tsdf.read_bytes()[: tsdf.stat().st_size // 2])
+            fault.notes.append(f"truncated {tsdf}")
         stack.wait_restarted("mapper", old, timeout_s=120)
     elif fault.name == "registry overwritten, lifter killed":
         old = _kill(stack, "lifter")
