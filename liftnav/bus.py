@@ -49,6 +49,23 @@ def open_session(settings: ZenohSettings) -> zenoh.Session:
     return zenoh.open(make_config(settings))
 
 
+# Every publication of the pipeline waits for room in Zenoh's queue instead of Zenoh's default for
+# puts, drop: under load a fused depth, a detection list or a frame of 100+ kB that did not fit
+# within a millisecond was lost without a trace. Frames are dropped only where it is counted: a
+# service's Inbox coalesces them.
+DELIVER = zenoh.CongestionControl.BLOCK
+
+
+def declare_publisher(session: zenoh.Session, key: str) -> zenoh.Publisher:
+    """A publisher of the pipeline's data (DELIVER: none of it is dropped on the way out)."""
+    return session.declare_publisher(key, congestion_control=DELIVER)
+
+
+def put(session: zenoh.Session, key: str, payload: bytes) -> None:
+    """One publication of the pipeline's data, as declare_publisher's."""
+    session.put(key, payload, congestion_control=DELIVER)
+
+
 def instance_name() -> str:
     """This process's name in presence keys: host and pid."""
     return f"{socket.gethostname()}-{os.getpid()}"

@@ -17,6 +17,7 @@ import zenoh
 from tqdm import tqdm
 
 from liftnav import keys
+from liftnav.bus import declare_publisher
 from liftnav.datasets.frame import DatasetFrame
 from liftnav.messages import FusedDepth, MessageError, RGBDFrame, RobotPose
 
@@ -60,10 +61,8 @@ def play(
     went nowhere), at most subscriber_timeout_s, then plays to whoever is there, saying so."""
     if rate_hz <= 0:
         raise ValueError("rate_hz must be positive")
-    # A recording reaches the bus whole: under load Zenoh's default (drop) lost frames of 100+ kB
-    # that did not fit its queue within a millisecond; the player waits for room instead.
-    rgbd_pub = session.declare_publisher(keys.rgbd(robot_id), congestion_control=zenoh.CongestionControl.BLOCK)
-    pose_pub = session.declare_publisher(keys.pose(robot_id), congestion_control=zenoh.CongestionControl.BLOCK)
+    rgbd_pub = declare_publisher(session, keys.rgbd(robot_id))  # a recording reaches the bus whole
+    pose_pub = declare_publisher(session, keys.pose(robot_id))
     fused = MapperProgress(session, robot_id) if in_step_with_mapper else None
     _wait_for_a_subscriber(rgbd_pub, subscriber_timeout_s, stop)
     period_s = 1.0 / rate_hz

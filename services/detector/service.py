@@ -5,7 +5,7 @@ import logging
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
+from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, put, subscribe
 from liftnav.masks import crop_mask
 from liftnav.messages import Detection, Detections, RGBDFrame
 from liftnav.service_runtime import handle_safely
@@ -88,4 +88,4 @@ class DetectorService:
             backend=self.backend.name,
             detections=detections,
         )
-        self.session.put(keys.detections(frame.robot_id), message.encode())
+        put(self.session, keys.detections(frame.robot_id), message.encode())

@@ -9,7 +9,7 @@ import numpy as np
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, decode_or_drop, subscribe
+from liftnav.bus import BusCounters, decode_or_drop, put, subscribe
 from liftnav.map_follower import MapFollower
 from liftnav.messages import MapSlices, ObjectInstance, ObjectList, PlanReply, PlanRequest, RobotPose, Trajectory
 from services.gateway.events import EventHub
@@ -150,4 +150,4 @@ class GatewayBus:
         return self._get_one(keys.map_snapshot(robot_id), None, timeout_s, f"mapper of {robot_id}").decode()
 
     def publish_trajectory(self, trajectory: Trajectory) -> None:
-        self.session.put(keys.trajectory(trajectory.robot_id), trajectory.encode())
+        put(self.session, keys.trajectory(trajectory.robot_id), trajectory.encode())

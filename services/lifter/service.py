@@ -9,7 +9,7 @@ import numpy as np
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
+from liftnav.bus import BusCounters, Inbox, declare_presence, declare_publisher, declare_status, subscribe
 from liftnav.masks import full_mask
 from liftnav.messages import Detections, FusedDepth, ObjectInstance, ObjectList
 from liftnav.service_runtime import handle_safely
@@ -68,7 +68,7 @@ class LifterService:
             ),
             self.session.declare_queryable(keys.objects(robot), lambda q: self.inbox.put("query", q)),
         ]
-        self._objects_pub = self.session.declare_publisher(keys.objects(robot))
+        self._objects_pub = declare_publisher(self.session, keys.objects(robot))
         declared += [
             self._objects_pub,
             declare_status(self.session, "lifter", self.status),

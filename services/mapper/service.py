@@ -12,7 +12,7 @@ import numpy as np
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, subscribe
+from liftnav.bus import BusCounters, Inbox, declare_presence, declare_publisher, declare_status, subscribe
 from liftnav.messages import STORAGE_ERROR, ArrayBlob, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
@@ -135,8 +135,8 @@ class MapperService:
         self.grid_worker.close()
 
     def declare_publishers(self) -> None:
-        self._slices_pub = self.session.declare_publisher(keys.map_slices(self.settings.robot_id))
-        self._depth_pub = self.session.declare_publisher(keys.fused_depth(self.settings.robot_id))
+        self._slices_pub = declare_publisher(self.session, keys.map_slices(self.settings.robot_id))
+        self._depth_pub = declare_publisher(self.session, keys.fused_depth(self.settings.robot_id))
 
     def status(self) -> dict:
         return {

@@ -4,10 +4,9 @@ import time
 
 import numpy as np
 import pytest
-import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, subscribe
+from liftnav.bus import BusCounters, declare_publisher, subscribe
 from liftnav.datasets import open_dataset
 from liftnav.images import decode_uint16_png
 from liftnav.messages import Detections
@@ -35,7 +34,7 @@ def test_detector_answers_every_frame_once_and_survives_bad_messages(tmp_path, d
         collected = Collector()
         subscription = subscribe(stack.session, keys.detections(ROBOT), Detections, collected, BusCounters())
         # BLOCK: the test counts every message, so none may be dropped under load (the default drops).
-        publisher = stack.session.declare_publisher(keys.rgbd(ROBOT), congestion_control=zenoh.CongestionControl.BLOCK)
+        publisher = declare_publisher(stack.session, keys.rgbd(ROBOT))
         good = [frame_message(f, ROBOT, time.time_ns()).encode() for f in frames]
         publisher.put(b"not a liftnav message")
         publisher.put(good[0][:-10])  # truncated

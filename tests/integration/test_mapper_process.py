@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 import pytest
-import zenoh
 
 from liftnav import keys, wire
+from liftnav.bus import declare_publisher
 from liftnav.datasets import open_dataset
 from liftnav.images import encode_png
 from liftnav.map_grid import apply_slices
@@ -68,7 +68,7 @@ def test_bad_frames_are_dropped_and_counted_and_the_mapper_keeps_mapping(tmp_pat
     frame = open_dataset(demo_dataset)[10]
     with running_stack(tmp_path, ("mapper",), robot_id=ROBOT, service_env=world_service_env("demo")) as stack:
         # BLOCK: the test counts every message, so none may be dropped under load (the default drops).
-        publisher = stack.session.declare_publisher(keys.rgbd(ROBOT), congestion_control=zenoh.CongestionControl.BLOCK)
+        publisher = declare_publisher(stack.session, keys.rgbd(ROBOT))
         for payload in bad_frames(frame):
             publisher.put(payload)
         publisher.put(frame_message(frame, ROBOT, 2).encode())
