@@ -29,6 +29,7 @@ import numpy as np
 from liftnav.images import decode_rgb
 from liftnav.messages import RGBDFrame
 from liftnav.service_runtime import Unusable
+from services.detector.onnx_graph import topologically_sorted
 
 log = logging.getLogger(__name__)
 MASK_CHANNELS = 32
@@ -192,8 +193,17 @@ class OnnxRunner:
             self._session = onnxruntime.InferenceSession(str(model_path), providers=["CPUExecutionProvider"])
             self.engine = "onnxruntime"
         except ImportError:
+            import onnx
+
             self._session = None
-            self._net = cv2.dnn.readNetFromONNX(str(model_path))
+            model, moved = topologically_sorted(onnx.load(str(model_path)))
+            if moved:
+                log.warning(
+                    "%s lists its nodes out of topological order (as Ultralytics' half=True exports do), which "
+                    "OpenCV DNN cannot run; running it sorted",
+                    model_path,
+                )
+            self._net = cv2.dnn.readNetFromONNX(np.frombuffer(model.SerializeToString(), np.uint8))
             self._outputs = self._net.getUnconnectedOutLayersNames()
             self.engine = "opencv-dnn"
 
@@ -223,6 +233,10 @@ class YoloDetector:
         if prompt_labels is not None:
             self.allowed_classes = np.array([i for i, name in enumerate(self.names) if name in prompt_labels], int)
         self.run = OnnxRunner(model_path)
+        try:  # once at load, so that a model that cannot run is refused, not failing every frame
+            self.detect(np.full((*self.input_hw, 3), LETTERBOX_GREY, np.uint8))
+        except (cv2.error, ValueError) as exc:
+            raise ValueError(f"{model_path} does not run on {self.run.engine}: {exc}") from None
 
     def detect(self, image_rgb: np.ndarray) -> list[YoloDetection]:
         padded, scale, pad = letterbox(image_rgb, self.input_hw)

@@ -137,8 +137,10 @@ def test_names_file_overrides_the_metadata(tmp_path):
     (tmp_path / "names.json").write_text(json.dumps({"0": "a", "1": "b", "2": "c"}))
     assert YoloDetector(model, names_path=tmp_path / "names.json").names == ["a", "b", "c"]
     (tmp_path / "two.txt").write_text("a\nb\n")
-    with pytest.raises(ValueError, match=r"the model outputs \[1, 7, 6\]; 2 classes need \[1, 6, N\]"):
-        YoloDetector(model, names_path=tmp_path / "two.txt").detect(IMAGE)
+    with pytest.raises(
+        ValueError, match=r"does not run on .*: the model outputs \[1, 7, 6\]; 2 classes need \[1, 6, N\]"
+    ):
+        YoloDetector(model, names_path=tmp_path / "two.txt")  # refused at load, not at every frame
 
 
 def test_letterbox_keeps_the_aspect_and_centres():
@@ -261,3 +263,26 @@ def test_a_model_that_knows_none_of_the_labels_is_refused_and_one_that_does_says
     (line,) = [r.getMessage() for r in caplog.records if "yolo model" in r.getMessage()]
     assert "3 classes: tv, couch, person; detecting tv (not classes of the model: bed)" in line
     assert f"input {INPUT}x{INPUT} from the model's input" in line
+
+
+def test_a_graph_out_of_topological_order_runs_sorted_and_a_broken_one_is_refused_at_load(tmp_path, caplog):
+    """Ultralytics' fp16 exports list their nodes out of order: onnx.checker rejects them and
+    OpenCV DNN failed at setInput on every frame. Here the nodes of a seg export are reversed."""
+    model = onnx.load(str(export(tmp_path / "seg.onnx", seg=True)))
+    nodes = list(model.graph.node)
+    del model.graph.node[:]
+    model.graph.node.extend(reversed(nodes))
+    onnx.save(model, str(tmp_path / "reversed.onnx"))
+    with pytest.raises(onnx.checker.ValidationError, match="topologically sorted"):
+        onnx.checker.check_model(model)
+    with caplog.at_level("WARNING"):
+        detector = YoloDetector(tmp_path / "reversed.onnx", prompt_labels=PROMPT)
+    if detector.run.engine == "opencv-dnn":
+        assert any("out of topological order" in r.getMessage() for r in caplog.records)
+    expected = YoloDetector(tmp_path / "seg.onnx", prompt_labels=PROMPT).detect(IMAGE)
+    found = detector.detect(IMAGE)
+    assert [(d.label, d.box_xyxy_px) for d in found] == [(e.label, e.box_xyxy_px) for e in expected]
+    del model.graph.node[0]  # the last node: now the output is produced by nothing
+    onnx.save(model, str(tmp_path / "broken.onnx"))
+    with pytest.raises(ValueError, match="is produced by nothing in the graph"):
+        YoloDetector(tmp_path / "broken.onnx")
