@@ -68,6 +68,10 @@ class InProcessFleet:
     def robots(self) -> dict[str, RobotPose]:
         return dict(self.poses)
 
+    def mean_height_m(self, robot_id: str) -> float | None:
+        pose = self.poses.get(robot_id)  # this fleet's robots stand still
+        return None if pose is None else pose.world_from_base[2][3]
+
     def position_of(self, robot_id: str) -> np.ndarray | None:
         pose = self.poses.get(robot_id)
         return None if pose is None else np.asarray(pose.world_from_base)[:3, 3]

@@ -44,6 +44,7 @@ class GatewayBus:
         self.maps = MapFollower(session, self.counters)
         self._lock = threading.Lock()
         self._poses: dict[str, RobotPose] = {}
+        self._heights_m: dict[str, tuple[float, int]] = {}  # per robot: the sum of its poses' z, how many
         self._registries: dict[str, ObjectList] = {}
         self._subscribers = [
             subscribe(session, keys.pose(keys.ANY_ROBOT), RobotPose, self._on_pose, self.counters),
@@ -58,6 +59,8 @@ class GatewayBus:
     def _on_pose(self, _key: str, message: RobotPose) -> None:
         with self._lock:
             self._poses[message.robot_id] = message
+            total, count = self._heights_m.get(message.robot_id, (0.0, 0))
+            self._heights_m[message.robot_id] = (total + message.world_from_base[2][3], count + 1)
         position = [row[3] for row in message.world_from_base[:3]]
         self.events.publish("pose", {"robot_id": message.robot_id, "position": position, "stamp_ns": message.stamp_ns})
 
@@ -105,6 +108,12 @@ class GatewayBus:
     def robots(self) -> dict[str, RobotPose]:
         with self._lock:
             return dict(self._poses)
+
+    def mean_height_m(self, robot_id: str) -> float | None:
+        """The mean z of the robot's poses so far (world frame), None before its first."""
+        with self._lock:
+            total, count = self._heights_m.get(robot_id, (0.0, 0))
+        return total / count if count else None
 
     def position_of(self, robot_id: str) -> np.ndarray | None:
         pose = self.robots().get(robot_id)

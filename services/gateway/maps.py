@@ -42,12 +42,22 @@ def read_map(robot_id: str, bus: BusDep) -> MapOut:
 def read_map_png(
     robot_id: str,
     bus: BusDep,
-    z_m: Annotated[float, Query(ge=-100, le=100, description="height of the slice, world frame, metres")] = 1.0,
+    z_m: Annotated[
+        float | None,
+        Query(
+            ge=-100, le=100, description="height of the slice, world frame, metres (default: the robot's mean height)"
+        ),
+    ] = None,
     pixels_per_cell: Annotated[int, Query(ge=1, le=16)] = 4,
 ) -> Response:
-    """The map's z-slice at z_m as a PNG; the image's lower-left corner is the map origin."""
+    """The map's z-slice at z_m (by default at the mean height the robot has flown, within the map)
+    as a PNG; the image's lower-left corner is the map origin; X-Slice-Z-M says which height."""
     robot_map = _map_of(bus, robot_id)
-    k = int(np.floor((z_m - robot_map.origin_world_m[2]) / robot_map.cell_size_m))
+    bottom = robot_map.origin_world_m[2]
+    if z_m is None:
+        top = bottom + (robot_map.states.shape[2] - 0.5) * robot_map.cell_size_m
+        z_m = float(np.clip(bus.mean_height_m(robot_id), bottom + 0.5 * robot_map.cell_size_m, top))
+    k = int(np.floor((z_m - bottom) / robot_map.cell_size_m))
     if not 0 <= k < robot_map.states.shape[2]:
         top = robot_map.origin_world_m[2] + robot_map.states.shape[2] * robot_map.cell_size_m
         raise HTTPException(
@@ -61,7 +71,8 @@ def read_map_png(
     ok, png = cv2.imencode(".png", image)
     if not ok:
         raise HTTPException(500, "the map slice could not be encoded as PNG")
-    return Response(png.tobytes(), media_type="image/png", headers={"X-Map-Version": str(robot_map.version)})
+    headers = {"X-Map-Version": str(robot_map.version), "X-Slice-Z-M": f"{z_m:.3f}"}
+    return Response(png.tobytes(), media_type="image/png", headers=headers)
 
 
 @router.post("/{robot_id}/map/snapshot", response_model=SnapshotOut)

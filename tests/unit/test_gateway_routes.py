@@ -146,3 +146,41 @@ def test_events_stream_the_robots_changes_as_server_sent_events(client, fleet):
             ("goal", {"robot_id": "robot1", "goal_id": "g1", "status": "succeeded"}),
         ]
     until(lambda: not fleet.events._clients, 10, "the hub letting go of the closed stream")
+
+
+def test_the_map_slice_is_at_the_robots_mean_height_unless_asked(client, fleet):
+    """The default slice is where the robot flies (a y-up recording's map has no floor at 1.0 m),
+    clipped into the map; the height used is in X-Slice-Z-M."""
+    import cv2
+
+    at_robot = client.get("/v1/robots/robot1/map.png", headers=HEADERS)
+    assert at_robot.status_code == 200 and at_robot.headers["x-slice-z-m"] == "0.750"
+    asked = client.get("/v1/robots/robot1/map.png", params={"z_m": 0.2}, headers=HEADERS)
+    assert asked.headers["x-slice-z-m"] == "0.200"
+    fleet.robot_at("robot1", [0.5, 1.25, 9.0])  # above the map: its top slice
+    above = client.get("/v1/robots/robot1/map.png", params={"pixels_per_cell": 1}, headers=HEADERS)
+    assert above.headers["x-slice-z-m"] == "1.475"
+    image = cv2.imdecode(np.frombuffer(above.content, np.uint8), cv2.IMREAD_GRAYSCALE)
+    assert image.shape == (50, 60) and (image == 32).all()  # the ceiling: occupied everywhere
+    outside = client.get("/v1/robots/robot1/map.png", params={"z_m": 5.0}, headers=HEADERS)
+    assert outside.status_code == 422 and "outside the map, which spans 0.00 to 1.50 m" in outside.json()["detail"]
+
+
+def test_the_gateway_averages_the_height_of_every_pose():
+    from liftnav.bus import ZenohSettings, open_session
+    from liftnav.messages import RobotPose
+    from services.gateway.bus_client import GatewayBus
+    from services.gateway.events import EventHub
+
+    session = open_session(ZenohSettings())
+    try:
+        bus = GatewayBus(session, plan_timeout_s=1.0, registry_timeout_s=1.0, events=EventHub())
+        assert bus.mean_height_m("r1") is None
+        for z in (1.0, 2.0, 1.5, 1.5):
+            pose = np.eye(4)
+            pose[2, 3] = z
+            bus._on_pose("", RobotPose(robot_id="r1", stamp_ns=1, world_from_base=pose.tolist()))
+        assert bus.mean_height_m("r1") == 1.5
+        bus.close()
+    finally:
+        session.close()

@@ -55,7 +55,16 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
         driver.get(f"{stack.base_url}/?token={VIEWER}")
         wait = WebDriverWait(driver, 30)
         wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-map-version")) > 0)
+        wait.until(ec.text_to_be_present_in_element((By.ID, "map-note"), "slice at"))  # the robot's height
         wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#services tbody tr")) >= 5)
+        # A height outside the map: a sentence, never a blank map.
+        height = driver.find_element(By.ID, "slice-height")
+        height.send_keys("50")
+        height.send_keys("\t")  # the change event
+        wait.until(ec.text_to_be_present_in_element((By.ID, "map-note"), "is outside the map, which spans"))
+        height.clear()
+        height.send_keys("\t")
+        wait.until(ec.text_to_be_present_in_element((By.ID, "map-note"), "slice at"))
         driver.find_element(By.ID, "goal-query").send_keys("go to the tv")
         driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
         wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "read-only"))
