@@ -149,11 +149,10 @@ def decode_end_to_end(predictions: np.ndarray, params: YoloParams, allowed_class
     keep = scores >= params.confidence_threshold
     if allowed_classes is not None:
         keep &= np.isin(class_ids, allowed_classes)
-    rows = rows[keep]
-    order = np.argsort(-rows[:, 4], kind="stable")[: params.max_detections]
-    rows = rows[order]
-    coefficients = rows[:, 6:] if rows.shape[1] > 6 else None
-    return rows[:, :4], rows[:, 4], rows[:, 5].round().astype(int), coefficients
+    kept = np.flatnonzero(keep)
+    kept = kept[np.argsort(-scores[kept], kind="stable")[: params.max_detections]]
+    coefficients = rows[kept, 6:] if rows.shape[1] > 6 else None
+    return rows[kept, :4], scores[kept], class_ids[kept], coefficients
 
 
 def assemble_masks(

@@ -102,11 +102,12 @@ class PlannerService:
         """While idle: the inflated grid and its connected regions of every new map version, so
         that queries do not pay for them."""
         for robot_id in self.maps.robots():
-            grid = self._grid(robot_id)
-            if grid is not None:
-                _ = grid.components
+            mapped = self._mapped(robot_id)
+            if mapped is not None:
+                _ = mapped[1].components
 
-    def _grid(self, robot_id: str) -> InflatedGrid | None:
+    def _mapped(self, robot_id: str) -> tuple[int, InflatedGrid] | None:
+        """(map version, its inflated grid) of the robot's current map, built once per version."""
         robot_map = self.maps.get(robot_id)
         if robot_map is None:
             return None
@@ -123,7 +124,7 @@ class PlannerService:
                 ),
             )
             self._grids[robot_id] = cached
-        return cached[1]
+        return cached
 
     def _on_query(self, query: zenoh.Query) -> None:
         key = str(query.key_expr)
@@ -155,11 +156,9 @@ class PlannerService:
 
     def _plan(self, request: PlanRequest) -> PlanReply:
         started = time.monotonic()
-        grid = self._grid(request.robot_id)
-        mapped = None if grid is None else (self._grids[request.robot_id][0], grid)
         return answer(
             request,
-            mapped,
+            self._mapped(request.robot_id),
             self.objects.get(request.robot_id, {}),
             self.params,
             started_s=started,
