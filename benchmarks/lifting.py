@@ -47,7 +47,8 @@ def match(instances, truth: list[dict]) -> list[tuple[object, dict]]:
 
 
 def run(args) -> dict:
-    dataset_dir = rendered_world(args.world, n_frames=args.frames)
+    world = build_world(args.world)
+    dataset_dir = rendered_world(world, n_frames=args.frames)
     lift_ms, ids_seen = [], {}
     id_changes = 0
 
@@ -61,7 +62,7 @@ def run(args) -> dict:
 
     perception = perceive(
         dataset_dir,
-        bounds_max_m=build_world(args.world).size_m,
+        bounds_m=world.bounds_m(),
         lift=True,
         on_frame=track_ids,
         label=f"lifting {args.world}",

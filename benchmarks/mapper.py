@@ -37,13 +37,13 @@ def peak_rss_mb() -> float:
 
 
 def settings_for(world_name: str, voxel_size_m: float, *, integrate_color: bool) -> MapperSettings:
-    size = build_world(world_name).size_m
+    lo, hi = build_world(world_name).bounds_m()
     return MapperSettings(
         robot_id=ROBOT,
         voxel_size_m=voxel_size_m,
         integrate_color=integrate_color,
-        bounds_min_m=(-0.4, -0.4, -0.4),
-        bounds_max_m=tuple(s + 0.4 for s in size),
+        bounds_min_m=tuple(float(v) - 0.4 for v in lo),
+        bounds_max_m=tuple(float(v) + 0.4 for v in hi),
         fused_depth_every_n=10**9,
     )
 
@@ -139,8 +139,8 @@ def run(args) -> dict:
                 service.mapper.tsdf,
                 mesh,
                 tolerance_m=2 * voxel,
-                region_min_m=np.full(3, -0.01),
-                region_max_m=np.asarray(build_world(args.world).size_m) + 0.01,
+                region_min_m=build_world(args.world).bounds_m()[0] - 0.01,
+                region_max_m=build_world(args.world).bounds_m()[1] + 0.01,
             ),
             3,
         ),

@@ -39,7 +39,7 @@ class Perception:
 def perceive(
     dataset_dir: Path,
     *,
-    bounds_max_m,
+    bounds_m: tuple[np.ndarray, np.ndarray],
     lift: bool,
     carve_every_n: int = 3,
     on_frame: Callable[[Perception, float], None] | None = None,
@@ -50,8 +50,8 @@ def perceive(
     mapper = Mapper(
         TsdfParams(block_count=100_000, integrate_color=False),
         planning_cell_m=PLANNING_CELL_M,
-        bounds_min_m=(-0.4, -0.4, -0.4),
-        bounds_max_m=np.asarray(bounds_max_m, float) + 0.4,
+        bounds_min_m=np.asarray(bounds_m[0], float) - 0.4,
+        bounds_max_m=np.asarray(bounds_m[1], float) + 0.4,
     )
     params = SimDetectorParams()
     truth = [o for o in json.loads((dataset_dir / "objects.json").read_text()) if o["label"] in params.labels]

@@ -23,8 +23,10 @@ from benchmarks.planner_figures import draw_world_trajectories
 from benchmarks.planner_queries import Outcome, Query, free_points, scenario_a, scenario_b, scenario_c
 from benchmarks.planner_tables import summarise, write_queries, write_tables
 from liftnav.evaluation import SurfaceDistance
+from liftnav.messages import MapSlices
 from liftnav.polyline import resample
 from liftnav.sim.cache import rendered_world
+from liftnav.sim.stations import survey
 from liftnav.sim.worlds import WORLDS, build_world
 from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
@@ -49,8 +51,8 @@ def _plan_once(grid, query: Query, params: PlannerParams, budget_s: float) -> tu
 
 def prepare_world(name: str, *, lift: bool, frames: int | None):
     world = build_world(name)
-    dataset_dir = rendered_world(name, n_frames=frames)
-    perception = perceive(dataset_dir, bounds_max_m=world.size_m, lift=lift, label=f"mapping {name}")
+    dataset_dir = rendered_world(world, n_frames=frames)
+    perception = perceive(dataset_dir, bounds_m=world.bounds_m(), lift=lift, label=f"mapping {world.name}")
     mapped = perception.mapper.grid
     started = time.perf_counter()
     distance_m = np.round(mapped.distance_m * 1000.0) / 1000.0  # as MapSlices carries it (uint16 mm)
@@ -61,11 +63,28 @@ def prepare_world(name: str, *, lift: bool, frames: int | None):
     return world, perception, grid, surface, prepare_ms
 
 
+ROOM_OBSERVED = 0.9  # a station's region (a room) counts as observed when the map knows this share of it
+
+
+def observed_share(world, mapped) -> tuple[float, list[float]]:
+    """(the share of the world's free space the mapped grid marks free, the share per camera
+    station's region: stations.py surveys them on the GT mesh)."""
+    seen = survey(world)
+    cells = np.floor((seen.cells_world_m - mapped.origin_m) / mapped.cell_size_m).astype(int)
+    inside = np.all((cells >= 0) & (cells < np.asarray(mapped.states.shape)), axis=1)
+    known = np.zeros(len(cells), bool)
+    known[inside] = mapped.states[tuple(cells[inside].T)] == MapSlices.FREE
+    per_region = [float(known[seen.region == i].mean()) for i in range(len(seen.stations)) if (seen.region == i).any()]
+    return float(known.mean()), per_region
+
+
 def run_world(name: str, args, profiles: list[str], scenarios: list[str]) -> tuple[list[Outcome], dict]:
     lift = "B" in scenarios or "C" in scenarios
     world, perception, grid, surface, prepare_ms = prepare_world(name, lift=lift, frames=args.frames)
     radius = GridParams().robot_radius_m
-    points = free_points(grid, surface, (0.3, world.size_m[2] - 0.4))
+    observed, observed_per_region = observed_share(world, perception.mapper.grid)
+    lo, hi = world.bounds_m()
+    points = free_points(grid, surface, (lo[2] + 0.3, hi[2] - 0.4))
     queries: list[Query] = []
     pairs = scenario_a(points, surface, n_pairs=args.pairs, seed=args.seed, robot_radius_m=radius)
     if "A" in scenarios:
@@ -92,6 +111,9 @@ def run_world(name: str, args, profiles: list[str], scenarios: list[str]) -> tup
     n_a = sum(q.scenario == "A" for q in queries)
     info = {
         "world": name,
+        "stations": len(world.camera_stations),
+        "observed": observed,
+        "observed_per_region": observed_per_region,
         "prepare_ms": prepare_ms,
         "grid_shape": grid.shape,
         "pairs_without_line_of_sight": sum(not q.line_of_sight for q in queries if q.scenario == "A"),
@@ -150,8 +172,22 @@ def run(args) -> dict:
             f"version); {info['pairs']} pairs, {info['pairs_without_line_of_sight']} without line of sight; "
             f"{len(info['targets'])} lifted targets"
         )
+        regions = info["observed_per_region"]
+        print(
+            f"    camera path: {info['stations']} station(s); the map observed {info['observed']:.1%} of the free "
+            f"space; {sum(r >= ROOM_OBSERVED for r in regions)} of {len(regions)} station regions (rooms) at least "
+            f"{ROOM_OBSERVED:.0%} observed (lowest {min(regions, default=0):.1%})"
+        )
     print(markdown)
     summary = _summary(outcomes, profiles, radius)
+    summary["camera_paths"] = {
+        info["world"]: {
+            "stations": info["stations"],
+            "observed": round(info["observed"], 4),
+            "observed_per_region": [round(r, 4) for r in info["observed_per_region"]],
+        }
+        for info in infos
+    }
     for line in summary.pop("lines"):
         print(line)
     if out_dir is not None:

@@ -34,7 +34,8 @@ def _furniture(ax, world: World, axes: tuple[int, int]) -> None:
 
 def _is_partition(obj, world: World) -> bool:
     lo, hi = obj.aabb()
-    return bool(np.all(lo[:2] > 0.0) and np.all(hi[:2] < np.asarray(world.size_m[:2])))
+    world_lo, world_hi = world.bounds_m()
+    return bool(np.all(lo[:2] > world_lo[:2] + 0.05) and np.all(hi[:2] < world_hi[:2] - 0.05))
 
 
 def draw_world_trajectories(
@@ -45,7 +46,8 @@ def draw_world_trajectories(
     label = world.name.replace(":", "-")
     written = []
     for view, axes in (("top", (0, 1)), ("side", (0, 2))):
-        size = np.asarray(world.size_m)[list(axes)]
+        world_lo, world_hi = (bound[list(axes)] for bound in world.bounds_m())
+        size = world_hi - world_lo
         fig, ax = plt.subplots(figsize=(2.0 + 1.0 * size[0], 1.0 + 1.0 * size[1]), dpi=100)
         _furniture(ax, world, axes)
         shown = set()
@@ -71,8 +73,8 @@ def draw_world_trajectories(
             hits = dense[surface(dense) < robot_radius_m]
             if len(hits):
                 ax.plot(hits[:, axes[0]], hits[:, axes[1]], "x", color="red", markersize=4, zorder=5)
-        ax.set_xlim(-0.1, size[0] + 0.1)
-        ax.set_ylim(-0.1, size[1] + 0.1)
+        ax.set_xlim(world_lo[0] - 0.1, world_hi[0] + 0.1)
+        ax.set_ylim(world_lo[1] - 0.1, world_hi[1] + 0.1)
         ax.set_aspect("equal")
         ax.set_xlabel("x (m, world)")
         ax.set_ylabel("y (m, world)" if view == "top" else "z (m, world)")

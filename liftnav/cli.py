@@ -50,14 +50,30 @@ def _add_camera_arguments(parser) -> None:
     )
 
 
+RECORDING_UP_HELP = "the recording's up axis; auto: found on the floor in the first frames (default)"
+WORLD_FOLDER_UP_HELP = "a world folder's mesh up axis, over its world.json (auto: world.json's, else z)"
+
+
+def _add_up_axis_argument(parser, help_text: str) -> None:
+    from liftnav.gravity import UP_AXIS_CHOICES
+
+    parser.add_argument("--up-axis", choices=UP_AXIS_CHOICES, default="auto", help=help_text)
+
+
 def _world_export(args) -> None:
     from liftnav.sim.export import export_world
+    from liftnav.sim.stations import survey
     from liftnav.sim.worlds import build_world
 
-    world = build_world(args.name)
+    world = build_world(args.name, up_axis=None if args.up_axis == "auto" else args.up_axis)
     frames = args.frames or world.camera_frames
     out = export_world(world, Path(args.dir), n_frames=frames, width_px=args.width, height_px=args.height)
-    print(f"wrote {frames} frames of {args.name!r} ({len(world.furniture())} objects) and its ground truth to {out}")
+    print(f"wrote {frames} frames of {world.name!r} ({len(world.furniture())} objects) and its ground truth to {out}")
+    seen = survey(world)
+    print(
+        f"camera path: {len(world.camera_stations)} stations, at z={world.camera_height_m:.2f} m; they see "
+        f"{seen.coverage:.1%} of the free space ({len(seen.cells_world_m)} cells of {0.2:.1f} m)"
+    )
 
 
 def _world_list(_args) -> None:
@@ -86,7 +102,7 @@ def _play(args) -> None:
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())  # Ctrl-C stops the stream, no traceback
     try:
-        dataset = open_dataset(args.dataset, _camera_overrides(args))
+        dataset = open_dataset(args.dataset, _camera_overrides(args), args.up_axis)
         published = play(
             session,
             dataset,
@@ -117,7 +133,13 @@ def _fleet(args) -> dict[str, tuple[Path, dict]]:
         raise ValueError(f"robot names must differ: {robots}")
     if args.dataset:
         return {robot: (Path(source), {}) for robot, source in zip(robots, sources)}
-    return {robot: (rendered_world(world), world_service_env(world)) for robot, world in zip(robots, sources)}
+    from liftnav.sim.worlds import build_world
+
+    fleet = {}
+    for robot, name in zip(robots, sources):  # a world folder's mesh may say its up axis: --up-axis
+        world = build_world(name, up_axis=None if args.up_axis == "auto" else args.up_axis)
+        fleet[robot] = (rendered_world(world), world_service_env(world))
+    return fleet
 
 
 def _up(args) -> None:
@@ -152,7 +174,11 @@ def _up(args) -> None:
         players = [
             threading.Thread(
                 target=play,
-                args=(stack.session, open_dataset(dataset_dir, _camera_overrides(args))),
+                # a rendered world is z up already; a recording's up axis is --up-axis
+                args=(
+                    stack.session,
+                    open_dataset(dataset_dir, _camera_overrides(args), args.up_axis if args.dataset else "z"),
+                ),
                 daemon=True,
                 kwargs={
                     "robot_id": robot,
@@ -240,6 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--frames", type=int, default=None, help="the world's own default if unset")
     export.add_argument("--width", type=int, default=320)
     export.add_argument("--height", type=int, default=240)
+    _add_up_axis_argument(export, WORLD_FOLDER_UP_HELP)
     export.set_defaults(func=_world_export)
     world.add_parser("list", help="the built-in worlds").set_defaults(func=_world_list)
 
@@ -250,6 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
     playback.add_argument("--loops", type=int, default=1)
     playback.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
     _add_camera_arguments(playback)
+    _add_up_axis_argument(playback, RECORDING_UP_HELP)
     playback.add_argument(
         "--wait-for-subscriber-s",
         type=float,
@@ -279,6 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--loops", type=int, default=1)
     up.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
     _add_camera_arguments(up)
+    _add_up_axis_argument(up, f"{RECORDING_UP_HELP}; {WORLD_FOLDER_UP_HELP}")
     up.add_argument("--log-dir", default="out/logs")
     up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
     up.add_argument(

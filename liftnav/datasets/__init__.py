@@ -7,14 +7,20 @@ from liftnav.datasets.frame import DatasetFrame
 from liftnav.datasets.redwood import RedwoodDataset
 from liftnav.datasets.replica import ReplicaDataset
 from liftnav.datasets.tum import TumDataset
+from liftnav.datasets.up_aligned import UpAligned, up_aligned
+from liftnav.gravity import AUTO
 
-Dataset = ReplicaDataset | TumDataset | RedwoodDataset
+Dataset = ReplicaDataset | TumDataset | RedwoodDataset | UpAligned
 
 
-def open_dataset(path: str | Path, camera: CameraOverrides = NO_OVERRIDES) -> Dataset:
+def open_dataset(path: str | Path, camera: CameraOverrides = NO_OVERRIDES, up_axis: str = AUTO) -> Dataset:
     """The reader for a folder's layout: Replica (NICE-SLAM), TUM RGB-D, or Open3D / Redwood;
-    `camera` overrides the intrinsics and depth scale it finds (calibration.py)."""
-    path = Path(path)
+    `camera` overrides the intrinsics and depth scale it finds (calibration.py); poses are
+    turned so that z is up (up_axis: a named axis, or `auto`: found on the floor, floor.py)."""
+    return up_aligned(_reader(Path(path), camera), up_axis)
+
+
+def _reader(path: Path, camera: CameraOverrides) -> ReplicaDataset | TumDataset | RedwoodDataset:
     if (path / "traj.txt").is_file() and (path / "results").is_dir():
         return ReplicaDataset(path, camera)
     if all((path / name).is_file() for name in ("rgb.txt", "depth.txt", "groundtruth.txt")):
@@ -35,5 +41,6 @@ __all__ = [
     "RedwoodDataset",
     "ReplicaDataset",
     "TumDataset",
+    "UpAligned",
     "open_dataset",
 ]

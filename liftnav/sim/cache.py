@@ -2,9 +2,11 @@
 
 import json
 import os
+import re
 from pathlib import Path
 
 from liftnav.sim.export import export_world
+from liftnav.sim.world import World
 from liftnav.sim.worlds import build_world
 
 
@@ -12,12 +14,18 @@ def cache_root() -> Path:
     return Path(os.environ.get("LIFTNAV_CACHE", Path.home() / ".cache" / "liftnav"))
 
 
-def rendered_world(name: str, *, n_frames: int | None = None, width_px: int = 320, height_px: int = 240) -> Path:
-    """The dataset directory of a built-in or procedural world, rendering it when not cached yet
-    (n_frames: the world's own default when None)."""
-    world = build_world(name)
+def _world(world: World | str) -> World:
+    return build_world(world) if isinstance(world, str) else world
+
+
+def rendered_world(
+    world: World | str, *, n_frames: int | None = None, width_px: int = 320, height_px: int = 240
+) -> Path:
+    """The dataset directory of a world (a name, a world folder or a World), rendering it when
+    not cached yet (n_frames: the world's own default when None)."""
+    world = _world(world)
     n_frames = n_frames or world.camera_frames
-    label = name.replace(":", "-")
+    label = re.sub(r"[^A-Za-z0-9_.-]+", "-", world.name)
     directory = cache_root() / "worlds" / f"{label}-{world.fingerprint()}-{width_px}x{height_px}-{n_frames}"
     marker = directory / ".complete"
     if not marker.exists():
@@ -26,12 +34,12 @@ def rendered_world(name: str, *, n_frames: int | None = None, width_px: int = 32
     return directory
 
 
-def world_service_env(world_name: str) -> dict[str, dict[str, str]]:
-    """Mapper bounds that fit a built-in world, so its planning grid stays small."""
-    size = build_world(world_name).size_m
+def world_service_env(world: World | str) -> dict[str, dict[str, str]]:
+    """Mapper bounds that fit a world, so its planning grid stays small."""
+    lo, hi = _world(world).bounds_m()
     return {
         "mapper": {
-            "MAPPER_BOUNDS_MIN_M": json.dumps([-0.4, -0.4, -0.4]),
-            "MAPPER_BOUNDS_MAX_M": json.dumps([s + 0.4 for s in size]),
+            "MAPPER_BOUNDS_MIN_M": json.dumps([round(float(v) - 0.4, 3) for v in lo]),
+            "MAPPER_BOUNDS_MAX_M": json.dumps([round(float(v) + 0.4, 3) for v in hi]),
         }
     }

@@ -8,6 +8,9 @@ DIR/cam_params.json             {"camera": {"w", "h", "fx", "fy", "cx", "cy", "s
 DIR/mesh.ply                    GT mesh, world frame, metres
 DIR/objects.json                GT objects: id, label, aabb_min, aabb_max, centroid (metres)
 DIR/instances.json              label of every instance id, structure included
+DIR/triangle_instances.npy      the instance id of every triangle of mesh.ply
+
+so the folder is also a world folder (mesh_world.py): `--world DIR` renders it again.
 """
 
 import json
@@ -39,7 +42,9 @@ def export_world(
     results.mkdir(parents=True, exist_ok=True)
     intrinsics = default_intrinsics(width_px, height_px)
     renderer = Renderer(world)
-    poses = station_path(world.camera_stations, n_frames=n_frames or world.camera_frames)
+    poses = station_path(
+        world.camera_stations, n_frames=n_frames or world.camera_frames, height_m=world.camera_height_m
+    )
     lines = []
     for i, world_from_camera in enumerate(
         tqdm(poses, desc=f"rendering {world.name}", unit="frame", disable=not show_progress)
@@ -66,6 +71,7 @@ def export_world(
     }
     (out_dir / "cam_params.json").write_text(json.dumps({"camera": camera}, indent=2))
     o3d.io.write_triangle_mesh(str(out_dir / "mesh.ply"), world.legacy_mesh())
+    np.save(out_dir / "triangle_instances.npy", world.mesh_arrays()[2])
     (out_dir / "objects.json").write_text(json.dumps(world.ground_truth(), indent=2))
     (out_dir / "instances.json").write_text(json.dumps({str(k): v for k, v in world.labels().items()}, indent=2))
     return out_dir

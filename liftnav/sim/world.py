@@ -1,7 +1,8 @@
 """A synthetic world: static triangle meshes, each triangle tagged with its instance.
 
 Instance 0 is never used; structure (floor, walls, ceiling) and furniture get ids from 1.
-World frame: z up, metres.
+World frame: z up, metres. Built-in worlds span [0, size_m]; a mesh folder's world
+(mesh_world.py) keeps the mesh's own frame and spans [origin_m, origin_m + size_m].
 """
 
 from dataclasses import dataclass, field
@@ -53,17 +54,32 @@ class WorldObject:
         return v.min(axis=0), v.max(axis=0)
 
 
+FRAMES_PER_STATION = 60
+
+
 @dataclass
 class World:
     name: str
-    size_m: tuple[float, float, float]  # the room spans [0, size] on each axis
+    size_m: tuple[float, float, float]  # the world spans [origin_m, origin_m + size_m] on each axis
     objects: list[WorldObject] = field(default_factory=list)
-    camera_stations: list[tuple[float, float, float]] = field(default_factory=list)  # (x, y, orbit radius), m
+    # (x, y, orbit radius), m; when none are given, stations.py places them so that every free
+    # region is seen (one per room or corridor, found on the mesh)
+    camera_stations: list[tuple[float, float, float]] = field(default_factory=list)
     camera_frames: int = 120  # frames rendered by default
+    origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    camera_height_m: float = 1.4  # world z of the camera path
 
     def __post_init__(self) -> None:
-        if not self.camera_stations:  # one orbit near the room's centre
-            self.camera_stations = [(self.size_m[0] / 2, self.size_m[1] / 2 + 0.3, 0.6)]
+        if not self.camera_stations:
+            from liftnav.sim.stations import place_stations
+
+            self.camera_stations = place_stations(self).stations
+            self.camera_frames = max(self.camera_frames, FRAMES_PER_STATION * len(self.camera_stations))
+
+    def bounds_m(self) -> tuple[np.ndarray, np.ndarray]:
+        """The world's box (lo, hi), world frame."""
+        lo = np.asarray(self.origin_m, float)
+        return lo, lo + np.asarray(self.size_m, float)
 
     def fingerprint(self) -> str:
         """A short hash of the geometry and the camera path, so caches notice a changed world."""
@@ -76,6 +92,8 @@ class World:
         from liftnav.sim.camera_path import CAMERA_PATH_VERSION
 
         digest.update(f"{self.camera_frames} {CAMERA_PATH_VERSION}".encode())
+        if self.camera_height_m != 1.4:  # (so that the built-in worlds' caches stay valid)
+            digest.update(f"{self.camera_height_m:.4f}".encode())
         return digest.hexdigest()[:10]
 
     def mesh_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

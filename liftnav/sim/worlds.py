@@ -46,7 +46,7 @@ def demo_world() -> World:
         f.refrigerator(i(), F(5.25, 0.10, 5.95, 0.80, "-x")),
         f.bench(i(), F(0.3, 0.3, 1.5, 0.7, "+y")),
     ]
-    return World("demo", size, structure + furniture)
+    return World("demo", size, structure + furniture, camera_stations=[(3.0, 2.8, 0.6)])
 
 
 def hall_world() -> World:
@@ -202,8 +202,15 @@ WORLDS: dict[str, Callable[[], World]] = {
 PROCEDURAL_PREFIX = "procedural:"
 
 
-def build_world(name: str) -> World:
-    """A built-in world by name, or `procedural:SEED` (any integer seed)."""
+def build_world(name: str, *, up_axis: str | None = None) -> World:
+    """A built-in world by name, `procedural:SEED` (any integer seed), or a world folder (a
+    directory with a mesh: mesh_world.py; up_axis overrides its world.json)."""
+    from liftnav.sim.mesh_world import is_world_folder, load_world_folder
+
+    if is_world_folder(name):
+        return load_world_folder(name, up_axis=up_axis)
+    if up_axis not in (None, "z"):
+        raise ValueError(f"the built-in and procedural worlds have z up; --up-axis {up_axis} is for a world folder")
     if name.startswith(PROCEDURAL_PREFIX):
         from liftnav.sim.procedural import procedural_world
 
@@ -217,5 +224,6 @@ def build_world(name: str) -> World:
         return WORLDS[name]()
     except KeyError:
         raise ValueError(
-            f"unknown world {name!r}; built-in worlds: {', '.join(sorted(WORLDS))}, or procedural:SEED"
+            f"unknown world {name!r}; built-in worlds: {', '.join(sorted(WORLDS))}, procedural:SEED, "
+            "or a folder holding mesh.ply (and objects.json)"
         ) from None
