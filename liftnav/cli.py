@@ -342,6 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
     detect.add_argument("--names", default="", help="class names file, over the model's metadata")
     detect.add_argument("--conf", type=_positive_float, default=0.25, help="confidence threshold")
     detect.add_argument("--input-size", type=_positive_int, default=None, help="square input size, over the model's")
+    detect.add_argument("--runtime", choices=["onnxruntime", "opencv-dnn"], default="onnxruntime")
     detect.add_argument("--out", default="", help="overlay picture (a folder when several images are given)")
     detect.add_argument("--json", action="store_true")
     detect.set_defaults(func=_detect)

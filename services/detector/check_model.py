@@ -56,6 +56,7 @@ def run(args) -> None:
         prompt_labels=labels,
         params=YoloParams(confidence_threshold=args.conf),
         input_size_px=args.input_size,
+        runtime=args.runtime,
     )
     kept = [name for name in detector.names if labels is None or name in labels]
     if not kept:

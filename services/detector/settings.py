@@ -23,6 +23,9 @@ class DetectorSettings(BaseSettings):
     input_size_px: Annotated[int, Field(ge=32, le=4096, multiple_of=32)] | None = Field(
         None, description="yolo: the square input size, over the model's own and its metadata's imgsz"
     )
+    runtime: Literal["onnxruntime", "opencv-dnn"] = Field(
+        "onnxruntime", description="yolo: onnxruntime (CUDA where its GPU build finds a GPU, else CPU) or OpenCV DNN"
+    )
     labels: tuple[str, ...] = COCO_NAVIGATION_LABELS
     min_area_px: Annotated[int, Field(ge=1)] = 150
     # The sim backend's noise model (services/detector/sim_backend.py, SimNoise); all 0: exact.

@@ -9,7 +9,8 @@ heads, raw or end-to-end (`nms=True`, YOLO26's default):
 
 The input size is the model's static one, else the metadata's `imgsz` (DETECTOR_INPUT_SIZE_PX overrides both).
 
-Run with onnxruntime when it is installed, else OpenCV DNN. Pre-processing is Ultralytics'
+Run with onnxruntime (the default; CUDA when its GPU build finds a GPU) or OpenCV DNN
+(DETECTOR_RUNTIME=opencv-dnn). Pre-processing is Ultralytics'
 letterbox (aspect kept, grey 114 padding, centred); decoding, class-aware NMS and mask assembly
 (sigmoid(coefficients . prototypes), cropped to the box, unletterboxed) are ours; the class-aware
 NMS is OpenCV's (cv2.dnn.NMSBoxesBatched). Class names come
@@ -182,33 +183,48 @@ def assemble_masks(
     return masks
 
 
-class OnnxRunner:
-    """onnxruntime when installed, OpenCV DNN otherwise; outputs in the model's order."""
+RUNTIMES = ("onnxruntime", "opencv-dnn")
 
-    def __init__(self, model_path: Path) -> None:
-        try:
+
+class OnnxRunner:
+    """The model on onnxruntime (CUDA where its GPU build and a GPU are there, else CPU) or on
+    OpenCV DNN; outputs in the model's order. `engine` names which, e.g. onnxruntime-cpu."""
+
+    def __init__(self, model_path: Path, runtime: str = "onnxruntime") -> None:
+        if runtime not in RUNTIMES:
+            raise ValueError(f"unknown runtime {runtime!r}; choose {' or '.join(RUNTIMES)}")
+        self._session = None
+        if runtime == "onnxruntime":
             import onnxruntime
 
-            self._session = onnxruntime.InferenceSession(str(model_path), providers=["CPUExecutionProvider"])
-            self.engine = "onnxruntime"
-        except ImportError:
-            import onnx
+            available = onnxruntime.get_available_providers()
+            providers = [p for p in ("CUDAExecutionProvider", "CPUExecutionProvider") if p in available]
+            try:
+                self._session = onnxruntime.InferenceSession(str(model_path), providers=providers)
+            except Exception as exc:  # onnxruntime raises its own Fail, InvalidGraph, ...
+                raise ValueError(f"onnxruntime cannot load {model_path}: {exc}") from None
+            used = self._session.get_providers()[0]
+            self.engine = "onnxruntime-cuda" if used == "CUDAExecutionProvider" else "onnxruntime-cpu"
+            return
+        import onnx
 
-            self._session = None
-            model, moved = topologically_sorted(onnx.load(str(model_path)))
-            if moved:
-                log.warning(
-                    "%s lists its nodes out of topological order (as Ultralytics' half=True exports do), which "
-                    "OpenCV DNN cannot run; running it sorted",
-                    model_path,
-                )
-            self._net = cv2.dnn.readNetFromONNX(np.frombuffer(model.SerializeToString(), np.uint8))
-            self._outputs = self._net.getUnconnectedOutLayersNames()
-            self.engine = "opencv-dnn"
+        model, moved = topologically_sorted(onnx.load(str(model_path)))
+        if moved:
+            log.warning(
+                "%s lists its nodes out of topological order (as Ultralytics' half=True exports do), which "
+                "OpenCV DNN cannot run; running it sorted",
+                model_path,
+            )
+        self._net = cv2.dnn.readNetFromONNX(np.frombuffer(model.SerializeToString(), np.uint8))
+        self._outputs = self._net.getUnconnectedOutLayersNames()
+        self.engine = "opencv-dnn"
 
     def __call__(self, blob: np.ndarray) -> list[np.ndarray]:
         if self._session is not None:
-            return self._session.run(None, {self._session.get_inputs()[0].name: blob})
+            model_input = self._session.get_inputs()[0]
+            if model_input.type == "tensor(float16)":  # a half=True export takes fp16
+                blob = blob.astype(np.float16)
+            return [np.asarray(o, np.float32) for o in self._session.run(None, {model_input.name: blob})]
         self._net.setInput(blob)
         return list(self._net.forward(self._outputs))
 
@@ -222,6 +238,7 @@ class YoloDetector:
         prompt_labels: tuple[str, ...] | None = None,
         params: YoloParams = YoloParams(),
         input_size_px: int | None = None,
+        runtime: str = "onnxruntime",
     ) -> None:
         self.names = read_class_names(model_path, names_path)
         self.input_hw, self.input_source = model_input_size(model_path)
@@ -231,7 +248,7 @@ class YoloDetector:
         self.allowed_classes = None
         if prompt_labels is not None:
             self.allowed_classes = np.array([i for i, name in enumerate(self.names) if name in prompt_labels], int)
-        self.run = OnnxRunner(model_path)
+        self.run = OnnxRunner(model_path, runtime)
         try:  # once at load, so that a model that cannot run is refused, not failing every frame
             self.detect(np.full((*self.input_hw, 3), LETTERBOX_GREY, np.uint8))
         except (cv2.error, ValueError) as exc:
@@ -270,9 +287,10 @@ class YoloDetector:
             )
         original = (boxes - np.array([pad[0], pad[1], pad[0], pad[1]])) / scale
         original = np.clip(original, 0, [width, height, width, height])
-        return [
+        return [  # a seg detection whose mask is empty has nothing to lift: dropped, as Ultralytics does
             YoloDetection(self.names[c], float(s), tuple(float(v) for v in b), m)
             for b, s, c, m in zip(original, scores, class_ids, masks)
+            if m is None or m.any()
         ]
 
 
@@ -312,6 +330,7 @@ def from_settings(settings) -> YoloBackend:
             prompt_labels=settings.labels,
             params=YoloParams(confidence_threshold=settings.confidence_threshold, iou_threshold=settings.iou_threshold),
             input_size_px=settings.input_size_px,
+            runtime=settings.runtime,
         )
     except ValueError as exc:
         raise Unusable(str(exc)) from None

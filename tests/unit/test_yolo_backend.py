@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from services.detector.yolo_backend import YoloDetector, YoloParams, class_aware_nms, letterbox
+from services.detector.yolo_backend import RUNTIMES, YoloDetector, YoloParams, class_aware_nms, letterbox
 
 onnx = pytest.importorskip("onnx")
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # torch's legacy exporter, chosen on purpose
@@ -74,6 +74,7 @@ def export(path, *, seg: bool, end_to_end: bool = False, dynamic: bool = False, 
         prototypes = torch.full((1, 32, INPUT // 4, INPUT // 4), -8.0)
         prototypes[0, 0, 30:36, 20:28] = 8.0  # a tv-shaped blob: input rows 120-144, columns 80-112
         prototypes[0, 1, :, :] = 8.0  # the couch prototype covers everything: its mask is its box
+        prototypes[0, 2, 15:35, 60:70] = 8.0  # the person's (a detection with an empty mask is dropped)
     outputs = ["output0", "output1"] if seg else ["output0"]
     torch.onnx.export(
         FixedHead(predictions, prototypes).eval(),
@@ -211,7 +212,7 @@ def test_backends_by_name_build_from_the_settings_and_detect_a_frame(tmp_path):
         color=encode_png(IMAGE),
     )
     yolo = load_backend(DetectorSettings(backend="yolo", model_path=model))
-    assert (yolo.name, yolo.device) == ("yolo", "CPU") and yolo.engine in ("onnxruntime", "opencv-dnn")
+    assert (yolo.name, yolo.device) == ("yolo", "CPU") and yolo.engine == "onnxruntime-cpu"
     shape, found = yolo.detect(frame)
     assert shape == (height, width) and found == YoloDetector(model, prompt_labels=DetectorSettings().labels).detect(
         IMAGE
@@ -265,7 +266,8 @@ def test_a_model_that_knows_none_of_the_labels_is_refused_and_one_that_does_says
     assert f"input {INPUT}x{INPUT} from the model's input" in line
 
 
-def test_a_graph_out_of_topological_order_runs_sorted_and_a_broken_one_is_refused_at_load(tmp_path, caplog):
+@pytest.mark.parametrize("runtime", RUNTIMES)
+def test_a_graph_out_of_topological_order_runs_sorted_and_a_broken_one_is_refused_at_load(tmp_path, caplog, runtime):
     """Ultralytics' fp16 exports list their nodes out of order: onnx.checker rejects them and
     OpenCV DNN failed at setInput on every frame. Here the nodes of a seg export are reversed."""
     model = onnx.load(str(export(tmp_path / "seg.onnx", seg=True)))
@@ -276,13 +278,14 @@ def test_a_graph_out_of_topological_order_runs_sorted_and_a_broken_one_is_refuse
     with pytest.raises(onnx.checker.ValidationError, match="topologically sorted"):
         onnx.checker.check_model(model)
     with caplog.at_level("WARNING"):
-        detector = YoloDetector(tmp_path / "reversed.onnx", prompt_labels=PROMPT)
-    if detector.run.engine == "opencv-dnn":
-        assert any("out of topological order" in r.getMessage() for r in caplog.records)
+        detector = YoloDetector(tmp_path / "reversed.onnx", prompt_labels=PROMPT, runtime=runtime)
+    sorted_for_opencv = any("out of topological order" in r.getMessage() for r in caplog.records)
+    assert sorted_for_opencv == (runtime == "opencv-dnn")  # onnxruntime orders the graph itself
     expected = YoloDetector(tmp_path / "seg.onnx", prompt_labels=PROMPT).detect(IMAGE)
     found = detector.detect(IMAGE)
     assert [(d.label, d.box_xyxy_px) for d in found] == [(e.label, e.box_xyxy_px) for e in expected]
     del model.graph.node[0]  # the last node: now the output is produced by nothing
     onnx.save(model, str(tmp_path / "broken.onnx"))
-    with pytest.raises(ValueError, match="is produced by nothing in the graph"):
-        YoloDetector(tmp_path / "broken.onnx")
+    refusal = "is produced by nothing in the graph" if runtime == "opencv-dnn" else "onnxruntime cannot load"
+    with pytest.raises(ValueError, match=refusal):
+        YoloDetector(tmp_path / "broken.onnx", runtime=runtime)
