@@ -33,13 +33,20 @@ def test_up_runs_a_mesh_folder_to_a_gt_safe_goal(tmp_path):
         httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=30) as client,
     ):
 
+        last = {"position": None, "since": time.monotonic()}
+
         def played_and_lifted() -> bool:
             try:
-                robot = client.get("/v1/robots/robot1")
-                labels = {o["label"] for o in client.get("/v1/robots/robot1/objects").json()}
+                robot, objects = client.get("/v1/robots/robot1"), client.get("/v1/robots/robot1/objects")
             except httpx.HTTPError:
-                return False
-            return robot.status_code == 200 and robot.json()["pose_age_s"] > 2.0 and {"couch", "bed"} <= labels
+                return False  # not serving yet
+            if robot.status_code != 200 or objects.status_code != 200:
+                return False  # no pose or registry yet
+            labels = {o["label"] for o in objects.json()}
+            position = robot.json()["position"]  # the player's stamps are backdated: watch the pose stop
+            if position != last["position"]:
+                last.update(position=position, since=time.monotonic())
+            return time.monotonic() - last["since"] > 2.0 and {"couch", "bed"} <= labels
 
         until(played_and_lifted, 150, "the world folder's frames played and both rooms' objects lifted", poll_s=0.5)
         time.sleep(1.0)  # the last map slices
@@ -48,11 +55,14 @@ def test_up_runs_a_mesh_folder_to_a_gt_safe_goal(tmp_path):
         assert response.status_code == 201, response.text
         goal = response.json()
     assert start[0] > 4.0, "the camera path should end in the second room"
-    assert goal["status"] == "succeeded" and goal["target"]["label"] == "couch", goal
+    assert goal["status"] == "succeeded" and goal["target"]["label"] == "couch", {
+        k: goal.get(k) for k in ("status", "reason", "detail", "target")
+    }
     points = np.asarray(goal["trajectory"]["points"])
     mesh, _ = flat_z_up()  # the test's own geometry, not what LiftNav rendered
-    clearance_m = SurfaceDistance(np.asarray(mesh.vertices), np.asarray(mesh.triangles))(resample(points, 0.01))
+    dense = resample(points, 0.01)
+    clearance_m = SurfaceDistance(np.asarray(mesh.vertices), np.asarray(mesh.triangles))(dense)
     assert clearance_m.min() >= ROBOT_RADIUS_M, f"the trajectory comes within {clearance_m.min():.3f} m of the mesh"
-    crossing = points[np.argmin(np.abs(points[:, 0] - 4.0))]
+    crossing = dense[np.argmin(np.abs(dense[:, 0] - 4.0))]
     assert DOOR_Y_M[0] < crossing[1] < DOOR_Y_M[1]  # through the doorway
     assert points[-1][0] < 4.0
