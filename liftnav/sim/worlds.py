@@ -204,10 +204,11 @@ PROCEDURAL_PREFIX = "procedural:"
 
 def build_world(name: str, *, up_axis: str | None = None) -> World:
     """A built-in world by name, `procedural:SEED` (any integer seed), or a world folder (a
-    directory with a mesh: mesh_world.py; up_axis overrides its world.json)."""
+    directory with a mesh: mesh_world.py; up_axis overrides its world.json). A built-in name
+    wins over a folder of that name in the working directory: write ./demo for the folder."""
     from liftnav.sim.mesh_world import is_world_folder, load_world_folder
 
-    if is_world_folder(name):
+    if name not in WORLDS and not name.startswith(PROCEDURAL_PREFIX) and is_world_folder(name):
         return load_world_folder(name, up_axis=up_axis)
     if up_axis not in (None, "z"):
         raise ValueError(f"the built-in and procedural worlds have z up; --up-axis {up_axis} is for a world folder")

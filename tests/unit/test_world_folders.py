@@ -83,3 +83,11 @@ def test_bad_world_folders_are_refused_with_a_sentence(tmp_path):
         build_world("demo", up_axis="y")
     with pytest.raises(ValueError, match="or a folder holding mesh.ply"):
         build_world(str(tmp_path / "nowhere"))
+
+
+def test_a_built_in_name_wins_over_a_folder_of_that_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "demo").mkdir()
+    assert build_world("demo").size_m == (6.0, 5.0, 2.7)  # the built-in demo world
+    with pytest.raises(ValueError, match="has no mesh"):
+        build_world("./demo")  # the folder, named as a path
