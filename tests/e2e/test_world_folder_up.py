@@ -32,7 +32,6 @@ def test_up_runs_a_mesh_folder_to_a_gt_safe_goal(tmp_path):
         liftnav_up(args, env=env),
         httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=30) as client,
     ):
-
         last = {"position": None, "since": time.monotonic()}
 
         def played_and_lifted() -> bool:

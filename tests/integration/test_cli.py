@@ -1,8 +1,10 @@
 """The `liftnav` command as a user runs it: world export, play into a running detector."""
 
 import json
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -172,3 +174,20 @@ def test_detect_checks_a_model_on_a_picture(tmp_path):
     ):
         failed = liftnav("detect", *args)
         assert failed.returncode == 1 and sentence in failed.stderr and "Traceback" not in failed.stderr, failed.stderr
+
+
+def test_bench_detector_times_both_runtimes_side_by_side(tmp_path):
+    model = Path(__file__).parents[1] / "fixtures" / "yolo" / "yolov8n-seg-320.onnx"
+    env_cache = {"LIFTNAV_CACHE": str(tmp_path / "cache")}
+    result = subprocess.run(
+        [sys.executable, "-m", "liftnav.cli", "bench", "detector", "--model", str(model), "--frames", "5",
+         "--width", "160", "--height", "120", "--json"],
+        capture_output=True, text=True, timeout=180, env={**os.environ, **env_cache},
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(result.stdout.splitlines()[-1])
+    assert set(figures) == {"onnxruntime", "opencv-dnn"}
+    assert figures["onnxruntime"]["engine"] == "onnxruntime-cpu" and figures["opencv-dnn"]["engine"] == "opencv-dnn"
+    for row in figures.values():  # 5 frames, 3 of them warming up
+        assert row["frames"] == 2 and row["ms_mean"] > 0 and row["input"].startswith("320x320")
+    assert "opencv-dnn / onnxruntime" in result.stdout
