@@ -70,6 +70,8 @@ def _snapped(up: np.ndarray) -> tuple[np.ndarray, str]:
 def estimate_up(dataset) -> UpEstimate:
     """Up from the first FRAMES_LOOKED_AT frames of a dataset (see the module's docstring)."""
     count = min(len(dataset), FRAMES_LOOKED_AT)
+    if count == 0:
+        raise ValueError("the dataset has no frames to find the floor in")
     picks = np.unique(np.linspace(0, count - 1, min(count, FRAMES_SAMPLED)).round().astype(int))
     points, centres, ups = _points_and_cameras(dataset[int(i)] for i in picks)
     prior = ups.mean(axis=0)

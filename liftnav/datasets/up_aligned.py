@@ -18,7 +18,9 @@ class UpAligned:
 
     def __init__(self, dataset, zup_from_world: np.ndarray, how: str) -> None:
         self.dataset, self.zup_from_world, self.how = dataset, np.asarray(zup_from_world, float), how
-        self.root = getattr(dataset, "root", None)
+
+    def __getattr__(self, name: str):  # the reader's own (root, intrinsics, depth_scale_per_m, ...)
+        return getattr(self.__dict__["dataset"], name)
 
     def __len__(self) -> int:
         return len(self.dataset)

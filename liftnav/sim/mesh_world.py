@@ -137,7 +137,9 @@ def load_world_folder(folder, *, up_axis: str | None = None) -> World:
         ids = np.zeros(len(triangles), np.int64)
         how = "nothing (no objects.json): the whole mesh is structure, no object to go to"
         log.warning("world folder %s: %s", folder, how)
-    structure_id = max([0, *labels, *ids.tolist()]) + 1
+    structure_id = max([0, *labels, int(ids.max())]) + 1
+    if structure_id > np.iinfo(np.uint16).max:  # instance images are uint16
+        raise ValueError(f"world folder {folder}: instance ids must stay below 65535 (the largest: {structure_id - 1})")
     ids = np.where(ids > 0, ids, structure_id)
     goal_ids = (
         {o["id"] for o in objects} if objects else {i for i, label in labels.items() if label not in STRUCTURE_LABELS}
