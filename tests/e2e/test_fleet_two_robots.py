@@ -53,8 +53,11 @@ def wait_for_settled_maps(client: httpx.Client, timeout_s: float, quiet_s: float
 
 def test_two_robots_reach_two_objects_at_once(tmp_path):
     port = free_tcp_ports(1)[0]
+    # --in-step: each stream waits for its own mapper, so a machine loaded by other tests maps the
+    # same worlds (at 10 Hz the mappers coalesced frames under load, and once the planner rightly
+    # refused a trajectory 0.089 m from a surface in the thinner map)
     args = ["--router", "--port", str(port), "--log-dir", str(tmp_path / "logs"), "--state-dir", "",
-            "--token", TOKEN]  # fmt: skip
+            "--token", TOKEN, "--in-step"]  # fmt: skip
     for robot, (world, _, _) in FLEET.items():
         args += ["--world", world, "--robot", robot]
     goals = {}
