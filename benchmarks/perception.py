@@ -54,7 +54,8 @@ def perceive(
         bounds_max_m=np.asarray(bounds_m[1], float) + 0.4,
     )
     params = SimDetectorParams()
-    truth = [o for o in json.loads((dataset_dir / "objects.json").read_text()) if o["label"] in params.labels]
+    beside = Path(dataset_dir) if Path(dataset_dir).is_dir() else Path(dataset_dir).parent  # a bag file's folder
+    truth = [o for o in json.loads((beside / "objects.json").read_text()) if o["label"] in params.labels]
     perception = Perception(mapper, ObjectRegistry(RegistryParams()) if lift else None, truth)
     for i, frame in enumerate(tqdm(dataset, desc=label or f"perceiving {dataset_dir.name}", unit="frame")):
         depth = decode_uint16_png(frame.depth_png)

@@ -60,6 +60,26 @@ def _add_up_axis_argument(parser, help_text: str) -> None:
     parser.add_argument("--up-axis", choices=UP_AXIS_CHOICES, default="auto", help=help_text)
 
 
+def _add_bag_arguments(parser) -> None:
+    group = parser.add_argument_group("ROS bags (.bag, .mcap, rosbag2 folders): topics found by type unless named")
+    group.add_argument("--rgb", default="", help="colour topic (sensor_msgs/Image or CompressedImage)")
+    group.add_argument("--depth", default="", help="depth topic (sensor_msgs/Image 16UC1 mm or 32FC1 m)")
+    group.add_argument("--camera-info", default="", help="sensor_msgs/CameraInfo topic")
+    group.add_argument("--odom", default="", help="poses from this nav_msgs/Odometry topic instead of /tf")
+    group.add_argument("--world-frame", default="map", help="the tf frame poses are given in (default map)")
+    group.add_argument("--camera-frame", default="", help="the camera's tf frame (default: the images' frame_id)")
+    group.add_argument("--pair-tolerance-ms", type=_positive_float, default=20.0, help="colour/depth/pose pairing")
+
+
+def _bag_topics(args):
+    from liftnav.datasets import BagTopics
+
+    return BagTopics(
+        rgb=args.rgb, depth=args.depth, camera_info=args.camera_info, odom=args.odom, world_frame=args.world_frame,
+        camera_frame=args.camera_frame, tolerance_ms=args.pair_tolerance_ms,
+    )  # fmt: skip
+
+
 def _world_export(args) -> None:
     from liftnav.sim.export import export_world
     from liftnav.sim.stations import survey
@@ -67,11 +87,18 @@ def _world_export(args) -> None:
 
     world = build_world(args.name, up_axis=None if args.up_axis == "auto" else args.up_axis)
     frames = args.frames or world.camera_frames
-    out = export_world(world, Path(args.dir), n_frames=frames, width_px=args.width, height_px=args.height)
+    if args.format == "replica":
+        out = export_world(world, Path(args.dir), n_frames=frames, width_px=args.width, height_px=args.height)
+    else:
+        from liftnav.sim.bag_export import export_bag
+        from liftnav.sim.cache import rendered_world
+
+        rendered = rendered_world(world, n_frames=frames, width_px=args.width, height_px=args.height)
+        out = export_bag(rendered, Path(args.dir), args.format)
     print(f"wrote {frames} frames of {world.name!r} ({len(world.furniture())} objects) and its ground truth to {out}")
     seen = survey(world)
     print(
-        f"camera path: {len(world.camera_stations)} stations, at z={world.camera_height_m:.2f} m; they see "
+        f"camera path: {len(world.camera_stations)} station(s), at z={world.camera_height_m:.2f} m; they see "
         f"{seen.coverage:.1%} of the free space ({len(seen.cells_world_m)} cells of {0.2:.1f} m)"
     )
 
@@ -102,7 +129,7 @@ def _play(args) -> None:
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())  # Ctrl-C stops the stream, no traceback
     try:
-        dataset = open_dataset(args.dataset, _camera_overrides(args), args.up_axis)
+        dataset = open_dataset(args.dataset, _camera_overrides(args), args.up_axis, _bag_topics(args))
         published = play(
             session,
             dataset,
@@ -177,7 +204,9 @@ def _up(args) -> None:
                 # a rendered world is z up already; a recording's up axis is --up-axis
                 args=(
                     stack.session,
-                    open_dataset(dataset_dir, _camera_overrides(args), args.up_axis if args.dataset else "z"),
+                    open_dataset(
+                        dataset_dir, _camera_overrides(args), args.up_axis if args.dataset else "z", _bag_topics(args)
+                    ),
                 ),
                 daemon=True,
                 kwargs={
@@ -267,6 +296,12 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--width", type=int, default=320)
     export.add_argument("--height", type=int, default=240)
     _add_up_axis_argument(export, WORLD_FOLDER_UP_HELP)
+    export.add_argument(
+        "--format",
+        choices=["replica", "mcap", "sqlite3", "bag"],
+        default="replica",
+        help="replica: NICE-SLAM's folder layout (default); mcap / sqlite3: a rosbag2; bag: ROS 1",
+    )
     export.set_defaults(func=_world_export)
     world.add_parser("list", help="the built-in worlds").set_defaults(func=_world_list)
 
@@ -278,6 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
     playback.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
     _add_camera_arguments(playback)
     _add_up_axis_argument(playback, RECORDING_UP_HELP)
+    _add_bag_arguments(playback)
     playback.add_argument(
         "--wait-for-subscriber-s",
         type=float,
@@ -308,6 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
     _add_camera_arguments(up)
     _add_up_axis_argument(up, f"{RECORDING_UP_HELP}; {WORLD_FOLDER_UP_HELP}")
+    _add_bag_arguments(up)
     up.add_argument("--log-dir", default="out/logs")
     up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
     up.add_argument(

@@ -6,21 +6,27 @@ from liftnav.datasets.calibration import NO_OVERRIDES, CameraOverrides
 from liftnav.datasets.frame import DatasetFrame
 from liftnav.datasets.redwood import RedwoodDataset
 from liftnav.datasets.replica import ReplicaDataset
+from liftnav.datasets.rosbag import DEFAULT_TOPICS, BagDataset, BagTopics, is_bag
 from liftnav.datasets.tum import TumDataset
 from liftnav.datasets.up_aligned import UpAligned, up_aligned
 from liftnav.gravity import AUTO
 
-Dataset = ReplicaDataset | TumDataset | RedwoodDataset | UpAligned
+Dataset = ReplicaDataset | TumDataset | RedwoodDataset | BagDataset | UpAligned
 
 
-def open_dataset(path: str | Path, camera: CameraOverrides = NO_OVERRIDES, up_axis: str = AUTO) -> Dataset:
-    """The reader for a folder's layout: Replica (NICE-SLAM), TUM RGB-D, or Open3D / Redwood;
-    `camera` overrides the intrinsics and depth scale it finds (calibration.py); poses are
-    turned so that z is up (up_axis: a named axis, or `auto`: found on the floor, floor.py)."""
-    return up_aligned(_reader(Path(path), camera), up_axis)
+def open_dataset(
+    path: str | Path, camera: CameraOverrides = NO_OVERRIDES, up_axis: str = AUTO, topics: BagTopics = DEFAULT_TOPICS
+) -> Dataset:
+    """The reader for a folder's layout: Replica (NICE-SLAM), TUM RGB-D, Open3D / Redwood, or a
+    ROS bag (.bag, rosbag2 folder, .mcap; `topics` picks its streams, rosbag.py); `camera`
+    overrides the intrinsics and depth scale it finds (calibration.py); poses are turned so that
+    z is up (up_axis: a named axis, or `auto`: found on the floor, floor.py)."""
+    return up_aligned(_reader(Path(path), camera, topics), up_axis)
 
 
-def _reader(path: Path, camera: CameraOverrides) -> ReplicaDataset | TumDataset | RedwoodDataset:
+def _reader(path: Path, camera: CameraOverrides, topics: BagTopics):
+    if is_bag(path):
+        return BagDataset(path, camera, topics)
     if (path / "traj.txt").is_file() and (path / "results").is_dir():
         return ReplicaDataset(path, camera)
     if all((path / name).is_file() for name in ("rgb.txt", "depth.txt", "groundtruth.txt")):
@@ -29,12 +35,14 @@ def _reader(path: Path, camera: CameraOverrides) -> ReplicaDataset | TumDataset 
         return RedwoodDataset(path, camera)
     raise ValueError(
         f"{path} is not a dataset LiftNav can read: expected the Replica layout (traj.txt, results/), "
-        f"TUM RGB-D (rgb.txt, depth.txt, groundtruth.txt) or Open3D/Redwood (color/, depth/, "
-        f"trajectory.log)"
+        f"TUM RGB-D (rgb.txt, depth.txt, groundtruth.txt), Open3D/Redwood (color/, depth/, "
+        f"trajectory.log) or a ROS bag (.bag, .mcap, or a rosbag2 folder with metadata.yaml)"
     )
 
 
 __all__ = [
+    "BagDataset",
+    "BagTopics",
     "CameraOverrides",
     "Dataset",
     "DatasetFrame",
