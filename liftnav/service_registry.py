@@ -38,6 +38,7 @@ class ServiceSpec:
     bus: BusUse
     state: dict[str, str] = field(default_factory=dict)  # setting -> path in the state folder ({robot})
     serves_http: bool = False  # the REST API and dashboard: its port and tokens come from the stack
+    on_demand: bool = False  # started only when asked for (e.g. the ROS 2 bridge: for a robot that runs ROS 2)
 
 
 BUILT_IN = (
@@ -113,6 +114,19 @@ BUILT_IN = (
         state={"GATEWAY_GOALS_PATH": "goals.sqlite"},
         serves_http=True,
     ),
+    ServiceSpec(
+        name="ros2bridge",
+        module="services.ros2bridge",
+        settings="services.ros2bridge.settings:Ros2BridgeSettings",
+        env_prefix="ROS2BRIDGE_",
+        placement="CPU",
+        per_robot=True,
+        bus=BusUse(
+            publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose"),
+            subscribes=(f"{ROBOT}/trajectory", f"{ROBOT}/objects", f"{ROBOT}/map/slices"),
+        ),
+        on_demand=True,
+    ),
 )
 PLAYER = BusUse(publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose"))  # a robot, or `liftnav play`: not a service
 
@@ -155,6 +169,11 @@ def services() -> dict[str, ServiceSpec]:
     """Every service, built-in ones first, in the order they start."""
     _load_extras()
     return dict(_registered)
+
+
+def default_services() -> tuple[str, ...]:
+    """The services a stack runs unless told which: all but the on-demand ones."""
+    return tuple(name for name, s in services().items() if not s.on_demand)
 
 
 def spec(name: str) -> ServiceSpec:

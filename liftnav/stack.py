@@ -29,13 +29,13 @@ import httpx
 from liftnav import keys
 from liftnav.bus import ZenohSettings, declare_presence, declare_status, open_session
 from liftnav.bus_acl import router_config
-from liftnav.service_registry import BUILT_IN, spec
+from liftnav.service_registry import BUILT_IN, default_services, spec
 from liftnav.service_registry import services as registered_services
 from liftnav.supervision import InstanceRecord, RestartPolicy, Supervisor
 
 log = logging.getLogger(__name__)
 
-SERVICES = tuple(s.name for s in BUILT_IN)  # LiftNav's own; a stack may run registered ones too
+SERVICES = tuple(s.name for s in BUILT_IN if not s.on_demand)  # LiftNav's own, started unless asked otherwise
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -75,7 +75,7 @@ class LocalStack:
         restart_policy: RestartPolicy | None = None,
         tls_dir: Path | None = None,
     ) -> None:
-        services = tuple(services or registered_services())  # by default every registered service
+        services = tuple(services or default_services())  # by default every registered one not on demand
         unknown = set(services) - set(registered_services())
         if unknown:
             raise ValueError(f"unknown services {sorted(unknown)}; LiftNav has {', '.join(registered_services())}")

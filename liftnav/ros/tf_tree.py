@@ -57,6 +57,15 @@ class TfTree:
             edge.stamps_ns.insert(k, stamp_ns)
             edge.matrices.insert(k, parent_from_child)
 
+    def prune(self, before_ns: int) -> None:
+        """Drops moving edges' samples older than before_ns, keeping each edge's newest two."""
+        for edge in self._edges.values():
+            if edge.static:
+                continue
+            k = min(bisect.bisect_left(edge.stamps_ns, before_ns), max(len(edge.stamps_ns) - 2, 0))
+            if k > 0:
+                del edge.stamps_ns[:k], edge.matrices[:k]
+
     def frames(self) -> set[str]:
         return set(self._edges) | {e.parent for e in self._edges.values()}
 

@@ -1,0 +1,232 @@
+"""The ROS 2 bridge's run loop (settings.py; the wire format in wire.py).
+
+In: the robot's colour, depth and camera info, /tf and /tf_static (or Odometry), and the
+simulator's instance image when there is one, paired into LiftNav `rgbd` and `pose`.
+Out: each trajectory for the robot as nav_msgs/Path, its lifted objects as
+visualization_msgs/MarkerArray, its map's slice at camera height as nav_msgs/OccupancyGrid,
+with rmw_zenoh's attachment and graph tokens (none in ros2dds mode). A sample that does not
+decode is logged, counted and dropped.
+"""
+
+import json
+import logging
+import threading
+import time
+from collections import Counter
+
+import zenoh
+
+from liftnav import keys
+from liftnav.bus import BusCounters, declare_presence, declare_publisher, declare_status, open_session, subscribe
+from liftnav.map_grid import apply_slices
+from liftnav.messages import MapSlices, ObjectList, RGBDFrame, RobotPose, Trajectory
+from liftnav.ros.messages import ROS2
+from services.ros2bridge import to_ros, wire
+from services.ros2bridge.frames import DEPTH_UNITS_PER_M, FramePairing
+from services.ros2bridge.settings import Ros2BridgeSettings
+
+log = logging.getLogger(__name__)
+
+IMAGE, COMPRESSED = "sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage"
+MAP_QUERY_TIMEOUT_S = 2.0
+
+
+class Ros2Bridge:
+    def __init__(self, settings: Ros2BridgeSettings, session: zenoh.Session) -> None:
+        self.settings, self.session = settings, session
+        self.ros = open_session(settings.ros_zenoh) if settings.ros_zenoh is not None else session
+        self.topics = wire.Topics(settings.mode, settings.domain_id, settings.namespace, settings.distro)
+        self.pairing = FramePairing(
+            world_frame=settings.world_frame,
+            camera_frame=settings.camera_frame,
+            tolerance_ns=int(settings.pair_tolerance_ms * 1e6),
+            pose_wait_ns=int(settings.pose_wait_ms * 1e6),
+        )
+        self.counters = BusCounters()
+        self.received: Counter = Counter()
+        self.malformed: Counter = Counter()
+        self.published: Counter = Counter()
+        self.instance_labels: dict[int, str] = {}
+        self.newest_stamp_ns = 0
+        self.frames_out = 0
+        self.camera_z_m: float | None = None
+        self.robot_map = None
+        self._map_lock = threading.Lock()
+        self._need_full_map = threading.Event()
+        self._sequence: Counter = Counter()
+        self._gids: dict[str, bytes] = {}
+        robot = settings.robot_id
+        self._rgbd = declare_publisher(session, keys.rgbd(robot))
+        self._pose = declare_publisher(session, keys.pose(robot))
+
+    # ROS -> LiftNav
+
+    def _on_ros(self, topic: str, msgtype: str, handle):
+        def on_sample(sample: zenoh.Sample) -> None:
+            if self.settings.mode == "rmw_zenoh" and sample.attachment is not None:
+                try:
+                    wire.parse_attachment(sample.attachment.to_bytes())
+                except ValueError as error:
+                    self.malformed[topic] += 1
+                    log.warning("a sample on %s has a bad attachment (%s); dropped", topic, error)
+                    return
+            try:
+                message = ROS2.deserialize_cdr(sample.payload.to_bytes(), msgtype)
+                handle(message)
+            except Exception as error:  # a bad sample must never kill the bridge
+                self.malformed[topic] += 1
+                log.warning("a %s sample on %s does not decode (%s: %s); dropped", msgtype, topic,
+                            type(error).__name__, error)  # fmt: skip
+                return
+            self.received[topic] += 1
+            header = getattr(message, "header", None)
+            if header is not None and topic != self.settings.tf_static_topic:
+                self.newest_stamp_ns = max(self.newest_stamp_ns, header.stamp.sec * 10**9 + header.stamp.nanosec)
+            self._forward_ready()
+
+        return self.ros.declare_subscriber(self.topics.subscription_key(topic, msgtype), on_sample)
+
+    def _on_instance_labels(self, message) -> None:
+        self.instance_labels = {int(k): str(v) for k, v in json.loads(message.data).items()}
+
+    def _forward_ready(self) -> None:
+        for frame in self.pairing.ready(self.newest_stamp_ns):
+            message = RGBDFrame(
+                robot_id=self.settings.robot_id,
+                frame_id=self.frames_out,
+                stamp_ns=frame.stamp_ns,
+                world_from_camera=frame.world_from_camera.tolist(),
+                intrinsics=frame.intrinsics,
+                color_encoding=frame.color_encoding,
+                color=frame.color,
+                depth_png=frame.depth_png,
+                depth_scale_per_m=DEPTH_UNITS_PER_M,
+                instance_png=frame.instance_png,
+                instance_labels=self.instance_labels if frame.instance_png is not None else {},
+            )
+            self._rgbd.put(message.encode())
+            pose = RobotPose(robot_id=self.settings.robot_id, stamp_ns=frame.stamp_ns,
+                             world_from_base=frame.world_from_camera.tolist())  # fmt: skip
+            self._pose.put(pose.encode())
+            self.frames_out += 1
+            self.camera_z_m = float(frame.world_from_camera[2, 3])
+
+    # LiftNav -> ROS
+
+    def _publish_ros(self, topic: str, msgtype: str, message) -> None:
+        payload = ROS2.serialize_cdr(message, msgtype)
+        key = self.topics.publication_key(topic, msgtype)
+        if self.settings.mode == "rmw_zenoh":
+            gid = self._gids.setdefault(topic, wire.new_gid())
+            self._sequence[topic] += 1
+            self.ros.put(key, payload, attachment=wire.attachment(self._sequence[topic], time.time_ns(), gid))
+        else:
+            self.ros.put(key, payload)
+        self.published[topic] += 1
+
+    def _on_trajectory(self, _key: str, trajectory: Trajectory) -> None:
+        path = to_ros.path(trajectory, self.settings.world_frame, time.time_ns())
+        self._publish_ros(self.settings.path_topic, to_ros.PATH, path)
+
+    def _on_objects(self, _key: str, objects: ObjectList) -> None:
+        self._publish_ros(self.settings.objects_topic, to_ros.MARKERS,
+                          to_ros.markers(objects, self.settings.world_frame, time.time_ns()))  # fmt: skip
+
+    def _on_map(self, _key: str, message: MapSlices) -> None:
+        with self._map_lock:
+            updated = apply_slices(self.robot_map, message)
+            if updated is None:
+                self._need_full_map.set()  # a partial update of a map we do not hold yet: ask for it
+                return
+            self.robot_map = updated
+        self._publish_map()
+
+    def _publish_map(self) -> None:
+        with self._map_lock:
+            robot_map = self.robot_map
+        if robot_map is None:
+            return
+        z_m = self.settings.map_slice_z_m
+        if z_m is None:
+            z_m = self.camera_z_m if self.camera_z_m is not None else float(robot_map.origin_world_m[2])
+        grid = to_ros.occupancy_grid(robot_map, z_m, self.settings.world_frame, time.time_ns())
+        self._publish_ros(self.settings.map_topic, to_ros.GRID, grid)
+
+    def _fetch_full_map(self) -> None:
+        self._need_full_map.clear()
+        for reply in self.session.get(keys.map_slices(self.settings.robot_id), timeout=MAP_QUERY_TIMEOUT_S):
+            if reply.ok is None:
+                continue
+            try:
+                message = MapSlices.decode(reply.ok.payload.to_bytes())
+            except ValueError:
+                log.warning("the mapper's full map did not decode")
+                continue
+            with self._map_lock:
+                self.robot_map = apply_slices(None, message)
+            self._publish_map()
+
+    def describe(self) -> dict:
+        return {
+            "robot_id": self.settings.robot_id,
+            "mode": self.settings.mode,
+            "domain_id": self.settings.domain_id,
+            "received": dict(self.received),
+            "malformed": dict(self.malformed),
+            "frames_out": self.frames_out,
+            "frames_dropped": dict(self.pairing.dropped),
+            "last_pose_error": self.pairing.last_pose_error,
+            "published_to_ros": dict(self.published),
+            "bus": self.counters.as_dict(),
+        }
+
+    def run(self, stop: threading.Event) -> None:
+        s, robot = self.settings, self.settings.robot_id
+        pairing = self.pairing
+        colour_type = COMPRESSED if s.rgb_compressed else IMAGE
+        ros_in = [
+            (s.rgb_topic, colour_type, pairing.add_colour),
+            (s.depth_topic, IMAGE, pairing.add_depth),
+            (s.camera_info_topic, "sensor_msgs/msg/CameraInfo", pairing.add_camera_info),
+            (s.tf_static_topic, "tf2_msgs/msg/TFMessage", lambda m: pairing.add_transforms(m, static=True)),
+        ]
+        if s.odom_topic:
+            ros_in.append((s.odom_topic, "nav_msgs/msg/Odometry", pairing.add_odometry))
+        else:
+            ros_in.append((s.tf_topic, "tf2_msgs/msg/TFMessage", lambda m: pairing.add_transforms(m, static=False)))
+        if s.sim_instance_topic:
+            ros_in += [
+                (s.sim_instance_topic, IMAGE, pairing.add_instance),
+                (s.sim_instance_labels_topic, "std_msgs/msg/String", self._on_instance_labels),
+            ]
+        declared = [self._on_ros(topic, msgtype, handle) for topic, msgtype, handle in ros_in]
+        declared += [
+            subscribe(self.session, keys.trajectory(robot), Trajectory, self._on_trajectory, self.counters),
+            subscribe(self.session, keys.objects(robot), ObjectList, self._on_objects, self.counters),
+            subscribe(self.session, keys.map_slices(robot), MapSlices, self._on_map, self.counters),
+            declare_status(self.session, "ros2bridge", self.describe),
+            declare_presence(self.session, "ros2bridge"),
+        ]
+        if s.mode == "rmw_zenoh":  # so that `ros2 node list` / `ros2 topic list` see the bridge
+            graph = wire.Graph(self.topics, zid=str(self.ros.info.zid()))
+            graph.node_token()
+            for topic, msgtype, _ in ros_in:
+                graph.endpoint_token("MS", topic, msgtype)
+            for topic, msgtype in ((s.path_topic, to_ros.PATH), (s.objects_topic, to_ros.MARKERS),
+                                   (s.map_topic, to_ros.GRID)):  # fmt: skip
+                graph.endpoint_token("MP", topic, msgtype)
+            declared += [self.ros.liveliness().declare_token(token) for token in graph.tokens]
+        log.info(
+            "ros2bridge for %s ready: %s, domain %d, colour %s, depth %s, poses %s -> %s from %s",
+            robot, s.mode, s.domain_id, s.rgb_topic, s.depth_topic, s.world_frame, s.camera_frame or "(image frame)",
+            s.odom_topic or s.tf_topic,
+        )  # fmt: skip
+        try:
+            while not stop.wait(0.2):
+                if self._need_full_map.is_set():
+                    self._fetch_full_map()
+        finally:
+            for entity in declared:
+                entity.undeclare()
+            if self.ros is not self.session:
+                self.ros.close()
