@@ -23,13 +23,16 @@ def field(message, name: str):
 def build(store, msgtype: str, **values):
     """An instance of msgtype from store, fields given by their ROS 2 names; a ROS 1 Header's seq is 0."""
     cls = store.types[msgtype]
-    names = {f.name.lower(): f.name for f in dataclasses.fields(cls) if f.name != "__msgtype__"}
-    if "seq" in names and "seq" not in values:
+    exact = {f.name for f in dataclasses.fields(cls)} - {"__msgtype__"}
+    if "seq" in exact and "seq" not in values:
         values["seq"] = 0
-    unknown = set(values) - set(names)
-    if unknown:
-        raise ValueError(f"{msgtype} has no fields {sorted(unknown)}")
-    return cls(**{names[k]: v for k, v in values.items()})
+    named = {}
+    for name, value in values.items():  # ROS 1's CameraInfo.K for k; never a constant (Marker.POINTS)
+        actual = name if name in exact else name.upper() if name.upper() in exact else None
+        if actual is None:
+            raise ValueError(f"{msgtype} has no field {name!r}")
+        named[actual] = value
+    return cls(**named)
 
 
 def stamp_ns(header) -> int:

@@ -17,7 +17,15 @@ from collections import Counter
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, declare_presence, declare_publisher, declare_status, open_session, subscribe
+from liftnav.bus import (
+    DELIVER,
+    BusCounters,
+    declare_presence,
+    declare_publisher,
+    declare_status,
+    open_session,
+    subscribe,
+)
 from liftnav.map_grid import apply_slices
 from liftnav.messages import MapSlices, ObjectList, RGBDFrame, RobotPose, Trajectory
 from liftnav.ros.messages import ROS2
@@ -114,14 +122,15 @@ class Ros2Bridge:
     # LiftNav -> ROS
 
     def _publish_ros(self, topic: str, msgtype: str, message) -> None:
-        payload = ROS2.serialize_cdr(message, msgtype)
+        payload = bytes(ROS2.serialize_cdr(message, msgtype))
         key = self.topics.publication_key(topic, msgtype)
         if self.settings.mode == "rmw_zenoh":
             gid = self._gids.setdefault(topic, wire.new_gid())
             self._sequence[topic] += 1
-            self.ros.put(key, payload, attachment=wire.attachment(self._sequence[topic], time.time_ns(), gid))
+            attachment = wire.attachment(self._sequence[topic], time.time_ns(), gid)
+            self.ros.put(key, payload, attachment=attachment, congestion_control=DELIVER)
         else:
-            self.ros.put(key, payload)
+            self.ros.put(key, payload, congestion_control=DELIVER)
         self.published[topic] += 1
 
     def _on_trajectory(self, _key: str, trajectory: Trajectory) -> None:
