@@ -71,6 +71,17 @@ services:
       - ./deploy/zenoh/certs/gateway.pem:/certs/gateway.pem:ro
       - ./deploy/zenoh/certs/gateway-key.pem:/certs/gateway-key.pem:ro
 
+  ros2bridge:
+    environment:
+      ROS2BRIDGE_ZENOH__CONNECT: *router
+      ROS2BRIDGE_ZENOH__TLS_ROOT_CA_CERTIFICATE: /certs/ca.pem
+      ROS2BRIDGE_ZENOH__TLS_CERTIFICATE: /certs/ros2bridge.pem
+      ROS2BRIDGE_ZENOH__TLS_PRIVATE_KEY: /certs/ros2bridge-key.pem
+    volumes:
+      - ./deploy/zenoh/certs/ca.pem:/certs/ca.pem:ro
+      - ./deploy/zenoh/certs/ros2bridge.pem:/certs/ros2bridge.pem:ro
+      - ./deploy/zenoh/certs/ros2bridge-key.pem:/certs/ros2bridge-key.pem:ro
+
   player:
     command: ["liftnav", "play", "/dataset", "--robot", "robot1", "--mode", "client",
               "--connect", "tls/zenoh:7447", "--tls-dir", "/certs", "--tls-name", "player"]

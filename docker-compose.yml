@@ -87,6 +87,19 @@ services:
     ports:
       - "8000:8000"
 
+  ros2bridge:  # a robot that runs ROS 2 (profile "ros2"): set its router and topics, see the README
+    profiles: [ros2]
+    build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: ros2bridge}}
+    restart: unless-stopped
+    depends_on: [zenoh]
+    environment:
+      ROS2BRIDGE_ROBOT_ID: robot1
+      ROS2BRIDGE_ZENOH__MODE: client
+      ROS2BRIDGE_ZENOH__CONNECT: *router
+      ROS2BRIDGE_ROS_ZENOH__MODE: client
+      ROS2BRIDGE_ROS_ZENOH__CONNECT: '["tcp/robot1.local:7447"]'  # the robot's own Zenoh router
+      ROS2BRIDGE_MODE: rmw_zenoh
+
   player:
     profiles: [play]
     build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: gateway}}  # the player uses the gateway's image
