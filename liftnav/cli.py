@@ -148,6 +148,25 @@ def _play(args) -> None:
         raise SystemExit(130)
 
 
+def _record(args) -> None:
+    from liftnav.bus import ZenohSettings, open_session
+    from liftnav.record import Recorder
+
+    session = open_session(ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen))
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
+    try:
+        recorder = Recorder(session, args.robot, Path(args.out), live_port=args.live)
+        live = f"; Foxglove live on ws://127.0.0.1:{args.live}" if args.live else ""
+        print(f"recording {args.robot} to {args.out}{live}; Ctrl-C stops", flush=True)
+        stop.wait(args.seconds)
+        counts = recorder.close()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        session.close()
+    print(f"wrote {args.out}: " + ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in counts.items()))
+
+
 def _fleet(args) -> dict[str, tuple[Path, dict]]:
     """robot -> (dataset directory, its services' settings) from --world/--dataset and --robot."""
     from liftnav.sim.cache import rendered_world, world_service_env
@@ -332,6 +351,16 @@ def build_parser() -> argparse.ArgumentParser:
         "segments mapped after it ends)",
     )
     playback.set_defaults(func=_play)
+
+    record = commands.add_parser("record", help="a robot's session from the bus as MCAP with Foxglove schemas")
+    record.add_argument("--robot", default="robot1")
+    record.add_argument("--out", required=True, help="the .mcap file to write")
+    record.add_argument("--seconds", type=_positive_float, default=None, help="stop after this long (default: Ctrl-C)")
+    record.add_argument("--live", type=_positive_int, default=None, help="also serve Foxglove live on this port")
+    record.add_argument("--mode", choices=["peer", "client"], default="peer")
+    record.add_argument("--connect", nargs="*", default=[], help="zenoh endpoints, e.g. tcp/127.0.0.1:7447")
+    record.add_argument("--listen", nargs="*", default=[])
+    record.set_defaults(func=_record)
 
     up = commands.add_parser("up", help="run every service locally, play a world or dataset, serve REST")
     source = up.add_mutually_exclusive_group()

@@ -1,4 +1,5 @@
-"""`make demo`: the stack on the `demo` world, "go to the tv" through REST, a summary and a picture."""
+"""`make demo`: the stack on the `demo` world, "go to the tv" through REST, a summary, a picture
+and a recording of the session (out/demo.mcap: open it in Foxglove, record.py)."""
 
 import json
 import threading
@@ -17,6 +18,7 @@ from liftnav.messages import MapSlices, ObjectList
 from liftnav.picture import draw_top_down
 from liftnav.play import play
 from liftnav.polyline import path_length_m
+from liftnav.record import Recorder
 from liftnav.sim.cache import rendered_world, world_service_env
 from liftnav.stack import LocalStack, free_tcp_ports
 
@@ -41,6 +43,8 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
         robot_id=ROBOT, http_port=port, log_dir=out_dir / "logs", service_env=world_service_env("demo")
     ) as stack:
         print(f"stack up in {time.monotonic() - started:.1f} s; gateway on http://127.0.0.1:{port}", flush=True)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        recorder = Recorder(stack.session, ROBOT, out_dir / "demo.mcap")
         player = threading.Thread(
             target=play, args=(stack.session, open_dataset(dataset_dir)), kwargs={"robot_id": ROBOT, "rate_hz": rate_hz}
         )
@@ -55,6 +59,8 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
             goal = response.json()
         robot_map = apply_slices(None, fetch(stack, keys.map_slices(ROBOT), MapSlices))
         registry = fetch(stack, keys.objects(ROBOT), ObjectList).objects
+        time.sleep(0.5)  # the trajectory's publication reaches the recorder
+        recorded = recorder.close()
     if goal["status"] != "succeeded":
         raise RuntimeError(f"the goal failed: {goal['reason']}: {goal['message']}")
     points = np.array(goal["trajectory"]["points"])
@@ -98,6 +104,9 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
         ),
     )
     summary["picture"] = str(picture)
+    summary["recording"] = f"{out_dir / 'demo.mcap'} ({recorded['frames']} frames, {recorded['maps']} maps, " + (
+        f"{recorded['object_updates']} object updates, {recorded['trajectories']} trajectories; open it in Foxglove)"
+    )
     summary["demo_wall_time_s"] = round(time.monotonic() - started, 1)
     (out_dir / "demo.json").write_text(json.dumps(summary, indent=2))
     return summary
