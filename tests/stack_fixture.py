@@ -92,3 +92,24 @@ def planner_holds(session, robot_id: str, *, objects: int = 0) -> bool:
     """Whether the planner has robot_id's map (and at least `objects` of its registry)."""
     planner = statuses(session).get("planner", {})
     return robot_id in planner.get("maps", {}) and planner.get("objects", {}).get(robot_id, 0) >= objects
+
+
+def played_and_lifted(client, labels: set[str], *, robot_id: str = "robot1", quiet_s: float = 2.0):
+    """A predicate for until(): the robot's pose has not moved for quiet_s (a played stream has
+    ended: its stamps are backdated, so the pose's age says nothing) and the labels are lifted."""
+    import httpx
+
+    last = {"position": None, "since": time.monotonic()}
+
+    def done() -> bool:
+        try:
+            robot, objects = client.get(f"/v1/robots/{robot_id}"), client.get(f"/v1/robots/{robot_id}/objects")
+        except httpx.HTTPError:
+            return False  # not serving yet
+        if robot.status_code != 200 or objects.status_code != 200:
+            return False  # no pose or registry yet
+        if robot.json()["position"] != last["position"]:
+            last.update(position=robot.json()["position"], since=time.monotonic())
+        return time.monotonic() - last["since"] > quiet_s and labels <= {o["label"] for o in objects.json()}
+
+    return done

@@ -14,7 +14,7 @@ import pytest
 from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
 from liftnav.stack import free_tcp_ports
-from tests.stack_fixture import liftnav_up, until
+from tests.stack_fixture import liftnav_up, played_and_lifted, until
 
 pytestmark = pytest.mark.e2e
 TOKEN = "a-token-for-the-bag-test"
@@ -38,20 +38,7 @@ def test_up_plays_an_mcap_bag_to_the_tv(tmp_path):
             base_url=f"http://127.0.0.1:{port}", headers={"Authorization": f"Bearer {TOKEN}"}, timeout=30
         ) as client,
     ):
-        last = {"position": None, "since": time.monotonic()}
-
-        def played_and_lifted() -> bool:
-            try:
-                robot, tvs = client.get("/v1/robots/robot1"), client.get("/v1/robots/robot1/objects?label=tv")
-            except httpx.HTTPError:
-                return False  # not serving yet
-            if robot.status_code != 200 or tvs.status_code != 200:
-                return False
-            if robot.json()["position"] != last["position"]:
-                last.update(position=robot.json()["position"], since=time.monotonic())
-            return time.monotonic() - last["since"] > 2.0 and bool(tvs.json())
-
-        until(played_and_lifted, 150, "the bag played and the tv lifted", poll_s=0.5)
+        until(played_and_lifted(client, {"tv"}), 150, "the bag played and the tv lifted", poll_s=0.5)
         time.sleep(1.0)
         response = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"})
         assert response.status_code == 201, response.text

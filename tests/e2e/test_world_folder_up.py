@@ -13,7 +13,7 @@ from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
 from liftnav.stack import free_tcp_ports
 from tests.mesh_folder import DOOR_Y_M, flat_z_up, write_world_folder
-from tests.stack_fixture import liftnav_up, until
+from tests.stack_fixture import liftnav_up, played_and_lifted, until
 
 pytestmark = pytest.mark.e2e
 TOKEN = "world-folder-token"
@@ -32,22 +32,12 @@ def test_up_runs_a_mesh_folder_to_a_gt_safe_goal(tmp_path):
         liftnav_up(args, env=env),
         httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=30) as client,
     ):
-        last = {"position": None, "since": time.monotonic()}
-
-        def played_and_lifted() -> bool:
-            try:
-                robot, objects = client.get("/v1/robots/robot1"), client.get("/v1/robots/robot1/objects")
-            except httpx.HTTPError:
-                return False  # not serving yet
-            if robot.status_code != 200 or objects.status_code != 200:
-                return False  # no pose or registry yet
-            labels = {o["label"] for o in objects.json()}
-            position = robot.json()["position"]  # the player's stamps are backdated: watch the pose stop
-            if position != last["position"]:
-                last.update(position=position, since=time.monotonic())
-            return time.monotonic() - last["since"] > 2.0 and {"couch", "bed"} <= labels
-
-        until(played_and_lifted, 150, "the world folder's frames played and both rooms' objects lifted", poll_s=0.5)
+        until(
+            played_and_lifted(client, {"couch", "bed"}),
+            150,
+            "the world folder's frames played and both rooms' objects lifted",
+            poll_s=0.5,
+        )
         time.sleep(1.0)  # the last map slices
         start = np.asarray(client.get("/v1/robots/robot1").json()["position"])
         response = client.post("/v1/robots/robot1/goals", json={"query": "go to the couch"})

@@ -20,7 +20,7 @@ from liftnav.gateway_client import wait_until_lifted
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.play import MapperProgress
 from liftnav.sim.cache import world_service_env
-from liftnav.stack import SERVICES
+from liftnav.stack import SERVICES, free_tcp_ports
 from tests.stack_fixture import running_stack, statuses, until
 
 pytestmark = pytest.mark.integration
@@ -98,7 +98,8 @@ def publish_frame(ros: RosPublisher, frame, ns: int) -> None:
 @pytest.mark.parametrize("mode", ["rmw_zenoh", "ros2dds"])
 def test_a_ros2_robot_maps_lifts_and_gets_its_path_back(tmp_path, demo_dataset, mode):
     env = world_service_env("demo") | {"ros2bridge": {"ROS2BRIDGE_MODE": mode}}
-    with running_stack(tmp_path, (*SERVICES, "ros2bridge"), robot_id=ROBOT, service_env=env) as stack:
+    port = free_tcp_ports(1)[0]
+    with running_stack(tmp_path, (*SERVICES, "ros2bridge"), robot_id=ROBOT, http_port=port, service_env=env) as stack:
         session = stack.session
         until(lambda: "ros2bridge" in statuses(session), 20, "the bridge's status")
         ros = RosPublisher(session, mode)
