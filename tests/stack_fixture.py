@@ -113,3 +113,13 @@ def played_and_lifted(client, labels: set[str], *, robot_id: str = "robot1", qui
         return time.monotonic() - last["since"] > quiet_s and labels <= {o["label"] for o in objects.json()}
 
     return done
+
+
+def go_to_the(client, label: str, *, robot_id: str = "robot1", lifted_within_s: float = 30.0) -> dict:
+    """Once the label is lifted, POST "go to the <label>" for the robot; the goal record (201)."""
+    from liftnav.gateway_client import wait_until_lifted
+
+    wait_until_lifted(client, label, timeout_s=lifted_within_s, robot_id=robot_id)
+    response = client.post(f"/v1/robots/{robot_id}/goals", json={"query": f"go to the {label}"})
+    assert response.status_code == 201, response.text
+    return response.json()

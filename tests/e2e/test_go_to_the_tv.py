@@ -10,13 +10,12 @@ import pytest
 
 from liftnav.datasets import open_dataset
 from liftnav.evaluation import SurfaceDistance, rest_to_rest_bound_s
-from liftnav.gateway_client import wait_until_lifted
 from liftnav.play import play
 from liftnav.polyline import path_length_m, resample
 from liftnav.sim.cache import world_service_env
 from liftnav.sim.world import World
 from liftnav.stack import SERVICES, free_tcp_ports
-from tests.stack_fixture import running_stack
+from tests.stack_fixture import go_to_the, running_stack
 
 pytestmark = pytest.mark.e2e
 ROBOT = "robot1"
@@ -44,10 +43,7 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
         player.start()
         player.join()
         with stack.client(timeout=30.0) as client:
-            wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
-            response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
-            assert response.status_code == 201, response.text
-            goal = response.json()
+            goal = go_to_the(client, "tv", robot_id=ROBOT)
             assert goal["status"] == "succeeded", goal
             assert client.get(f"/v1/robots/{ROBOT}/goals/{goal['goal_id']}").json()["status"] == "succeeded"
 

@@ -16,12 +16,11 @@ from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
 from liftnav.datasets import open_dataset
-from liftnav.gateway_client import wait_until_lifted
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.play import MapperProgress
 from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, free_tcp_ports
-from tests.stack_fixture import running_stack, statuses, until
+from tests.stack_fixture import go_to_the, running_stack, statuses, until
 
 pytestmark = pytest.mark.integration
 ROBOT = "robot1"
@@ -134,10 +133,7 @@ def test_a_ros2_robot_maps_lifts_and_gets_its_path_back(tmp_path, demo_dataset, 
         bridge = statuses(session)["ros2bridge"]
         assert bridge["frames_out"] == 120 and bridge["malformed"] == {"/camera/color/image_raw": 1}, bridge
         with stack.client(timeout=30.0) as client:
-            wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
-            response = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
-            assert response.status_code == 201, response.text
-            goal = response.json()
+            goal = go_to_the(client, "tv", robot_id=ROBOT)
         assert goal["status"] == "succeeded", goal
         until(lambda: paths, 10, "a nav_msgs/Path on the robot's ROS key")
         if mode == "rmw_zenoh":
