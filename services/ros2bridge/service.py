@@ -92,7 +92,16 @@ class Ros2Bridge:
                 self.newest_stamp_ns = max(self.newest_stamp_ns, header.stamp.sec * 10**9 + header.stamp.nanosec)
             self._forward_ready()
 
-        return self.ros.declare_subscriber(self.topics.subscription_key(topic, msgtype), on_sample)
+        key = self.topics.subscription_key(topic, msgtype)
+        if topic == self.settings.tf_static_topic and self.settings.mode == "rmw_zenoh":
+            # TRANSIENT_LOCAL: rmw_zenoh publishes it through a zenoh-ext advanced publisher with a
+            # cache; asking for its history gets the transforms published before the bridge started
+            from zenoh.ext import HistoryConfig, declare_advanced_subscriber
+
+            return declare_advanced_subscriber(
+                self.ros, key, on_sample, history=HistoryConfig(detect_late_publishers=True)
+            )
+        return self.ros.declare_subscriber(key, on_sample)
 
     def _on_instance_labels(self, message) -> None:
         self.instance_labels = {int(k): str(v) for k, v in json.loads(message.data).items()}
