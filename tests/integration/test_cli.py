@@ -191,3 +191,31 @@ def test_bench_detector_times_both_runtimes_side_by_side(tmp_path):
     for row in figures.values():  # 5 frames, 3 of them warming up
         assert row["frames"] == 2 and row["ms_mean"] > 0 and row["input"].startswith("320x320")
     assert "opencv-dnn / onnxruntime" in result.stdout
+
+
+def test_record_writes_what_play_streams_as_mcap(tmp_path):
+    from mcap.reader import make_reader
+
+    from liftnav.stack import free_tcp_ports
+
+    subset = tmp_path / "subset"
+    assert liftnav("world", "export", "demo", str(subset), "--frames", "8").returncode == 0
+    endpoint = f"tcp/127.0.0.1:{free_tcp_ports(1)[0]}"
+    out = tmp_path / "session.mcap"
+    recorder = subprocess.Popen(
+        [sys.executable, "-m", "liftnav.cli", "record", "--robot", "robot7", "--out", str(out), "--seconds", "8",
+         "--listen", endpoint],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:  # play waits for the recorder's subscription before its first frame
+        played = liftnav("play", str(subset), "--robot", "robot7", "--rate-hz", "20", "--connect", endpoint)
+        assert played.returncode == 0, played.stderr
+        stdout, stderr = recorder.communicate(timeout=30)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    assert recorder.returncode == 0, stderr
+    assert "8 frames" in stdout
+    with open(out, "rb") as file:
+        topics = [channel.topic for _, channel, _ in make_reader(file).iter_messages()]
+    assert topics.count("/camera/image") == topics.count("/tf") == 8
