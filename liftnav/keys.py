@@ -25,6 +25,16 @@ def map_snapshot(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/map/snapshot"
 
 
+def splat_render(robot_id: str) -> str:
+    """Queryable: SplatRenderRequest -> SplatView, the Gaussian splat seen from a pose."""
+    return f"{PREFIX}/{robot_id}/gs/render"
+
+
+def splat_snapshot(robot_id: str) -> str:
+    """Queryable: save the robot's splat now (.ply); replies with its path."""
+    return f"{PREFIX}/{robot_id}/gs/snapshot"
+
+
 def detections(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/detections"
 

@@ -329,3 +329,23 @@ class Trajectory(Message):
     planner: str
     points_world_m: ArrayBlob
     times_s: ArrayBlob
+
+
+class SplatRenderRequest(Message):
+    """A view of the robot's Gaussian splat: from this camera pose, with these intrinsics."""
+
+    SCHEMA: ClassVar[str] = "liftnav.SplatRenderRequest/1"
+    robot_id: Id
+    world_from_camera: Matrix4
+    intrinsics: CameraIntrinsics
+
+
+class SplatView(Message):
+    """The splatter's answer: colour (PNG) and depth (uint16 PNG, millimetres) from the pose asked."""
+
+    SCHEMA: ClassVar[str] = "liftnav.SplatView/1"
+    robot_id: Id
+    gaussians: Annotated[int, Field(ge=0)]
+    render_ms: FiniteFloat
+    color_png: bytes
+    depth_png: bytes
