@@ -7,3 +7,7 @@ services:
     deploy: !reset {}
   detector:
     deploy: !reset {}
+  splatter:
+    environment:
+      SPLATTER_DEVICE: cpu
+    deploy: !reset {}

@@ -71,6 +71,17 @@ services:
       - ./deploy/zenoh/certs/gateway.pem:/certs/gateway.pem:ro
       - ./deploy/zenoh/certs/gateway-key.pem:/certs/gateway-key.pem:ro
 
+  splatter:
+    environment:
+      SPLATTER_ZENOH__CONNECT: *router
+      SPLATTER_ZENOH__TLS_ROOT_CA_CERTIFICATE: /certs/ca.pem
+      SPLATTER_ZENOH__TLS_CERTIFICATE: /certs/splatter.pem
+      SPLATTER_ZENOH__TLS_PRIVATE_KEY: /certs/splatter-key.pem
+    volumes:
+      - ./deploy/zenoh/certs/ca.pem:/certs/ca.pem:ro
+      - ./deploy/zenoh/certs/splatter.pem:/certs/splatter.pem:ro
+      - ./deploy/zenoh/certs/splatter-key.pem:/certs/splatter-key.pem:ro
+
   ros2bridge:
     environment:
       ROS2BRIDGE_ZENOH__CONNECT: *router

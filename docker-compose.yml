@@ -87,6 +87,20 @@ services:
     ports:
       - "8000:8000"
 
+  splatter:  # the Gaussian splat (profile "splat"), on the GPU reservation
+    profiles: [splat]
+    build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: splatter}}
+    restart: unless-stopped
+    depends_on: [zenoh]
+    environment:
+      SPLATTER_ROBOT_ID: robot1
+      SPLATTER_ZENOH__MODE: client
+      SPLATTER_ZENOH__CONNECT: *router
+      SPLATTER_SNAPSHOT_PATH: /data/splat-robot1.ply
+    volumes:
+      - maps:/data
+    deploy: *gpu
+
   ros2bridge:  # a robot that runs ROS 2 (profile "ros2"): set its router and topics, see the README
     profiles: [ros2]
     build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: ros2bridge}}

@@ -127,6 +127,17 @@ BUILT_IN = (
         ),
         on_demand=True,
     ),
+    ServiceSpec(
+        name="splatter",
+        module="services.splatter",
+        settings="services.splatter.settings:SplatterSettings",
+        env_prefix="SPLATTER_",
+        placement="GPU",
+        per_robot=True,
+        bus=BusUse(subscribes=(f"{ROBOT}/rgbd",), serves=(f"{ROBOT}/gs/render", f"{ROBOT}/gs/snapshot")),
+        state={"SPLATTER_SNAPSHOT_PATH": "splat-{robot}.ply"},
+        on_demand=True,  # until its CPU budget beside the mapper is measured (issue 17)
+    ),
 )
 PLAYER = BusUse(publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose"))  # a robot, or `liftnav play`: not a service
 

@@ -1,0 +1,24 @@
+"""Splatter settings, from SPLATTER_* environment variables."""
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from liftnav.bus_settings import ZenohSettings
+
+
+class SplatterSettings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="SPLATTER_", env_nested_delimiter="__")
+
+    robot_id: str = "robot1"
+    zenoh: ZenohSettings = ZenohSettings()
+    device: Literal["auto", "cpu", "cuda"] = Field("auto", description="auto: CUDA where torch finds a GPU")
+    torch_threads: Annotated[int, Field(ge=1)] = 2
+    downscale: Annotated[int, Field(ge=1, le=8)] = 2  # frames are trained at 1/downscale of their size
+    window: Annotated[int, Field(ge=1)] = 8
+    max_gaussians: Annotated[int, Field(ge=1000)] = 200_000
+    iterations_per_keyframe: Annotated[int, Field(ge=0)] = 5
+    refine_while_idle: bool = True
+    snapshot_path: Path | None = Field(None, description="the splat's .ply: reloaded at start, written on request")

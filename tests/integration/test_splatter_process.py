@@ -1,0 +1,72 @@
+"""The splatter as a process on the bus: it builds a splat from the demo world's frames, renders it
+from a pose it was given a frame at (the render resembles that frame), saves the standard .ply,
+reloads it at its next start, and answers a malformed request with a sentence."""
+
+import time
+
+import numpy as np
+import pytest
+
+from liftnav import keys
+from liftnav.datasets import open_dataset
+from liftnav.images import decode_rgb
+from liftnav.messages import SplatRenderRequest, SplatView
+from liftnav.play import frame_message
+from services.splatter.losses import psnr_db
+from services.splatter.ply import load_ply
+from tests.stack_fixture import running_stack, statuses, until
+
+pytestmark = pytest.mark.integration
+ROBOT = "robot1"
+
+
+def ask(session, key: str, payload: bytes):
+    for reply in session.get(key, payload=payload, timeout=20):
+        return reply
+    raise AssertionError(f"nothing answered {key}")
+
+
+def test_the_splatter_builds_renders_saves_and_resumes_a_splat(tmp_path, demo_dataset):
+    import torch
+
+    dataset = open_dataset(demo_dataset, up_axis="z")
+    env = {"splatter": {"SPLATTER_DOWNSCALE": "4", "SPLATTER_ITERATIONS_PER_KEYFRAME": "10"}}
+    state = tmp_path / "state"
+    with running_stack(tmp_path / "first", ("splatter",), robot_id=ROBOT, service_env=env, state_dir=state) as stack:
+        session = stack.session
+        until(lambda: "splatter" in statuses(session), 20, "the splatter's status")
+        empty = ask(session, keys.splat_render(ROBOT), SplatRenderRequest(
+            robot_id=ROBOT, world_from_camera=dataset[0].world_from_camera.tolist(), intrinsics=dataset[0].intrinsics,
+        ).encode())  # fmt: skip
+        assert empty.err is not None and "the splat is empty" in empty.err.payload.to_string()
+        for count, i in enumerate(range(0, 12, 4), start=1):  # the orbit's first second: 3 views 24 deg apart
+            session.put(keys.rgbd(ROBOT), frame_message(dataset[i], ROBOT, time.time_ns()).encode())
+            until(lambda n=count: statuses(session)["splatter"]["keyframes"] >= n, 30, f"frame {i} a keyframe")
+        until(lambda: statuses(session)["splatter"]["iterations"] >= 60, 90, "60 optimisation steps")
+        status = statuses(session)["splatter"]
+        assert status["backend"] == "torch" and status["device"] == "cpu" and status["keyframes"] == 3
+        request = SplatRenderRequest(robot_id=ROBOT, world_from_camera=dataset[4].world_from_camera.tolist(),
+                                     intrinsics=dataset[4].intrinsics)  # fmt: skip
+        reply = ask(session, keys.splat_render(ROBOT), request.encode())
+        assert reply.ok is not None, reply.err.payload.to_string()
+        view = SplatView.decode(reply.ok.payload.to_bytes())
+        rendered = torch.tensor(decode_rgb(view.color_png), dtype=torch.float32) / 255
+        truth = torch.tensor(decode_rgb(dataset[4].color), dtype=torch.float32) / 255
+        assert rendered.shape == truth.shape == (240, 320, 3)
+        assert psnr_db(rendered, truth) > 20.0  # a frame it was trained on, at full size
+        bad = ask(session, keys.splat_render(ROBOT), b"not a request")
+        assert bad.err is not None and "not a SplatRenderRequest" in bad.err.payload.to_string()
+        saved = ask(session, keys.splat_snapshot(ROBOT), b"")
+        assert saved.ok is not None, saved.err.payload.to_string()
+        path = saved.ok.payload.to_string()
+        assert len(load_ply(path)) == statuses(session)["splatter"]["gaussians"] == view.gaussians
+    with running_stack(tmp_path / "second", ("splatter",), robot_id=ROBOT, service_env=env, state_dir=state) as stack:
+        until(lambda: "splatter" in statuses(stack.session), 20, "the splatter's status after a restart")
+        assert statuses(stack.session)["splatter"]["gaussians"] == view.gaussians  # resumed from the .ply
+        again = ask(stack.session, keys.splat_render(ROBOT), request.encode())
+        assert again.ok is not None
+        again_rgb = torch.tensor(
+            decode_rgb(SplatView.decode(again.ok.payload.to_bytes()).color_png), dtype=torch.float32
+        )
+        assert psnr_db(again_rgb / 255, rendered) > 40  # the same splat (the .ply is float32)
+    assert np.isfinite(view.render_ms)
