@@ -30,7 +30,10 @@ def test_the_splatter_builds_renders_saves_and_resumes_a_splat(tmp_path, demo_da
     import torch
 
     dataset = open_dataset(demo_dataset, up_axis="z")
-    env = {"splatter": {"SPLATTER_DOWNSCALE": "4", "SPLATTER_ITERATIONS_PER_KEYFRAME": "10"}}
+    # no refinement while idle, one thread: the test's steps are countable, and a parallel test run
+    # keeps its other core
+    env = {"splatter": {"SPLATTER_DOWNSCALE": "4", "SPLATTER_ITERATIONS_PER_KEYFRAME": "20",
+                        "SPLATTER_REFINE_WHILE_IDLE": "false", "SPLATTER_TORCH_THREADS": "1"}}  # fmt: skip
     state = tmp_path / "state"
     with running_stack(tmp_path / "first", ("splatter",), robot_id=ROBOT, service_env=env, state_dir=state) as stack:
         session = stack.session
@@ -42,7 +45,7 @@ def test_the_splatter_builds_renders_saves_and_resumes_a_splat(tmp_path, demo_da
         for count, i in enumerate(range(0, 12, 4), start=1):  # the orbit's first second: 3 views 24 deg apart
             session.put(keys.rgbd(ROBOT), frame_message(dataset[i], ROBOT, time.time_ns()).encode())
             until(lambda n=count: statuses(session)["splatter"]["keyframes"] >= n, 30, f"frame {i} a keyframe")
-        until(lambda: statuses(session)["splatter"]["iterations"] >= 60, 90, "60 optimisation steps")
+        until(lambda: statuses(session)["splatter"]["iterations"] == 60, 90, "20 optimisation steps per keyframe")
         status = statuses(session)["splatter"]
         assert status["backend"] == "torch" and status["device"] == "cpu" and status["keyframes"] == 3
         request = SplatRenderRequest(robot_id=ROBOT, world_from_camera=dataset[4].world_from_camera.tolist(),
