@@ -36,8 +36,8 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def settings_for(world_name: str, voxel_size_m: float, *, integrate_color: bool) -> MapperSettings:
-    lo, hi = build_world(world_name).bounds_m()
+def settings_for(world, voxel_size_m: float, *, integrate_color: bool) -> MapperSettings:
+    lo, hi = world.bounds_m()
     return MapperSettings(
         robot_id=ROBOT,
         voxel_size_m=voxel_size_m,
@@ -87,7 +87,9 @@ def run_pass(session, payloads: list[bytes], settings: MapperSettings, label: st
 
 
 def run(args) -> dict:
-    dataset_dir = rendered_world(args.world, n_frames=args.frames, width_px=args.width, height_px=args.height)
+    world = build_world(args.world)
+    world_lo, world_hi = world.bounds_m()
+    dataset_dir = rendered_world(world, n_frames=args.frames, width_px=args.width, height_px=args.height)
     dataset = open_dataset(dataset_dir)
     period_ns = int(1e9 / SENSOR_RATE_HZ)  # stamps as a 30 frames/s camera would give them
     payloads = [frame_message(f, ROBOT, i * period_ns).encode() for i, f in enumerate(dataset)]
@@ -98,12 +100,12 @@ def run(args) -> dict:
     )
     try:
         depth_only, depth_only_figures = run_pass(
-            session, payloads, settings_for(args.world, args.voxel_size, integrate_color=False), "depth only"
+            session, payloads, settings_for(world, args.voxel_size, integrate_color=False), "depth only"
         )
         del depth_only
         received["bytes"] = 0
         service, figures = run_pass(
-            session, payloads, settings_for(args.world, args.voxel_size, integrate_color=True), "RGB-D"
+            session, payloads, settings_for(world, args.voxel_size, integrate_color=True), "RGB-D"
         )
         bus_bytes = received["bytes"]
         raycast_ms: dict[int, float] = {}
@@ -139,8 +141,8 @@ def run(args) -> dict:
                 service.mapper.tsdf,
                 mesh,
                 tolerance_m=2 * voxel,
-                region_min_m=build_world(args.world).bounds_m()[0] - 0.01,
-                region_max_m=build_world(args.world).bounds_m()[1] + 0.01,
+                region_min_m=world_lo - 0.01,
+                region_max_m=world_hi + 0.01,
             ),
             3,
         ),

@@ -15,15 +15,15 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 from tqdm import tqdm
 
 from liftnav.datasets.calibration import NO_OVERRIDES, CameraOverrides, read_intrinsics_file
 from liftnav.datasets.frame import DatasetFrame
+from liftnav.images import encode_png
 from liftnav.messages import CameraIntrinsics
-from liftnav.ros.images import colour_rgb, depth_m, mono16
-from liftnav.ros.messages import field, matrix_of, stamp_ns
+from liftnav.ros.images import DEPTH_PNG_UNITS_PER_M, colour_bytes, depth_m, depth_png, intrinsics_of, mono16
+from liftnav.ros.messages import matrix_of, stamp_ns
 from liftnav.ros.tf_tree import TfTree
 
 log = logging.getLogger(__name__)
@@ -31,7 +31,6 @@ log = logging.getLogger(__name__)
 IMAGE, COMPRESSED = "sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage"
 CAMERA_INFO, TF_MESSAGE, ODOMETRY = "sensor_msgs/msg/CameraInfo", "tf2_msgs/msg/TFMessage", "nav_msgs/msg/Odometry"
 INSTANCE_TOPIC, INSTANCE_LABELS_TOPIC = "/liftnav/sim/instance", "/liftnav/sim/instance_labels"
-DEPTH_UNITS_PER_M = 1000.0
 
 
 def is_bag(path: Path) -> bool:
@@ -101,13 +100,6 @@ def _nearest(stamps: np.ndarray, stamp: int, tolerance_ns: int) -> int | None:
     return best if abs(int(stamps[best]) - stamp) <= tolerance_ns else None
 
 
-def _png16(image: np.ndarray) -> bytes:
-    ok, data = cv2.imencode(".png", image)
-    if not ok:
-        raise ValueError("a depth image could not be encoded")
-    return data.tobytes()
-
-
 class BagDataset:
     def __init__(self, path: Path, camera: CameraOverrides = NO_OVERRIDES, topics: BagTopics = DEFAULT_TOPICS) -> None:
         from rosbags.highlevel import AnyReader
@@ -164,7 +156,7 @@ class BagDataset:
         if not infos:
             raise ValueError(f"{info.topic} holds no message: the camera's intrinsics are needed")
         self.intrinsics = self._intrinsics(infos[0], camera)
-        self.depth_scale_per_m = DEPTH_UNITS_PER_M
+        self.depth_scale_per_m = DEPTH_PNG_UNITS_PER_M
         self.depth_units_per_m = camera.depth_scale_per_m  # 16UC1 in other units than mm: --depth-scale
         self.camera_frame = topics.camera_frame or colours[0][3]
         self._frames = self._paired(colours, depths, instances, topics.world_frame, tolerance_ns)
@@ -177,31 +169,22 @@ class BagDataset:
     @staticmethod
     def _colour(message) -> tuple[int, bytes, str, str]:
         """(stamp, encoded bytes, jpeg/png, frame_id): compressed images kept as they are."""
-        stamp, frame_id = stamp_ns(message.header), message.header.frame_id
-        if hasattr(message, "format") and any(k in message.format.lower() for k in ("jpeg", "jpg", "png")):
-            encoding = "png" if "png" in message.format.lower() else "jpeg"
-            return stamp, bytes(memoryview(message.data)), encoding, frame_id
-        ok, data = cv2.imencode(
-            ".jpg", cv2.cvtColor(colour_rgb(message), cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 95]
-        )
-        return stamp, data.tobytes(), "jpeg", frame_id
+        encoding, data = colour_bytes(message)
+        return stamp_ns(message.header), data, encoding, message.header.frame_id
 
     @staticmethod
     def _intrinsics(info, camera: CameraOverrides) -> CameraIntrinsics:
         if camera.intrinsics_file is not None:
             return read_intrinsics_file(camera.intrinsics_file)[0]
-        k = np.asarray(field(info, "k"), float)
-        if k.shape != (9,) or k[0] <= 0 or k[4] <= 0:
-            raise ValueError(f"the camera info's K {k.tolist()} is not a camera matrix; give --intrinsics FILE")
-        return CameraIntrinsics(width_px=int(info.width), height_px=int(info.height), fx_px=float(k[0]),
-                                fy_px=float(k[4]), cx_px=float(k[2]), cy_px=float(k[5]))  # fmt: skip
+        try:
+            return intrinsics_of(info)
+        except ValueError as error:
+            raise ValueError(f"{error}; give --intrinsics FILE") from None
 
     def _depth_png(self, message) -> bytes:
         if message.encoding.lower() in ("16uc1", "mono16") and self.depth_units_per_m:
-            metres = depth_m(message) * 1000.0 / self.depth_units_per_m
-        else:
-            metres = depth_m(message)
-        return _png16(np.clip(np.round(metres * DEPTH_UNITS_PER_M), 0, 65535).astype(np.uint16))
+            return depth_png(depth_m(message) * 1000.0 / self.depth_units_per_m)
+        return depth_png(depth_m(message))
 
     def _paired(self, colours, depths, instances, world_frame: str, tolerance_ns: int) -> list[_Frame]:
         depth_stamps = np.array([s for s, _ in depths], np.int64)
@@ -220,7 +203,7 @@ class BagDataset:
                 last_error = str(error)
                 continue
             j = _nearest(instance_stamps, stamp, tolerance_ns)
-            instance_png = None if j is None else _png16(mono16(instances[j][1]))
+            instance_png = None if j is None else encode_png(mono16(instances[j][1]))
             frames.append(_Frame(stamp, data, encoding, self._depth_png(depths[k][1]), world_from_camera, instance_png))
         if no_depth or no_pose:
             log.warning(

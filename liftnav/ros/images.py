@@ -1,9 +1,14 @@
-"""sensor_msgs/Image and CompressedImage to arrays: colour as RGB uint8, depth in metres."""
+"""sensor_msgs/Image, CompressedImage and CameraInfo to LiftNav's forms: colour as RGB uint8 or
+JPEG/PNG bytes, depth in metres or as a millimetre PNG, intrinsics."""
 
 import cv2
 import numpy as np
 
+from liftnav.images import encode_png
+from liftnav.messages import CameraIntrinsics
 from liftnav.ros.messages import field
+
+DEPTH_PNG_UNITS_PER_M = 1000.0  # the depth LiftNav hands on from ROS: uint16 millimetres
 
 COLOUR_ENCODINGS = {"rgb8": (3, None), "bgr8": (3, cv2.COLOR_BGR2RGB), "rgba8": (4, cv2.COLOR_RGBA2RGB),
                     "bgra8": (4, cv2.COLOR_BGRA2RGB), "mono8": (1, cv2.COLOR_GRAY2RGB)}  # fmt: skip
@@ -57,3 +62,25 @@ def mono16(message) -> np.ndarray:
     if message.encoding.lower() not in ("16uc1", "mono16"):
         raise ValueError(f"encoding {message.encoding!r} is not 16UC1 / mono16")
     return _rows(message, np.uint16, 1)[..., 0]
+
+
+def colour_bytes(message) -> tuple[str, bytes]:
+    """(jpeg or png, bytes): a JPEG / PNG CompressedImage as it is, anything else as JPEG."""
+    if hasattr(message, "format") and any(k in message.format.lower() for k in ("jpeg", "jpg", "png")):
+        return ("png" if "png" in message.format.lower() else "jpeg"), bytes(memoryview(message.data))
+    bgr = cv2.cvtColor(colour_rgb(message), cv2.COLOR_RGB2BGR)
+    return "jpeg", cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, 95])[1].tobytes()
+
+
+def depth_png(depth_m_image: np.ndarray) -> bytes:
+    """Metres -> uint16 PNG in DEPTH_PNG_UNITS_PER_M (millimetres), clipped to its range."""
+    return encode_png(np.clip(np.round(depth_m_image * DEPTH_PNG_UNITS_PER_M), 0, 65535).astype(np.uint16))
+
+
+def intrinsics_of(info) -> CameraIntrinsics:
+    """A CameraInfo's pinhole (K); ValueError when K is no camera matrix."""
+    k = np.asarray(field(info, "k"), float)
+    if k.shape != (9,) or k[0] <= 0 or k[4] <= 0:
+        raise ValueError(f"the camera info's K {k.tolist()} is not a camera matrix")
+    return CameraIntrinsics(width_px=int(info.width), height_px=int(info.height), fx_px=float(k[0]),
+                            fy_px=float(k[4]), cx_px=float(k[2]), cy_px=float(k[5]))  # fmt: skip

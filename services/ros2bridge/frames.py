@@ -6,15 +6,14 @@ import threading
 from collections import deque
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
+from liftnav.images import encode_png
 from liftnav.messages import CameraIntrinsics
-from liftnav.ros.images import colour_rgb, depth_m, mono16
-from liftnav.ros.messages import field, matrix_of, stamp_ns
+from liftnav.ros.images import colour_bytes, depth_m, depth_png, intrinsics_of, mono16
+from liftnav.ros.messages import matrix_of, stamp_ns
 from liftnav.ros.tf_tree import TfTree
 
-DEPTH_UNITS_PER_M = 1000.0
 KEPT = 30  # recent images of each stream kept for pairing
 TF_KEPT_NS = 10_000_000_000  # moving tf edges keep this much history
 
@@ -28,18 +27,6 @@ class PairedFrame:
     color: bytes
     depth_png: bytes
     instance_png: bytes | None
-
-
-def _png16(image: np.ndarray) -> bytes:
-    return cv2.imencode(".png", image)[1].tobytes()
-
-
-def intrinsics_of(info) -> CameraIntrinsics:
-    k = np.asarray(field(info, "k"), float)
-    if k.shape != (9,) or k[0] <= 0 or k[4] <= 0:
-        raise ValueError(f"camera info K {k.tolist()} is not a camera matrix")
-    return CameraIntrinsics(width_px=int(info.width), height_px=int(info.height), fx_px=float(k[0]),
-                            fy_px=float(k[4]), cx_px=float(k[2]), cy_px=float(k[5]))  # fmt: skip
 
 
 class FramePairing:
@@ -59,22 +46,17 @@ class FramePairing:
 
     def add_colour(self, message) -> None:
         stamp, frame_id = stamp_ns(message.header), message.header.frame_id
-        if hasattr(message, "format") and any(k in message.format.lower() for k in ("jpeg", "jpg", "png")):
-            encoding, data = ("png" if "png" in message.format.lower() else "jpeg"), bytes(memoryview(message.data))
-        else:
-            rgb = colour_rgb(message)
-            encoding, data = "jpeg", cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))[1].tobytes()
+        encoding, data = colour_bytes(message)
         with self._lock:
             self._colour.append((stamp, encoding, data, frame_id))
 
     def add_depth(self, message) -> None:
-        metres = depth_m(message)
-        png = _png16(np.clip(np.round(metres * DEPTH_UNITS_PER_M), 0, 65535).astype(np.uint16))
+        png = depth_png(depth_m(message))
         with self._lock:
             self._depth.append((stamp_ns(message.header), png))
 
     def add_instance(self, message) -> None:
-        png = _png16(mono16(message))
+        png = encode_png(mono16(message))
         with self._lock:
             self._instance.append((stamp_ns(message.header), png))
 

@@ -28,9 +28,10 @@ from liftnav.bus import (
 )
 from liftnav.map_grid import apply_slices
 from liftnav.messages import MapSlices, ObjectList, RGBDFrame, RobotPose, Trajectory
+from liftnav.ros.images import DEPTH_PNG_UNITS_PER_M
 from liftnav.ros.messages import ROS2
 from services.ros2bridge import to_ros, wire
-from services.ros2bridge.frames import DEPTH_UNITS_PER_M, FramePairing
+from services.ros2bridge.frames import FramePairing
 from services.ros2bridge.settings import Ros2BridgeSettings
 
 log = logging.getLogger(__name__)
@@ -117,7 +118,7 @@ class Ros2Bridge:
                 color_encoding=frame.color_encoding,
                 color=frame.color,
                 depth_png=frame.depth_png,
-                depth_scale_per_m=DEPTH_UNITS_PER_M,
+                depth_scale_per_m=DEPTH_PNG_UNITS_PER_M,
                 instance_png=frame.instance_png,
                 instance_labels=self.instance_labels if frame.instance_png is not None else {},
             )

@@ -15,7 +15,7 @@ import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, declare_presence, declare_status, subscribe
-from liftnav.images import decode_rgb, decode_uint16_png
+from liftnav.images import decode_rgb, decode_uint16_png, encode_png
 from liftnav.messages import MessageError, RGBDFrame, SplatRenderRequest, SplatView
 from services.splatter.ply import load_ply, save_ply
 from services.splatter.settings import SplatterSettings
@@ -23,10 +23,6 @@ from services.splatter.torch_rasterizer import Camera, render
 from services.splatter.training import Trainer
 
 log = logging.getLogger(__name__)
-
-
-def _png(image: np.ndarray) -> bytes:
-    return cv2.imencode(".png", image)[1].tobytes()
 
 
 class Splatter:
@@ -77,8 +73,8 @@ class Splatter:
                 robot_id=self.settings.robot_id,
                 gaussians=count,
                 render_ms=(time.perf_counter() - started) * 1000,
-                color_png=_png(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)),
-                depth_png=_png(depth_mm),
+                color_png=encode_png(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)),
+                depth_png=encode_png(depth_mm),
             )
             query.reply(keys.splat_render(self.settings.robot_id), view.encode())
             self.renders += 1
