@@ -173,6 +173,11 @@ def _inject(fault: Fault, stack: LocalStack, disks: dict[str, Tmpfs], run_s, fau
         disks["registry"].read_only(False)
     elif fault.name == "state disk full":
         filler = disks["state"].fill()
+        # One write is asked for while the disk is full: the periodic snapshot and the goal records
+        # fall inside a short window only by chance.
+        for reply in stack.session.get(keys.map_snapshot(ROBOT), timeout=10.0):
+            answer = "saved" if reply.ok is not None else reply.err.payload.to_string()
+            fault.notes.append(f"a map snapshot asked for on the full disk: {answer}")
         time.sleep(fault_s)
         filler.unlink()
     fault.cleared_s = run_s()
@@ -289,8 +294,8 @@ def run(args) -> dict:
             player += ["--mode", "client", "--connect", stack.endpoint("control"), "--rate-hz", str(args.rate_hz)]
             registry_reset_at = None
             n = 0
-            # Faults and replays when they are due, a fault first; every replay runs, late if need be.
-            while run_s() < run_s_total or n < args.reconnects:
+            # Faults and replays when they are due, a fault first; every fault and replay runs, late if need be.
+            while run_s() < run_s_total or n < args.reconnects or pending:
                 if pending and run_s() >= pending[0].at_fraction * run_s_total:
                     fault = pending.pop(0)
                     if not fault.skipped:
