@@ -22,6 +22,7 @@ ALPHA_MAX = 0.99
 ALPHA_MIN = 1.0 / 255.0
 T_MIN = 1e-4
 SIGMAS = 3.0
+CHUNK = 16  # Gaussians per tile blended in one step
 
 
 @dataclass
@@ -84,51 +85,87 @@ def project(gaussians: Gaussians, camera: Camera) -> Projected:
     return Projected(torch.stack([u, v], -1), conics, z, radii, visible)
 
 
-def _blend(pixels: torch.Tensor, order: torch.Tensor, projected: Projected, opacities, colours):
-    """(P, 2) pixel centres, (K,) Gaussians front to back -> (rgb (P, 3), depth (P,), alpha (P,))."""
-    offset = pixels[:, None, :] - projected.means_px[order][None]  # (P, K, 2)
-    a, b, c = projected.conics[order].unbind(-1)
-    power = -0.5 * (a * offset[..., 0] ** 2 + c * offset[..., 1] ** 2) - b * offset[..., 0] * offset[..., 1]
-    alpha = torch.clamp(opacities[order] * torch.exp(torch.clamp(power, max=0.0)), max=ALPHA_MAX)
-    alpha = torch.where((power <= 0) & (alpha >= ALPHA_MIN), alpha, torch.zeros_like(alpha))
-    after = torch.cumprod(1.0 - alpha, dim=1)  # transmittance after each Gaussian
-    before = torch.cat([torch.ones_like(after[:, :1]), after[:, :-1]], dim=1)
-    weights = alpha * before * (after >= T_MIN)
-    return weights @ colours[order], weights @ projected.depths[order], weights.sum(dim=1)
+def _tile_lists(projected: Projected, tiles_x: int, tiles_y: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Every (tile, Gaussian) pair whose 3-sigma box touches the tile, sorted by tile and then by
+    depth, as gsplat's intersection step: (Gaussian ids (I,), first pair of each tile (tiles,),
+    pairs per tile (tiles,))."""
+    device = projected.depths.device
+    ids = torch.nonzero(projected.visible).squeeze(1)
+    u, v, radius = projected.means_px[ids, 0].detach(), projected.means_px[ids, 1].detach(), projected.radii_px[ids]
+    first_x = torch.clamp(torch.floor((u - radius) / TILE_PX), 0, tiles_x - 1).long()
+    last_x = torch.clamp(torch.floor((u + radius) / TILE_PX), 0, tiles_x - 1).long()
+    first_y = torch.clamp(torch.floor((v - radius) / TILE_PX), 0, tiles_y - 1).long()
+    last_y = torch.clamp(torch.floor((v + radius) / TILE_PX), 0, tiles_y - 1).long()
+    span_x = last_x - first_x + 1
+    per_gaussian = span_x * (last_y - first_y + 1)
+    pair_gaussian = torch.repeat_interleave(torch.arange(len(ids), device=device), per_gaussian)
+    starts = torch.cumsum(per_gaussian, 0) - per_gaussian
+    local = torch.arange(len(pair_gaussian), device=device) - starts[pair_gaussian]
+    tile = (first_y[pair_gaussian] + local // span_x[pair_gaussian]) * tiles_x + first_x[pair_gaussian]
+    tile = tile + local % span_x[pair_gaussian]
+    depth_rank = torch.empty_like(ids)
+    depth_rank[torch.argsort(projected.depths[ids].detach())] = torch.arange(len(ids), device=device)
+    order = torch.argsort(tile * max(len(ids), 1) + depth_rank[pair_gaussian])
+    counts = torch.bincount(tile, minlength=tiles_x * tiles_y)
+    return ids[pair_gaussian[order]], torch.cumsum(counts, 0) - counts, counts
 
 
 def render(gaussians: Gaussians, camera: Camera, background=(0.0, 0.0, 0.0)) -> Rendered:
+    """Every tile at once, CHUNK Gaussians at a time front to back; a tile stops once all its pixels
+    are saturated (gsplat's early stop), so the work follows what is seen, not what is behind it."""
     projected = project(gaussians, camera)
     opacities, colours = gaussians.opacities(), gaussians.colours()
     device, dtype = gaussians.means.device, gaussians.means.dtype
     tiles_x, tiles_y = -(-camera.width // TILE_PX), -(-camera.height // TILE_PX)
-    grid_v, grid_u = torch.meshgrid(torch.arange(TILE_PX, device=device), torch.arange(TILE_PX, device=device),
-                                    indexing="ij")  # fmt: skip
-    tile_pixels = torch.stack([grid_u.reshape(-1), grid_v.reshape(-1)], -1).to(dtype) + 0.5  # pixel centres
+    n_tiles, n_pixels = tiles_x * tiles_y, TILE_PX * TILE_PX
     with torch.no_grad():
-        u, v = projected.means_px[:, 0], projected.means_px[:, 1]
-        radius = projected.radii_px
-        first_x = torch.clamp(torch.floor((u - radius) / TILE_PX), 0, tiles_x - 1)
-        last_x = torch.clamp(torch.floor((u + radius) / TILE_PX), 0, tiles_x - 1)
-        first_y = torch.clamp(torch.floor((v - radius) / TILE_PX), 0, tiles_y - 1)
-        last_y = torch.clamp(torch.floor((v + radius) / TILE_PX), 0, tiles_y - 1)
-        by_depth = torch.argsort(torch.where(projected.visible, projected.depths, torch.inf))
+        pair_ids, pair_start, pair_count = _tile_lists(projected, tiles_x, tiles_y)
+        grid_v, grid_u = torch.meshgrid(torch.arange(TILE_PX, device=device), torch.arange(TILE_PX, device=device),
+                                        indexing="ij")  # fmt: skip
+        tile_index = torch.arange(n_tiles, device=device)
+        origin = torch.stack([tile_index % tiles_x, tile_index // tiles_x], -1) * TILE_PX
+        pixels_px = (origin[:, None, :] + torch.stack([grid_u.reshape(-1), grid_v.reshape(-1)], -1)).to(dtype) + 0.5
+        lane = torch.arange(CHUNK, device=device)
+    transmittance = torch.ones(n_tiles, n_pixels, dtype=dtype, device=device)
+    colour_sum = torch.zeros(n_tiles, n_pixels, 3, dtype=dtype, device=device)
+    depth_sum = torch.zeros(n_tiles, n_pixels, dtype=dtype, device=device)
+    active = tile_index[pair_count > 0]
+    stopped = torch.zeros(n_tiles, n_pixels, dtype=torch.bool, device=device)
+    saturated = torch.zeros(n_tiles, dtype=torch.bool, device=device)
+    for first in range(0, int(pair_count.max()) if len(pair_ids) else 0, CHUNK):
+        with torch.no_grad():
+            active = active[(pair_count[active] > first) & ~saturated[active]]
+            if not len(active):
+                break
+            slot = first + lane
+            in_list = slot[None, :] < pair_count[active, None]  # (A, C)
+            ids = pair_ids[torch.where(in_list, pair_start[active, None] + slot[None, :], 0)]
+        dx = pixels_px[active, :, None, 0] - projected.means_px[ids, 0][:, None, :]  # (A, P, C)
+        dy = pixels_px[active, :, None, 1] - projected.means_px[ids, 1][:, None, :]
+        a, b, c = (projected.conics[ids, k][:, None, :] for k in range(3))
+        power = -0.5 * (a * dx * dx + c * dy * dy) - b * dx * dy
+        alpha = torch.clamp(opacities[ids][:, None, :] * torch.exp(torch.clamp(power, max=0.0)), max=ALPHA_MAX)
+        alpha = torch.where((power <= 0) & (alpha >= ALPHA_MIN) & in_list[:, None, :], alpha, torch.zeros_like(alpha))
+        carried = transmittance[active][..., None]  # (A, P, 1)
+        live = ~stopped[active]
+        after = carried * torch.cumprod(1.0 - alpha, dim=2)
+        before = torch.cat([carried, after[..., :-1]], dim=2)
+        weights = alpha * before * ((after >= T_MIN) & live[..., None])
+        colour_sum = colour_sum.index_add(0, active, torch.einsum("apc,ack->apk", weights, colours[ids]))
+        depth_sum = depth_sum.index_add(0, active, torch.einsum("apc,ac->ap", weights, projected.depths[ids]))
+        with torch.no_grad():
+            stops_here = live & (after[..., -1] < T_MIN)
+        # a pixel that stops keeps the light it had before the Gaussian that would have taken it
+        # under T_MIN (the weights telescope: their sum is the light given away)
+        kept = torch.where(live & ~stops_here, after[..., -1], carried[..., 0] - weights.sum(dim=2))
+        transmittance = transmittance.index_copy(0, active, kept)
+        with torch.no_grad():
+            stopped[active] = stopped[active] | stops_here
+            saturated = stopped.all(dim=1)
+    alpha_sum = 1.0 - transmittance
     background = torch.as_tensor(background, dtype=dtype, device=device)
-    rows = []
-    for ty in range(tiles_y):
-        row = []
-        for tx in range(tiles_x):
-            with torch.no_grad():
-                covers = projected.visible & (first_x <= tx) & (last_x >= tx) & (first_y <= ty) & (last_y >= ty)
-                order = by_depth[covers[by_depth]]
-            pixels = tile_pixels + torch.tensor([tx * TILE_PX, ty * TILE_PX], dtype=dtype, device=device)
-            if len(order) == 0:
-                rgb = background.expand(TILE_PX * TILE_PX, 3)
-                depth = alpha = torch.zeros(TILE_PX * TILE_PX, dtype=dtype, device=device)
-            else:
-                rgb, depth, alpha = _blend(pixels, order, projected, opacities, colours)
-                rgb = rgb + (1.0 - alpha)[:, None] * background
-            row.append(torch.cat([rgb, depth[:, None], alpha[:, None]], -1).reshape(TILE_PX, TILE_PX, 5))
-        rows.append(torch.cat(row, dim=1))
-    image = torch.cat(rows, dim=0)[: camera.height, : camera.width]
+    rgb = colour_sum + transmittance[..., None] * background
+    image = torch.cat([rgb, depth_sum[..., None], alpha_sum[..., None]], -1)
+    image = image.reshape(tiles_y, tiles_x, TILE_PX, TILE_PX, 5).permute(0, 2, 1, 3, 4)
+    image = image.reshape(tiles_y * TILE_PX, tiles_x * TILE_PX, 5)[: camera.height, : camera.width]
     return Rendered(image[..., :3], image[..., 3], image[..., 4])
