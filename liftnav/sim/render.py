@@ -1,4 +1,5 @@
-"""RGB, z-depth and instance masks of a world, rendered by ray casting (Open3D RaycastingScene)."""
+"""RGB, z-depth and instance masks of a world, rendered by ray casting (Open3D RaycastingScene):
+each object's colour, shaded by |n.d| and modulated by its procedural texture (textures.py)."""
 
 from dataclasses import dataclass
 
@@ -8,6 +9,7 @@ import open3d.core as o3c
 
 from liftnav.geometry import invert_rigid
 from liftnav.messages import CameraIntrinsics
+from liftnav.sim.textures import textured_rgb
 from liftnav.sim.world import World
 
 
@@ -33,6 +35,7 @@ class Renderer:
         self._palette = np.zeros((int(self._triangle_instance.max()) + 1, 3), np.float32)
         for obj in world.objects:
             self._palette[obj.id] = obj.color_rgb
+        self._labels = world.labels()
 
     def render(self, world_from_camera: np.ndarray, intrinsics: CameraIntrinsics) -> RenderedFrame:
         rays = o3d.t.geometry.RaycastingScene.create_rays_pinhole(
@@ -55,4 +58,7 @@ class Renderer:
         unit_dirs = directions / np.linalg.norm(directions, axis=-1, keepdims=True)
         shade = 0.35 + 0.65 * np.abs(np.sum(normals * unit_dirs, axis=-1))
         rgb = self._palette[instance] * np.where(valid, shade, 0.0)[..., None]
+        origins, hits = rays.numpy()[..., :3][valid], t_hit[valid][:, None]
+        rgb[valid] = textured_rgb(rgb[valid], self._labels, instance[valid], origins + hits * directions[valid],
+                                  normals[valid])  # fmt: skip
         return RenderedFrame(np.clip(rgb, 0, 255).astype(np.uint8), depth_m, instance)

@@ -90,8 +90,9 @@ class World:
         for array in (vertices.round(5), triangles, instance, np.asarray(self.camera_stations, float).round(5)):
             digest.update(np.ascontiguousarray(array).tobytes())
         from liftnav.sim.camera_path import CAMERA_PATH_VERSION
+        from liftnav.sim.textures import TEXTURE_VERSION
 
-        digest.update(f"{self.camera_frames} {CAMERA_PATH_VERSION}".encode())
+        digest.update(f"{self.camera_frames} {CAMERA_PATH_VERSION} textures {TEXTURE_VERSION}".encode())
         if self.camera_height_m != 1.4:  # (so that the built-in worlds' caches stay valid)
             digest.update(f"{self.camera_height_m:.4f}".encode())
         return digest.hexdigest()[:10]
