@@ -193,8 +193,13 @@ def _up(args) -> None:
 
     from liftnav.datasets import open_dataset
     from liftnav.play import play
+    from liftnav.service_registry import default_services, services
     from liftnav.stack import LocalStack
 
+    on_demand = sorted(name for name, s in services().items() if s.on_demand)
+    unknown = sorted(set(args.with_services or ()) - set(on_demand))
+    if unknown:
+        raise ValueError(f"--with takes the on-demand services ({', '.join(on_demand)}), not {', '.join(unknown)}")
     fleet = _fleet(args)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -207,6 +212,7 @@ def _up(args) -> None:
         topology="router" if args.router else "mesh",
         token=args.token or os.environ.get("LIFTNAV_TOKEN") or None,
         supervise=True,
+        services=default_services() + tuple(dict.fromkeys(args.with_services or ())),
     ) as stack:
         topology = f"router on {stack.endpoint('control')}" if args.router else "peer mesh"
         print(
@@ -367,6 +373,10 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--world", action="append", help="a world per robot (repeat for a fleet); default demo")
     source.add_argument("--dataset", action="append", help="a dataset per robot (repeat for a fleet)")
     up.add_argument("--port", type=int, default=8000)
+    up.add_argument(
+        "--with", dest="with_services", action="append", metavar="SERVICE",
+        help="also run an on-demand service, supervised like the rest: splatter (the Gaussian splat), ros2bridge",
+    )  # fmt: skip
     up.add_argument("--robot", action="append", help="robot names in order (default robot1, robot2, ...)")
     up.add_argument("--rate-hz", type=float, default=10.0)
     up.add_argument("--loops", type=int, default=1)
@@ -471,6 +481,16 @@ def build_parser() -> argparse.ArgumentParser:
     soak.add_argument("--out-dir", default="out/soak", help="logs/ and the state folder go here")
     soak.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
     soak.set_defaults(func=_bench)
+    splat = bench.add_parser("splat", help="the Gaussian splat vs the TSDF's colour on held-out views; render time")
+    splat.add_argument("--world", default="demo")
+    splat.add_argument("--width", type=_positive_int, default=320)
+    splat.add_argument("--height", type=_positive_int, default=240)
+    splat.add_argument("--rate-hz", type=_positive_float, default=10.0, help="the stream's frame rate")
+    splat.add_argument("--refine-s", type=_positive_float, default=60.0, help="idle refinement after the stream")
+    splat.add_argument("--threads", type=_positive_int, default=2, help="the splatter's torch threads")
+    splat.add_argument("--out", default="out/bench-splat", help="the picture and the logs ('' for no picture)")
+    splat.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+    splat.set_defaults(func=_bench)
     planner = bench.add_parser(
         "planner", help="the paper's planner benchmark (Tables I and II, Figs. 3 and 4), every profile side by side"
     )

@@ -35,6 +35,11 @@ def splat_snapshot(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/gs/snapshot"
 
 
+def splat_ply(robot_id: str) -> str:
+    """Queryable: the robot's splat as it is now, the bytes of a 3DGS .ply."""
+    return f"{PREFIX}/{robot_id}/gs/ply"
+
+
 def detections(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/detections"
 

@@ -115,6 +115,24 @@ class CameraIntrinsics(Model):
         """K, 3x3 float64."""
         return np.array([[self.fx_px, 0.0, self.cx_px], [0.0, self.fy_px, self.cy_px], [0.0, 0.0, 1.0]])
 
+    @classmethod
+    def pinhole(cls, width_px: int, height_px: int, hfov_rad: float) -> "CameraIntrinsics":
+        """A centred pinhole of square pixels with this horizontal field of view."""
+        f = 0.5 * width_px / np.tan(hfov_rad / 2)
+        return cls(width_px=width_px, height_px=height_px, fx_px=f, fy_px=f, cx_px=width_px / 2 - 0.5,
+                   cy_px=height_px / 2 - 0.5)  # fmt: skip
+
+    def scaled(self, factor: float) -> "CameraIntrinsics":
+        """The same camera's image `factor` times as large (OpenCV pixel centres: x -> (x + 0.5) f - 0.5)."""
+        return CameraIntrinsics(
+            width_px=round(self.width_px * factor),
+            height_px=round(self.height_px * factor),
+            fx_px=self.fx_px * factor,
+            fy_px=self.fy_px * factor,
+            cx_px=(self.cx_px + 0.5) * factor - 0.5,
+            cy_px=(self.cy_px + 0.5) * factor - 0.5,
+        )
+
 
 class RGBDFrame(Message):
     """One RGB-D frame. The camera uses the OpenCV convention (x right, y down, z forward)."""

@@ -107,6 +107,8 @@ BUILT_IN = (
                 f"{ROBOT}/plan",
                 f"{ROBOT}/map/slices",
                 f"{ROBOT}/map/snapshot",
+                f"{ROBOT}/gs/render",
+                f"{ROBOT}/gs/ply",
                 keys.STATUS_ALL,
             ),
             watches_every_service=True,
@@ -134,7 +136,9 @@ BUILT_IN = (
         env_prefix="SPLATTER_",
         placement="GPU",
         per_robot=True,
-        bus=BusUse(subscribes=(f"{ROBOT}/rgbd",), serves=(f"{ROBOT}/gs/render", f"{ROBOT}/gs/snapshot")),
+        bus=BusUse(
+            subscribes=(f"{ROBOT}/rgbd",), serves=(f"{ROBOT}/gs/render", f"{ROBOT}/gs/snapshot", f"{ROBOT}/gs/ply")
+        ),
         state={"SPLATTER_SNAPSHOT_PATH": "splat-{robot}.ply"},
         on_demand=True,  # until its CPU budget beside the mapper is measured (issue 17)
     ),

@@ -21,10 +21,7 @@ class RenderedFrame:
 
 
 def default_intrinsics(width_px: int = 320, height_px: int = 240, hfov_rad: float = np.deg2rad(75)) -> CameraIntrinsics:
-    f = 0.5 * width_px / np.tan(hfov_rad / 2)
-    return CameraIntrinsics(
-        width_px=width_px, height_px=height_px, fx_px=f, fy_px=f, cx_px=width_px / 2 - 0.5, cy_px=height_px / 2 - 0.5
-    )
+    return CameraIntrinsics.pinhole(width_px, height_px, hfov_rad)
 
 
 class Renderer:

@@ -8,7 +8,7 @@ from fastapi.responses import JSONResponse
 
 import liftnav
 from liftnav.bus import alive_services
-from services.gateway import dashboard, events, fleet, goals, maps, metrics, objects
+from services.gateway import dashboard, events, fleet, goals, maps, metrics, objects, views
 from services.gateway.auth import Authorizer, authorize
 from services.gateway.bus_client import GatewayBus, ServiceUnavailable
 from services.gateway.deps import BusDep
@@ -33,7 +33,7 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
     )
     app.state.metrics = metrics.GatewayMetrics(bus)
     app.state.metrics.install(app)
-    for module in (goals, objects, fleet, maps, events, metrics):
+    for module in (goals, objects, fleet, maps, views, events, metrics):
         app.include_router(module.router, dependencies=[Depends(authorize)])
     app.include_router(dashboard.router)  # the page itself holds no data; it asks with the token it is given
     app.add_middleware(BodyLimit, max_body_bytes=settings.max_body_bytes)

@@ -11,7 +11,17 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, decode_or_drop, put, subscribe
 from liftnav.map_follower import MapFollower
-from liftnav.messages import MapSlices, ObjectInstance, ObjectList, PlanReply, PlanRequest, RobotPose, Trajectory
+from liftnav.messages import (
+    MapSlices,
+    ObjectInstance,
+    ObjectList,
+    PlanReply,
+    PlanRequest,
+    RobotPose,
+    SplatRenderRequest,
+    SplatView,
+    Trajectory,
+)
 from services.gateway.events import EventHub
 from services.gateway.schemas import ObjectOut
 
@@ -34,10 +44,17 @@ class GatewayBus:
     the event hub), and the queries the REST handlers make."""
 
     def __init__(
-        self, session: zenoh.Session, *, plan_timeout_s: float, registry_timeout_s: float, events: EventHub
+        self,
+        session: zenoh.Session,
+        *,
+        plan_timeout_s: float,
+        registry_timeout_s: float,
+        events: EventHub,
+        view_timeout_s: float = 20.0,
     ) -> None:
         self.session = session
         self.plan_timeout_s = plan_timeout_s
+        self.view_timeout_s = view_timeout_s
         self.registry_timeout_s = registry_timeout_s
         self.events = events
         self.counters = BusCounters()
@@ -157,6 +174,18 @@ class GatewayBus:
     def snapshot(self, robot_id: str, timeout_s: float = 30.0) -> str:
         """Has the robot's mapper save a snapshot now; the path it wrote, on the mapper's disk."""
         return self._get_one(keys.map_snapshot(robot_id), None, timeout_s, f"mapper of {robot_id}").decode()
+
+    def splat_view(self, request: SplatRenderRequest) -> SplatView:
+        what = f"splatter of {request.robot_id} (liftnav up --with splatter; the compose profile splat)"
+        payload = self._get_one(keys.splat_render(request.robot_id), request.encode(), self.view_timeout_s, what)
+        view = decode_or_drop(payload, SplatView, keys.splat_render(request.robot_id), self.counters)
+        if view is None:
+            raise ServiceUnavailable(f"the splatter of {request.robot_id} answered with a malformed view")
+        return view
+
+    def splat_ply(self, robot_id: str) -> bytes:
+        what = f"splatter of {robot_id} (liftnav up --with splatter; the compose profile splat)"
+        return self._get_one(keys.splat_ply(robot_id), None, self.view_timeout_s, what)
 
     def publish_trajectory(self, trajectory: Trajectory) -> None:
         put(self.session, keys.trajectory(trajectory.robot_id), trajectory.encode())

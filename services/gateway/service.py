@@ -26,6 +26,7 @@ class GatewayService:
             self.session,
             plan_timeout_s=self.settings.plan_timeout_s,
             registry_timeout_s=self.settings.registry_timeout_s,
+            view_timeout_s=self.settings.view_timeout_s,
             events=EventHub(),
         )
         try:

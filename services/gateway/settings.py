@@ -18,6 +18,7 @@ class GatewaySettings(BaseSettings):
     zenoh: ZenohSettings = ZenohSettings()
     plan_timeout_s: Annotated[float, Field(gt=0, le=60)] = 5.0
     registry_timeout_s: Annotated[float, Field(gt=0, le=30)] = 1.0
+    view_timeout_s: Annotated[float, Field(gt=0, le=60)] = 20.0  # a splat view or .ply (a CPU render waits for a step)
     tokens: list[TokenGrant] = Field(default_factory=list, description="JSON list of {name, token, scope, robots}")
     tokens_file: Path | None = Field(None, description="a JSON file of the same list (a mounted secret)")
     auth_disabled: bool = Field(False, description="serve every request without a token: a trusted network only")

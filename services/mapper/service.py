@@ -25,7 +25,6 @@ from services.mapper.settings import MapperSettings
 from services.mapper.slices import GridCrop, SliceTracker, crop_known, map_slices_message
 from services.mapper.snapshot import load_snapshot, save_snapshot
 from services.mapper.stage_timer import StageTimer
-from services.mapper.tsdf import TsdfParams
 from services.mapper.versions import MapVersions
 
 log = logging.getLogger(__name__)
@@ -37,15 +36,7 @@ class MapperService:
         self.session = session
         self.device = open_device(settings.device)
         self.mapper = Mapper(
-            TsdfParams(
-                voxel_size_m=settings.voxel_size_m,
-                block_resolution=settings.block_resolution,
-                block_count=settings.block_count,
-                trunc_voxel_multiplier=settings.trunc_voxel_multiplier,
-                depth_max_m=settings.depth_max_m,
-                integrate_color=settings.integrate_color,
-                device=settings.device,
-            ),
+            settings.tsdf_params(),
             planning_cell_m=settings.planning_cell_m,
             bounds_min_m=settings.bounds_min_m,
             bounds_max_m=settings.bounds_max_m,

@@ -45,6 +45,20 @@ class MapperSettings(BaseSettings):
     snapshot_dir: Path | None = Field(None, description="where snapshots go; none: no snapshots")
     snapshot_interval_s: Annotated[float, Field(ge=0)] = 60.0
 
+    def tsdf_params(self):
+        """The TSDF's parameters among these settings."""
+        from services.mapper.tsdf import TsdfParams
+
+        return TsdfParams(
+            voxel_size_m=self.voxel_size_m,
+            block_resolution=self.block_resolution,
+            block_count=self.block_count,
+            trunc_voxel_multiplier=self.trunc_voxel_multiplier,
+            depth_max_m=self.depth_max_m,
+            integrate_color=self.integrate_color,
+            device=self.device,
+        )
+
     @model_validator(mode="after")
     def _check(self) -> "MapperSettings":
         if any(hi <= lo for lo, hi in zip(self.bounds_min_m, self.bounds_max_m)):

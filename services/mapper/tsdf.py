@@ -127,6 +127,35 @@ class TsdfMap:
             depth = np.repeat(np.repeat(depth, stride_px, axis=0), stride_px, axis=1)[:height_px, :width_px]
         return np.ascontiguousarray(depth)
 
+    def raycast_color(
+        self, camera_matrix: np.ndarray, world_from_camera: np.ndarray, width_px: int, height_px: int
+    ) -> np.ndarray:
+        """(H, W, 3) uint8 colour of the TSDF surface seen from a camera (black where none): the
+        map's own photo view, the baseline a splat has to beat."""
+        if not self.params.integrate_color:
+            raise ValueError("this map does not fuse colour (MAPPER_INTEGRATE_COLOR=false)")
+        intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
+        keys = self._grid.hashmap().key_tensor()[self._grid.hashmap().active_buf_indices()]
+        for _ in range(2):  # the first cast over more blocks than before sizes Open3D's buffer (raycast_depth)
+            out = self._grid.ray_cast(
+                keys.to(o3c.int32) if keys.dtype != o3c.int32 else keys,
+                intrinsic,
+                extrinsic,
+                width_px,
+                height_px,
+                render_attributes=["color", "depth"],
+                depth_scale=1.0,
+                depth_min=self.params.depth_min_m,
+                depth_max=self.params.depth_max_m,
+                weight_threshold=1.0,
+                trunc_voxel_multiplier=self.params.trunc_voxel_multiplier,
+            )
+        color = out["color"].cpu().numpy()
+        seen = np.isfinite(out["depth"].cpu().numpy()[..., 0]) & (out["depth"].cpu().numpy()[..., 0] > 0)
+        color = np.where(seen[..., None] & np.isfinite(color), color, 0.0)
+        scale = 255.0 if color.max(initial=0.0) <= 1.0 + 1e-6 else 1.0
+        return np.clip(color * scale, 0, 255).round().astype(np.uint8)
+
     def block_voxels(self, block_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For the allocated blocks among keys: (keys (n, 3), sdf_m (n, R, R, R) [z, y, x], weight (same))."""
         r = self.params.block_resolution

@@ -8,10 +8,10 @@ C1, C2 = 0.01**2, 0.03**2
 
 
 def _window(device, dtype) -> torch.Tensor:
+    """The 1D Gaussian taps (3, 1, 1, WINDOW_PX): the 2D window is separable, blurred rows then columns."""
     x = torch.arange(WINDOW_PX, device=device, dtype=dtype) - WINDOW_PX // 2
     g = torch.exp(-(x**2) / (2 * WINDOW_SIGMA_PX**2))
-    g = g / g.sum()
-    return (g[:, None] * g[None, :]).expand(3, 1, WINDOW_PX, WINDOW_PX).contiguous()
+    return (g / g.sum()).expand(3, 1, 1, WINDOW_PX).contiguous()
 
 
 def ssim(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -20,7 +20,8 @@ def ssim(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     w = _window(a.device, a.dtype)
 
     def blur(t):
-        return torch.nn.functional.conv2d(t, w, padding=WINDOW_PX // 2, groups=3)
+        rows = torch.nn.functional.conv2d(t, w, padding=(0, WINDOW_PX // 2), groups=3)
+        return torch.nn.functional.conv2d(rows, w.transpose(2, 3), padding=(WINDOW_PX // 2, 0), groups=3)
 
     mu_x, mu_y = blur(x), blur(y)
     var_x, var_y = blur(x * x) - mu_x**2, blur(y * y) - mu_y**2

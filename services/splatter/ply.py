@@ -19,8 +19,8 @@ PROPERTIES = ("x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2", "op
               "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3")  # fmt: skip
 
 
-def save_ply(gaussians: Gaussians, path) -> Path:
-    path = Path(path)
+def ply_bytes(gaussians: Gaussians) -> bytes:
+    """The whole .ply file: header and binary little-endian vertices."""
     columns = [
         gaussians.means,
         torch.zeros_like(gaussians.means),
@@ -32,10 +32,13 @@ def save_ply(gaussians: Gaussians, path) -> Path:
     data = torch.cat([c.detach().to("cpu", torch.float32) for c in columns], dim=1).numpy()
     header = ["ply", "format binary_little_endian 1.0", f"element vertex {len(data)}"]
     header += [f"property float {name}" for name in PROPERTIES] + ["end_header"]
+    return ("\n".join(header) + "\n").encode("ascii") + np.ascontiguousarray(data, "<f4").tobytes()
+
+
+def save_ply(gaussians: Gaussians, path) -> Path:
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "wb") as file:
-        file.write(("\n".join(header) + "\n").encode("ascii"))
-        file.write(np.ascontiguousarray(data, "<f4").tobytes())
+    path.write_bytes(ply_bytes(gaussians))
     return path
 
 

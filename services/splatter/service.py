@@ -1,12 +1,19 @@
-"""The splatter's run loop: the robot's newest frame becomes a keyframe when the camera has moved
-(training.py), each keyframe gets its optimisation steps, and between frames the splat keeps being
-refined over every keyframe. Queryables: `gs/render` (SplatRenderRequest -> SplatView), `gs/snapshot`
-(writes the .ply), and the status (Gaussians, iterations, keyframes, recent PSNR, backend, device).
+"""The splatter's run loop: a frame becomes a keyframe when the camera has moved since the last one
+(decided as it arrives, so a slow optimiser loses no keyframe: they wait in a bounded queue); each
+keyframe seeds Gaussians and gets its optimisation steps (training.py); between frames the splat
+keeps being refined over every keyframe, and a view asked for pauses that between two steps.
+On a CPU the process lowers its own priority (SPLATTER_NICE): the mapper beside it keeps its rate.
+Queryables: `gs/render` (SplatRenderRequest -> SplatView), `gs/snapshot` (writes the .ply),
+`gs/ply` (its bytes, for the gateway), and the status (Gaussians, iterations, step time,
+keyframes, recent PSNR, backend, device, peak RSS).
 """
 
 import logging
+import os
+import resource
 import threading
 import time
+from collections import deque
 
 import cv2
 import numpy as np
@@ -17,9 +24,10 @@ from liftnav import keys
 from liftnav.bus import BusCounters, declare_presence, declare_status, subscribe
 from liftnav.images import decode_rgb, decode_uint16_png, encode_png
 from liftnav.messages import MessageError, RGBDFrame, SplatRenderRequest, SplatView
-from services.splatter.ply import load_ply, save_ply
+from services.splatter.backends import choose
+from services.splatter.ply import load_ply, ply_bytes, save_ply
 from services.splatter.settings import SplatterSettings
-from services.splatter.torch_rasterizer import Camera, render
+from services.splatter.torch_rasterizer import Camera
 from services.splatter.training import Trainer
 
 log = logging.getLogger(__name__)
@@ -31,11 +39,19 @@ class Splatter:
         torch.set_num_threads(settings.torch_threads)  # once, at the start (changing it later is slow)
         cuda = settings.device == "cuda" or (settings.device == "auto" and torch.cuda.is_available())
         self.device = "cuda" if cuda else "cpu"
+        self.backend, self.render = choose(settings.backend, self.device)
+        if self.device == "cpu" and settings.nice:
+            os.nice(settings.nice)
+            log.info("on the CPU: niceness +%d, so the mapper and planner come first", settings.nice)
         self.trainer = Trainer(device=self.device, downscale=settings.downscale, window=settings.window,
-                               max_gaussians=settings.max_gaussians)  # fmt: skip
-        self.lock = threading.Lock()
-        self.newest: RGBDFrame | None = None
-        self.frames_received = self.frames_skipped = self.renders = 0
+                               max_gaussians=settings.max_gaussians, render=self.render,
+                               keyframe_translation_m=settings.keyframe_translation_m,
+                               keyframe_rotation_deg=settings.keyframe_rotation_deg)  # fmt: skip
+        self.lock = threading.Lock()  # the splat
+        self.pending_lock = threading.Lock()  # the keyframe queue (the subscriber never waits for a step)
+        self.pending: deque[RGBDFrame] = deque()
+        self._last_keyframe_pose: np.ndarray | None = None
+        self.frames_received = self.keyframes_dropped = self.renders = self.renders_waiting = 0
         self.counters = BusCounters()
         path = settings.snapshot_path
         if path is not None and path.is_file():
@@ -46,10 +62,19 @@ class Splatter:
                 log.warning("the snapshot %s is unusable (%s): starting empty", path, error)
 
     def _on_frame(self, _key: str, frame: RGBDFrame) -> None:
-        with self.lock:
-            self.frames_skipped += self.newest is not None  # only the newest frame is looked at
-            self.newest = frame
+        pose = np.asarray(frame.world_from_camera)
+        with self.pending_lock:
             self.frames_received += 1
+            last = self._last_keyframe_pose
+            if last is not None and not self.trainer.is_keyframe(pose, last):
+                return
+            self._last_keyframe_pose = pose
+            if len(self.pending) >= self.settings.keyframe_queue:
+                self.pending.popleft()
+                self.keyframes_dropped += 1
+                log.warning("the keyframe queue is full (%d): the oldest waiting keyframe is dropped",
+                            self.settings.keyframe_queue)  # fmt: skip
+            self.pending.append(frame)
 
     def _on_render(self, query: zenoh.Query) -> None:
         try:
@@ -58,21 +83,28 @@ class Splatter:
             camera = Camera(torch.tensor(np.linalg.inv(np.asarray(request.world_from_camera)), dtype=torch.float32,
                                          device=self.device), intrinsics.fx_px, intrinsics.fy_px, intrinsics.cx_px,
                             intrinsics.cy_px, intrinsics.width_px, intrinsics.height_px)  # fmt: skip
-            started = time.perf_counter()
-            with self.lock, torch.no_grad():
-                gaussians = self.trainer.gaussians
-                if gaussians is None or not len(gaussians):
-                    query.reply_err("the splat is empty: no frame has reached the splatter yet")
-                    return
-                out = render(gaussians, camera)
-                count = len(gaussians)
+            with self.pending_lock:
+                self.renders_waiting += 1  # the optimiser pauses between steps: a view asked for comes first
+            try:
+                with self.lock, torch.no_grad():
+                    started = time.perf_counter()
+                    gaussians = self.trainer.gaussians
+                    if gaussians is None or not len(gaussians):
+                        query.reply_err("the splat is empty: no frame has reached the splatter yet")
+                        return
+                    out = self.render(gaussians, camera)
+                    count = len(gaussians)
+                    render_ms = (time.perf_counter() - started) * 1000
+            finally:
+                with self.pending_lock:
+                    self.renders_waiting -= 1
             rgb = (out.rgb.clamp(0, 1) * 255).round().to(torch.uint8).cpu().numpy()
             depth_mm = (out.depth / out.alpha.clamp(min=1e-3) * 1000).clamp(0, 65535).round().cpu().numpy()
             depth_mm = np.where(out.alpha.cpu().numpy() > 0.5, depth_mm, 0).astype(np.uint16)
             view = SplatView(
                 robot_id=self.settings.robot_id,
                 gaussians=count,
-                render_ms=(time.perf_counter() - started) * 1000,
+                render_ms=render_ms,
                 color_png=encode_png(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)),
                 depth_png=encode_png(depth_mm),
             )
@@ -98,32 +130,49 @@ class Splatter:
         finally:
             query.drop()
 
+    def _on_ply(self, query: zenoh.Query) -> None:
+        try:
+            with self.lock:
+                gaussians = self.trainer.gaussians
+                if gaussians is None or not len(gaussians):
+                    query.reply_err("the splat is empty: no frame has reached the splatter yet")
+                    return
+                data = ply_bytes(gaussians)
+            query.reply(keys.splat_ply(self.settings.robot_id), data)
+        finally:
+            query.drop()
+
     def describe(self) -> dict:
         t = self.trainer
         return {
             "robot_id": self.settings.robot_id,
-            "backend": "torch",
+            "backend": self.backend,
             "device": self.device,
             "gaussians": 0 if t.gaussians is None else len(t.gaussians),
             "keyframes": len(t.keyframes),
             "iterations": t.iterations,
+            "step_ms": None if not t.iterations else round(1000 * t.step_seconds / t.iterations, 1),
+            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
             "recent_keyframe_psnr_db": None if t.recent_psnr_db is None else round(t.recent_psnr_db, 2),
             "frames_received": self.frames_received,
-            "frames_skipped": self.frames_skipped,
+            "keyframes_waiting": len(self.pending),
+            "keyframes_dropped": self.keyframes_dropped,
             "renders": self.renders,
             "bus": self.counters.as_dict(),
         }
 
     def _work_once(self) -> bool:
         """One keyframe or one refinement step; False when there was nothing to do."""
+        with self.pending_lock:
+            if self.renders_waiting:
+                return False
+            frame = self.pending.popleft() if self.pending else None
         with self.lock:
-            frame, self.newest = self.newest, None
             if frame is not None:
+                depth_m = (decode_uint16_png(frame.depth_png) / frame.depth_scale_per_m).astype(np.float32)
                 pose = np.asarray(frame.world_from_camera)
-                if self.trainer.is_keyframe(pose):
-                    depth_m = (decode_uint16_png(frame.depth_png) / frame.depth_scale_per_m).astype(np.float32)
-                    self.trainer.add_keyframe(decode_rgb(frame.color), depth_m, frame.intrinsics.matrix(), pose)
-                    self.trainer.step(self.settings.iterations_per_keyframe)
+                self.trainer.add_keyframe(decode_rgb(frame.color), depth_m, frame.intrinsics.matrix(), pose)
+                self.trainer.step(self.settings.iterations_per_keyframe)
                 return True
             if self.settings.refine_while_idle and self.trainer.keyframes:
                 self.trainer.step(1, every_keyframe=True)
@@ -136,14 +185,15 @@ class Splatter:
             subscribe(self.session, keys.rgbd(robot), RGBDFrame, self._on_frame, self.counters),
             self.session.declare_queryable(keys.splat_render(robot), self._on_render),
             self.session.declare_queryable(keys.splat_snapshot(robot), self._on_snapshot),
+            self.session.declare_queryable(keys.splat_ply(robot), self._on_ply),
             declare_status(self.session, "splatter", self.describe),
             declare_presence(self.session, "splatter"),
         ]
-        log.info("splatter for %s ready (torch backend on %s)", robot, self.device)
+        log.info("splatter for %s ready (%s rasterizer on %s)", robot, self.backend, self.device)
         try:
             while not stop.is_set():
                 if not self._work_once():
-                    stop.wait(0.05)
+                    stop.wait(0.01)
         finally:
             for entity in declared:
                 entity.undeclare()

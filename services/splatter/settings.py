@@ -15,10 +15,19 @@ class SplatterSettings(BaseSettings):
     robot_id: str = "robot1"
     zenoh: ZenohSettings = ZenohSettings()
     device: Literal["auto", "cpu", "cuda"] = Field("auto", description="auto: CUDA where torch finds a GPU")
+    backend: Literal["auto", "torch", "gsplat"] = Field(
+        "auto", description="the rasterizer: auto takes gsplat on CUDA when it is installed, else torch"
+    )
     torch_threads: Annotated[int, Field(ge=1)] = 2
     downscale: Annotated[int, Field(ge=1, le=8)] = 2  # frames are trained at 1/downscale of their size
     window: Annotated[int, Field(ge=1)] = 8
     max_gaussians: Annotated[int, Field(ge=1000)] = 200_000
-    iterations_per_keyframe: Annotated[int, Field(ge=0)] = 5
+    iterations_per_keyframe: Annotated[int, Field(ge=0)] = 3
+    keyframe_queue: Annotated[int, Field(ge=1)] = 64  # keyframes waiting for the optimiser; the oldest drops
+    keyframe_translation_m: Annotated[float, Field(gt=0)] = 0.15
+    keyframe_rotation_deg: Annotated[float, Field(gt=0)] = 12.0
     refine_while_idle: bool = True
+    nice: Annotated[int, Field(ge=0, le=19)] = Field(
+        10, description="on a CPU, lower the process's priority by this much: refinement takes what the mapper leaves"
+    )
     snapshot_path: Path | None = Field(None, description="the splat's .ply: reloaded at start, written on request")

@@ -22,12 +22,14 @@ ALPHA_MAX = 0.99
 ALPHA_MIN = 1.0 / 255.0
 T_MIN = 1e-4
 SIGMAS = 3.0
-CHUNK = 16  # Gaussians per tile blended in one step
+FRUSTUM_MARGIN = 1.3
+CHUNK = 16  # Gaussians per tile blended in one step (measured: 16 beats 32 and 64, and doubling steps)
 
 
 @dataclass
 class Camera:
     camera_from_world: torch.Tensor  # (4, 4), OpenCV camera (x right, y down, z forward)
+    # OpenCV intrinsics, as CameraIntrinsics holds them: the top-left pixel's centre is (0, 0)
     fx: float
     fy: float
     cx: float
@@ -59,19 +61,22 @@ def project(gaussians: Gaussians, camera: Camera) -> Projected:
     visible = z > NEAR_M
     z_safe = torch.where(visible, z, torch.ones_like(z))
     u, v = camera.fx * x / z_safe + camera.cx, camera.fy * y / z_safe + camera.cy
-    zeros = torch.zeros_like(z_safe)
-    jacobian = torch.stack(
-        [
-            torch.stack([camera.fx / z_safe, zeros, -camera.fx * x / z_safe**2], -1),
-            torch.stack([zeros, camera.fy / z_safe, -camera.fy * y / z_safe**2], -1),
-        ],
-        -2,
-    )  # (N, 2, 3)
-    covariance = rotation @ gaussians.covariances() @ rotation.T
-    projected = jacobian @ covariance @ jacobian.transpose(1, 2)
-    a = projected[:, 0, 0] + DILATION_PX2
-    b = projected[:, 0, 1]
-    c = projected[:, 1, 1] + DILATION_PX2
+    # 3DGS's guard: the Jacobian of a Gaussian far outside the view (near the camera plane, off to
+    # the side) is taken at the edge of a 1.3x wider frustum, else its footprint would span the
+    # image as a fog; such a Gaussian's centre is off-screen, so it is culled below
+    limit_x = FRUSTUM_MARGIN * 0.5 * camera.width / camera.fx
+    limit_y = FRUSTUM_MARGIN * 0.5 * camera.height / camera.fy
+    tx = torch.clamp(x / z_safe, -limit_x, limit_x) * z_safe
+    ty = torch.clamp(y / z_safe, -limit_y, limit_y) * z_safe
+    # the 2D covariance J W R S (J W R S)^T, written out: batched 3 x 3 products are slow on a CPU
+    w_r = (rotation @ gaussians.rotations().permute(1, 0, 2).reshape(3, -1)).reshape(3, -1, 3).permute(1, 0, 2)
+    scales = torch.exp(gaussians.log_scales)
+    row_u = (camera.fx / z_safe)[:, None] * w_r[:, 0] - (camera.fx * tx / z_safe**2)[:, None] * w_r[:, 2]
+    row_v = (camera.fy / z_safe)[:, None] * w_r[:, 1] - (camera.fy * ty / z_safe**2)[:, None] * w_r[:, 2]
+    row_u, row_v = row_u * scales, row_v * scales
+    a = (row_u * row_u).sum(-1) + DILATION_PX2
+    b = (row_u * row_v).sum(-1)
+    c = (row_v * row_v).sum(-1) + DILATION_PX2
     determinant = a * c - b * b
     visible = visible & (determinant > 0)
     determinant = torch.where(visible, determinant, torch.ones_like(determinant))
@@ -123,12 +128,13 @@ def render(gaussians: Gaussians, camera: Camera, background=(0.0, 0.0, 0.0)) -> 
         grid_v, grid_u = torch.meshgrid(torch.arange(TILE_PX, device=device), torch.arange(TILE_PX, device=device),
                                         indexing="ij")  # fmt: skip
         tile_index = torch.arange(n_tiles, device=device)
-        origin = torch.stack([tile_index % tiles_x, tile_index // tiles_x], -1) * TILE_PX
-        pixels_px = (origin[:, None, :] + torch.stack([grid_u.reshape(-1), grid_v.reshape(-1)], -1)).to(dtype) + 0.5
         lane = torch.arange(CHUNK, device=device)
+        origin = torch.stack([tile_index % tiles_x, tile_index // tiles_x], -1) * TILE_PX
+        pixels_px = (origin[:, None, :] + torch.stack([grid_u.reshape(-1), grid_v.reshape(-1)], -1)).to(dtype)
     transmittance = torch.ones(n_tiles, n_pixels, dtype=dtype, device=device)
-    colour_sum = torch.zeros(n_tiles, n_pixels, 3, dtype=dtype, device=device)
-    depth_sum = torch.zeros(n_tiles, n_pixels, dtype=dtype, device=device)
+    half_conics = projected.conics * torch.tensor([-0.5, -1.0, -0.5], dtype=dtype, device=device)
+    features = torch.cat([colours, projected.depths[:, None]], -1)  # (N, 4): what a pixel blends, r g b depth
+    blended = torch.zeros(n_tiles, n_pixels, 4, dtype=dtype, device=device)
     active = tile_index[pair_count > 0]
     stopped = torch.zeros(n_tiles, n_pixels, dtype=torch.bool, device=device)
     saturated = torch.zeros(n_tiles, dtype=torch.bool, device=device)
@@ -142,17 +148,17 @@ def render(gaussians: Gaussians, camera: Camera, background=(0.0, 0.0, 0.0)) -> 
             ids = pair_ids[torch.where(in_list, pair_start[active, None] + slot[None, :], 0)]
         dx = pixels_px[active, :, None, 0] - projected.means_px[ids, 0][:, None, :]  # (A, P, C)
         dy = pixels_px[active, :, None, 1] - projected.means_px[ids, 1][:, None, :]
-        a, b, c = (projected.conics[ids, k][:, None, :] for k in range(3))
-        power = -0.5 * (a * dx * dx + c * dy * dy) - b * dx * dy
-        alpha = torch.clamp(opacities[ids][:, None, :] * torch.exp(torch.clamp(power, max=0.0)), max=ALPHA_MAX)
-        alpha = torch.where((power <= 0) & (alpha >= ALPHA_MIN) & in_list[:, None, :], alpha, torch.zeros_like(alpha))
+        a, b, c = (half_conics[ids, k][:, None, :] for k in range(3))
+        power = dx * (a * dx + b * dy) + c * dy * dy  # -d^T conic d / 2 <= 0: the conic is positive definite
+        opacity = torch.where(in_list, opacities[ids], torch.zeros_like(opacities[ids]))  # the list's padding: 0
+        alpha = torch.clamp(opacity[:, None, :] * torch.exp(power), max=ALPHA_MAX)
+        alpha = torch.where(alpha >= ALPHA_MIN, alpha, torch.zeros_like(alpha))
         carried = transmittance[active][..., None]  # (A, P, 1)
         live = ~stopped[active]
         after = carried * torch.cumprod(1.0 - alpha, dim=2)
         before = torch.cat([carried, after[..., :-1]], dim=2)
         weights = alpha * before * ((after >= T_MIN) & live[..., None])
-        colour_sum = colour_sum.index_add(0, active, torch.einsum("apc,ack->apk", weights, colours[ids]))
-        depth_sum = depth_sum.index_add(0, active, torch.einsum("apc,ac->ap", weights, projected.depths[ids]))
+        blended = blended.index_add(0, active, torch.bmm(weights, features[ids]))
         with torch.no_grad():
             stops_here = live & (after[..., -1] < T_MIN)
         # a pixel that stops keeps the light it had before the Gaussian that would have taken it
@@ -164,8 +170,8 @@ def render(gaussians: Gaussians, camera: Camera, background=(0.0, 0.0, 0.0)) -> 
             saturated = stopped.all(dim=1)
     alpha_sum = 1.0 - transmittance
     background = torch.as_tensor(background, dtype=dtype, device=device)
-    rgb = colour_sum + transmittance[..., None] * background
-    image = torch.cat([rgb, depth_sum[..., None], alpha_sum[..., None]], -1)
+    rgb = blended[..., :3] + transmittance[..., None] * background
+    image = torch.cat([rgb, blended[..., 3:], alpha_sum[..., None]], -1)
     image = image.reshape(tiles_y, tiles_x, TILE_PX, TILE_PX, 5).permute(0, 2, 1, 3, 4)
     image = image.reshape(tiles_y * TILE_PX, tiles_x * TILE_PX, 5)[: camera.height, : camera.width]
     return Rendered(image[..., :3], image[..., 3], image[..., 4])

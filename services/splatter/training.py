@@ -3,6 +3,7 @@ keyframe shows the splat thin, then Adam steps on colour L1 + D-SSIM and depth L
 recent keyframes, the newest drawn half the time; the same steps go on while the stream is idle."""
 
 import random
+import time
 from dataclasses import dataclass
 
 import cv2
@@ -12,7 +13,8 @@ import torch
 from services.splatter.gaussians import Gaussians
 from services.splatter.losses import photometric, psnr_db
 from services.splatter.seeding import concatenated, seed
-from services.splatter.torch_rasterizer import Camera, render
+from services.splatter.torch_rasterizer import Camera
+from services.splatter.torch_rasterizer import render as torch_render
 
 LEARNING_RATES = {
     "means": 1e-3,
@@ -39,19 +41,23 @@ def _rotation_deg(a: np.ndarray, b: np.ndarray) -> float:
 
 class Trainer:
     def __init__(self, *, device: str = "cpu", downscale: int = 2, window: int = 8, max_gaussians: int = 200_000,
-                 keyframe_translation_m: float = 0.25, keyframe_rotation_deg: float = 20.0) -> None:  # fmt: skip
+                 keyframe_translation_m: float = 0.15, keyframe_rotation_deg: float = 12.0,
+                 render=torch_render) -> None:  # fmt: skip
         self.device, self.downscale, self.window, self.max_gaussians = device, downscale, window, max_gaussians
+        self.render = render  # a rasterizer backend (backends.py)
         self.keyframe_translation_m, self.keyframe_rotation_deg = keyframe_translation_m, keyframe_rotation_deg
         self.gaussians: Gaussians | None = None
         self.keyframes: list[Keyframe] = []
         self.iterations = 0
+        self.step_seconds = 0.0  # spent in optimisation steps, all told
         self.recent_psnr_db: float | None = None
         self._optimizer = None
 
-    def is_keyframe(self, world_from_camera: np.ndarray) -> bool:
-        if not self.keyframes:
+    def is_keyframe(self, world_from_camera: np.ndarray, last: np.ndarray | None = None) -> bool:
+        """Whether the camera moved enough since the last keyframe (or since `last`, a pose)."""
+        if last is None and not self.keyframes:
             return True
-        last = self.keyframes[-1].world_from_camera
+        last = self.keyframes[-1].world_from_camera if last is None else last
         moved = np.linalg.norm(world_from_camera[:3, 3] - last[:3, 3])
         return (
             moved >= self.keyframe_translation_m or _rotation_deg(last, world_from_camera) >= self.keyframe_rotation_deg
@@ -61,7 +67,9 @@ class Trainer:
         k = self.downscale
         return Camera(
             torch.tensor(np.linalg.inv(world_from_camera), dtype=torch.float32, device=self.device),
-            camera_matrix[0, 0] / k, camera_matrix[1, 1] / k, camera_matrix[0, 2] / k, camera_matrix[1, 2] / k,
+            # OpenCV pixel centres: pixel x of the big image is (x + 0.5) / k - 0.5 of the k-times smaller one
+            camera_matrix[0, 0] / k, camera_matrix[1, 1] / k, (camera_matrix[0, 2] + 0.5) / k - 0.5,
+            (camera_matrix[1, 2] + 0.5) / k - 0.5,
             width // k, height // k,
         )  # fmt: skip
 
@@ -74,7 +82,7 @@ class Trainer:
         covered = None
         if self.gaussians is not None and len(self.gaussians):
             with torch.no_grad():
-                covered = render(self.gaussians, camera).alpha.cpu().numpy()
+                covered = self.render(self.gaussians, camera).alpha.cpu().numpy()
                 covered = cv2.resize(covered, (w, h), interpolation=cv2.INTER_NEAREST)
         new = seed(rgb, depth_m, camera_matrix, world_from_camera, covered, self.device)
         room = self.max_gaussians - (len(self.gaussians) if self.gaussians is not None else 0)
@@ -104,8 +112,9 @@ class Trainer:
         window = self.keyframes if every_keyframe else self.keyframes[-self.window :]
         loss_value = 0.0
         for _ in range(iterations):
+            started = time.perf_counter()
             keyframe = window[-1] if random.random() < 0.5 else random.choice(window)
-            out = render(self.gaussians, keyframe.camera)
+            out = self.render(self.gaussians, keyframe.camera)
             known = keyframe.depth_m > 0
             loss = photometric(out.rgb, keyframe.rgb)
             if known.any():
@@ -114,6 +123,7 @@ class Trainer:
             loss.backward()
             self._optimizer.step()
             self.iterations += 1
+            self.step_seconds += time.perf_counter() - started
             loss_value = float(loss.detach())
             if keyframe is window[-1]:
                 self.recent_psnr_db = psnr_db(out.rgb.detach(), keyframe.rgb)

@@ -184,3 +184,25 @@ def test_the_gateway_averages_the_height_of_every_pose():
         bus.close()
     finally:
         session.close()
+
+
+def test_a_photo_view_of_a_robot_without_a_splatter_is_a_503_that_says_how_to_start_one():
+    from liftnav.bus import ZenohSettings, open_session
+    from liftnav.messages import RobotPose
+    from services.gateway.bus_client import GatewayBus
+    from services.gateway.events import EventHub
+
+    session = open_session(ZenohSettings())  # a real bus on which nothing serves gs/render
+    try:
+        bus = GatewayBus(session, plan_timeout_s=1.0, registry_timeout_s=1.0, events=EventHub(), view_timeout_s=2.0)
+        bus._on_pose("", RobotPose(robot_id="robot1", stamp_ns=1, world_from_base=np.eye(4).tolist()))
+        app = create_app(settings(), bus)
+        with TestClient(app) as client:
+            reply = client.get("/v1/robots/robot1/view.png", headers=HEADERS)
+            ply = client.get("/v1/robots/robot1/splat.ply", headers=HEADERS)
+        app.state.goals.close()
+        bus.close()
+    finally:
+        session.close()
+    assert reply.status_code == 503 and "liftnav up --with splatter" in reply.json()["detail"], reply.text
+    assert ply.status_code == 503 and "nothing on the bus serves liftnav/v1/robot1/gs/ply" in ply.json()["detail"]

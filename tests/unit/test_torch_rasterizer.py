@@ -1,12 +1,14 @@
 """The torch splat rasterizer against a brute-force per-pixel reference written here (numpy, float64,
 every Gaussian at every pixel, covariances from scipy's rotations), and its autograd backward
-against finite differences (torch.autograd.gradcheck)."""
+against finite differences (torch.autograd.gradcheck); on a machine with CUDA and gsplat, the two
+backends against each other."""
 
 import numpy as np
 import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
+from services.splatter.backends import gsplat_available, gsplat_render
 from services.splatter.gaussians import SH_C0, Gaussians
 from services.splatter.torch_rasterizer import Camera, render
 
@@ -52,7 +54,7 @@ def brute_force(g: Gaussians, camera: Camera, background) -> tuple[np.ndarray, n
         splats.append((np.array([FX * x / z + camera.cx, FY * y / z + camera.cy]), np.linalg.inv(cov2), i, z))
     for row in range(HEIGHT):
         for col in range(WIDTH):
-            transmittance, pixel = 1.0, np.array([col + 0.5, row + 0.5])
+            transmittance, pixel = 1.0, np.array([col, row], float)  # OpenCV: centres on integers
             for centre, conic, i, z in splats:
                 d = pixel - centre
                 power = -0.5 * d @ conic @ d
@@ -104,3 +106,17 @@ def test_gradients_are_the_forward_models_derivatives(name):
 
     parameter = getattr(g, name).detach().clone().requires_grad_(True)
     assert torch.autograd.gradcheck(loss, (parameter,), eps=1e-6, atol=1e-5, rtol=1e-4)
+
+
+@pytest.mark.skipif(
+    gsplat_available() is not None,
+    reason="gsplat needs CUDA and the gsplat package (pip install .[gsplat]): checked on a GPU machine only",
+)
+def test_gsplat_and_the_torch_rasterizer_agree_on_cuda():
+    g, camera = scene(60, dtype=torch.float32)
+    g = Gaussians(*(p.cuda() for p in g.parameters()))
+    camera.camera_from_world = camera.camera_from_world.cuda()
+    ours, theirs = render(g, camera, background=(0.2, 0.3, 0.4)), gsplat_render(g, camera, background=(0.2, 0.3, 0.4))
+    np.testing.assert_allclose(theirs.rgb.cpu().numpy(), ours.rgb.cpu().numpy(), atol=5e-3)
+    np.testing.assert_allclose(theirs.alpha.cpu().numpy(), ours.alpha.cpu().numpy(), atol=5e-3)
+    np.testing.assert_allclose(theirs.depth.cpu().numpy(), ours.depth.cpu().numpy(), atol=2e-2)

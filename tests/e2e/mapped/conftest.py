@@ -1,7 +1,7 @@
 """One mapped stack for the e2e tests of this folder, which only read it or add goals to it:
 the whole stack on the demo world, its frames played in step with the mapper, the tv lifted;
-the gateway with three grants and one CORS origin; every event a viewer's stream got from
-before the first frame, recorded. It stops after the last test of this folder."""
+the gateway with three grants and one CORS origin; the splatter (for photo views); every event a
+viewer's stream got from before the first frame, recorded. It stops after the last test of this folder."""
 
 import json
 import threading
@@ -42,7 +42,11 @@ def mapped(tmp_path_factory, demo_dataset):
     env["gateway"] = {"GATEWAY_TOKENS": json.dumps(GRANTS), "GATEWAY_CORS_ORIGINS": json.dumps([ALLOWED_ORIGIN])}
     tmp_path = tmp_path_factory.mktemp("mapped")
     port = free_tcp_ports(1)[0]
-    with running_stack(tmp_path, SERVICES, robot_id=ROBOT, http_port=port, service_env=env, token=OPERATOR) as stack:
+    # the splatter too, for the photo views: one step per keyframe and none while idle, one thread
+    env["splatter"] = {"SPLATTER_ITERATIONS_PER_KEYFRAME": "2", "SPLATTER_REFINE_WHILE_IDLE": "false",
+                       "SPLATTER_TORCH_THREADS": "1"}  # fmt: skip
+    services = (*SERVICES, "splatter")
+    with running_stack(tmp_path, services, robot_id=ROBOT, http_port=port, service_env=env, token=OPERATOR) as stack:
         mapped = MappedStack(stack)
         stop = threading.Event()
         recorder = threading.Thread(

@@ -1,6 +1,7 @@
 """The dashboard in a real headless Chromium (Debian's chromium and chromium-driver, installed by
 scripts/bootstrap.sh when run as root): the page loads against a running stack, lists the robot
-and the services, a typed "go to the tv" draws a trajectory; the screenshot is kept in out/."""
+and the services, a typed "go to the tv" draws a trajectory and shows the view at the goal, a click
+on the map shows the photo view from there; the screenshot is kept in out/."""
 
 import shutil
 import tempfile
@@ -41,6 +42,7 @@ def chromium_driver():
 
 
 def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
+    from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support import expected_conditions as ec
     from selenium.webdriver.support.ui import WebDriverWait
@@ -81,6 +83,16 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
         wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "tv"))
         assert "ms" in driver.find_element(By.ID, "status").text
         assert "succeeded" in driver.find_element(By.ID, "goals").text
+        # The goal card: the view from the goal toward the tv, from the robot's splat.
+        wait.until(lambda d: int(d.find_element(By.ID, "goal-view").get_attribute("data-gaussians")) > 0)
+        assert "looking at tv" in driver.find_element(By.ID, "goal-view-note").text
+        # A click on the map: the photo view from there.
+        canvas = driver.find_element(By.ID, "map")
+        ActionChains(driver).move_to_element(canvas).click().perform()  # the map's centre: inside the room
+        wait.until(lambda d: int(d.find_element(By.ID, "view").get_attribute("data-gaussians")) > 0)
+        assert "Gaussians" in driver.find_element(By.ID, "view-note").text
+        wait.until(lambda d: d.execute_script(
+            "const i = document.getElementById('view'); return i.complete && i.naturalWidth === 320"))  # fmt: skip
         SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
         assert driver.save_screenshot(str(SCREENSHOT))
         assert SCREENSHOT.stat().st_size > 20_000

@@ -26,6 +26,7 @@ CONSTRAINED_INPUTS = {  # the operations with inputs the schema can forbid (bodi
     "GET /v1/robots/{robot_id}/objects/{object_id}",
     "GET /v1/robots/{robot_id}/map.png",
     "GET /v1/robots/{robot_id}/trajectories",
+    "GET /v1/robots/{robot_id}/view.png",
 }
 
 
