@@ -6,10 +6,14 @@ refines for --refine-s while the stream is idle. Then both maps are rendered fro
 poses: the splat through `gs/render` (its own render time is the figure), the TSDF by raycasting
 the colour it fused (the same training frames, integrated in this process with the mapper's
 settings). The mapper's RGB-D rate at 640 x 480 is measured alone first and then beside the
-splatter while it refines, in the same run. A picture: ground truth, splat, TSDF colour, error.
+splatter, in the same run: the mapper's frames then also go out on the bus at 30 Hz, so the
+splatter works on a live stream as it would beside a robot's mapper (they enter the splat after
+it was scored). No mapper runs while the training stream plays. A picture: ground truth, splat, TSDF colour, error.
 """
 
+import itertools
 import json
+import threading
 import time
 from pathlib import Path
 
@@ -18,7 +22,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from benchmarks.mapper import run_pass, settings_for
+from benchmarks.mapper import SENSOR_RATE_HZ, run_pass, settings_for
 from liftnav import keys
 from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb, decode_uint16_png
@@ -60,11 +64,28 @@ def _status(session) -> dict:
     raise TimeoutError("the splatter's status did not answer within 10 s")
 
 
-def _mapper_fps(session, world) -> float:
+def _mapper_fps(session, world, *, on_the_bus: bool) -> float:
+    """The mapper's RGB-D rate at 640 x 480 in this process; on_the_bus: the same frames are also
+    published at the sensor's 30 Hz while it runs, so the splatter works on a live stream as it
+    would beside a robot's mapper (its CPU share while streaming applies)."""
     frames = open_dataset(rendered_world(world, n_frames=MAPPER_FRAMES, width_px=MAPPER_SIZE[0],
                                          height_px=MAPPER_SIZE[1]))  # fmt: skip
     payloads = [frame_message(f, ROBOT, i * 33_000_000).encode() for i, f in enumerate(frames)]
-    _, figures = run_pass(session, payloads, settings_for(world, 0.02, integrate_color=True), "mapper RGB-D")
+    done = threading.Event()
+
+    def stream() -> None:
+        for payload in itertools.cycle(payloads):
+            if done.wait(1.0 / SENSOR_RATE_HZ):
+                return
+            session.put(keys.rgbd(ROBOT), payload)
+
+    if on_the_bus:
+        threading.Thread(target=stream, daemon=True).start()
+        time.sleep(1.0)  # the stream is live before the mapper starts
+    try:
+        _, figures = run_pass(session, payloads, settings_for(world, 0.02, integrate_color=True), "mapper RGB-D")
+    finally:
+        done.set()
     return figures["fps"]
 
 
@@ -97,7 +118,7 @@ def run(args) -> dict:
     log_dir = Path(args.out or "out/bench-splat") / "logs"
     with LocalStack(robot_id=ROBOT, log_dir=log_dir, services=("splatter",), service_env=env) as stack:
         session = stack.session
-        mapper_alone_fps = _mapper_fps(session, world)
+        mapper_alone_fps = _mapper_fps(session, world, on_the_bus=False)
         period_s = 1.0 / args.rate_hz
         started = time.perf_counter()
         for i, frame in enumerate(tqdm(training, desc="stream", unit="frame", leave=False)):
@@ -128,7 +149,7 @@ def run(args) -> dict:
                 rows.append((truth, splat, colour))
         large = held_out[0].intrinsics.scaled(MAPPER_SIZE[0] / args.width)
         render_large_ms = [_render(session, f, large).render_ms for f in held_out[:5]]
-        mapper_beside_fps = _mapper_fps(session, world)
+        mapper_beside_fps = _mapper_fps(session, world, on_the_bus=True)
         final = _status(session)
     picture = Path(args.out or "out/bench-splat") / "splat.png"
     if args.out != "":
@@ -170,7 +191,7 @@ def run(args) -> dict:
           f"{result['render_ms_640x480']} ms at 640x480 (median, inside the splatter)")  # fmt: skip
     print(f"  splatter       peak RSS {result['splatter_peak_rss_mb']} MB, {args.threads} torch threads")
     print(f"  mapper         {result['mapper_fps_640x480_alone']} frames/s RGB-D at 640x480 alone, "
-          f"{result['mapper_fps_640x480_beside_splatter']} beside the refining splatter")  # fmt: skip
+          f"{result['mapper_fps_640x480_beside_splatter']} beside the splatter on the same live stream")  # fmt: skip
     if args.out != "":
         print(f"  picture        {picture}")
     if args.json:

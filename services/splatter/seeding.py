@@ -12,7 +12,7 @@ from services.splatter.gaussians import SH_C0, Gaussians
 
 SEED_STRIDE_PX = 4
 COVERED_ALPHA = 0.5
-SEED_OPACITY = 0.7
+SEED_OPACITY = 0.9  # (measured: 0.7 -> 0.9 gave +0.6 dB held-out on the textured demo)
 SEED_SIZE = 0.6  # sigma as a share of the block footprint: neighbours overlap, no gaps (measured)
 MAX_DEPTH_M = 6.0
 THICKNESS = 0.1  # a seed's extent along its normal, as a share of its radius

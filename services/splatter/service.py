@@ -1,8 +1,10 @@
 """The splatter's run loop: a frame becomes a keyframe when the camera has moved since the last one
 (decided as it arrives, so a slow optimiser loses no keyframe: they wait in a bounded queue); each
 keyframe seeds Gaussians and gets its optimisation steps (training.py); between frames the splat
-keeps being refined over every keyframe, and a view asked for pauses that between two steps.
-On a CPU the process lowers its own priority (SPLATTER_NICE): the mapper beside it keeps its rate.
+keeps being refined over every keyframe once the stream is idle, and a view asked for pauses that
+between two steps. On a CPU the mapper beside it comes first: the process lowers its priority
+(SPLATTER_NICE) and, while frames arrive, works only SPLATTER_CPU_SHARE_WHILE_STREAMING of the
+time (keyframes wait in the queue and are caught up when the stream is idle).
 Queryables: `gs/render` (SplatRenderRequest -> SplatView), `gs/snapshot` (writes the .ply),
 `gs/ply` (its bytes, for the gateway), and the status (Gaussians, iterations, step time,
 keyframes, recent PSNR, backend, device, peak RSS).
@@ -31,6 +33,13 @@ from services.splatter.torch_rasterizer import Camera
 from services.splatter.training import Trainer
 
 log = logging.getLogger(__name__)
+STREAM_IDLE_S = 1.0  # no frame for this long: the stream is idle, refinement may run
+
+
+def lower_priority(nice: int) -> None:
+    """Every thread of this process (Linux's niceness is per thread; threads started later inherit it)."""
+    for task in os.listdir("/proc/self/task"):
+        os.setpriority(os.PRIO_PROCESS, int(task), min(19, os.getpriority(os.PRIO_PROCESS, int(task)) + nice))
 
 
 class Splatter:
@@ -41,7 +50,7 @@ class Splatter:
         self.device = "cuda" if cuda else "cpu"
         self.backend, self.render = choose(settings.backend, self.device)
         if self.device == "cpu" and settings.nice:
-            os.nice(settings.nice)
+            lower_priority(settings.nice)
             log.info("on the CPU: niceness +%d, so the mapper and planner come first", settings.nice)
         self.trainer = Trainer(device=self.device, downscale=settings.downscale, window=settings.window,
                                max_gaussians=settings.max_gaussians, render=self.render,
@@ -51,6 +60,7 @@ class Splatter:
         self.pending_lock = threading.Lock()  # the keyframe queue (the subscriber never waits for a step)
         self.pending: deque[RGBDFrame] = deque()
         self._last_keyframe_pose: np.ndarray | None = None
+        self._last_frame_s = -np.inf  # monotonic time of the newest frame: the stream is live within STREAM_IDLE_S
         self.frames_received = self.keyframes_dropped = self.renders = self.renders_waiting = 0
         self.counters = BusCounters()
         path = settings.snapshot_path
@@ -65,6 +75,7 @@ class Splatter:
         pose = np.asarray(frame.world_from_camera)
         with self.pending_lock:
             self.frames_received += 1
+            self._last_frame_s = time.monotonic()
             last = self._last_keyframe_pose
             if last is not None and not self.trainer.is_keyframe(pose, last):
                 return
@@ -142,6 +153,9 @@ class Splatter:
         finally:
             query.drop()
 
+    def streaming(self) -> bool:
+        return time.monotonic() - self._last_frame_s < STREAM_IDLE_S
+
     def describe(self) -> dict:
         t = self.trainer
         return {
@@ -156,6 +170,7 @@ class Splatter:
             "recent_keyframe_psnr_db": None if t.recent_psnr_db is None else round(t.recent_psnr_db, 2),
             "frames_received": self.frames_received,
             "keyframes_waiting": len(self.pending),
+            "streaming": self.streaming(),
             "keyframes_dropped": self.keyframes_dropped,
             "renders": self.renders,
             "bus": self.counters.as_dict(),
@@ -174,7 +189,7 @@ class Splatter:
                 self.trainer.add_keyframe(decode_rgb(frame.color), depth_m, frame.intrinsics.matrix(), pose)
                 self.trainer.step(self.settings.iterations_per_keyframe)
                 return True
-            if self.settings.refine_while_idle and self.trainer.keyframes:
+            if self.settings.refine_while_idle and self.trainer.keyframes and not self.streaming():
                 self.trainer.step(1, every_keyframe=True)
                 return True
         return False
@@ -191,9 +206,13 @@ class Splatter:
         ]
         log.info("splatter for %s ready (%s rasterizer on %s)", robot, self.backend, self.device)
         try:
+            share = self.settings.cpu_share_while_streaming if self.device == "cpu" else 1.0
             while not stop.is_set():
+                started = time.monotonic()
                 if not self._work_once():
                     stop.wait(0.01)
+                elif share < 1.0 and self.streaming():  # the mapper beside it comes first
+                    stop.wait((time.monotonic() - started) * (1.0 - share) / share)
         finally:
             for entity in declared:
                 entity.undeclare()

@@ -30,4 +30,8 @@ class SplatterSettings(BaseSettings):
     nice: Annotated[int, Field(ge=0, le=19)] = Field(
         10, description="on a CPU, lower the process's priority by this much: refinement takes what the mapper leaves"
     )
+    cpu_share_while_streaming: Annotated[float, Field(gt=0, le=1)] = Field(
+        0.25,
+        description="on a CPU, the share of time the splatter works while frames arrive (see liftnav bench splat)",
+    )
     snapshot_path: Path | None = Field(None, description="the splat's .ply: reloaded at start, written on request")
