@@ -14,7 +14,7 @@ from liftnav.gateway_client import follow_events, wait_until_lifted
 from liftnav.play import play
 from liftnav.sim.cache import world_service_env
 from liftnav.stack import SERVICES, LocalStack, free_tcp_ports
-from tests.stack_fixture import running_stack
+from tests.stack_fixture import running_stack, statuses, until
 
 ROBOT = "robot1"
 OPERATOR, VIEWER, OTHER_FLEET = "operator-token-0123456789", "viewer-token-0123456789", "robot2-only-token-0123456789"
@@ -34,6 +34,13 @@ class MappedStack:
     @property
     def base_url(self) -> str:
         return self.stack.base_url
+
+
+def wait_for_the_splat(stack: LocalStack) -> None:
+    """Until the splatter has taken in every keyframe of the stream (it works a share of the time
+    while frames arrive, and catches up after)."""
+    until(lambda: (s := statuses(stack.session).get("splatter")) and s["keyframes"] > 10
+          and s["keyframes_waiting"] == 0, 120, "the splatter's keyframes")  # fmt: skip
 
 
 @pytest.fixture(scope="package")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.e2e.mapped.conftest import ROBOT, VIEWER
+from tests.e2e.mapped.conftest import ROBOT, VIEWER, wait_for_the_splat
 
 pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
 SCREENSHOT = Path("out/dashboard.png")
@@ -39,6 +39,24 @@ def chromium_driver():
         options.add_argument(flag)  # fmt: skip
     options.add_argument(f"--user-data-dir={tempfile.mkdtemp(prefix='liftnav-chromium-')}")
     return webdriver.Chrome(service=Service(driver_path), options=options)
+
+
+def shown_share(driver, image_id: str) -> float:
+    """The share of an <img>'s pixels that show something (not the splat's black background), read
+    back through a canvas in the page; 0 until the picture has loaded."""
+    return driver.execute_script(
+        """const image = document.getElementById(arguments[0]);
+        if (!image.complete || !image.naturalWidth) return 0;
+        const canvas = document.createElement("canvas");
+        canvas.width = image.naturalWidth; canvas.height = image.naturalHeight;
+        const context = canvas.getContext("2d");
+        context.drawImage(image, 0, 0);
+        const pixels = context.getImageData(0, 0, canvas.width, canvas.height).data;
+        let shown = 0;
+        for (let i = 0; i < pixels.length; i += 4) shown += pixels[i] + pixels[i + 1] + pixels[i + 2] > 30;
+        return shown / (pixels.length / 4);""",
+        image_id,
+    )
 
 
 def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
@@ -84,15 +102,19 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
         assert "ms" in driver.find_element(By.ID, "status").text
         assert "succeeded" in driver.find_element(By.ID, "goals").text
         # The goal card: the view from the goal toward the tv, from the robot's splat.
-        wait.until(lambda d: int(d.find_element(By.ID, "goal-view").get_attribute("data-gaussians")) > 0)
+        wait_for_the_splat(stack)
+        box.clear()
+        box.send_keys("go to the tv")
+        driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()  # again, the splat now whole
+        wait.until(lambda d: int(d.find_element(By.ID, "goal-view").get_attribute("data-gaussians")) > 10_000)
+        wait.until(lambda d: shown_share(d, "goal-view") > 0.8)
         assert "looking at tv" in driver.find_element(By.ID, "goal-view-note").text
         # A click on the map: the photo view from there.
         canvas = driver.find_element(By.ID, "map")
         ActionChains(driver).move_to_element(canvas).click().perform()  # the map's centre: inside the room
-        wait.until(lambda d: int(d.find_element(By.ID, "view").get_attribute("data-gaussians")) > 0)
+        wait.until(lambda d: int(d.find_element(By.ID, "view").get_attribute("data-gaussians")) > 10_000)
         assert "Gaussians" in driver.find_element(By.ID, "view-note").text
-        wait.until(lambda d: d.execute_script(
-            "const i = document.getElementById('view'); return i.complete && i.naturalWidth === 320"))  # fmt: skip
+        wait.until(lambda d: shown_share(d, "view") > 0.8)
         SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
         assert driver.save_screenshot(str(SCREENSHOT))
         assert SCREENSHOT.stat().st_size > 20_000

@@ -23,14 +23,14 @@ def test_fleet_api_and_live_events(mapped):
         planned_before = plans_succeeded(client)
         services = client.get("/v1/services").json()
         names = {s["name"] for s in services if s["alive"]}
-        assert names == {"mapper", "detector", "lifter", "planner", "gateway"}
+        assert names == {"mapper", "detector", "lifter", "planner", "gateway", "splatter"}  # (conftest.py)
         mapper = next(s for s in services if s["name"] == "mapper")
         assert mapper["robot_id"] == ROBOT and mapper["device"] == "CPU" and mapper["version"]
         assert mapper["received"] > 0 and mapper["pid"] > 0
 
         robot = client.get(f"/v1/robots/{ROBOT}").json()
         assert robot["map_version"] > 0 and robot["object_count"] >= 5 and robot["map_age_s"] < 30
-        assert set(robot["services_alive"]) == {"mapper", "detector", "lifter", "planner", "gateway"}
+        assert set(robot["services_alive"]) == {"mapper", "detector", "lifter", "planner", "gateway", "splatter"}
         assert [r["robot_id"] for r in client.get("/v1/robots").json()] == [ROBOT]
         assert client.get("/v1/robots/robot9").status_code == 404
 

@@ -11,18 +11,16 @@ import pytest
 from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb
 from services.splatter.losses import psnr_db
-from tests.e2e.mapped.conftest import ROBOT, VIEWER
+from tests.e2e.mapped.conftest import ROBOT, VIEWER, wait_for_the_splat
 from tests.e2e.mapped.test_rest_contract import call
-from tests.stack_fixture import statuses, until
+from tests.stack_fixture import statuses
 
 pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
 
 
 @pytest.fixture
 def splat(mapped):
-    """The mapped stack once its splatter has taken in every keyframe of the stream."""
-    until(lambda: (s := statuses(mapped.stack.session).get("splatter")) and s["keyframes"] > 10
-          and s["keyframes_waiting"] == 0, 120, "the splatter's keyframes")  # fmt: skip
+    wait_for_the_splat(mapped.stack)
     return mapped.stack
 
 
