@@ -140,7 +140,7 @@ BUILT_IN = (
             subscribes=(f"{ROBOT}/rgbd",), serves=(f"{ROBOT}/gs/render", f"{ROBOT}/gs/snapshot", f"{ROBOT}/gs/ply")
         ),
         state={"SPLATTER_SNAPSHOT_PATH": "splat-{robot}.ply"},
-        on_demand=True,  # until its CPU budget beside the mapper is measured (issue 17)
+        on_demand=True,  # a robot without a GPU need not carry it: liftnav up --with splatter, compose profile splat
     ),
 )
 PLAYER = BusUse(publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose"))  # a robot, or `liftnav play`: not a service
