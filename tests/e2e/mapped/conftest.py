@@ -5,6 +5,7 @@ viewer's stream got from before the first frame, recorded. It stops after the la
 
 import json
 import threading
+import time
 from dataclasses import dataclass, field
 
 import pytest
@@ -30,6 +31,7 @@ ALLOWED_ORIGIN = "http://dashboard.example:3000"
 class MappedStack:
     stack: LocalStack
     events: list[tuple[str, dict]] = field(default_factory=list)  # (kind, data), the viewer's, from the start
+    played_at_s: float = 0.0  # wall clock when the stream had been played
 
     @property
     def base_url(self) -> str:
@@ -50,8 +52,10 @@ def mapped(tmp_path_factory, demo_dataset):
     tmp_path = tmp_path_factory.mktemp("mapped")
     port = free_tcp_ports(1)[0]
     # the splatter too, for the photo views: one step per keyframe and none while idle, one thread
-    env["splatter"] = {"SPLATTER_ITERATIONS_PER_KEYFRAME": "2", "SPLATTER_REFINE_WHILE_IDLE": "false",
-                       "SPLATTER_TORCH_THREADS": "1"}  # fmt: skip
+    # (fewer keyframes, cheap steps, no share kept back for the mapper: the folder's tests wait for it)
+    env["splatter"] = {"SPLATTER_ITERATIONS_PER_KEYFRAME": "1", "SPLATTER_REFINE_WHILE_IDLE": "false",
+                       "SPLATTER_TORCH_THREADS": "1", "SPLATTER_DOWNSCALE": "4", "SPLATTER_KEYFRAME_ROTATION_DEG": "25",
+                       "SPLATTER_KEYFRAME_TRANSLATION_M": "0.3", "SPLATTER_CPU_SHARE_WHILE_STREAMING": "1"}  # fmt: skip
     services = (*SERVICES, "splatter")
     with running_stack(tmp_path, services, robot_id=ROBOT, http_port=port, service_env=env, token=OPERATOR) as stack:
         mapped = MappedStack(stack)
@@ -65,6 +69,7 @@ def mapped(tmp_path_factory, demo_dataset):
         recorder.start()
         play(stack.session, open_dataset(demo_dataset), robot_id=ROBOT, rate_hz=10.0, in_step_with_mapper=True,
              show_progress=False)  # fmt: skip
+        mapped.played_at_s = time.time()
         with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
         yield mapped
