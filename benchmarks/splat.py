@@ -8,7 +8,8 @@ the colour it fused (the same training frames, integrated in this process with t
 settings). The mapper's RGB-D rate at 640 x 480 is measured alone first and then beside the
 splatter, in the same run: the mapper's frames then also go out on the bus at 30 Hz, so the
 splatter works on a live stream as it would beside a robot's mapper (they enter the splat after
-it was scored). No mapper runs while the training stream plays. A picture: ground truth, splat, TSDF colour, error.
+it was scored); and, to tell what the streaming itself costs, while they go to a robot nobody
+subscribes to. No mapper runs while the training stream plays. A picture: ground truth, splat, TSDF colour, error.
 """
 
 import itertools
@@ -64,10 +65,11 @@ def _status(session) -> dict:
     raise TimeoutError("the splatter's status did not answer within 10 s")
 
 
-def _mapper_fps(session, world, *, on_the_bus: bool) -> float:
-    """The mapper's RGB-D rate at 640 x 480 in this process; on_the_bus: the same frames are also
-    published at the sensor's 30 Hz while it runs, so the splatter works on a live stream as it
-    would beside a robot's mapper (its CPU share while streaming applies)."""
+def _mapper_fps(session, world, *, stream_to: str | None) -> float:
+    """The mapper's RGB-D rate at 640 x 480 in this process; stream_to: the same frames are also
+    published at the sensor's 30 Hz to this robot's rgbd while it runs (ROBOT: the splatter works
+    on a live stream as it would beside a robot's mapper; another robot: what the publishing
+    alone costs this process)."""
     frames = open_dataset(rendered_world(world, n_frames=MAPPER_FRAMES, width_px=MAPPER_SIZE[0],
                                          height_px=MAPPER_SIZE[1]))  # fmt: skip
     payloads = [frame_message(f, ROBOT, i * 33_000_000).encode() for i, f in enumerate(frames)]
@@ -77,9 +79,9 @@ def _mapper_fps(session, world, *, on_the_bus: bool) -> float:
         for payload in itertools.cycle(payloads):
             if done.wait(1.0 / SENSOR_RATE_HZ):
                 return
-            session.put(keys.rgbd(ROBOT), payload)
+            session.put(keys.rgbd(stream_to), payload)
 
-    if on_the_bus:
+    if stream_to is not None:
         threading.Thread(target=stream, daemon=True).start()
         time.sleep(1.0)  # the stream is live before the mapper starts
     try:
@@ -118,7 +120,8 @@ def run(args) -> dict:
     log_dir = Path(args.out or "out/bench-splat") / "logs"
     with LocalStack(robot_id=ROBOT, log_dir=log_dir, services=("splatter",), service_env=env) as stack:
         session = stack.session
-        mapper_alone_fps = _mapper_fps(session, world, on_the_bus=False)
+        mapper_alone_fps = _mapper_fps(session, world, stream_to=None)
+        mapper_publishing_fps = _mapper_fps(session, world, stream_to=f"{ROBOT}-unheard")
         period_s = 1.0 / args.rate_hz
         started = time.perf_counter()
         for i, frame in enumerate(tqdm(training, desc="stream", unit="frame", leave=False)):
@@ -149,7 +152,7 @@ def run(args) -> dict:
                 rows.append((truth, splat, colour))
         large = held_out[0].intrinsics.scaled(MAPPER_SIZE[0] / args.width)
         render_large_ms = [_render(session, f, large).render_ms for f in held_out[:5]]
-        mapper_beside_fps = _mapper_fps(session, world, on_the_bus=True)
+        mapper_beside_fps = _mapper_fps(session, world, stream_to=ROBOT)
         final = _status(session)
     picture = Path(args.out or "out/bench-splat") / "splat.png"
     if args.out != "":
@@ -175,6 +178,7 @@ def run(args) -> dict:
         "device": status["device"],
         "splatter_peak_rss_mb": final["peak_rss_mb"],
         "mapper_fps_640x480_alone": round(mapper_alone_fps, 1),
+        "mapper_fps_640x480_publishing_unheard": round(mapper_publishing_fps, 1),
         "mapper_fps_640x480_beside_splatter": round(mapper_beside_fps, 1),
     }
     gain = result["splat_psnr_db"] - result["tsdf_psnr_db"]
@@ -191,6 +195,7 @@ def run(args) -> dict:
           f"{result['render_ms_640x480']} ms at 640x480 (median, inside the splatter)")  # fmt: skip
     print(f"  splatter       peak RSS {result['splatter_peak_rss_mb']} MB, {args.threads} torch threads")
     print(f"  mapper         {result['mapper_fps_640x480_alone']} frames/s RGB-D at 640x480 alone, "
+          f"{result['mapper_fps_640x480_publishing_unheard']} while this process streams them to a robot nobody hears, "
           f"{result['mapper_fps_640x480_beside_splatter']} beside the splatter on the same live stream")  # fmt: skip
     if args.out != "":
         print(f"  picture        {picture}")
