@@ -3,8 +3,8 @@
 keyframe seeds Gaussians and gets its optimisation steps (training.py); between frames the splat
 keeps being refined over every keyframe once the stream is idle, and a view asked for pauses that
 between two steps. On a CPU the mapper beside it comes first: the process lowers its priority
-(SPLATTER_NICE) and, while frames arrive, works only SPLATTER_CPU_SHARE_WHILE_STREAMING of the
-time (keyframes wait in the queue and are caught up when the stream is idle).
+(SPLATTER_NICE) and, while frames arrive, may work only SPLATTER_CPU_SHARE_WHILE_STREAMING of the
+time (all of it by default; keyframes wait in the queue and are caught up when the stream is idle).
 Queryables: `gs/render` (SplatRenderRequest -> SplatView), `gs/snapshot` (writes the .ply),
 `gs/ply` (its bytes, for the gateway), and the status (Gaussians, iterations, step time,
 keyframes, recent PSNR, backend, device, peak RSS).

@@ -31,7 +31,7 @@ class SplatterSettings(BaseSettings):
         10, description="on a CPU, lower the process's priority by this much: refinement takes what the mapper leaves"
     )
     cpu_share_while_streaming: Annotated[float, Field(gt=0, le=1)] = Field(
-        0.25,
+        1.0,  # measured: 0.25 left the mapper no faster beside it (bursts still overlap) and cost the splat steps
         description="on a CPU, the share of time the splatter works while frames arrive (see liftnav bench splat)",
     )
     snapshot_path: Path | None = Field(None, description="the splat's .ply: reloaded at start, written on request")
