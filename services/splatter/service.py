@@ -42,6 +42,17 @@ def lower_priority(nice: int) -> None:
         os.setpriority(os.PRIO_PROCESS, int(task), min(19, os.getpriority(os.PRIO_PROCESS, int(task)) + nice))
 
 
+def keyframe_images(frame: RGBDFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(rgb (H, W, 3) uint8, depth (H, W) metres) of a frame; ValueError when they do not decode or
+    do not have the intrinsics' size."""
+    rgb, depth = decode_rgb(frame.color), decode_uint16_png(frame.depth_png)
+    expected = (frame.intrinsics.height_px, frame.intrinsics.width_px)
+    if rgb.shape[:2] != expected or depth.shape != expected:
+        raise ValueError(f"colour {rgb.shape[1]}x{rgb.shape[0]} and depth {depth.shape[1]}x{depth.shape[0]}, "
+                         f"intrinsics {expected[1]}x{expected[0]}")  # fmt: skip
+    return rgb, (depth / frame.depth_scale_per_m).astype(np.float32)
+
+
 class Splatter:
     def __init__(self, settings: SplatterSettings, session: zenoh.Session) -> None:
         self.settings, self.session = settings, session
@@ -184,9 +195,14 @@ class Splatter:
             frame = self.pending.popleft() if self.pending else None
         with self.lock:
             if frame is not None:
-                depth_m = (decode_uint16_png(frame.depth_png) / frame.depth_scale_per_m).astype(np.float32)
+                try:
+                    rgb, depth_m = keyframe_images(frame)
+                except (ValueError, cv2.error) as error:  # logged, counted and dropped: the splat goes on
+                    self.counters.count("dropped", keys.rgbd(frame.robot_id))
+                    log.warning("frame %d of %s is no keyframe: %s", frame.frame_id, frame.robot_id, error)
+                    return True
                 pose = np.asarray(frame.world_from_camera)
-                self.trainer.add_keyframe(decode_rgb(frame.color), depth_m, frame.intrinsics.matrix(), pose)
+                self.trainer.add_keyframe(rgb, depth_m, frame.intrinsics.matrix(), pose)
                 self.trainer.step(self.settings.iterations_per_keyframe)
                 return True
             if self.settings.refine_while_idle and self.trainer.keyframes and not self.streaming():

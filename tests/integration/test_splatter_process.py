@@ -1,6 +1,7 @@
 """The splatter as a process on the bus: it builds a splat from the demo world's frames, renders it
 from a pose it was given a frame at (the render resembles that frame), saves the standard .ply,
-reloads it at its next start, and answers a malformed request with a sentence."""
+reloads it at its next start, answers a malformed request with a sentence, and drops a frame
+whose images do not decode (counted) without dying."""
 
 import time
 
@@ -59,6 +60,11 @@ def test_the_splatter_builds_renders_saves_and_resumes_a_splat(tmp_path, demo_da
         assert psnr_db(rendered, truth) > 20.0  # a frame it was trained on, at full size
         bad = ask(session, keys.splat_render(ROBOT), b"not a request")
         assert bad.err is not None and "not a SplatRenderRequest" in bad.err.payload.to_string()
+        # a well-formed message whose colour image does not decode, from a new pose: logged, counted, dropped
+        broken = frame_message(dataset[60], ROBOT, time.time_ns()).model_copy(update={"color": b"not a jpeg"})
+        session.put(keys.rgbd(ROBOT), broken.encode())
+        until(lambda: statuses(session)["splatter"]["bus"]["dropped"].get(keys.rgbd(ROBOT)) == 1, 30, "the drop")
+        assert statuses(session)["splatter"]["keyframes"] == 3  # and the splat went on
         saved = ask(session, keys.splat_snapshot(ROBOT), b"")
         assert saved.ok is not None, saved.err.payload.to_string()
         path = saved.ok.payload.to_string()
