@@ -38,11 +38,6 @@ class Gaussians:
             -2,
         )
 
-    def covariances(self) -> torch.Tensor:
-        """(N, 3, 3) world-frame covariances R S S^T R^T."""
-        rs = self.rotations() * torch.exp(self.log_scales)[:, None, :]
-        return rs @ rs.transpose(1, 2)
-
     def colours(self) -> torch.Tensor:
         return (0.5 + SH_C0 * self.sh_dc).clamp(0.0, 1.0)
 
