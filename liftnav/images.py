@@ -34,3 +34,22 @@ def decode_uint16_png(data: bytes) -> np.ndarray:
     if image is None or image.ndim != 2 or image.dtype != np.uint16:
         raise ValueError("bytes are not a single-channel 16-bit PNG")
     return image
+
+
+def decode_frame_images(frame, *, with_color: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """An RGBDFrame's images: (uint16 depth (H, W), uint8 RGB (H, W, 3) or None); ValueError if
+    they do not decode or do not fit the frame's intrinsics."""
+    expected = (frame.intrinsics.height_px, frame.intrinsics.width_px)
+    depth = decode_uint16_png(frame.depth_png)
+    if depth.shape != expected:
+        raise ValueError(
+            f"depth image is {depth.shape[1]}x{depth.shape[0]}, intrinsics say {expected[1]}x{expected[0]}"
+        )
+    color = None
+    if with_color:
+        color = decode_rgb(frame.color)
+        if color.shape[:2] != expected:
+            raise ValueError(
+                f"colour image is {color.shape[1]}x{color.shape[0]}, intrinsics say {expected[1]}x{expected[0]}"
+            )
+    return depth, color

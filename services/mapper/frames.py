@@ -5,7 +5,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import CameraIntrinsics, RGBDFrame
 
 
@@ -25,21 +24,3 @@ class RecentFrame:
     world_from_camera: tuple
     intrinsics: CameraIntrinsics
     block_keys: np.ndarray
-
-
-def decode_images(frame: RGBDFrame, *, with_color: bool) -> tuple[np.ndarray, np.ndarray | None]:
-    """(uint16 depth (H, W), uint8 RGB (H, W, 3) or None); ValueError if they do not fit the frame."""
-    expected = (frame.intrinsics.height_px, frame.intrinsics.width_px)
-    depth = decode_uint16_png(frame.depth_png)
-    if depth.shape != expected:
-        raise ValueError(
-            f"depth image is {depth.shape[1]}x{depth.shape[0]}, intrinsics say {expected[1]}x{expected[0]}"
-        )
-    color = None
-    if with_color:
-        color = decode_rgb(frame.color)
-        if color.shape[:2] != expected:
-            raise ValueError(
-                f"colour image is {color.shape[1]}x{color.shape[0]}, intrinsics say {expected[1]}x{expected[0]}"
-            )
-    return depth, color

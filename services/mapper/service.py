@@ -13,12 +13,13 @@ import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_publisher, declare_status, subscribe
+from liftnav.images import decode_frame_images
 from liftnav.messages import STORAGE_ERROR, ArrayBlob, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
 from services.mapper.body_space import BodyParams
 from services.mapper.devices import open_device
-from services.mapper.frames import PreparedFrame, RecentFrame, decode_images
+from services.mapper.frames import PreparedFrame, RecentFrame
 from services.mapper.grid_worker import GridWorker
 from services.mapper.mapping import Mapper
 from services.mapper.settings import MapperSettings
@@ -155,7 +156,7 @@ class MapperService:
         """The frame with decoded images, or None after logging and counting a bad one."""
         try:
             with self.timer.stage("decode"):
-                depth, color = decode_images(frame, with_color=self.settings.integrate_color)
+                depth, color = decode_frame_images(frame, with_color=self.settings.integrate_color)
         except ValueError as exc:
             key = keys.rgbd(frame.robot_id)
             self.counters.count("dropped", key)

@@ -24,7 +24,7 @@ import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, declare_presence, declare_status, subscribe
-from liftnav.images import decode_rgb, decode_uint16_png, encode_png
+from liftnav.images import decode_frame_images, encode_png
 from liftnav.messages import MessageError, RGBDFrame, SplatRenderRequest, SplatView
 from services.splatter.backends import choose
 from services.splatter.ply import load_ply, ply_bytes, save_ply
@@ -40,17 +40,6 @@ def lower_priority(nice: int) -> None:
     """Every thread of this process (Linux's niceness is per thread; threads started later inherit it)."""
     for task in os.listdir("/proc/self/task"):
         os.setpriority(os.PRIO_PROCESS, int(task), min(19, os.getpriority(os.PRIO_PROCESS, int(task)) + nice))
-
-
-def keyframe_images(frame: RGBDFrame) -> tuple[np.ndarray, np.ndarray]:
-    """(rgb (H, W, 3) uint8, depth (H, W) metres) of a frame; ValueError when they do not decode or
-    do not have the intrinsics' size."""
-    rgb, depth = decode_rgb(frame.color), decode_uint16_png(frame.depth_png)
-    expected = (frame.intrinsics.height_px, frame.intrinsics.width_px)
-    if rgb.shape[:2] != expected or depth.shape != expected:
-        raise ValueError(f"colour {rgb.shape[1]}x{rgb.shape[0]} and depth {depth.shape[1]}x{depth.shape[0]}, "
-                         f"intrinsics {expected[1]}x{expected[0]}")  # fmt: skip
-    return rgb, (depth / frame.depth_scale_per_m).astype(np.float32)
 
 
 class Splatter:
@@ -196,12 +185,13 @@ class Splatter:
         with self.lock:
             if frame is not None:
                 try:
-                    rgb, depth_m = keyframe_images(frame)
+                    depth, rgb = decode_frame_images(frame, with_color=True)
                 except (ValueError, cv2.error) as error:  # logged, counted and dropped: the splat goes on
                     self.counters.count("dropped", keys.rgbd(frame.robot_id))
                     log.warning("frame %d of %s is no keyframe: %s", frame.frame_id, frame.robot_id, error)
                     return True
                 pose = np.asarray(frame.world_from_camera)
+                depth_m = (depth / frame.depth_scale_per_m).astype(np.float32)
                 self.trainer.add_keyframe(rgb, depth_m, frame.intrinsics.matrix(), pose)
                 self.trainer.step(self.settings.iterations_per_keyframe)
                 return True
