@@ -99,16 +99,25 @@ class TsdfMap:
         scaled = np.array(camera_matrix, np.float64)
         scaled[:2] /= stride_px
         scaled[:2, 2] += 0.5 / stride_px - 0.5  # pixel centres of the coarse image
-        intrinsic, extrinsic = self._camera(scaled, world_from_camera)
+        depth = self._ray_cast(blocks, scaled, world_from_camera, cast_width, cast_height, ["depth"])["depth"]
+        depth = depth.cpu().numpy()[..., 0].astype(np.float32)
+        depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+        if stride_px > 1:
+            depth = np.repeat(np.repeat(depth, stride_px, axis=0), stride_px, axis=1)[:height_px, :width_px]
+        return np.ascontiguousarray(depth)
+
+    def _ray_cast(self, blocks, camera_matrix, world_from_camera, width_px: int, height_px: int, attributes):
+        """Open3D's ray cast of the given blocks (an int32 key tensor on the map's device)."""
+        intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
 
         def cast():
             return self._grid.ray_cast(
                 blocks,
                 intrinsic,
                 extrinsic,
-                cast_width,
-                cast_height,
-                render_attributes=["depth"],
+                width_px,
+                height_px,
+                render_attributes=attributes,
                 depth_scale=1.0,
                 depth_min=self.params.depth_min_m,
                 depth_max=self.params.depth_max_m,
@@ -118,14 +127,10 @@ class TsdfMap:
 
         # Open3D sizes its range-map buffer from the previous call: a view over more blocks than
         # ever before comes back with holes (whole tiles) while the buffer grows. Cast once more then.
-        if len(block_keys) > self._most_blocks_cast:
+        if blocks.shape[0] > self._most_blocks_cast:
             cast()
-            self._most_blocks_cast = len(block_keys)
-        depth = cast()["depth"].cpu().numpy()[..., 0].astype(np.float32)
-        depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
-        if stride_px > 1:
-            depth = np.repeat(np.repeat(depth, stride_px, axis=0), stride_px, axis=1)[:height_px, :width_px]
-        return np.ascontiguousarray(depth)
+            self._most_blocks_cast = blocks.shape[0]
+        return cast()
 
     def raycast_color(
         self, camera_matrix: np.ndarray, world_from_camera: np.ndarray, width_px: int, height_px: int
@@ -134,27 +139,14 @@ class TsdfMap:
         map's own photo view, the baseline a splat has to beat."""
         if not self.params.integrate_color:
             raise ValueError("this map does not fuse colour (MAPPER_INTEGRATE_COLOR=false)")
-        intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
-        keys = self._grid.hashmap().key_tensor()[self._grid.hashmap().active_buf_indices()]
-        for _ in range(2):  # the first cast over more blocks than before sizes Open3D's buffer (raycast_depth)
-            out = self._grid.ray_cast(
-                keys.to(o3c.int32) if keys.dtype != o3c.int32 else keys,
-                intrinsic,
-                extrinsic,
-                width_px,
-                height_px,
-                render_attributes=["color", "depth"],
-                depth_scale=1.0,
-                depth_min=self.params.depth_min_m,
-                depth_max=self.params.depth_max_m,
-                weight_threshold=1.0,
-                trunc_voxel_multiplier=self.params.trunc_voxel_multiplier,
-            )
-        color = out["color"].cpu().numpy()
-        seen = np.isfinite(out["depth"].cpu().numpy()[..., 0]) & (out["depth"].cpu().numpy()[..., 0] > 0)
+        hashmap = self._grid.hashmap()
+        blocks = hashmap.key_tensor()[hashmap.active_buf_indices()].to(o3c.int32)
+        out = self._ray_cast(blocks, camera_matrix, world_from_camera, width_px, height_px, ["color", "depth"])
+        color, depth = out["color"].cpu().numpy(), out["depth"].cpu().numpy()[..., 0]
+        seen = np.isfinite(depth) & (depth > 0)
         color = np.where(seen[..., None] & np.isfinite(color), color, 0.0)
-        scale = 255.0 if color.max(initial=0.0) <= 1.0 + 1e-6 else 1.0
-        return np.clip(color * scale, 0, 255).round().astype(np.uint8)
+        # the grid holds colour as fused (0..255); Open3D 0.20's ray cast hands it back over 255
+        return np.clip(color * 255.0, 0, 255).round().astype(np.uint8)
 
     def block_voxels(self, block_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For the allocated blocks among keys: (keys (n, 3), sdf_m (n, R, R, R) [z, y, x], weight (same))."""

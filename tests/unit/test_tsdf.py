@@ -62,6 +62,21 @@ def test_raycast_fused_depth_matches_the_plane():
     np.testing.assert_allclose(np.median(depth[valid]), PLANE_Z_M, atol=0.01)
 
 
+def test_the_fused_colour_comes_back_from_its_view():
+    tsdf = TsdfMap(TsdfParams(block_count=2000))
+    colour = np.zeros((H, W, 3), np.uint8)
+    colour[:, : W // 2] = (200, 40, 10)  # two halves: a colour scale or channel swap would show
+    colour[:, W // 2 :] = (10, 90, 220)
+    for _ in range(3):
+        tsdf.integrate(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=colour)
+    rendered = tsdf.raycast_color(CAMERA, np.eye(4), W, H)
+    assert rendered.dtype == np.uint8 and rendered.shape == (H, W, 3)
+    inner = (slice(10, H - 10), np.r_[10 : W // 2 - 10, W // 2 + 10 : W - 10])
+    assert np.abs(rendered[inner].astype(int) - colour[inner].astype(int)).max() <= 3
+    with pytest.raises(ValueError, match="does not fuse colour"):
+        TsdfMap(TsdfParams(block_count=1000, integrate_color=False)).raycast_color(CAMERA, np.eye(4), W, H)
+
+
 def test_free_cells_stop_short_of_the_surface():
     depth_m = plane_depth() / np.float32(SCALE)
     origin, shape = np.array([-2.0, -2.0, -0.4]), (80, 80, 68)
