@@ -175,17 +175,20 @@ class GatewayBus:
         """Has the robot's mapper save a snapshot now; the path it wrote, on the mapper's disk."""
         return self._get_one(keys.map_snapshot(robot_id), None, timeout_s, f"mapper of {robot_id}").decode()
 
+    @staticmethod
+    def _splatter(robot_id: str) -> str:
+        return f"splatter of {robot_id} (liftnav up --with splatter; the compose profile splat)"
+
     def splat_view(self, request: SplatRenderRequest) -> SplatView:
-        what = f"splatter of {request.robot_id} (liftnav up --with splatter; the compose profile splat)"
-        payload = self._get_one(keys.splat_render(request.robot_id), request.encode(), self.view_timeout_s, what)
+        selector, what = keys.splat_render(request.robot_id), self._splatter(request.robot_id)
+        payload = self._get_one(selector, request.encode(), self.view_timeout_s, what)
         view = decode_or_drop(payload, SplatView, keys.splat_render(request.robot_id), self.counters)
         if view is None:
             raise ServiceUnavailable(f"the splatter of {request.robot_id} answered with a malformed view")
         return view
 
     def splat_ply(self, robot_id: str) -> bytes:
-        what = f"splatter of {robot_id} (liftnav up --with splatter; the compose profile splat)"
-        return self._get_one(keys.splat_ply(robot_id), None, self.view_timeout_s, what)
+        return self._get_one(keys.splat_ply(robot_id), None, self.view_timeout_s, self._splatter(robot_id))
 
     def publish_trajectory(self, trajectory: Trajectory) -> None:
         put(self.session, keys.trajectory(trajectory.robot_id), trajectory.encode())
