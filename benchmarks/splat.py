@@ -175,6 +175,7 @@ def run(args) -> dict:
         "render_ms": round(float(np.median(render_ms)), 1),
         "render_ms_640x480": round(float(np.median(render_large_ms)), 1),
         "backend": status["backend"],
+        "cpu_share_while_streaming": status["cpu_share_while_streaming"],
         "device": status["device"],
         "splatter_peak_rss_mb": final["peak_rss_mb"],
         "mapper_fps_640x480_alone": round(mapper_alone_fps, 1),
@@ -184,7 +185,8 @@ def run(args) -> dict:
     gain = result["splat_psnr_db"] - result["tsdf_psnr_db"]
     print(f"splat benchmark: world {args.world} (textured), {len(training)} frames streamed at {args.rate_hz} Hz, "
           f"every {HELD_OUT_EVERY}th of {len(frames)} held out, then {args.refine_s:.0f} s of refinement; "
-          f"{status['backend']} backend on {status['device']}, this machine")  # fmt: skip
+          f"{status['backend']} backend on {status['device']}, this machine; the splatter works "
+          f"{status['cpu_share_while_streaming']:g} of the time while frames arrive")  # fmt: skip
     print(f"  held-out PSNR  splat {result['splat_psnr_db']:6.2f} dB   TSDF colour {result['tsdf_psnr_db']:6.2f} dB   "
           f"({gain:+.2f} dB)")  # fmt: skip
     print(f"  held-out SSIM  splat {result['splat_ssim']:6.3f}      TSDF colour {result['tsdf_ssim']:6.3f}")

@@ -1,7 +1,8 @@
-"""The splat's two rasterizers behind one call, render(gaussians, camera, background) -> Rendered:
-`torch` (torch_rasterizer.py: plain PyTorch, CPU or CUDA, the reference) and `gsplat` (its CUDA
-kernels, Apache-2.0, `pip install .[gsplat]` beside a CUDA build of torch). `auto` takes gsplat
-where CUDA and the package are both there, and says in the log when it cannot.
+"""The splat's rasterizers behind one call, render(gaussians, camera, background) -> Rendered:
+`torch` (torch_rasterizer.py: plain PyTorch, CPU or CUDA, the reference), `numba` (its blend
+compiled for the CPU, numba_rasterizer.py) and `gsplat` (its CUDA kernels, Apache-2.0,
+`pip install .[gsplat]` beside a CUDA build of torch). `auto` takes numba on a CPU and gsplat
+where CUDA and the package are both there (else torch), and says in the log when it cannot.
 
 gsplat's pixel centres sit at +0.5 (the top-left pixel's centre is (0.5, 0.5)); LiftNav's
 intrinsics are OpenCV's (centre (0, 0)), so its principal point goes to gsplat 0.5 px further.
@@ -15,12 +16,13 @@ from typing import Literal
 
 import torch
 
+from services.splatter import numba_rasterizer
 from services.splatter.gaussians import Gaussians
 from services.splatter.torch_rasterizer import DILATION_PX2, NEAR_M, Camera, Rendered
 from services.splatter.torch_rasterizer import render as torch_render
 
 log = logging.getLogger(__name__)
-Backend = Literal["auto", "torch", "gsplat"]
+Backend = Literal["auto", "torch", "numba", "gsplat"]
 Render = Callable[..., Rendered]
 
 
@@ -65,6 +67,10 @@ def choose(backend: Backend, device: str) -> tuple[str, Render]:
     """(the backend's name, its render function); ValueError when gsplat is asked for and cannot run."""
     if backend == "torch":
         return "torch", torch_render
+    if backend == "numba" or (backend == "auto" and device == "cpu"):
+        if device != "cpu":
+            raise ValueError(f"SPLATTER_BACKEND=numba runs on the CPU, not on {device}: use torch or gsplat there")
+        return "numba", numba_rasterizer.render
     why_not = gsplat_available() if device == "cuda" else f"the splatter runs on {device}, gsplat needs CUDA"
     if why_not is None:
         return "gsplat", gsplat_render

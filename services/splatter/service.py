@@ -3,8 +3,11 @@
 keyframe seeds Gaussians and gets its optimisation steps (training.py); between frames the splat
 keeps being refined over every keyframe once the stream is idle, and a view asked for pauses that
 between two steps. On a CPU the mapper beside it comes first: the process lowers its priority
-(SPLATTER_NICE) and, while frames arrive, may work only SPLATTER_CPU_SHARE_WHILE_STREAMING of the
-time (all of it by default; keyframes wait in the queue and are caught up when the stream is idle).
+(SPLATTER_NICE) and, while frames arrive, works only SPLATTER_CPU_SHARE_WHILE_STREAMING of the
+time. At 0, the default, keyframes wait in the queue for a pause in the stream (the splatter
+takes one only when the queue is full, so none is dropped). Measured in `liftnav bench splat` on
+2 cores: beside a splatter at share 1 the mapper's 640 x 480 rate fell from 44-56 to 24-27
+frames/s, niced or under SCHED_IDLE (29); even seeding alone, with no steps, cost it a third.
 Queryables: `gs/render` (SplatRenderRequest -> SplatView), `gs/snapshot` (writes the .ply),
 `gs/ply` (its bytes, for the gateway), and the status (Gaussians, iterations, step time,
 keyframes, recent PSNR, backend, device, peak RSS).
@@ -18,6 +21,7 @@ import time
 from collections import deque
 
 import cv2
+import numba
 import numpy as np
 import torch
 import zenoh
@@ -26,6 +30,7 @@ from liftnav import keys
 from liftnav.bus import BusCounters, declare_presence, declare_status, subscribe
 from liftnav.images import decode_frame_images, encode_png
 from liftnav.messages import MessageError, RGBDFrame, SplatRenderRequest, SplatView
+from services.splatter import numba_rasterizer
 from services.splatter.backends import choose
 from services.splatter.ply import load_ply, ply_bytes, save_ply
 from services.splatter.settings import SplatterSettings
@@ -46,9 +51,12 @@ class Splatter:
     def __init__(self, settings: SplatterSettings, session: zenoh.Session) -> None:
         self.settings, self.session = settings, session
         torch.set_num_threads(settings.torch_threads)  # once, at the start (changing it later is slow)
+        numba.set_num_threads(min(settings.torch_threads, numba.config.NUMBA_NUM_THREADS))  # the numba rasterizer's
         cuda = settings.device == "cuda" or (settings.device == "auto" and torch.cuda.is_available())
         self.device = "cuda" if cuda else "cpu"
         self.backend, self.render = choose(settings.backend, self.device)
+        if self.backend == "numba":
+            log.info("numba rasterizer compiled or loaded from its cache in %.1f s", numba_rasterizer.warm_up())
         if self.device == "cpu" and settings.nice:
             lower_priority(settings.nice)
             log.info("on the CPU: niceness +%d, so the mapper and planner come first", settings.nice)
@@ -171,6 +179,7 @@ class Splatter:
             "frames_received": self.frames_received,
             "keyframes_waiting": len(self.pending),
             "streaming": self.streaming(),
+            "cpu_share_while_streaming": self.settings.cpu_share_while_streaming if self.device == "cpu" else 1.0,
             "keyframes_dropped": self.keyframes_dropped,
             "renders": self.renders,
             "bus": self.counters.as_dict(),
@@ -214,10 +223,12 @@ class Splatter:
         try:
             share = self.settings.cpu_share_while_streaming if self.device == "cpu" else 1.0
             while not stop.is_set():
-                started = time.monotonic()
-                if not self._work_once():
+                started, yielding = time.monotonic(), share < 1.0 and self.streaming()
+                if yielding and share == 0.0 and len(self.pending) < self.settings.keyframe_queue:
+                    stop.wait(0.05)  # keyframes wait for a pause in the stream, unless the queue is full
+                elif not self._work_once():
                     stop.wait(0.01)
-                elif share < 1.0 and self.streaming():  # the mapper beside it comes first
+                elif yielding and share > 0.0:  # the mapper beside it comes first
                     stop.wait((time.monotonic() - started) * (1.0 - share) / share)
         finally:
             for entity in declared:

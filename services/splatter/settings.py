@@ -15,8 +15,8 @@ class SplatterSettings(BaseSettings):
     robot_id: str = "robot1"
     zenoh: ZenohSettings = ZenohSettings()
     device: Literal["auto", "cpu", "cuda"] = Field("auto", description="auto: CUDA where torch finds a GPU")
-    backend: Literal["auto", "torch", "gsplat"] = Field(
-        "auto", description="the rasterizer: auto takes gsplat on CUDA when it is installed, else torch"
+    backend: Literal["auto", "torch", "numba", "gsplat"] = Field(
+        "auto", description="the rasterizer: auto takes numba on a CPU, gsplat on CUDA when it is installed, else torch"
     )
     torch_threads: Annotated[int, Field(ge=1)] = 2
     downscale: Annotated[int, Field(ge=1, le=8)] = 2  # frames are trained at 1/downscale of their size
@@ -30,8 +30,9 @@ class SplatterSettings(BaseSettings):
     nice: Annotated[int, Field(ge=0, le=19)] = Field(
         10, description="on a CPU, lower the process's priority by this much: refinement takes what the mapper leaves"
     )
-    cpu_share_while_streaming: Annotated[float, Field(gt=0, le=1)] = Field(
-        1.0,  # measured: 0.25 left the mapper no faster beside it (bursts still overlap) and cost the splat steps
-        description="on a CPU, the share of time the splatter works while frames arrive (see liftnav bench splat)",
+    cpu_share_while_streaming: Annotated[float, Field(ge=0, le=1)] = Field(
+        0.0,  # measured: 1 halves the mapper's rate beside it; 0.25 left it no faster (bursts still overlap)
+        description="on a CPU, the share of time the splatter works while frames arrive; 0: only in the stream's "
+        "pauses, or when the keyframe queue is full (see liftnav bench splat)",
     )
     snapshot_path: Path | None = Field(None, description="the splat's .ply: reloaded at start, written on request")

@@ -48,7 +48,7 @@ def test_the_splatter_builds_renders_saves_and_resumes_a_splat(tmp_path, demo_da
             until(lambda n=count: statuses(session)["splatter"]["keyframes"] >= n, 30, f"frame {i} a keyframe")
         until(lambda: statuses(session)["splatter"]["iterations"] == 60, 90, "20 optimisation steps per keyframe")
         status = statuses(session)["splatter"]
-        assert status["backend"] == "torch" and status["device"] == "cpu" and status["keyframes"] == 3
+        assert status["backend"] == "numba" and status["device"] == "cpu" and status["keyframes"] == 3
         request = SplatRenderRequest(robot_id=ROBOT, world_from_camera=dataset[4].world_from_camera.tolist(),
                                      intrinsics=dataset[4].intrinsics)  # fmt: skip
         reply = ask(session, keys.splat_render(ROBOT), request.encode())
@@ -79,3 +79,26 @@ def test_the_splatter_builds_renders_saves_and_resumes_a_splat(tmp_path, demo_da
         )
         assert psnr_db(again_rgb / 255, rendered) > 40  # the same splat (the .ply is float32)
     assert np.isfinite(view.render_ms)
+
+
+def test_on_a_cpu_keyframes_wait_for_a_pause_in_the_stream_and_none_is_dropped(tmp_path, demo_dataset):
+    """SPLATTER_CPU_SHARE_WHILE_STREAMING=0 (the default): while frames arrive the splatter works
+    only when its keyframe queue is full, so the mapper beside it keeps the cores; when the stream
+    pauses, every waiting keyframe is taken in."""
+    dataset = open_dataset(demo_dataset, up_axis="z")
+    env = {"splatter": {"SPLATTER_DOWNSCALE": "4", "SPLATTER_ITERATIONS_PER_KEYFRAME": "1",
+                        "SPLATTER_KEYFRAME_QUEUE": "3", "SPLATTER_REFINE_WHILE_IDLE": "false",
+                        "SPLATTER_TORCH_THREADS": "1"}}  # fmt: skip
+    with running_stack(tmp_path, ("splatter",), robot_id=ROBOT, service_env=env) as stack:
+        session = stack.session
+        until(lambda: "splatter" in statuses(session), 20, "the splatter's status")
+        session.put(keys.rgbd(ROBOT), frame_message(dataset[0], ROBOT, time.time_ns()).encode())
+        until(lambda: statuses(session)["splatter"]["keyframes"] == 1, 30, "a first keyframe (torch warms up)")
+        for i in range(4, 36, 4):  # 8 views 24 deg apart, every one a keyframe, at 10 Hz
+            session.put(keys.rgbd(ROBOT), frame_message(dataset[i], ROBOT, time.time_ns()).encode())
+            time.sleep(0.1)
+        during = statuses(session)["splatter"]
+        assert during["streaming"] and during["keyframes_waiting"] >= 2 and during["keyframes"] <= 7, during
+        until(lambda: statuses(session)["splatter"]["iterations"] == 9, 30, "every keyframe, once the stream paused")
+        after = statuses(session)["splatter"]
+        assert after["keyframes"] == 9 and after["keyframes_waiting"] == 0 and after["keyframes_dropped"] == 0

@@ -1,16 +1,21 @@
-"""The torch splat rasterizer against a brute-force per-pixel reference written here (numpy, float64,
-every Gaussian at every pixel, covariances from scipy's rotations), and its autograd backward
-against finite differences (torch.autograd.gradcheck); on a machine with CUDA and gsplat, the two
-backends against each other."""
+"""The CPU splat rasterizers (the torch one, and the numba one with its hand-written backward)
+against a brute-force per-pixel reference written here (numpy, float64, every Gaussian at every
+pixel, covariances from scipy's rotations), and their backward against finite differences
+(torch.autograd.gradcheck); on a machine with CUDA and gsplat, gsplat against the torch one."""
 
 import numpy as np
 import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
+from services.splatter import numba_rasterizer, torch_rasterizer
 from services.splatter.backends import gsplat_available, gsplat_render
 from services.splatter.gaussians import SH_C0, Gaussians
 from services.splatter.torch_rasterizer import Camera, render
+
+RENDERERS = pytest.mark.parametrize(
+    "render", [torch_rasterizer.render, numba_rasterizer.render], ids=["torch", "numba"]
+)
 
 WIDTH, HEIGHT = 40, 28  # not a multiple of the 16 px tile
 FX = FY = 30.0
@@ -70,7 +75,8 @@ def brute_force(g: Gaussians, camera: Camera, background) -> tuple[np.ndarray, n
     return rgb, depth
 
 
-def test_the_tiled_renderer_matches_a_brute_force_reference():
+@RENDERERS
+def test_the_tiled_renderer_matches_a_brute_force_reference(render):
     g, camera = scene(60)
     out = render(g, camera, background=(0.2, 0.3, 0.4))
     rgb, depth = brute_force(g, camera, (0.2, 0.3, 0.4))
@@ -80,7 +86,8 @@ def test_the_tiled_renderer_matches_a_brute_force_reference():
     assert (out.alpha > 0.5).float().mean() > 0.15  # the scene covers the picture: the check is not of a blank
 
 
-def test_opaque_front_gaussians_hide_the_ones_behind():
+@RENDERERS
+def test_opaque_front_gaussians_hide_the_ones_behind(render):
     g, camera = scene(2)
     with torch.no_grad():
         g.means[:] = torch.tensor([[0.0, 0.0, 2.0], [0.0, 0.0, 3.0]], dtype=torch.float64)
@@ -92,8 +99,9 @@ def test_opaque_front_gaussians_hide_the_ones_behind():
     np.testing.assert_allclose(centre.detach().numpy(), [0.99] * 3, atol=1e-6)
 
 
+@RENDERERS
 @pytest.mark.parametrize("name", ["means", "log_scales", "quaternions", "opacity_logits", "sh_dc"])
-def test_gradients_are_the_forward_models_derivatives(name):
+def test_gradients_are_the_forward_models_derivatives(name, render):
     g, camera = scene(6, seed=3)
     camera.width, camera.height = 20, 18  # small: finite differences render it many times
 
@@ -102,7 +110,7 @@ def test_gradients_are_the_forward_models_derivatives(name):
         fields[name] = parameter
         out = render(Gaussians(**fields), camera, background=(0.1, 0.2, 0.3))
         weights = torch.linspace(0.5, 1.5, out.rgb.numel(), dtype=torch.float64).reshape(out.rgb.shape)
-        return (out.rgb * weights).sum() + 0.1 * out.depth.sum()
+        return (out.rgb * weights).sum() + 0.1 * out.depth.sum() + 0.3 * out.alpha.sum()
 
     parameter = getattr(g, name).detach().clone().requires_grad_(True)
     assert torch.autograd.gradcheck(loss, (parameter,), eps=1e-6, atol=1e-5, rtol=1e-4)
