@@ -495,7 +495,9 @@ def build_parser() -> argparse.ArgumentParser:
         "planner", help="the paper's planner benchmark (Tables I and II, Figs. 3 and 4), every profile side by side"
     )
     planner.add_argument(
-        "--worlds", default=None, help="comma-separated; procedural:SEED too (default: every built-in world)"
+        "--worlds",
+        default=None,
+        help="comma-separated; procedural:SEED and procedural-floor:SEED[:WxH] too (default: every built-in world)",
     )
     planner.add_argument("--profiles", default="paper,fast")
     planner.add_argument("--scenario", default="A,B,C", help="A, B, C or a list of them (A,B,C)")

@@ -179,6 +179,35 @@ _AGAINST_WALL = [
 ]
 
 
+def furnish(layout: _Layout, target: int) -> list[WorldObject]:
+    """Furniture (sets, against walls, free standing) until the layout holds `target` objects or
+    60 attempts; the layout's objects. Rectangles already in the layout (doorways) are kept clear."""
+    rng = layout.rng
+    weights = np.array([w for w, *_ in _AGAINST_WALL], float)
+    attempts = 0
+    while len(layout.objects) < target and attempts < 60:
+        attempts += 1
+        kind = rng.random()
+        if kind < 0.15:
+            _dining_set(layout)
+        elif kind < 0.27:
+            _desk_set(layout)
+        elif kind < 0.65:
+            _, w, d, tall, build = _AGAINST_WALL[rng.choice(len(_AGAINST_WALL), p=weights / weights.sum())]
+            fp = layout.against_wall(w, d, tall=tall)
+            if fp is not None:
+                layout.objects.append(build(layout.new_id(), fp))
+        elif kind < 0.85:
+            fp = layout.free_standing(0.7, 0.7, tall=False)
+            if fp is not None:
+                layout.objects.append(f.potted_plant(layout.new_id(), (fp.x0 + fp.x1) / 2, (fp.y0 + fp.y1) / 2))
+        else:
+            fp = layout.free_standing(1.2, 0.4, tall=False)
+            if fp is not None:
+                layout.objects.append(f.bench(layout.new_id(), fp))
+    return layout.objects
+
+
 def procedural_world(seed: int) -> World:
     rng = np.random.default_rng([seed, 20261214])
     sx = float(np.round(rng.uniform(5.0, 10.0), 1))
@@ -203,29 +232,7 @@ def procedural_world(seed: int) -> World:
         rooms = [(0.0, wall_x), (wall_x + 0.1, sx)]
     _wall_objects(layout)
     target = int(rng.integers(8, 21))
-    weights = np.array([w for w, *_ in _AGAINST_WALL], float)
-    attempts = 0
-    while len(layout.objects) < target and attempts < 60:
-        attempts += 1
-        kind = rng.random()
-        if kind < 0.15:
-            _dining_set(layout)
-        elif kind < 0.27:
-            _desk_set(layout)
-        elif kind < 0.65:
-            _, w, d, tall, build = _AGAINST_WALL[rng.choice(len(_AGAINST_WALL), p=weights / weights.sum())]
-            fp = layout.against_wall(w, d, tall=tall)
-            if fp is not None:
-                layout.objects.append(build(layout.new_id(), fp))
-        elif kind < 0.85:
-            fp = layout.free_standing(0.7, 0.7, tall=False)
-            if fp is not None:
-                layout.objects.append(f.potted_plant(layout.new_id(), (fp.x0 + fp.x1) / 2, (fp.y0 + fp.y1) / 2))
-        else:
-            fp = layout.free_standing(1.2, 0.4, tall=False)
-            if fp is not None:
-                layout.objects.append(f.bench(layout.new_id(), fp))
-    furniture = layout.objects[: max(target, 8)]
+    furniture = furnish(layout, target)[: max(target, 8)]
     stations = _stations(layout, rooms)
     return World(
         f"procedural:{seed}",

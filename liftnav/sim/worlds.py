@@ -1,4 +1,5 @@
-"""The built-in worlds, by name, and procedural ones (`procedural:SEED`, procedural.py).
+"""The built-in worlds, by name, and procedural ones (`procedural:SEED`, procedural.py; floors of
+rooms off corridors, `procedural-floor:SEED`, procedural_floor.py).
 
 Replica-like rooms and offices of 5-10 m with 8-20 objects of COCO classes: two rooms joined by
 a doorway (`two_rooms`), corridors where most straight lines are blocked (`maze`), low tables a
@@ -200,6 +201,7 @@ WORLDS: dict[str, Callable[[], World]] = {
     "bedroom": bedroom_world,
 }
 PROCEDURAL_PREFIX = "procedural:"
+FLOOR_PREFIX = "procedural-floor:"  # SEED[:WxH], a floor of rooms off corridors (procedural_floor.py)
 
 
 def build_world(name: str, *, up_axis: str | None = None) -> World:
@@ -208,11 +210,16 @@ def build_world(name: str, *, up_axis: str | None = None) -> World:
     wins over a folder of that name in the working directory: write ./demo for the folder."""
     from liftnav.sim.mesh_world import is_world_folder, load_world_folder
 
-    if name not in WORLDS and not name.startswith(PROCEDURAL_PREFIX) and is_world_folder(name):
+    procedural = name.startswith((PROCEDURAL_PREFIX, FLOOR_PREFIX))
+    if name not in WORLDS and not procedural and is_world_folder(name):
         return load_world_folder(name, up_axis=up_axis)
     if up_axis not in (None, "z"):
         raise ValueError(f"the built-in and procedural worlds have z up; --up-axis {up_axis} is for a world folder")
-    if name.startswith(PROCEDURAL_PREFIX):
+    if name.startswith(FLOOR_PREFIX):
+        from liftnav.sim.procedural_floor import parse_floor_name, procedural_floor
+
+        return procedural_floor(*parse_floor_name(name))
+    if procedural:
         from liftnav.sim.procedural import procedural_world
 
         seed = name[len(PROCEDURAL_PREFIX) :]
@@ -226,5 +233,5 @@ def build_world(name: str, *, up_axis: str | None = None) -> World:
     except KeyError:
         raise ValueError(
             f"unknown world {name!r}; built-in worlds: {', '.join(sorted(WORLDS))}, procedural:SEED, "
-            "or a folder holding mesh.ply (and objects.json)"
+            "procedural-floor:SEED[:WxH], or a folder holding mesh.ply (and objects.json)"
         ) from None

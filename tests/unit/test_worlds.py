@@ -72,3 +72,43 @@ def test_worlds_have_flush_wall_objects_and_large_objects_whose_centre_is_no_goa
         centre = np.mean(obj.aabb(), axis=0)
         # Its centre lies within the robot's radius of the surface (or inside): the semantic trap.
         assert surface(centre[None])[0] < 0.1, label
+
+
+@pytest.mark.parametrize("name", ["procedural-floor:0", "procedural-floor:3", "procedural-floor:1:20x15"])
+def test_a_procedural_floor_is_rooms_off_corridors_every_one_reachable_through_its_doorway(name):
+    """Every camera station (one or two per room, more along the corridors) lies in the one
+    connected free space that a 0.2 m robot with its 1.5 r margin can use at camera height: each room
+    opens through its doorway, and the corridors join; the furniture keeps off itself and the walls."""
+    from scipy import ndimage
+
+    world = build_world(name)
+    sx, sy, sz = world.size_m
+    assert 20.0 <= sx <= 40.0 and 15.0 <= sy <= 30.0 and sz == pytest.approx(2.8)
+    assert world.camera_frames == 90 * len(world.camera_stations) and len(world.camera_stations) >= 12
+    furniture = world.furniture()
+    for i, a in enumerate(furniture):
+        lo, hi = a.aabb()
+        assert np.all(lo >= -1e-9) and np.all(hi <= np.asarray(world.size_m) + 1e-9), a.label
+        for b in furniture[i + 1 :]:
+            if {a.label, b.label} != {"laptop", "dining table"}:
+                assert _overlap_volume_m3(a, b) < 1e-6, (a.label, b.label)
+    surface = SurfaceDistance(*world.mesh_arrays()[:2])
+    cell_m = 0.1
+    xs, ys = np.arange(0.05, sx, cell_m), np.arange(0.05, sy, cell_m)
+    grid_x, grid_y = np.meshgrid(xs, ys, indexing="ij")
+    points = np.column_stack([grid_x.ravel(), grid_y.ravel(), np.full(grid_x.size, world.camera_height_m)])
+    free = (surface(points) > 0.3).reshape(grid_x.shape)
+    components, _ = ndimage.label(free)
+    at_stations = {int(components[int(x / cell_m), int(y / cell_m)]) for x, y, _ in world.camera_stations}
+    assert len(at_stations) == 1 and 0 not in at_stations
+    assert _clearance_along(surface, [0.5, 0.5, 1.0], [sx - 0.5, sy - 0.5, 1.0]) < 0.01  # walls between
+
+
+def test_procedural_floors_are_deterministic_and_named_like_procedural_worlds():
+    assert build_world("procedural-floor:4").fingerprint() == build_world("procedural-floor:4").fingerprint()
+    assert build_world("procedural-floor:4").fingerprint() != build_world("procedural-floor:5").fingerprint()
+    assert build_world("procedural-floor:2:30x20").size_m[:2] == (30.0, 20.0)
+    assert build_world("procedural-floor:2:30x20").name == "procedural-floor:2:30x20"
+    for bad in ("procedural-floor:x", "procedural-floor:1:30", "procedural-floor:1:5x5"):
+        with pytest.raises(ValueError, match="procedural-floor:SEED|20-40 m"):
+            build_world(bad)
