@@ -10,7 +10,9 @@ TEXTURE_VERSION is part of a world's fingerprint: changing a pattern re-renders 
 
 import numpy as np
 
-TEXTURE_VERSION = 1
+from liftnav.compiled import numba
+
+TEXTURE_VERSION = 2  # 2: value noise compiled, in float64
 
 WOOD = {"dining table", "bench", "bed frame", "table", "desk", "shelf", "cabinet", "wardrobe", "door"}
 FABRIC = {"couch", "bed", "chair", "armchair", "sofa", "pillow"}
@@ -27,19 +29,38 @@ def _hash(ix: np.ndarray, iy: np.ndarray, iz: np.ndarray, seed: int) -> np.ndarr
     return ((h ^ (h >> 16)) & 0xFFFFFF) / float(0xFFFFFF)
 
 
-def value_noise(points: np.ndarray, cell_m: float, seed: int = 0) -> np.ndarray:
-    """Smooth noise in 0..1 with features of about cell_m: lattice values, smoothstep-interpolated."""
-    scaled = points / cell_m
-    base = np.floor(scaled)
-    t = scaled - base
-    t = t * t * (3 - 2 * t)
-    i = base.astype(np.int64)
-    out = np.zeros(len(points))
-    for corner in range(8):
-        ox, oy, oz = corner & 1, (corner >> 1) & 1, (corner >> 2) & 1
-        weight = (t[:, 0] if ox else 1 - t[:, 0]) * (t[:, 1] if oy else 1 - t[:, 1]) * (t[:, 2] if oz else 1 - t[:, 2])
-        out += weight * _hash(i[:, 0] + ox, i[:, 1] + oy, i[:, 2] + oz, seed)
+@numba.njit(cache=True, inline="always")
+def _lattice_value(ix: int, iy: int, iz: int, seed: int) -> float:
+    """_hash for one lattice point (the same arithmetic, compiled)."""
+    h = (ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)
+    h = (h ^ (seed * 2654435761)) & 0xFFFFFFFF
+    h = ((h ^ (h >> 16)) * 0x45D9F3B) & 0xFFFFFFFF
+    h = ((h ^ (h >> 16)) * 0x45D9F3B) & 0xFFFFFFFF
+    return ((h ^ (h >> 16)) & 0xFFFFFF) / float(0xFFFFFF)
+
+
+@numba.njit(parallel=True, cache=True)
+def _value_noise(points: np.ndarray, cell_m: float, seed: int) -> np.ndarray:
+    out = np.empty(points.shape[0])
+    for p in numba.prange(points.shape[0]):
+        sx, sy, sz = points[p, 0] / cell_m, points[p, 1] / cell_m, points[p, 2] / cell_m
+        bx, by, bz = np.floor(sx), np.floor(sy), np.floor(sz)
+        tx, ty, tz = sx - bx, sy - by, sz - bz
+        tx, ty, tz = tx * tx * (3 - 2 * tx), ty * ty * (3 - 2 * ty), tz * tz * (3 - 2 * tz)
+        ix, iy, iz = int(bx), int(by), int(bz)
+        total = 0.0
+        for corner in range(8):
+            ox, oy, oz = corner & 1, (corner >> 1) & 1, (corner >> 2) & 1
+            weight = (tx if ox else 1 - tx) * (ty if oy else 1 - ty) * (tz if oz else 1 - tz)
+            total += weight * _lattice_value(ix + ox, iy + oy, iz + oz, seed)
+        out[p] = total
     return out
+
+
+def value_noise(points: np.ndarray, cell_m: float, seed: int = 0) -> np.ndarray:
+    """Smooth noise in 0..1 with features of about cell_m: lattice values, smoothstep-interpolated
+    (compiled: the renderer's largest cost, 2/3 of a frame as numpy)."""
+    return _value_noise(np.ascontiguousarray(points, dtype=np.float64), float(cell_m), int(seed))
 
 
 def fractal_noise(points: np.ndarray, cell_m: float, seed: int = 0, octaves: int = 3) -> np.ndarray:
@@ -116,10 +137,12 @@ def textured_rgb(
     """(N, 3) colours: each surface point's object colour base_rgb (N, 3) times its pattern; the
     object's id seeds its pattern, so two chairs are not the same copy."""
     out = np.asarray(base_rgb, np.float64).copy()
-    for object_id in np.unique(instance):
+    order = np.argsort(instance, kind="stable")  # each object's points in one slice: no pass per object
+    ids, starts = np.unique(instance[order], return_index=True)
+    for object_id, start, end in zip(ids, starts, [*starts[1:], len(order)]):
         if object_id == 0:
             continue
-        at = instance == object_id
+        at = order[start:end]
         brightness = pattern_for(labels.get(int(object_id), ""))(points[at], normals[at], int(object_id))
         out[at] *= brightness[:, None]
     return out

@@ -14,10 +14,10 @@ would take its transmittance under T_MIN.
 
 import time
 
-import numba
 import numpy as np
 import torch
 
+from liftnav.compiled import numba
 from services.splatter.gaussians import Gaussians
 from services.splatter.torch_rasterizer import (
     ALPHA_MAX,
@@ -30,7 +30,6 @@ from services.splatter.torch_rasterizer import (
     project,
 )
 
-numba.config.THREADING_LAYER = "omp"  # torch's own (GNU OpenMP); numba would first probe an old TBB and warn
 FEATURES = 4  # what a pixel blends: r, g, b, camera depth
 # a list entry, packed in tile order so a pixel's walk reads memory in sequence:
 # u, v, half conic a, b, c, opacity, the power under which alpha < ALPHA_MIN, then the features
