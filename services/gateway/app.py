@@ -10,7 +10,7 @@ import liftnav
 from liftnav.bus import alive_services
 from services.gateway import dashboard, events, fleet, goals, maps, metrics, objects, views
 from services.gateway.auth import Authorizer, authorize
-from services.gateway.bus_client import GatewayBus, ServiceUnavailable
+from services.gateway.bus_client import GatewayBus, ServiceTimeout, ServiceUnavailable
 from services.gateway.deps import BusDep
 from services.gateway.goal_store import GoalStore, GoalStoreError
 from services.gateway.limits import BodyLimit
@@ -47,6 +47,9 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
 
     @app.exception_handler(ServiceUnavailable)  # a service not answering, from any handler
     async def service_unavailable(_request: Request, exc: ServiceUnavailable) -> JSONResponse:
+        if isinstance(exc, ServiceTimeout):  # on the bus, but too slow: a gateway timeout
+            detail = f"{exc}; it is on the bus but busy or stuck, try again shortly (a goal: perhaps a nearer one)."
+            return JSONResponse(status_code=504, content={"detail": detail})
         detail = f"{exc}; it may be starting or down, try again shortly."
         return JSONResponse(status_code=503, content={"detail": detail})
 

@@ -32,6 +32,10 @@ class ServiceUnavailable(Exception):
     """A service did not answer on the bus."""
 
 
+class ServiceTimeout(ServiceUnavailable):
+    """A service is on the bus but did not answer within the query's timeout (a REST 504)."""
+
+
 ZENOH_TIMEOUT = "Timeout"  # the error reply Zenoh itself gives a query nobody answered in time
 
 
@@ -149,7 +153,7 @@ class GatewayBus:
             raise QueryRefused(refusal)
         if not timed_out:  # the bus ended the query at once: nothing serves it
             raise ServiceUnavailable(f"no {what} is running: nothing on the bus serves {selector.split('?')[0]}")
-        raise ServiceUnavailable(f"the {what} did not answer within {timeout_s:.1f} s")
+        raise ServiceTimeout(f"the {what} did not answer within {timeout_s:.1f} s")
 
     def objects(
         self, robot_id: str, *, label: str | None = None, near: str | None = None, radius_m: float | None = None

@@ -10,7 +10,7 @@ import numpy as np
 from fastapi import APIRouter, HTTPException, Query, Request
 
 from liftnav.messages import ArrayBlob, ObjectInstance, PlanRequest, Trajectory, nav2_error_code
-from services.gateway.bus_client import GatewayBus, ServiceUnavailable
+from services.gateway.bus_client import GatewayBus, QueryRefused, ServiceTimeout, ServiceUnavailable
 from services.gateway.deps import BusDep, GoalsDep, require_robot
 from services.gateway.phrases import resolve_label
 from services.gateway.schemas import GoalCreate, GoalOut, Target, TrajectoryOut, TrajectoryRecord
@@ -88,10 +88,16 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, r
     )
     try:
         reply = bus.plan(plan_request)
-    except ServiceUnavailable as exc:
-        unavailable = {"status": "failed", "reason": "planner_unavailable", "message": str(exc)}
-        goals.save(goal.model_copy(update=unavailable | {"nav2_error_code": nav2_error_code("planner_unavailable")}))
+    except ServiceUnavailable as exc:  # down (503), or on the bus and too slow (ServiceTimeout: 504)
+        reason = "timeout" if isinstance(exc, ServiceTimeout) else "planner_unavailable"
+        failed = {"status": "failed", "reason": reason, "message": str(exc), "nav2_error_code": nav2_error_code(reason)}
+        goals.save(goal.model_copy(update=failed))
         raise
+    except QueryRefused as exc:  # the planner refused the request the gateway built: versions disagree
+        failed = {"status": "failed", "reason": "planner_refused", "message": str(exc)}
+        goals.save(goal.model_copy(update=failed | {"nav2_error_code": nav2_error_code("planner_refused")}))
+        raise HTTPException(502, f"the planner refused the plan request: {exc}. Check that the gateway and the "
+                                 "planner run the same LiftNav version.") from exc  # fmt: skip
     if reply.reason == "busy":  # back-pressure: the goal is refused, not failed
         goals.save(goal.model_copy(update={"status": "failed", "reason": "busy", "message": reply.message}))
         raise HTTPException(429, f"{reply.message}.", headers={"Retry-After": "1"})

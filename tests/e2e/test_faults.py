@@ -130,24 +130,32 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         client.close()
 
 
-def test_a_frozen_lifter_costs_a_clean_503_that_says_it_did_not_answer(tmp_path):
+def test_a_frozen_lifter_or_planner_costs_a_clean_504_that_says_it_did_not_answer(tmp_path):
     """Zenoh answers a query nobody answered in time with an error reply of its own ("Timeout"):
-    it is a 503 naming the wait, never a 500 or a 400 with that word."""
-    with running_stack(tmp_path, ("lifter", "gateway"), robot_id=ROBOT, http_port=free_tcp_ports(1)[0]) as stack:
+    it is a 504 naming the wait, never a 500 or a 400 with that word; a goal whose plan outlived
+    its budget is recorded failed with reason timeout (Nav2's TIMEOUT)."""
+    env = {"gateway": {"GATEWAY_PLAN_TIMEOUT_S": "2"}}
+    with running_stack(tmp_path, ("lifter", "planner", "gateway"), robot_id=ROBOT, http_port=free_tcp_ports(1)[0],
+                       service_env=env) as stack:  # fmt: skip
         client = stack.client(timeout=30.0)
         pose = RobotPose(robot_id=ROBOT, stamp_ns=time.time_ns(), world_from_base=np.eye(4).tolist())
         stack.session.put(keys.pose(ROBOT), pose.encode())  # the robot is known to the gateway
         until(lambda: client.get(f"/v1/robots/{ROBOT}/objects").status_code == 200, 10, "the registry answered")
-        lifter = stack.processes["lifter"].pid
-        os.killpg(lifter, signal.SIGSTOP)  # alive on the bus, answering nothing
-        try:
-            for response in (
-                client.post(f"/v1/robots/{ROBOT}/goals", json=GOAL),
-                client.get(f"/v1/robots/{ROBOT}/objects"),
-            ):
-                assert response.status_code == 503, response.text
-                assert f"the lifter of {ROBOT} did not answer within" in response.json()["detail"]
-        finally:
-            os.killpg(lifter, signal.SIGCONT)
+        for frozen, requests in (
+            ("lifter", [("post", f"/v1/robots/{ROBOT}/goals", GOAL), ("get", f"/v1/robots/{ROBOT}/objects", None)]),
+            ("planner", [("post", f"/v1/robots/{ROBOT}/goals", {"position": [1.0, 0.0, 0.0]})]),
+        ):
+            pid = stack.processes[frozen].pid
+            os.killpg(pid, signal.SIGSTOP)  # alive on the bus, answering nothing
+            try:
+                for method, path, body in requests:
+                    response = client.request(method, path, json=body)
+                    assert response.status_code == 504, response.text
+                    assert f"the {frozen}" in response.json()["detail"] and "did not answer within" in response.text
+            finally:
+                os.killpg(pid, signal.SIGCONT)
+        records = client.get(f"/v1/robots/{ROBOT}/goals").json()
+        timed_out = [r for r in records if r["reason"] == "timeout"]
+        assert len(timed_out) == 1 and timed_out[0]["status"] == "failed" and timed_out[0]["nav2_error_code"] == 207
         assert client.get(f"/v1/robots/{ROBOT}/objects").status_code == 200
         stack.check_alive()
