@@ -167,6 +167,29 @@ def _record(args) -> None:
     print(f"wrote {args.out}: " + ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in counts.items()))
 
 
+def _dataset_service_env(args, robot: str, source: Path) -> dict[str, dict[str, str]]:
+    """Mapper bounds that hold what the recording's depth reaches (said on stdout), unless
+    MAPPER_BOUNDS_MIN_M / MAX_M are set: the default -10..10 m would cut a larger floor."""
+    import json
+    import os
+
+    import numpy as np
+
+    from liftnav.datasets import open_dataset
+    from liftnav.datasets.extent import depth_extent_m
+    from services.mapper.settings import MapperSettings
+
+    if "MAPPER_BOUNDS_MIN_M" in os.environ or "MAPPER_BOUNDS_MAX_M" in os.environ:
+        print(f"{robot}: mapper bounds from MAPPER_BOUNDS_MIN_M / MAX_M, as set", flush=True)
+        return {}
+    frames = open_dataset(source, _camera_overrides(args), args.up_axis, _bag_topics(args))
+    low, high = (np.round(corner, 2).tolist() for corner in depth_extent_m(frames, MapperSettings().depth_max_m))
+    print(f"{robot}: mapper bounds from the data's depth: {low} .. {high} m "
+          "(set MAPPER_BOUNDS_MIN_M / MAX_M to choose them)", flush=True)  # fmt: skip
+    bounds = {"MAPPER_BOUNDS_MIN_M": json.dumps(low), "MAPPER_BOUNDS_MAX_M": json.dumps(high)}
+    return {"mapper": bounds}
+
+
 def _fleet(args) -> dict[str, tuple[Path, dict]]:
     """robot -> (dataset directory, its services' settings) from --world/--dataset and --robot."""
     from liftnav.sim.cache import rendered_world, world_service_env
@@ -178,7 +201,10 @@ def _fleet(args) -> dict[str, tuple[Path, dict]]:
     if len(set(robots)) != len(robots):
         raise ValueError(f"robot names must differ: {robots}")
     if args.dataset:
-        return {robot: (Path(source), {}) for robot, source in zip(robots, sources)}
+        return {
+            robot: (Path(source), _dataset_service_env(args, robot, Path(source)))
+            for robot, source in zip(robots, sources)
+        }
     from liftnav.sim.worlds import build_world
 
     fleet = {}

@@ -47,6 +47,7 @@ class PlanningGrid:
         self.carved_free = np.zeros(self.shape, bool)
         self.states = np.full(self.shape, MapSlices.UNKNOWN, np.uint8)
         self.distance_m = np.full(self.shape, 0.0 if unknown_is_occupied else max_distance_m, np.float32)
+        self.blocks_beyond_bounds = 0  # fused TSDF blocks (partly) outside the grid: the map is cut there
         self._dirty: tuple[np.ndarray, np.ndarray] | None = None
         self._dirty_lock = threading.Lock()
         self._known: tuple[np.ndarray, np.ndarray] | None = None
@@ -78,9 +79,9 @@ class PlanningGrid:
         if len(flat_cells) == 0:
             return
         self.carved_free.reshape(-1)[flat_cells] = True
-        lo, hi = flat_cells.min(), flat_cells.max()  # a cheap bound: the x range is exact
-        _, ny, nz = self.shape
-        self._touch(np.array([[lo // (ny * nz), 0, 0], [hi // (ny * nz), ny - 1, nz - 1]]))
+        # the exact box of what changed: the x range alone would span the whole y and z of the map,
+        # and every distance-field update with it (a floor's 19.5 M cells, issue 18)
+        self._touch(np.column_stack(np.unravel_index(flat_cells, self.shape)))
 
     def mark_cells_free(self, cells: np.ndarray) -> None:
         """Marks cells ((N, 3) ints inside the grid) free: the robot's body volume (body_space.py)."""
@@ -111,6 +112,8 @@ class PlanningGrid:
         base = (block_keys.astype(np.int64) - self._origin_blocks) * self.cells_per_block  # (n, 3)
         cells = (base[:, None, :] + self._local_cells[None, :, :]).reshape(-1, 3)
         inside = np.all((cells >= 0) & (cells < self.shape), axis=1)
+        if not inside.all():
+            self.blocks_beyond_bounds += int(np.count_nonzero(~inside.reshape(len(block_keys), -1).all(axis=1)))
         cells = cells[inside]
         index = (cells[:, 0], cells[:, 1], cells[:, 2])
         self.tsdf_occupied[index] = occupied.reshape(-1)[inside]

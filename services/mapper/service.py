@@ -52,6 +52,7 @@ class MapperService:
         )
         resumed_version = 0
         self.snapshots_set_aside = 0
+        self._beyond_warned = 0  # blocks_beyond_bounds when last logged
         self.snapshot_writes = WriteHealth("map snapshot", settings.snapshot_dir)
         if settings.snapshot_dir is not None:
             resumed = load_snapshot(settings.snapshot_dir, self.mapper)
@@ -139,6 +140,8 @@ class MapperService:
             "frames_integrated": self.mapper.frames_integrated,
             "frames_coalesced": self.inbox.dropped["frame"],
             "active_blocks": self.mapper.tsdf.active_block_count(),
+            "bounds_m": [list(self.settings.bounds_min_m), list(self.settings.bounds_max_m)],
+            "blocks_beyond_bounds": self.mapper.grid.blocks_beyond_bounds,
             "snapshots_set_aside": self.snapshots_set_aside,
             "snapshot_error": self.snapshot_writes.error,
             "snapshot_failures": self.snapshot_writes.failures,
@@ -214,6 +217,12 @@ class MapperService:
     def _update_grid(self, blocks, publish: bool | None) -> None:
         """On the grid worker: fold fused blocks into the grid, then publish what changed."""
         self.mapper.grid.update_blocks(*blocks)
+        beyond = self.mapper.grid.blocks_beyond_bounds
+        if beyond > 2 * self._beyond_warned:  # never a silent cut: said at once, and again as it doubles
+            self._beyond_warned = beyond
+            log.warning("%d fused TSDF blocks reach beyond the planning grid's bounds %s .. %s m: the planner cannot "
+                        "use that part of the map; widen MAPPER_BOUNDS_MIN_M / MAPPER_BOUNDS_MAX_M", beyond,
+                        list(self.settings.bounds_min_m), list(self.settings.bounds_max_m))  # fmt: skip
         if self.mapper.grid.refresh():
             self.map_version = self.versions.next()
             if publish:
