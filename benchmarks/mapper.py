@@ -65,12 +65,15 @@ def run_pass(session, payloads: list[bytes], settings: MapperSettings, label: st
     started = time.perf_counter()
     decoder = threading.Thread(target=decode_all, daemon=True)
     decoder.start()
+    frame_ms = []  # each frame's time on the integration path: a block-store rehash shows here
     with tqdm(total=len(payloads), desc=label, unit="frame", leave=False) as bar:
         for i in itertools.count():
             item = prepared.get()
             if item is None:
                 break
+            frame_started = time.perf_counter()
             service.handle_frame(item)
+            frame_ms.append((time.perf_counter() - frame_started) * 1000)
             if (i + 1) % SLICES_EVERY_N_FRAMES == 0:
                 service.publish_changes()
             bar.update()
@@ -83,6 +86,7 @@ def run_pass(session, payloads: list[bytes], settings: MapperSettings, label: st
         "wall_s": wall_s,
         "stage_ms": service.timer.mean_ms(),
         "bytes_published": service.bytes_published,
+        "frame_ms": np.asarray(frame_ms),
     }
 
 
@@ -108,6 +112,7 @@ def run(args) -> dict:
             session, payloads, settings_for(world, args.voxel_size, integrate_color=True), "RGB-D"
         )
         bus_bytes = received["bytes"]
+        grid_ms = service.timer.samples_ms("slicing")  # fused blocks folded into the grid, its distance field, slices
         raycast_ms: dict[int, float] = {}
         for stride_px in (1, 2):
             service.timer.clear("raycast")
@@ -134,6 +139,11 @@ def run(args) -> dict:
         "peak_rss_mb": round(peak_rss_mb(), 1),
         "bus_bytes_per_s": round(bus_bytes / figures["wall_s"]),
         "active_blocks": service.mapper.tsdf.active_block_count(),
+        "block_capacity": service.mapper.tsdf.capacity_blocks(),
+        "frame_ms_p99": round(float(np.percentile(figures["frame_ms"], 99)), 1),
+        "frame_ms_max": round(float(figures["frame_ms"].max()), 1),
+        "frames_over_100ms": int(np.count_nonzero(figures["frame_ms"] > 100)),
+        "grid_update_ms_p50_p95": [round(float(np.percentile(grid_ms, q)), 1) for q in (50, 95)] if grid_ms else None,
         "tsdf_err_median_m": round(float(np.median(errors)), 4),
         "tsdf_err_p90_m": round(float(np.percentile(errors, 90)), 4),
         "surface_coverage": round(
@@ -160,7 +170,11 @@ def run(args) -> dict:
         f"{result['raycast_ms_stride2']:.1f} ms with a ray per 2 x 2 pixels (MAPPER_FUSED_DEPTH_STRIDE_PX=2), "
         f"median of 20"
     )
-    print(f"  peak RSS    {result['peak_rss_mb']:7.1f} MB ({result['active_blocks']} TSDF blocks)")
+    print(f"  per frame   p99 {result['frame_ms_p99']} ms, max {result['frame_ms_max']} ms on the integration path, "
+          f"{result['frames_over_100ms']} frames over 100 ms; grid updates p50 / p95 "
+          f"{result['grid_update_ms_p50_p95']} ms")  # fmt: skip
+    print(f"  peak RSS    {result['peak_rss_mb']:7.1f} MB ({result['active_blocks']} TSDF blocks of "
+          f"{result['block_capacity']} presized)")  # fmt: skip
     print(f"  bus         {result['bus_bytes_per_s'] / 1e6:7.2f} MB/s published (fused depth excluded)")
     print(
         f"  accuracy    |TSDF - true SDF| median {result['tsdf_err_median_m']} m, p90 {result['tsdf_err_p90_m']} m "

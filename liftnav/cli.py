@@ -176,14 +176,14 @@ def _dataset_service_env(args, robot: str, source: Path) -> dict[str, dict[str, 
     import numpy as np
 
     from liftnav.datasets import open_dataset
-    from liftnav.datasets.extent import depth_extent_m
-    from services.mapper.settings import MapperSettings
+    from liftnav.datasets.extent import DEPTH_MAX_M, depth_extent_m
 
     if "MAPPER_BOUNDS_MIN_M" in os.environ or "MAPPER_BOUNDS_MAX_M" in os.environ:
         print(f"{robot}: mapper bounds from MAPPER_BOUNDS_MIN_M / MAX_M, as set", flush=True)
         return {}
     frames = open_dataset(source, _camera_overrides(args), args.up_axis, _bag_topics(args))
-    low, high = (np.round(corner, 2).tolist() for corner in depth_extent_m(frames, MapperSettings().depth_max_m))
+    depth_max_m = float(os.environ.get("MAPPER_DEPTH_MAX_M", DEPTH_MAX_M))  # what the mapper will fuse
+    low, high = (np.round(corner, 2).tolist() for corner in depth_extent_m(frames, depth_max_m))
     print(f"{robot}: mapper bounds from the data's depth: {low} .. {high} m "
           "(set MAPPER_BOUNDS_MIN_M / MAX_M to choose them)", flush=True)  # fmt: skip
     bounds = {"MAPPER_BOUNDS_MIN_M": json.dumps(low), "MAPPER_BOUNDS_MAX_M": json.dumps(high)}

@@ -140,6 +140,7 @@ class MapperService:
             "frames_integrated": self.mapper.frames_integrated,
             "frames_coalesced": self.inbox.dropped["frame"],
             "active_blocks": self.mapper.tsdf.active_block_count(),
+            "block_capacity": self.mapper.tsdf.capacity_blocks(),
             "bounds_m": [list(self.settings.bounds_min_m), list(self.settings.bounds_max_m)],
             "blocks_beyond_bounds": self.mapper.grid.blocks_beyond_bounds,
             "snapshots_set_aside": self.snapshots_set_aside,

@@ -3,12 +3,16 @@
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus_settings import ZenohSettings
+from liftnav.datasets.extent import DEPTH_MAX_M
 
 Positive = Annotated[float, Field(gt=0)]
+BLOCKS_PER_M2 = 1000.0  # fused 0.1 m blocks per m^2 of floor, measured on procedural floors (see README), + headroom
+MIN_BLOCKS = 50_000
 
 
 class MapperSettings(BaseSettings):
@@ -19,9 +23,11 @@ class MapperSettings(BaseSettings):
     device: str = Field("CPU:0", pattern=r"^(CPU|CUDA):\d+$", description="Open3D device")
     voxel_size_m: Positive = 0.02
     block_resolution: Annotated[int, Field(ge=4, le=32)] = 5  # 0.1 m blocks hug the band: 25% faster than 10
-    block_count: Annotated[int, Field(ge=1000)] = 150000
+    block_count: Annotated[int, Field(ge=1000)] | None = Field(
+        None, description="TSDF blocks the map is presized for; none: from the bounds' floor area (presized_blocks)"
+    )
     trunc_voxel_multiplier: Positive = 4.0  # 8 cm at 2 cm: the projective TSDF's error grows with the band
-    depth_max_m: Positive = 6.0
+    depth_max_m: Positive = DEPTH_MAX_M
     integrate_color: bool = True
     planning_cell_m: Positive = 0.05
     bounds_min_m: tuple[float, float, float] = (-10.0, -10.0, -1.0)
@@ -45,6 +51,16 @@ class MapperSettings(BaseSettings):
     snapshot_dir: Path | None = Field(None, description="where snapshots go; none: no snapshots")
     snapshot_interval_s: Annotated[float, Field(ge=0)] = 60.0
 
+    def presized_blocks(self) -> int:
+        """Blocks for a map that fills the bounds' floor area: BLOCKS_PER_M2 (measured on floors at
+        0.1 m blocks, with headroom) scaled to this block size, at least MIN_BLOCKS. Open3D doubles
+        a full block store inside an integrate call, stalling that frame for seconds (issue 18)."""
+        if self.block_count is not None:
+            return self.block_count
+        area_m2 = (self.bounds_max_m[0] - self.bounds_min_m[0]) * (self.bounds_max_m[1] - self.bounds_min_m[1])
+        block_m = self.voxel_size_m * self.block_resolution
+        return max(MIN_BLOCKS, int(np.ceil(BLOCKS_PER_M2 * area_m2 * (0.1 / block_m) ** 2)))
+
     def tsdf_params(self):
         """The TSDF's parameters among these settings."""
         from services.mapper.tsdf import TsdfParams
@@ -52,7 +68,7 @@ class MapperSettings(BaseSettings):
         return TsdfParams(
             voxel_size_m=self.voxel_size_m,
             block_resolution=self.block_resolution,
-            block_count=self.block_count,
+            block_count=self.presized_blocks(),
             trunc_voxel_multiplier=self.trunc_voxel_multiplier,
             depth_max_m=self.depth_max_m,
             integrate_color=self.integrate_color,

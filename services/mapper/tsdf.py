@@ -4,6 +4,7 @@ Open3D stores a block's voxels [z, y, x]; voxel (x, y, z) of block key k has its
 at (k * R + (x, y, z)) * voxel_size_m in the world frame (checked in tests/unit/test_tsdf.py).
 """
 
+import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,8 @@ import open3d as o3d
 import open3d.core as o3c
 
 from liftnav.geometry import invert_rigid
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,7 @@ class TsdfMap:
             )
         self._grid = grid
         self._most_blocks_cast = 0
+        self._warned_full = False
 
     def _camera(self, camera_matrix: np.ndarray, world_from_camera: np.ndarray):
         return (
@@ -78,6 +82,12 @@ class TsdfMap:
             self._grid.integrate(blocks, depth_image, color_image, intrinsic, intrinsic, extrinsic, *args)
         else:
             self._grid.integrate(blocks, depth_image, intrinsic, extrinsic, *args)
+        hashmap = self._grid.hashmap()
+        if not self._warned_full and hashmap.size() > 0.9 * hashmap.capacity():  # said before it stalls
+            self._warned_full = True
+            log.warning("the TSDF holds %d of the %d blocks it was presized for: when it is full, Open3D doubles it "
+                        "inside one frame (a stall of seconds); presize it (MAPPER_BLOCK_COUNT, or bounds that fit "
+                        "the map: MAPPER_BOUNDS_MIN_M / MAX_M)", hashmap.size(), hashmap.capacity())  # fmt: skip
         return blocks.cpu().numpy()
 
     def raycast_depth(
@@ -165,6 +175,9 @@ class TsdfMap:
     def all_block_keys(self) -> np.ndarray:
         hashmap = self._grid.hashmap()
         return hashmap.key_tensor()[hashmap.active_buf_indices()].cpu().numpy()
+
+    def capacity_blocks(self) -> int:
+        return self._grid.hashmap().capacity()
 
     def active_block_count(self) -> int:
         return int(self._grid.hashmap().size())
