@@ -86,7 +86,8 @@ def run_world(name: str, args, profiles: list[str], scenarios: list[str]) -> tup
     lo, hi = world.bounds_m()
     points = free_points(grid, surface, (lo[2] + 0.3, hi[2] - 0.4))
     queries: list[Query] = []
-    pairs = scenario_a(points, surface, n_pairs=args.pairs, seed=args.seed, robot_radius_m=radius)
+    pairs = scenario_a(points, surface, n_pairs=args.pairs, seed=args.seed, robot_radius_m=radius,
+                       min_distance_m=args.min_pair_distance_m)  # fmt: skip
     if "A" in scenarios:
         queries += pairs
     if "B" in scenarios:

@@ -52,15 +52,17 @@ def has_line_of_sight(a: np.ndarray, b: np.ndarray, surface: SurfaceDistance, ro
     return bool(surface(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)).min() >= robot_radius_m)
 
 
-def scenario_a(points: np.ndarray, surface: SurfaceDistance, *, n_pairs: int, seed: int, robot_radius_m: float):
-    """n_pairs queries, at least half of them (when the world has such pairs) without line of sight."""
+def scenario_a(points: np.ndarray, surface: SurfaceDistance, *, n_pairs: int, seed: int, robot_radius_m: float,
+               min_distance_m: float = MIN_PAIR_DISTANCE_M):  # fmt: skip
+    """n_pairs queries at least min_distance_m apart, at least half of them (when the world has
+    such pairs) without line of sight."""
     rng = np.random.default_rng(seed)
     blocked, clear = [], []
     for _ in range(4000):
         if len(blocked) >= n_pairs and len(clear) >= n_pairs // 2:
             break
         a, b = points[rng.choice(len(points), 2, replace=False)]
-        if np.linalg.norm(a - b) < MIN_PAIR_DISTANCE_M:
+        if np.linalg.norm(a - b) < min_distance_m:
             continue
         sight = has_line_of_sight(a, b, surface, robot_radius_m)
         (clear if sight else blocked).append(Query("A", "position", a, b, line_of_sight=sight))

@@ -529,6 +529,12 @@ def build_parser() -> argparse.ArgumentParser:
     planner.add_argument("--scenario", default="A,B,C", help="A, B, C or a list of them (A,B,C)")
     planner.add_argument("--repeats", type=int, default=3)
     planner.add_argument("--pairs", type=int, default=10, help="Scenario A start/goal pairs per world")
+    planner.add_argument(
+        "--min-pair-distance-m",
+        type=float,
+        default=2.0,
+        help="Scenario A pairs this far apart at least (20: across a floor)",
+    )
     planner.add_argument("--seed", type=int, default=0, help="seed of the start/goal sampling")
     planner.add_argument("--budget", type=float, default=5.0, help="time budget per plan, seconds")
     planner.add_argument("--frames", type=int, default=None, help="frames rendered per world (its default if unset)")

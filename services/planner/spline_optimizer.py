@@ -13,10 +13,11 @@ costs.py. Two profiles of the same cost:
   free space), at full resolution when that has no path (a passage narrower than its cells),
   weighted (heuristic x 1.2: at most 20 % longer seeds, typically 1 %, for fewer expansions);
   its path pruned by line of sight as the seed (fewer, better placed control points: one per
-  0.15 m, up to 160: at 0.25 m the degree-8 spline, each sample weighing 9 control points, could
-  not follow the seed round a corner: the demo's "go to the tv" bulged 0.3 m out, 2.67 m against
-  2.19 m at 0.15 m, in the same time); L-BFGS on the analytic gradient, compiled with the cost (lbfgs.py), at most
-  150 iterations, stopping earlier when the gradient or the cost is flat; the result checked
+  0.15 m, up to 400, a 60 m path, for floors: at 0.25 m the degree-8 spline, each sample
+  weighing 9 control points, could not follow the seed round a corner: the demo's "go to the
+  tv" bulged 0.3 m out, 2.67 m against 2.19 m at 0.15 m, in the same time); L-BFGS on the
+  analytic gradient, compiled with the cost (lbfgs.py), at most 150 iterations, stopping
+  earlier when the gradient or the cost is flat; the result checked
   against the map (clearance >= r along the whole trajectory), the planner falling back when it
   fails (planning.py); a start inside the inflation layer but at least r from every surface is
   planned out of (escape.py) instead of being projected to the nearest free cell, and near the
@@ -81,7 +82,7 @@ FAST = SplineProfile(
     method="lbfgs",
     iterations=150,
     control_spacing_m=0.15,
-    max_control_points=160,
+    max_control_points=400,  # 60 m at 0.15 m: at 160 (24 m) a floor's long seeds were sparser and fell back
     astar_heuristic_weight=1.2,
     coarse_factors=(2,),
     prune_seed=True,
