@@ -288,6 +288,18 @@ def _demo(args) -> None:
         print(f"  {key:22s} {value}")
 
 
+def _deploy_k8s(args) -> None:
+    from liftnav.k8s import manifests_yaml
+
+    text = manifests_yaml(args.robots.split(","), image_prefix=args.image_prefix, storage=args.storage)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text)
+        print(f"wrote {args.out}")
+    else:
+        print(text, end="")
+
+
 def _router_config(args) -> None:
     import json
 
@@ -429,6 +441,13 @@ def build_parser() -> argparse.ArgumentParser:
     router.add_argument("--out", default="", help="file to write (default: print it)")
     router.set_defaults(func=_router_config)
 
+    deploy = commands.add_parser("deploy", help="deployment files").add_subparsers(dest="deploy_command", required=True)
+    k8s = deploy.add_parser("k8s", help="Kubernetes manifests for zenohd and every service, from the service registry")
+    k8s.add_argument("--robots", default="robot1", help="comma-separated: a mapper and a lifter (...) for each")
+    k8s.add_argument("--image-prefix", default="liftnav/", help="images are PREFIX<service>:latest")
+    k8s.add_argument("--storage", default="5Gi", help="each stateful service's volume claim")
+    k8s.add_argument("--out", default=None, help="write here (default: stdout)")
+    k8s.set_defaults(func=_deploy_k8s)
     token = commands.add_parser("token", help="gateway tokens").add_subparsers(dest="token_command", required=True)
     new = token.add_parser("new", help="add a new random token to a gateway tokens file (GATEWAY_TOKENS_FILE)")
     new.add_argument("--name", required=True, help="who holds it")
