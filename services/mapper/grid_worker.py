@@ -12,7 +12,7 @@ class GridWorker:
     def __init__(self, timer: StageTimer) -> None:
         self.timer = timer
         self._executor = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="planning-grid")
-        self._pending: concurrent.futures.Future | None = None
+        self._pending: dict[str, concurrent.futures.Future] = {}  # each stage's last job
 
     def submit(self, stage: str, function, *args) -> concurrent.futures.Future:
         """Queues function(*args), timed as `stage`; an exception is logged, never raised here."""
@@ -21,12 +21,15 @@ class GridWorker:
             with self.timer.stage(stage):
                 function(*args)
 
-        self._pending = self._executor.submit(handle_safely, lambda _: job(), None, what=f"a {stage} job")
-        return self._pending
+        self._pending[stage] = self._executor.submit(handle_safely, lambda _: job(), None, what=f"a {stage} job")
+        return self._pending[stage]
 
-    def busy(self) -> bool:
-        """Whether the last job queued has not finished."""
-        return self._pending is not None and not self._pending.done()
+    def busy(self, stage: str) -> bool:
+        """Whether the last job of this stage has not finished (queued or running). Per stage: the
+        body job every frame queues must not make the map's publication wait for ever (issue 18:
+        the published version froze while frames kept arriving)."""
+        pending = self._pending.get(stage)
+        return pending is not None and not pending.done()
 
     def close(self) -> None:
         self._executor.shutdown(wait=True)

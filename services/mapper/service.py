@@ -182,7 +182,8 @@ class MapperService:
                 depth, frame.depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color
             )
         self.grid_worker.submit("body", self.mapper.clear_body, world_from_camera)
-        if frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz:
+        due = frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz
+        if due and not self.grid_worker.busy("carve"):  # carving coalesces too: a backlog would starve the map
             self._last_carve_ns = frame.stamp_ns
             self.grid_worker.submit(
                 "carve", self.mapper.carve, depth, frame.depth_scale_per_m, camera_matrix, world_from_camera
@@ -239,8 +240,9 @@ class MapperService:
         )
 
     def publish_changes(self) -> None:
-        """Publishes the z-slices that changed, from the grid worker; skipped while it is busy."""
-        if self.grid_worker.busy():
+        """Publishes the z-slices that changed, from the grid worker; skipped while the last such
+        job has not run (they coalesce: the next one takes every block fused meanwhile)."""
+        if self.grid_worker.busy("slicing"):
             return
         self.grid_worker.submit("slicing", self._update_grid, self.mapper.take_dirty_blocks(), True)
 
