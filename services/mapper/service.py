@@ -182,8 +182,7 @@ class MapperService:
                 depth, frame.depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color
             )
         self.grid_worker.submit("body", self.mapper.clear_body, world_from_camera)
-        due = frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz
-        if due and not self.grid_worker.busy("carve"):  # carving coalesces too: a backlog would starve the map
+        if frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz:
             self._last_carve_ns = frame.stamp_ns
             self.grid_worker.submit(
                 "carve", self.mapper.carve, depth, frame.depth_scale_per_m, camera_matrix, world_from_camera
