@@ -288,16 +288,22 @@ def _demo(args) -> None:
         print(f"  {key:22s} {value}")
 
 
+def _write_or_print(text: str, out: str | None) -> None:
+    """A generated deployment file: to `out` (its folder made), or to stdout when none is given."""
+    if out:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        Path(out).write_text(text)
+        print(f"wrote {out}")
+    else:
+        print(text, end="")
+
+
 def _deploy_k8s(args) -> None:
     from liftnav.k8s import manifests_yaml
 
-    text = manifests_yaml(args.robots.split(","), image_prefix=args.image_prefix, storage=args.storage)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text)
-        print(f"wrote {args.out}")
-    else:
-        print(text, end="")
+    _write_or_print(
+        manifests_yaml(args.robots.split(","), image_prefix=args.image_prefix, storage=args.storage), args.out
+    )
 
 
 def _router_config(args) -> None:
@@ -305,12 +311,7 @@ def _router_config(args) -> None:
 
     from liftnav.bus_acl import router_config
 
-    text = json.dumps(router_config(listen=args.listen, certs_dir=args.certs_dir), indent=2) + "\n"
-    if args.out:
-        Path(args.out).write_text(text)
-        print(f"wrote {args.out}")
-    else:
-        print(text, end="")
+    _write_or_print(json.dumps(router_config(listen=args.listen, certs_dir=args.certs_dir), indent=2) + "\n", args.out)
 
 
 def _token_new(args) -> None:

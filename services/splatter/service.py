@@ -21,13 +21,13 @@ import time
 from collections import deque
 
 import cv2
-import numba
 import numpy as np
 import torch
 import zenoh
 
 from liftnav import keys
 from liftnav.bus import BusCounters, declare_presence, declare_status, subscribe
+from liftnav.compiled import numba
 from liftnav.images import decode_frame_images, encode_png
 from liftnav.messages import MessageError, RGBDFrame, SplatRenderRequest, SplatView
 from services.splatter import numba_rasterizer
