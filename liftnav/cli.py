@@ -239,6 +239,7 @@ def _up(args) -> None:
         token=args.token or os.environ.get("LIFTNAV_TOKEN") or None,
         supervise=True,
         services=default_services() + tuple(dict.fromkeys(args.with_services or ())),
+        planner_shards=args.planners,
     ) as stack:
         topology = f"router on {stack.endpoint('control')}" if args.router else "peer mesh"
         print(
@@ -417,6 +418,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="also run an on-demand service, supervised like the rest: splatter (the Gaussian splat), ros2bridge",
     )  # fmt: skip
     up.add_argument("--robot", action="append", help="robot names in order (default robot1, robot2, ...)")
+    up.add_argument(
+        "--planners", type=int, default=1, help="planner processes, the robots dealt among them (a fleet's shards)"
+    )
     up.add_argument("--rate-hz", type=float, default=10.0)
     up.add_argument("--loops", type=int, default=1)
     up.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)

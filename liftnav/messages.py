@@ -6,10 +6,12 @@ of another schema, or of another version. Images travel as their JPEG/PNG bytes,
 ArrayBlob (raw or zlib bytes plus dtype and shape), never as JSON lists.
 """
 
+import io
 import zlib
 from typing import Annotated, ClassVar, Literal, Self
 
 import numpy as np
+import zstandard
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from liftnav import wire
@@ -70,11 +72,14 @@ _DTYPES = Literal["bool", "uint8", "uint16", "int32", "int64", "float32", "float
 
 
 class ArrayBlob(Model):
-    """An n-d array as bytes (C order), optionally zlib-compressed."""
+    """An n-d array as bytes (C order), optionally compressed: zstd (level 1) when we compress,
+    zlib read as well (what earlier versions and other writers send). zstd level 1 took 43 ms
+    where zlib level 1 took 106 ms on a floor map's 10.8 MB of distances, for a smaller result,
+    and 37 against 415 ms on data that hardly compresses (issue 18)."""
 
     dtype: _DTYPES
     shape: tuple[Annotated[int, Field(ge=0)], ...]
-    compression: Literal["none", "zlib"] = "none"
+    compression: Literal["none", "zlib", "zstd"] = "none"
     data: bytes
 
     @classmethod
@@ -84,8 +89,8 @@ class ArrayBlob(Model):
         return cls(
             dtype=str(array.dtype),
             shape=array.shape,
-            compression="zlib" if compress else "none",
-            data=zlib.compress(raw, 1) if compress else raw,
+            compression="zstd" if compress else "none",
+            data=zstandard.ZstdCompressor(level=1).compress(raw) if compress else raw,
         )
 
     def to_array(self) -> np.ndarray:
@@ -98,6 +103,12 @@ class ArrayBlob(Model):
                 raw = inflater.decompress(raw, expected + 1)
             except zlib.error as exc:
                 raise MessageError(f"array data does not inflate: {exc}") from None
+        elif self.compression == "zstd":
+            try:  # at most the bytes the shape needs, plus one to tell a longer stream
+                with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(raw)) as reader:
+                    raw = reader.read(expected + 1)
+            except zstandard.ZstdError as exc:
+                raise MessageError(f"array data does not decompress: {exc}") from None
         if len(raw) != expected:
             raise MessageError(f"array of shape {self.shape} {self.dtype} needs {expected} bytes, got {len(raw)}")
         return np.frombuffer(raw, dtype=dtype).reshape(self.shape)
@@ -160,17 +171,21 @@ class RobotPose(Message):
 
 
 class MapSlices(Message):
-    """z-slices of the planning grid: cell states UNKNOWN / FREE / OCCUPIED and the Euclidean
-    distance from each cell centre to the nearest obstacle cell centre, indexed [x, y].
+    """z-slices of the planning grid, or of a patch of it: cell states UNKNOWN / FREE / OCCUPIED
+    and the Euclidean distance from each cell centre to the nearest obstacle cell centre.
 
-    Cell (i, j, k) covers origin + [i, j, k] * cell_size_m ... + cell_size_m (world frame): the
-    planning cell (5 cm by default), not the mapper's TSDF voxel.
-    `slices` is (len(z_indices), nx, ny) uint8; `distance_mm` the same shape, uint16 millimetres,
-    clamped at max_distance_m. Obstacles are the occupied cells, and the unknown ones when
-    `unknown_is_occupied`. `full` means every slice of the grid is included.
+    The grid is shape_xyz cells; cell (i, j, k) covers origin + [i, j, k] * cell_size_m ...
+    + cell_size_m (world frame): the planning cell (5 cm by default), not the mapper's TSDF voxel.
+    `slices` is (len(z_indices), px, py) uint8, indexed [z, x, y]: the cells x from
+    patch_xy_lo_cells[0] to + px, y from patch_xy_lo_cells[1] to + py, of each listed z;
+    `distance_mm` the same shape, uint16 millimetres, clamped at max_distance_m. Obstacles are the
+    occupied cells, and the unknown ones when `unknown_is_occupied`. `full` means the message
+    holds every cell of the grid (the patch is all of it); otherwise it updates the cells it
+    holds, and a grid that grew keeps the cells it had, its new ones UNKNOWN
+    (liftnav/map_grid.py says when a follower can apply that).
     """
 
-    SCHEMA: ClassVar[str] = "liftnav.MapSlices/3"
+    SCHEMA: ClassVar[str] = "liftnav.MapSlices/4"
     UNKNOWN: ClassVar[int] = 0
     FREE: ClassVar[int] = 1
     OCCUPIED: ClassVar[int] = 2
@@ -183,6 +198,7 @@ class MapSlices(Message):
     shape_xyz: tuple[Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)]]
     full: bool
     z_indices: list[Annotated[int, Field(ge=0)]]
+    patch_xy_lo_cells: tuple[Annotated[int, Field(ge=0)], Annotated[int, Field(ge=0)]] = (0, 0)
     slices: ArrayBlob
     distance_mm: ArrayBlob
     max_distance_m: Annotated[float, Field(gt=0, le=65.0)]

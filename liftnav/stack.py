@@ -74,6 +74,7 @@ class LocalStack:
         supervise: bool = False,
         restart_policy: RestartPolicy | None = None,
         tls_dir: Path | None = None,
+        planner_shards: int = 1,
     ) -> None:
         services = tuple(services or default_services())  # by default every registered one not on demand
         unknown = set(services) - set(registered_services())
@@ -97,6 +98,7 @@ class LocalStack:
         for robot in self.robots:
             for service in services:
                 self._instances.setdefault(instance_name(service, robot, self.robot_id), (service, robot))
+        self._planner_robots = self._shard_planners(planner_shards) if "planner" in services else {}
         ports = free_tcp_ports(len(self._instances) + 1)
         link = "tcp/127.0.0.1" if self.tls_dir is None else "tls/localhost"  # the router certificate's name
         self._endpoints = {name: f"{link}:{port}" for name, port in zip((*self._instances, "control"), ports)}
@@ -108,6 +110,24 @@ class LocalStack:
         self.restart_policy = restart_policy or RestartPolicy()
         self.supervisor: Supervisor | None = None
         self._declared = []
+
+    def _shard_planners(self, shards: int) -> dict[str, str]:
+        """Replaces the one planner by `shards` planners, robots dealt to them in turn (README
+        "More planners"); {instance: its PLANNER_ROBOTS}, {} for one planner serving all."""
+        if shards < 1:
+            raise ValueError(f"planner_shards must be 1 or more, got {shards}")
+        if shards == 1:
+            return {}
+        robots = list(self.robots)
+        if shards > len(robots):
+            raise ValueError(f"{shards} planner shards for {len(robots)} robots: each shard needs a robot of its own")
+        del self._instances["planner"]
+        shard_robots = {}
+        for k in range(shards):
+            instance = f"planner#{k + 1}"
+            self._instances[instance] = ("planner", robots[k])
+            shard_robots[instance] = ",".join(robots[k::shards])
+        return shard_robots
 
     @property
     def base_url(self) -> str:
@@ -164,6 +184,8 @@ class LocalStack:
                     {"name": "dashboard", "token": self.read_token, "scope": "read"},
                 ]
             )
+        if instance in self._planner_robots:
+            env["PLANNER_ROBOTS"] = self._planner_robots[instance]
         env.update(self.robots[robot].get(name, {}))
         return env
 

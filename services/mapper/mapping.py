@@ -106,4 +106,4 @@ class Mapper:
     def update_grid(self) -> bool:
         """Brings the planning grid (states and distances) up to date now; False when nothing changed."""
         self.grid.update_blocks(*self.take_dirty_blocks())
-        return self.grid.refresh()
+        return self.grid.refresh() is not None

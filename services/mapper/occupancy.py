@@ -13,7 +13,8 @@ import threading
 
 import numpy as np
 
-from liftnav.distance_field import update_distance_field
+from liftnav.compiled import numba
+from liftnav.distance_field import mask_extent, update_distance_field
 from liftnav.messages import MapSlices
 
 
@@ -51,18 +52,16 @@ class PlanningGrid:
         self._dirty: tuple[np.ndarray, np.ndarray] | None = None
         self._dirty_lock = threading.Lock()
         self._known: tuple[np.ndarray, np.ndarray] | None = None
-        # The run of fine voxels (start, stop) within a block that falls in each coarse cell.
-        fine_to_coarse = np.floor(np.arange(block_resolution) * tsdf_voxel_m / cell_size_m + 1e-6).astype(int)
-        self._runs = [
-            (int(np.flatnonzero(fine_to_coarse == c)[0]), int(np.flatnonzero(fine_to_coarse == c)[-1]) + 1)
-            for c in range(self.cells_per_block)
-        ]
-        self._local_cells = np.indices((self.cells_per_block,) * 3).reshape(3, -1).T  # (c^3, 3) x, y, z
+        # The planning cell (along one axis, within its block) of each fine voxel of a block.
+        self._fine_to_coarse = np.floor(np.arange(block_resolution) * tsdf_voxel_m / cell_size_m + 1e-6).astype(
+            np.int64
+        )
 
     def _touch(self, cells: np.ndarray) -> None:
-        if len(cells) == 0:
-            return
-        lo, hi = cells.min(axis=0), cells.max(axis=0) + 1
+        if len(cells):
+            self._touch_box(cells.min(axis=0), cells.max(axis=0) + 1)
+
+    def _touch_box(self, lo: np.ndarray, hi: np.ndarray) -> None:
         with self._dirty_lock:
             if self._dirty is not None:
                 lo, hi = np.minimum(lo, self._dirty[0]), np.maximum(hi, self._dirty[1])
@@ -90,35 +89,22 @@ class PlanningGrid:
         self.carved_free[cells[:, 0], cells[:, 1], cells[:, 2]] = True
         self._touch(cells)
 
-    def _reduce(self, fine: np.ndarray) -> np.ndarray:
-        """(n, R, R, R) bool [z, y, x] -> (n, c, c, c) bool [x, y, z]: any fine voxel in each cell."""
-        coarse = fine
-        for axis in (1, 2, 3):  # outer axes first: their slices are contiguous, the array shrinks
-            index = [slice(None)] * 4
-            parts = []
-            for start, stop in self._runs:
-                index[axis] = slice(start, stop)
-                parts.append(np.logical_or.reduce(coarse[tuple(index)], axis=axis))
-            coarse = np.stack(parts, axis=axis)
-        return coarse.transpose(0, 3, 2, 1)
-
     def update_blocks(self, block_keys: np.ndarray, sdf_m: np.ndarray, weight: np.ndarray) -> None:
         """Recomputes the TSDF-derived state of every cell of the given blocks."""
         if len(block_keys) == 0:
             return
-        observed = weight > 0
-        occupied = self._reduce(observed & (sdf_m <= 0))
-        free = self._reduce(observed & (sdf_m > 0))
-        base = (block_keys.astype(np.int64) - self._origin_blocks) * self.cells_per_block  # (n, 3)
-        cells = (base[:, None, :] + self._local_cells[None, :, :]).reshape(-1, 3)
-        inside = np.all((cells >= 0) & (cells < self.shape), axis=1)
-        if not inside.all():
-            self.blocks_beyond_bounds += int(np.count_nonzero(~inside.reshape(len(block_keys), -1).all(axis=1)))
-        cells = cells[inside]
-        index = (cells[:, 0], cells[:, 1], cells[:, 2])
-        self.tsdf_occupied[index] = occupied.reshape(-1)[inside]
-        self.tsdf_free[index] = free.reshape(-1)[inside]
-        self._touch(cells)
+        beyond, lo, hi = _fold_blocks(
+            np.ascontiguousarray(block_keys, np.int64) - self._origin_blocks,
+            np.ascontiguousarray(sdf_m, np.float32),
+            np.ascontiguousarray(weight, np.float32),
+            self.cells_per_block,
+            self._fine_to_coarse,
+            self.tsdf_occupied,
+            self.tsdf_free,
+        )
+        self.blocks_beyond_bounds += int(beyond)
+        if np.all(hi > lo):
+            self._touch_box(lo, hi)
 
     def refresh_states(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Recomputes the states of the cells changed since the last call; returns their box (for
@@ -132,27 +118,27 @@ class PlanningGrid:
         states[self.tsdf_free[box] | self.carved_free[box]] = MapSlices.FREE
         states[self.tsdf_occupied[box]] = MapSlices.OCCUPIED
         self.states[box] = states
-        known = np.argwhere(states != MapSlices.UNKNOWN)  # cells never return to unknown
-        if len(known):
-            known_lo, known_hi = lo + known.min(axis=0), lo + known.max(axis=0) + 1
+        known = mask_extent(states != MapSlices.UNKNOWN)  # cells never return to unknown
+        if known is not None:
+            known_lo, known_hi = lo + known[0], lo + known[1]
             if self._known is not None:
                 known_lo, known_hi = np.minimum(known_lo, self._known[0]), np.maximum(known_hi, self._known[1])
             self._known = (known_lo, known_hi)
         return lo, hi
 
-    def refresh(self) -> bool:
-        """Recomputes states and distances around the cells changed since the last call."""
+    def refresh(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Recomputes states and distances around the cells changed since the last call; returns
+        the box of cells whose states or distances changed, or None when nothing was touched."""
         changed = self.refresh_states()
         if changed is None:
-            return False
-        update_distance_field(
+            return None
+        return update_distance_field(
             self.distance_m,
             self.obstacles_in,
             *changed,
             cell_size_m=self.cell_size_m,
             max_distance_m=self.max_distance_m,
         )
-        return True
 
     def obstacles_in(self, box) -> np.ndarray:
         """The obstacle mask (a new array) of a box of cells, given as a tuple of slices."""
@@ -164,11 +150,65 @@ class PlanningGrid:
 
     def restore_known_box(self) -> None:
         """Recomputes the known box from the states (after loading them from a snapshot)."""
-        known = np.argwhere(self.states != MapSlices.UNKNOWN)
-        self._known = None if len(known) == 0 else (known.min(axis=0), known.max(axis=0) + 1)
+        self._known = mask_extent(self.states != MapSlices.UNKNOWN)
 
     def known_box(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Lower (inclusive) and upper (exclusive) cell bounds of the known cells, padded by one."""
         if self._known is None:
             return None
         return np.maximum(self._known[0] - 1, 0), np.minimum(self._known[1] + 1, self.shape)
+
+
+def warm_up() -> None:
+    """Compiles (or loads from numba's cache) the grid's kernels, so that the first map update
+    does not pay for it (a second and more when the cache is cold)."""
+    grid = PlanningGrid(
+        bounds_min_m=(0, 0, 0), bounds_max_m=(0.2, 0.2, 0.2), cell_size_m=0.05, tsdf_voxel_m=0.02, block_resolution=10
+    )
+    grid.update_blocks(
+        np.zeros((1, 3), np.int64), np.full((1, 10, 10, 10), -0.01, np.float32), np.ones((1, 10, 10, 10), np.float32)
+    )
+    grid.refresh()
+
+
+@numba.njit(cache=True)
+def _fold_blocks(blocks, sdf_m, weight, cells_per_block, fine_to_coarse, occupied, free):
+    """Writes the occupied / free flags of every cell of the blocks (keys relative to the grid's
+    first block; voxels [z, y, x]): a cell is occupied when an observed voxel in it has sdf <= 0,
+    free when one has sdf > 0. Returns (blocks partly outside the grid, lo, hi of the cells written)."""
+    c = cells_per_block
+    r = sdf_m.shape[1]
+    shape = occupied.shape
+    block_occupied = np.zeros((c, c, c), np.bool_)
+    block_free = np.zeros((c, c, c), np.bool_)
+    lo = np.array([shape[0], shape[1], shape[2]], np.int64)
+    hi = np.zeros(3, np.int64)
+    beyond = 0
+    for b in range(len(blocks)):
+        block_occupied[:] = False
+        block_free[:] = False
+        for z in range(r):
+            for y in range(r):
+                for x in range(r):
+                    if weight[b, z, y, x] > 0:
+                        if sdf_m[b, z, y, x] <= 0:
+                            block_occupied[fine_to_coarse[x], fine_to_coarse[y], fine_to_coarse[z]] = True
+                        else:
+                            block_free[fine_to_coarse[x], fine_to_coarse[y], fine_to_coarse[z]] = True
+        inside = True
+        for i in range(c):
+            gx = blocks[b, 0] * c + i
+            for j in range(c):
+                gy = blocks[b, 1] * c + j
+                for k in range(c):
+                    gz = blocks[b, 2] * c + k
+                    if gx < 0 or gy < 0 or gz < 0 or gx >= shape[0] or gy >= shape[1] or gz >= shape[2]:
+                        inside = False
+                        continue
+                    occupied[gx, gy, gz] = block_occupied[i, j, k]
+                    free[gx, gy, gz] = block_free[i, j, k]
+                    lo[0], lo[1], lo[2] = min(lo[0], gx), min(lo[1], gy), min(lo[2], gz)
+                    hi[0], hi[1], hi[2] = max(hi[0], gx + 1), max(hi[1], gy + 1), max(hi[2], gz + 1)
+        if not inside:
+            beyond += 1
+    return beyond, lo, hi

@@ -17,13 +17,14 @@ from liftnav.images import decode_frame_images
 from liftnav.messages import STORAGE_ERROR, ArrayBlob, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
+from services.mapper import occupancy
 from services.mapper.body_space import BodyParams
 from services.mapper.devices import open_device
 from services.mapper.frames import PreparedFrame, RecentFrame
 from services.mapper.grid_worker import GridWorker
 from services.mapper.mapping import Mapper
 from services.mapper.settings import MapperSettings
-from services.mapper.slices import GridCrop, SliceTracker, crop_known, map_slices_message
+from services.mapper.slices import Box, PatchTracker, map_slices_message
 from services.mapper.snapshot import load_snapshot, save_snapshot
 from services.mapper.stage_timer import StageTimer
 from services.mapper.versions import MapVersions
@@ -50,6 +51,7 @@ class MapperService:
                 max_trail_step_m=settings.body_trail_max_step_m,
             ),
         )
+        occupancy.warm_up()
         resumed_version = 0
         self.snapshots_set_aside = 0
         self._beyond_warned = 0  # blocks_beyond_bounds when last logged
@@ -63,7 +65,7 @@ class MapperService:
         self.counters = BusCounters()
         self.timer = StageTimer()
         self.inbox = Inbox({"frame": settings.frame_queue, "slices": 16, "depth": 16, "snapshot": 4})
-        self.slices = SliceTracker()
+        self.patches = PatchTracker()
         self.recent: collections.OrderedDict[int, RecentFrame] = collections.OrderedDict()
         self.bytes_published = 0
         self._last_carve_ns = -(10**18)
@@ -217,54 +219,54 @@ class MapperService:
 
     def _update_grid(self, blocks, publish: bool | None) -> None:
         """On the grid worker: fold fused blocks into the grid, then publish what changed."""
-        self.mapper.grid.update_blocks(*blocks)
+        with self.timer.stage("grid_blocks"):
+            self.mapper.grid.update_blocks(*blocks)
         beyond = self.mapper.grid.blocks_beyond_bounds
         if beyond > 2 * self._beyond_warned:  # never a silent cut: said at once, and again as it doubles
             self._beyond_warned = beyond
             log.warning("%d fused TSDF blocks reach beyond the planning grid's bounds %s .. %s m: the planner cannot "
                         "use that part of the map; widen MAPPER_BOUNDS_MIN_M / MAPPER_BOUNDS_MAX_M", beyond,
                         list(self.settings.bounds_min_m), list(self.settings.bounds_max_m))  # fmt: skip
-        if self.mapper.grid.refresh():
+        with self.timer.stage("grid_refresh"):
+            changed = self.mapper.grid.refresh()
+        if changed is not None:
             self.map_version = self.versions.next()
-            if publish:
+            self.patches.changed(changed)
+        if publish:
+            with self.timer.stage("grid_publish"):
                 self._publish_slices()
 
     def _sync(self) -> None:
         """Brings the whole planning grid up to date now and waits for it (queries, snapshots)."""
         self.grid_worker.submit("slicing", self._update_grid, self.mapper.take_dirty_blocks(), None).result()
 
-    def _map_message(self, crop: GridCrop, z_indices: list[int], *, full: bool) -> MapSlices:
+    def _map_message(self, crop: Box, patch: Box, *, full: bool) -> MapSlices:
         return map_slices_message(
-            self.mapper.grid, crop, z_indices, robot_id=self.settings.robot_id, map_version=self.map_version, full=full
+            self.mapper.grid, crop, patch, robot_id=self.settings.robot_id, map_version=self.map_version, full=full
         )
 
     def publish_changes(self) -> None:
-        """Publishes the z-slices that changed, from the grid worker; skipped while the last such
+        """Publishes the cells that changed, from the grid worker; skipped while the last such
         job has not run (they coalesce: the next one takes every block fused meanwhile)."""
         if self.grid_worker.busy("slicing"):
             return
         self.grid_worker.submit("slicing", self._update_grid, self.mapper.take_dirty_blocks(), True)
 
     def _publish_slices(self) -> None:
-        crop = crop_known(self.mapper.grid)
-        if crop is None:
+        patch = self.patches.next_patch(self.mapper.grid)
+        if patch is None:
             return
-        full, z_indices = self.slices.changed(*crop)
-        if not z_indices:
-            return
-        self.slices.commit(*crop)
-        self._put(self._slices_pub, self._map_message(crop, z_indices, full=full).encode())
+        crop, box, full = patch
+        self._put(self._slices_pub, self._map_message(crop, box, full=full).encode())
+        self.patches.published(crop)
 
     def _answer_slices(self, query: zenoh.Query) -> None:
         self._sync()
-        crop = crop_known(self.mapper.grid)
+        crop = self.mapper.grid.known_box()
         if crop is None:
             query.reply_err(b"no map yet: no frame has been integrated")
         else:
-            query.reply(
-                keys.map_slices(self.settings.robot_id),
-                self._map_message(crop, list(range(crop.states.shape[2])), full=True).encode(),
-            )
+            query.reply(keys.map_slices(self.settings.robot_id), self._map_message(crop, crop, full=True).encode())
         query.drop()
 
     def _answer_depth(self, query: zenoh.Query) -> None:

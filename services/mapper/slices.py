@@ -1,72 +1,84 @@
-"""The planning grid as MapSlices messages: cropped to its known part, and which z-slices of it
-changed since the last publication."""
+"""The planning grid as MapSlices messages, cropped to its known part: the whole crop for late
+joiners and after its geometry changed in a way followers cannot follow, else a patch of the cells
+that changed since the last publication (issue 18: whole z-slices of a floor were sent, and
+compared against a copy of the floor, for every change).
+
+A follower grows its map when the crop grows (liftnav/map_grid.py): the cells the crop gains were
+outside the known part, so UNKNOWN, at distance 0 when unknown space is an obstacle. When it is
+not, their distances may have changed unseen, and the whole crop is sent instead."""
 
 import time
-from typing import NamedTuple
 
 import numpy as np
 
 from liftnav.messages import ArrayBlob, MapSlices
 from services.mapper.occupancy import PlanningGrid
 
-
-class GridCrop(NamedTuple):
-    """The known part of the planning grid: its first cell, states and distances (uint16 mm)."""
-
-    lo_cells: np.ndarray  # (3,) index of its first cell in the whole grid
-    states: np.ndarray  # (nx, ny, nz) uint8
-    distance_mm: np.ndarray  # (nx, ny, nz) uint16
+Box = tuple[np.ndarray, np.ndarray]  # lower (inclusive) and upper (exclusive) cells of the grid
 
 
-def crop_known(grid: PlanningGrid) -> GridCrop | None:
-    """The box of cells the mapper has seen; None before the first frame."""
-    box = grid.known_box()
-    if box is None:
-        return None
-    lo, hi = box
-    index = tuple(slice(a, b) for a, b in zip(lo, hi))
-    return GridCrop(lo, grid.states[index], np.round(grid.distance_m[index] * 1000).astype(np.uint16))
+def union(a: Box | None, b: Box | None) -> Box | None:
+    if a is None or b is None:
+        return a if b is None else b
+    return np.minimum(a[0], b[0]), np.maximum(a[1], b[1])
 
 
 def map_slices_message(
-    grid: PlanningGrid, crop: GridCrop, z_indices: list[int], *, robot_id: str, map_version: int, full: bool
+    grid: PlanningGrid, crop: Box, patch: Box, *, robot_id: str, map_version: int, full: bool
 ) -> MapSlices:
-    """The crop's z-slices `z_indices` as a message (zlib-compressed arrays)."""
+    """The message for the map cropped to `crop` carrying the cells of `patch` (inside the crop;
+    the whole crop when `full`), compressed."""
+    crop_lo, crop_hi = crop
+    lo, hi = patch
+    index = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
 
     def slices_of(layer):
-        return ArrayBlob.from_array(np.ascontiguousarray(np.moveaxis(layer[:, :, z_indices], 2, 0)), compress=True)
+        return ArrayBlob.from_array(np.ascontiguousarray(np.moveaxis(layer, 2, 0)), compress=True)
 
     return MapSlices(
         robot_id=robot_id,
         map_version=map_version,
         stamp_ns=time.time_ns(),
-        origin_world_m=tuple(grid.origin_m + crop.lo_cells * grid.cell_size_m),
+        origin_world_m=tuple(grid.origin_m + crop_lo * grid.cell_size_m),
         cell_size_m=grid.cell_size_m,
-        shape_xyz=crop.states.shape,
+        shape_xyz=tuple(int(n) for n in crop_hi - crop_lo),
         full=full,
-        z_indices=z_indices,
-        slices=slices_of(crop.states),
-        distance_mm=slices_of(crop.distance_mm),
+        z_indices=list(range(int(lo[2] - crop_lo[2]), int(hi[2] - crop_lo[2]))),
+        patch_xy_lo_cells=(int(lo[0] - crop_lo[0]), int(lo[1] - crop_lo[1])),
+        slices=slices_of(grid.states[index]),
+        distance_mm=slices_of(np.round(grid.distance_m[index] * 1000).astype(np.uint16)),
         max_distance_m=grid.max_distance_m,
         unknown_is_occupied=grid.unknown_is_occupied,
     )
 
 
-class SliceTracker:
+class PatchTracker:
+    """What the followers hold: the crop last published, and the cells changed since."""
+
     def __init__(self) -> None:
-        self._origin_cells: np.ndarray | None = None
-        self._last: tuple[np.ndarray, ...] | None = None
+        self.published_crop: Box | None = None
+        self.unpublished: Box | None = None
 
-    def changed(self, origin_cells: np.ndarray, *layers: np.ndarray) -> tuple[bool, list[int]]:
-        """(full, z indices to send): everything when the crop's geometry moved, else the z-slices
-        in which any layer (states, distances) differs."""
-        shape = layers[0].shape
-        if self._last is None or self._last[0].shape != shape or not np.array_equal(origin_cells, self._origin_cells):
-            return True, list(range(shape[2]))
-        differs = np.zeros(shape[2], bool)
-        for old, new in zip(self._last, layers):
-            differs |= np.any(old != new, axis=(0, 1))
-        return False, np.flatnonzero(differs).tolist()
+    def changed(self, region: Box) -> None:
+        self.unpublished = union(self.unpublished, region)
 
-    def commit(self, origin_cells: np.ndarray, *layers: np.ndarray) -> None:
-        self._origin_cells, self._last = origin_cells.copy(), tuple(layer.copy() for layer in layers)
+    def next_patch(self, grid: PlanningGrid) -> tuple[Box, Box, bool] | None:
+        """(crop, patch, full) to publish now, or None when nothing changed in the known part."""
+        crop = grid.known_box()
+        if crop is None or self.unpublished is None:
+            return None
+        old = self.published_crop
+        grows = old is not None and bool(np.all(crop[0] <= old[0]) and np.all(crop[1] >= old[1]))
+        if old is None or not grows or (not grid.unknown_is_occupied and not _same(old, crop)):
+            return crop, crop, True
+        lo, hi = np.maximum(self.unpublished[0], crop[0]), np.minimum(self.unpublished[1], crop[1])
+        if np.any(hi <= lo):
+            return None
+        return crop, (lo, hi), False
+
+    def published(self, crop: Box) -> None:
+        self.published_crop, self.unpublished = crop, None
+
+
+def _same(a: Box, b: Box) -> bool:
+    return bool(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]))

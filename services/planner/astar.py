@@ -5,6 +5,10 @@ Hart, Nilsson, Raphael, "A Formal Basis for the Heuristic Determination of Minim
 1968. The search is compiled with numba (a binary heap over flat cell indices, lazy deletion,
 ties broken towards the deeper node); compiled code is cached on disk, so only the first process
 on a machine pays the compilation (about 2 s; the planner's `planning.warm_up()` plans once at start-up).
+
+The search may be confined to a corridor, a mask on a grid `corridor_factor` times coarser
+(planning.py's hierarchy), and it reads the clock every few thousand expansions, inside the
+compiled loop, so a budget ends it within milliseconds of its deadline.
 """
 
 import threading
@@ -14,7 +18,9 @@ import numba
 import numpy as np
 
 SQRT2, SQRT3 = float(np.sqrt(2.0)), float(np.sqrt(3.0))
-_DEADLINE_CHECK_EXPANSIONS = 65536
+_CLOCK_EVERY_EXPANSIONS = 4096  # about 1 ms of search between two looks at the clock
+_TIMED_OUT = -2
+_NO_CORRIDOR = np.ones((1, 1, 1), np.bool_)
 
 
 class SearchTimeout(Exception):
@@ -47,8 +53,17 @@ def _swap(heap_f, heap_g, heap_i, a, b):
 
 
 @numba.njit(cache=True)
-def _search(blocked, start, goal, max_expansions, weight, g_cost, parent, stamp, generation):
-    """(path cells (K, 3) or empty, expansions); expansions == -1 when max_expansions was hit.
+def _now_s():
+    with numba.objmode(now="float64"):
+        now = time.monotonic()
+    return now
+
+
+@numba.njit(cache=True)
+def _search(blocked, start, goal, weight, g_cost, parent, stamp, generation, corridor, corridor_factor, deadline_s):
+    """(path cells (K, 3) or empty, expansions); expansions == _TIMED_OUT when the clock passed
+    deadline_s (time.monotonic seconds; inf for none). With corridor_factor > 0 only cells whose
+    coarse cell (index // corridor_factor) is True in `corridor` are entered.
 
     g_cost, parent and stamp are per-cell work arrays kept between calls: a cell's entries are
     valid in this search only where stamp == generation (open), or -generation (closed)."""
@@ -104,8 +119,8 @@ def _search(blocked, start, goal, max_expansions, weight, g_cost, parent, stamp,
             break
         stamp[index] = -generation
         expansions += 1
-        if expansions > max_expansions:
-            return np.empty((0, 3), np.int64), -1
+        if expansions % _CLOCK_EVERY_EXPANSIONS == 0 and _now_s() > deadline_s:
+            return np.empty((0, 3), np.int64), _TIMED_OUT
         x, rest = divmod(index, ny * nz)
         y, z = divmod(rest, nz)
         for m in range(26):
@@ -114,6 +129,9 @@ def _search(blocked, start, goal, max_expansions, weight, g_cost, parent, stamp,
                 continue
             neighbour = (cx * ny + cy) * nz + cz
             if flat_blocked[neighbour] or stamp[neighbour] == -generation:
+                continue
+            f = corridor_factor
+            if f > 0 and not corridor[cx // f, cy // f, cz // f]:
                 continue
             g_new = g + step[m]
             if stamp[neighbour] == generation and g_new >= g_cost[neighbour]:
@@ -193,15 +211,15 @@ def astar(
     *,
     deadline_s: float | None = None,
     heuristic_weight: float = 1.0,
+    corridor: np.ndarray | None = None,
+    corridor_factor: int = 0,
 ) -> np.ndarray | None:
     """The cells (K, 3) of a shortest 26-connected path from start to goal avoiding blocked cells,
     or None when there is none. Raises SearchTimeout when time.monotonic() passes deadline_s.
 
     heuristic_weight > 1 is weighted A* (Pohl 1970): the path costs at most that factor more than
-    the shortest, for far fewer expansions in open 3D space.
-
-    The budget is enforced by running the compiled search in rounds of growing expansion limits
-    (each round repeats the last, so at most twice the work), checking the clock in between."""
+    the shortest, for far fewer expansions in open 3D space. With a corridor (a bool grid
+    corridor_factor times coarser than blocked), the path keeps to the cells inside it."""
     blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
     if blocked.ndim != 3:
         raise ValueError(f"blocked must be a 3D grid, got shape {blocked.shape}")
@@ -210,17 +228,24 @@ def astar(
             raise ValueError(f"{name} {tuple(cell)} lies outside the grid {blocked.shape}")
     if heuristic_weight < 1.0:
         raise ValueError(f"heuristic_weight must be >= 1 (admissible at 1), got {heuristic_weight}")
+    if corridor is None:
+        corridor, corridor_factor = _NO_CORRIDOR, 0
+    elif corridor_factor < 1 or any(-(-n // corridor_factor) > m for n, m in zip(blocked.shape, corridor.shape)):
+        raise ValueError(f"a corridor {corridor.shape} does not cover the grid {blocked.shape} at {corridor_factor}x")
     if blocked[tuple(start)] or blocked[tuple(goal)]:
         return None
-    start_array, goal_array = np.asarray(start, np.int64), np.asarray(goal, np.int64)
-    limit = blocked.size if deadline_s is None else _DEADLINE_CHECK_EXPANSIONS
-    while True:
-        workspace = _workspace(blocked.size)
-        with workspace.lock:
-            work = workspace.arrays()
-            path, expansions = _search(blocked, start_array, goal_array, limit, float(heuristic_weight), *work)
-        if expansions >= 0:
-            return path if len(path) else None
-        if deadline_s is not None and time.monotonic() > deadline_s:
-            raise SearchTimeout(f"A* expanded {limit} cells without reaching the goal")
-        limit *= 4
+    workspace = _workspace(blocked.size)
+    with workspace.lock:
+        path, expansions = _search(
+            blocked,
+            np.asarray(start, np.int64),
+            np.asarray(goal, np.int64),
+            float(heuristic_weight),
+            *workspace.arrays(),
+            np.ascontiguousarray(corridor, dtype=np.bool_),
+            int(corridor_factor),
+            np.inf if deadline_s is None else float(deadline_s),
+        )
+    if expansions == _TIMED_OUT:
+        raise SearchTimeout("A* ran out of time before reaching the goal")
+    return path if len(path) else None

@@ -103,12 +103,16 @@ class InflatedGrid:
         any of its factor^3 cells is (conservative: a coarse path is free at full resolution).
         Computed once per grid and factor."""
         if factor not in self._coarse:
-            shape = -(-np.array(self.shape) // factor)
-            padded = np.ones(tuple(shape * factor), bool)
-            padded[: self.shape[0], : self.shape[1], : self.shape[2]] = self.blocked
-            blocks = padded.reshape(shape[0], factor, shape[1], factor, shape[2], factor)
-            self._coarse[factor] = blocks.any(axis=(1, 3, 5))
+            self._coarse[factor] = ~_coarse_all(~self.blocked, factor)
         return self._coarse[factor]
+
+    def coarse_passable(self, factor: int) -> np.ndarray:
+        """Cells of the grid at `factor` times the cell size that hold at least one free cell
+        (optimistic: every free path crosses only these, so a narrow doorway stays open; a path
+        through them may not exist at full resolution). Computed once per grid and factor."""
+        if -factor not in self._coarse:
+            self._coarse[-factor] = ~_coarse_all(self.blocked, factor)
+        return self._coarse[-factor]
 
     def coarse_centres(self, coarse_cells: np.ndarray, factor: int) -> np.ndarray:
         """World coordinates (N, 3) of the centres of coarse cells."""
@@ -123,6 +127,14 @@ class InflatedGrid:
         start: from each kept point, the farthest later point in free line of sight)."""
         keep = _prune(self.blocked, self.origin_world_m, self.cell_size_m, np.ascontiguousarray(points_world_m))
         return points_world_m[keep]
+
+
+def _coarse_all(mask: np.ndarray, factor: int) -> np.ndarray:
+    """Whether all cells of each factor^3 block of a 3D mask are True (beyond its end: True)."""
+    shape = -(-np.array(mask.shape) // factor)
+    padded = np.ones(tuple(shape * factor), bool)
+    padded[: mask.shape[0], : mask.shape[1], : mask.shape[2]] = mask
+    return padded.reshape(shape[0], factor, shape[1], factor, shape[2], factor).all(axis=(1, 3, 5))
 
 
 @numba.njit(cache=True)

@@ -157,7 +157,7 @@ def plan_path(
             )
     stage_ms["project"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
     try:
-        skeleton = _search(grid, start_cell, goal_cell, profile, deadline_s)
+        skeleton, search = _search(grid, start_cell, goal_cell, profile, deadline_s)
     except SearchTimeout as exc:
         raise PlanFailure("timeout", f"the search ran out of its time budget: {exc}") from None
     if skeleton is None:
@@ -183,6 +183,7 @@ def plan_path(
     )
     path = profile.path(job)
     path.goal_world_m, path.stage_ms = goal, stage_ms
+    path.search = SEARCHES[search].format(factor=profile.corridor_factor)
     clock = time.perf_counter()
     if np.isnan(path.min_clearance_m):  # the spline path checked itself; the A* path not yet
         path.min_clearance_m = trajectory_clearance_m(grid, path.points_world_m)
@@ -191,17 +192,65 @@ def plan_path(
     return path
 
 
-def _search(grid: InflatedGrid, start_cell, goal_cell, profile: PlannerProfile, deadline_s) -> np.ndarray | None:
-    """The A* path's cell centres (K, 3), first on the coarse grids the profile names (2x the
-    cell size: 8x fewer cells, so mazes stay fast), each finer one when a coarser one has no
-    path (a passage narrower than its cells), at full resolution last."""
+def _search(grid: InflatedGrid, start_cell, goal_cell, profile: PlannerProfile, deadline_s):
+    """(the A* path's cell centres (K, 3) or None, how it was found: SEARCHES' key). With the
+    profile's corridor factor, full resolution inside a corridor around a coarse path first; then on
+    the coarse grids the profile names (2x the cell size: 8x fewer cells), each finer one when a
+    coarser one has no path (a passage narrower than its cells); over the whole grid last."""
     weight = profile.astar_heuristic_weight
+    if profile.corridor_factor:
+        path = _corridor_search(grid, start_cell, goal_cell, profile.corridor_factor, weight, deadline_s)
+        if path is not None:
+            return path, "corridor"
     for factor in profile.coarse_factors:
         path = _coarse_search(grid, start_cell, goal_cell, factor, weight, deadline_s)
         if path is not None:
-            return path
+            return path, "coarse"
     cells = astar(grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=weight)
-    return None if cells is None else grid.centres(cells)
+    return (None if cells is None else grid.centres(cells)), "full"
+
+
+SEARCHES = {
+    "corridor": "A* at full resolution in a corridor around a path on the grid {factor}x coarser",
+    "coarse": "A* on the grid 2x coarser",
+    "full": "A* at full resolution over the whole grid",
+}
+CORRIDOR_WIDTHS = (1, 2, 4)  # coarse cells on each side of the coarse path, wider while one holds no path
+COARSE_HEURISTIC_WEIGHT = 2.0  # the coarse path only guides the corridor
+CORRIDOR_HEURISTIC_WEIGHT = 2.0  # inside the corridor the path has little room to be longer
+
+
+def _corridor_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, weight: float, deadline_s):
+    """A* at full resolution confined to the coarse cells near a path on the passable coarse grid
+    (grid.coarse_passable: any free cell, so doorways stay open); None when no corridor of
+    CORRIDOR_WIDTHS holds a path (a coarse path through cells whose free parts do not connect)."""
+    passable = grid.coarse_passable(factor)
+    coarse = astar(
+        ~passable,
+        tuple(c // factor for c in start_cell),
+        tuple(c // factor for c in goal_cell),
+        deadline_s=deadline_s,
+        heuristic_weight=max(weight, COARSE_HEURISTIC_WEIGHT),
+    )
+    if coarse is None:
+        return None
+    for width in CORRIDOR_WIDTHS:
+        corridor = np.zeros(passable.shape, bool)
+        for offset in np.ndindex(*(2 * width + 1,) * 3):
+            cells = np.clip(coarse + np.asarray(offset) - width, 0, np.asarray(passable.shape) - 1)
+            corridor[cells[:, 0], cells[:, 1], cells[:, 2]] = True
+        cells = astar(
+            grid.blocked,
+            start_cell,
+            goal_cell,
+            deadline_s=deadline_s,
+            heuristic_weight=max(weight, CORRIDOR_HEURISTIC_WEIGHT),
+            corridor=corridor,
+            corridor_factor=factor,
+        )
+        if cells is not None:
+            return grid.centres(cells)
+    return None
 
 
 def _coarse_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, weight: float, deadline_s):

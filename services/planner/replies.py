@@ -52,12 +52,13 @@ def answer(
     return PlanReply(
         ok=True,
         message=(
-            f"degree-8 B-spline optimised from the A* seed ({path.planner} profile), "
+            f"degree-8 B-spline optimised over the whole path from the A* seed ({path.planner} profile), "
             f"{path.le_length_m:.2f} m in {path.times_s[-1]:.1f} s"
             if path.spline_world_m is not None
             else "A* seed path on the inflated grid, not optimised"
             + ("" if path.fallback_reason is None else f": {path.fallback_reason}")
         )
+        + f"; seed by {path.search}"
         + f"; it keeps {path.min_clearance_m:.3f} m from the map"
         + ("" if path.verified else f", less than the robot radius {params.grid.robot_radius_m} m"),
         min_clearance_m=path.min_clearance_m,

@@ -42,16 +42,16 @@ class PlannerService:
     def run(self, stop) -> None:
         configure_torch(self.settings.torch_threads)  # once, at start (see spline_optimizer)
         planning.warm_up([self.params.profile])
-        robots = self.settings.robots
-        declared = [
-            subscribe(self.session, keys.map_slices(robots), MapSlices, self.maps.on_slices, self.counters),
-            subscribe(self.session, keys.objects(robots), ObjectList, self._on_objects, self.counters),
-            self.session.declare_queryable(keys.plan(robots), self._on_query_arrival),
-            declare_presence(self.session, "planner"),
-            declare_status(self.session, "planner", self.status),
-        ]
-        self.maps.fetch_full(robots)  # a late joiner plans at once
-        log.info("planner (%s) ready for robots %r", self.params.profile, robots)
+        robots = self.settings.robot_keys()
+        declared = [declare_presence(self.session, "planner"), declare_status(self.session, "planner", self.status)]
+        for robot in robots:  # '*', or this planner's shard of the fleet
+            declared += [
+                subscribe(self.session, keys.map_slices(robot), MapSlices, self.maps.on_slices, self.counters),
+                subscribe(self.session, keys.objects(robot), ObjectList, self._on_objects, self.counters),
+                self.session.declare_queryable(keys.plan(robot), self._on_query_arrival),
+            ]
+            self.maps.fetch_full(robot)  # a late joiner plans at once
+        log.info("planner (%s) ready for robots %s", self.params.profile, ", ".join(robots))
         try:
             while not stop.is_set():
                 self.maps.fetch_pending()

@@ -2,7 +2,7 @@
 
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus_settings import ZenohSettings
@@ -13,7 +13,24 @@ Positive = Annotated[float, Field(gt=0)]
 class PlannerSettings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="PLANNER_", env_nested_delimiter="__")
 
-    robots: str = Field("*", description="robot namespace to serve; '*' serves every robot")
+    robots: str = Field(
+        "*",
+        description="the robots to serve: '*' for every robot, or robot ids separated by commas (a shard of the "
+        "fleet: several planners each serve their own robots; README 'More planners')",
+    )
+
+    @field_validator("robots")
+    @classmethod
+    def _robot_list(cls, value: str) -> str:
+        ids = [r.strip() for r in value.split(",")]
+        if not all(ids) or ("*" in ids and len(ids) > 1):
+            raise ValueError(f"robots must be '*' or robot ids separated by commas, got {value!r}")
+        return ",".join(ids)
+
+    def robot_keys(self) -> list[str]:
+        """The robot namespaces to subscribe to and serve (['*'] for all)."""
+        return self.robots.split(",")
+
     zenoh: ZenohSettings = ZenohSettings()
     profile: Literal["fast", "paper", "astar-seed"] = Field(
         "fast",

@@ -9,8 +9,11 @@ costs.py. Two profiles of the same cost:
   iterations): 0.01 m gives 1.45 / 1.19 / 1.11 at 100 / 200 / 300 iterations, 0.02 m
   1.40 / 1.28 / 1.17, 0.05 m 1.53 / 1.34 / 1.18: Adam is still descending at 300, which keeps the
   reference at ~0.4 s a plan on this CPU, near the paper's 0.36 s on an RTX 3090 (Table I).
-- `fast`: A* first on the grid at twice the cell size (8x fewer cells; 4x fragmented the maze's
-  free space), at full resolution when that has no path (a passage narrower than its cells),
+- `fast`: A* first on a grid at four times the cell size where a coarse cell is passable when any
+  of its cells is free (so doorways stay open: the earlier 2x grid, blocked when any cell was,
+  closed 8 of 12 doorways of a floor), then at full resolution inside a corridor of the coarse
+  cells around that path (weighted x 2 in both: the corridor leaves a path little room to be longer),
+  wider while it finds none there, over the whole grid last (issue 18);
   weighted (heuristic x 1.2: at most 20 % longer seeds, typically 1 %, for fewer expansions);
   its path pruned by line of sight as the seed (fewer, better placed control points: one per
   0.15 m, up to 400, a 60 m path, for floors: at 0.25 m the degree-8 spline, each sample
@@ -57,6 +60,7 @@ class SplineProfile:
     astar_heuristic_weight: float = 1.0
     prune_seed: bool = False  # line-of-sight pruning of the A* path before it seeds the control points
     coarse_factors: tuple[int, ...] = ()  # A* on the grid at these multiples of the cell size first (planning.py)
+    corridor_factor: int = 0  # >0: full-resolution A* kept near a path on a grid this much coarser (planning.py)
     lbfgs_memory: int = 10
     first_step_m: float = 0.05  # L-BFGS: the first step moves the most-pushed control point this far
     gtol: float = 1e-3  # L-BFGS stops when no gradient component exceeds this ...
@@ -84,7 +88,7 @@ FAST = SplineProfile(
     control_spacing_m=0.15,
     max_control_points=400,  # 60 m at 0.15 m: at 160 (24 m) a floor's long seeds were sparser and fell back
     astar_heuristic_weight=1.2,
-    coarse_factors=(2,),
+    corridor_factor=4,
     prune_seed=True,
     verify_clearance=True,
     start_escape=True,

@@ -42,6 +42,7 @@ class PlannedPath:
     jerk_per_u3: np.ndarray | None = None  # (M,) |d3p/du3| there, metres
     seconds_per_u: float = float("nan")  # the uniform-rate timing's T on the spline, for jerk (timing.py)
     stage_ms: dict[str, float] = field(default_factory=dict)
+    search: str = ""  # how the A* path was found (planning.SEARCHES)
     min_clearance_m: float = float("nan")  # to the map's surfaces along the whole trajectory
     verified: bool = False  # min_clearance_m >= the robot radius
 

@@ -103,3 +103,35 @@ def test_a_killed_mapper_resumes_its_map_from_the_snapshot(tmp_path, demo_datase
     np.testing.assert_array_equal(after.states, before.states)
     np.testing.assert_allclose(after.distance_m, before.distance_m)
     assert after.version >= before.version
+
+
+def test_published_patches_assemble_into_the_full_map_a_late_joiner_gets(tmp_path, demo_dataset):
+    """A follower that applies every publication (patches of what changed, grids that grew) holds
+    the map the full-map query answers, though most publications carry a part of it."""
+    dataset = open_dataset(demo_dataset)
+    frames = [dataset[i] for i in range(0, len(dataset), 2)]
+    published: list[MapSlices] = []
+    with running_stack(tmp_path, ("mapper",), robot_id=ROBOT, service_env=world_service_env("demo")) as stack:
+        subscriber = stack.session.declare_subscriber(
+            keys.map_slices(ROBOT), lambda sample: published.append(MapSlices.decode(sample.payload.to_bytes()))
+        )
+        try:
+            play(stack.session, frames, robot_id=ROBOT, rate_hz=10.0, show_progress=False)  # 2 Hz publications
+            wait_handled(stack.session, len(frames))
+            late = full_map(stack.session)
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline and (not published or published[-1].map_version < late.version):
+                time.sleep(0.1)
+        finally:
+            subscriber.undeclare()
+    followed = None
+    for message in published:
+        followed = apply_slices(followed, message)
+        assert followed is not None, "a publication could not be applied to the map followed so far"
+    assert followed.version == late.version
+    np.testing.assert_array_equal(followed.states, late.states)
+    np.testing.assert_allclose(followed.distance_m, late.distance_m)
+    patches = [m for m in published if not m.full]
+    assert len(patches) >= 3
+    assert any(m.slices.to_array().size < np.prod(m.shape_xyz) for m in patches)  # a part of the map
+    assert any(a.shape_xyz != b.shape_xyz for a, b in zip(published, published[1:]) if not b.full)  # a grid grew

@@ -158,3 +158,37 @@ def test_an_exception_inside_planning_is_answered_internal_error_at_once(monkeyp
         runner.join(timeout=30)
         client.close()
         planner_session.close()
+
+
+def test_planner_shards_each_serve_their_own_robots_and_a_query_gets_one_answer(tmp_path):
+    """Three robots dealt to two planners (robot1 and robot3 to the first, robot2 to the second):
+    each plans on its own robots' maps only, and a plan query is answered once, by its shard."""
+    robots = {robot: {} for robot in ("robot1", "robot2", "robot3")}
+    with running_stack(tmp_path, ("planner",), robots=robots, planner_shards=2) as stack:
+        session = stack.session
+        assert sorted(stack.processes) == ["planner#1", "planner#2"]
+        publishers = {robot: session.declare_publisher(keys.map_slices(robot)) for robot in robots}
+        for robot, publisher in publishers.items():
+            publisher.put(full_map(robot).encode())
+        until(lambda: all(planner_holds_in_shards(session, robot) for robot in robots), 10, "every robot's map held")
+        served = shard_maps(session)
+        assert served == {"robot1,robot3": ["robot1", "robot3"], "robot2": ["robot2"]}
+        for robot in robots:
+            reply = ask(session, robot, request(robot))  # one reply, asserted in ask()
+            assert reply.ok, reply.message
+        for publisher in publishers.values():
+            publisher.undeclare()
+        stack.check_alive()
+
+
+def shard_maps(session) -> dict[str, list[str]]:
+    """{a planner's PLANNER_ROBOTS: the robots whose maps it holds}, from every planner's status."""
+    import json
+
+    replies = [r.ok for r in session.get(keys.status("planner", "*"), timeout=3.0) if r.ok is not None]
+    statuses = [json.loads(r.payload.to_bytes()) for r in replies]
+    return {s["robot_id"]: sorted(s["maps"]) for s in statuses}
+
+
+def planner_holds_in_shards(session, robot_id: str) -> bool:
+    return any(robot_id in held for held in shard_maps(session).values())

@@ -60,3 +60,37 @@ def test_time_budget_is_honoured():
     blocked[30, :, :] = True  # no way through: the search would expand everything
     with pytest.raises(SearchTimeout):
         astar(blocked, (0, 0, 0), (59, 59, 59), deadline_s=0.0)
+
+
+def test_a_corridor_confines_the_search_and_one_without_the_passage_holds_no_path():
+    """Two rooms joined by a one-cell doorway: a corridor of coarse cells (4x) over the doorway
+    finds the way through it and stays inside; one around the other half of the wall finds none."""
+    blocked = np.zeros((40, 40, 4), bool)
+    blocked[20, :, :] = True
+    blocked[20, 33, 1] = False  # the doorway
+    corridor = np.zeros((10, 10, 1), bool)
+    corridor[:, 6:10, :] = True  # coarse rows 6-9: fine y 24-39
+    path = astar(blocked, (2, 30, 1), (37, 30, 1), corridor=corridor, corridor_factor=4)
+    assert path is not None and (20, 33, 1) in {tuple(int(c) for c in cell) for cell in path}
+    assert np.all(corridor[path[:, 0] // 4, path[:, 1] // 4, path[:, 2] // 4])
+    elsewhere = np.zeros_like(corridor)
+    elsewhere[:, 0:5, :] = True
+    assert astar(blocked, (2, 10, 1), (37, 10, 1), corridor=elsewhere, corridor_factor=4) is None
+    assert astar(blocked, (2, 10, 1), (37, 10, 1)) is not None  # through the doorway, outside that corridor
+    with pytest.raises(ValueError, match="does not cover"):
+        astar(blocked, (2, 10, 1), (37, 10, 1), corridor=np.ones((5, 5, 1), bool), corridor_factor=4)
+
+
+def test_the_deadline_is_read_inside_the_search_and_ends_it_soon_after():
+    """The clock is read every few thousand expansions inside the compiled loop: a budget of
+    50 ms on a search of millions of cells ends well within a second (it restarted in rounds of
+    4x, ending seconds late, issue 18)."""
+    import time
+
+    blocked = np.zeros((160, 160, 160), bool)
+    blocked[80, :, :] = True
+    astar(np.zeros((3, 3, 3), bool), (0, 0, 0), (2, 2, 2))  # compiled before the clock starts
+    started = time.monotonic()
+    with pytest.raises(SearchTimeout):
+        astar(blocked, (0, 0, 0), (159, 159, 159), deadline_s=started + 0.05)
+    assert time.monotonic() - started < 1.0

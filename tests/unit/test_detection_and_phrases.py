@@ -84,6 +84,50 @@ def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
         apply_slices(grid, partial.model_copy(update={"z_indices": [5]}))
 
 
+def test_a_patch_updates_its_cells_and_a_grown_grid_keeps_the_old_ones_as_unknown_space_around():
+    full = MapSlices(
+        robot_id="r",
+        map_version=1,
+        stamp_ns=0,
+        origin_world_m=(0, 0, 0),
+        cell_size_m=0.05,
+        shape_xyz=(3, 2, 2),
+        full=True,
+        z_indices=[0, 1],
+        slices=ArrayBlob.from_array(np.ones((2, 3, 2), np.uint8)),
+        distance_mm=ArrayBlob.from_array(np.full((2, 3, 2), 500, np.uint16)),
+        max_distance_m=1.0,
+        unknown_is_occupied=True,
+    )
+    grid = apply_slices(None, full)
+    # the grid grew by one cell towards -x and +y; a patch of one cell at x 1, y 2, z 1 of the new grid
+    grown = full.model_copy(
+        update={
+            "map_version": 2,
+            "full": False,
+            "origin_world_m": (-0.05, 0, 0),
+            "shape_xyz": (4, 3, 2),
+            "z_indices": [1],
+            "patch_xy_lo_cells": (1, 2),
+            "slices": ArrayBlob.from_array(np.full((1, 1, 1), MapSlices.OCCUPIED, np.uint8)),
+            "distance_mm": ArrayBlob.from_array(np.zeros((1, 1, 1), np.uint16)),
+        }
+    )
+    after = apply_slices(grid, grown)
+    assert after.states.shape == (4, 3, 2) and np.allclose(after.origin_world_m, (-0.05, 0, 0))
+    assert (after.states[1:, :2] == MapSlices.FREE).all() and np.allclose(after.distance_m[1:, :2], 0.5)
+    assert (after.states[0] == MapSlices.UNKNOWN).all() and (after.distance_m[0] == 0).all()
+    assert after.states[1, 2, 1] == MapSlices.OCCUPIED and after.states[1, 2, 0] == MapSlices.UNKNOWN
+    assert (grid.states == MapSlices.FREE).all()  # the map held before is not changed under its readers
+    free_unknown = full.model_copy(update={"unknown_is_occupied": False})
+    free_grown = grown.model_copy(update={"unknown_is_occupied": False})
+    assert apply_slices(apply_slices(None, free_unknown), free_grown) is None
+    with pytest.raises(ValueError):  # a patch that reaches past the grid
+        apply_slices(grid, grown.model_copy(update={"patch_xy_lo_cells": (3, 3)}))
+    with pytest.raises(ValueError):  # a "full" map that holds a part
+        apply_slices(None, grown.model_copy(update={"full": True}))
+
+
 def test_sim_noise_is_seeded_per_frame_and_not_zero_by_default():
     instance = np.zeros((120, 160), np.uint16)
     instance[20:80, 30:110] = 7

@@ -1,3 +1,5 @@
+import zlib
+
 import numpy as np
 import pytest
 
@@ -149,14 +151,24 @@ def test_array_blob_checks_its_size():
     blob = ArrayBlob(dtype="float32", shape=(4,), data=b"\x00" * 8)
     with pytest.raises(MessageError, match="needs 16 bytes"):
         blob.to_array()
-    bomb = ArrayBlob(
-        dtype="uint8",
-        shape=(2,),
-        compression="zlib",
-        data=ArrayBlob.from_array(np.zeros(10**6, np.uint8), compress=True).data,
-    )
-    with pytest.raises(MessageError):
-        bomb.to_array()
+    for compression, data in (
+        ("zlib", zlib.compress(np.zeros(10**6, np.uint8).tobytes())),
+        ("zstd", ArrayBlob.from_array(np.zeros(10**6, np.uint8), compress=True).data),
+    ):
+        bomb = ArrayBlob(dtype="uint8", shape=(2,), compression=compression, data=data)
+        with pytest.raises(MessageError, match="needs 2 bytes"):
+            bomb.to_array()
+        with pytest.raises(MessageError, match="does not"):
+            ArrayBlob(dtype="uint8", shape=(2,), compression=compression, data=b"garbage!").to_array()
+
+
+def test_compressed_arrays_come_back_whole_from_zstd_and_from_zlib_other_writers_send():
+    array = np.arange(5000, dtype=np.uint16).reshape(50, 100)
+    blob = ArrayBlob.from_array(array, compress=True)
+    assert blob.compression == "zstd" and len(blob.data) < array.nbytes
+    np.testing.assert_array_equal(blob.to_array(), array)
+    zlib_blob = ArrayBlob(dtype="uint16", shape=(50, 100), compression="zlib", data=zlib.compress(array.tobytes()))
+    np.testing.assert_array_equal(zlib_blob.to_array(), array)
 
 
 def test_decode_or_drop_counts_malformed_and_misaddressed_messages():

@@ -121,6 +121,29 @@ def test_planning_grid_marks_the_plane_occupied_the_space_before_it_free_and_mea
     assert not mapper.update_grid()  # nothing new fused
 
 
+def test_fused_blocks_fold_into_the_cells_they_cover_voxel_by_voxel():
+    """The compiled fold against the definition, voxel by voxel: a cell is occupied when an observed
+    voxel in it has sdf <= 0, free when one has sdf > 0; a block partly outside the grid is counted."""
+    grid = PlanningGrid(
+        bounds_min_m=(0, 0, 0), bounds_max_m=(0.6, 0.4, 0.4), cell_size_m=0.05, tsdf_voxel_m=0.02, block_resolution=10
+    )
+    rng = np.random.default_rng(5)
+    keys = np.array([[0, 0, 0], [1, 1, 0], [2, 0, 1], [2, 1, 1], [3, 0, 0]])  # the last lies outside
+    sdf = rng.uniform(-0.05, 0.05, (len(keys), 10, 10, 10)).astype(np.float32)
+    weight = (rng.random(sdf.shape) > 0.7).astype(np.float32)
+    grid.update_blocks(keys, sdf, weight)
+    occupied, free = np.zeros(grid.shape, bool), np.zeros(grid.shape, bool)
+    for b, key in enumerate(keys):
+        for z, y, x in np.argwhere(weight[b] > 0):
+            cell = tuple(int(v) for v in np.floor((key * 10 + [x, y, z]) * 0.02 / 0.05 + 1e-6))
+            if all(0 <= c < n for c, n in zip(cell, grid.shape)):
+                (occupied if sdf[b, z, y, x] <= 0 else free)[cell] = True
+    np.testing.assert_array_equal(grid.tsdf_occupied, occupied)
+    np.testing.assert_array_equal(grid.tsdf_free, free)
+    assert grid.blocks_beyond_bounds == 1
+    assert occupied.any() and free.any()
+
+
 def test_snapshot_round_trip_resumes_the_same_map(tmp_path):
     mapper = plane_mapper()
     mapper.integrate_frame(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
