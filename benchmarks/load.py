@@ -16,15 +16,9 @@ import numpy as np
 from tqdm import tqdm
 
 from benchmarks.gateway import ROBOT, mapped_demo_stack
+from benchmarks.process_usage import rss_mb
 
 CLEAN = {201, 429, 503}
-
-
-def rss_mb(pid: int) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    raise RuntimeError(f"no VmRSS for process {pid}")
 
 
 def _round(stack, args) -> tuple[list[tuple[int | str, float]], float]:

@@ -1,12 +1,15 @@
 """`liftnav bench mapper`: the mapper's own code on a rendered world, timed stage by stage.
 
-Frames are rendered (cached), encoded as the bus carries them, and fed to a MapperService in
-this process, whose publications go out on a real Zenoh session; a subscriber on the same
-session counts the bytes. Map slices are published at the rate a 30 frames/s sensor with the
-default 2 Hz setting would see (every 15th frame). Fused depth is timed separately (on request)."""
+Frames are rendered (cached), encoded as the bus carries them, and fed to a MapperService in a
+process of its own per pass (depth only, then RGB-D: each pass's peak RSS is its own), whose
+publications go out on a real Zenoh session; a subscriber on the same session counts the bytes.
+Map slices are published at the rate a 30 frames/s sensor with the default 2 Hz setting would
+see (every 15th frame). Fused depth is timed separately (on request)."""
 
+import concurrent.futures
 import itertools
 import json
+import multiprocessing
 import queue
 import resource
 import threading
@@ -90,28 +93,34 @@ def run_pass(session, payloads: list[bytes], settings: MapperSettings, label: st
     }
 
 
-def run(args) -> dict:
+def measure_pass(args, integrate_color: bool) -> dict:
+    """One pass over the world's frames in this process, and what the bench reports of it (run in
+    a process of its own per pass, so that each pass's peak RSS is its own)."""
     world = build_world(args.world)
-    world_lo, world_hi = world.bounds_m()
     dataset_dir = rendered_world(world, n_frames=args.frames, width_px=args.width, height_px=args.height)
-    dataset = open_dataset(dataset_dir)
     period_ns = int(1e9 / SENSOR_RATE_HZ)  # stamps as a 30 frames/s camera would give them
-    payloads = [frame_message(f, ROBOT, i * period_ns).encode() for i, f in enumerate(dataset)]
+    payloads = [frame_message(f, ROBOT, i * period_ns).encode() for i, f in enumerate(open_dataset(dataset_dir))]
+    payload_mb = sum(len(p) for p in payloads) / 1e6
     session = open_session(ZenohSettings(mode="peer"))
     received = {"bytes": 0}
     subscriber = session.declare_subscriber(
         f"{keys.PREFIX}/{ROBOT}/**", lambda s: received.__setitem__("bytes", received["bytes"] + len(s.payload))
     )
+    label = "RGB-D" if integrate_color else "depth only"
     try:
-        depth_only, depth_only_figures = run_pass(
-            session, payloads, settings_for(world, args.voxel_size, integrate_color=False), "depth only"
-        )
-        del depth_only
-        received["bytes"] = 0
         service, figures = run_pass(
-            session, payloads, settings_for(world, args.voxel_size, integrate_color=True), "RGB-D"
+            session, payloads, settings_for(world, args.voxel_size, integrate_color=integrate_color), label
         )
-        bus_bytes = received["bytes"]
+        del payloads
+        result = {
+            "fps": figures["fps"],
+            "stage_ms": figures["stage_ms"],
+            "bus_bytes_per_s": received["bytes"] / figures["wall_s"],
+            "peak_rss_mb": peak_rss_mb(),
+            "frames_held_mb": payload_mb,
+        }
+        if not integrate_color:
+            return result
         grid_ms = service.timer.samples_ms("slicing")  # fused blocks folded into the grid, its distance field, slices
         raycast_ms: dict[int, float] = {}
         for stride_px in (1, 2):
@@ -119,46 +128,77 @@ def run(args) -> dict:
             for frame_id in list(service.recent)[-20:]:
                 service.fused_depth(frame_id, stride_px=stride_px)
             raycast_ms[stride_px] = float(np.median(service.timer.samples_ms("raycast")))
+        started = time.perf_counter()
+        crop = service.mapper.grid.known_box()
+        full_map = service._map_message(crop, crop, full=True).encode()  # what a late joiner's query gets
+        full_map_ms = (time.perf_counter() - started) * 1000
     finally:
         subscriber.undeclare()
         session.close()
     mesh = o3d.io.read_triangle_mesh(str(dataset_dir / "mesh.ply"))
     voxel = args.voxel_size
-    errors = tsdf_errors_m(service.mapper.tsdf, mesh, band_m=service.mapper.tsdf.params.trunc_voxel_multiplier * voxel)
-    result = {
-        "world": args.world,
-        "frames": len(payloads),
-        "resolution": f"{args.width}x{args.height}",
-        "voxel_size_m": voxel,
-        "fps": round(figures["fps"], 1),
-        "fps_depth_only": round(depth_only_figures["fps"], 1),
-        "stage_ms": {k: round(v, 2) for k, v in figures["stage_ms"].items()},
-        "stage_ms_depth_only": {k: round(v, 2) for k, v in depth_only_figures["stage_ms"].items()},
-        "raycast_ms": round(raycast_ms[1], 1),
-        "raycast_ms_stride2": round(raycast_ms[2], 1),
-        "peak_rss_mb": round(peak_rss_mb(), 1),
-        "bus_bytes_per_s": round(bus_bytes / figures["wall_s"]),
-        "active_blocks": service.mapper.tsdf.active_block_count(),
-        "block_capacity": service.mapper.tsdf.capacity_blocks(),
-        "frame_ms_p99": round(float(np.percentile(figures["frame_ms"], 99)), 1),
-        "frame_ms_max": round(float(figures["frame_ms"].max()), 1),
-        "frames_over_100ms": int(np.count_nonzero(figures["frame_ms"] > 100)),
+    tsdf = service.mapper.tsdf
+    errors = tsdf_errors_m(tsdf, mesh, band_m=tsdf.params.trunc_voxel_multiplier * voxel)
+    world_lo, world_hi = world.bounds_m()
+    frame_ms = figures["frame_ms"]
+    return result | {
+        "frames": len(frame_ms),
+        "raycast_ms": raycast_ms[1],
+        "raycast_ms_stride2": raycast_ms[2],
+        "active_blocks": tsdf.active_block_count(),
+        "block_capacity": tsdf.capacity_blocks(),
+        "frame_ms_p99": float(np.percentile(frame_ms, 99)),
+        "frame_ms_max": float(frame_ms.max()),
+        "frames_over_100ms": int(np.count_nonzero(frame_ms > 100)),
+        "grid_updates": len(grid_ms),
         "grid_update_ms_p50_p95": [round(float(np.percentile(grid_ms, q)), 1) for q in (50, 95)] if grid_ms else None,
-        "tsdf_err_median_m": round(float(np.median(errors)), 4),
-        "tsdf_err_p90_m": round(float(np.percentile(errors, 90)), 4),
-        "surface_coverage": round(
-            surface_coverage(
-                service.mapper.tsdf,
-                mesh,
-                tolerance_m=2 * voxel,
-                region_min_m=world_lo - 0.01,
-                region_max_m=world_hi + 0.01,
-            ),
-            3,
+        "full_map_ms": full_map_ms,
+        "full_map_mb": len(full_map) / 1e6,
+        "tsdf_err_median_m": float(np.median(errors)),
+        "tsdf_err_p90_m": float(np.percentile(errors, 90)),
+        "surface_coverage": surface_coverage(
+            tsdf, mesh, tolerance_m=2 * voxel, region_min_m=world_lo - 0.01, region_max_m=world_hi + 0.01
         ),
     }
+
+
+def run(args) -> dict:
+    build_world(args.world)  # a bad world name fails here, before any process starts
+    rendered_world(build_world(args.world), n_frames=args.frames, width_px=args.width, height_px=args.height)
+    spawn = multiprocessing.get_context("spawn")  # a fresh process per pass: its peak RSS is that pass's
+    with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
+        depth_only = pool.submit(measure_pass, args, False).result()
+    with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
+        rgbd = pool.submit(measure_pass, args, True).result()
+    voxel = args.voxel_size
+    result = {
+        "world": args.world,
+        "frames": rgbd["frames"],
+        "resolution": f"{args.width}x{args.height}",
+        "voxel_size_m": voxel,
+        "fps": round(rgbd["fps"], 1),
+        "fps_depth_only": round(depth_only["fps"], 1),
+        "stage_ms": {k: round(v, 2) for k, v in rgbd["stage_ms"].items()},
+        "stage_ms_depth_only": {k: round(v, 2) for k, v in depth_only["stage_ms"].items()},
+        "raycast_ms": round(rgbd["raycast_ms"], 1),
+        "raycast_ms_stride2": round(rgbd["raycast_ms_stride2"], 1),
+        "peak_rss_mb": round(rgbd["peak_rss_mb"], 1),
+        "frames_held_mb": round(rgbd["frames_held_mb"], 1),
+        "mapper_peak_rss_mb": round(rgbd["peak_rss_mb"] - rgbd["frames_held_mb"], 1),
+        "peak_rss_mb_depth_only": round(depth_only["peak_rss_mb"], 1),
+        "bus_bytes_per_s": round(rgbd["bus_bytes_per_s"]),
+        **{k: rgbd[k] for k in ("active_blocks", "block_capacity", "frames_over_100ms", "grid_updates")},
+        "frame_ms_p99": round(rgbd["frame_ms_p99"], 1),
+        "frame_ms_max": round(rgbd["frame_ms_max"], 1),
+        "grid_update_ms_p50_p95": rgbd["grid_update_ms_p50_p95"],
+        "full_map_ms": round(rgbd["full_map_ms"], 1),
+        "full_map_mb": round(rgbd["full_map_mb"], 2),
+        "tsdf_err_median_m": round(rgbd["tsdf_err_median_m"], 4),
+        "tsdf_err_p90_m": round(rgbd["tsdf_err_p90_m"], 4),
+        "surface_coverage": round(rgbd["surface_coverage"], 3),
+    }
     print(
-        f"mapper benchmark: world {args.world}, {len(payloads)} frames at {args.width}x{args.height}, "
+        f"mapper benchmark: world {args.world}, {result['frames']} frames at {args.width}x{args.height}, "
         f"voxel {voxel} m, this machine"
     )
     print(f"  RGB-D       {result['fps']:7.1f} frames/s   stages (ms/frame): {result['stage_ms']}")
@@ -171,10 +211,14 @@ def run(args) -> dict:
         f"median of 20"
     )
     print(f"  per frame   p99 {result['frame_ms_p99']} ms, max {result['frame_ms_max']} ms on the integration path, "
-          f"{result['frames_over_100ms']} frames over 100 ms; grid updates p50 / p95 "
+          f"{result['frames_over_100ms']} frames over 100 ms; {result['grid_updates']} grid updates, p50 / p95 "
           f"{result['grid_update_ms_p50_p95']} ms")  # fmt: skip
-    print(f"  peak RSS    {result['peak_rss_mb']:7.1f} MB ({result['active_blocks']} TSDF blocks of "
-          f"{result['block_capacity']} presized)")  # fmt: skip
+    print(f"  full map    {result['full_map_ms']:7.1f} ms to build and encode the late joiner's reply "
+          f"({result['full_map_mb']} MB)")  # fmt: skip
+    print(f"  peak RSS    {result['mapper_peak_rss_mb']:7.1f} MB the mapper: the RGB-D pass's process peaked at "
+          f"{result['peak_rss_mb']} MB holding {result['frames_held_mb']} MB of encoded frames to feed it "
+          f"({result['active_blocks']} TSDF blocks of {result['block_capacity']} presized; depth-only pass "
+          f"{result['peak_rss_mb_depth_only']} MB)")  # fmt: skip
     print(f"  bus         {result['bus_bytes_per_s'] / 1e6:7.2f} MB/s published (fused depth excluded)")
     print(
         f"  accuracy    |TSDF - true SDF| median {result['tsdf_err_median_m']} m, p90 {result['tsdf_err_p90_m']} m "

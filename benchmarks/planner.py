@@ -79,6 +79,8 @@ def observed_share(world, mapped) -> tuple[float, list[float]]:
 
 
 def run_world(name: str, args, profiles: list[str], scenarios: list[str]) -> tuple[list[Outcome], dict]:
+    """Every profile's plans for the world's queries, and what the tables say of the world; the
+    mapped grid itself is info["mapped_grid"] (the scale bench serves it to planner processes)."""
     lift = "B" in scenarios or "C" in scenarios
     world, perception, grid, surface, prepare_ms = prepare_world(name, lift=lift, frames=args.frames)
     radius = GridParams().robot_radius_m
@@ -120,6 +122,8 @@ def run_world(name: str, args, profiles: list[str], scenarios: list[str]) -> tup
         "pairs_without_line_of_sight": sum(not q.line_of_sight for q in queries if q.scenario == "A"),
         "pairs": n_a,
         "targets": sorted({q.target for q in queries if q.scenario == "B"}),
+        "mapped_grid": perception.mapper.grid,
+        "queries": queries,
     }
     if args.out:
         for scenario in scenarios:

@@ -37,7 +37,7 @@ import httpx
 import numpy as np
 
 from benchmarks.lifting import match
-from benchmarks.load import rss_mb
+from benchmarks.process_usage import rss_mb
 from benchmarks.soak_figures import draw_memory, write_samples
 from benchmarks.tmpfs import Tmpfs
 from liftnav import keys

@@ -566,6 +566,22 @@ def build_parser() -> argparse.ArgumentParser:
     planner.add_argument("--json", action="store_true", help="also print the summary as one JSON object, last line")
     planner.set_defaults(func=_bench)
 
+    scale = bench.add_parser(
+        "scale", help="floor-scale worlds (mapper and planner figures per world), a fleet, planner replicas"
+    )
+    scale.add_argument("--worlds", default="procedural-floor:1:20x15,procedural-floor:2:30x20", help="comma-separated")
+    scale.add_argument("--pairs", type=int, default=20, help="start/goal pairs per world")
+    scale.add_argument("--min-pair-distance-m", type=float, default=20.0, help="pairs this far apart at least")
+    scale.add_argument("--fleet-robots", type=int, default=5, help="robots of the fleet, their own worlds (0: none)")
+    scale.add_argument("--fleet-rate-hz", type=float, default=5.0, help="each robot's RGB-D rate")
+    scale.add_argument("--fleet-s", type=float, default=60.0, help="seconds the fleet streams")
+    scale.add_argument("--replica-robots", type=int, default=4, help="robots sharing the planners (0: no replicas)")
+    scale.add_argument("--replica-queries", type=int, default=10, help="plan queries per robot, per planner count")
+    scale.add_argument("--log-dir", default="out/logs-bench-scale")
+    scale.add_argument("--out", default="out/bench-scale", help="the planner's pictures ('' for none)")
+    scale.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+    scale.set_defaults(func=_bench)
+
     demo = commands.add_parser("demo", help='"go to the tv" on the demo world, with a summary and a picture')
     demo.add_argument("--out", default="out")
     demo.add_argument("--port", type=int, default=None, help="gateway port (default: a free one)")

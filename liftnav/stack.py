@@ -129,6 +129,11 @@ class LocalStack:
             shard_robots[instance] = ",".join(robots[k::shards])
         return shard_robots
 
+    def robot_of(self, instance: str) -> str | None:
+        """The robot a per-robot instance (mapper, mapper@robot2 ...) serves; None for the fleet's own."""
+        name, robot = self._instances[instance]
+        return robot if spec(name).per_robot else None
+
     @property
     def base_url(self) -> str:
         return f"http://127.0.0.1:{self.http_port}"

@@ -1,0 +1,125 @@
+"""`liftnav bench scale`: what grows with the work (issue 18), on floor-scale worlds and a fleet.
+
+Per world, one table row: the mapper's own code on the world's frames at 640 x 480 (`liftnav bench
+mapper`'s RGB-D pass, in a process of its own: frames/s, frames over 100 ms on the integration
+path, planning-grid updates p50 / p95, the mapper's peak RSS, the full map a late joiner gets) and
+the `fast` planner on start/goal pairs across the floor (`liftnav bench planner`'s Scenario A:
+plan p50 / p95 / max, timeouts, fallbacks, GT success). Then the fleet (benchmarks/fleet.py) and
+the planner replicas on the last world's map (benchmarks/replicas.py).
+"""
+
+import argparse
+import concurrent.futures
+import json
+import multiprocessing
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks import mapper as mapper_bench
+from benchmarks import planner as planner_bench
+from benchmarks.fleet import print_fleet, run_fleet
+from benchmarks.planner_tables import summarise
+from benchmarks.replicas import print_replicas, run_replicas
+from liftnav.sim.cache import rendered_world
+from liftnav.sim.worlds import build_world
+from services.planner.grid import GridParams
+
+
+def _mapper_row(world: str) -> dict:
+    frames = build_world(world).camera_frames
+    args = argparse.Namespace(world=world, frames=frames, width=640, height=480, voxel_size=0.02)
+    rendered_world(build_world(world), n_frames=frames, width_px=640, height_px=480)  # rendered here, with progress
+    spawn = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
+        figures = pool.submit(mapper_bench.measure_pass, args, True).result()
+    return {
+        "frames": figures["frames"],
+        "fps": round(figures["fps"], 1),
+        "frames_over_100ms": figures["frames_over_100ms"],
+        "frame_ms_max": round(figures["frame_ms_max"], 1),
+        "grid_update_ms_p50_p95": figures["grid_update_ms_p50_p95"],
+        "mapper_peak_rss_mb": round(figures["peak_rss_mb"] - figures["frames_held_mb"], 1),
+        "blocks": f"{figures['active_blocks']} of {figures['block_capacity']}",
+        "full_map_mb": round(figures["full_map_mb"], 2),
+        "full_map_ms": round(figures["full_map_ms"], 1),
+        "raycast_ms": round(figures["raycast_ms"], 1),
+    }
+
+
+def _planner_row(world: str, args) -> tuple[dict, dict]:
+    planner_args = argparse.Namespace(
+        pairs=args.pairs,
+        seed=0,
+        min_pair_distance_m=args.min_pair_distance_m,
+        repeats=1,
+        budget=5.0,
+        frames=None,
+        out=str(Path(args.out) / "planner") if args.out else "",
+    )
+    outcomes, info = planner_bench.run_world(world, planner_args, ["fast"], ["A"])
+    times_ms = [1000 * o.times_s[-1] for o in outcomes]
+    summary = summarise(outcomes, GridParams().robot_radius_m)
+    return {
+        "pairs": len(outcomes),
+        "plan_ms_p50_p95_max": [round(float(np.percentile(times_ms, q)), 1) for q in (50, 95, 100)],
+        "timeouts": sum(o.reason == "timeout" for o in outcomes),
+        "failures": sum(o.path is None for o in outcomes),
+        "fallbacks": sum(o.path is not None and o.path.fallback_reason is not None for o in outcomes),
+        "success_gt_pct": round(summary["success_gt_pct"], 1),
+        "mean_path_m": round(float(np.mean([o.path.le_length_m for o in outcomes if o.path is not None])), 1),
+    }, info
+
+
+def run(args) -> dict:
+    worlds = [w.strip() for w in args.worlds.split(",") if w.strip()]
+    rows, last_info = {}, None
+    for world in worlds:
+        print(f"scale: {world}: the mapper's pass", flush=True)
+        row = _mapper_row(world)
+        print(f"scale: {world}: the planner's pairs", flush=True)
+        planner_row, last_info = _planner_row(world, args)
+        rows[world] = row | planner_row
+    result = {"worlds": rows}
+    if args.fleet_robots:
+        print(f"scale: a fleet of {args.fleet_robots} robots at {args.fleet_rate_hz} Hz", flush=True)
+        result["fleet"] = run_fleet(
+            robots=args.fleet_robots, rate_hz=args.fleet_rate_hz, stream_s=args.fleet_s, log_dir=Path(args.log_dir)
+        )
+    if args.replica_robots and last_info is not None:
+        print(f"scale: planner replicas on {worlds[-1]}'s map", flush=True)
+        grid = last_info.pop("mapped_grid")
+        pairs = [(q.start_world_m, q.goal_world_m) for q in last_info["queries"]]
+        result["replicas"] = {
+            str(k): v
+            for k, v in run_replicas(
+                grid, pairs, robots=args.replica_robots, shards=(1, 2), queries_per_robot=args.replica_queries,
+                log_dir=Path(args.log_dir),
+            ).items()
+        }  # fmt: skip
+    _print(result, args)
+    if args.json:
+        print(json.dumps(result))
+    return result
+
+
+def _print(result: dict, args) -> None:
+    print("scale benchmark, this machine (640 x 480, 2 cm voxels; plans by the fast profile)")
+    print(
+        "| world | frames | RGB-D fps | frames > 100 ms (max) | grid update p50 / p95 | mapper peak RSS | "
+        "full map | plan p50 / p95 / max | timeouts, fallbacks | GT success |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for world, r in result["worlds"].items():
+        p50, p95 = r["grid_update_ms_p50_p95"] or (float("nan"), float("nan"))
+        plan = " / ".join(f"{v:.0f}" for v in r["plan_ms_p50_p95_max"])
+        print(
+            f"| {world} | {r['frames']} | {r['fps']} | {r['frames_over_100ms']} ({r['frame_ms_max']:.0f} ms) | "
+            f"{p50 / 1000:.2f} / {p95 / 1000:.2f} s | {r['mapper_peak_rss_mb'] / 1000:.2f} GB | "
+            f"{r['full_map_mb']} MB, {r['full_map_ms']:.0f} ms | {plan} ms | {r['timeouts']}, {r['fallbacks']} | "
+            f"{r['success_gt_pct']} % of {r['pairs']} |"
+        )
+    if "fleet" in result:
+        print_fleet(result["fleet"])
+    if "replicas" in result:
+        print_replicas({int(k): v for k, v in result["replicas"].items()}, args.replica_robots)
