@@ -17,7 +17,7 @@ from liftnav.images import decode_frame_images
 from liftnav.messages import STORAGE_ERROR, ArrayBlob, FusedDepth, MapSlices, RGBDFrame
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
-from services.mapper import occupancy
+from services.mapper import occupancy, raycast
 from services.mapper.body_space import BodyParams
 from services.mapper.devices import open_device
 from services.mapper.frames import PreparedFrame, RecentFrame
@@ -52,6 +52,7 @@ class MapperService:
             ),
         )
         occupancy.warm_up()
+        raycast.warm_up()
         resumed_version = 0
         self.snapshots_set_aside = 0
         self._beyond_warned = 0  # blocks_beyond_bounds when last logged

@@ -14,6 +14,7 @@ import open3d as o3d
 import open3d.core as o3c
 
 from liftnav.geometry import invert_rigid
+from services.mapper import raycast
 
 log = logging.getLogger(__name__)
 
@@ -104,17 +105,45 @@ class TsdfMap:
         With stride_px > 1, one ray per stride_px x stride_px pixels, spread to the full image."""
         if len(block_keys) == 0:
             return np.zeros((height_px, width_px), np.float32)
-        blocks = o3c.Tensor(np.ascontiguousarray(block_keys, np.int32), device=self._device)
         cast_width, cast_height = -(-width_px // stride_px), -(-height_px // stride_px)
-        scaled = np.array(camera_matrix, np.float64)
-        scaled[:2] /= stride_px
-        scaled[:2, 2] += 0.5 / stride_px - 0.5  # pixel centres of the coarse image
-        depth = self._ray_cast(blocks, scaled, world_from_camera, cast_width, cast_height, ["depth"])["depth"]
-        depth = depth.cpu().numpy()[..., 0].astype(np.float32)
-        depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+        if self._device.get_type() == o3c.Device.DeviceType.CPU:
+            depth = self._cast_on_cpu(block_keys, camera_matrix, world_from_camera, cast_height, cast_width, stride_px)
+        else:  # Open3D's own on a GPU
+            blocks = o3c.Tensor(np.ascontiguousarray(block_keys, np.int32), device=self._device)
+            scaled = np.array(camera_matrix, np.float64)
+            scaled[:2] /= stride_px
+            scaled[:2, 2] += 0.5 / stride_px - 0.5  # pixel centres of the coarse image
+            depth = self._ray_cast(blocks, scaled, world_from_camera, cast_width, cast_height, ["depth"])["depth"]
+            depth = depth.cpu().numpy()[..., 0].astype(np.float32)
+            depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
         if stride_px > 1:
             depth = np.repeat(np.repeat(depth, stride_px, axis=0), stride_px, axis=1)[:height_px, :width_px]
         return np.ascontiguousarray(depth)
+
+    def _cast_on_cpu(self, block_keys, camera_matrix, world_from_camera, rows: int, cols: int, stride_px: int):
+        """raycast.py's kernel on the voxels in place (its cost grows with the view, Open3D's CPU
+        cast with the whole map)."""
+        keys = np.ascontiguousarray(block_keys, np.int32)
+        buffers, found = self._grid.hashmap().find(o3c.Tensor(keys, device=self._device))
+        found = found.numpy()
+        if not found.any():
+            return np.zeros((rows, cols), np.float32)
+        lookup, lookup_lo = raycast.view_lookup(keys[found].astype(np.int64), buffers.numpy()[found].astype(np.int64))
+        r = self.params.block_resolution
+        return raycast.cast_depth(
+            self._grid.attribute("tsdf").numpy().reshape(-1, r, r, r),
+            self._grid.attribute("weight").numpy().reshape(-1, r, r, r),
+            lookup,
+            lookup_lo,
+            self.params.voxel_size_m,
+            self.params.trunc_voxel_multiplier * self.params.voxel_size_m,
+            np.linalg.inv(np.asarray(camera_matrix, np.float64)),
+            np.asarray(world_from_camera, np.float64),
+            (rows, cols),
+            stride_px,
+            self.params.depth_min_m,
+            self.params.depth_max_m,
+        )
 
     def _ray_cast(self, blocks, camera_matrix, world_from_camera, width_px: int, height_px: int, attributes):
         """Open3D's ray cast of the given blocks (an int32 key tensor on the map's device)."""

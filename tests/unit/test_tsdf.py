@@ -283,3 +283,34 @@ def test_the_tsdf_is_written_in_open3ds_own_layout(tmp_path):
             np.testing.assert_array_equal(ours[name], reference[name], err_msg=name)
     resumed = TsdfMap.load(tmp_path / "ours.npz", mapper.tsdf.params)
     assert resumed.active_block_count() == mapper.tsdf.active_block_count() > 0
+
+
+def test_the_compiled_cast_sees_the_depth_open3d_casts_on_a_furnished_room(demo_dataset):
+    """The CPU cast (raycast.py) against Open3D's own ray cast, the same map, the same blocks: they
+    agree on which pixels see a surface and on its depth to about half a voxel."""
+    import open3d.core as o3c
+
+    from liftnav.datasets import open_dataset
+    from liftnav.images import decode_uint16_png
+
+    dataset = open_dataset(demo_dataset)
+    tsdf = TsdfMap(TsdfParams(block_count=60000, integrate_color=False))
+    compared = 0
+    for index in range(0, len(dataset), 3):
+        frame = dataset[index]
+        camera, pose = frame.intrinsics.matrix(), np.asarray(frame.world_from_camera)
+        keys = tsdf.integrate(decode_uint16_png(frame.depth_png), frame.depth_scale_per_m, camera, pose)
+        if index < 30 or index % 15:
+            continue
+        width, height = frame.intrinsics.width_px, frame.intrinsics.height_px
+        ours = tsdf.raycast_depth(keys, camera, pose, width, height)
+        blocks = o3c.Tensor(np.ascontiguousarray(keys, np.int32))
+        theirs = tsdf._ray_cast(blocks, camera, pose, width, height, ["depth"])["depth"].numpy()[..., 0]
+        theirs = np.where(np.isfinite(theirs), theirs, 0.0)
+        agree = (ours > 0) == (theirs > 0)
+        both = (ours > 0) & (theirs > 0)
+        difference_m = np.abs(ours - theirs)[both]
+        assert agree.mean() > 0.97 and both.mean() > 0.8
+        assert np.median(difference_m) < 0.01 and np.percentile(difference_m, 95) < 0.03
+        compared += 1
+    assert compared >= 5
