@@ -57,7 +57,7 @@ def prepare_world(name: str, *, lift: bool, frames: int | None):
     started = time.perf_counter()
     distance_m = np.round(mapped.distance_m * 1000.0) / 1000.0  # as MapSlices carries it (uint16 mm)
     grid = InflatedGrid(mapped.states, distance_m, mapped.origin_m, mapped.cell_size_m, GridParams())
-    _ = grid.components
+    grid.prepare()  # as the planner service does while idle
     prepare_ms = (time.perf_counter() - started) * 1000
     surface = SurfaceDistance.from_ply(dataset_dir / "mesh.ply")
     return world, perception, grid, surface, prepare_ms

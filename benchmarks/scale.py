@@ -43,7 +43,7 @@ def _mapper_row(world: str) -> dict:
         "blocks": f"{figures['active_blocks']} of {figures['block_capacity']}",
         "full_map_mb": round(figures["full_map_mb"], 2),
         "full_map_ms": round(figures["full_map_ms"], 1),
-        "raycast_ms": round(figures["raycast_ms"], 1),
+        "fused_depth_ms": round(figures["raycast_ms_stride2"], 1),  # the service's default: a ray per 2 x 2 pixels
     }
 
 
@@ -106,16 +106,17 @@ def run(args) -> dict:
 def _print(result: dict, args) -> None:
     print("scale benchmark, this machine (640 x 480, 2 cm voxels; plans by the fast profile)")
     print(
-        "| world | frames | RGB-D fps | frames > 100 ms (max) | grid update p50 / p95 | mapper peak RSS | "
-        "full map | plan p50 / p95 / max | timeouts, fallbacks | GT success |"
+        "| world | frames | RGB-D fps | frames > 100 ms (max) | grid update p50 / p95 | fused depth | "
+        "mapper peak RSS | full map | plan p50 / p95 / max | timeouts, fallbacks | GT success |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for world, r in result["worlds"].items():
         p50, p95 = r["grid_update_ms_p50_p95"] or (float("nan"), float("nan"))
         plan = " / ".join(f"{v:.0f}" for v in r["plan_ms_p50_p95_max"])
         print(
             f"| {world} | {r['frames']} | {r['fps']} | {r['frames_over_100ms']} ({r['frame_ms_max']:.0f} ms) | "
-            f"{p50 / 1000:.2f} / {p95 / 1000:.2f} s | {r['mapper_peak_rss_mb'] / 1000:.2f} GB | "
+            f"{p50 / 1000:.2f} / {p95 / 1000:.2f} s | {r['fused_depth_ms']:.0f} ms | "
+            f"{r['mapper_peak_rss_mb'] / 1000:.2f} GB | "
             f"{r['full_map_mb']} MB, {r['full_map_ms']:.0f} ms | {plan} ms | {r['timeouts']}, {r['fallbacks']} | "
             f"{r['success_gt_pct']} % of {r['pairs']} |"
         )

@@ -175,14 +175,18 @@ def _search(blocked, start, goal, weight, g_cost, parent, stamp, generation, cor
 
 
 class _Workspace:
-    """Per-cell work arrays reused across searches on grids of one size (one search at a time)."""
+    """Per-cell work arrays reused across searches on grids of up to `capacity` cells (one search
+    at a time). Their pages are faulted in on first use, a fifth of a second for a floor's 18 M
+    cells: reserve() does that before a query has to (issue 18: the first plan on a new grid size
+    took 0.4 s more)."""
 
-    def __init__(self, size: int) -> None:
+    def __init__(self, capacity: int) -> None:
         self.lock = threading.Lock()
-        self.g_cost = np.empty(size)
-        self.parent = np.empty(size, np.int64)
-        self.stamp = np.zeros(size, np.int32)
+        self.g_cost = np.empty(capacity)
+        self.parent = np.empty(capacity, np.int64)
+        self.stamp = np.zeros(capacity, np.int32)
         self.generation = 0
+        self.faulted = 0  # the leading cells whose pages reserve() has touched
 
     def arrays(self):
         if self.generation >= 2**31 - 2:
@@ -192,16 +196,32 @@ class _Workspace:
         return self.g_cost, self.parent, self.stamp, self.generation
 
 
-_WORKSPACES: dict[int, _Workspace] = {}  # by grid size: a map's grid and its coarse versions
-_MAX_WORKSPACES = 6
+_WORKSPACES: dict[int, _Workspace] = {}  # by capacity (a power of two), least recently used first
+_MAX_WORKSPACES = 8
 
 
 def _workspace(size: int) -> _Workspace:
-    if size not in _WORKSPACES:
-        while len(_WORKSPACES) >= _MAX_WORKSPACES:
-            _WORKSPACES.pop(next(iter(_WORKSPACES)))
-        _WORKSPACES[size] = _Workspace(size)
-    return _WORKSPACES[size]
+    """The workspace for grids of `size` cells: one of a power-of-two capacity, so that a map
+    that grows a little, or the escape's small local grids, do not each allocate their own, and
+    the one every query uses is the last to be dropped."""
+    capacity = 1 << max(12, (size - 1).bit_length())
+    workspace = _WORKSPACES.pop(capacity, None) or _Workspace(capacity)
+    _WORKSPACES[capacity] = workspace
+    while len(_WORKSPACES) > _MAX_WORKSPACES:
+        _WORKSPACES.pop(next(iter(_WORKSPACES)))
+    return workspace
+
+
+def reserve(size: int) -> None:
+    """Faults in the work arrays for searches on a grid of `size` cells (while the planner is idle)."""
+    workspace = _workspace(size)
+    with workspace.lock:
+        if workspace.faulted < size:
+            done = slice(workspace.faulted, size)
+            workspace.g_cost[done] = 0.0
+            workspace.parent[done] = 0
+            workspace.stamp[done] = 0  # 0 is "not seen" in every generation: no search is running (the lock)
+            workspace.faulted = size
 
 
 def astar(

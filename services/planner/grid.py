@@ -16,6 +16,7 @@ from scipy import ndimage
 
 from liftnav.distance_field import distance_to_obstacles_m
 from liftnav.messages import MapSlices
+from services.planner import astar
 from services.planner.costs import SurfaceDistanceField
 
 
@@ -91,6 +92,12 @@ class InflatedGrid:
             return None
         nearest = free[np.argmin(((free - np.asarray(cell)) ** 2).sum(axis=1))]
         return tuple(int(c) for c in nearest)
+
+    def prepare(self) -> None:
+        """What queries would otherwise pay for on their first use of this grid: its connected
+        regions and the search's work arrays (astar.reserve)."""
+        _ = self.components
+        astar.reserve(self.blocked.size)
 
     @cached_property
     def components(self) -> np.ndarray:

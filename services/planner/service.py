@@ -99,12 +99,12 @@ class PlannerService:
         self.objects[message.robot_id] = {o.id: o for o in message.objects}
 
     def _prepare_grids(self) -> None:
-        """While idle: the inflated grid and its connected regions of every new map version, so
-        that queries do not pay for them."""
+        """While idle: the inflated grid of every new map version, its connected regions and the
+        search's work arrays, so that queries do not pay for them."""
         for robot_id in self.maps.robots():
             mapped = self._mapped(robot_id)
             if mapped is not None:
-                _ = mapped[1].components
+                mapped[1].prepare()
 
     def _mapped(self, robot_id: str) -> tuple[int, InflatedGrid] | None:
         """(map version, its inflated grid) of the robot's current map, built once per version."""

@@ -94,3 +94,18 @@ def test_the_deadline_is_read_inside_the_search_and_ends_it_soon_after():
     with pytest.raises(SearchTimeout):
         astar(blocked, (0, 0, 0), (159, 159, 159), deadline_s=started + 0.05)
     assert time.monotonic() - started < 1.0
+
+
+def test_grids_of_nearby_sizes_share_faulted_work_arrays_and_search_the_same():
+    from services.planner import astar as module
+
+    module.reserve(50 * 40 * 30)
+    workspace = module._workspace(50 * 40 * 30)
+    assert workspace.faulted == 50 * 40 * 30
+    assert module._workspace(52 * 40 * 30) is workspace  # a map that grew a little: the same arrays
+    blocked = np.zeros((50, 40, 30), bool)
+    blocked[25, :, :20] = True
+    grown = np.zeros((52, 40, 30), bool)
+    grown[:50] = blocked
+    path, path_grown = astar(blocked, (0, 0, 0), (49, 39, 0)), astar(grown, (0, 0, 0), (49, 39, 0))
+    np.testing.assert_array_equal(path, path_grown)

@@ -188,3 +188,26 @@ def test_every_profile_the_settings_accept_is_registered():
     assert set(get_args(PlannerSettings.model_fields["profile"].annotation)) == set(PROFILES)
     with pytest.raises(ValueError, match="unknown planner profile 'nope'; profiles: fast, paper, astar-seed"):
         plan_path(room_grid(), [0.5, 1.25, 0.75], [2.5, 1.25, 0.75], params=PlannerParams(profile="nope"))
+
+
+def test_a_doorway_narrower_than_two_coarse_cells_stays_open_in_the_hierarchy_and_the_path_takes_it():
+    """Two rooms joined by a doorway whose free part (after inflation) is 4 cells wide, placed so
+    that no 4 x 4 x 4 block of cells lies wholly in it: the conservative coarse grid (blocked when
+    any cell is) closes it, the passable one (open when any cell is free) keeps it, and the fast
+    profile plans through it, its seed found in the corridor (the reply says so)."""
+    states = box_room_states((80, 40, 24), pillar=False)
+    states[40:42, :, :] = MapSlices.OCCUPIED  # the wall between the rooms
+    states[40:42, 19:29, 1:-1] = MapSlices.FREE  # a doorway 0.5 m wide, floor to ceiling: free y 22-25 after inflation
+    grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
+    door = ~grid.blocked[40:42, :, 12]
+    assert 1 <= door.any(axis=0).sum() <= 7  # what inflation leaves of the doorway
+    coarse_door_blocked = grid.coarse_blocked(4)[10, :, 3]
+    assert coarse_door_blocked.all()  # the conservative grid closes it
+    assert grid.coarse_passable(4)[10, :, 3].any()
+    start, goal = np.array([1.0, 1.0, 0.6]), np.array([3.0, 1.0, 0.6])
+    path = plan_path(grid, start, goal, params=PlannerParams(profile="fast"))
+    assert path.search.startswith("A* at full resolution in a corridor")
+    crossing = path.points_world_m[np.argmin(np.abs(path.points_world_m[:, 0] - 2.05))]
+    assert 0.95 <= crossing[1] <= 1.45  # through the doorway
+    dense = resample(path.points_world_m, 0.01)
+    assert distance_to_occupied_m(states, dense).min() >= GridParams().robot_radius_m
