@@ -59,13 +59,27 @@ def run_replicas(
             ]
             try:
                 for robot in names:  # the planner fetches the map and prepares its grid: not timed
-                    _ask(stack, robot, *pairs[0], timeout_s=60.0)
+                    _first_answer(stack, robot, *pairs[0])
                 results[count] = _load(stack, names, pairs, queries_per_robot)
                 stack.check_alive()
             finally:
                 for mapper in mappers:
                     mapper.undeclare()
     return results
+
+
+def _first_answer(stack: LocalStack, robot: str, start, goal, *, timeout_s: float = 60.0) -> None:
+    """A first query answered, asked again while none is (the planner's queryable may reach this
+    session a moment after its presence)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            _ask(stack, robot, start, goal, timeout_s=timeout_s)
+            return
+        except RuntimeError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
 
 
 def _ask(stack: LocalStack, robot: str, start, goal, *, timeout_s: float = 10.0) -> tuple[PlanReply, float]:

@@ -1,6 +1,6 @@
 """The planning grid's own thread: every change to the grid (fused blocks folded in, the body's
 space cleared, rays carved) runs there, in order, while the mapper's thread goes on fusing
-frames (numpy and scipy release the GIL)."""
+frames (numpy, and the grid's compiled kernels, built `nogil`, release the GIL)."""
 
 import concurrent.futures
 

@@ -43,13 +43,16 @@ class PlannerService:
         configure_torch(self.settings.torch_threads)  # once, at start (see spline_optimizer)
         planning.warm_up([self.params.profile])
         robots = self.settings.robot_keys()
-        declared = [declare_presence(self.session, "planner"), declare_status(self.session, "planner", self.status)]
+        declared = []
         for robot in robots:  # '*', or this planner's shard of the fleet
             declared += [
                 subscribe(self.session, keys.map_slices(robot), MapSlices, self.maps.on_slices, self.counters),
                 subscribe(self.session, keys.objects(robot), ObjectList, self._on_objects, self.counters),
                 self.session.declare_queryable(keys.plan(robot), self._on_query_arrival),
             ]
+        # present (the launcher's "ready") only once every plan queryable is declared
+        declared += [declare_presence(self.session, "planner"), declare_status(self.session, "planner", self.status)]
+        for robot in robots:
             self.maps.fetch_full(robot)  # a late joiner plans at once
         log.info("planner (%s) ready for robots %s", self.params.profile, ", ".join(robots))
         try:
