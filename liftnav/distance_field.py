@@ -44,7 +44,7 @@ def _lower_envelope(f, n, out, vertex, bound):
         out[q] = d * d + f[vertex[k]]
 
 
-@numba.njit(cache=True, parallel=True, nogil=True)
+@numba.njit(cache=True, parallel=True)
 def _squared_distance_cells(obstacle, cap):
     """(nx, ny, nz) float32 squared distance in cells to the nearest obstacle, at most cap."""
     nx, ny, nz = obstacle.shape

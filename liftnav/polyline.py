@@ -28,9 +28,15 @@ def trim_ends(points: np.ndarray, cut_m: float) -> np.ndarray:
 
 
 def resample(points: np.ndarray, spacing_m: float) -> np.ndarray:
-    """Evenly spaced points at most spacing_m apart, keeping both ends and every corner."""
-    out = [points[:1]]
-    for a, b in zip(points[:-1], points[1:]):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing_m)))
-        out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
-    return np.concatenate(out)
+    """Evenly spaced points at most spacing_m apart, keeping both ends and every corner: each
+    segment split into ceil(length / spacing_m) equal steps (at least one), all at once (a loop over
+    segments took 50 ms for a floor's trajectory, issue 18)."""
+    points = np.asarray(points, float)
+    if len(points) < 2:
+        return points[:1].copy()
+    steps = np.diff(points, axis=0)
+    counts = np.maximum(1, np.ceil(np.linalg.norm(steps, axis=1) / spacing_m).astype(np.int64))
+    segment = np.repeat(np.arange(len(steps)), counts)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    fraction = (np.arange(counts.sum()) - first[segment] + 1) / counts[segment]
+    return np.concatenate([points[:1], points[segment] + fraction[:, None] * steps[segment]])

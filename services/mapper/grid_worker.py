@@ -1,6 +1,8 @@
 """The planning grid's own thread: every change to the grid (fused blocks folded in, the body's
 space cleared, rays carved) runs there, in order, while the mapper's thread goes on fusing
-frames (numpy, and the grid's compiled kernels, built `nogil`, release the GIL)."""
+frames (numpy releases the GIL). The grid's compiled kernels keep it, on purpose: built `nogil`,
+they ran beside the integration on the 2 cores here and made both slower (a floor's frames/s
+50 -> 38, its grid update p95 0.74 -> 1.09 s, two frames over 100 ms; issue 18)."""
 
 import concurrent.futures
 

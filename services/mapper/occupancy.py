@@ -171,7 +171,7 @@ def warm_up() -> None:
     grid.refresh()
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True)
 def _fold_blocks(blocks, sdf_m, weight, cells_per_block, fine_to_coarse, occupied, free):
     """Writes the occupied / free flags of every cell of the blocks (keys relative to the grid's
     first block; voxels [z, y, x]): a cell is occupied when an observed voxel in it has sdf <= 0,

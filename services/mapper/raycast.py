@@ -28,7 +28,7 @@ def view_lookup(block_keys: np.ndarray, buffer_indices: np.ndarray) -> tuple[np.
     return lookup, lo.astype(np.int64)
 
 
-@numba.njit(cache=True, parallel=True, nogil=True)
+@numba.njit(cache=True, parallel=True)
 def cast_depth(
     tsdf, weight, lookup, lookup_lo, voxel_m, trunc_m, camera_from_pixel, world_from_camera, shape, stride, near, far
 ):

@@ -211,3 +211,15 @@ def test_a_doorway_narrower_than_two_coarse_cells_stays_open_in_the_hierarchy_an
     assert 0.95 <= crossing[1] <= 1.45  # through the doorway
     dense = resample(path.points_world_m, 0.01)
     assert distance_to_occupied_m(states, dense).min() >= GridParams().robot_radius_m
+
+
+def test_resampling_keeps_the_ends_and_every_corner_and_steps_no_longer_than_asked():
+    corners = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0], [1.0, 0.33, 0], [0.2, 0.9, 0.5]])
+    points = resample(corners, 0.1)
+    np.testing.assert_allclose(points[[0, -1]], corners[[0, -1]])
+    for corner in corners:
+        assert np.min(np.linalg.norm(points - corner, axis=1)) < 1e-12
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    assert steps.max() <= 0.1 + 1e-12
+    assert path_length_m(points) == pytest.approx(path_length_m(corners))
+    assert len(points) == 1 + 10 + 1 + 4 + int(np.ceil(np.linalg.norm(corners[4] - corners[3]) / 0.1))
