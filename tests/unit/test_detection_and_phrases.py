@@ -49,8 +49,9 @@ def test_sim_detector_finds_each_prompted_instance_with_its_exact_box_and_mask()
     assert boxed.sum() == 200
 
 
-def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
-    full = MapSlices(
+def free_3x2x2_map(distance_mm: int, max_distance_m: float) -> MapSlices:
+    """A whole map of 3 x 2 x 2 free cells, all at one distance."""
+    return MapSlices(
         robot_id="r",
         map_version=1,
         stamp_ns=0,
@@ -60,10 +61,14 @@ def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
         full=True,
         z_indices=[0, 1],
         slices=ArrayBlob.from_array(np.ones((2, 3, 2), np.uint8)),
-        distance_mm=ArrayBlob.from_array(np.full((2, 3, 2), 1500, np.uint16)),
-        max_distance_m=2.0,
+        distance_mm=ArrayBlob.from_array(np.full((2, 3, 2), distance_mm, np.uint16)),
+        max_distance_m=max_distance_m,
         unknown_is_occupied=True,
     )
+
+
+def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
+    full = free_3x2x2_map(1500, 2.0)
     grid = apply_slices(None, full)
     assert grid.states.shape == (3, 2, 2) and (grid.states == MapSlices.FREE).all()
     assert np.allclose(grid.distance_m, 1.5)
@@ -85,20 +90,7 @@ def test_map_slices_assemble_full_then_partial_and_refuse_a_mismatch():
 
 
 def test_a_patch_updates_its_cells_and_a_grown_grid_keeps_the_old_ones_as_unknown_space_around():
-    full = MapSlices(
-        robot_id="r",
-        map_version=1,
-        stamp_ns=0,
-        origin_world_m=(0, 0, 0),
-        cell_size_m=0.05,
-        shape_xyz=(3, 2, 2),
-        full=True,
-        z_indices=[0, 1],
-        slices=ArrayBlob.from_array(np.ones((2, 3, 2), np.uint8)),
-        distance_mm=ArrayBlob.from_array(np.full((2, 3, 2), 500, np.uint16)),
-        max_distance_m=1.0,
-        unknown_is_occupied=True,
-    )
+    full = free_3x2x2_map(500, 1.0)
     grid = apply_slices(None, full)
     # the grid grew by one cell towards -x and +y; a patch of one cell at x 1, y 2, z 1 of the new grid
     grown = full.model_copy(
