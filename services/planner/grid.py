@@ -105,29 +105,13 @@ class InflatedGrid:
         labels, _ = ndimage.label(~self.blocked, structure=np.ones((3, 3, 3), bool))
         return labels
 
-    def coarse_blocked(self, factor: int) -> np.ndarray:
-        """Blocked cells of the grid at `factor` times the cell size: a coarse cell is blocked when
-        any of its factor^3 cells is (conservative: a coarse path is free at full resolution).
-        Computed once per grid and factor."""
-        if factor not in self._coarse:
-            self._coarse[factor] = ~_coarse_all(~self.blocked, factor)
-        return self._coarse[factor]
-
     def coarse_passable(self, factor: int) -> np.ndarray:
         """Cells of the grid at `factor` times the cell size that hold at least one free cell
         (optimistic: every free path crosses only these, so a narrow doorway stays open; a path
         through them may not exist at full resolution). Computed once per grid and factor."""
-        if -factor not in self._coarse:
-            self._coarse[-factor] = ~_coarse_all(self.blocked, factor)
-        return self._coarse[-factor]
-
-    def coarse_centres(self, coarse_cells: np.ndarray, factor: int) -> np.ndarray:
-        """World coordinates (N, 3) of the centres of coarse cells."""
-        return self.origin_world_m + (np.asarray(coarse_cells) + 0.5) * factor * self.cell_size_m
-
-    def segment_is_free(self, a_world: np.ndarray, b_world: np.ndarray) -> bool:
-        """True when every point of the segment, sampled at a quarter cell, lies in a free cell."""
-        return _segment_is_free(self.blocked, self.origin_world_m, self.cell_size_m, a_world, b_world)
+        if factor not in self._coarse:
+            self._coarse[factor] = ~_coarse_all(self.blocked, factor)
+        return self._coarse[factor]
 
     def prune_line_of_sight(self, points_world_m: np.ndarray) -> np.ndarray:
         """The path without the waypoints a straight, free segment can skip (greedy from the

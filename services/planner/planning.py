@@ -194,25 +194,19 @@ def plan_path(
 
 def _search(grid: InflatedGrid, start_cell, goal_cell, profile: PlannerProfile, deadline_s):
     """(the A* path's cell centres (K, 3) or None, how it was found: SEARCHES' key). With the
-    profile's corridor factor, full resolution inside a corridor around a coarse path first; then on
-    the coarse grids the profile names (2x the cell size: 8x fewer cells), each finer one when a
-    coarser one has no path (a passage narrower than its cells); over the whole grid last."""
+    profile's corridor factor, full resolution inside a corridor around a coarse path first; over
+    the whole grid when there is none, or no corridor holds a path."""
     weight = profile.astar_heuristic_weight
     if profile.corridor_factor:
         path = _corridor_search(grid, start_cell, goal_cell, profile.corridor_factor, weight, deadline_s)
         if path is not None:
             return path, "corridor"
-    for factor in profile.coarse_factors:
-        path = _coarse_search(grid, start_cell, goal_cell, factor, weight, deadline_s)
-        if path is not None:
-            return path, "coarse"
     cells = astar(grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=weight)
     return (None if cells is None else grid.centres(cells)), "full"
 
 
 SEARCHES = {
     "corridor": "A* at full resolution in a corridor around a path on the grid {factor}x coarser",
-    "coarse": "A* on the grid 2x coarser",
     "full": "A* at full resolution over the whole grid",
 }
 CORRIDOR_WIDTHS = (1, 2, 4)  # coarse cells on each side of the coarse path, wider while one holds no path
@@ -251,26 +245,6 @@ def _corridor_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, wei
         if cells is not None:
             return grid.centres(cells)
     return None
-
-
-def _coarse_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, weight: float, deadline_s):
-    """A* on the coarse grid between the free coarse cells nearest the start and the goal that a
-    free segment reaches from them; None when there are none or no coarse path."""
-    coarse = grid.coarse_blocked(factor)
-    start, goal = grid.centres(np.array(start_cell)), grid.centres(np.array(goal_cell))
-    ends = []
-    for point in (start, goal):
-        cell = np.asarray(grid.cell_of(point)) // factor
-        lo = np.maximum(cell - 2, 0)
-        candidates = np.argwhere(~coarse[tuple(slice(a, c + 3) for a, c in zip(lo, cell))]) + lo
-        centres = grid.coarse_centres(candidates, factor)
-        order = np.argsort(np.linalg.norm(centres - point, axis=1))[:8]
-        reachable = [candidates[k] for k in order if grid.segment_is_free(point, centres[k])]
-        if not reachable:
-            return None
-        ends.append(tuple(int(v) for v in reachable[0]))
-    cells = astar(coarse, ends[0], ends[1], deadline_s=deadline_s, heuristic_weight=weight)
-    return None if cells is None else np.vstack([start, grid.coarse_centres(cells, factor), goal])
 
 
 def warm_up(profiles=tuple(PROFILES)) -> None:

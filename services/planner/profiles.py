@@ -14,7 +14,6 @@ class PlannerProfile(Protocol):
     name: str
     start_escape: bool  # a start in the inflation layer leaves it keeping r (escape.py), or is projected
     astar_heuristic_weight: float
-    coarse_factors: tuple[int, ...]  # A* on the grid at these multiples of the cell size first
     corridor_factor: int  # >0: A* in a corridor around a path on a grid this much coarser first
     prune_seed: bool  # line-of-sight pruning of the A* path before path()
 
@@ -30,7 +29,6 @@ class SeedOnlyProfile:
     name: str = SEED_ONLY
     start_escape: bool = True
     astar_heuristic_weight: float = 1.0
-    coarse_factors: tuple[int, ...] = ()
     corridor_factor: int = 0
     prune_seed: bool = True
 

@@ -60,7 +60,6 @@ class SplineProfile:
     cost: CostParams = field(default_factory=CostParams)
     astar_heuristic_weight: float = 1.0
     prune_seed: bool = False  # line-of-sight pruning of the A* path before it seeds the control points
-    coarse_factors: tuple[int, ...] = ()  # A* on the grid at these multiples of the cell size first (planning.py)
     corridor_factor: int = 0  # >0: full-resolution A* kept near a path on a grid this much coarser (planning.py)
     lbfgs_memory: int = 10
     first_step_m: float = 0.05  # L-BFGS: the first step moves the most-pushed control point this far

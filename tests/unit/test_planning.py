@@ -201,8 +201,8 @@ def test_a_doorway_narrower_than_two_coarse_cells_stays_open_in_the_hierarchy_an
     grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
     door = ~grid.blocked[40:42, :, 12]
     assert 1 <= door.any(axis=0).sum() <= 7  # what inflation leaves of the doorway
-    coarse_door_blocked = grid.coarse_blocked(4)[10, :, 3]
-    assert coarse_door_blocked.all()  # the conservative grid closes it
+    blocks = grid.blocked[:80, :40, :24].reshape(20, 4, 10, 4, 6, 4)
+    assert blocks.any(axis=(1, 3, 5))[10, :, 3].all()  # a coarse grid blocked where any cell is closes it
     assert grid.coarse_passable(4)[10, :, 3].any()
     start, goal = np.array([1.0, 1.0, 0.6]), np.array([3.0, 1.0, 0.6])
     path = plan_path(grid, start, goal, params=PlannerParams(profile="fast"))
