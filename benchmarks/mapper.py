@@ -112,12 +112,14 @@ def measure_pass(args, integrate_color: bool) -> dict:
             session, payloads, settings_for(world, args.voxel_size, integrate_color=integrate_color), label
         )
         del payloads
+        peak_mb = peak_rss_mb()
         result = {
             "fps": figures["fps"],
             "stage_ms": figures["stage_ms"],
             "bus_bytes_per_s": received["bytes"] / figures["wall_s"],
-            "peak_rss_mb": peak_rss_mb(),
+            "peak_rss_mb": peak_mb,
             "frames_held_mb": payload_mb,
+            "mapper_peak_rss_mb": peak_mb - payload_mb,  # the process's, less the frames it holds to feed itself
         }
         if not integrate_color:
             return result
@@ -162,14 +164,19 @@ def measure_pass(args, integrate_color: bool) -> dict:
     }
 
 
-def run(args) -> dict:
-    build_world(args.world)  # a bad world name fails here, before any process starts
+def measure_in_own_process(args, integrate_color: bool) -> dict:
+    """measure_pass in a fresh process, so that its peak RSS is that pass's; the world is built
+    and rendered (or found in the cache) here first, so a bad name fails and a render shows its
+    progress before any process starts."""
     rendered_world(build_world(args.world), n_frames=args.frames, width_px=args.width, height_px=args.height)
-    spawn = multiprocessing.get_context("spawn")  # a fresh process per pass: its peak RSS is that pass's
+    spawn = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
-        depth_only = pool.submit(measure_pass, args, False).result()
-    with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
-        rgbd = pool.submit(measure_pass, args, True).result()
+        return pool.submit(measure_pass, args, integrate_color).result()
+
+
+def run(args) -> dict:
+    depth_only = measure_in_own_process(args, False)
+    rgbd = measure_in_own_process(args, True)
     voxel = args.voxel_size
     result = {
         "world": args.world,
@@ -184,7 +191,7 @@ def run(args) -> dict:
         "raycast_ms_stride2": round(rgbd["raycast_ms_stride2"], 1),
         "peak_rss_mb": round(rgbd["peak_rss_mb"], 1),
         "frames_held_mb": round(rgbd["frames_held_mb"], 1),
-        "mapper_peak_rss_mb": round(rgbd["peak_rss_mb"] - rgbd["frames_held_mb"], 1),
+        "mapper_peak_rss_mb": round(rgbd["mapper_peak_rss_mb"], 1),
         "peak_rss_mb_depth_only": round(depth_only["peak_rss_mb"], 1),
         "bus_bytes_per_s": round(rgbd["bus_bytes_per_s"]),
         **{k: rgbd[k] for k in ("active_blocks", "block_capacity", "frames_over_100ms", "grid_updates")},

@@ -9,9 +9,7 @@ the planner replicas on the last world's map (benchmarks/replicas.py).
 """
 
 import argparse
-import concurrent.futures
 import json
-import multiprocessing
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +19,6 @@ from benchmarks import planner as planner_bench
 from benchmarks.fleet import print_fleet, run_fleet
 from benchmarks.planner_tables import summarise
 from benchmarks.replicas import print_replicas, run_replicas
-from liftnav.sim.cache import rendered_world
 from liftnav.sim.worlds import build_world
 from services.planner.grid import GridParams
 
@@ -29,17 +26,14 @@ from services.planner.grid import GridParams
 def _mapper_row(world: str) -> dict:
     frames = build_world(world).camera_frames
     args = argparse.Namespace(world=world, frames=frames, width=640, height=480, voxel_size=0.02)
-    rendered_world(build_world(world), n_frames=frames, width_px=640, height_px=480)  # rendered here, with progress
-    spawn = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
-        figures = pool.submit(mapper_bench.measure_pass, args, True).result()
+    figures = mapper_bench.measure_in_own_process(args, True)
     return {
         "frames": figures["frames"],
         "fps": round(figures["fps"], 1),
         "frames_over_100ms": figures["frames_over_100ms"],
         "frame_ms_max": round(figures["frame_ms_max"], 1),
         "grid_update_ms_p50_p95": figures["grid_update_ms_p50_p95"],
-        "mapper_peak_rss_mb": round(figures["peak_rss_mb"] - figures["frames_held_mb"], 1),
+        "mapper_peak_rss_mb": round(figures["mapper_peak_rss_mb"], 1),
         "blocks": f"{figures['active_blocks']} of {figures['block_capacity']}",
         "full_map_mb": round(figures["full_map_mb"], 2),
         "full_map_ms": round(figures["full_map_ms"], 1),
