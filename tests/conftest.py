@@ -1,10 +1,36 @@
-"""Shared fixtures: a rendered demo world (once per session) and a small synthetic room."""
+"""Shared fixtures: a rendered demo world (once per session) and a small synthetic room; a hang
+watchdog for every test."""
+
+import faulthandler
+import os
+import sys
 
 import numpy as np
 import pytest
 
 from liftnav.sim.export import export_world
 from liftnav.sim.worlds import build_world
+
+
+HANG_S = float(os.environ.get("LIFTNAV_TEST_HANG_S", 420))  # past pytest-timeout's 300 s: only a test that its signal could not stop reaches this
+_stderr_copy = None
+
+
+def pytest_configure(config):
+    """The watchdog writes to a copy of stderr taken before pytest captures it."""
+    global _stderr_copy
+    _stderr_copy = os.fdopen(os.dup(sys.stderr.fileno()), "w")
+
+
+@pytest.fixture(autouse=True)
+def hang_watchdog(request):
+    """A test stuck inside native code (a deadlock in a binding, where pytest-timeout's SIGALRM
+    handler never runs) would hang the run until CI's limit: faulthandler's own C thread prints
+    every thread's Python stack after HANG_S and ends the process, so xdist reports the test as
+    crashed, the stacks above it, and goes on with a new worker."""
+    faulthandler.dump_traceback_later(HANG_S, exit=True, file=_stderr_copy)
+    yield
+    faulthandler.cancel_dump_traceback_later()
 
 
 @pytest.fixture(scope="session")
