@@ -11,8 +11,8 @@ import pytest
 from liftnav.sim.export import export_world
 from liftnav.sim.worlds import build_world
 
-
-HANG_S = float(os.environ.get("LIFTNAV_TEST_HANG_S", 420))  # past pytest-timeout's 300 s: only a test that its signal could not stop reaches this
+# past pytest-timeout's 300 s: only a test that its signal could not stop reaches this
+HANG_S = float(os.environ.get("LIFTNAV_TEST_HANG_S", 420))
 _stderr_copy = None
 
 
