@@ -45,9 +45,12 @@ def _lower_envelope(f, n, out, vertex, bound):
 
 
 @numba.njit(cache=True, parallel=True)
-def _squared_distance_cells(obstacle, cap):
-    """(nx, ny, nz) float32 squared distance in cells to the nearest obstacle, at most cap."""
+def _squared_distance_cells(obstacle, cap, keep_lo, keep_hi):
+    """(nx, ny, nz) float32 squared distance in cells to the nearest obstacle, at most cap, exact
+    in the box [keep_lo, keep_hi) (elsewhere partial): each pass runs only on the lines that the
+    later passes read inside that box (the y pass on its z range, the x pass on its y and z range)."""
     nx, ny, nz = obstacle.shape
+    jlo, jhi, klo, khi = keep_lo[1], keep_hi[1], keep_lo[2], keep_hi[2]
     squared = np.empty((nx, ny, nz), np.float32)
     for i in numba.prange(nx):  # along z, then y, within one x slab (contiguous: in cache)
         f, out = np.empty(ny), np.empty(ny)
@@ -64,28 +67,29 @@ def _squared_distance_cells(obstacle, cap):
                     last = k
                 d = min(squared[i, j, k], last - k)
                 squared[i, j, k] = min(d * d, cap)
-        for k in range(nz):
+        for k in range(klo, khi):
             if _gather_is_flat(squared[i, :, k], f, cap):
                 continue
             _lower_envelope(f, ny, out, vertex, bound)
             for j in range(ny):
                 squared[i, j, k] = min(out[j], cap)
-    for j in numba.prange(ny):  # along x: the (nx, nz) slab transposed into a buffer first
-        slab = np.empty((nz, nx))
+    nk = khi - klo
+    for j in numba.prange(jlo, jhi):  # along x: the (nx, nk) slab transposed into a buffer first
+        slab = np.empty((nk, nx))
         for i in range(nx):
-            for k in range(nz):
-                slab[k, i] = squared[i, j, k]
+            for k in range(nk):
+                slab[k, i] = squared[i, j, klo + k]
         f, out = np.empty(nx), np.empty(nx)
         vertex, bound = np.empty(nx, np.int64), np.empty(nx + 1)
-        for k in range(nz):
+        for k in range(nk):
             if _gather_is_flat(slab[k], f, cap):
                 continue
             _lower_envelope(f, nx, out, vertex, bound)
             for i in range(nx):
                 slab[k, i] = min(out[i], cap)
         for i in range(nx):
-            for k in range(nz):
-                squared[i, j, k] = slab[k, i]
+            for k in range(nk):
+                squared[i, j, klo + k] = slab[k, i]
     return squared
 
 
@@ -100,14 +104,21 @@ def _gather_is_flat(line, f, cap):
     return highest == 0 or lowest >= cap
 
 
-def distance_to_obstacles_m(obstacle: np.ndarray, cell_size_m: float, max_distance_m: float) -> np.ndarray:
-    """(nx, ny, nz) float32 distance from each cell centre to the nearest obstacle cell centre, clamped."""
+def distance_to_obstacles_m(
+    obstacle: np.ndarray, cell_size_m: float, max_distance_m: float, keep: tuple[slice, ...] | None = None
+) -> np.ndarray:
+    """(nx, ny, nz) float32 distance from each cell centre to the nearest obstacle cell centre,
+    clamped; only the part `keep` (a box of slices, whose distances depend on obstacles all over
+    the grid) when given."""
     if obstacle.ndim != 3:
         raise ValueError(f"obstacle must be a 3D grid, got shape {obstacle.shape}")
+    keep = keep or tuple(slice(0, n) for n in obstacle.shape)
     if obstacle.size == 0 or not obstacle.any():
-        return np.full(obstacle.shape, max_distance_m, np.float32)
+        return np.full(obstacle.shape, max_distance_m, np.float32)[keep]
     cap = np.float32((max_distance_m / cell_size_m + 1.0) ** 2)
-    squared = _squared_distance_cells(np.ascontiguousarray(obstacle, dtype=np.bool_), cap)
+    keep_lo = np.array([k.indices(n)[0] for k, n in zip(keep, obstacle.shape)], np.int64)
+    keep_hi = np.array([k.indices(n)[1] for k, n in zip(keep, obstacle.shape)], np.int64)
+    squared = _squared_distance_cells(np.ascontiguousarray(obstacle, dtype=np.bool_), cap, keep_lo, keep_hi)[keep]
     distance = np.sqrt(squared, out=squared)
     distance *= np.float32(cell_size_m)
     return np.minimum(distance, np.float32(max_distance_m), out=distance)
@@ -137,7 +148,7 @@ def update_distance_field(
     window, region, inner = update_boxes(
         distance_m.shape, changed_lo, changed_hi, cell_size_m=cell_size_m, max_distance_m=max_distance_m
     )
-    updated = distance_to_obstacles_m(obstacle_in(window), cell_size_m, max_distance_m)[inner]
+    updated = distance_to_obstacles_m(obstacle_in(window), cell_size_m, max_distance_m, keep=inner)
     moved = mask_extent(updated != distance_m[region])
     distance_m[region] = updated
     lo, hi = np.asarray(changed_lo), np.asarray(changed_hi)

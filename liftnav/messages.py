@@ -85,12 +85,13 @@ class ArrayBlob(Model):
     @classmethod
     def from_array(cls, array: np.ndarray, *, compress: bool = False) -> "ArrayBlob":
         array = np.ascontiguousarray(array)
-        raw = array.tobytes()
         return cls(
             dtype=str(array.dtype),
             shape=array.shape,
-            compression="zstd" if compress else "none",
-            data=zstandard.ZstdCompressor(level=1).compress(raw) if compress else raw,
+            compression="zstd" if compress else "none",  # compressed from the array's own buffer: no copy
+            data=zstandard.ZstdCompressor(level=1).compress(array.reshape(-1).view(np.uint8))
+            if compress
+            else array.tobytes(),
         )
 
     def to_array(self) -> np.ndarray:

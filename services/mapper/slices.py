@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from liftnav.compiled import numba
 from liftnav.messages import ArrayBlob, MapSlices
 from services.mapper.occupancy import PlanningGrid
 
@@ -32,8 +33,8 @@ def map_slices_message(
     lo, hi = patch
     index = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
 
-    def slices_of(layer):
-        return ArrayBlob.from_array(np.ascontiguousarray(np.moveaxis(layer, 2, 0)), compress=True)
+    def slices_of(z_first):
+        return ArrayBlob.from_array(z_first, compress=True)
 
     return MapSlices(
         robot_id=robot_id,
@@ -45,8 +46,8 @@ def map_slices_message(
         full=full,
         z_indices=list(range(int(lo[2] - crop_lo[2]), int(hi[2] - crop_lo[2]))),
         patch_xy_lo_cells=(int(lo[0] - crop_lo[0]), int(lo[1] - crop_lo[1])),
-        slices=slices_of(grid.states[index]),
-        distance_mm=slices_of(np.round(grid.distance_m[index] * 1000).astype(np.uint16)),
+        slices=slices_of(_z_first(grid.states[index])),
+        distance_mm=slices_of(_z_first_mm(grid.distance_m[index])),
         max_distance_m=grid.max_distance_m,
         unknown_is_occupied=grid.unknown_is_occupied,
     )
@@ -82,3 +83,30 @@ class PatchTracker:
 
 def _same(a: Box, b: Box) -> bool:
     return bool(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]))
+
+
+@numba.njit(cache=True, parallel=True)
+def _z_first(layer):
+    """layer (nx, ny, nz) as (nz, nx, ny) z-slices, one x slab (in cache) at a time: numpy's
+    moveaxis copy of a floor's states took 0.15 s, striding across the whole grid."""
+    nx, ny, nz = layer.shape
+    out = np.empty((nz, nx, ny), layer.dtype)
+    for i in numba.prange(nx):
+        for k in range(nz):
+            for j in range(ny):
+                out[k, i, j] = layer[i, j, k]
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def _z_first_mm(distance_m):
+    """distance_m (nx, ny, nz) float32 as (nz, nx, ny) uint16 millimetres, rounded as np.round
+    does, in one pass (round, cast and transpose took three passes and half a second a floor)."""
+    nx, ny, nz = distance_m.shape
+    out = np.empty((nz, nx, ny), np.uint16)
+    thousand = np.float32(1000.0)
+    for i in numba.prange(nx):
+        for k in range(nz):
+            for j in range(ny):
+                out[k, i, j] = np.uint16(np.round(distance_m[i, j, k] * thousand))
+    return out
