@@ -22,15 +22,22 @@ def pytest_configure(config):
     _stderr_copy = os.fdopen(os.dup(sys.stderr.fileno()), "w")
 
 
-@pytest.fixture(autouse=True)
-def hang_watchdog(request):
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
     """A test stuck inside native code (a deadlock in a binding, where pytest-timeout's SIGALRM
     handler never runs) would hang the run until CI's limit: faulthandler's own C thread prints
     every thread's Python stack after HANG_S and ends the process, so xdist reports the test as
-    crashed, the stacks above it, and goes on with a new worker."""
+    crashed, the stacks above it, and goes on with a new worker. Armed around the whole protocol:
+    the setup and teardown of session fixtures (a stack, a Zenoh session) are inside it."""
     faulthandler.dump_traceback_later(HANG_S, exit=True, file=_stderr_copy)
     yield
     faulthandler.cancel_dump_traceback_later()
+
+
+def pytest_unconfigure(config):
+    """The same for the interpreter's exit (a Zenoh session left open with a callback subscriber
+    keeps it from ending)."""
+    faulthandler.dump_traceback_later(120, exit=True, file=_stderr_copy)
 
 
 @pytest.fixture(scope="session")
