@@ -185,7 +185,7 @@ def spline_path(job: PathJob, profile: SplineProfile) -> PlannedPath | None:
         kept = np.flatnonzero((s >= job.inflation_m) & (s <= s[-1] - job.inflation_m))
         if len(kept) < 2:  # shorter than the two cut-backs: keep its middle
             kept = np.array([len(s) // 2 - 1, len(s) // 2])
-        derivatives = tuple(b[kept] @ control for b in bases)
+        derivatives = tuple((b @ control)[kept] for b in bases)  # not b[kept] @: that copied each basis matrix
         timed = time_spline(
             start,
             derivatives,
