@@ -4,7 +4,10 @@ Frames are rendered (cached), encoded as the bus carries them, and fed to a Mapp
 process of its own per pass (depth only, then RGB-D: each pass's peak RSS is its own), whose
 publications go out on a real Zenoh session; a subscriber on the same session counts the bytes.
 Map slices are published at the rate a 30 frames/s sensor with the default 2 Hz setting would
-see (every 15th frame). Fused depth is timed separately (on request)."""
+see (every 15th frame). In the RGB-D pass a late joiner, a second session connected over TCP,
+asks for the full map after a second and every 4 s after while the frames stream, and the
+mapper answers between two frames as its service loop does. Fused depth is timed separately (on
+request)."""
 
 import concurrent.futures
 import itertools
@@ -22,10 +25,11 @@ from tqdm import tqdm
 from liftnav import keys
 from liftnav.bus import ZenohSettings, open_session
 from liftnav.datasets import open_dataset
-from liftnav.messages import RGBDFrame
+from liftnav.messages import MapSlices, RGBDFrame
 from liftnav.play import frame_message
 from liftnav.sim.cache import rendered_world
 from liftnav.sim.worlds import build_world
+from liftnav.stack import free_tcp_ports
 from services.mapper.accuracy import surface_coverage, tsdf_errors_m
 from services.mapper.service import MapperService
 from services.mapper.settings import MapperSettings
@@ -33,6 +37,7 @@ from services.mapper.settings import MapperSettings
 ROBOT = "bench"
 SENSOR_RATE_HZ = 30.0
 SLICES_EVERY_N_FRAMES = 15  # 2 Hz at 30 frames/s
+LATE_JOINER_FIRST_S, LATE_JOINER_EVERY_S = 1.0, 4.0  # the joiner's first query, then one every 4 s
 
 
 def peak_rss_mb() -> float:
@@ -51,11 +56,33 @@ def settings_for(world, voxel_size_m: float, *, integrate_color: bool) -> Mapper
     )
 
 
-def run_pass(session, payloads: list[bytes], settings: MapperSettings, label: str) -> tuple[MapperService, dict]:
+def late_joiner(session, stop: threading.Event, replies_ms: list[float]) -> None:
+    """Asks for the bench robot's full map every LATE_JOINER_EVERY_S until stopped, as a planner
+    that joins late does (MapFollower.fetch_full): each reply's milliseconds until decoded."""
+    delay_s = LATE_JOINER_FIRST_S
+    while not stop.wait(delay_s):
+        delay_s = LATE_JOINER_EVERY_S
+        started = time.perf_counter()
+        for reply in session.get(keys.map_slices(ROBOT), timeout=30.0):
+            if reply.ok is not None and MapSlices.decode(reply.ok.payload.to_bytes()).full:
+                replies_ms.append((time.perf_counter() - started) * 1000)
+
+
+def run_pass(
+    session, payloads: list[bytes], settings: MapperSettings, label: str, joiner=None
+) -> tuple[MapperService, dict]:
     """Frames through the service as on the bus: decoded on another thread (the subscriber's),
-    integrated on this one, slices published every SLICES_EVERY_N_FRAMES frames."""
+    integrated on this one, slices published every SLICES_EVERY_N_FRAMES frames; with a joiner
+    session, its full-map queries answered between frames."""
     service = MapperService(settings, session)
     service.declare_publishers()
+    queries: queue.Queue = queue.Queue()
+    queryable = session.declare_queryable(keys.map_slices(ROBOT), queries.put)
+    joined_ms: list[float] = []
+    stop_joiner = threading.Event()
+    joining = threading.Thread(target=late_joiner, args=(joiner, stop_joiner, joined_ms), daemon=True)
+    if joiner is not None:
+        joining.start()
     prepared: queue.Queue = queue.Queue(maxsize=settings.frame_queue)
 
     def decode_all() -> None:
@@ -77,9 +104,17 @@ def run_pass(session, payloads: list[bytes], settings: MapperSettings, label: st
             frame_started = time.perf_counter()
             service.handle_frame(item)
             frame_ms.append((time.perf_counter() - frame_started) * 1000)
+            while not queries.empty():
+                service._answer_slices(queries.get_nowait())
             if (i + 1) % SLICES_EVERY_N_FRAMES == 0:
                 service.publish_changes()
             bar.update()
+    stop_joiner.set()
+    while joining.is_alive():  # a query asked as the stream ended is answered too
+        while not queries.empty():
+            service._answer_slices(queries.get_nowait())
+        joining.join(0.05)
+    queryable.undeclare()
     service._sync()
     wall_s = time.perf_counter() - started
     decoder.join()
@@ -87,6 +122,7 @@ def run_pass(session, payloads: list[bytes], settings: MapperSettings, label: st
     return service, {
         "fps": len(payloads) / wall_s,
         "wall_s": wall_s,
+        "late_joiner_ms": joined_ms,
         "stage_ms": service.timer.mean_ms(),
         "bytes_published": service.bytes_published,
         "frame_ms": np.asarray(frame_ms),
@@ -101,7 +137,9 @@ def measure_pass(args, integrate_color: bool) -> dict:
     period_ns = int(1e9 / SENSOR_RATE_HZ)  # stamps as a 30 frames/s camera would give them
     payloads = [frame_message(f, ROBOT, i * period_ns).encode() for i, f in enumerate(open_dataset(dataset_dir))]
     payload_mb = sum(len(p) for p in payloads) / 1e6
-    session = open_session(ZenohSettings(mode="peer"))
+    endpoint = f"tcp/127.0.0.1:{free_tcp_ports(1)[0]}"
+    session = open_session(ZenohSettings(mode="peer", listen=[endpoint]))
+    joiner = open_session(ZenohSettings(mode="peer", connect=[endpoint])) if integrate_color else None
     received = {"bytes": 0}
     subscriber = session.declare_subscriber(
         f"{keys.PREFIX}/{ROBOT}/**", lambda s: received.__setitem__("bytes", received["bytes"] + len(s.payload))
@@ -109,7 +147,7 @@ def measure_pass(args, integrate_color: bool) -> dict:
     label = "RGB-D" if integrate_color else "depth only"
     try:
         service, figures = run_pass(
-            session, payloads, settings_for(world, args.voxel_size, integrate_color=integrate_color), label
+            session, payloads, settings_for(world, args.voxel_size, integrate_color=integrate_color), label, joiner
         )
         del payloads
         peak_mb = peak_rss_mb()
@@ -136,6 +174,8 @@ def measure_pass(args, integrate_color: bool) -> dict:
         full_map_ms = (time.perf_counter() - started) * 1000
     finally:
         subscriber.undeclare()
+        if joiner is not None:
+            joiner.close()
         session.close()
     mesh = o3d.io.read_triangle_mesh(str(dataset_dir / "mesh.ply"))
     voxel = args.voxel_size
@@ -156,12 +196,19 @@ def measure_pass(args, integrate_color: bool) -> dict:
         "grid_update_ms_p50_p95": [round(float(np.percentile(grid_ms, q)), 1) for q in (50, 95)] if grid_ms else None,
         "full_map_ms": full_map_ms,
         "full_map_mb": len(full_map) / 1e6,
+        "late_joiner_ms": figures["late_joiner_ms"],
         "tsdf_err_median_m": float(np.median(errors)),
         "tsdf_err_p90_m": float(np.percentile(errors, 90)),
         "surface_coverage": surface_coverage(
             tsdf, mesh, tolerance_m=2 * voxel, region_min_m=world_lo - 0.01, region_max_m=world_hi + 0.01
         ),
     }
+
+
+def joiner_p50_max(replies_ms: list[float]) -> list[float] | None:
+    if not replies_ms:
+        return None
+    return [round(float(np.percentile(replies_ms, 50)), 1), round(float(max(replies_ms)), 1)]
 
 
 def measure_in_own_process(args, integrate_color: bool) -> dict:
@@ -200,6 +247,8 @@ def run(args) -> dict:
         "grid_update_ms_p50_p95": rgbd["grid_update_ms_p50_p95"],
         "full_map_ms": round(rgbd["full_map_ms"], 1),
         "full_map_mb": round(rgbd["full_map_mb"], 2),
+        "late_joiner_ms_p50_max": joiner_p50_max(rgbd["late_joiner_ms"]),
+        "late_joiner_queries": len(rgbd["late_joiner_ms"]),
         "tsdf_err_median_m": round(rgbd["tsdf_err_median_m"], 4),
         "tsdf_err_p90_m": round(rgbd["tsdf_err_p90_m"], 4),
         "surface_coverage": round(rgbd["surface_coverage"], 3),
@@ -221,7 +270,8 @@ def run(args) -> dict:
           f"{result['frames_over_100ms']} frames over 100 ms; {result['grid_updates']} grid updates, p50 / p95 "
           f"{result['grid_update_ms_p50_p95']} ms")  # fmt: skip
     print(f"  full map    {result['full_map_ms']:7.1f} ms to build and encode the late joiner's reply "
-          f"({result['full_map_mb']} MB)")  # fmt: skip
+          f"({result['full_map_mb']} MB); over the bus while streaming p50 / max "
+          f"{result['late_joiner_ms_p50_max']} ms, {result['late_joiner_queries']} queries")  # fmt: skip
     print(f"  peak RSS    {result['mapper_peak_rss_mb']:7.1f} MB the mapper: the RGB-D pass's process peaked at "
           f"{result['peak_rss_mb']} MB holding {result['frames_held_mb']} MB of encoded frames to feed it "
           f"({result['active_blocks']} TSDF blocks of {result['block_capacity']} presized; depth-only pass "

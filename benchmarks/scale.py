@@ -2,9 +2,10 @@
 
 Per world, one table row: the mapper's own code on the world's frames at 640 x 480 (`liftnav bench
 mapper`'s RGB-D pass, in a process of its own: frames/s, frames over 100 ms on the integration
-path, planning-grid updates p50 / p95, the mapper's peak RSS, the full map a late joiner gets) and
-the `fast` planner on start/goal pairs across the floor (`liftnav bench planner`'s Scenario A:
-plan p50 / p95 / max, timeouts, fallbacks, GT success). Then the fleet (benchmarks/fleet.py) and
+path, planning-grid updates p50 / p95, the mapper's peak RSS, the full map a late joiner gets, and
+how long its query over the bus takes while the frames stream) and the `fast` planner on
+start/goal pairs across the floor (`liftnav bench planner`'s Scenario A: plan p50 / p95 / max,
+timeouts, fallbacks, GT success). Then the fleet (benchmarks/fleet.py) and
 the planner replicas on the last world's map (benchmarks/replicas.py).
 """
 
@@ -37,6 +38,7 @@ def _mapper_row(world: str) -> dict:
         "blocks": f"{figures['active_blocks']} of {figures['block_capacity']}",
         "full_map_mb": round(figures["full_map_mb"], 2),
         "full_map_ms": round(figures["full_map_ms"], 1),
+        "late_joiner_ms_p50_max": mapper_bench.joiner_p50_max(figures["late_joiner_ms"]),
         "fused_depth_ms": round(figures["raycast_ms_stride2"], 1),  # the service's default: a ray per 2 x 2 pixels
     }
 
@@ -101,17 +103,20 @@ def _print(result: dict, args) -> None:
     print("scale benchmark, this machine (640 x 480, 2 cm voxels; plans by the fast profile)")
     print(
         "| world | frames | RGB-D fps | frames > 100 ms (max) | grid update p50 / p95 | fused depth | "
-        "mapper peak RSS | full map | plan p50 / p95 / max | timeouts, fallbacks | GT success |"
+        "mapper peak RSS | full map | late joiner p50 / max | plan p50 / p95 / max | timeouts, fallbacks | GT success |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for world, r in result["worlds"].items():
         p50, p95 = r["grid_update_ms_p50_p95"] or (float("nan"), float("nan"))
         plan = " / ".join(f"{v:.0f}" for v in r["plan_ms_p50_p95_max"])
+        asked = r["late_joiner_ms_p50_max"]
+        joined = " / ".join(f"{v:.0f}" for v in asked) + " ms" if asked else "none asked"
         print(
             f"| {world} | {r['frames']} | {r['fps']} | {r['frames_over_100ms']} ({r['frame_ms_max']:.0f} ms) | "
             f"{p50 / 1000:.2f} / {p95 / 1000:.2f} s | {r['fused_depth_ms']:.0f} ms | "
             f"{r['mapper_peak_rss_mb'] / 1000:.2f} GB | "
-            f"{r['full_map_mb']} MB, {r['full_map_ms']:.0f} ms | {plan} ms | {r['timeouts']}, {r['fallbacks']} | "
+            f"{r['full_map_mb']} MB, {r['full_map_ms']:.0f} ms | {joined} | {plan} ms | "
+            f"{r['timeouts']}, {r['fallbacks']} | "
             f"{r['success_gt_pct']} % of {r['pairs']} |"
         )
     if "fleet" in result:

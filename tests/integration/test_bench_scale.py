@@ -22,6 +22,7 @@ def test_bench_scale_prints_the_world_row_the_fleet_and_the_planner_shards(tmp_p
     figures = json.loads(result.stdout.strip().splitlines()[-1])
     row = figures["worlds"]["demo"]
     assert row["fps"] > 0 and row["grid_update_ms_p50_p95"] is not None and row["full_map_mb"] > 0
+    assert row["late_joiner_ms_p50_max"] is not None  # the demo's 120 frames stream for more than a second
     assert row["pairs"] == 3 and row["failures"] == 0 and row["success_gt_pct"] == 100.0
     fleet = figures["fleet"]
     assert sorted(fleet["per_robot"]) == ["robot1", "robot2"]
