@@ -148,6 +148,44 @@ def _play(args) -> None:
         raise SystemExit(130)
 
 
+def _add_bus_arguments(parser) -> None:
+    parser.add_argument("--mode", choices=["peer", "client"], default="peer")
+    parser.add_argument("--connect", nargs="*", default=[], help="zenoh endpoints, e.g. tcp/127.0.0.1:7447")
+    parser.add_argument("--listen", nargs="*", default=[])
+
+
+def _sim_robot(args) -> None:
+    import json
+
+    import numpy as np
+
+    from liftnav.bus import ZenohSettings, open_session
+    from liftnav.sim.robot import SimRobot, SimRobotSettings
+    from liftnav.sim.worlds import build_world
+
+    settings = SimRobotSettings(
+        robot_id=args.robot, rate_hz=args.rate_hz, width_px=args.width, height_px=args.height,
+        camera_pitch_rad=float(np.deg2rad(args.pitch_deg)), look_around_turns=args.look_around_turns,
+    )  # fmt: skip
+    robot = SimRobot(build_world(args.world), settings)
+    session = open_session(ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen))
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    timer = threading.Timer(args.seconds, stop.set) if args.seconds else None
+    try:
+        print(f"simulated robot {args.robot} in {args.world}; Ctrl-C stops", flush=True)
+        if timer is not None:
+            timer.start()
+        robot.run(session, stop)
+    finally:
+        if timer is not None:
+            timer.cancel()
+        signal.signal(signal.SIGINT, previous)
+        session.close()
+    print(json.dumps(robot.status()))
+
+
 def _record(args) -> None:
     from liftnav.bus import ZenohSettings, open_session
     from liftnav.record import Recorder
@@ -370,6 +408,21 @@ def build_parser() -> argparse.ArgumentParser:
     export.set_defaults(func=_world_export)
     world.add_parser("list", help="the built-in worlds").set_defaults(func=_world_list)
 
+    sim = commands.add_parser("sim", help="simulated robots").add_subparsers(dest="sim_command", required=True)
+    robot = sim.add_parser(
+        "robot", help="a simulated robot in a world: flies its trajectories, publishes RGB-D and pose at 10 Hz"
+    )
+    robot.add_argument("--world", default="demo", help="a built-in world, procedural:SEED, or a world folder")
+    robot.add_argument("--robot", default="robot1")
+    robot.add_argument("--rate-hz", type=_positive_float, default=10.0)
+    robot.add_argument("--width", type=_positive_int, default=320)
+    robot.add_argument("--height", type=_positive_int, default=240)
+    robot.add_argument("--pitch-deg", type=float, default=-20.0, help="the camera's pitch (negative: looking down)")
+    robot.add_argument("--look-around-turns", type=float, default=1.0, help="turns in place at the start (0: none)")
+    robot.add_argument("--seconds", type=_positive_float, default=None, help="stop after this long (default: Ctrl-C)")
+    _add_bus_arguments(robot)
+    robot.set_defaults(func=_sim_robot)
+
     playback = commands.add_parser("play", help="publish a dataset's frames and poses on the bus")
     playback.add_argument("dataset")
     playback.add_argument("--robot", default="robot1")
@@ -385,9 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=10.0,
         help="the first frame waits this long for a subscriber of the robot's frames (0: start at once)",
     )
-    playback.add_argument("--mode", choices=["peer", "client"], default="peer")
-    playback.add_argument("--connect", nargs="*", default=[], help="zenoh endpoints, e.g. tcp/127.0.0.1:7447")
-    playback.add_argument("--listen", nargs="*", default=[])
+    _add_bus_arguments(playback)
     playback.add_argument("--tls-dir", default="", help="mutual TLS: ca.pem, NAME.pem and NAME-key.pem are here")
     playback.add_argument("--tls-name", default="player", help="the certificate to use (the ACL's subject)")
     playback.add_argument(
@@ -403,9 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--out", required=True, help="the .mcap file to write")
     record.add_argument("--seconds", type=_positive_float, default=None, help="stop after this long (default: Ctrl-C)")
     record.add_argument("--live", type=_positive_int, default=None, help="also serve Foxglove live on this port")
-    record.add_argument("--mode", choices=["peer", "client"], default="peer")
-    record.add_argument("--connect", nargs="*", default=[], help="zenoh endpoints, e.g. tcp/127.0.0.1:7447")
-    record.add_argument("--listen", nargs="*", default=[])
+    _add_bus_arguments(record)
     record.set_defaults(func=_record)
 
     up = commands.add_parser("up", help="run every service locally, play a world or dataset, serve REST")

@@ -1,0 +1,163 @@
+"""A simulated robot on the bus (issue 19, `liftnav sim robot --world W`): a body of the planner's
+radius in a world, flying the newest trajectory published for its robot, with a camera on it that
+renders colour, depth and instance ids (the `sim` detector's input) and publishes them with its
+pose at 10 Hz, so what it sees while it flies updates the map and the registry. It starts with a
+look-around (one turn in place) and a ground-truth monitor records every moment it comes closer
+than its radius to the world's mesh.
+
+Its clock is the wall clock: the body is stepped by the time that passed (in steps of at most
+PHYSICS_STEP_S), a frame is rendered and published every 1/rate_hz of it."""
+
+import logging
+import threading
+import time
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from liftnav import keys
+from liftnav.bus import BusCounters, declare_publisher, declare_status, subscribe
+from liftnav.evaluation import SurfaceDistance
+from liftnav.images import encode_png
+from liftnav.messages import RGBDFrame, RobotPose, Trajectory
+from liftnav.sim.body import Body, BodyLimits
+from liftnav.sim.collision_monitor import CollisionMonitor
+from liftnav.sim.render import Renderer, default_intrinsics
+from liftnav.sim.world import World
+
+log = logging.getLogger(__name__)
+
+PHYSICS_STEP_S = 0.02
+DEPTH_SCALE_PER_M = 1000.0  # millimetres in the depth PNG
+
+
+@dataclass(frozen=True)
+class SimRobotSettings:
+    robot_id: str = "robot1"
+    rate_hz: float = 10.0  # RGB-D and pose
+    width_px: int = 320
+    height_px: int = 240
+    camera_pitch_rad: float = np.deg2rad(-20.0)  # negative: looking down
+    radius_m: float = 0.1  # the planner's robot radius (GridParams)
+    look_around_turns: float = 1.0  # at the start
+    limits: BodyLimits = BodyLimits()
+
+
+def start_position(world: World) -> np.ndarray:
+    """The first camera station, at the camera path's height: free space in every built-in world."""
+    x, y, _ = world.camera_stations[0]
+    return np.array([x, y, world.camera_height_m])
+
+
+class SimRobot:
+    def __init__(self, world: World, settings: SimRobotSettings, *, position_m=None) -> None:
+        self.world = world
+        self.settings = settings
+        self.body = Body(start_position(world) if position_m is None else position_m, limits=settings.limits)
+        self.intrinsics = default_intrinsics(settings.width_px, settings.height_px)
+        self.renderer = Renderer(world)
+        vertices, triangles, _ = world.mesh_arrays()
+        self.monitor = CollisionMonitor(SurfaceDistance(vertices, triangles), settings.radius_m)
+        self.labels = world.labels()  # every instance id's label, in every frame (as the dataset readers do)
+        self.counters = BusCounters()
+        self.clock_s = 0.0
+        self.frames_published = 0
+        self.trajectories_received = 0
+        self._lock = threading.Lock()  # the body, between the trajectory subscriber and the loop
+        if settings.look_around_turns > 0:
+            self.body.look_around(settings.look_around_turns)
+        self.monitor.observe(self.body.position_m, 0.0)
+
+    def on_trajectory(self, _key: str, trajectory: Trajectory) -> None:
+        points, times = trajectory.points_world_m.to_array(), trajectory.times_s.to_array()
+        with self._lock:
+            self.body.follow(points, times)
+            self.trajectories_received += 1
+        log.info("following goal %s's trajectory: %d points, %.1f s", trajectory.goal_id, len(points), times[-1])
+
+    def advance(self, seconds: float) -> None:
+        """Steps the body by `seconds` of simulated time, the monitor watching every step."""
+        while seconds > 1e-9:
+            dt_s = min(PHYSICS_STEP_S, seconds)
+            with self._lock:
+                self.body.step(dt_s)
+                position = self.body.position_m.copy()
+            self.clock_s += dt_s
+            seconds -= dt_s
+            self.monitor.observe(position, self.clock_s)
+
+    def frame(self, stamp_ns: int) -> tuple[RGBDFrame, RobotPose]:
+        """What the camera sees now, and the body's pose, as the bus carries them."""
+        with self._lock:
+            world_from_camera = self.body.world_from_camera(self.settings.camera_pitch_rad)
+            world_from_base = self.body.world_from_base()
+        rendered = self.renderer.render(world_from_camera, self.intrinsics)
+        ok, color = cv2.imencode(".jpg", cv2.cvtColor(rendered.rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
+        if not ok:
+            raise RuntimeError("the rendered colour image could not be JPEG-encoded")
+        depth = np.clip(np.round(rendered.depth_m * DEPTH_SCALE_PER_M), 0, 65535).astype(np.uint16)
+        frame = RGBDFrame(
+            robot_id=self.settings.robot_id,
+            frame_id=self.frames_published,
+            stamp_ns=stamp_ns,
+            world_from_camera=world_from_camera.tolist(),
+            intrinsics=self.intrinsics,
+            color_encoding="jpeg",
+            color=color.tobytes(),
+            depth_png=encode_png(depth),
+            depth_scale_per_m=DEPTH_SCALE_PER_M,
+            instance_png=encode_png(rendered.instance),
+            instance_labels=self.labels,
+        )
+        pose = RobotPose(robot_id=self.settings.robot_id, stamp_ns=stamp_ns, world_from_base=world_from_base.tolist())
+        return frame, pose
+
+    def status(self) -> dict:
+        with self._lock:
+            body = self.body
+            state = {
+                "robot_id": self.settings.robot_id,
+                "world": self.world.name,
+                "mode": body.mode.value,
+                "position_world_m": [round(float(v), 4) for v in body.position_m],
+                "speed_mps": round(body.speed_mps, 4),
+                "yaw_rad": round(body.yaw_rad, 4),
+                "remaining_s": round(body.remaining_s(), 3),
+            }
+        return state | {
+            "clock_s": round(self.clock_s, 3),
+            "frames_published": self.frames_published,
+            "trajectories_received": self.trajectories_received,
+            **self.monitor.summary(),
+            "bus": self.counters.as_dict(),
+        }
+
+    def run(self, session, stop: threading.Event) -> None:
+        """Publishes frames and poses at rate_hz of the wall clock until stop is set."""
+        robot = self.settings.robot_id
+        rgbd_pub, pose_pub = declare_publisher(session, keys.rgbd(robot)), declare_publisher(session, keys.pose(robot))
+        declared = [
+            rgbd_pub,
+            pose_pub,
+            subscribe(session, keys.trajectory(robot), Trajectory, self.on_trajectory, self.counters),
+            declare_status(session, "sim-robot", self.status),
+        ]
+        period_s = 1.0 / self.settings.rate_hz
+        log.info("simulated robot %s in %s at %s m, %.0f Hz", robot, self.world.name, self.body.position_m.round(2),
+                 self.settings.rate_hz)  # fmt: skip
+        try:
+            last = time.monotonic()
+            while not stop.is_set():
+                frame, pose = self.frame(time.time_ns())
+                rgbd_pub.put(frame.encode())
+                pose_pub.put(pose.encode())
+                self.frames_published += 1
+                now = time.monotonic()
+                stop.wait(max(0.0, period_s - (now - last)))
+                now = time.monotonic()
+                self.advance(now - last)
+                last = now
+        finally:
+            for entity in declared:
+                entity.undeclare()
