@@ -166,6 +166,7 @@ def _sim_robot(args) -> None:
     settings = SimRobotSettings(
         robot_id=args.robot, rate_hz=args.rate_hz, width_px=args.width, height_px=args.height,
         camera_pitch_rad=float(np.deg2rad(args.pitch_deg)), look_around_turns=args.look_around_turns,
+        look_around_rise_m=args.look_around_rise_m,
     )  # fmt: skip
     robot = SimRobot(build_world(args.world), settings)
     session = open_session(ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen))
@@ -229,7 +230,8 @@ def _dataset_service_env(args, robot: str, source: Path) -> dict[str, dict[str, 
 
 
 def _fleet(args) -> dict[str, tuple[Path, dict]]:
-    """robot -> (dataset directory, its services' settings) from --world/--dataset and --robot."""
+    """robot -> (dataset directory, or with --sim-robot the World it flies in; its services'
+    settings) from --world/--dataset and --robot."""
     from liftnav.sim.cache import rendered_world, world_service_env
 
     sources = args.dataset or args.world or ["demo"]
@@ -239,6 +241,8 @@ def _fleet(args) -> dict[str, tuple[Path, dict]]:
     if len(set(robots)) != len(robots):
         raise ValueError(f"robot names must differ: {robots}")
     if args.dataset:
+        if args.sim_robot:
+            raise ValueError("--sim-robot flies a simulated robot in a world: give --world, not --dataset")
         return {
             robot: (Path(source), _dataset_service_env(args, robot, Path(source)))
             for robot, source in zip(robots, sources)
@@ -248,15 +252,31 @@ def _fleet(args) -> dict[str, tuple[Path, dict]]:
     fleet = {}
     for robot, name in zip(robots, sources):  # a world folder's mesh may say its up axis: --up-axis
         world = build_world(name, up_axis=None if args.up_axis == "auto" else args.up_axis)
-        fleet[robot] = (rendered_world(world), world_service_env(world))
+        fleet[robot] = (world if args.sim_robot else rendered_world(world), world_service_env(world))
     return fleet
 
 
-def _up(args) -> None:
-    import os
-
+def _robot_stream(args, session, robot: str, source, stop: threading.Event):
+    """(the thread that feeds a robot's services until stop, its SimRobot or None): its simulated
+    robot (--sim-robot), or a player of its world's rendered frames or its dataset."""
     from liftnav.datasets import open_dataset
     from liftnav.play import play
+    from liftnav.sim.robot import SimRobot, SimRobotSettings
+
+    if args.sim_robot:
+        sim = SimRobot(source, SimRobotSettings(robot_id=robot, rate_hz=args.rate_hz))
+        return threading.Thread(target=sim.run, args=(session, stop), daemon=True, name=f"sim-robot {robot}"), sim
+    # a rendered world is z up already; a recording's up axis is --up-axis
+    dataset = open_dataset(source, _camera_overrides(args), args.up_axis if args.dataset else "z", _bag_topics(args))
+    kwargs = {"robot_id": robot, "rate_hz": args.rate_hz, "loops": args.loops, "stop": stop,
+              "in_step_with_mapper": args.in_step}  # fmt: skip
+    return threading.Thread(target=play, args=(session, dataset), kwargs=kwargs, daemon=True), None
+
+
+def _up(args) -> None:
+    import json
+    import os
+
     from liftnav.service_registry import default_services, services
     from liftnav.stack import LocalStack
 
@@ -288,33 +308,16 @@ def _up(args) -> None:
             f'-d \'{{"query": "go to the tv"}}\' {stack.base_url}/v1/robots/{next(iter(fleet))}/goals',
             flush=True,
         )
-        players = [
-            threading.Thread(
-                target=play,
-                # a rendered world is z up already; a recording's up axis is --up-axis
-                args=(
-                    stack.session,
-                    open_dataset(
-                        dataset_dir, _camera_overrides(args), args.up_axis if args.dataset else "z", _bag_topics(args)
-                    ),
-                ),
-                daemon=True,
-                kwargs={
-                    "robot_id": robot,
-                    "rate_hz": args.rate_hz,
-                    "loops": args.loops,
-                    "stop": stop,
-                    "in_step_with_mapper": args.in_step,
-                },
-            )
-            for robot, (dataset_dir, _) in fleet.items()
-        ]
-        for player in players:
+        streams = {robot: _robot_stream(args, stack.session, robot, src, stop) for robot, (src, _) in fleet.items()}
+        for player, _ in streams.values():
             player.start()
         while not stop.wait(0.5):  # the supervisor restarts a service that dies
             pass
-        for player in players:
+        for player, _ in streams.values():
             player.join(timeout=2)
+    for robot, (_, sim) in streams.items():  # where each simulated robot ended, and its ground-truth contacts
+        if sim is not None:
+            print(f"simulated robot {robot}: {json.dumps(sim.status())}")
     print("LiftNav stopped")
 
 
@@ -419,6 +422,7 @@ def build_parser() -> argparse.ArgumentParser:
     robot.add_argument("--height", type=_positive_int, default=240)
     robot.add_argument("--pitch-deg", type=float, default=-20.0, help="the camera's pitch (negative: looking down)")
     robot.add_argument("--look-around-turns", type=float, default=1.0, help="turns in place at the start (0: none)")
+    robot.add_argument("--look-around-rise-m", type=float, default=0.3, help="how far it rises while it looks around")
     robot.add_argument("--seconds", type=_positive_float, default=None, help="stop after this long (default: Ctrl-C)")
     _add_bus_arguments(robot)
     robot.set_defaults(func=_sim_robot)
@@ -473,6 +477,11 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--rate-hz", type=float, default=10.0)
     up.add_argument("--loops", type=int, default=1)
     up.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
+    up.add_argument(
+        "--sim-robot", action="store_true",
+        help="a simulated robot per world (liftnav sim robot) instead of the world's rendered frames: it looks "
+        "around, then flies the trajectories the gateway publishes for it",
+    )  # fmt: skip
     _add_camera_arguments(up)
     _add_up_axis_argument(up, f"{RECORDING_UP_HELP}; {WORLD_FOLDER_UP_HELP}")
     _add_bag_arguments(up)

@@ -36,7 +36,8 @@ class UpRun:
 @contextlib.contextmanager
 def liftnav_up(args: list[str], **popen_kwargs):
     """`liftnav up ARGS` as a user runs it, stopped with Ctrl-C (SIGINT) when the block ends and
-    its output read; killed if the block fails."""
+    its output read; also when the block fails (a kill would leave its services running, in
+    sessions of their own, for the rest of the test run), and killed only if that does not stop it."""
     command = [sys.executable, "-m", "liftnav.cli", "up", *args]
     run = UpRun(subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **popen_kwargs))
     try:
@@ -45,7 +46,11 @@ def liftnav_up(args: list[str], **popen_kwargs):
         run.output, _ = run.process.communicate(timeout=30)
     finally:
         if run.process.poll() is None:
-            run.process.kill()
+            run.process.send_signal(signal.SIGINT)
+            try:
+                run.process.communicate(timeout=30)
+            except subprocess.TimeoutExpired:
+                run.process.kill()
 
 
 class Collector:

@@ -34,6 +34,7 @@ class BodyLimits:
 
 REST_SPEED_MPS = 0.01  # slower than this counts as at rest
 END_TOLERANCE_M = 0.01  # a trajectory is done when the body rests this close to its end
+RISE_S_PER_M = 5.0  # a look-around's rise: 0.3 m in 2.5 s, far within the limits
 
 
 class Body:
@@ -48,6 +49,7 @@ class Body:
         self._velocities_mps: np.ndarray | None = None
         self._clock_s = 0.0  # the trajectory's time
         self._turn_left_rad = 0.0
+        self._rise_m = 0.0
 
     # --- commands -------------------------------------------------------------------------------
 
@@ -61,20 +63,37 @@ class Body:
             raise ValueError("a trajectory's times must increase")
         self._points_m, self._times_s = points, times - times[0]
         self._velocities_mps = np.gradient(points, self._times_s, axis=0)
-        self._clock_s = 0.0
+        self._clock_s, self._turn_left_rad = 0.0, 0.0
         self.mode = Mode.TRACKING
 
     def brake(self) -> None:
         """Stops where it is: decelerates at up to a_max to rest, then holds that point."""
-        self._points_m = None
+        self._points_m = self._times_s = None
+        self._turn_left_rad = 0.0  # a look-around ends too
         self.mode = Mode.BRAKING if self.speed_mps >= REST_SPEED_MPS else Mode.IDLE
 
-    def look_around(self, turns: float = 1.0) -> None:
-        """Turns in place (after braking to rest) by `turns` full turns at yaw_rate."""
+    def look_around(self, turns: float = 1.0, *, rise_m: float = 0.0) -> None:
+        """Turns in place (from rest: it brakes first) by `turns` full turns at yaw_rate; with
+        rise_m, then rises by rise_m (eased in and out, still turning) and turns as much again, so
+        that everything around is seen from two camera positions rise_m apart."""
         self.brake()
+        self._rise_m = rise_m if turns > 0 else 0.0
         self._turn_left_rad = 2 * np.pi * turns
         if self.mode is Mode.IDLE:
-            self.mode = Mode.LOOKING_AROUND
+            self._begin_look_around()
+
+    def _begin_look_around(self) -> None:
+        self.mode = Mode.LOOKING_AROUND
+        if not self._rise_m:
+            return
+        turn_s = self._turn_left_rad / self.limits.yaw_rate_radps
+        rise_s = RISE_S_PER_M * abs(self._rise_m) + 1.0
+        times = np.concatenate([[0.0], turn_s + np.linspace(0.0, rise_s, 30), [2 * turn_s + rise_s]])
+        ease = np.concatenate([[0.0], 0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, 30)), [1.0]])
+        self._points_m = self.position_m + np.outer(ease * self._rise_m, [0.0, 0.0, 1.0])
+        self._times_s, self._clock_s = times, 0.0
+        self._velocities_mps = np.gradient(self._points_m, times, axis=0)
+        self._turn_left_rad = self.limits.yaw_rate_radps * times[-1]  # turning all the while
 
     # --- state ----------------------------------------------------------------------------------
 
@@ -119,7 +138,8 @@ class Body:
     def step(self, dt_s: float) -> None:
         """Advances the body by dt_s (a few tens of milliseconds at most for the law to hold)."""
         lim = self.limits
-        if self.mode is Mode.TRACKING:
+        tracks = self.mode is Mode.TRACKING or (self.mode is Mode.LOOKING_AROUND and self._points_m is not None)
+        if tracks:
             self._clock_s += dt_s
             p_ref, v_ref, a_ref = self._reference(self._clock_s)
             command = a_ref + lim.kp_per_s2 * (p_ref - self.position_m) + lim.kd_per_s * (v_ref - self.velocity_mps)
@@ -167,6 +187,11 @@ class Body:
                 self.mode = Mode.IDLE
         elif self.mode is Mode.BRAKING and self.at_rest:
             self.velocity_mps[:] = 0.0
-            self.mode = Mode.LOOKING_AROUND if self._turn_left_rad > 0 else Mode.IDLE
+            if self._turn_left_rad > 0:
+                self._begin_look_around()
+            else:
+                self.mode = Mode.IDLE
         elif self.mode is Mode.LOOKING_AROUND and self._turn_left_rad <= 0:
-            self.mode = Mode.IDLE
+            if self._points_m is None or (self._clock_s >= self._times_s[-1] and self.at_rest):
+                self._points_m = self._times_s = None
+                self.mode = Mode.IDLE

@@ -2,8 +2,9 @@
 radius in a world, flying the newest trajectory published for its robot, with a camera on it that
 renders colour, depth and instance ids (the `sim` detector's input) and publishes them with its
 pose at 10 Hz, so what it sees while it flies updates the map and the registry. It starts with a
-look-around (one turn in place) and a ground-truth monitor records every moment it comes closer
-than its radius to the world's mesh.
+look-around (a turn in place, a rise of 0.3 m and another turn: the lifter confirms only what two
+camera positions saw) and a ground-truth monitor records every moment it comes closer than its radius
+to the world's mesh.
 
 Its clock is the wall clock: the body is stepped by the time that passed (in steps of at most
 PHYSICS_STEP_S), a frame is rendered and published every 1/rate_hz of it."""
@@ -41,6 +42,9 @@ class SimRobotSettings:
     camera_pitch_rad: float = np.deg2rad(-20.0)  # negative: looking down
     radius_m: float = 0.1  # the planner's robot radius (GridParams)
     look_around_turns: float = 1.0  # at the start
+    # ... then rising this much and turning as much again: the lifter confirms an object seen from 2
+    # camera positions (0.25 m cells)
+    look_around_rise_m: float = 0.3
     limits: BodyLimits = BodyLimits()
 
 
@@ -66,7 +70,7 @@ class SimRobot:
         self.trajectories_received = 0
         self._lock = threading.Lock()  # the body, between the trajectory subscriber and the loop
         if settings.look_around_turns > 0:
-            self.body.look_around(settings.look_around_turns)
+            self.body.look_around(settings.look_around_turns, rise_m=settings.look_around_rise_m)
         self.monitor.observe(self.body.position_m, 0.0)
 
     def on_trajectory(self, _key: str, trajectory: Trajectory) -> None:

@@ -19,6 +19,7 @@ from liftnav.messages import ArrayBlob, RGBDFrame, RobotPose, Trajectory
 from liftnav.sim.robot import start_position
 from liftnav.sim.worlds import build_world
 from liftnav.stack import free_tcp_ports
+from tests.stack_fixture import until
 
 pytestmark = pytest.mark.integration
 ROBOT = "simbot"
@@ -64,17 +65,21 @@ def test_the_simulated_robot_publishes_what_it_sees_and_flies_its_trajectory():
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 60
-        while len(poses) < 5 and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert len(poses) >= 5, "the simulated robot published no stream"
-        time.sleep(2.0)  # the quarter turn (1.6 s) done
+
+        def status():
+            for reply in session.get(keys.status("sim-robot", "*"), timeout=5.0):
+                if reply.ok is not None:
+                    return json.loads(reply.ok.payload.to_bytes())
+            return None
+
+        until(lambda: (status() or {}).get("mode") == "idle", 60, "the look-around done")
         with lock:
             frame = frames[-1]
             here = np.asarray(poses[-1][1].world_from_base)[:3, 3]
             yaws = [np.arctan2(*np.asarray(p.world_from_base)[1::-1, 0]) for _, p in poses]
-        np.testing.assert_allclose(here, start, atol=1e-6)  # a turn in place
-        assert np.ptp(np.unwrap(yaws)) == pytest.approx(np.pi / 2, abs=0.05)
+        np.testing.assert_allclose(here, start + [0.0, 0.0, 0.3], atol=0.01)  # turns in place, rising 0.3 m
+        assert np.ptp(np.unwrap(yaws)) > np.pi / 2
+        start = here
         depth_m = decode_uint16_png(frame.depth_png) / frame.depth_scale_per_m
         assert depth_m.shape == (240, 320) and (depth_m > 0).mean() > 0.9
         assert set(np.unique(decode_uint16_png(frame.instance_png))) - {0} <= set(frame.instance_labels)
@@ -96,9 +101,9 @@ def test_the_simulated_robot_publishes_what_it_sees_and_flies_its_trajectory():
         assert np.linalg.norm(flown[-1] - goal) < 0.02, f"ended {np.linalg.norm(flown[-1] - goal):.3f} m from the end"
         speeds = np.linalg.norm(np.diff(flown, axis=0), axis=1) / np.diff(stamps_s)
         assert speeds.max() < 1.05  # v_max, between two poses by their stamps
-        status = json.loads(next(iter(session.get(keys.status("sim-robot", "*"), timeout=5.0))).ok.payload.to_bytes())
-        assert status["mode"] == "idle" and status["trajectories_received"] == 1
-        assert status["gt_collisions"] == 0 and status["gt_closest_approach_m"] > 0.1
+        final = status()
+        assert final["mode"] == "idle" and final["trajectories_received"] == 1
+        assert final["gt_collisions"] == 0 and final["gt_closest_approach_m"] > 0.1
     finally:
         process.send_signal(2)
         out, err = process.communicate(timeout=30)

@@ -76,3 +76,24 @@ def test_a_look_around_turns_once_in_place_and_the_camera_follows_the_heading():
     forward = camera[:3, 2]  # the OpenCV camera's z axis
     assert forward[2] == pytest.approx(np.sin(-0.3)) and np.allclose(camera[:3, 3], body.position_m)
     assert np.arctan2(forward[1], forward[0]) == pytest.approx(body.yaw_rad)
+
+
+def test_a_look_around_that_rises_turns_at_both_heights_and_ends_at_rest_within_the_limits():
+    body = Body([1.0, 2.0, 1.0], limits=LIMITS)
+    body.look_around(rise_m=0.3)
+    turn_steps = int(2 * np.pi / LIMITS.yaw_rate_radps / DT_S)
+    yaws, heights = [], []
+    for _ in range(3 * turn_steps):
+        body.step(DT_S)
+        yaws.append(body.yaw_rad)
+        heights.append(body.position_m[2])
+    yaws, heights = np.unwrap(yaws), np.array(heights)
+    low, high = heights < 1.01, heights > 1.29
+    assert np.ptp(yaws[low]) > 2 * np.pi - 0.05 and np.ptp(yaws[high]) > 2 * np.pi - 0.05  # a whole turn at each
+    assert body.mode is Mode.IDLE and body.at_rest
+    np.testing.assert_allclose(body.position_m, [1.0, 2.0, 1.3], atol=0.01)
+    body.look_around(rise_m=0.3)
+    positions, velocities = fly(body, 3 * turn_steps * DT_S)
+    assert np.abs(positions[:, :2] - [1.0, 2.0]).max() < 1e-9  # straight up
+    accelerations = np.linalg.norm(np.diff(velocities, axis=0), axis=1) / DT_S
+    assert accelerations.max() <= LIMITS.a_max_mps2 + 1e-6
