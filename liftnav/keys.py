@@ -52,6 +52,16 @@ def plan(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/plan"
 
 
+def goal_progress(robot_id: str) -> str:
+    """Pub/sub: how far the robot has come on its goal's trajectory (what executes it publishes)."""
+    return f"{PREFIX}/{robot_id}/goal/progress"
+
+
+def goal_cancel(robot_id: str) -> str:
+    """Pub/sub: stop the goal's trajectory where the robot is."""
+    return f"{PREFIX}/{robot_id}/goal/cancel"
+
+
 def trajectory(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/trajectory"
 

@@ -366,6 +366,29 @@ class Trajectory(Message):
     times_s: ArrayBlob
 
 
+class GoalProgress(Message):
+    """A robot's progress on a goal's trajectory, from whatever flies it (the simulator): executing
+    (with the distance and time left), arrived (at rest within the tolerance of its end) or
+    stopped (canceled: braked to rest where it was)."""
+
+    SCHEMA: ClassVar[str] = "liftnav.GoalProgress/1"
+    robot_id: Id
+    goal_id: str
+    stamp_ns: Annotated[int, Field(ge=0)]
+    state: Literal["executing", "arrived", "stopped"]
+    distance_remaining_m: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    eta_s: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    position_world_m: Vec3
+
+
+class GoalCancel(Message):
+    """Stop the goal's trajectory: brake to rest where the robot is."""
+
+    SCHEMA: ClassVar[str] = "liftnav.GoalCancel/1"
+    robot_id: Id
+    goal_id: str
+
+
 class SplatRenderRequest(Message):
     """A view of the robot's Gaussian splat: from this camera pose, with these intrinsics."""
 

@@ -100,8 +100,8 @@ BUILT_IN = (
         placement="CPU",
         per_robot=False,
         bus=BusUse(
-            publishes=(f"{ROBOT}/trajectory",),
-            subscribes=(f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices"),
+            publishes=(f"{ROBOT}/trajectory", f"{ROBOT}/goal/cancel"),
+            subscribes=(f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices", f"{ROBOT}/goal/progress"),
             queries=(
                 f"{ROBOT}/objects",
                 f"{ROBOT}/plan",

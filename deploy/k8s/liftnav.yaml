@@ -112,20 +112,21 @@ data:
     \ \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n        ]\n      },\n      {\n    \
     \    \"id\": \"gateway-ingress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n\
     \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\"\
-    \n        ]\n      },\n      {\n        \"id\": \"gateway-egress-declare_subscriber\",\n        \"messages\": [\n    \
-    \      \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\"\n        ]\n      },\n      {\n        \"\
-    id\": \"gateway-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n\
-    \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\"\n      \
-    \  ]\n      },\n      {\n        \"id\": \"gateway-egress-put\",\n        \"messages\": [\n          \"put\"\n       \
-    \ ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\"\n  \
-    \      ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_queryable-reply\",\n        \"messages\": [\n \
-    \         \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n     \
-    \   ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\n   \
-    \     ]\n      },\n      {\n        \"id\": \"gateway-egress-query\",\n        \"messages\": [\n          \"query\"\n\
-    \        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    ,\n          \"liftnav/v1/*/goal/cancel\"\n        ]\n      },\n      {\n        \"id\": \"gateway-egress-declare_subscriber\"\
+    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\",\n  \
+    \        \"liftnav/v1/*/goal/cancel\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_subscriber\"\
+    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n        \
+    \  \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/progress\"\n     \
+    \   ]\n      },\n      {\n        \"id\": \"gateway-egress-put\",\n        \"messages\": [\n          \"put\"\n      \
+    \  ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n \
+    \         \"liftnav/v1/*/goal/progress\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_queryable-reply\"\
+    ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
+    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"gateway-egress-query\",\n        \"messages\": [\n          \"query\"\
+    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
     : [\n          \"liftnav/v1/@status/gateway/*\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-query\"\
     ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n\
     \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/plan\"\

@@ -21,8 +21,9 @@ from liftnav import keys
 from liftnav.bus import BusCounters, declare_publisher, declare_status, subscribe
 from liftnav.evaluation import SurfaceDistance
 from liftnav.images import encode_png
-from liftnav.messages import RGBDFrame, RobotPose, Trajectory
-from liftnav.sim.body import Body, BodyLimits
+from liftnav.messages import GoalCancel, GoalProgress, RGBDFrame, RobotPose, Trajectory
+from liftnav.polyline import arclength_m
+from liftnav.sim.body import Body, BodyLimits, Mode
 from liftnav.sim.collision_monitor import CollisionMonitor
 from liftnav.sim.render import Renderer, default_intrinsics
 from liftnav.sim.world import World
@@ -46,6 +47,7 @@ class SimRobotSettings:
     # camera positions (0.25 m cells)
     look_around_rise_m: float = 0.3
     limits: BodyLimits = BodyLimits()
+    arrival_tolerance_m: float = 0.15  # arrived: at rest this close to the end of the goal's trajectory
 
 
 def start_position(world: World) -> np.ndarray:
@@ -68,7 +70,9 @@ class SimRobot:
         self.clock_s = 0.0
         self.frames_published = 0
         self.trajectories_received = 0
-        self._lock = threading.Lock()  # the body, between the trajectory subscriber and the loop
+        self._lock = threading.Lock()  # the body and the goal, between the subscribers and the loop
+        self._goal: tuple[str, np.ndarray] | None = None  # the goal flown (id, its trajectory's end)
+        self._canceled = False
         if settings.look_around_turns > 0:
             self.body.look_around(settings.look_around_turns, rise_m=settings.look_around_rise_m)
         self.monitor.observe(self.body.position_m, 0.0)
@@ -78,7 +82,40 @@ class SimRobot:
         with self._lock:
             self.body.follow(points, times)
             self.trajectories_received += 1
+            self._goal, self._canceled = (trajectory.goal_id, points[-1]), False
         log.info("following goal %s's trajectory: %d points, %.1f s", trajectory.goal_id, len(points), times[-1])
+
+    def on_cancel(self, _key: str, cancel: GoalCancel) -> None:
+        with self._lock:
+            if self._goal is None or self._goal[0] != cancel.goal_id:
+                return
+            self.body.brake()
+            self._canceled = True
+        log.info("goal %s canceled: braking", cancel.goal_id)
+
+    def progress(self, stamp_ns: int) -> GoalProgress | None:
+        """The goal's progress now (None when none is flown); after its arrival or its stop is
+        reported once, the goal is done."""
+        with self._lock:
+            if self._goal is None:
+                return None
+            goal_id, end = self._goal
+            body = self.body
+            remaining = body.remaining_path()  # along the trajectory while it flies it, else straight to its end
+            straight_m = float(np.linalg.norm(end - body.position_m))
+            distance_m = float(arclength_m(remaining)[-1]) if len(remaining) > 1 else straight_m
+            state = "executing"
+            if body.mode is Mode.IDLE and body.at_rest:
+                if self._canceled:
+                    state = "stopped"
+                elif straight_m <= self.settings.arrival_tolerance_m:
+                    state = "arrived"
+            if state != "executing":
+                self._goal = None
+            return GoalProgress(
+                robot_id=self.settings.robot_id, goal_id=goal_id, stamp_ns=stamp_ns, state=state,
+                distance_remaining_m=distance_m, eta_s=body.remaining_s(), position_world_m=tuple(body.position_m),
+            )  # fmt: skip
 
     def advance(self, seconds: float) -> None:
         """Steps the body by `seconds` of simulated time, the monitor watching every step."""
@@ -141,10 +178,13 @@ class SimRobot:
         """Publishes frames and poses at rate_hz of the wall clock until stop is set."""
         robot = self.settings.robot_id
         rgbd_pub, pose_pub = declare_publisher(session, keys.rgbd(robot)), declare_publisher(session, keys.pose(robot))
+        progress_pub = declare_publisher(session, keys.goal_progress(robot))
         declared = [
             rgbd_pub,
             pose_pub,
+            progress_pub,
             subscribe(session, keys.trajectory(robot), Trajectory, self.on_trajectory, self.counters),
+            subscribe(session, keys.goal_cancel(robot), GoalCancel, self.on_cancel, self.counters),
             declare_status(session, "sim-robot", self.status),
         ]
         period_s = 1.0 / self.settings.rate_hz
@@ -153,9 +193,12 @@ class SimRobot:
         try:
             last = time.monotonic()
             while not stop.is_set():
-                frame, pose = self.frame(time.time_ns())
+                stamp_ns = time.time_ns()
+                frame, pose = self.frame(stamp_ns)
                 rgbd_pub.put(frame.encode())
                 pose_pub.put(pose.encode())
+                if (progress := self.progress(stamp_ns)) is not None:
+                    progress_pub.put(progress.encode())
                 self.frames_published += 1
                 now = time.monotonic()
                 stop.wait(max(0.0, period_s - (now - last)))

@@ -31,6 +31,7 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
         path=settings.goals_path,
         on_change=lambda goal: bus.events.publish("goal", goal.model_dump()),
     )
+    bus.on_goal_progress = lambda progress: goals.record_progress(app.state.goals, progress)
     app.state.metrics = metrics.GatewayMetrics(bus)
     app.state.metrics.install(app)
     for module in (goals, objects, fleet, maps, views, events, metrics):

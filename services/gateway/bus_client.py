@@ -12,6 +12,8 @@ from liftnav import keys
 from liftnav.bus import BusCounters, decode_or_drop, put, subscribe
 from liftnav.map_follower import MapFollower
 from liftnav.messages import (
+    GoalCancel,
+    GoalProgress,
     MapSlices,
     ObjectInstance,
     ObjectList,
@@ -71,7 +73,9 @@ class GatewayBus:
             subscribe(session, keys.pose(keys.ANY_ROBOT), RobotPose, self._on_pose, self.counters),
             subscribe(session, keys.objects(keys.ANY_ROBOT), ObjectList, self._on_objects, self.counters),
             subscribe(session, keys.map_slices(keys.ANY_ROBOT), MapSlices, self._on_slices, self.counters),
+            subscribe(session, keys.goal_progress(keys.ANY_ROBOT), GoalProgress, self._on_progress, self.counters),
         ]
+        self.on_goal_progress = lambda progress: None  # the app's: records it with the goal
 
     def close(self) -> None:
         for subscriber in self._subscribers:
@@ -94,6 +98,9 @@ class GatewayBus:
             self.events.publish(
                 "objects", {"robot_id": message.robot_id, "version": message.version, "objects": objects}
             )
+
+    def _on_progress(self, _key: str, message: GoalProgress) -> None:
+        self.on_goal_progress(message)
 
     def _on_slices(self, key: str, message: MapSlices) -> None:
         self.maps.on_slices(key, message)
@@ -196,3 +203,6 @@ class GatewayBus:
 
     def publish_trajectory(self, trajectory: Trajectory) -> None:
         put(self.session, keys.trajectory(trajectory.robot_id), trajectory.encode())
+
+    def publish_cancel(self, robot_id: str, goal_id: str) -> None:
+        put(self.session, keys.goal_cancel(robot_id), GoalCancel(robot_id=robot_id, goal_id=goal_id).encode())

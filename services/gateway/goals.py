@@ -2,16 +2,19 @@
 planned through the planner's bus queryable. A goal moves accepted -> planning -> succeeded |
 failed (reason code + sentence, and Nav2's code for it); the reply carries the trajectory. Only a
 trajectory the planner verified (it keeps the robot radius from the map all along) succeeds and
-is published to the robot; any other is `unsafe_trajectory`."""
+is published to the robot; any other is `unsafe_trajectory`. A robot that flies its trajectories
+(the simulator) publishes its progress, and the goal goes on: succeeded -> executing (distance
+and time left) -> arrived; a cancel then tells the robot to brake where it is."""
 
 from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query, Request
 
-from liftnav.messages import ArrayBlob, ObjectInstance, PlanRequest, Trajectory, nav2_error_code
+from liftnav.messages import ArrayBlob, GoalProgress, ObjectInstance, PlanRequest, Trajectory, nav2_error_code
 from services.gateway.bus_client import GatewayBus, QueryRefused, ServiceTimeout, ServiceUnavailable
 from services.gateway.deps import BusDep, GoalsDep, require_robot
+from services.gateway.goal_store import GoalStore
 from services.gateway.phrases import resolve_label
 from services.gateway.schemas import GoalCreate, GoalOut, Target, TrajectoryOut, TrajectoryRecord
 
@@ -156,19 +159,38 @@ def read_goal(robot_id: str, goal_id: str, goals: GoalsDep) -> GoalOut:
     return goal
 
 
-TERMINAL = ("failed", "canceled")
+TERMINAL = ("arrived", "failed", "canceled")
 
 
 @router.post("/{robot_id}/goals/{goal_id}/cancel", response_model=GoalOut)
-def cancel_goal(robot_id: str, goal_id: str, goals: GoalsDep) -> GoalOut:
-    """Cancels a goal that is accepted, planning or succeeded (its trajectory handed out);
-    a failed or canceled goal answers 409."""
+def cancel_goal(robot_id: str, goal_id: str, goals: GoalsDep, bus: BusDep) -> GoalOut:
+    """Cancels a goal that is accepted, planning, succeeded or executing (the robot is told to
+    brake where it is); an arrived, failed or canceled goal answers 409."""
     goal = read_goal(robot_id, goal_id, goals)
     if goal.status in TERMINAL:
         raise HTTPException(409, f"goal {goal_id!r} is already {goal.status}; there is nothing to cancel.")
+    if goal.status in ("succeeded", "executing"):
+        bus.publish_cancel(robot_id, goal_id)
     goal = goal.model_copy(update={"status": "canceled", "message": f"canceled after {goal.status}"})
     goals.save(goal)
     return goal
+
+
+def record_progress(goals: GoalStore, progress: GoalProgress) -> None:
+    """A robot's progress on a goal's trajectory, into the goal's record (and its event)."""
+    goal = goals.get(progress.goal_id)
+    if goal is None or goal.robot_id != progress.robot_id or goal.status not in ("succeeded", "executing"):
+        return  # not ours, or over: a canceled goal's robot says it stopped, which changes nothing
+    update: dict = {"distance_remaining_m": round(progress.distance_remaining_m, 3), "eta_s": round(progress.eta_s, 2)}
+    if progress.state == "executing":
+        update["status"] = "executing"
+    elif progress.state == "arrived":
+        position = [round(v, 3) for v in progress.position_world_m]
+        update |= {"status": "arrived", "message": f"arrived at {position}, at rest"}
+    else:  # stopped without a cancel from here: the robot gave up
+        update |= {"status": "failed", "reason": "stopped", "message": "the robot stopped short of the goal",
+                   "nav2_error_code": nav2_error_code("stopped")}  # fmt: skip
+    goals.save(goal.model_copy(update=update))
 
 
 @router.get("/{robot_id}/trajectories", response_model=list[TrajectoryRecord])

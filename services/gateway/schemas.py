@@ -68,7 +68,8 @@ class TrajectoryOut(BaseModel):
     times_s: list[float]
 
 
-GoalStatus = Literal["accepted", "planning", "succeeded", "failed", "canceled"]
+# succeeded: planned, the trajectory handed to the robot; executing / arrived: what flies it says so
+GoalStatus = Literal["accepted", "planning", "succeeded", "executing", "arrived", "failed", "canceled"]
 
 
 class GoalOut(BaseModel):
@@ -92,6 +93,8 @@ class GoalOut(BaseModel):
     )
     message: str = ""
     created_ns: int
+    distance_remaining_m: float | None = Field(None, description="along the trajectory, while the robot flies it")
+    eta_s: float | None = Field(None, description="the trajectory's time left, while the robot flies it")
 
 
 class RobotOut(BaseModel):

@@ -1,9 +1,11 @@
 """`liftnav up --world demo --sim-robot`: a simulated robot looks around, its map and registry
-grow from what its own camera sees, and after "go to the tv" it flies the planned trajectory to
-its end (issue 19: the robot goes there; the goal's statuses past `succeeded` are still to come)."""
+grow from what its own camera sees; after "go to the tv" it flies the planned trajectory to its
+end, the goal executing (distance and time left) then arrived; a goal canceled in flight stops
+the robot short of it, at rest."""
 
 import json
 import os
+import time
 
 import httpx
 import numpy as np
@@ -35,19 +37,45 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
 
             start = np.array(until(robot, 120, "the simulated robot's pose at the gateway")["position"])
             wait_until_lifted(client, "tv", timeout_s=120, robot_id="robot1")  # seen while it looks around
+            # the look-around over (it rose 0.3 m), its body's volume in the map the planner has
+            until(lambda: robot()["position"][2] > start[2] + 0.29, 60, "the look-around's rise done", poll_s=0.2)
+            time.sleep(2.0)
+            start = np.array(robot()["position"])
             goal = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"})
             assert goal.status_code == 201 and goal.json()["status"] == "succeeded", goal.text
             end = np.array(goal.json()["trajectory"]["points"][-1])
             duration_s = goal.json()["trajectory"]["times_s"][-1]
             assert np.linalg.norm(end - start) > 0.5  # a flight, not a turn in place
 
-            def arrived():
-                position = robot()["position"]
-                return position if np.linalg.norm(np.array(position) - end) < 0.05 else None
+            goal_id = goal.json()["goal_id"]
+            seen = []
 
-            until(arrived, duration_s + 30, "the robot at the trajectory's end", poll_s=0.2)
+            def status_is(wanted):
+                record = client.get(f"/v1/robots/robot1/goals/{goal_id}").json()
+                seen.append(record)
+                return record if record["status"] == wanted else None
+
+            arrived = until(lambda: status_is("arrived"), duration_s + 30, "the goal arrived", poll_s=0.2)
+            executing = [r for r in seen if r["status"] == "executing"]
+            assert executing and max(r["distance_remaining_m"] for r in executing) > 0.3, seen[:3]
+            assert arrived["distance_remaining_m"] < 0.15
+            assert np.linalg.norm(np.array(robot()["position"]) - end) < 0.15  # the arrival tolerance
+
+            # back towards the start, canceled in flight: the robot brakes and rests short of it
+            back = client.post("/v1/robots/robot1/goals", json={"position": start.tolist()})
+            assert back.status_code == 201 and back.json()["status"] == "succeeded", back.text
+            goal_id = back.json()["goal_id"]
+            until(lambda: status_is("executing"), 10, "the second goal executing", poll_s=0.1)
+            canceled = client.post(f"/v1/robots/robot1/goals/{goal_id}/cancel")
+            assert canceled.status_code == 200 and canceled.json()["status"] == "canceled"
+            time.sleep(2.0)  # braking from at most 1 m/s at 1 m/s² takes 1 s
+            first = np.array(robot()["position"])
+            time.sleep(1.0)
+            assert np.linalg.norm(np.array(robot()["position"]) - first) < 1e-3  # at rest
+            assert np.linalg.norm(first - start) > 0.2  # short of the canceled goal
+            assert client.post(f"/v1/robots/robot1/goals/{goal_id}/cancel").status_code == 409
     assert up.process.returncode == 0, up.output[-3000:]
     line = next(line for line in up.output.splitlines() if line.startswith("simulated robot robot1: "))
     monitor = json.loads(line.split(": ", 1)[1])
-    assert monitor["trajectories_received"] == 1 and monitor["gt_collisions"] == 0
+    assert monitor["trajectories_received"] == 2 and monitor["gt_collisions"] == 0
     assert monitor["gt_closest_approach_m"] >= 0.1  # the robot radius, from the world's own mesh
