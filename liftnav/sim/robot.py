@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from liftnav import keys
-from liftnav.bus import BusCounters, declare_publisher, declare_status, subscribe
+from liftnav.bus import BusCounters, declare_presence, declare_publisher, declare_status, subscribe
 from liftnav.evaluation import SurfaceDistance
 from liftnav.images import encode_png
 from liftnav.messages import GoalCancel, GoalProgress, RGBDFrame, RobotPose, Trajectory
@@ -186,6 +186,7 @@ class SimRobot:
             subscribe(session, keys.trajectory(robot), Trajectory, self.on_trajectory, self.counters),
             subscribe(session, keys.goal_cancel(robot), GoalCancel, self.on_cancel, self.counters),
             declare_status(session, "sim-robot", self.status),
+            declare_presence(session, "sim-robot"),  # alive in the fleet's services
         ]
         period_s = 1.0 / self.settings.rate_hz
         log.info("simulated robot %s in %s at %s m, %.0f Hz", robot, self.world.name, self.body.position_m.round(2),

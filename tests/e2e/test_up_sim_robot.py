@@ -6,6 +6,7 @@ the robot short of it, at rest."""
 import json
 import os
 import time
+from pathlib import Path
 
 import httpx
 import numpy as np
@@ -79,3 +80,51 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
     monitor = json.loads(line.split(": ", 1)[1])
     assert monitor["trajectories_received"] == 2 and monitor["gt_collisions"] == 0
     assert monitor["gt_closest_approach_m"] >= 0.1  # the robot radius, from the world's own mesh
+
+
+def test_the_dashboard_shows_the_robot_flying_to_a_goal_typed_by_a_user(tmp_path):
+    """In a real headless Chromium: "go to the tv" typed on the dashboard of `liftnav up --sim-robot`;
+    the pose marker moves and the status line follows the goal to `arrived`."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from tests.browser import chromium_driver
+
+    port = free_tcp_ports(1)[0]
+    args = ["--world", "demo", "--sim-robot", "--port", str(port), "--log-dir", str(tmp_path / "logs"),
+            "--state-dir", ""]  # fmt: skip
+    with liftnav_up(args, env={**os.environ, "LIFTNAV_TOKEN": TOKEN}):
+        with httpx.Client(
+            base_url=f"http://127.0.0.1:{port}", headers={"Authorization": f"Bearer {TOKEN}"}, timeout=30
+        ) as client:
+            until(lambda: _ok(client, "/v1/robots/robot1"), 120, "the simulated robot's pose at the gateway")
+            wait_until_lifted(client, "tv", timeout_s=120, robot_id="robot1")
+            until(lambda: client.get("/v1/robots/robot1").json()["position"][2] > 1.69, 60, "the look-around's rise")
+            time.sleep(2.0)
+        driver = chromium_driver()
+        try:
+            driver.get(f"http://127.0.0.1:{port}/?token={TOKEN}")
+            wait = WebDriverWait(driver, 30)
+            wait.until(lambda d: d.find_element(By.ID, "map").get_attribute("data-pose"))
+            before = [float(v) for v in driver.find_element(By.ID, "map").get_attribute("data-pose").split(",")]
+            field = driver.find_element(By.CSS_SELECTOR, "#goal-form input")
+            field.clear()
+            field.send_keys("go to the tv")
+            driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
+            WebDriverWait(driver, 60).until(
+                lambda d: d.find_element(By.ID, "status").get_attribute("data-goal-status") == "arrived"
+            )
+            after = [float(v) for v in driver.find_element(By.ID, "map").get_attribute("data-pose").split(",")]
+            assert np.linalg.norm(np.subtract(after, before)) > 0.5, (before, after)
+            assert "arrived" in driver.find_element(By.ID, "status").text
+            Path("out").mkdir(exist_ok=True)
+            driver.save_screenshot("out/dashboard-sim-robot.png")
+        finally:
+            driver.quit()
+
+
+def _ok(client: httpx.Client, path: str) -> bool:
+    try:
+        return client.get(path).status_code == 200
+    except httpx.HTTPError:
+        return False

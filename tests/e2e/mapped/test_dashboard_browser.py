@@ -3,42 +3,15 @@ scripts/bootstrap.sh when run as root): the page loads against a running stack, 
 and the services, a typed "go to the tv" draws a trajectory and shows the view at the goal, a click
 on the map shows the photo view from there; the screenshot is kept in out/."""
 
-import shutil
-import tempfile
 from pathlib import Path
 
 import pytest
 
+from tests.browser import chromium_driver
 from tests.e2e.mapped.conftest import ROBOT, VIEWER, wait_for_the_splat
 
 pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
 SCREENSHOT = Path("out/dashboard.png")
-
-
-def chromium_driver():
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    driver_path, browser_path = shutil.which("chromedriver"), shutil.which("chromium")
-    if driver_path is None or browser_path is None:
-        pytest.skip(
-            "Debian's chromium and chromium-driver are not installed (scripts/bootstrap.sh installs them as root)"
-        )
-    options = webdriver.ChromeOptions()
-    options.binary_location = browser_path
-    for flag in (
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--no-first-run",
-        "--window-size=1400,900",
-    ):
-        options.add_argument(flag)  # fmt: skip
-    options.add_argument(f"--user-data-dir={tempfile.mkdtemp(prefix='liftnav-chromium-')}")
-    return webdriver.Chrome(service=Service(driver_path), options=options)
 
 
 def shown_share(driver, image_id: str) -> float:
