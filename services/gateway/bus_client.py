@@ -147,6 +147,19 @@ class GatewayBus:
         pose = self.robots().get(robot_id)
         return None if pose is None else np.asarray(pose.world_from_base)[:3, 3]
 
+    def wait_at_rest(self, robot_id: str, *, timeout_s: float, still_m: float = 0.01, over_s: float = 0.3) -> bool:
+        """Waits until the robot's pose has moved less than still_m over over_s; False after timeout_s."""
+        deadline = time.monotonic() + timeout_s
+        held = None  # (position, since when)
+        while time.monotonic() < deadline:
+            position, now = self.position_of(robot_id), time.monotonic()
+            if held is None or position is None or np.linalg.norm(position - held[0]) > still_m:
+                held = None if position is None else (position, now)
+            elif now - held[1] >= over_s:
+                return True
+            time.sleep(0.05)
+        return False
+
     def _get_one(self, selector: str, payload: bytes | None, timeout_s: float, what: str) -> bytes:
         refusal = None
         started = time.monotonic()

@@ -4,8 +4,10 @@ failed (reason code + sentence, and Nav2's code for it); the reply carries the t
 trajectory the planner verified (it keeps the robot radius from the map all along) succeeds and
 is published to the robot; any other is `unsafe_trajectory`. A robot that flies its trajectories
 (the simulator) publishes its progress, and the goal goes on: succeeded -> executing (distance
-and time left) -> arrived; a cancel then tells the robot to brake where it is."""
+and time left) -> arrived; a cancel then tells the robot to brake where it is, and a new goal
+replaces the one it flies (canceled, the new one planned from where the robot comes to rest)."""
 
+import logging
 from typing import Annotated
 
 import numpy as np
@@ -19,6 +21,7 @@ from services.gateway.phrases import resolve_label
 from services.gateway.schemas import GoalCreate, GoalOut, Target, TrajectoryOut, TrajectoryRecord
 
 router = APIRouter(prefix="/v1/robots", tags=["goals"])
+log = logging.getLogger(__name__)
 
 
 def _known_labels(objects: list[ObjectInstance]) -> str:
@@ -73,6 +76,8 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, r
     target_object = _target_object(bus, robot_id, body, start)
     position = body.position if target_object is None else list(target_object.centroid_world_m)
     goal = goals.create(robot_id, body.query)
+    if _replace_active_goals(bus, goals, robot_id, goal.goal_id):
+        start = bus.position_of(robot_id)  # where it came to rest: a trajectory starts at rest
     target = Target(
         object_id=None if target_object is None else target_object.id,
         label=None if target_object is None else target_object.label,
@@ -160,6 +165,20 @@ def read_goal(robot_id: str, goal_id: str, goals: GoalsDep) -> GoalOut:
 
 
 TERMINAL = ("arrived", "failed", "canceled")
+BRAKE_WAIT_S = 3.0  # a replaced goal's robot brakes from v_max within v_max / a_max (1 s), poses lag
+
+
+def _replace_active_goals(bus: GatewayBus, goals: GoalStore, robot_id: str, new_goal_id: str) -> bool:
+    """A new goal replaces the one the robot flies: that one is canceled (the robot brakes) and the
+    new one is planned from where it comes to rest. True when there was one."""
+    active = [g for g in goals.for_robot(robot_id) if g.status == "executing"]
+    for old in active:
+        bus.publish_cancel(robot_id, old.goal_id)
+        goals.save(old.model_copy(update={"status": "canceled", "message": f"replaced by goal {new_goal_id}"}))
+    if active and not bus.wait_at_rest(robot_id, timeout_s=BRAKE_WAIT_S):
+        log.warning("robot %s did not come to rest within %.0f s of its goal's cancel; planning goal %s from its "
+                    "last pose", robot_id, BRAKE_WAIT_S, new_goal_id)  # fmt: skip
+    return bool(active)
 
 
 @router.post("/{robot_id}/goals/{goal_id}/cancel", response_model=GoalOut)

@@ -1,7 +1,7 @@
 """`liftnav up --world demo --sim-robot`: a simulated robot looks around, its map and registry
 grow from what its own camera sees; after "go to the tv" it flies the planned trajectory to its
-end, the goal executing (distance and time left) then arrived; a goal canceled in flight stops
-the robot short of it, at rest."""
+end, the goal executing (distance and time left) then arrived; a goal sent while another is flown
+replaces it; a goal canceled in flight stops the robot short of it, at rest."""
 
 import json
 import os
@@ -62,6 +62,17 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
             assert arrived["distance_remaining_m"] < 0.15
             assert np.linalg.norm(np.array(robot()["position"]) - end) < 0.15  # the arrival tolerance
 
+            # a goal sent while one is flown replaces it: the robot brakes, the new one flies from there
+            back = client.post("/v1/robots/robot1/goals", json={"position": start.tolist()})
+            goal_id = back.json()["goal_id"]
+            until(lambda: status_is("executing"), 10, "the goal back executing", poll_s=0.1)
+            again = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"})
+            assert again.status_code == 201 and again.json()["status"] == "succeeded", again.text
+            replaced = client.get(f"/v1/robots/robot1/goals/{goal_id}").json()
+            goal_id = again.json()["goal_id"]
+            assert replaced["status"] == "canceled" and replaced["message"] == f"replaced by goal {goal_id}"
+            until(lambda: status_is("arrived"), 30, "the replacing goal arrived", poll_s=0.2)
+
             # back towards the start, canceled in flight: the robot brakes and rests short of it
             back = client.post("/v1/robots/robot1/goals", json={"position": start.tolist()})
             assert back.status_code == 201 and back.json()["status"] == "succeeded", back.text
@@ -78,7 +89,7 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
     assert up.process.returncode == 0, up.output[-3000:]
     line = next(line for line in up.output.splitlines() if line.startswith("simulated robot robot1: "))
     monitor = json.loads(line.split(": ", 1)[1])
-    assert monitor["trajectories_received"] == 2 and monitor["gt_collisions"] == 0
+    assert monitor["trajectories_received"] == 4 and monitor["gt_collisions"] == 0
     assert monitor["gt_closest_approach_m"] >= 0.1  # the robot radius, from the world's own mesh
 
 
