@@ -5,9 +5,11 @@ keeps being refined over every keyframe once the stream is idle, and a view aske
 between two steps. On a CPU the mapper beside it comes first: the process lowers its priority
 (SPLATTER_NICE) and, while frames arrive, works only SPLATTER_CPU_SHARE_WHILE_STREAMING of the
 time. At 0, the default, keyframes wait in the queue for a pause in the stream (the splatter
-takes one only when the queue is full, so none is dropped). Measured in `liftnav bench splat` on
-2 cores: beside a splatter at share 1 the mapper's 640 x 480 rate fell from 44-56 to 24-27
-frames/s, niced or under SCHED_IDLE (29); even seeding alone, with no steps, cost it a third.
+takes one in, woken by its arrival, once only one free slot is left, so that keyframes arriving
+during its step still find room: none is dropped unless three arrive within one step). Measured
+in `liftnav bench splat` on 2 cores: beside a splatter at share 1 the mapper's 640 x 480 rate fell
+from 44-56 to 24-27 frames/s, niced or under SCHED_IDLE (29); even seeding alone, with no steps,
+cost it a third.
 Queryables: `gs/render` (SplatRenderRequest -> SplatView), `gs/snapshot` (writes the .ply),
 `gs/ply` (its bytes, for the gateway), and the status (Gaussians, iterations, step time,
 keyframes, recent PSNR, backend, device, peak RSS).
@@ -66,6 +68,7 @@ class Splatter:
                                keyframe_rotation_deg=settings.keyframe_rotation_deg)  # fmt: skip
         self.lock = threading.Lock()  # the splat
         self.pending_lock = threading.Lock()  # the keyframe queue (the subscriber never waits for a step)
+        self._keyframe_arrived = threading.Event()  # wakes the run loop when a keyframe is queued
         self.pending: deque[RGBDFrame] = deque()
         self._last_keyframe_pose: np.ndarray | None = None
         self._last_frame_s = -np.inf  # monotonic time of the newest frame: the stream is live within STREAM_IDLE_S
@@ -94,6 +97,7 @@ class Splatter:
                 log.warning("the keyframe queue is full (%d): the oldest waiting keyframe is dropped",
                             self.settings.keyframe_queue)  # fmt: skip
             self.pending.append(frame)
+        self._keyframe_arrived.set()
 
     def _on_render(self, query: zenoh.Query) -> None:
         try:
@@ -224,8 +228,9 @@ class Splatter:
             share = self.settings.cpu_share_while_streaming if self.device == "cpu" else 1.0
             while not stop.is_set():
                 started, yielding = time.monotonic(), share < 1.0 and self.streaming()
-                if yielding and share == 0.0 and len(self.pending) < self.settings.keyframe_queue:
-                    stop.wait(0.05)  # keyframes wait for a pause in the stream, unless the queue is full
+                if yielding and share == 0.0 and len(self.pending) < self.settings.keyframe_queue - 1:
+                    self._keyframe_arrived.wait(0.05)  # keyframes wait for a pause, unless one slot is left
+                    self._keyframe_arrived.clear()
                 elif not self._work_once():
                     stop.wait(0.01)
                 elif yielding and share > 0.0:  # the mapper beside it comes first

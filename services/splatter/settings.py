@@ -33,6 +33,6 @@ class SplatterSettings(BaseSettings):
     cpu_share_while_streaming: Annotated[float, Field(ge=0, le=1)] = Field(
         0.0,  # measured: 1 halves the mapper's rate beside it; 0.25 left it no faster (bursts still overlap)
         description="on a CPU, the share of time the splatter works while frames arrive; 0: only in the stream's "
-        "pauses, or when the keyframe queue is full (see liftnav bench splat)",
+        "pauses, or when the keyframe queue has one free slot left (see liftnav bench splat)",
     )
     snapshot_path: Path | None = Field(None, description="the splat's .ply: reloaded at start, written on request")

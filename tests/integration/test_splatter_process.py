@@ -83,11 +83,12 @@ def test_the_splatter_builds_renders_saves_and_resumes_a_splat(tmp_path, demo_da
 
 def test_on_a_cpu_keyframes_wait_for_a_pause_in_the_stream_and_none_is_dropped(tmp_path, demo_dataset):
     """SPLATTER_CPU_SHARE_WHILE_STREAMING=0 (the default): while frames arrive the splatter works
-    only when its keyframe queue is full, so the mapper beside it keeps the cores; when the stream
-    pauses, every waiting keyframe is taken in."""
+    only when its keyframe queue has one free slot left, so the mapper beside it keeps the cores
+    and a keyframe arriving during a step still finds room; when the stream pauses, every waiting
+    keyframe is taken in."""
     dataset = open_dataset(demo_dataset, up_axis="z")
     env = {"splatter": {"SPLATTER_DOWNSCALE": "4", "SPLATTER_ITERATIONS_PER_KEYFRAME": "1",
-                        "SPLATTER_KEYFRAME_QUEUE": "3", "SPLATTER_REFINE_WHILE_IDLE": "false",
+                        "SPLATTER_KEYFRAME_QUEUE": "8", "SPLATTER_REFINE_WHILE_IDLE": "false",
                         "SPLATTER_TORCH_THREADS": "1"}}  # fmt: skip
     with running_stack(tmp_path, ("splatter",), robot_id=ROBOT, service_env=env) as stack:
         session = stack.session
@@ -98,7 +99,9 @@ def test_on_a_cpu_keyframes_wait_for_a_pause_in_the_stream_and_none_is_dropped(t
             session.put(keys.rgbd(ROBOT), frame_message(dataset[i], ROBOT, time.time_ns()).encode())
             time.sleep(0.1)
         during = statuses(session)["splatter"]
-        assert during["streaming"] and during["keyframes_waiting"] >= 2 and during["keyframes"] <= 7, during
+        # 8 places: it takes keyframes in only at the burst's end (one place left), so however slowly
+        # it steps beside the rest of the test run, none is dropped
+        assert during["streaming"] and during["keyframes_waiting"] >= 6 and during["keyframes"] <= 3, during
         until(lambda: statuses(session)["splatter"]["iterations"] == 9, 30, "every keyframe, once the stream paused")
         after = statuses(session)["splatter"]
         assert after["keyframes"] == 9 and after["keyframes_waiting"] == 0 and after["keyframes_dropped"] == 0
