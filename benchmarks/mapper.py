@@ -85,6 +85,10 @@ def run_pass(
         joining.start()
     prepared: queue.Queue = queue.Queue(maxsize=settings.frame_queue)
 
+    def answer_waiting_queries() -> None:  # between two frames, as the service's loop does
+        while not queries.empty():
+            service._answer_slices(queries.get_nowait())
+
     def decode_all() -> None:
         for payload in payloads:
             with service.timer.stage("decode_message"):
@@ -104,15 +108,13 @@ def run_pass(
             frame_started = time.perf_counter()
             service.handle_frame(item)
             frame_ms.append((time.perf_counter() - frame_started) * 1000)
-            while not queries.empty():
-                service._answer_slices(queries.get_nowait())
+            answer_waiting_queries()
             if (i + 1) % SLICES_EVERY_N_FRAMES == 0:
                 service.publish_changes()
             bar.update()
     stop_joiner.set()
     while joining.is_alive():  # a query asked as the stream ended is answered too
-        while not queries.empty():
-            service._answer_slices(queries.get_nowait())
+        answer_waiting_queries()
         joining.join(0.05)
     queryable.undeclare()
     service._sync()

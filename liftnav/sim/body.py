@@ -61,9 +61,8 @@ class Body:
             raise ValueError(f"a trajectory needs (N >= 2, 3) points and N times, got {points.shape}, {times.shape}")
         if np.any(np.diff(times) <= 0):
             raise ValueError("a trajectory's times must increase")
-        self._points_m, self._times_s = points, times - times[0]
-        self._velocities_mps = np.gradient(points, self._times_s, axis=0)
-        self._clock_s, self._turn_left_rad = 0.0, 0.0
+        self._set_reference(points, times - times[0])
+        self._turn_left_rad = 0.0
         self.mode = Mode.TRACKING
 
     def brake(self) -> None:
@@ -90,10 +89,13 @@ class Body:
         rise_s = RISE_S_PER_M * abs(self._rise_m) + 1.0
         times = np.concatenate([[0.0], turn_s + np.linspace(0.0, rise_s, 30), [2 * turn_s + rise_s]])
         ease = np.concatenate([[0.0], 0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, 30)), [1.0]])
-        self._points_m = self.position_m + np.outer(ease * self._rise_m, [0.0, 0.0, 1.0])
-        self._times_s, self._clock_s = times, 0.0
-        self._velocities_mps = np.gradient(self._points_m, times, axis=0)
+        self._set_reference(self.position_m + np.outer(ease * self._rise_m, [0.0, 0.0, 1.0]), times)
         self._turn_left_rad = self.limits.yaw_rate_radps * times[-1]  # turning all the while
+
+    def _set_reference(self, points_m: np.ndarray, times_s: np.ndarray) -> None:
+        """The timed path the PD law tracks from now (its clock at 0), velocities by differences."""
+        self._points_m, self._times_s, self._clock_s = points_m, times_s, 0.0
+        self._velocities_mps = np.gradient(points_m, times_s, axis=0)
 
     # --- state ----------------------------------------------------------------------------------
 
