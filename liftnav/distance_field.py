@@ -167,3 +167,46 @@ def mask_extent(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
             return None
         bounds.append((along[0], along[-1] + 1))
     return np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
+
+
+class SurfaceDistanceField:
+    """Trilinear samples of a distance field given at cell centres: (distance_m (N,), gradient (N, 3))."""
+
+    def __init__(self, distance_m: np.ndarray, origin_world_m: np.ndarray, cell_size_m: float) -> None:
+        self.distance_m = np.asarray(distance_m, np.float64) - cell_size_m * np.sqrt(3) / 2
+        self.origin_world_m = np.asarray(origin_world_m, float)
+        self.cell_size_m = cell_size_m
+
+    def sample(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return trilinear(
+            self.distance_m, np.ascontiguousarray(points, np.float64), self.origin_world_m, self.cell_size_m
+        )
+
+
+@numba.njit(cache=True)
+def trilinear(field, points, origin, cell_size_m):
+    """Values and gradients of a field given at cell centres, clamped at the grid's border cells."""
+    n = points.shape[0]
+    value = np.zeros(n)
+    gradient = np.zeros((n, 3))
+    shape = field.shape
+    for k in range(n):
+        fx = min(max((points[k, 0] - origin[0]) / cell_size_m - 0.5, 0.0), shape[0] - 1.000001)
+        fy = min(max((points[k, 1] - origin[1]) / cell_size_m - 0.5, 0.0), shape[1] - 1.000001)
+        fz = min(max((points[k, 2] - origin[2]) / cell_size_m - 0.5, 0.0), shape[2] - 1.000001)
+        x, y, z = int(fx), int(fy), int(fz)
+        wx, wy, wz = fx - x, fy - y, fz - z
+        c000, c100 = field[x, y, z], field[x + 1, y, z]
+        c010, c110 = field[x, y + 1, z], field[x + 1, y + 1, z]
+        c001, c101 = field[x, y, z + 1], field[x + 1, y, z + 1]
+        c011, c111 = field[x, y + 1, z + 1], field[x + 1, y + 1, z + 1]
+        c00, c10 = c000 + wx * (c100 - c000), c010 + wx * (c110 - c010)
+        c01, c11 = c001 + wx * (c101 - c001), c011 + wx * (c111 - c011)
+        c0, c1 = c00 + wy * (c10 - c00), c01 + wy * (c11 - c01)
+        value[k] = c0 + wz * (c1 - c0)
+        dx0 = (c100 - c000) + wy * ((c110 - c010) - (c100 - c000))
+        dx1 = (c101 - c001) + wy * ((c111 - c011) - (c101 - c001))
+        gradient[k, 0] = (dx0 + wz * (dx1 - dx0)) / cell_size_m
+        gradient[k, 1] = ((c10 - c00) + wz * ((c11 - c01) - (c10 - c00))) / cell_size_m
+        gradient[k, 2] = (c1 - c0) / cell_size_m
+    return value, gradient

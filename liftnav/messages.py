@@ -169,6 +169,7 @@ class RobotPose(Message):
     robot_id: Id
     stamp_ns: Annotated[int, Field(ge=0)]
     world_from_base: Matrix4
+    velocity_world_mps: Vec3 | None = Field(None, description="the base's velocity, when the robot knows it")
 
 
 class MapSlices(Message):
@@ -261,7 +262,11 @@ class PlanRequest(Message):
     """Plan from start to a goal given as a position (`goal_world_m`), as an object the caller
     resolved (`goal_object`; `goal_world_m` is then its centroid unless given), or as the id of an
     object in the robot's registry (`goal_object_id`, resolved by the planner). An object goal is
-    planned to its approach point, or to its centroid with `goal_mode="centroid"` (the paper's)."""
+    planned to its approach point, or to its centroid with `goal_mode="centroid"` (the paper's).
+    `goal_mode="explore"` needs no goal: the planner picks the next frontier to look around at
+    (services/planner/frontiers.py): one within `explore_band_world_m` (z from, to), its viewpoint
+    not near one already `visited_world_m`. A robot in motion is planned for from its
+    velocity `start_velocity_world_mps`: the trajectory starts at that speed."""
 
     SCHEMA: ClassVar[str] = "liftnav.PlanRequest/1"
     robot_id: Id
@@ -270,14 +275,20 @@ class PlanRequest(Message):
     goal_world_m: Vec3 | None = None
     goal_object: ObjectInstance | None = None
     goal_object_id: Annotated[int, Field(ge=0)] | None = None
-    goal_mode: Literal["approach", "centroid"] = "approach"
+    goal_mode: Literal["approach", "centroid", "explore"] = "approach"
     timeout_s: Annotated[float, Field(gt=0, le=60)] = 5.0
+    start_velocity_world_mps: Vec3 | None = None
+    explore_band_world_m: tuple[FiniteFloat, FiniteFloat] | None = None
+    visited_world_m: Annotated[list[Vec3], Field(max_length=1000)] = []
 
     @model_validator(mode="after")
     def _one_goal(self) -> Self:
         if self.goal_object is not None and self.goal_object_id is not None:
             raise ValueError("give goal_object or goal_object_id, not both")
-        if self.goal_world_m is None and self.goal_object is None and self.goal_object_id is None:
+        has_goal = not (self.goal_world_m is None and self.goal_object is None and self.goal_object_id is None)
+        if self.goal_mode == "explore" and has_goal:
+            raise ValueError("an explore request picks its own goal: give no goal_world_m, goal_object, goal_object_id")
+        if self.goal_mode != "explore" and not has_goal:
             raise ValueError("a plan request needs a goal: goal_world_m, goal_object or goal_object_id")
         return self
 
@@ -298,6 +309,7 @@ REASON_CODES = (
     "unknown_object",
     "busy",
     "internal_error",
+    "no_frontier",  # an explore request: no frontier is left that the robot can reach
 )
 # Nav2's nav2_msgs/action/ComputePathToPose error codes for our reasons (0: none), so that a ROS 2
 # client can branch as it does on Nav2's planner server; a reason without a counterpart is UNKNOWN.
@@ -339,6 +351,11 @@ class PlanReply(Message):
         None, description="least distance from the map's surfaces along the whole trajectory, sampled every <= 2 cm"
     )
     verified: bool = Field(False, description="min_clearance_m keeps the robot radius: safe to fly in this map")
+    robot_radius_m: FiniteFloat | None = Field(None, description="the radius `verified` was checked against")
+    frontiers_world_m: ArrayBlob | None = Field(
+        None, description="explore: (F, 3) float64 centroids of the frontiers left, the one planned to first"
+    )
+    explored_m3: FiniteFloat | None = Field(None, description="explore: the volume the map knows (free or occupied)")
     nav2_error_code: int = Field(0, description="Nav2 ComputePathToPose error code of `reason` (0: none)")
 
     @model_validator(mode="before")
@@ -356,7 +373,10 @@ class PlanReply(Message):
 
 
 class Trajectory(Message):
-    """The trajectory a robot should follow now."""
+    """The trajectory a robot should follow now. Its time 0 is the robot's state at
+    `start_stamp_ns` (the pose it was planned from): a robot in motion joins it at its time now.
+    With `look_around_at_end` (an exploration's frontier) the robot looks around on arrival and
+    reports `arrived` once it has."""
 
     SCHEMA: ClassVar[str] = "liftnav.Trajectory/1"
     robot_id: Id
@@ -364,6 +384,8 @@ class Trajectory(Message):
     planner: str
     points_world_m: ArrayBlob
     times_s: ArrayBlob
+    start_stamp_ns: Annotated[int, Field(ge=0)] | None = None
+    look_around_at_end: bool = False
 
 
 class GoalProgress(Message):

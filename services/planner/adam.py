@@ -6,7 +6,8 @@ import time
 
 import numpy as np
 
-from services.planner.costs import CostParams, SurfaceDistanceField
+from liftnav.distance_field import SurfaceDistanceField
+from services.planner.costs import CostParams
 
 
 def configure_torch(threads: int = 1) -> None:

@@ -14,10 +14,9 @@ import numba
 import numpy as np
 from scipy import ndimage
 
-from liftnav.distance_field import distance_to_obstacles_m
+from liftnav.distance_field import SurfaceDistanceField, distance_to_obstacles_m
 from liftnav.messages import MapSlices
 from services.planner import astar
-from services.planner.costs import SurfaceDistanceField
 
 
 @dataclass(frozen=True)
@@ -42,6 +41,7 @@ class InflatedGrid:
         """states and distance_m: (nx, ny, nz) MapSlices states and distances to the nearest obstacle cell centre."""
         self.origin_world_m = np.asarray(origin_world_m, float)
         self.cell_size_m = cell_size_m
+        self.states = states  # the map's own (exploration's frontiers)
         self.shape = states.shape
         half_diagonal_m = cell_size_m * np.sqrt(3) / 2
         self.blocked = distance_m - half_diagonal_m < params.inflation_m

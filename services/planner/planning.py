@@ -16,6 +16,12 @@ then timed time-optimally under v_max and a_max (timing.py, time_optimal.py), an
 clearance from the map along the whole trajectory, every <= 2 cm (`min_clearance_m`; `verified`
 when it keeps the robot radius).
 
+A robot replanned in motion (a start velocity v) first carries on straight along v for its
+braking distance |v|^2 / (2 a_max) (CARRY_MARGIN more): whatever the new path does, the robot
+can follow it from its speed, slowing into the turn onto it within a_max; the trajectory is timed
+from that speed. An exploration's plan (plan_exploration) goes to the first frontier's viewpoint
+it reaches (frontiers.py).
+
 Steps 4 and 5 are the profile's (profiles.py): `astar-seed` answers with the A* path pruned by
 line of sight, its ends as in 5. A plan query names its goal as a point or as an object of the
 robot's registry (resolve_goal).
@@ -31,12 +37,18 @@ from services.planner.approach import approach_cell
 from services.planner.astar import SearchTimeout, astar
 from services.planner.escape import start_way_out
 from services.planner.failures import PlanFailure
+from services.planner.frontiers import Frontier, explored_m3, find_frontiers, geodesic_distance_m
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.profiles import PROFILES, PlannerProfile, profile_named
+from services.planner.time_optimal import time_optimal_times_s
 from services.planner.trajectory import PathJob, PlannedPath, trajectory_clearance_m
 
-__all__ = ["PlanFailure", "PlannedPath", "PlannerParams", "plan_path", "resolve_goal", "warm_up"]
+__all__ = ["PlanFailure", "PlannedPath", "PlannerParams", "plan_exploration", "plan_path", "resolve_goal", "warm_up"]
 MAX_POCKETS = 3  # free regions around the start tried in turn for an object's approach point
+MOVING_MPS = 0.05  # a start slower than this is planned from rest
+CARRY_MARGIN = 1.1  # the straight carry-on of a moving start: its braking distance times this
+CARRY_SPACING_M = 0.02
+MAX_FRONTIER_TRIES = 4  # frontiers planned to in turn before an exploration's plan gives up
 
 
 @dataclass(frozen=True)
@@ -111,15 +123,19 @@ def plan_path(
     params: PlannerParams,
     goal_box_world_m: tuple[np.ndarray, np.ndarray] | None = None,
     deadline_s: float | None = None,
+    start_velocity_world_mps=None,
 ) -> PlannedPath:
     """Plans to goal_world_m, or with goal_box_world_m to the approach point of that box (its
-    centre being goal_world_m). Raises PlanFailure with a reason code when there is no path."""
+    centre being goal_world_m); from start_velocity_world_mps when the robot moves. Raises
+    PlanFailure with a reason code when there is no path."""
     profile = profile_named(params.profile)
     stage_ms: dict[str, float] = {}
     clock = time.perf_counter()
-    start = np.asarray(start_world_m, float)
     goal = np.asarray(goal_world_m, float)
-    _check_inside(grid, start, "start", "start_outside_map")
+    _check_inside(grid, np.asarray(start_world_m, float), "start", "start_outside_map")
+    carry, start_speed = carry_on(start_world_m, start_velocity_world_mps, params.a_max_mps2)
+    start = carry[-1]
+    _check_inside(grid, start, "start (after carrying on for the braking distance)", "start_outside_map")
     escapes = profile.start_escape
     approach = dict(approach_max_m=params.approach_max_m)
     way_out = start[None]  # the polyline flown before the planned path, ending where that starts
@@ -170,7 +186,7 @@ def plan_path(
         stage_ms["prune"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
     job = PathJob(
         grid,
-        way_out,
+        np.vstack([carry[:-1], way_out]),
         skeleton,
         goal,
         robot_radius_m=params.grid.robot_radius_m,
@@ -182,6 +198,10 @@ def plan_path(
         stage_ms=stage_ms,
     )
     path = profile.path(job)
+    if start_speed > 0:
+        path.times_s = time_optimal_times_s(
+            path.points_world_m, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2, start_speed_mps=start_speed
+        )
     path.goal_world_m, path.stage_ms = goal, stage_ms
     path.search = SEARCHES[search].format(factor=profile.corridor_factor)
     clock = time.perf_counter()
@@ -190,6 +210,61 @@ def plan_path(
     path.verified = path.min_clearance_m >= params.grid.robot_radius_m
     stage_ms["check"] = (time.perf_counter() - clock) * 1000
     return path
+
+
+def carry_on(start_world_m, velocity_world_mps, a_max_mps2: float) -> tuple[np.ndarray, float]:
+    """(the straight polyline (K, 3) a robot moving at velocity flies from start while it can
+    still brake, its speed): the start alone, and 0, for a robot at rest."""
+    start = np.asarray(start_world_m, float)
+    velocity = np.zeros(3) if velocity_world_mps is None else np.asarray(velocity_world_mps, float)
+    speed = float(np.linalg.norm(velocity))
+    if speed < MOVING_MPS:
+        return start[None], 0.0
+    length_m = CARRY_MARGIN * speed**2 / (2 * a_max_mps2)
+    steps = max(2, int(np.ceil(length_m / CARRY_SPACING_M)) + 1)
+    return start + np.outer(np.linspace(0.0, length_m, steps), velocity / speed), speed
+
+
+def plan_exploration(
+    grid: InflatedGrid,
+    start_world_m,
+    *,
+    params: PlannerParams,
+    z_band_world_m: tuple[float, float],
+    visited_world_m: np.ndarray,
+    deadline_s: float | None = None,
+    start_velocity_world_mps=None,
+) -> tuple[PlannedPath, list[Frontier]]:
+    """(the path to the first frontier's viewpoint that plans, the frontiers from it on); PlanFailure
+    no_frontier when none is left, or none of the first MAX_FRONTIER_TRIES plans."""
+    carry, _ = carry_on(start_world_m, start_velocity_world_mps, params.a_max_mps2)
+    _check_inside(grid, carry[-1], "start", "start_outside_map")
+    start_cell = grid.nearest_free(grid.cell_of(carry[-1]), max_distance_m=params.escape_max_m)
+    known_m3 = explored_m3(grid.states, grid.cell_size_m)
+    frontiers = [] if start_cell is None else find_frontiers(
+        grid, grid.states, start_cell, z_band_world_m=z_band_world_m, visited_world_m=visited_world_m
+    )  # fmt: skip
+    failures = []
+    for index, frontier in enumerate(frontiers[:MAX_FRONTIER_TRIES]):
+        try:
+            path = plan_path(
+                grid,
+                start_world_m,
+                frontier.viewpoint_world_m,
+                params=params,
+                deadline_s=deadline_s,
+                start_velocity_world_mps=start_velocity_world_mps,
+            )
+        except PlanFailure as failure:
+            failures.append(f"{np.round(frontier.viewpoint_world_m, 2).tolist()}: {failure.reason}")
+            continue
+        return path, frontiers[index:]
+    tried = f"; planning to the nearest failed ({', '.join(failures)})" if failures else ""
+    raise PlanFailure(
+        "no_frontier",
+        f"no frontier the robot can reach is left between z {z_band_world_m[0]:.2f} and {z_band_world_m[1]:.2f} m "
+        f"(the map knows {known_m3:.1f} m^3){tried}",
+    )
 
 
 def _search(grid: InflatedGrid, start_cell, goal_cell, profile: PlannerProfile, deadline_s):
@@ -248,12 +323,13 @@ def _corridor_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, wei
 
 
 def warm_up(profiles=tuple(PROFILES)) -> None:
-    """Compiles (or loads from numba's cache) the search, the cost and the pruning, and
-    initialises torch for the paper profile, so that no query pays for it: a plan around a
-    pillar in a 1.5 m box."""
+    """Compiles (or loads from numba's cache) the search, the cost, the pruning and exploration's
+    distances, and initialises torch for the paper profile, so that no query pays for it: a plan
+    around a pillar in a 1.5 m box."""
     states = np.full((30, 30, 20), MapSlices.FREE, np.uint8)
     states[12:18, 12:18, :] = MapSlices.OCCUPIED
     states[[0, -1], :, :] = states[:, [0, -1], :] = states[:, :, [0, -1]] = MapSlices.OCCUPIED
     grid = InflatedGrid.from_states(states, np.zeros(3), 0.05, GridParams())
     for profile in profiles:
         plan_path(grid, [0.35, 0.75, 0.5], [1.15, 0.75, 0.5], params=PlannerParams(profile=profile))
+    geodesic_distance_m(grid.blocked, grid.cell_of([0.35, 0.75, 0.5]), grid.cell_size_m)  # exploration's

@@ -3,9 +3,14 @@ registry (the service wires the bus to it; tests call it in-process)."""
 
 import time
 
+import numpy as np
+
 from liftnav.messages import ArrayBlob, ObjectInstance, PlanReply, PlanRequest
+from services.planner.frontiers import explored_m3
 from services.planner.grid import InflatedGrid
-from services.planner.planning import PlanFailure, PlannerParams, plan_path, resolve_goal
+from services.planner.planning import PlanFailure, PlannerParams, plan_exploration, plan_path, resolve_goal
+
+EXPLORE_BAND_M = 0.5  # an exploration without a band explores this far below and above the start
 
 
 def answer(
@@ -30,17 +35,39 @@ def answer(
             **common,
         )
     map_version, grid = mapped
+    common["robot_radius_m"] = params.grid.robot_radius_m
+    exploration = {}
     try:
-        goal_world_m, goal_box = resolve_goal(request, objects)
-        path = plan_path(
-            grid,
-            request.start_world_m,
-            goal_world_m,
-            params=params,
-            goal_box_world_m=goal_box,
-            deadline_s=deadline_s,
-        )
+        if request.goal_mode == "explore":
+            z = request.start_world_m[2]
+            band = request.explore_band_world_m or (z - EXPLORE_BAND_M, z + EXPLORE_BAND_M)
+            path, frontiers = plan_exploration(
+                grid,
+                request.start_world_m,
+                params=params,
+                z_band_world_m=band,
+                visited_world_m=np.asarray(request.visited_world_m, float).reshape(-1, 3),
+                deadline_s=deadline_s,
+                start_velocity_world_mps=request.start_velocity_world_mps,
+            )
+            exploration = {
+                "frontiers_world_m": ArrayBlob.from_array(np.array([f.centroid_world_m for f in frontiers])),
+                "explored_m3": explored_m3(grid.states, grid.cell_size_m),
+            }
+        else:
+            goal_world_m, goal_box = resolve_goal(request, objects)
+            path = plan_path(
+                grid,
+                request.start_world_m,
+                goal_world_m,
+                params=params,
+                goal_box_world_m=goal_box,
+                deadline_s=deadline_s,
+                start_velocity_world_mps=request.start_velocity_world_mps,
+            )
     except PlanFailure as failure:
+        if failure.reason == "no_frontier":
+            exploration = {"explored_m3": explored_m3(grid.states, grid.cell_size_m)}
         return PlanReply(
             ok=False,
             reason=failure.reason,
@@ -48,6 +75,7 @@ def answer(
             map_version=map_version,
             planning_time_ms=(time.monotonic() - started_s) * 1000,
             **common,
+            **exploration,
         )
     return PlanReply(
         ok=True,
@@ -71,4 +99,6 @@ def answer(
         request_id=request.request_id,
         planner=path.planner,
         fallback_reason=path.fallback_reason,
+        robot_radius_m=params.grid.robot_radius_m,
+        **exploration,
     )

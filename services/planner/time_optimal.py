@@ -1,4 +1,5 @@
-"""Time-optimal timing of a fixed path under |v| <= v_max and |a| <= a_max, from rest to rest.
+"""Time-optimal timing of a fixed path under |v| <= v_max and |a| <= a_max, from rest (or from a
+given start speed: a robot replanned in motion) to rest.
 
 Along a path parameterised by arclength s with curvature k(s), the acceleration is
 a = s'' t + k s'^2 n (tangential and normal parts), so |a| <= a_max bounds the speed by the
@@ -22,8 +23,11 @@ import numba
 import numpy as np
 
 
-def time_optimal_times_s(points_world_m: np.ndarray, *, v_max_mps: float, a_max_mps2: float) -> np.ndarray:
-    """(N,) seconds at which the path's points (N, 3) are reached, at rest at both ends."""
+def time_optimal_times_s(
+    points_world_m: np.ndarray, *, v_max_mps: float, a_max_mps2: float, start_speed_mps: float = 0.0
+) -> np.ndarray:
+    """(N,) seconds at which the path's points (N, 3) are reached, from start_speed_mps at the
+    first (no faster than braking into the path's end allows) to rest at the last."""
     if not (v_max_mps > 0 and a_max_mps2 > 0):
         raise ValueError(f"v_max and a_max must be positive, got {v_max_mps} and {a_max_mps2}")
     points = np.ascontiguousarray(points_world_m, np.float64)
@@ -31,7 +35,7 @@ def time_optimal_times_s(points_world_m: np.ndarray, *, v_max_mps: float, a_max_
         raise ValueError(f"a path to time needs (N >= 2, 3) points, got shape {points.shape}")
     if not np.all(np.isfinite(points)):
         raise ValueError("the path to time has non-finite points")
-    return _times(points, float(v_max_mps), float(a_max_mps2))
+    return _times(points, float(v_max_mps), float(a_max_mps2), float(min(max(start_speed_mps, 0.0), v_max_mps)))
 
 
 def speeds_mps(points_world_m: np.ndarray, times_s: np.ndarray) -> np.ndarray:
@@ -43,7 +47,7 @@ def speeds_mps(points_world_m: np.ndarray, times_s: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _times(points, v_max, a_max):
+def _times(points, v_max, a_max, start_speed):
     n = points.shape[0]
     ds = np.zeros(n - 1)
     for i in range(n - 1):
@@ -62,10 +66,10 @@ def _times(points, v_max, a_max):
     limit = np.empty(n)
     for i in range(n):
         limit[i] = v_max if curvature[i] <= a_max / v_max**2 else np.sqrt(a_max / curvature[i])
-    limit[0] = 0.0
+    limit[0] = start_speed
     limit[n - 1] = 0.0
     forward = np.empty(n)
-    forward[0] = 0.0
+    forward[0] = start_speed
     for i in range(n - 1):
         forward[i + 1] = min(limit[i + 1], _reachable(forward[i], max(curvature[i], curvature[i + 1]), ds[i], a_max))
     speed = np.empty(n)

@@ -4,12 +4,12 @@ gradient against finite differences, and clearance around a pillar for both prof
 import numpy as np
 import pytest
 
-from liftnav.distance_field import distance_to_obstacles_m
+from liftnav.distance_field import SurfaceDistanceField, distance_to_obstacles_m
 from liftnav.messages import MapSlices
 from liftnav.polyline import path_length_m, resample
 from services.planner.astar import astar
 from services.planner.bspline import basis_matrices
-from services.planner.costs import CostParams, SurfaceDistanceField, cost_and_gradient
+from services.planner.costs import CostParams, cost_and_gradient
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.spline_optimizer import FAST, PAPER, optimise_spline
 from tests.conftest import box_room_states

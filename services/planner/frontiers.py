@@ -1,0 +1,136 @@
+"""Frontiers for exploration (issue 19): where a robot should go to look for what it has not seen.
+
+A frontier cell is a FREE cell of the map with an UNKNOWN face neighbour (Yamauchi 1997), inside
+the band of heights the robot explores; frontier cells are clustered 26-connected and a cluster
+of fewer than MIN_FRONTIER_CELLS is noise (a pocket behind a chair leg). A cluster's viewpoint is
+the free cell of the inflated grid within VIEW_M of one of its cells that the robot reaches by
+the shortest path (Dijkstra over the 26-connected free cells from the start, the path length in
+metres), leaving out cells within VISITED_M of a viewpoint already looked around at: whatever
+stayed unknown from there cannot be seen from there, and each visit rules out a ball, so an
+exploration ends. The frontiers are taken nearest by path first (to PATH_BUCKET_M), the larger
+(the information gain: how much unknown boundary one look-around can resolve) on a tie.
+"""
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from liftnav.compiled import numba
+from liftnav.messages import MapSlices
+from services.planner.grid import InflatedGrid
+
+MIN_FRONTIER_CELLS = 30  # 0.075 m^2 of boundary at 5 cm cells
+VIEW_M = 0.4  # a viewpoint lies this close to its frontier
+VISITED_M = 0.5  # no viewpoint this close to one already visited
+PATH_BUCKET_M = 0.5  # paths this close in length tie, and the larger frontier goes first
+_FACES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
+
+
+@dataclass(frozen=True)
+class Frontier:
+    centroid_world_m: np.ndarray  # (3,)
+    cells: int  # its size: the information gain
+    viewpoint_world_m: np.ndarray  # (3,) where the robot looks around
+    path_m: float  # the shortest free path to the viewpoint
+
+
+def frontier_cells(states: np.ndarray, z_band_cells: tuple[int, int]) -> np.ndarray:
+    """(nx, ny, nz) bool: FREE cells with an UNKNOWN face neighbour, z index within the band."""
+    free, unknown = states == MapSlices.FREE, states == MapSlices.UNKNOWN
+    padded = np.pad(unknown, 1)
+    touches = np.zeros_like(free)
+    nx, ny, nz = states.shape
+    for dx, dy, dz in _FACES:
+        touches |= padded[1 + dx : 1 + dx + nx, 1 + dy : 1 + dy + ny, 1 + dz : 1 + dz + nz]
+    frontier = free & touches
+    lo, hi = max(z_band_cells[0], 0), min(z_band_cells[1], nz - 1)
+    frontier[:, :, :lo] = False
+    frontier[:, :, hi + 1 :] = False
+    return frontier
+
+
+def explored_m3(states: np.ndarray, cell_size_m: float) -> float:
+    """The volume the map knows: free or occupied."""
+    return float(np.count_nonzero(states != MapSlices.UNKNOWN)) * cell_size_m**3
+
+
+def find_frontiers(
+    grid: InflatedGrid,
+    states: np.ndarray,
+    start_cell: tuple[int, int, int],
+    *,
+    z_band_world_m: tuple[float, float],
+    visited_world_m: np.ndarray,
+) -> list[Frontier]:
+    """The frontiers the robot can reach from start_cell, in the order to visit them."""
+    z_lo, z_hi = (int(np.floor((z - grid.origin_world_m[2]) / grid.cell_size_m)) for z in z_band_world_m)
+    frontier = frontier_cells(states, (z_lo, z_hi))
+    labels, count = ndimage.label(frontier, structure=np.ones((3, 3, 3), bool))
+    if count == 0:
+        return []
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    path_m = geodesic_distance_m(grid.blocked, start_cell, grid.cell_size_m)
+    # Each reachable cell's nearest frontier cell (and so its cluster), within VIEW_M.
+    to_frontier, nearest = ndimage.distance_transform_edt(~frontier, return_indices=True)
+    candidates = np.isfinite(path_m) & (to_frontier * grid.cell_size_m <= VIEW_M)
+    cells = np.argwhere(candidates)
+    if len(visited_world_m):
+        centres = grid.centres(cells)
+        gap = np.linalg.norm(centres[:, None, :] - np.asarray(visited_world_m)[None], axis=2).min(axis=1)
+        cells = cells[gap > VISITED_M]
+    cluster = labels[tuple(nearest[:, cells[:, 0], cells[:, 1], cells[:, 2]])]
+    frontiers = []
+    for label in np.unique(cluster):
+        if sizes[label] < MIN_FRONTIER_CELLS:
+            continue
+        mine = cells[cluster == label]
+        distances = path_m[mine[:, 0], mine[:, 1], mine[:, 2]]
+        best = int(np.argmin(distances))
+        members = np.argwhere(labels == label)
+        frontiers.append(
+            Frontier(
+                centroid_world_m=grid.centres(members).mean(axis=0),
+                cells=int(sizes[label]),
+                viewpoint_world_m=grid.centres(mine[best]),
+                path_m=float(distances[best]),
+            )
+        )
+    frontiers.sort(key=lambda f: (round(f.path_m / PATH_BUCKET_M), -f.cells))
+    return frontiers
+
+
+def geodesic_distance_m(blocked: np.ndarray, start_cell: tuple[int, int, int], cell_size_m: float) -> np.ndarray:
+    """(nx, ny, nz) float64: the shortest 26-connected path through free cells from start_cell
+    (steps of 1, sqrt 2, sqrt 3 cells), inf where none reaches."""
+    return _dijkstra(blocked, np.asarray(start_cell, np.int64)) * cell_size_m
+
+
+@numba.njit(cache=True)
+def _dijkstra(blocked, start):
+    nx, ny, nz = blocked.shape
+    distance = np.full(blocked.shape, np.inf)
+    if blocked[start[0], start[1], start[2]]:
+        return distance
+    distance[start[0], start[1], start[2]] = 0.0
+    heap = [(0.0, start[0], start[1], start[2])]
+    steps = np.array([1.0, np.sqrt(2.0), np.sqrt(3.0)])
+    while heap:
+        d, x, y, z = heapq.heappop(heap)
+        if d > distance[x, y, z]:
+            continue
+        for dx in range(-1, 2):
+            for dy in range(-1, 2):
+                for dz in range(-1, 2):
+                    axes = abs(dx) + abs(dy) + abs(dz)
+                    if axes == 0:
+                        continue
+                    u, v, w = x + dx, y + dy, z + dz
+                    if u < 0 or v < 0 or w < 0 or u >= nx or v >= ny or w >= nz or blocked[u, v, w]:
+                        continue
+                    candidate = d + steps[axes - 1]
+                    if candidate < distance[u, v, w]:
+                        distance[u, v, w] = candidate
+                        heapq.heappush(heap, (candidate, u, v, w))
+    return distance
