@@ -161,6 +161,7 @@ def _sim_robot(args) -> None:
 
     from liftnav.bus import ZenohSettings, open_session
     from liftnav.sim.robot import SimRobot, SimRobotSettings
+    from liftnav.sim.world_edits import load_script
     from liftnav.sim.worlds import build_world
 
     settings = SimRobotSettings(
@@ -168,7 +169,9 @@ def _sim_robot(args) -> None:
         camera_pitch_rad=float(np.deg2rad(args.pitch_deg)), look_around_turns=args.look_around_turns,
         look_around_rise_m=args.look_around_rise_m,
     )  # fmt: skip
-    robot = SimRobot(build_world(args.world), settings)
+    script = load_script(Path(args.script)) if args.script else ()
+    world = build_world(args.world, up_axis=None if args.up_axis == "auto" else args.up_axis)
+    robot = SimRobot(world, settings, script=script)
     session = open_session(ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen))
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -424,6 +427,10 @@ def build_parser() -> argparse.ArgumentParser:
     robot.add_argument("--look-around-turns", type=float, default=1.0, help="turns in place at the start (0: none)")
     robot.add_argument("--look-around-rise-m", type=float, default=0.3, help="how far it rises while it looks around")
     robot.add_argument("--seconds", type=_positive_float, default=None, help="stop after this long (default: Ctrl-C)")
+    robot.add_argument(
+        "--script", default=None, help="a JSON list of world edits to make as it runs (liftnav/sim/world_edits.py)"
+    )
+    _add_up_axis_argument(robot, "a world folder's up axis (auto: its world.json says, else z)")
     _add_bus_arguments(robot)
     robot.set_defaults(func=_sim_robot)
 

@@ -66,6 +66,11 @@ def trajectory(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/trajectory"
 
 
+def sim_edit(robot_id: str) -> str:
+    """Queryable: a simulated robot's world changed now (liftnav/sim/world_edits.py, JSON)."""
+    return f"{PREFIX}/{robot_id}/sim/edit"
+
+
 def alive(service: str, instance: str) -> str:
     """Liveliness token of one running service instance (`@` chunks match only literally)."""
     return f"{PREFIX}/@alive/{service}/{instance}"

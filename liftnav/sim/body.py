@@ -53,15 +53,17 @@ class Body:
 
     # --- commands -------------------------------------------------------------------------------
 
-    def follow(self, points_world_m: np.ndarray, times_s: np.ndarray) -> None:
-        """Flies this trajectory from its time 0 on (it starts where the body is: a planner plans
-        from the body's pose); replaces whatever the body was doing."""
+    def follow(self, points_world_m: np.ndarray, times_s: np.ndarray, *, join_at_s: float = 0.0) -> None:
+        """Flies this trajectory from its time join_at_s on (it starts where the body was when it
+        was planned from its pose: a body in motion joins it that much later); replaces whatever
+        the body was doing."""
         points, times = np.asarray(points_world_m, np.float64), np.asarray(times_s, np.float64)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2 or len(times) != len(points):
             raise ValueError(f"a trajectory needs (N >= 2, 3) points and N times, got {points.shape}, {times.shape}")
         if np.any(np.diff(times) <= 0):
             raise ValueError("a trajectory's times must increase")
         self._set_reference(points, times - times[0])
+        self._clock_s = float(np.clip(join_at_s, 0.0, self._times_s[-1]))
         self._turn_left_rad = 0.0
         self.mode = Mode.TRACKING
 

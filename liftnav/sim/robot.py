@@ -4,11 +4,15 @@ renders colour, depth and instance ids (the `sim` detector's input) and publishe
 pose at 10 Hz, so what it sees while it flies updates the map and the registry. It starts with a
 look-around (a turn in place, a rise of 0.3 m and another turn: the lifter confirms only what two
 camera positions saw) and a ground-truth monitor records every moment it comes closer than its radius
-to the world's mesh.
+to the world's mesh. A trajectory planned while it moved starts at the pose it was planned from:
+the body joins it at the time that passed since (at most MAX_JOIN_S). A trajectory to an
+exploration's frontier ends in a look-around, and it reports `arrived` once that is done. Its world
+can change while it runs (world_edits.py: a script, or the `sim/edit` queryable).
 
 Its clock is the wall clock: the body is stepped by the time that passed (in steps of at most
 PHYSICS_STEP_S), a frame is rendered and published every 1/rate_hz of it."""
 
+import json
 import logging
 import threading
 import time
@@ -27,11 +31,13 @@ from liftnav.sim.body import Body, BodyLimits, Mode
 from liftnav.sim.collision_monitor import CollisionMonitor
 from liftnav.sim.render import Renderer, default_intrinsics
 from liftnav.sim.world import World
+from liftnav.sim.world_edits import WorldEdit, apply_edit, parse_edit
 
 log = logging.getLogger(__name__)
 
 PHYSICS_STEP_S = 0.02
 DEPTH_SCALE_PER_M = 1000.0  # millimetres in the depth PNG
+MAX_JOIN_S = 1.0  # a trajectory planned from an older pose than this is joined this far in
 
 
 @dataclass(frozen=True)
@@ -50,6 +56,14 @@ class SimRobotSettings:
     arrival_tolerance_m: float = 0.15  # arrived: at rest this close to the end of the goal's trajectory
 
 
+@dataclass
+class FlownGoal:
+    goal_id: str
+    end_world_m: np.ndarray  # its trajectory's end
+    look_around_at_end: bool = False
+    looking_around: bool = False  # the look-around at the end has begun
+
+
 def start_position(world: World) -> np.ndarray:
     """The first camera station, at the camera path's height: free space in every built-in world."""
     x, y, _ = world.camera_stations[0]
@@ -57,37 +71,73 @@ def start_position(world: World) -> np.ndarray:
 
 
 class SimRobot:
-    def __init__(self, world: World, settings: SimRobotSettings, *, position_m=None) -> None:
-        self.world = world
+    def __init__(self, world: World, settings: SimRobotSettings, *, position_m=None, script=()) -> None:
         self.settings = settings
         self.body = Body(start_position(world) if position_m is None else position_m, limits=settings.limits)
         self.intrinsics = default_intrinsics(settings.width_px, settings.height_px)
-        self.renderer = Renderer(world)
-        vertices, triangles, _ = world.mesh_arrays()
-        self.monitor = CollisionMonitor(SurfaceDistance(vertices, triangles), settings.radius_m)
-        self.labels = world.labels()  # every instance id's label, in every frame (as the dataset readers do)
         self.counters = BusCounters()
         self.clock_s = 0.0
         self.frames_published = 0
         self.trajectories_received = 0
-        self._lock = threading.Lock()  # the body and the goal, between the subscribers and the loop
-        self._goal: tuple[str, np.ndarray] | None = None  # the goal flown (id, its trajectory's end)
+        self.edits_applied = 0
+        self._script: list[WorldEdit] = sorted(script, key=lambda edit: edit.at_s)
+        self._lock = threading.Lock()  # the body, the goal and the world, between the subscribers and the loop
+        self._set_world(world)
+        self.monitor = CollisionMonitor(self._surface, settings.radius_m)
+        self._goal: FlownGoal | None = None
         self._canceled = False
         if settings.look_around_turns > 0:
             self.body.look_around(settings.look_around_turns, rise_m=settings.look_around_rise_m)
         self.monitor.observe(self.body.position_m, 0.0)
 
+    def _set_world(self, world: World) -> None:
+        """The world it renders and is checked against (under the lock, or before the loop runs)."""
+        self.world = world
+        self.renderer = Renderer(world)
+        vertices, triangles, _ = world.mesh_arrays()
+        self._surface = SurfaceDistance(vertices, triangles)
+        self.labels = world.labels()  # every instance id's label, in every frame (as the dataset readers do)
+
+    def edit(self, edit: WorldEdit) -> int:
+        """Changes the world now (the body, the camera and the monitor see it at once); the id of
+        the object added or moved. ValueError when the object to move is not there."""
+        world, object_id = apply_edit(self.world, edit)
+        with self._lock:
+            self._set_world(world)
+            self.monitor.surface = self._surface
+            self.edits_applied += 1
+        log.info("world edited at %.1f s: %s (object %d)", self.clock_s, edit.model_dump(exclude_none=True), object_id)
+        return object_id
+
+    def on_edit_query(self, query) -> None:
+        """The `sim/edit` queryable: one edit (JSON), answered {"object_id": id} or an error sentence."""
+        try:
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            query.reply(str(query.key_expr), json.dumps({"object_id": self.edit(parse_edit(payload))}).encode())
+        except ValueError as exc:
+            self.counters.count("dropped", str(query.key_expr))
+            log.warning("refused a world edit: %s", exc)
+            query.reply_err(str(exc).encode())
+        finally:
+            query.drop()
+
     def on_trajectory(self, _key: str, trajectory: Trajectory) -> None:
         points, times = trajectory.points_world_m.to_array(), trajectory.times_s.to_array()
         with self._lock:
-            self.body.follow(points, times)
+            join_at_s = 0.0
+            if trajectory.start_stamp_ns is not None and not self.body.at_rest:
+                join_at_s = min(max((time.time_ns() - trajectory.start_stamp_ns) / 1e9, 0.0), MAX_JOIN_S)
+            self.body.follow(points, times, join_at_s=join_at_s)
             self.trajectories_received += 1
-            self._goal, self._canceled = (trajectory.goal_id, points[-1]), False
-        log.info("following goal %s's trajectory: %d points, %.1f s", trajectory.goal_id, len(points), times[-1])
+            self._goal = FlownGoal(trajectory.goal_id, points[-1], look_around_at_end=trajectory.look_around_at_end)
+            self._canceled = False
+        then = ", then looking around" if trajectory.look_around_at_end else ""
+        log.info("following goal %s's trajectory: %d points, %.1f s, joined at %.2f s%s", trajectory.goal_id,
+                 len(points), times[-1], join_at_s, then)  # fmt: skip
 
     def on_cancel(self, _key: str, cancel: GoalCancel) -> None:
         with self._lock:
-            if self._goal is None or self._goal[0] != cancel.goal_id:
+            if self._goal is None or self._goal.goal_id != cancel.goal_id:
                 return
             self.body.brake()
             self._canceled = True
@@ -95,25 +145,29 @@ class SimRobot:
 
     def progress(self, stamp_ns: int) -> GoalProgress | None:
         """The goal's progress now (None when none is flown); after its arrival or its stop is
-        reported once, the goal is done."""
+        reported once, the goal is done. A goal that ends in a look-around arrives after it."""
         with self._lock:
-            if self._goal is None:
+            goal = self._goal
+            if goal is None:
                 return None
-            goal_id, end = self._goal
             body = self.body
             remaining = body.remaining_path()  # along the trajectory while it flies it, else straight to its end
-            straight_m = float(np.linalg.norm(end - body.position_m))
+            straight_m = float(np.linalg.norm(goal.end_world_m - body.position_m))
             distance_m = float(arclength_m(remaining)[-1]) if len(remaining) > 1 else straight_m
             state = "executing"
             if body.mode is Mode.IDLE and body.at_rest:
                 if self._canceled:
                     state = "stopped"
-                elif straight_m <= self.settings.arrival_tolerance_m:
-                    state = "arrived"
+                elif goal.look_around_at_end and not goal.looking_around:
+                    settings = self.settings
+                    body.look_around(settings.look_around_turns, rise_m=settings.look_around_rise_m)
+                    goal.looking_around = True
+                elif straight_m <= self.settings.arrival_tolerance_m or goal.looking_around:
+                    state = "arrived"  # after a look-around (which rises): where it looked from
             if state != "executing":
                 self._goal = None
             return GoalProgress(
-                robot_id=self.settings.robot_id, goal_id=goal_id, stamp_ns=stamp_ns, state=state,
+                robot_id=self.settings.robot_id, goal_id=goal.goal_id, stamp_ns=stamp_ns, state=state,
                 distance_remaining_m=distance_m, eta_s=body.remaining_s(), position_world_m=tuple(body.position_m),
             )  # fmt: skip
 
@@ -133,7 +187,9 @@ class SimRobot:
         with self._lock:
             world_from_camera = self.body.world_from_camera(self.settings.camera_pitch_rad)
             world_from_base = self.body.world_from_base()
-        rendered = self.renderer.render(world_from_camera, self.intrinsics)
+            velocity = self.body.velocity_mps.copy()
+            renderer, labels = self.renderer, self.labels
+        rendered = renderer.render(world_from_camera, self.intrinsics)
         ok, color = cv2.imencode(".jpg", cv2.cvtColor(rendered.rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
         if not ok:
             raise RuntimeError("the rendered colour image could not be JPEG-encoded")
@@ -149,9 +205,14 @@ class SimRobot:
             depth_png=encode_png(depth),
             depth_scale_per_m=DEPTH_SCALE_PER_M,
             instance_png=encode_png(rendered.instance),
-            instance_labels=self.labels,
+            instance_labels=labels,
         )
-        pose = RobotPose(robot_id=self.settings.robot_id, stamp_ns=stamp_ns, world_from_base=world_from_base.tolist())
+        pose = RobotPose(
+            robot_id=self.settings.robot_id,
+            stamp_ns=stamp_ns,
+            world_from_base=world_from_base.tolist(),
+            velocity_world_mps=tuple(velocity),
+        )
         return frame, pose
 
     def status(self) -> dict:
@@ -170,6 +231,7 @@ class SimRobot:
             "clock_s": round(self.clock_s, 3),
             "frames_published": self.frames_published,
             "trajectories_received": self.trajectories_received,
+            "world_edits_applied": self.edits_applied,
             **self.monitor.summary(),
             "bus": self.counters.as_dict(),
         }
@@ -185,6 +247,7 @@ class SimRobot:
             progress_pub,
             subscribe(session, keys.trajectory(robot), Trajectory, self.on_trajectory, self.counters),
             subscribe(session, keys.goal_cancel(robot), GoalCancel, self.on_cancel, self.counters),
+            session.declare_queryable(keys.sim_edit(robot), self.on_edit_query),
             declare_status(session, "sim-robot", self.status),
             declare_presence(session, "sim-robot"),  # alive in the fleet's services
         ]
@@ -206,6 +269,8 @@ class SimRobot:
                 now = time.monotonic()
                 self.advance(now - last)
                 last = now
+                while self._script and self._script[0].at_s <= self.clock_s:
+                    self.edit(self._script.pop(0))
         finally:
             for entity in declared:
                 entity.undeclare()
