@@ -46,6 +46,7 @@ class InProcessFleet:
     poses: dict[str, RobotPose] = field(default_factory=dict)
     registries: dict[str, ObjectList] = field(default_factory=dict)
     trajectories: list[Trajectory] = field(default_factory=list)
+    cancels: list[tuple[str, str]] = field(default_factory=list)
     plans: list[PlanRequest] = field(default_factory=list)
     planner: PlannerParams = field(default_factory=PlannerParams)
 
@@ -76,6 +77,10 @@ class InProcessFleet:
         pose = self.poses.get(robot_id)
         return None if pose is None else np.asarray(pose.world_from_base)[:3, 3]
 
+    def state_of(self, robot_id: str) -> tuple[np.ndarray, np.ndarray | None, int]:
+        pose = self.poses[robot_id]  # this fleet's robots stand still
+        return np.asarray(pose.world_from_base)[:3, 3], np.zeros(3), pose.stamp_ns
+
     def registry(self, robot_id: str) -> ObjectList | None:
         return self.registries.get(robot_id)
 
@@ -103,6 +108,9 @@ class InProcessFleet:
 
     def publish_trajectory(self, trajectory: Trajectory) -> None:
         self.trajectories.append(trajectory)
+
+    def publish_cancel(self, robot_id: str, goal_id: str) -> None:
+        self.cancels.append((robot_id, goal_id))
 
     def services(self, timeout_s: float = 1.0) -> list[dict]:
         return []

@@ -14,6 +14,7 @@ from services.gateway.bus_client import GatewayBus, ServiceTimeout, ServiceUnava
 from services.gateway.deps import BusDep
 from services.gateway.goal_store import GoalStore, GoalStoreError
 from services.gateway.limits import BodyLimit
+from services.gateway.navigator import Navigator
 from services.gateway.settings import GatewaySettings
 
 
@@ -31,8 +32,15 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
         path=settings.goals_path,
         on_change=lambda goal: bus.events.publish("goal", goal.model_dump()),
     )
-    bus.on_goal_progress = lambda progress: goals.record_progress(app.state.goals, progress)
     app.state.metrics = metrics.GatewayMetrics(bus)
+    app.state.navigator = Navigator(
+        bus,
+        app.state.goals,
+        observe_plan=lambda planner, outcome, seconds: app.state.metrics.plans.labels(planner, outcome).observe(
+            seconds
+        ),
+    )
+    bus.on_goal_progress = app.state.navigator.on_progress
     app.state.metrics.install(app)
     for module in (goals, objects, fleet, maps, views, events, metrics):
         app.include_router(module.router, dependencies=[Depends(authorize)])

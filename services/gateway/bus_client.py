@@ -67,6 +67,8 @@ class GatewayBus:
         self.maps = MapFollower(session, self.counters)
         self._lock = threading.Lock()
         self._poses: dict[str, RobotPose] = {}
+        self._previous_poses: dict[str, RobotPose] = {}
+        self._velocity_estimated: set[str] = set()
         self._heights_m: dict[str, tuple[float, int]] = {}  # per robot: the sum of its poses' z, how many
         self._registries: dict[str, ObjectList] = {}
         self._subscribers = [
@@ -83,6 +85,8 @@ class GatewayBus:
 
     def _on_pose(self, _key: str, message: RobotPose) -> None:
         with self._lock:
+            if message.robot_id in self._poses:
+                self._previous_poses[message.robot_id] = self._poses[message.robot_id]
             self._poses[message.robot_id] = message
             total, count = self._heights_m.get(message.robot_id, (0.0, 0))
             self._heights_m[message.robot_id] = (total + message.world_from_base[2][3], count + 1)
@@ -146,6 +150,22 @@ class GatewayBus:
     def position_of(self, robot_id: str) -> np.ndarray | None:
         pose = self.robots().get(robot_id)
         return None if pose is None else np.asarray(pose.world_from_base)[:3, 3]
+
+    def state_of(self, robot_id: str) -> tuple[np.ndarray, np.ndarray | None, int]:
+        """(position, velocity, the pose's stamp) of the robot's last pose. A robot whose poses
+        carry no velocity gets it from its last two poses (said in the log, once)."""
+        with self._lock:
+            pose, previous = self._poses[robot_id], self._previous_poses.get(robot_id)
+        position = np.asarray(pose.world_from_base)[:3, 3]
+        if pose.velocity_world_mps is not None:
+            return position, np.asarray(pose.velocity_world_mps), pose.stamp_ns
+        if robot_id not in self._velocity_estimated:
+            self._velocity_estimated.add(robot_id)
+            log.info("robot %s publishes no velocity with its poses: replans take it from its last two poses", robot_id)
+        if previous is None or pose.stamp_ns <= previous.stamp_ns:
+            return position, None, pose.stamp_ns
+        seconds = (pose.stamp_ns - previous.stamp_ns) / 1e9
+        return position, (position - np.asarray(previous.world_from_base)[:3, 3]) / seconds, pose.stamp_ns
 
     def wait_at_rest(self, robot_id: str, *, timeout_s: float, still_m: float = 0.01, over_s: float = 0.3) -> bool:
         """Waits until the robot's pose has moved less than still_m over over_s; False after timeout_s."""

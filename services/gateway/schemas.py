@@ -60,7 +60,7 @@ class ObjectOut(BaseModel):
 class Target(BaseModel):
     object_id: int | None
     label: str | None
-    position: list[float]
+    position: list[float] | None = Field(description="the object's centroid or the goal's point; none while exploring")
 
 
 class TrajectoryOut(BaseModel):
@@ -68,8 +68,9 @@ class TrajectoryOut(BaseModel):
     times_s: list[float]
 
 
-# succeeded: planned, the trajectory handed to the robot; executing / arrived: what flies it says so
-GoalStatus = Literal["accepted", "planning", "succeeded", "executing", "arrived", "failed", "canceled"]
+# succeeded: planned, the trajectory handed to the robot; executing / arrived: what flies it says so;
+# exploring: looking for a class not seen yet, frontier by frontier
+GoalStatus = Literal["accepted", "planning", "succeeded", "executing", "exploring", "arrived", "failed", "canceled"]
 
 
 class GoalOut(BaseModel):
@@ -95,6 +96,12 @@ class GoalOut(BaseModel):
     created_ns: int
     distance_remaining_m: float | None = Field(None, description="along the trajectory, while the robot flies it")
     eta_s: float | None = Field(None, description="the trajectory's time left, while the robot flies it")
+    replans: int = Field(0, description="times the goal was replanned (the map or the target changed)")
+    replan_reasons: list[str] = Field(default_factory=list, description="why, the last 10")
+    flown_path: list[list[float]] | None = Field(None, description="where the robot has flown for it, every 0.1 m")
+    frontiers: list[list[float]] | None = Field(None, description="exploring: the frontiers left (centroids)")
+    frontiers_visited: int | None = Field(None, description="exploring: frontiers looked around at")
+    explored_m3: float | None = Field(None, description="exploring: the volume the map knows")
 
 
 class RobotOut(BaseModel):

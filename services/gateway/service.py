@@ -70,5 +70,6 @@ class GatewayService:
             thread.join(timeout=5)
             token.undeclare()
             status.undeclare()
+            app.state.navigator.close()
             bus.close()
             app.state.goals.close()

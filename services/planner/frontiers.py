@@ -1,14 +1,16 @@
 """Frontiers for exploration (issue 19): where a robot should go to look for what it has not seen.
 
-A frontier cell is a FREE cell of the map with an UNKNOWN face neighbour (Yamauchi 1997), inside
-the band of heights the robot explores; frontier cells are clustered 26-connected and a cluster
-of fewer than MIN_FRONTIER_CELLS is noise (a pocket behind a chair leg). A cluster's viewpoint is
-the free cell of the inflated grid within VIEW_M of one of its cells that the robot reaches by
-the shortest path (Dijkstra over the 26-connected free cells from the start, the path length in
-metres), leaving out cells within VISITED_M of a viewpoint already looked around at: whatever
-stayed unknown from there cannot be seen from there, and each visit rules out a ball, so an
-exploration ends. The frontiers are taken nearest by path first (to PATH_BUCKET_M), the larger
-(the information gain: how much unknown boundary one look-around can resolve) on a tie.
+A frontier cell is a FREE cell of the map with an UNKNOWN neighbour across a vertical face (x or
+y: Yamauchi 1997's boundary, looked for sideways: what lies above or below the band a camera
+pitched down never covers is no place to go), inside the band of heights the robot explores;
+frontier cells are clustered 26-connected and a cluster of fewer than MIN_FRONTIER_CELLS is noise
+(a pocket behind a chair leg). A cluster's viewpoint is the free cell of the inflated grid within
+VIEW_M of one of its cells that the robot reaches by the shortest path (Dijkstra over the
+26-connected free cells from the start, the path length in metres), leaving out cells within
+VISITED_M of a viewpoint already looked around at: whatever stayed unknown from there cannot be
+seen from there, and each visit rules out a ball, so an exploration ends. The frontiers are taken
+nearest by path first (to PATH_BUCKET_M), the larger (the information gain: how much unknown
+boundary one look-around can resolve) on a tie.
 """
 
 import heapq
@@ -25,7 +27,7 @@ MIN_FRONTIER_CELLS = 30  # 0.075 m^2 of boundary at 5 cm cells
 VIEW_M = 0.4  # a viewpoint lies this close to its frontier
 VISITED_M = 0.5  # no viewpoint this close to one already visited
 PATH_BUCKET_M = 0.5  # paths this close in length tie, and the larger frontier goes first
-_FACES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
+_SIDE_FACES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])
 
 
 @dataclass(frozen=True)
@@ -37,12 +39,12 @@ class Frontier:
 
 
 def frontier_cells(states: np.ndarray, z_band_cells: tuple[int, int]) -> np.ndarray:
-    """(nx, ny, nz) bool: FREE cells with an UNKNOWN face neighbour, z index within the band."""
+    """(nx, ny, nz) bool: FREE cells with an UNKNOWN x or y neighbour, z index within the band."""
     free, unknown = states == MapSlices.FREE, states == MapSlices.UNKNOWN
     padded = np.pad(unknown, 1)
     touches = np.zeros_like(free)
     nx, ny, nz = states.shape
-    for dx, dy, dz in _FACES:
+    for dx, dy, dz in _SIDE_FACES:
         touches |= padded[1 + dx : 1 + dx + nx, 1 + dy : 1 + dy + ny, 1 + dz : 1 + dz + nz]
     frontier = free & touches
     lo, hi = max(z_band_cells[0], 0), min(z_band_cells[1], nz - 1)

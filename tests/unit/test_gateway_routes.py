@@ -70,7 +70,6 @@ def test_go_to_the_tv_plans_a_verified_trajectory_and_hands_it_to_the_robot(clie
     ("body", "status", "sentence"),
     [
         ({"query": "go to the spaceship"}, 404, "'go to the spaceship' names no object class LiftNav knows"),
-        ({"query": "go to the fridge"}, 404, "no refrigerator has been seen by robot1 yet; known labels: chair, tv."),
         ({"object_id": 99}, 404, "robot 'robot1' has no object 99; known labels: chair, tv."),
         ({"position": [9.0, 1.0, 0.5]}, 422, "position [9.0, 1.0, 0.5] is outside the map of robot1"),
         ({"query": "tv", "position": [1, 1, 1]}, 422, "the request is invalid"),
@@ -80,6 +79,13 @@ def test_goals_that_cannot_be_planned_get_a_sentence_to_act_on(client, fleet, bo
     reply = client.post("/v1/robots/robot1/goals", json=body, headers=HEADERS)
     assert reply.status_code == status and sentence in reply.json()["detail"], reply.text
     assert fleet.plans == [] and fleet.trajectories == []
+
+
+def test_a_class_not_seen_yet_is_explored_for_and_not_found_in_a_map_without_frontiers(client, fleet):
+    goal = client.post("/v1/robots/robot1/goals", json={"query": "go to the fridge"}, headers=HEADERS).json()
+    assert (goal["status"], goal["reason"], goal["target"]["label"]) == ("failed", "not_found", "refrigerator")
+    assert goal["message"].startswith("no refrigerator was found: no frontier the robot can reach is left")
+    assert goal["explored_m3"] > 0 and fleet.plans[0].goal_mode == "explore" and fleet.trajectories == []
 
 
 def test_an_unknown_robot_a_missing_token_and_a_read_token_are_refused(client):
@@ -97,6 +103,7 @@ def test_an_unknown_robot_a_missing_token_and_a_read_token_are_refused(client):
 def test_with_no_planner_on_the_bus_a_goal_is_a_503_and_recorded_failed(client, fleet):
     down = PlannerDown(events=fleet.events, maps=fleet.maps, poses=fleet.poses, registries=fleet.registries)
     client.app.dependency_overrides[get_bus] = lambda: down
+    client.app.state.navigator.bus = down  # the navigator plans every leg
     reply = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"}, headers=HEADERS)
     assert reply.status_code == 503
     assert reply.json()["detail"].endswith("it may be starting or down, try again shortly.")
