@@ -9,8 +9,9 @@ the body joins it at the time that passed since (at most MAX_JOIN_S). A trajecto
 exploration's frontier ends in a look-around, and it reports `arrived` once that is done. Its world
 can change while it runs (world_edits.py: a script, or the `sim/edit` queryable).
 
-Its clock is the wall clock: the body is stepped by the time that passed (in steps of at most
-PHYSICS_STEP_S), a frame is rendered and published every 1/rate_hz of it."""
+Its clock is the wall clock, or time_scale times faster: the body is stepped by the (scaled) time
+that passed, in steps of at most PHYSICS_STEP_S, and a frame is rendered and published every
+1/rate_hz of simulated time; the trajectories it is sent are timed in simulated seconds."""
 
 import json
 import logging
@@ -54,6 +55,7 @@ class SimRobotSettings:
     look_around_rise_m: float = 0.3
     limits: BodyLimits = BodyLimits()
     arrival_tolerance_m: float = 0.15  # arrived: at rest this close to the end of the goal's trajectory
+    time_scale: float = 1.0  # simulated seconds per wall-clock second (frames at rate_hz of simulated time)
 
 
 @dataclass
@@ -80,12 +82,14 @@ class SimRobot:
         self.frames_published = 0
         self.trajectories_received = 0
         self.edits_applied = 0
+        self.odometer_m = 0.0  # the distance the body has flown
         self._script: list[WorldEdit] = sorted(script, key=lambda edit: edit.at_s)
         self._lock = threading.Lock()  # the body, the goal and the world, between the subscribers and the loop
         self._set_world(world)
         self.monitor = CollisionMonitor(self._surface, settings.radius_m)
         self._goal: FlownGoal | None = None
         self._canceled = False
+        self._start_height_m = float(self.body.position_m[2])
         if settings.look_around_turns > 0:
             self.body.look_around(settings.look_around_turns, rise_m=settings.look_around_rise_m)
         self.monitor.observe(self.body.position_m, 0.0)
@@ -126,7 +130,8 @@ class SimRobot:
         with self._lock:
             join_at_s = 0.0
             if trajectory.start_stamp_ns is not None and not self.body.at_rest:
-                join_at_s = min(max((time.time_ns() - trajectory.start_stamp_ns) / 1e9, 0.0), MAX_JOIN_S)
+                waited_s = (time.time_ns() - trajectory.start_stamp_ns) / 1e9 * self.settings.time_scale
+                join_at_s = min(max(waited_s, 0.0), MAX_JOIN_S)
             self.body.follow(points, times, join_at_s=join_at_s)
             self.trajectories_received += 1
             self._goal = FlownGoal(trajectory.goal_id, points[-1], look_around_at_end=trajectory.look_around_at_end)
@@ -159,8 +164,11 @@ class SimRobot:
                 if self._canceled:
                     state = "stopped"
                 elif goal.look_around_at_end and not goal.looking_around:
-                    settings = self.settings
-                    body.look_around(settings.look_around_turns, rise_m=settings.look_around_rise_m)
+                    # rising, or sinking when it is up already: the robot stays near the height it explores at
+                    rise_m = self.settings.look_around_rise_m
+                    if body.position_m[2] > self._start_height_m + rise_m / 2:
+                        rise_m = -rise_m
+                    body.look_around(self.settings.look_around_turns, rise_m=rise_m)
                     goal.looking_around = True
                 elif straight_m <= self.settings.arrival_tolerance_m or goal.looking_around:
                     state = "arrived"  # after a look-around (which rises): where it looked from
@@ -176,8 +184,10 @@ class SimRobot:
         while seconds > 1e-9:
             dt_s = min(PHYSICS_STEP_S, seconds)
             with self._lock:
+                before = self.body.position_m.copy()
                 self.body.step(dt_s)
                 position = self.body.position_m.copy()
+            self.odometer_m += float(np.linalg.norm(position - before))
             self.clock_s += dt_s
             seconds -= dt_s
             self.monitor.observe(position, self.clock_s)
@@ -232,6 +242,7 @@ class SimRobot:
             "frames_published": self.frames_published,
             "trajectories_received": self.trajectories_received,
             "world_edits_applied": self.edits_applied,
+            "odometer_m": round(self.odometer_m, 3),
             **self.monitor.summary(),
             "bus": self.counters.as_dict(),
         }
@@ -251,9 +262,9 @@ class SimRobot:
             declare_status(session, "sim-robot", self.status),
             declare_presence(session, "sim-robot"),  # alive in the fleet's services
         ]
-        period_s = 1.0 / self.settings.rate_hz
-        log.info("simulated robot %s in %s at %s m, %.0f Hz", robot, self.world.name, self.body.position_m.round(2),
-                 self.settings.rate_hz)  # fmt: skip
+        period_s = 1.0 / self.settings.rate_hz / self.settings.time_scale  # of the wall clock
+        log.info("simulated robot %s in %s at %s m, %.0f Hz, its clock %.1fx the wall clock's", robot, self.world.name,
+                 self.body.position_m.round(2), self.settings.rate_hz, self.settings.time_scale)  # fmt: skip
         try:
             last = time.monotonic()
             while not stop.is_set():
@@ -267,7 +278,7 @@ class SimRobot:
                 now = time.monotonic()
                 stop.wait(max(0.0, period_s - (now - last)))
                 now = time.monotonic()
-                self.advance(now - last)
+                self.advance((now - last) * self.settings.time_scale)
                 last = now
                 while self._script and self._script[0].at_s <= self.clock_s:
                     self.edit(self._script.pop(0))

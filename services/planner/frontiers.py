@@ -8,7 +8,9 @@ frontier cells are clustered 26-connected and a cluster of fewer than MIN_FRONTI
 VIEW_M of one of its cells that the robot reaches by the shortest path (Dijkstra over the
 26-connected free cells from the start, the path length in metres), leaving out cells within
 VISITED_M of a viewpoint already looked around at: whatever stayed unknown from there cannot be
-seen from there, and each visit rules out a ball, so an exploration ends. The frontiers are taken
+seen from there, and each visit rules out a ball, so an exploration ends; frontier cells within
+BLIND_M of the robot or of a visited viewpoint are left out too (the camera's own blind spot:
+below its field of view, nearer than its depth range). The frontiers are taken
 nearest by path first (to PATH_BUCKET_M), the larger (the information gain: how much unknown
 boundary one look-around can resolve) on a tie.
 """
@@ -26,6 +28,7 @@ from services.planner.grid import InflatedGrid
 MIN_FRONTIER_CELLS = 30  # 0.075 m^2 of boundary at 5 cm cells
 VIEW_M = 0.4  # a viewpoint lies this close to its frontier
 VISITED_M = 0.5  # no viewpoint this close to one already visited
+BLIND_M = 0.6  # frontier cells this close to the robot or a visited viewpoint are its camera's blind spot
 PATH_BUCKET_M = 0.5  # paths this close in length tie, and the larger frontier goes first
 _SIDE_FACES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])
 
@@ -69,6 +72,8 @@ def find_frontiers(
     """The frontiers the robot can reach from start_cell, in the order to visit them."""
     z_lo, z_hi = (int(np.floor((z - grid.origin_world_m[2]) / grid.cell_size_m)) for z in z_band_world_m)
     frontier = frontier_cells(states, (z_lo, z_hi))
+    looked_from = np.vstack([grid.centres(np.asarray(start_cell)), np.asarray(visited_world_m).reshape(-1, 3)])
+    _clear_near(frontier, grid, looked_from, BLIND_M)
     labels, count = ndimage.label(frontier, structure=np.ones((3, 3, 3), bool))
     if count == 0:
         return []
@@ -101,6 +106,18 @@ def find_frontiers(
         )
     frontiers.sort(key=lambda f: (round(f.path_m / PATH_BUCKET_M), -f.cells))
     return frontiers
+
+
+def _clear_near(mask: np.ndarray, grid: InflatedGrid, points_world_m: np.ndarray, radius_m: float) -> None:
+    """Sets mask False within radius_m of each point (in place)."""
+    reach = int(np.ceil(radius_m / grid.cell_size_m))
+    for point in points_world_m:
+        centre = np.asarray(grid.cell_of(point))
+        lo, hi = np.maximum(centre - reach, 0), np.minimum(centre + reach + 1, mask.shape)
+        window = mask[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
+        cells = np.argwhere(window) + lo
+        near = np.linalg.norm(grid.centres(cells) - point, axis=1) <= radius_m
+        window[tuple((cells[near] - lo).T)] = False
 
 
 def geodesic_distance_m(blocked: np.ndarray, start_cell: tuple[int, int, int], cell_size_m: float) -> np.ndarray:
