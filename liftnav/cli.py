@@ -646,6 +646,17 @@ def build_parser() -> argparse.ArgumentParser:
     scale.add_argument("--out", default="out/bench-scale", help="the planner's pictures ('' for none)")
     scale.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
     scale.set_defaults(func=_bench)
+    mission = bench.add_parser(
+        "mission", help="a simulated robot sent to seen and out-of-view objects: arrivals, GT collisions, path lengths"
+    )
+    mission.add_argument("--worlds", type=lambda text: text.split(","), default=None,
+                         help="comma-separated (default: the 7 built-in worlds and procedural:1..3)")  # fmt: skip
+    mission.add_argument("--missions", type=_positive_int, default=4, help="missions per world")
+    mission.add_argument("--time-scale", type=_positive_float, default=2.0, help="the robot's clock over the wall's")
+    mission.add_argument("--log-dir", default="out/logs-bench-mission")
+    mission.add_argument("--out", default="out/bench-mission", help="a picture per world ('' for none)")
+    mission.add_argument("--json", action="store_true", help="the figures as JSON instead of the table")
+    mission.set_defaults(func=_bench)
 
     demo = commands.add_parser("demo", help='"go to the tv" on the demo world, with a summary and a picture')
     demo.add_argument("--out", default="out")
