@@ -58,7 +58,8 @@ class InProcessFleet:
         self.events.publish("pose", {"robot_id": robot_id, "position": list(position_m), "stamp_ns": 0})
 
     def mapped(self, robot_id: str, states: np.ndarray, cell_size_m: float = 0.05, version: int = 1) -> None:
-        distance = distance_to_obstacles_m(states == MapSlices.OCCUPIED, cell_size_m, 2.0).astype(np.float32)
+        obstacles = (states == MapSlices.OCCUPIED) | (states == MapSlices.UNKNOWN)  # as the mapper's grid
+        distance = distance_to_obstacles_m(obstacles, cell_size_m, 2.0).astype(np.float32)
         self.maps.maps[robot_id] = RobotMap(version, np.zeros(3), cell_size_m, states, distance, 2.0, True)
         self.maps.stamps_ns[robot_id] = time.time_ns()
 
