@@ -86,6 +86,18 @@ def _wait_look_around(robot: SimRobot, timeout_s: float = 120.0) -> None:
     raise TimeoutError(f"the simulated robot did not finish its look-around within {timeout_s:.0f} s")
 
 
+def _registry(client: httpx.Client, timeout_s: float = 30.0) -> list[dict]:
+    """The robot's objects, once the lifter answers (it may still be busy with the look-around's frames)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        reply = client.get("/v1/robots/robot1/objects")
+        if reply.status_code == 200:
+            return reply.json()
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"no registry within {timeout_s:.0f} s: {reply.status_code} {reply.text}")
+        time.sleep(1.0)
+
+
 def _fly(client: httpx.Client, robot: SimRobot, mission: Mission, gt, z_band) -> Mission:
     """Sends the mission's goal and follows it to its end; fills in the figures."""
     start = robot.body.position_m.copy()
@@ -117,9 +129,7 @@ def _fly(client: httpx.Client, robot: SimRobot, mission: Mission, gt, z_band) ->
     mission.gt_collisions = len(robot.monitor.contacts) - contacts
     mission.gt_closest_m = None if np.isinf(robot.monitor.closest_m) else round(float(robot.monitor.closest_m), 4)
     if mission.status == "arrived":
-        paths = gt.path_m_from(start, robot.settings.radius_m)
-        shortest = float(paths[gt.cell_of(robot.body.position_m)])
-        mission.gt_shortest_m = None if not np.isfinite(shortest) else shortest
+        mission.gt_shortest_m = gt.shortest_m(start, robot.body.position_m, robot.settings.radius_m)
     return mission
 
 
@@ -135,7 +145,7 @@ def run_world(name: str, *, missions: int, time_scale: float, log_dir: Path) -> 
         with stack.client(timeout=60.0) as client:
             _wait_look_around(robot)
             time.sleep(1.0)
-            seen_labels = {o["label"] for o in client.get("/v1/robots/robot1/objects").json()}
+            seen_labels = {o["label"] for o in _registry(client)}
             wanted = targets(world)
             seen = [label for label in wanted if label in seen_labels]
             unseen = [label for label in wanted if label not in seen_labels]

@@ -1,15 +1,20 @@
 """Ground truth for `liftnav bench mission`, from the world's own mesh (never from the map the
-robot built): where a robot of radius r fits, whether an object can be reached, and the shortest
-path a mission could have flown (Dijkstra over the 26-connected cells that keep r, as the planner's
-frontiers use it: octile steps, so a little longer than the true shortest at 5 cm cells)."""
+robot built): where a robot of radius r fits, whether an object can be reached (Dijkstra over the
+26-connected cells that keep 1.5 r), and the shortest path a mission could have flown between its
+start and its end keeping r: A* over the cells that keep r, pulled taut by line of sight through
+them (the planner's pruning), so not longer than the octile path, and near the continuous shortest."""
 
 from dataclasses import dataclass
 
 import numpy as np
 
 from liftnav.evaluation import SurfaceDistance
+from liftnav.messages import MapSlices
+from liftnav.polyline import path_length_m
 from liftnav.sim.world import World, WorldObject
+from services.planner.astar import astar
 from services.planner.frontiers import geodesic_distance_m
+from services.planner.grid import GridParams, InflatedGrid
 
 CELL_M = 0.05
 APPROACH_M = 0.6  # an object is reachable when a cell keeping 1.5 r lies this close to its box
@@ -32,6 +37,19 @@ class GroundTruth:
         """Shortest free paths (cells keeping clearance_m from the mesh) from the start to every cell."""
         start = self.cell_of(start_world_m)
         return geodesic_distance_m(self.distance_m < clearance_m, start, self.cell_size_m)
+
+    def shortest_m(self, start_world_m, end_world_m, clearance_m: float) -> float | None:
+        """The length of the shortest path keeping clearance_m from the mesh, None when none."""
+        # InflatedGrid blocks cells whose distance less the half diagonal is under the radius: add it back
+        half_diagonal_m = self.cell_size_m * np.sqrt(3) / 2
+        states = np.full(self.distance_m.shape, MapSlices.FREE, np.uint8)
+        grid = InflatedGrid(states, self.distance_m + half_diagonal_m, self.origin_world_m, self.cell_size_m,
+                            GridParams(robot_radius_m=clearance_m, inflation_factor=1.0))  # fmt: skip
+        cells = astar(grid.blocked, self.cell_of(start_world_m), self.cell_of(end_world_m))
+        if cells is None:
+            return None
+        taut = grid.prune_line_of_sight(grid.centres(cells))
+        return path_length_m(np.vstack([start_world_m, taut[1:-1], end_world_m]))
 
     def reachable(self, paths_m: np.ndarray, target: WorldObject, *, z_band_world_m, clearance_m: float) -> bool:
         """Whether a cell keeping clearance_m within APPROACH_M of the object's box, at the heights
