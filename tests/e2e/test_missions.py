@@ -5,6 +5,7 @@ explores frontier by frontier and arrives; in a world with no fridge the goal en
 
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -81,6 +82,26 @@ def _two_rooms_with_a_hidden_fridge() -> World:
     return world
 
 
+def _dashboard_shows_the_exploration(base_url: str) -> None:
+    """In a real headless Chromium: the map draws the frontiers left and the path flown so far."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from tests.browser import chromium_driver
+
+    def drawn(driver, name: str) -> int:
+        return int(driver.find_element(By.ID, "map").get_attribute(f"data-{name}") or 0)
+
+    driver = chromium_driver()
+    try:
+        driver.get(f"{base_url}/?token={TOKEN}")
+        WebDriverWait(driver, 60).until(lambda d: drawn(d, "frontiers") > 0 and drawn(d, "flown") > 3)
+        Path("out").mkdir(exist_ok=True)
+        driver.save_screenshot("out/dashboard-exploring.png")
+    finally:
+        driver.quit()
+
+
 def test_go_to_the_fridge_with_no_fridge_seen_explores_and_arrives(tmp_path):
     world = _two_rooms_with_a_hidden_fridge()
     settings = SimRobotSettings(time_scale=2.0)
@@ -93,6 +114,7 @@ def test_go_to_the_fridge_with_no_fridge_seen_explores_and_arrives(tmp_path):
             reply = client.post("/v1/robots/robot1/goals", json={"query": "go to the fridge"})
             assert reply.status_code == 201 and reply.json()["status"] == "exploring", reply.text
             assert reply.json()["frontiers"], reply.json()
+            _dashboard_shows_the_exploration(stack.base_url)
             seen = []
             over = _until_over(client, reply.json()["goal_id"], 240, seen)
         assert over["status"] == "arrived", over

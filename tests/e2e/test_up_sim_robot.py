@@ -128,6 +128,7 @@ def test_the_dashboard_shows_the_robot_flying_to_a_goal_typed_by_a_user(tmp_path
             after = [float(v) for v in driver.find_element(By.ID, "map").get_attribute("data-pose").split(",")]
             assert np.linalg.norm(np.subtract(after, before)) > 0.5, (before, after)
             assert "arrived" in driver.find_element(By.ID, "status").text
+            assert int(driver.find_element(By.ID, "map").get_attribute("data-flown")) > 3  # the path flown, drawn
             Path("out").mkdir(exist_ok=True)
             driver.save_screenshot("out/dashboard-sim-robot.png")
         finally:
