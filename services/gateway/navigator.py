@@ -94,6 +94,16 @@ class Mission:
     flown: list[list[float]] = field(default_factory=list)
 
 
+def _clearance_m(robot_map, points_world_m: np.ndarray) -> np.ndarray:
+    """(N,) the map's surface distance at the points, from the part of its field around them only."""
+    cell = robot_map.cell_size_m
+    cells = np.floor((points_world_m - robot_map.origin_world_m) / cell).astype(int)
+    lo = np.clip(cells.min(axis=0) - 2, 0, np.array(robot_map.distance_m.shape) - 1)
+    hi = np.clip(cells.max(axis=0) + 3, 1, robot_map.distance_m.shape)
+    window = robot_map.distance_m[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
+    return SurfaceDistanceField(window, robot_map.origin_world_m + lo * cell, cell).sample(points_world_m)[0]
+
+
 class Navigator:
     def __init__(self, bus: GatewayBus, goals: GoalStore, observe_plan=lambda planner, outcome, seconds: None):
         self.bus, self.goals, self.observe_plan = bus, goals, observe_plan
@@ -282,9 +292,8 @@ class Navigator:
         remaining = np.vstack([position, mission.points_world_m[mission.passed :]])
         if len(remaining) < 2 or arclength_m(remaining)[-1] < CLEARANCE_SPACING_M:
             return None
-        field_m = SurfaceDistanceField(robot_map.distance_m, robot_map.origin_world_m, robot_map.cell_size_m)
         samples = resample(remaining, CLEARANCE_SPACING_M)
-        clearance = field_m.sample(samples)[0]
+        clearance = _clearance_m(robot_map, samples)
         closest = int(np.argmin(clearance))
         if clearance[closest] >= mission.robot_radius_m:
             return None
@@ -359,7 +368,7 @@ class Navigator:
             update |= {"replans": goal.replans + 1, "replan_reasons": (goal.replan_reasons + [why])[-10:]}
         if exploring:
             update |= self._exploration_fields(reply, goal, mission)
-        if mission.target is not None and goal.target is not None and goal.target.object_id != mission.target.id:
+        if mission.target is not None:  # found while exploring, or moved
             update["target"] = Target(
                 object_id=mission.target.id, label=mission.target.label, position=list(mission.target.centroid_world_m)
             )
