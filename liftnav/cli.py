@@ -148,6 +148,15 @@ def _play(args) -> None:
         raise SystemExit(130)
 
 
+def _add_bench_outputs(parser, out_what: str, json_help: str) -> None:
+    """A benchmark's --log-dir (its services' logs), --out (out_what) and --json, and its runner."""
+    name = parser.prog.split()[-1]
+    parser.add_argument("--log-dir", default=f"out/logs-bench-{name}")
+    parser.add_argument("--out", default=f"out/bench-{name}", help=f"{out_what} ('' for none)")
+    parser.add_argument("--json", action="store_true", help=json_help)
+    parser.set_defaults(func=_bench)
+
+
 def _add_bus_arguments(parser) -> None:
     parser.add_argument("--mode", choices=["peer", "client"], default="peer")
     parser.add_argument("--connect", nargs="*", default=[], help="zenoh endpoints, e.g. tcp/127.0.0.1:7447")
@@ -167,7 +176,7 @@ def _sim_robot(args) -> None:
     settings = SimRobotSettings(
         robot_id=args.robot, rate_hz=args.rate_hz, width_px=args.width, height_px=args.height,
         camera_pitch_rad=float(np.deg2rad(args.pitch_deg)), look_around_turns=args.look_around_turns,
-        look_around_rise_m=args.look_around_rise_m,
+        look_around_rise_m=args.look_around_rise_m, arrival_tolerance_m=args.arrival_tolerance_m,
     )  # fmt: skip
     script = load_script(Path(args.script)) if args.script else ()
     world = build_world(args.world, up_axis=None if args.up_axis == "auto" else args.up_axis)
@@ -426,6 +435,8 @@ def build_parser() -> argparse.ArgumentParser:
     robot.add_argument("--pitch-deg", type=float, default=-20.0, help="the camera's pitch (negative: looking down)")
     robot.add_argument("--look-around-turns", type=float, default=1.0, help="turns in place at the start (0: none)")
     robot.add_argument("--look-around-rise-m", type=float, default=0.3, help="how far it rises while it looks around")
+    robot.add_argument("--arrival-tolerance-m", type=_positive_float, default=0.15,
+                       help="arrived: at rest this close to the end of the goal's trajectory")  # fmt: skip
     robot.add_argument("--seconds", type=_positive_float, default=None, help="stop after this long (default: Ctrl-C)")
     robot.add_argument(
         "--script", default=None, help="a JSON list of world edits to make as it runs (liftnav/sim/world_edits.py)"
@@ -642,10 +653,7 @@ def build_parser() -> argparse.ArgumentParser:
     scale.add_argument("--fleet-s", type=float, default=60.0, help="seconds the fleet streams")
     scale.add_argument("--replica-robots", type=int, default=4, help="robots sharing the planners (0: no replicas)")
     scale.add_argument("--replica-queries", type=int, default=10, help="plan queries per robot, per planner count")
-    scale.add_argument("--log-dir", default="out/logs-bench-scale")
-    scale.add_argument("--out", default="out/bench-scale", help="the planner's pictures ('' for none)")
-    scale.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
-    scale.set_defaults(func=_bench)
+    _add_bench_outputs(scale, "the planner's pictures", "also print the figures as one JSON object, last line")
     mission = bench.add_parser(
         "mission", help="a simulated robot sent to seen and out-of-view objects: arrivals, GT collisions, path lengths"
     )
@@ -653,10 +661,7 @@ def build_parser() -> argparse.ArgumentParser:
                          help="comma-separated (default: the 7 built-in worlds and procedural:1..3)")  # fmt: skip
     mission.add_argument("--missions", type=_positive_int, default=4, help="missions per world")
     mission.add_argument("--time-scale", type=_positive_float, default=2.0, help="the robot's clock over the wall's")
-    mission.add_argument("--log-dir", default="out/logs-bench-mission")
-    mission.add_argument("--out", default="out/bench-mission", help="a picture per world ('' for none)")
-    mission.add_argument("--json", action="store_true", help="the figures as JSON instead of the table")
-    mission.set_defaults(func=_bench)
+    _add_bench_outputs(mission, "a picture per world", "the figures as JSON instead of the table")
 
     demo = commands.add_parser("demo", help='"go to the tv" on the demo world, with a summary and a picture')
     demo.add_argument("--out", default="out")

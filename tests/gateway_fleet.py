@@ -2,6 +2,7 @@
 handlers, held in memory instead of learnt from the bus. Plans are answered by the planner's own
 code (services.planner.replies) on a real grid, so a goal's reply is a real trajectory."""
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 
@@ -125,3 +126,17 @@ class PlannerDown(InProcessFleet):
 
     def plan(self, request: PlanRequest) -> PlanReply:
         raise ServiceUnavailable("no planner is running: nothing on the bus serves liftnav/v1/robot1/plan")
+
+
+@contextlib.contextmanager
+def app_client(fleet: InProcessFleet, settings):
+    """The gateway's app on this fleet, in a TestClient; its navigator and goal store closed after."""
+    from fastapi.testclient import TestClient
+
+    from services.gateway.app import create_app
+
+    app = create_app(settings, fleet)
+    with TestClient(app) as client:
+        yield client
+    app.state.navigator.close()
+    app.state.goals.close()

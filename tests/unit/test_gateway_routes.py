@@ -13,7 +13,7 @@ from services.gateway.app import create_app
 from services.gateway.deps import get_bus
 from services.gateway.settings import GatewaySettings
 from tests.conftest import box_room_states, object_instance, pillar_object
-from tests.gateway_fleet import InProcessFleet, PlannerDown
+from tests.gateway_fleet import InProcessFleet, PlannerDown, app_client
 from tests.stack_fixture import until
 
 WRITE, READ = "write-token-0123456789", "read-token-0123456789"
@@ -38,10 +38,8 @@ def fleet() -> InProcessFleet:
 
 @pytest.fixture
 def client(fleet):
-    app = create_app(settings(), fleet)
-    with TestClient(app) as client:
+    with app_client(fleet, settings()) as client:
         yield client
-    app.state.goals.close()
 
 
 def test_go_to_the_tv_plans_a_verified_trajectory_and_hands_it_to_the_robot(client, fleet):

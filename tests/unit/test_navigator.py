@@ -7,14 +7,12 @@ import time
 
 import numpy as np
 import pytest
-from fastapi.testclient import TestClient
 
 from liftnav.distance_field import SurfaceDistanceField
 from liftnav.messages import GoalProgress, MapSlices
 from liftnav.polyline import resample
-from services.gateway.app import create_app
 from tests.conftest import box_room_states, pillar_object
-from tests.gateway_fleet import InProcessFleet
+from tests.gateway_fleet import InProcessFleet, app_client
 from tests.stack_fixture import until
 from tests.unit.test_gateway_routes import HEADERS, settings
 
@@ -32,11 +30,8 @@ def fleet() -> InProcessFleet:
 
 @pytest.fixture
 def client(fleet):
-    app = create_app(settings(), fleet)
-    with TestClient(app) as client:
+    with app_client(fleet, settings()) as client:
         yield client
-    app.state.navigator.close()
-    app.state.goals.close()
 
 
 def _executing(client, goal_id: str, position=START) -> None:
