@@ -1,5 +1,7 @@
 """The approach point of an object goal (DESIGN.md "Planning", the semantic trap): the reachable
-free cell nearest the object's box from outside it, facing its centre, on the robot's side. A free
+free cell nearest the object's box from outside it and not beneath it (a lifted table's box is
+its top: the free space under it is nearest, and no place to go to a table), facing its centre,
+on the robot's side. A free
 cell keeps the inflation radius (1.5 r) from every mapped surface: that is the standoff, so the
 trajectory never enters the safety margin to reach a centroid inside the object."""
 
@@ -10,8 +12,8 @@ from services.planner.grid import InflatedGrid
 
 
 def approach_cell(grid: InflatedGrid, start_cell, start: np.ndarray, box, centre: np.ndarray, *, approach_max_m: float):
-    """(cell, centre) of the free cell nearest the object's box from outside it (a table's
-    underside is no place to stop), reachable from the start, facing the box's centre, on the
+    """(cell, centre) of the free cell nearest the object's box from outside it and not beneath
+    it (a table's underside is no place to stop), reachable from the start, facing the box's centre, on the
     robot's side. Only the cells within approach_max_m of the box are looked at."""
     lo_m, hi_m = np.asarray(box[0], float), np.asarray(box[1], float)
     lo = np.clip(np.floor((lo_m - approach_max_m - grid.origin_world_m) / grid.cell_size_m), 0, grid.shape)
@@ -20,7 +22,8 @@ def approach_cell(grid: InflatedGrid, start_cell, start: np.ndarray, box, centre
     axes = [grid.centres(np.stack([np.arange(w.start, w.stop)] * 3, axis=1))[:, a] for a, w in enumerate(window)]
     gaps = [np.maximum(np.maximum(lo_m[a] - x, x - hi_m[a]), 0.0) for a, x in enumerate(axes)]
     distance = np.sqrt(gaps[0][:, None, None] ** 2 + gaps[1][None, :, None] ** 2 + gaps[2][None, None, :] ** 2)
-    usable = (grid.components[window] == grid.components[start_cell]) & (distance >= grid.cell_size_m / 2)
+    beneath = (gaps[0][:, None, None] == 0) & (gaps[1][None, :, None] == 0) & (axes[2][None, None, :] < lo_m[2])
+    usable = (grid.components[window] == grid.components[start_cell]) & (distance >= grid.cell_size_m / 2) & ~beneath
     if not usable.any():
         raise PlanFailure(
             "goal_unreachable",

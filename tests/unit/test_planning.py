@@ -56,6 +56,20 @@ def test_object_goal_stops_at_an_approach_point_in_front_of_the_object():
     assert distance_to_occupied_m(states, resample(path.points_world_m, 0.01)).min() >= GridParams().robot_radius_m
 
 
+def test_a_table_is_approached_from_beside_or_above_never_from_beneath_its_top():
+    states = box_room_states(pillar=False)
+    states[25:35, 20:30, 10:12] = MapSlices.OCCUPIED  # a table top, x 1.25-1.75, y 1.0-1.5, z 0.5-0.6 m
+    for leg_x, leg_y in ((25, 20), (34, 20), (25, 29), (34, 29)):
+        states[leg_x, leg_y, :10] = MapSlices.OCCUPIED
+    grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
+    top = (np.array([1.25, 1.0, 0.5]), np.array([1.75, 1.5, 0.6]))  # what the lifter holds: the top
+    path = plan_path(grid, [0.5, 1.25, 0.3], top[0] / 2 + top[1] / 2, params=PlannerParams(), goal_box_world_m=top)
+    end = path.points_world_m[-1]
+    under = np.all((end[:2] >= top[0][:2]) & (end[:2] <= top[1][:2])) and end[2] < top[0][2]
+    assert not under, end
+    assert distance_to_occupied_m(states, resample(path.points_world_m, 0.01)).min() >= GridParams().robot_radius_m
+
+
 def test_failures_carry_reason_codes():
     grid = room_grid()
     with pytest.raises(PlanFailure) as outside:
