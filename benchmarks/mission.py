@@ -38,6 +38,7 @@ TOKEN = "bench-mission-token-0123456789"
 MIN_SIDE_M = 0.4  # objects smaller than this along every axis are not navigated to (books, cups)
 MISSION_TIMEOUT_S = 400.0  # simulated seconds; a mission still going is canceled and counted failed
 POLL_S = 0.2
+INFLATION = 1.5  # the planner's free cells keep 1.5 r (paper III-B): so does the GT shortest path compared
 TERMINAL = ("arrived", "failed", "canceled")
 
 
@@ -52,7 +53,8 @@ class Mission:
     message: str = ""
     sim_s: float = 0.0  # simulated seconds from the request to the end
     flown_m: float = 0.0
-    gt_shortest_m: float | None = None  # from the mission's start to where it ended, in ground truth
+    gt_shortest_m: float | None = None  # from the mission's start to where it ended, in GT, keeping 1.5 r
+    gt_shortest_r_m: float | None = None  # the same keeping only r (under tables, where no planner of 1.5 r goes)
     exploration_m: float = 0.0  # flown while exploring
     replans: int = 0
     frontiers_visited: int = 0
@@ -129,7 +131,9 @@ def _fly(client: httpx.Client, robot: SimRobot, mission: Mission, gt, z_band) ->
     mission.gt_collisions = len(robot.monitor.contacts) - contacts
     mission.gt_closest_m = None if np.isinf(robot.monitor.closest_m) else round(float(robot.monitor.closest_m), 4)
     if mission.status == "arrived":
-        mission.gt_shortest_m = gt.shortest_m(start, robot.body.position_m, robot.settings.radius_m)
+        end, radius_m = robot.body.position_m, robot.settings.radius_m
+        mission.gt_shortest_m = gt.shortest_m(start, end, INFLATION * radius_m)
+        mission.gt_shortest_r_m = gt.shortest_m(start, end, radius_m)
     return mission
 
 

@@ -1,7 +1,7 @@
 """Ground truth for `liftnav bench mission`, from the world's own mesh (never from the map the
 robot built): where a robot of radius r fits, whether an object can be reached (Dijkstra over the
 26-connected cells that keep 1.5 r), and the shortest path a mission could have flown between its
-start and its end keeping r: A* over the cells that keep r, pulled taut by line of sight through
+start and its end keeping a clearance: A* over the cells that keep it, pulled taut by line of sight through
 them (the planner's pruning), so not longer than the octile path, and near the continuous shortest."""
 
 from dataclasses import dataclass
