@@ -190,6 +190,9 @@ def summarise(name: str, missions: list[Mission]) -> dict:
         "flown_over_gt_seen_mean": round(float(np.mean(ratios)), 3) if ratios else None,
         "exploration_m": round(sum(m.exploration_m for m in missions), 2),
         "replans": sum(m.replans for m in missions),
+        "seen_arrived_without_gt_path": sum(
+            1 for m in missions if m.kind == "seen" and m.status == "arrived" and m.gt_shortest_m is None
+        ),
         "failures": [f"{m.label}: {m.reason}: {m.message}" for m in missions if m.status != "arrived"],
     }
 
@@ -235,5 +238,8 @@ def run(args) -> None:
     for row in rows:
         for failure in row["failures"]:
             print(f"  {row['world']}: {failure}")
+        if row["seen_arrived_without_gt_path"]:
+            print(f"  {row['world']}: {row['seen_arrived_without_gt_path']} arrivals with no GT path keeping 1.5 r "
+                  "between their ends: left out of flown/GT")  # fmt: skip
     print(f"{len(everything)} missions, {sim_s:.0f} simulated s of missions in {wall_s:.0f} s wall "
           f"(robot clock {args.time_scale}x)")  # fmt: skip

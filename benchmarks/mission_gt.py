@@ -1,8 +1,9 @@
 """Ground truth for `liftnav bench mission`, from the world's own mesh (never from the map the
 robot built): where a robot of radius r fits, whether an object can be reached (Dijkstra over the
 26-connected cells that keep 1.5 r), and the shortest path a mission could have flown between its
-start and its end keeping a clearance: A* over the cells that keep it, pulled taut by line of sight through
-them (the planner's pruning), so not longer than the octile path, and near the continuous shortest."""
+start and its end keeping a clearance: A* over the cells that keep it (from and to the nearest
+such cell within ENDS_M of the ends), pulled taut by line of sight through them (the planner's
+pruning), so no longer than the octile path, and near the continuous shortest."""
 
 from dataclasses import dataclass
 
@@ -18,6 +19,7 @@ from services.planner.grid import GridParams, InflatedGrid
 
 CELL_M = 0.05
 APPROACH_M = 0.6  # an object is reachable when a cell keeping 1.5 r lies this close to its box
+ENDS_M = 0.1  # a mission's start or end closer to the mesh than the clearance is joined to a cell this near
 
 
 @dataclass(frozen=True)
@@ -45,7 +47,8 @@ class GroundTruth:
         states = np.full(self.distance_m.shape, MapSlices.FREE, np.uint8)
         grid = InflatedGrid(states, self.distance_m + half_diagonal_m, self.origin_world_m, self.cell_size_m,
                             GridParams(robot_radius_m=clearance_m, inflation_factor=1.0))  # fmt: skip
-        cells = astar(grid.blocked, self.cell_of(start_world_m), self.cell_of(end_world_m))
+        ends = [grid.nearest_free(self.cell_of(p), max_distance_m=ENDS_M) for p in (start_world_m, end_world_m)]
+        cells = None if None in ends else astar(grid.blocked, *ends)
         if cells is None:
             return None
         taut = grid.prune_line_of_sight(grid.centres(cells))
