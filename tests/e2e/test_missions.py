@@ -102,6 +102,7 @@ def _dashboard_shows_the_exploration(base_url: str) -> None:
         driver.quit()
 
 
+@pytest.mark.timeout(900)  # exploring takes minutes, longer beside other tests on two cores
 def test_go_to_the_fridge_with_no_fridge_seen_explores_and_arrives(tmp_path):
     world = _two_rooms_with_a_hidden_fridge()
     settings = SimRobotSettings(time_scale=2.0)
@@ -116,7 +117,7 @@ def test_go_to_the_fridge_with_no_fridge_seen_explores_and_arrives(tmp_path):
             assert reply.json()["frontiers"], reply.json()
             _dashboard_shows_the_exploration(stack.base_url)
             seen = []
-            over = _until_over(client, reply.json()["goal_id"], 240, seen)
+            over = _until_over(client, reply.json()["goal_id"], 600, seen)
         assert over["status"] == "arrived", over
         assert over["frontiers_visited"] >= 1 and "exploring" in seen and "executing" in seen
         assert over["target"]["label"] == "refrigerator" and over["target"]["object_id"] is not None
@@ -128,6 +129,7 @@ def test_go_to_the_fridge_with_no_fridge_seen_explores_and_arrives(tmp_path):
         assert robot.status()["gt_collisions"] == 0
 
 
+@pytest.mark.timeout(900)
 def test_in_a_world_with_no_fridge_the_goal_ends_not_found(tmp_path):
     size = (4.0, 3.5, 2.6)
     structure = room_structure(size)
@@ -140,7 +142,7 @@ def test_in_a_world_with_no_fridge_the_goal_ends_not_found(tmp_path):
             _looked_around(robot)
             reply = client.post("/v1/robots/robot1/goals", json={"query": "go to the fridge"})
             assert reply.status_code == 201, reply.text
-            over = _until_over(client, reply.json()["goal_id"], 180)
+            over = _until_over(client, reply.json()["goal_id"], 600)
         assert (over["status"], over["reason"]) == ("failed", "not_found"), over
         assert over["message"].startswith("no refrigerator was found: no frontier the robot can reach is left")
         assert over["explored_m3"] > 0.5 * size[0] * size[1] * size[2] and over["frontiers"] == []
