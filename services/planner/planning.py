@@ -16,6 +16,10 @@ then timed time-optimally under v_max and a_max (timing.py, time_optimal.py), an
 clearance from the map along the whole trajectory, every <= 2 cm (`min_clearance_m`; `verified`
 when it keeps the robot radius).
 
+Near surfaces the robot slows: closer than SLOW_WITHIN_R radii its speed is capped, down to
+SLOW_MPS at the robot radius, so that a surface the map places a cell or two off (a thin
+partition's edge, first seen edge-on) is found while the robot can still brake or turn from it.
+
 A robot replanned in motion (a start velocity v) first carries on straight along v for its
 braking distance |v|^2 / (2 a_max) (CARRY_MARGIN more): whatever the new path does, the robot
 can follow it from its speed, slowing into the turn onto it within a_max; the trajectory is timed
@@ -48,6 +52,8 @@ MAX_POCKETS = 3  # free regions around the start tried in turn for an object's a
 MOVING_MPS = 0.05  # a start slower than this is planned from rest
 CARRY_MARGIN = 1.1  # the straight carry-on of a moving start: its braking distance times this
 CARRY_SPACING_M = 0.02
+SLOW_WITHIN_R = 2.0  # closer to a surface than this many robot radii, the speed is capped ...
+SLOW_MPS = 0.3  # ... down to this at the robot radius (braking from it takes 4.5 cm at 1 m/s^2)
 MAX_FRONTIER_TRIES = 4  # frontiers planned to in turn before an exploration's plan gives up
 
 
@@ -198,10 +204,13 @@ def plan_path(
         stage_ms=stage_ms,
     )
     path = profile.path(job)
-    if start_speed > 0:
-        path.times_s = time_optimal_times_s(
-            path.points_world_m, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2, start_speed_mps=start_speed
-        )
+    path.times_s = time_optimal_times_s(
+        path.points_world_m,
+        v_max_mps=params.v_max_mps,
+        a_max_mps2=params.a_max_mps2,
+        start_speed_mps=start_speed,
+        speed_limits_mps=near_surface_speeds_mps(grid, path.points_world_m, params),
+    )
     path.goal_world_m, path.stage_ms = goal, stage_ms
     path.search = SEARCHES[search].format(factor=profile.corridor_factor)
     clock = time.perf_counter()
@@ -210,6 +219,15 @@ def plan_path(
     path.verified = path.min_clearance_m >= params.grid.robot_radius_m
     stage_ms["check"] = (time.perf_counter() - clock) * 1000
     return path
+
+
+def near_surface_speeds_mps(grid: InflatedGrid, points_world_m: np.ndarray, params: PlannerParams) -> np.ndarray:
+    """(N,) the speed cap at each point: v_max from SLOW_WITHIN_R radii off the map's surfaces
+    on, down linearly to SLOW_MPS at the robot radius (and below it)."""
+    r = params.grid.robot_radius_m
+    clearance = grid.surface_distance.sample(points_world_m)[0]
+    share = np.clip((clearance - r) / ((SLOW_WITHIN_R - 1.0) * r), 0.0, 1.0)
+    return SLOW_MPS + share * (params.v_max_mps - SLOW_MPS)
 
 
 def carry_on(start_world_m, velocity_world_mps, a_max_mps2: float) -> tuple[np.ndarray, float]:

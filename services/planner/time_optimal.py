@@ -24,10 +24,17 @@ import numpy as np
 
 
 def time_optimal_times_s(
-    points_world_m: np.ndarray, *, v_max_mps: float, a_max_mps2: float, start_speed_mps: float = 0.0
+    points_world_m: np.ndarray,
+    *,
+    v_max_mps: float,
+    a_max_mps2: float,
+    start_speed_mps: float = 0.0,
+    speed_limits_mps: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N,) seconds at which the path's points (N, 3) are reached, from start_speed_mps at the
-    first (no faster than braking into the path's end allows) to rest at the last."""
+    first (no faster than braking into the path's end allows) to rest at the last; with
+    speed_limits_mps (N,), no faster than those at the points either (the first excepted: the
+    robot is at its speed there)."""
     if not (v_max_mps > 0 and a_max_mps2 > 0):
         raise ValueError(f"v_max and a_max must be positive, got {v_max_mps} and {a_max_mps2}")
     points = np.ascontiguousarray(points_world_m, np.float64)
@@ -35,7 +42,11 @@ def time_optimal_times_s(
         raise ValueError(f"a path to time needs (N >= 2, 3) points, got shape {points.shape}")
     if not np.all(np.isfinite(points)):
         raise ValueError("the path to time has non-finite points")
-    return _times(points, float(v_max_mps), float(a_max_mps2), float(min(max(start_speed_mps, 0.0), v_max_mps)))
+    start_speed = float(min(max(start_speed_mps, 0.0), v_max_mps))
+    limits = np.full(len(points), float(v_max_mps)) if speed_limits_mps is None else np.asarray(speed_limits_mps, float)
+    if limits.shape != (len(points),) or np.any(limits <= 0):
+        raise ValueError(f"speed limits must be {len(points)} positive speeds, got shape {limits.shape}")
+    return _times(points, float(v_max_mps), float(a_max_mps2), start_speed, np.minimum(limits, v_max_mps))
 
 
 def speeds_mps(points_world_m: np.ndarray, times_s: np.ndarray) -> np.ndarray:
@@ -47,7 +58,7 @@ def speeds_mps(points_world_m: np.ndarray, times_s: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _times(points, v_max, a_max, start_speed):
+def _times(points, v_max, a_max, start_speed, limits_in):
     n = points.shape[0]
     ds = np.zeros(n - 1)
     for i in range(n - 1):
@@ -66,6 +77,7 @@ def _times(points, v_max, a_max, start_speed):
     limit = np.empty(n)
     for i in range(n):
         limit[i] = v_max if curvature[i] <= a_max / v_max**2 else np.sqrt(a_max / curvature[i])
+        limit[i] = min(limit[i], limits_in[i])
     limit[0] = start_speed
     limit[n - 1] = 0.0
     forward = np.empty(n)
