@@ -48,9 +48,16 @@ def test_go_to_the_tv(tmp_path, demo_dataset, demo_world):
             assert client.get(f"/v1/robots/{ROBOT}/goals/{goal['goal_id']}").json()["status"] == "succeeded"
 
             # The REST contract: user mistakes are 4xx with a sentence, never 500.
-            never_seen = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the bed"})
+            never_seen = client.post(f"/v1/robots/{ROBOT}/goals", json={"object_id": 999})
             assert never_seen.status_code == 404
-            assert "bed" in never_seen.json()["detail"] and "tv" in never_seen.json()["detail"]
+            assert "999" in never_seen.json()["detail"] and "tv" in never_seen.json()["detail"]
+            # a class not seen is explored for (this played-back robot flies nothing: canceled here)
+            unseen = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the bed"})
+            assert unseen.status_code == 201 and unseen.json()["target"]["label"] == "bed", unseen.text
+            if unseen.json()["status"] == "exploring":
+                assert client.post(f"/v1/robots/{ROBOT}/goals/{unseen.json()['goal_id']}/cancel").status_code == 200
+            else:
+                assert unseen.json()["reason"] == "not_found", unseen.json()
             assert client.post(f"/v1/robots/{ROBOT}/goals", json={"query": ""}).status_code == 422
             assert client.post(f"/v1/robots/{ROBOT}/goals", json={"nonsense": 1}).status_code == 422
             assert client.post(f"/v1/robots/{ROBOT}/goals", content=b"{not json").status_code == 422

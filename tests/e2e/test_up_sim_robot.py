@@ -122,9 +122,14 @@ def test_the_dashboard_shows_the_robot_flying_to_a_goal_typed_by_a_user(tmp_path
             field.clear()
             field.send_keys("go to the tv")
             driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
-            WebDriverWait(driver, 60).until(
-                lambda d: d.find_element(By.ID, "status").get_attribute("data-goal-status") == "arrived"
+            WebDriverWait(driver, 120).until(
+                lambda d: (
+                    d.find_element(By.ID, "status").get_attribute("data-goal-status")
+                    in ("arrived", "failed", "canceled")
+                )
             )
+            status = driver.find_element(By.ID, "status")
+            assert status.get_attribute("data-goal-status") == "arrived", status.text
             after = [float(v) for v in driver.find_element(By.ID, "map").get_attribute("data-pose").split(",")]
             assert np.linalg.norm(np.subtract(after, before)) > 0.5, (before, after)
             assert "arrived" in driver.find_element(By.ID, "status").text
