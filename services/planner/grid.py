@@ -44,6 +44,7 @@ class InflatedGrid:
         self.states = states  # the map's own (exploration's frontiers)
         self.shape = states.shape
         half_diagonal_m = cell_size_m * np.sqrt(3) / 2
+        self.inflation_m = params.inflation_m  # free cells keep this from every surface
         self.blocked = distance_m - half_diagonal_m < params.inflation_m
         self.surface_distance = SurfaceDistanceField(distance_m, self.origin_world_m, cell_size_m)
         self._coarse: dict[int, np.ndarray] = {}

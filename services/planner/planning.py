@@ -341,13 +341,15 @@ def _corridor_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, wei
 
 
 def warm_up(profiles=tuple(PROFILES)) -> None:
-    """Compiles (or loads from numba's cache) the search, the cost, the pruning and exploration's
-    distances, and initialises torch for the paper profile, so that no query pays for it: a plan
-    around a pillar in a 1.5 m box."""
+    """Compiles (or loads from numba's cache) the search, the approach point's, the cost, the
+    pruning and exploration's distances, and initialises torch for the paper profile, so that no
+    query pays for it: a plan around a pillar in a 1.5 m box, and one to it."""
     states = np.full((30, 30, 20), MapSlices.FREE, np.uint8)
     states[12:18, 12:18, :] = MapSlices.OCCUPIED
     states[[0, -1], :, :] = states[:, [0, -1], :] = states[:, :, [0, -1]] = MapSlices.OCCUPIED
     grid = InflatedGrid.from_states(states, np.zeros(3), 0.05, GridParams())
     for profile in profiles:
         plan_path(grid, [0.35, 0.75, 0.5], [1.15, 0.75, 0.5], params=PlannerParams(profile=profile))
+    pillar = (np.array([0.6, 0.6, 0.05]), np.array([0.9, 0.9, 0.95]))
+    plan_path(grid, [0.35, 0.75, 0.5], [0.75, 0.75, 0.5], params=PlannerParams(), goal_box_world_m=pillar)
     geodesic_distance_m(grid.blocked, grid.cell_of([0.35, 0.75, 0.5]), grid.cell_size_m)  # exploration's

@@ -37,7 +37,7 @@ from typing import Literal
 import numpy as np
 
 from liftnav.distance_field import SurfaceDistanceField
-from liftnav.polyline import arclength_m, point_at
+from liftnav.polyline import arclength_m, path_length_m, point_at
 from services.planner.adam import adam_control_points
 from services.planner.bspline import basis_matrices
 from services.planner.costs import CostParams, basis_band, end_margins
@@ -69,18 +69,29 @@ class SplineProfile:
     verify_clearance: bool = False  # check the spline against the map and fall back when it fails
     start_escape: bool = False  # a start in the inflation layer leaves it keeping r (escape.py), not projected
     end_ramp_m: float = 0.0  # the margin eases to the start's and goal's own clearance within this (costs.end_margins)
+    max_detour: float | None = None  # verified: a spline longer than this x its seed (+ DETOUR_SLACK_M) is not used
 
     def path(self, job: PathJob) -> PlannedPath:
         """The optimised spline trajectory (the planner profile protocol, profiles.py); the A*
-        path instead, with the reason, when the profile verifies the spline and it fails."""
+        path instead, with the reason, when the profile verifies the spline and it fails: it comes
+        closer than the robot radius to the map, or it detours."""
         path = spline_path(job, self)
+        reason = None
         if path is None:
             reason = f"the {self.name} spline came closer than the robot radius to a mapped surface"
+        elif self.max_detour is not None:
+            seed_m = path_length_m(np.vstack([job.way_out_world_m, job.skeleton_world_m, job.goal_world_m]))
+            spline_m = path_length_m(path.points_world_m)
+            if spline_m > self.max_detour * seed_m + DETOUR_SLACK_M:
+                reason = (f"the {self.name} spline was {spline_m:.2f} m long, its A* seed {seed_m:.2f} m "
+                          f"(at most {self.max_detour} x)")  # fmt: skip
+        if reason is not None:
             path = seed_path(job, SEED_ONLY, fallback_reason=reason)
         return path
 
 
 PAPER = SplineProfile("paper", method="adam", iterations=300)
+DETOUR_SLACK_M = 0.1  # a seed's corners smoothed: a short path may lengthen by this much
 LBFGS_CHUNK = 25  # iterations between two looks at the clock
 FAST = SplineProfile(
     "fast",
@@ -94,6 +105,7 @@ FAST = SplineProfile(
     verify_clearance=True,
     start_escape=True,
     end_ramp_m=0.15,  # the cut-back, 1.5 r
+    max_detour=1.3,
 )
 
 

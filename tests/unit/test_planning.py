@@ -70,6 +70,39 @@ def test_a_table_is_approached_from_beside_or_above_never_from_beneath_its_top()
     assert distance_to_occupied_m(states, resample(path.points_world_m, 0.01)).min() >= GridParams().robot_radius_m
 
 
+def test_a_table_is_approached_on_the_robots_side_though_its_lifted_box_is_nearer_another():
+    """The lifted box falls short of the mapped top at the robot's end (bench mission's kitchen):
+    the nearest free cells are at the far end, but a cell within one standoff of them is at the
+    robot's, 0.3 m away: the approach point is the one the shortest path reaches."""
+    states = box_room_states(pillar=False)
+    states[20:40, 20:30, 14:16] = MapSlices.OCCUPIED  # a table top, x 1.0-2.0, y 1.0-1.5, z 0.7-0.8 m
+    for leg_x, leg_y in ((20, 20), (39, 20), (20, 29), (39, 29)):
+        states[leg_x, leg_y, :14] = MapSlices.OCCUPIED
+    grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
+    lifted = (np.array([1.0, 1.0, 0.7]), np.array([1.9, 1.5, 0.8]))  # 0.1 m short of the top's east end
+    start = [2.3, 1.25, 0.75]
+    path = plan_path(grid, start, lifted[0] / 2 + lifted[1] / 2, params=PlannerParams(), goal_box_world_m=lifted)
+    end = path.points_world_m[-1]
+    assert end[0] > 2.0, end  # the east end, the robot's: not round the table to the west end
+    assert path_length_m(path.points_world_m) < 0.5
+    assert distance_to_occupied_m(states, resample(path.points_world_m, 0.01)).min() >= GridParams().robot_radius_m
+
+
+def test_a_tv_is_approached_from_its_own_side_of_the_wall():
+    """Free cells behind the wall a tv hangs on lie within one standoff of the nearest in front of
+    it: only those with a line of sight to the tv's box count, so a robot in the next room goes
+    round through the door to the front."""
+    states = box_room_states(pillar=False)
+    states[30:32, :40, :] = MapSlices.OCCUPIED  # a wall at x 1.5-1.6 m; a doorway at y 2.0-2.5
+    states[29, 16:28, 12:20] = MapSlices.OCCUPIED  # the tv on its west face
+    grid = InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
+    tv = (np.array([1.45, 0.8, 0.6]), np.array([1.5, 1.4, 1.0]))
+    path = plan_path(grid, [2.2, 1.1, 0.8], tv[0] / 2 + tv[1] / 2, params=PlannerParams(), goal_box_world_m=tv)
+    end = path.points_world_m[-1]
+    assert end[0] < 1.45 and 0.8 - 0.3 <= end[1] <= 1.4 + 0.3, end  # in front of it, within one standoff
+    assert np.max(path.points_world_m[:, 1]) > 2.0  # through the doorway
+
+
 def test_failures_carry_reason_codes():
     grid = room_grid()
     with pytest.raises(PlanFailure) as outside:
