@@ -11,6 +11,7 @@ from liftnav.bus import alive_services
 from services.gateway import dashboard, events, fleet, goals, maps, metrics, objects, views
 from services.gateway.auth import Authorizer, authorize
 from services.gateway.bus_client import GatewayBus, ServiceTimeout, ServiceUnavailable
+from services.gateway.class_matcher import ClassMatcher
 from services.gateway.deps import BusDep
 from services.gateway.goal_store import GoalStore, GoalStoreError
 from services.gateway.limits import BodyLimit
@@ -32,6 +33,7 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
         path=settings.goals_path,
         on_change=lambda goal: bus.events.publish("goal", goal.model_dump()),
     )
+    app.state.class_matcher = ClassMatcher(enabled=settings.phrase_model)
     app.state.metrics = metrics.GatewayMetrics(bus)
     app.state.navigator = Navigator(
         bus,

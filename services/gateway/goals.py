@@ -16,41 +16,119 @@ import numpy as np
 from fastapi import APIRouter, HTTPException, Query, Request
 
 from liftnav.messages import ObjectInstance, PlanRequest
-from services.gateway.bus_client import GatewayBus, QueryRefused
+from liftnav.polyline import path_length_m
+from services.gateway.bus_client import GatewayBus, QueryRefused, ServiceUnavailable
+from services.gateway.class_matcher import MIN_SIMILARITY, ClassMatcher, PhraseModelUnavailable
 from services.gateway.deps import BusDep, GoalsDep, require_robot
-from services.gateway.navigator import ACTIVE, TERMINAL, Navigator, best_instance, known_labels
-from services.gateway.phrases import resolve_label
-from services.gateway.schemas import GoalCreate, GoalOut, Target, TrajectoryRecord
+from services.gateway.instance_choice import NoSuchInstance, RouteLength, Undecided, box_distance_m, choose_instance
+from services.gateway.navigator import ACTIVE, TERMINAL, Navigator, known_labels
+from services.gateway.phrases import parse_phrase, resolve_label
+from services.gateway.schemas import GoalCreate, GoalOut, Resolution, Target, TrajectoryRecord
 
 router = APIRouter(prefix="/v1/robots", tags=["goals"])
 log = logging.getLogger(__name__)
 
 
+def _class_of(matcher: ClassMatcher, text: str, objects: list[ObjectInstance], query: str, robot_id: str):
+    """(label, by, similarity) of a phrase's object words: the synonym table first, then the most
+    similar class the robot has seen; HTTPException 404 when neither names one."""
+    label = resolve_label(text)
+    if label is not None:
+        return label, "synonym", None
+    seen = sorted({o.label for o in objects})
+    try:
+        match = matcher.match(text, seen) if text else None
+    except PhraseModelUnavailable as exc:
+        raise HTTPException(
+            404,
+            f"{query!r} names no object class in the synonym table, and {exc}; objects seen "
+            f"by {robot_id}: {known_labels(objects)}.",
+        ) from exc
+    if match is None:
+        raise HTTPException(
+            404,
+            f"{query!r} names no object class LiftNav knows, nor one like an object {robot_id} has seen (similarity "
+            f"below {MIN_SIMILARITY}); objects seen by {robot_id}: {known_labels(objects)}.",
+        )
+    return match.label, "similarity", match.similarity
+
+
+def _route_lengths(bus: GatewayBus, robot_id: str, start: np.ndarray, candidates: list[ObjectInstance]) -> dict:
+    """{id: RouteLength} from the robot to each candidate's approach point: the planned path, or
+    the straight line to its box when the planner cannot plan it (logged)."""
+    lengths = {}
+    for o in candidates:
+        straight = box_distance_m(o, start)
+        try:
+            reply = bus.plan(
+                PlanRequest(
+                    robot_id=robot_id,
+                    request_id=f"route-{o.id}",
+                    start_world_m=tuple(start),
+                    goal_object=o,
+                    goal_mode="approach",
+                    timeout_s=bus.plan_timeout_s,
+                )
+            )
+        except (ServiceUnavailable, QueryRefused) as exc:
+            log.warning("no route length to %s #%d (%s): the straight line instead", o.label, o.id, exc)
+            lengths[o.id] = RouteLength(straight, planned=False, reachable=True)
+            continue
+        if reply.ok:
+            lengths[o.id] = RouteLength(path_length_m(reply.points_world_m.to_array()), planned=True, reachable=True)
+        else:
+            log.info("no route to %s #%d (%s): the straight line instead", o.label, o.id, reply.reason)
+            lengths[o.id] = RouteLength(straight, planned=False, reachable=reply.reason != "goal_unreachable")
+    return lengths
+
+
+def _target(o: ObjectInstance) -> Target:
+    return Target(object_id=o.id, label=o.label, position=list(o.centroid_world_m))
+
+
 def _target_object(
-    bus: GatewayBus, robot_id: str, body: GoalCreate, start: np.ndarray
-) -> tuple[ObjectInstance | None, str | None]:
+    bus: GatewayBus, matcher: ClassMatcher, robot_id: str, body: GoalCreate, start: np.ndarray
+) -> tuple[ObjectInstance | None, str | None, Resolution | None]:
     """(the object a goal names, or None for a position goal; the class to explore for when the
-    registry holds none of it); HTTPException when there is none."""
+    registry holds none of it; how the query was resolved); HTTPException when there is none
+    (404) or its qualifier cannot decide between instances (409, with the candidates)."""
     if body.position is not None:
-        return None, None
+        return None, None, None
     objects = bus.objects(robot_id)
     if body.object_id is not None:
         for instance in objects:
             if instance.id == body.object_id:
-                return instance, None
+                return instance, None, Resolution(label=instance.label, by="object_id", choice="by object_id")
         raise HTTPException(
             404, f"robot {robot_id!r} has no object {body.object_id}; known labels: {known_labels(objects)}."
         )
-    label = resolve_label(body.query)
-    if label is None:
-        raise HTTPException(
-            404,
-            f"{body.query!r} names no object class LiftNav knows; objects seen by {robot_id}: {known_labels(objects)}.",
-        )
+    phrase = parse_phrase(body.query)
+    label, by, similarity = _class_of(matcher, phrase.object_text, objects, body.query, robot_id)
     candidates = [o for o in objects if o.label == label]
     if not candidates:
-        return None, label  # not seen yet: explored for
-    return best_instance(candidates, start), None
+        if phrase.instance_id is not None or phrase.near_text is not None:
+            raise HTTPException(
+                404, f"{body.query!r}: {robot_id} has seen no {label} yet; objects seen: {known_labels(objects)}."
+            )
+        return None, label, Resolution(label=label, by=by, similarity=similarity, choice="none seen yet: explored for")
+    references = []
+    if phrase.near_text is not None:
+        near_label, _, _ = _class_of(matcher, phrase.near_text, objects, body.query, robot_id)
+        references = [o for o in objects if o.label == near_label]
+    try:
+        choice = choose_instance(
+            candidates, phrase, references=references, route_lengths=lambda c: _route_lengths(bus, robot_id, start, c)
+        )
+    except NoSuchInstance as exc:
+        raise HTTPException(404, f"{body.query!r}: {exc}.") from exc
+    except Undecided as exc:
+        raise HTTPException(
+            409, {"message": f"{body.query!r}: {exc}.", "candidates": [_target(o).model_dump() for o in exc.candidates]}
+        ) from exc
+    resolution = Resolution(
+        label=label, by=by, similarity=similarity, choice=choice.how, alternatives=[_target(o) for o in choice.others]
+    )
+    return choice.instance, None, resolution
 
 
 def _check_in_map(bus: GatewayBus, robot_id: str, position: list[float]) -> None:
@@ -72,7 +150,8 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, r
     if body.position is not None:
         _check_in_map(bus, robot_id, body.position)
     start = bus.position_of(robot_id)
-    target_object, explore_for = _target_object(bus, robot_id, body, start)
+    matcher = request.app.state.class_matcher
+    target_object, explore_for, resolution = _target_object(bus, matcher, robot_id, body, start)
     position = body.position if target_object is None else list(target_object.centroid_world_m)
     goal = goals.create(robot_id, body.query)
     with navigator.robot_lock(robot_id):
@@ -83,7 +162,7 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, r
             label=explore_for if target_object is None else target_object.label,
             position=position,
         )
-        goal = goal.model_copy(update={"status": "planning", "target": target})
+        goal = goal.model_copy(update={"status": "planning", "target": target, "resolution": resolution})
         goals.save(goal)
         common = dict(
             robot_id=robot_id, request_id=goal.goal_id, start_world_m=tuple(start), timeout_s=bus.plan_timeout_s

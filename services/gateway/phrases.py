@@ -1,6 +1,9 @@
-"""Goal phrases to COCO labels: "go to the tv", "television", "navigate to the sofa", "the plant"."""
+"""Goal phrases: their COCO label by synonym ("go to the tv", "television", "navigate to the
+sofa", "the plant"), and what else they say (issue 20): a qualifier ("the nearest chair"), a
+reference object ("the chair near the table"), an instance id ("chair #3")."""
 
 import re
+from dataclasses import dataclass
 
 SYNONYMS: dict[str, tuple[str, ...]] = {
     "tv": ("tv", "television", "telly", "tv set", "tv monitor", "tvmonitor", "tv screen"),
@@ -38,3 +41,52 @@ def resolve_label(phrase: str) -> str | None:
         if f" {synonym} " in text:
             return label
     return None
+
+
+QUALIFIERS: dict[str, tuple[str, ...]] = {
+    "nearest": ("nearest", "closest"),
+    "farthest": ("farthest", "furthest"),
+    "largest": ("largest", "biggest"),
+    "smallest": ("smallest",),
+}
+_QUALIFIER_OF = {word: qualifier for qualifier, words in QUALIFIERS.items() for word in words}
+_NEAR = re.compile(r"\b(?:next to|close to|near|beside|by)\b")
+_INSTANCE = re.compile(r"(?:#\s*|\bnumber\s+|\bno\.?\s+)(\d+)\b")
+_LEADING = re.compile(r"^(?:(?:please|can you|could you|go|take me|navigate|drive|fly|head|move|get me|bring me)\s+)*"
+                      r"(?:to|towards|over to)?\s*")  # fmt: skip
+_ARTICLES = {"the", "a", "an", "my", "some", "one", "that", "this"}
+
+
+@dataclass(frozen=True)
+class GoalPhrase:
+    """What a goal query asks for: the object's words, and how to pick among its instances."""
+
+    object_text: str  # "chair", "somewhere to sit"
+    qualifier: str | None = None  # nearest | farthest | largest | smallest
+    near_text: str | None = None  # "the chair near the table": "table"
+    instance_id: int | None = None  # "chair #3"
+
+
+def _strip(words: str) -> str:
+    kept = [w for w in words.split() if w not in _ARTICLES]
+    return " ".join(kept)
+
+
+def parse_phrase(query: str) -> GoalPhrase:
+    """ "go to the nearest chair", "take me to the chair near the table", "chair #3", "the biggest
+    couch": the object's words, the qualifier, the reference object's words, an instance id."""
+    instance = _INSTANCE.search(query.lower())
+    text = normalise(_INSTANCE.sub(" ", query.lower()))
+    text = _LEADING.sub("", text, count=1)
+    near_text = None
+    if (near := _NEAR.search(text)) is not None:
+        text, near_text = text[: near.start()], _strip(text[near.end() :]) or None
+    words = text.split()
+    qualifiers = [_QUALIFIER_OF[w] for w in words if w in _QUALIFIER_OF]
+    object_text = _strip(" ".join(w for w in words if w not in _QUALIFIER_OF))
+    return GoalPhrase(
+        object_text=object_text,
+        qualifier=qualifiers[0] if qualifiers else None,
+        near_text=near_text,
+        instance_id=None if instance is None else int(instance.group(1)),
+    )

@@ -63,6 +63,16 @@ class Target(BaseModel):
     position: list[float] | None = Field(description="the object's centroid or the goal's point; none while exploring")
 
 
+class Resolution(BaseModel):
+    """How a goal's query became its object (issue 20)."""
+
+    label: str
+    by: Literal["synonym", "similarity", "object_id"] = Field(description="how the class was found")
+    similarity: float | None = Field(None, description="by similarity: the cosine similarity to the class")
+    choice: str = Field(description="how the instance was chosen among those of its class")
+    alternatives: list[Target] = Field(default_factory=list, description="the class's other instances")
+
+
 class TrajectoryOut(BaseModel):
     points: list[list[float]]
     times_s: list[float]
@@ -79,6 +89,7 @@ class GoalOut(BaseModel):
     status: GoalStatus
     query: str | None = None
     target: Target | None = None
+    resolution: Resolution | None = None
     goal_position: list[float] | None = Field(None, description="where the trajectory ends (the approach point)")
     trajectory: TrajectoryOut | None = None
     planning_time_ms: float | None = None
