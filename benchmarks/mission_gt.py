@@ -14,7 +14,7 @@ from liftnav.messages import MapSlices
 from liftnav.polyline import path_length_m
 from liftnav.sim.world import World, WorldObject
 from services.planner.astar import astar
-from services.planner.frontiers import geodesic_distance_m
+from services.planner.geodesic import geodesic_distance_m
 from services.planner.grid import GridParams, InflatedGrid
 
 CELL_M = 0.05

@@ -15,14 +15,13 @@ nearest by path first (to PATH_BUCKET_M), the larger (the information gain: how 
 boundary one look-around can resolve) on a tie.
 """
 
-import heapq
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
 
-from liftnav.compiled import numba
 from liftnav.messages import MapSlices
+from services.planner.geodesic import geodesic_distance_m
 from services.planner.grid import InflatedGrid
 
 MIN_FRONTIER_CELLS = 30  # 0.075 m^2 of boundary at 5 cm cells
@@ -118,38 +117,3 @@ def _clear_near(mask: np.ndarray, grid: InflatedGrid, points_world_m: np.ndarray
         cells = np.argwhere(window) + lo
         near = np.linalg.norm(grid.centres(cells) - point, axis=1) <= radius_m
         window[tuple((cells[near] - lo).T)] = False
-
-
-def geodesic_distance_m(blocked: np.ndarray, start_cell: tuple[int, int, int], cell_size_m: float) -> np.ndarray:
-    """(nx, ny, nz) float64: the shortest 26-connected path through free cells from start_cell
-    (steps of 1, sqrt 2, sqrt 3 cells), inf where none reaches."""
-    return _dijkstra(blocked, np.asarray(start_cell, np.int64)) * cell_size_m
-
-
-@numba.njit(cache=True)
-def _dijkstra(blocked, start):
-    nx, ny, nz = blocked.shape
-    distance = np.full(blocked.shape, np.inf)
-    if blocked[start[0], start[1], start[2]]:
-        return distance
-    distance[start[0], start[1], start[2]] = 0.0
-    heap = [(0.0, start[0], start[1], start[2])]
-    steps = np.array([1.0, np.sqrt(2.0), np.sqrt(3.0)])
-    while heap:
-        d, x, y, z = heapq.heappop(heap)
-        if d > distance[x, y, z]:
-            continue
-        for dx in range(-1, 2):
-            for dy in range(-1, 2):
-                for dz in range(-1, 2):
-                    axes = abs(dx) + abs(dy) + abs(dz)
-                    if axes == 0:
-                        continue
-                    u, v, w = x + dx, y + dy, z + dz
-                    if u < 0 or v < 0 or w < 0 or u >= nx or v >= ny or w >= nz or blocked[u, v, w]:
-                        continue
-                    candidate = d + steps[axes - 1]
-                    if candidate < distance[u, v, w]:
-                        distance[u, v, w] = candidate
-                        heapq.heappush(heap, (candidate, u, v, w))
-    return distance

@@ -41,7 +41,8 @@ from services.planner.approach import approach_cell
 from services.planner.astar import SearchTimeout, astar
 from services.planner.escape import start_way_out
 from services.planner.failures import PlanFailure
-from services.planner.frontiers import Frontier, explored_m3, find_frontiers, geodesic_distance_m
+from services.planner.frontiers import Frontier, explored_m3, find_frontiers
+from services.planner.geodesic import geodesic_distance_m
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.profiles import PROFILES, PlannerProfile, profile_named
 from services.planner.time_optimal import time_optimal_times_s

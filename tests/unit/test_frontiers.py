@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from liftnav.messages import MapSlices
-from services.planner.frontiers import explored_m3, find_frontiers, frontier_cells, geodesic_distance_m
+from services.planner.frontiers import explored_m3, find_frontiers, frontier_cells
+from services.planner.geodesic import geodesic_distance_m
 from services.planner.grid import GridParams, InflatedGrid
 from tests.conftest import box_room_states
 
