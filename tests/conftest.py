@@ -11,6 +11,10 @@ import pytest
 from liftnav.sim.export import export_world
 from liftnav.sim.worlds import build_world
 
+# The gateways the tests start (every stack's) do not load the phrase model: its import takes a
+# core for 15-35 s on this 2-core machine beside the other services. test_goal_phrases.py loads it.
+os.environ.setdefault("GATEWAY_PHRASE_MODEL", "false")
+
 # past pytest-timeout's 300 s: only a test that its signal could not stop reaches this
 HANG_S = float(os.environ.get("LIFTNAV_TEST_HANG_S", 420))
 _stderr_copy = None

@@ -9,9 +9,10 @@ object.
 pocket the map leaves beside a table's legs, below its top (bench mission's kitchen: from a chair
 beside the table the robot dived round the table's end, 2.3 m for what a hop over its edge does
 in 0.5 m), and a cell that close to the box is as much at the object as the nearest. Among those,
-the shortest path from the robot decides (an A* to the set, geodesic.py): the side of a tv the
-robot comes from, the near edge of a table; and only the cells with a line of sight to the box:
-never the far side of the wall a tv hangs on."""
+the shortest path from the robot decides (an A* to the set, geodesic.py): the near side of a
+table, over its edge; only the cells with a line of sight to the box (never the far side of the
+wall a tv hangs on), and in front of one of its sides or over it where there are such (before a
+tv, not diagonally off its corner)."""
 
 import numpy as np
 
@@ -23,8 +24,9 @@ from services.planner.grid import InflatedGrid
 
 def approach_cell(grid: InflatedGrid, start_cell, start: np.ndarray, box, centre: np.ndarray, *, approach_max_m: float):
     """(cell, centre) of the free cell near the object's box from outside it and not beneath it
-    (a table's underside is no place to stop) that the robot reaches by the shortest free path from
-    start_cell. Only the cells within approach_max_m of the box are looked at."""
+    (a table's underside is no place to stop), in sight of it and facing a side, that the robot
+    reaches by the shortest free path from start_cell. Only the cells within approach_max_m of the
+    box are looked at."""
     lo_m, hi_m = np.asarray(box[0], float), np.asarray(box[1], float)
     lo = np.clip(np.floor((lo_m - approach_max_m - grid.origin_world_m) / grid.cell_size_m), 0, grid.shape)
     hi = np.clip(np.ceil((hi_m + approach_max_m - grid.origin_world_m) / grid.cell_size_m) + 1, 0, grid.shape)
@@ -39,6 +41,9 @@ def approach_cell(grid: InflatedGrid, start_cell, start: np.ndarray, box, centre
     in_sight = _in_sight(grid, np.argwhere(usable) + [w.start for w in window], lo_m, hi_m)
     if in_sight.any():  # none: the box is walled in by the map, any cell near it is as good
         usable[usable] = in_sight
+    facing = (gaps[0][:, None, None] == 0) | (gaps[1][None, :, None] == 0)  # in front of a side, or over it
+    if (usable & facing).any():  # not diagonally off a corner (a tv is gone to from the front)
+        usable &= facing
     if not usable.any():
         raise PlanFailure(
             "goal_unreachable",

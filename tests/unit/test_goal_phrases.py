@@ -53,7 +53,8 @@ def client():
     fleet.objects_seen("robot1", [NEAR_CHAIR, FAR_CHAIR, TABLE, BED, TWIN_A, TWIN_B])
     from liftnav.tokens import TokenGrant
 
-    settings = GatewaySettings(tokens=[TokenGrant(name="ops", token=AUTH["Authorization"][7:], scope="write")])
+    grant = TokenGrant(name="ops", token=AUTH["Authorization"][7:], scope="write")
+    settings = GatewaySettings(tokens=[grant], phrase_model=True)  # the tests' environment turns it off
     with app_client(fleet, settings) as client:
         yield client
 

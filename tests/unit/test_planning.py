@@ -99,7 +99,7 @@ def test_a_tv_is_approached_from_its_own_side_of_the_wall():
     tv = (np.array([1.45, 0.8, 0.6]), np.array([1.5, 1.4, 1.0]))
     path = plan_path(grid, [2.2, 1.1, 0.8], tv[0] / 2 + tv[1] / 2, params=PlannerParams(), goal_box_world_m=tv)
     end = path.points_world_m[-1]
-    assert end[0] < 1.45 and 0.8 - 0.3 <= end[1] <= 1.4 + 0.3, end  # in front of it, within one standoff
+    assert end[0] < 1.45 and 0.8 <= end[1] <= 1.4, end  # in front of it
     assert np.max(path.points_world_m[:, 1]) > 2.0  # through the doorway
 
 
