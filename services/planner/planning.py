@@ -179,6 +179,8 @@ def plan_path(
                 "in the current map",
             )
     stage_ms["project"], clock = (time.perf_counter() - clock) * 1000, time.perf_counter()
+    if goal_cell == start_cell and start_speed == 0.0 and len(way_out) == 1:
+        return _already_there(grid, start, goal, params, stage_ms)
     try:
         skeleton, search = _search(grid, start_cell, goal_cell, profile, deadline_s)
     except SearchTimeout as exc:
@@ -219,6 +221,24 @@ def plan_path(
         path.min_clearance_m = trajectory_clearance_m(grid, path.points_world_m)
     path.verified = path.min_clearance_m >= params.grid.robot_radius_m
     stage_ms["check"] = (time.perf_counter() - clock) * 1000
+    return path
+
+
+STILL_S = 0.1  # an "already there" trajectory's duration when its ends coincide
+
+
+def _already_there(grid: InflatedGrid, start: np.ndarray, goal: np.ndarray, params: PlannerParams, stage_ms):
+    """The trajectory of a robot at rest in the goal's own cell (an approach point is the start's
+    cell when the robot is already near the object): straight to the goal, or a stay of STILL_S
+    when it stands on it; a trajectory's times must increase."""
+    if np.linalg.norm(goal - start) > 1e-9:
+        points = np.array([start, goal])
+        times = time_optimal_times_s(points, v_max_mps=params.v_max_mps, a_max_mps2=params.a_max_mps2)
+    else:
+        points, times = np.array([start, start]), np.array([0.0, STILL_S])
+    path = PlannedPath(points, times, goal, params.profile, stage_ms=stage_ms, search="none: already there")
+    path.min_clearance_m = trajectory_clearance_m(grid, points)
+    path.verified = path.min_clearance_m >= params.grid.robot_radius_m
     return path
 
 

@@ -260,13 +260,26 @@ def test_a_doorway_narrower_than_two_coarse_cells_stays_open_in_the_hierarchy_an
     assert distance_to_occupied_m(states, dense).min() >= GridParams().robot_radius_m
 
 
-def test_resampling_keeps_the_ends_and_every_corner_and_steps_no_longer_than_asked():
+def test_resampling_keeps_the_ends_and_every_corner_and_steps_no_longer_than_asked_nor_zero():
     corners = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0], [1.0, 0.33, 0], [0.2, 0.9, 0.5]])
     points = resample(corners, 0.1)
     np.testing.assert_allclose(points[[0, -1]], corners[[0, -1]])
     for corner in corners:
         assert np.min(np.linalg.norm(points - corner, axis=1)) < 1e-12
     steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    assert steps.max() <= 0.1 + 1e-12
+    assert steps.max() <= 0.1 + 1e-12 and steps.min() > 0  # the repeated corner is one point: times must increase
     assert path_length_m(points) == pytest.approx(path_length_m(corners))
-    assert len(points) == 1 + 10 + 1 + 4 + int(np.ceil(np.linalg.norm(corners[4] - corners[3]) / 0.1))
+    assert len(points) == 1 + 10 + 4 + int(np.ceil(np.linalg.norm(corners[4] - corners[3]) / 0.1))
+
+
+def test_a_robot_already_at_the_approach_point_gets_a_trajectory_whose_times_increase():
+    """Near the object the approach point is the start's own cell (a replan when the target moved a
+    little): the trajectory goes straight to it, or stays, never has two points at one time."""
+    grid = InflatedGrid.from_states(box_room_states(), np.zeros(3), CELL, GridParams())
+    pillar = (np.array([1.25, 1.0, 0.0]), np.array([1.75, 1.5, 1.5]))
+    first = plan_path(grid, [0.5, 1.25, 0.75], [1.5, 1.25, 0.75], params=PlannerParams(), goal_box_world_m=pillar)
+    end = first.points_world_m[-1]
+    for start in (end, end + [0.01, 0.0, 0.0], end + [-0.03, 0.02, 0.0]):
+        path = plan_path(grid, start, [1.5, 1.25, 0.75], params=PlannerParams(), goal_box_world_m=pillar)
+        assert len(path.points_world_m) >= 2 and np.all(np.diff(path.times_s) > 0) and path.verified
+        assert np.linalg.norm(path.points_world_m[-1] - end) <= CELL
