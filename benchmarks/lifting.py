@@ -1,14 +1,19 @@
-"""`liftnav bench lifting`: a world's frames through the sim detector (default noise) and the
-lifter, judged against the world's ground truth.
+"""`liftnav bench lifting`: worlds' frames through the sim detector (default noise) and the
+lifter, judged against each world's ground truth.
 
 Fused depth comes from the mapper's own TSDF code, fused frame by frame as the stream runs (not
 counted in the lifting time). A lifted instance matches a GT object of the same label when its
-centroid lies within 0.5 m of the object's box; matching is one to one, nearest first.
+centroid lies within 0.3 m of the object's box (issue 20); matching is one to one, nearest first.
+Precision and recall per world and per class; a merge is an instance whose box holds the centroids
+of two or more GT objects of its label (one counted per object beyond the first), a split a GT
+object that is the nearest of its label (within the match radius) to two or more instances
+(likewise).
 
 `--passes N` replays the stream's lifter inputs (each frame's observations and view) N - 1 more
 times into the same registry, as a robot driving the same route again does, and compares the
 registry after each pass with the one after the first: the same ids and labels, no phantoms."""
 
+import collections
 import dataclasses
 import json
 
@@ -19,7 +24,8 @@ from liftnav.geometry import point_to_aabb_distance
 from liftnav.sim.cache import rendered_world
 from liftnav.sim.worlds import build_world
 
-MATCH_RADIUS_M = 0.5
+MATCH_RADIUS_M = 0.3
+CROWDED = ("banquet", "lecture")
 
 
 def match(instances, truth: list[dict]) -> list[tuple[object, dict]]:
@@ -46,9 +52,67 @@ def match(instances, truth: list[dict]) -> list[tuple[object, dict]]:
     return pairs
 
 
-def run(args) -> dict:
-    world = build_world(args.world)
-    dataset_dir = rendered_world(world, n_frames=args.frames)
+def _inside(point, lo, hi, grow_m: float = 0.0) -> bool:
+    return bool(
+        np.all(np.asarray(point) >= np.asarray(lo) - grow_m) and np.all(np.asarray(point) <= np.asarray(hi) + grow_m)
+    )
+
+
+def merges_and_splits(instances, truth: list[dict]) -> tuple[int, int]:
+    """(merges, splits) as the module's docstring defines them."""
+    merges = 0
+    for i in instances:
+        held = [
+            o for o in truth if o["label"] == i.label and _inside(o["centroid"], i.aabb_min_world_m, i.aabb_max_world_m)
+        ]
+        merges += max(0, len(held) - 1)
+    nearest = collections.Counter()
+    for i in instances:
+        gaps = [(_gap_m(i, o), o["id"]) for o in truth if o["label"] == i.label]
+        if gaps and min(gaps)[0] <= MATCH_RADIUS_M:
+            nearest[min(gaps)[1]] += 1
+    return merges, sum(max(0, n - 1) for n in nearest.values())
+
+
+def _gap_m(instance, obj: dict) -> float:
+    centroid = np.asarray(instance.centroid_world_m)[None]
+    return float(point_to_aabb_distance(centroid, np.asarray(obj["aabb_min"]), np.asarray(obj["aabb_max"]))[0])
+
+
+def per_class(instances, truth: list[dict], pairs) -> dict[str, dict]:
+    """{label: {instances, gt_objects, precision, recall}}."""
+    rows = {}
+    for label in sorted({o["label"] for o in truth} | {i.label for i in instances}):
+        n_instances = sum(i.label == label for i in instances)
+        n_truth = sum(o["label"] == label for o in truth)
+        matched = sum(i.label == label for i, _ in pairs)
+        rows[label] = {
+            "instances": n_instances,
+            "gt_objects": n_truth,
+            "precision": round(matched / n_instances, 3) if n_instances else None,
+            "recall": round(matched / n_truth, 3) if n_truth else None,
+        }
+    return rows
+
+
+def run(args) -> list[dict]:
+    names = [w.strip() for w in args.worlds.split(",") if w.strip()] if args.worlds else [args.world]
+    results = [lift_world(name, frames=args.frames, passes=args.passes) for name in names]
+    if len(results) > 1:
+        print(f"{'world':14} {'inst':>5} {'GT':>4} {'precision':>9} {'recall':>6} {'merges':>6} {'splits':>6} "
+              f"{'centroid err m':>14} {'lift ms/frame':>13}")  # fmt: skip
+        for r in results:
+            print(f"{r['world']:14} {r['instances']:5d} {r['gt_objects']:4d} {r['precision']:9.3f} "
+                  f"{r['recall']:6.3f} {r['merges']:6d} {r['splits']:6d} {r['centroid_err_median_m']:14.3f} "
+                  f"{r['lift_ms_per_frame']:13.2f}")  # fmt: skip
+    if args.json:
+        print(json.dumps(results if len(results) > 1 else results[0]))
+    return results
+
+
+def lift_world(name: str, *, frames: int | None, passes: int) -> dict:
+    world = build_world(name)
+    dataset_dir = rendered_world(world, n_frames=frames or world.camera_frames)
     lift_ms, ids_seen = [], {}
     id_changes = 0
 
@@ -65,21 +129,26 @@ def run(args) -> dict:
         bounds_m=world.bounds_m(),
         lift=True,
         on_frame=track_ids,
-        label=f"lifting {args.world}",
+        label=f"lifting {name}",
     )
     registry, truth, detections_total = perception.registry, perception.truth, perception.detections
-    passes = replay(perception, args.passes)
+    passes = replay(perception, passes)
     instances = registry.instances()
     pairs = match(instances, truth)
     errors = [float(np.linalg.norm(np.asarray(i.centroid_world_m) - o["centroid"])) for i, o in pairs]
+    merges, splits = merges_and_splits(instances, truth)
+    classes = per_class(instances, truth, pairs)
     result = {
-        "world": args.world,
+        "world": name,
         "frames": len(lift_ms),
         "detections": detections_total,
         "instances": len(instances),
         "gt_objects": len(truth),
         "precision": round(len(pairs) / max(len(instances), 1), 3),
         "recall": round(len(pairs) / max(len(truth), 1), 3),
+        "merges": merges,
+        "splits": splits,
+        "per_class": classes,
         "centroid_err_median_m": round(float(np.median(errors)) if errors else float("nan"), 3),
         "id_changes": id_changes,
         "lift_ms_per_frame": round(float(np.mean(lift_ms)), 2),
@@ -87,11 +156,15 @@ def run(args) -> dict:
         "objects_faded": registry.faded,
         "passes": passes,
     }
-    print(f"lifting benchmark: world {args.world}, {len(lift_ms)} frames, sim detector with its default noise")
+    print(f"lifting benchmark: world {name}, {len(lift_ms)} frames, sim detector with its default noise")
     print(
         f"  instances {len(instances)} for {len(truth)} GT objects: precision {result['precision']:.2f}, "
-        f"recall {result['recall']:.2f}"
+        f"recall {result['recall']:.2f}, merges {merges}, splits {splits}"
     )
+    for label, row in classes.items():
+        precision, recall = ("-" if row[k] is None else row[k] for k in ("precision", "recall"))
+        print(f"    {label:14s} {row['instances']:3d} instances for {row['gt_objects']:3d} GT: precision {precision}, "
+              f"recall {recall}")  # fmt: skip
     for instance, obj in pairs:
         print(
             f"    {instance.label:14s} #{instance.id:<3d} {instance.observations:4d} obs from"
@@ -116,8 +189,6 @@ def run(args) -> dict:
             f"{row['candidates']} candidates; same ids and labels as pass 1: {row['same_as_first']}, "
             f"largest centroid shift {row['max_shift_m']:.3f} m"
         )
-    if args.json:
-        print(json.dumps(result))
     return result
 
 

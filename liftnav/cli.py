@@ -562,7 +562,10 @@ def build_parser() -> argparse.ArgumentParser:
     mapper.set_defaults(func=_bench)
     lifting = bench.add_parser("lifting", help="lifting precision, recall and centroid error on a rendered world")
     lifting.add_argument("--world", default="demo")
-    lifting.add_argument("--frames", type=int, default=120)
+    lifting.add_argument(
+        "--worlds", help="comma-separated worlds instead of --world, with a table (crowded: banquet,lecture)"
+    )
+    lifting.add_argument("--frames", type=int, default=None, help="frames rendered (default: the world's own)")
     lifting.add_argument(
         "--passes", type=_positive_int, default=1, help="replay the stream's lifter inputs this many times (default 1)"
     )

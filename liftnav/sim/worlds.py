@@ -5,7 +5,9 @@ Replica-like rooms and offices of 5-10 m with 8-20 objects of COCO classes: two 
 a doorway (`two_rooms`), corridors where most straight lines are blocked (`maze`), low tables a
 trajectory can pass over and tall shelves it must pass around (`office`, `kitchen`), objects
 flush against walls (every tv, the clocks) and large ones whose centroid lies deep inside (bed,
-couch). Interior walls are structure, not goals.
+couch). Interior walls are structure, not goals. Two are crowded (issue 20: neighbours of one
+class that must stay separate instances): chairs 0.1 m apart down two long tables (`banquet`) and
+in rows (`lecture`).
 """
 
 from collections.abc import Callable
@@ -191,6 +193,43 @@ def bedroom_world() -> World:
     return World("bedroom", size, structure + furniture, camera_stations=[(3.3, 2.4, 0.6)])
 
 
+def banquet_world() -> World:
+    """Crowded (issue 20): a 7 x 5 x 2.7 m dining room with two long tables end to end, 0.3 m
+    apart, each with four chairs down either side 0.1 m apart (16 chairs), a tv and a plant."""
+    size = (7.0, 5.0, 2.7)
+    structure, i = _room(size)
+    furniture = []
+    for x0 in (1.0, 3.7):  # tables 2.3 m long, 0.3 m between them
+        furniture.append(f.table(i(), F(x0, 2.1, x0 + 2.3, 2.9)))
+        for k in range(4):
+            cx = x0 + 0.05 + k * 0.55
+            furniture.append(f.chair(i(), F(cx, 1.5, cx + 0.45, 1.95, "+y")))
+            furniture.append(f.chair(i(), F(cx, 3.05, cx + 0.45, 3.5, "-y")))
+    furniture += [f.on_wall(i(), "tv", "x=max", (2.0, 3.0), (1.0, 1.7), size), f.potted_plant(i(), 0.4, 4.6)]
+    stations = [(2.2, 0.8, 0.4), (4.8, 0.8, 0.4), (2.2, 4.2, 0.4), (4.8, 4.2, 0.4)]  # (x, y, orbit radius)
+    return World("banquet", size, structure + furniture, camera_stations=stations, camera_frames=240)
+
+
+def lecture_world() -> World:
+    """Crowded (issue 20): a 7 x 6 x 3 m seminar room with four rows of five chairs, 0.1 m apart
+    across a row and 0.5 m between rows, facing a tv, with a bench and a plant at the back."""
+    size = (7.0, 6.0, 3.0)
+    structure, i = _room(size)
+    furniture = []
+    for row in range(4):
+        y0 = 1.6 + row * 0.95
+        for k in range(5):
+            x0 = 2.0 + k * 0.55
+            furniture.append(f.chair(i(), F(x0, y0, x0 + 0.45, y0 + 0.45, "-y")))
+    furniture += [
+        f.on_wall(i(), "tv", "y=0", (2.8, 4.2), (1.0, 1.8), size),
+        f.bench(i(), F(2.5, 5.4, 4.5, 5.8, "-y")),
+        f.potted_plant(i(), 6.5, 5.5),
+    ]
+    stations = [(1.2, 1.2, 0.4), (5.8, 1.2, 0.4), (1.2, 4.6, 0.4), (5.8, 4.6, 0.4), (3.5, 0.8, 0.4)]
+    return World("lecture", size, structure + furniture, camera_stations=stations, camera_frames=300)
+
+
 WORLDS: dict[str, Callable[[], World]] = {
     "demo": demo_world,
     "hall": hall_world,
@@ -199,6 +238,8 @@ WORLDS: dict[str, Callable[[], World]] = {
     "maze": maze_world,
     "kitchen": kitchen_world,
     "bedroom": bedroom_world,
+    "banquet": banquet_world,
+    "lecture": lecture_world,
 }
 PROCEDURAL_PREFIX = "procedural:"
 FLOOR_PREFIX = "procedural-floor:"  # SEED[:WxH], a floor of rooms off corridors (procedural_floor.py)

@@ -41,7 +41,7 @@ def _class_of(matcher: ClassMatcher, text: str, objects: list[ObjectInstance], q
     except PhraseModelUnavailable as exc:
         raise HTTPException(
             404,
-            f"{query!r} names no object class in the synonym table, and {exc}; objects seen "
+            f"{query!r} names no object class LiftNav knows by synonym, and {exc}; objects seen "
             f"by {robot_id}: {known_labels(objects)}.",
         ) from exc
     if match is None:

@@ -22,6 +22,7 @@ import numpy as np
 import sklearn
 from sklearn.cluster import DBSCAN
 
+from services.lifter.instance_split import cannot_link, split_co_visible
 from services.lifter.lifting import CameraView, Observation
 from services.lifter.visibility import VisibilityParams, should_see
 
@@ -108,7 +109,8 @@ def overlap_fraction(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.n
 
 def merge_overlapping(groups: list[list[Observation]], min_overlap: float = MERGE_OVERLAP) -> list[list[Observation]]:
     """Merges clusters whose extents overlap by min_overlap of the smaller one: a large object seen
-    from opposite sides gives point clusters farther apart than eps whose boxes are the same object."""
+    from opposite sides gives point clusters farther apart than eps whose boxes are the same object;
+    never two that one frame showed apart (instance_split.cannot_link)."""
     groups = [list(g) for g in groups]
     merged = True
     while merged:
@@ -116,7 +118,7 @@ def merge_overlapping(groups: list[list[Observation]], min_overlap: float = MERG
         extents = [robust_extent(g) for g in groups]
         for i in range(len(groups)):
             for j in range(i + 1, len(groups)):
-                if overlap_fraction(extents[i], extents[j]) >= min_overlap:
+                if overlap_fraction(extents[i], extents[j]) >= min_overlap and not cannot_link(groups[i], groups[j]):
                     groups[i] += groups.pop(j)
                     merged = True
                     break
@@ -324,7 +326,8 @@ class ObjectRegistry:
         points = np.array([o.point_world_m for o in history]).reshape(-1, 3)
         labels = cluster_points(points, eps_m=self.params.eps_m, min_samples=self.params.min_samples)
         groups = [[history[i] for i in np.flatnonzero(labels == c)] for c in sorted(set(labels.tolist()) - {-1})]
-        groups = merge_overlapping(groups)
+        parts = [part for group in groups for part in split_co_visible(group, min_members=self.params.min_samples)]
+        groups = merge_overlapping(parts)
         clusters = [self._instance_of(label, members) for members in groups]
         previous = [i for i in self._instances.values() if i.label == label]
         for instance in previous:

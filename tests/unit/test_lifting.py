@@ -66,10 +66,12 @@ def test_two_blobs_two_instances_and_ids_stay_stable_as_they_grow():
 
 def test_merging_clusters_keep_the_larger_ones_id():
     registry = ObjectRegistry(RegistryParams(eps_m=0.3, min_samples=3, **CLUSTERING_ONLY))
-    registry.add([observation([0.0, 0, 0], "couch")] * 10 + [observation([0.5, 0, 0], "couch")] * 3)
+    # each observation from a frame of its own (one frame showing two couches apart would keep them two)
+    registry.add([observation([0.0, 0, 0], "couch", stamp_ns=k) for k in range(10)]
+                 + [observation([0.5, 0, 0], "couch", stamp_ns=10 + k) for k in range(3)])  # fmt: skip
     assert len(registry.instances()) == 2
     big_id = max(registry.instances(), key=lambda i: i.observations).id
-    registry.add([observation([0.25, 0, 0], "couch")] * 3)  # bridges the gap
+    registry.add([observation([0.25, 0, 0], "couch", stamp_ns=20 + k) for k in range(3)])  # bridges the gap
     merged = registry.instances()
     assert len(merged) == 1 and merged[0].id == big_id
 

@@ -21,7 +21,7 @@ def test_world_is_replica_like_and_its_furniture_does_not_interpenetrate(name):
     sx, sy, sz = world.size_m
     assert 5.0 <= max(sx, sy) <= 10.0 and 4.0 <= min(sx, sy) <= 8.0 and 2.5 <= sz <= 3.0
     furniture = world.furniture()
-    assert 8 <= len(furniture) <= 20
+    assert 8 <= len(furniture) <= (30 if name in ("banquet", "lecture") else 20)  # the crowded ones: rows of chairs
     for i, a in enumerate(furniture):
         lo, hi = a.aabb()
         assert np.all(lo >= -1e-9) and np.all(hi <= np.asarray(world.size_m) + 1e-9), a.label
