@@ -1,10 +1,11 @@
 """Neighbours of one class stay separate instances (issue 20). DBSCAN (eps 0.3 m) chains the
 observations of chairs 0.1 m apart into one cluster: `banquet`'s 16 chairs became 4 instances,
 procedural:42's seven 6. The frames know better: two detections of one label in the same frame
-whose points lie APART_M or more apart are two objects (a cannot-link). A cluster some frame of
-which shows k of its label at once is split in k by k-means seeded with that frame's points, and
-again while a part still holds such a pair; clusters holding a cannot-link pair across them are
-not merged for their overlapping boxes (registry.merge_overlapping)."""
+whose points lie APART_M or more apart are two objects (a cannot-link). A cluster two frames of
+which show k of its label at once is split in k by k-means seeded with such a frame's points, and
+again while a part still holds such pairs; clusters two frames show apart are not merged for
+their overlapping boxes (registry.merge_overlapping). Two frames, not one: one frame may hold a
+confused label (hall's couch was split by one)."""
 
 import collections
 
@@ -28,19 +29,22 @@ def _apart(points: np.ndarray) -> np.ndarray:
 
 
 def _seeds(members: list[Observation]) -> np.ndarray | None:
-    """The points of the frame that shows the most of the label at once, APART_M apart; None when
-    no frame shows two."""
+    """k points to seed k-means with: the most of the label CANNOT_LINK_FRAMES frames show at once,
+    APART_M apart, from one of them; None when fewer frames than that show two (one frame may
+    hold a confused label: a bench called a couch beside the couch)."""
     frames = collections.defaultdict(list)
     for o in members:
         frames[o.stamp_ns].append(o.point_world_m)
-    best = None
+    shown = []
     for points in frames.values():
         if len(points) > 1:
             points = np.asarray(points)
-            apart = points[_apart(points)]
-            if len(apart) > 1 and (best is None or len(apart) > len(best)):
-                best = apart
-    return best
+            shown.append(points[_apart(points)])
+    shown.sort(key=len, reverse=True)
+    if len(shown) < CANNOT_LINK_FRAMES or len(shown[CANNOT_LINK_FRAMES - 1]) < 2:
+        return None
+    k = len(shown[CANNOT_LINK_FRAMES - 1])  # at least this many, in that many frames
+    return shown[CANNOT_LINK_FRAMES - 1][:k]
 
 
 def split_co_visible(members: list[Observation], *, min_members: int) -> list[list[Observation]]:
