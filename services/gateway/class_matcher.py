@@ -18,6 +18,19 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 MIN_SIMILARITY = 0.45
+# A dictionary gloss per class, embedded beside its name (a label alone is one word: "where the
+# cold food is kept" is far from "refrigerator" and near "a refrigerator keeps food cold"); a
+# class's similarity is the better of the two.
+GLOSSES = {
+    "bed": "a bed, furniture to sleep or lie on", "chair": "a chair, a seat for one person",
+    "couch": "a couch, a long upholstered sofa to sit or lie on", "tv": "a television screen to watch programmes",
+    "refrigerator": "a refrigerator that keeps food and drinks cold", "oven": "an oven or stove to bake and cook food",
+    "sink": "a sink, a basin with a tap to wash dishes or hands", "toilet": "a toilet in the bathroom",
+    "dining table": "a dining table where meals are eaten", "potted plant": "a green plant growing in a pot",
+    "laptop": "a laptop, a portable computer", "clock": "a clock that shows the time",
+    "microwave": "a microwave oven that heats food quickly", "bench": "a bench, a long seat for several people",
+    "book": "a book to read", "vase": "a vase that holds flowers", "person": "a person, a human being",
+}  # fmt: skip
 LOAD_WAIT_S = 60.0
 
 
@@ -75,10 +88,11 @@ class ClassMatcher:
         with self._lock:  # encode is not documented thread-safe; ~5 ms a phrase
             missing = [label for label in labels if label not in self._labels]
             if missing:
-                vectors = model.encode(missing, normalize_embeddings=True, show_progress_bar=False)
-                self._labels.update(zip(missing, np.asarray(vectors)))
+                texts = [t for label in missing for t in (label, GLOSSES.get(label, label))]
+                vectors = np.asarray(model.encode(texts, normalize_embeddings=True, show_progress_bar=False))
+                self._labels.update(zip(missing, vectors.reshape(len(missing), 2, -1)))
             query = np.asarray(model.encode([phrase], normalize_embeddings=True, show_progress_bar=False))[0]
-        scores = np.stack([self._labels[label] for label in labels]) @ query
+        scores = (np.stack([self._labels[label] for label in labels]) @ query).max(axis=1)
         ranked = [ClassMatch(label, round(float(s), 3)) for label, s in zip(labels, scores)]
         return sorted(ranked, key=lambda m: -m.similarity)
 

@@ -101,7 +101,7 @@ def choose_instance(
         )
         return Choice(
             chosen,
-            f"the {label} nearest a {references[0].label} ({to_reference(chosen):.2f} m from its box)",
+            f"the {label} nearest the {references[0].label} ({to_reference(chosen):.2f} m from its box)",
             [c for c in candidates if c is not chosen],
         )
     if phrase.qualifier in ("largest", "smallest"):
