@@ -62,7 +62,7 @@ def split_co_visible(members: list[Observation], *, min_members: int) -> list[li
             done.append(part)
             continue
         points = np.array([o.point_world_m for o in part])
-        _, labels = kmeans2(points, seeds, iter=20, minit="matrix", missing="raise")
+        _, labels = kmeans2(points, seeds, iter=20, minit="matrix", missing="raise", check_finite=False)
         pieces = [[o for o, k in zip(part, labels) if k == c] for c in range(len(seeds))]
         smallest = max(min_members, len(part) // (4 * len(seeds)))  # a quarter of a fair share: outliers
         pieces = [p for p in pieces if len(p) >= smallest]

@@ -38,7 +38,8 @@ class RegistryParams:
     min_samples: int = 3
     max_points_per_label: int = 2000
     match_radius_m: float = 0.75
-    recluster_batch: int = 3  # re-cluster a label once this many new observations wait (bounds the cost)
+    recluster_batch: int = 3  # re-cluster a label once this many new observations wait (bounds the cost) ...
+    recluster_share: float = 0.02  # ... and this share of its history: a crowded room's 16 chairs a frame
     min_views: int = 2  # distinct camera positions (cells of view_cell_m) among a cluster's observations
     view_cell_m: float = 0.25
     min_looks: int = 4  # frames that should have shown a cluster before it is judged
@@ -95,36 +96,50 @@ def robust_extent(members: list[Observation]) -> tuple[np.ndarray, np.ndarray]:
     """The extent of a cluster: robust bounds of its views' boxes (10th / 90th percentile, so one
     bad view does not stretch it). Its centre is the instance's centroid: the median of the views'
     points lies on the side the camera saw, up to half an object away from the object's centre."""
-    low = np.percentile([m.aabb_min_world_m for m in members], EXTENT_PERCENTILE, axis=0)
-    high = np.percentile([m.aabb_max_world_m for m in members], 100 - EXTENT_PERCENTILE, axis=0)
+    low = _percentile_per_axis(np.array([m.aabb_min_world_m for m in members]), EXTENT_PERCENTILE)
+    high = _percentile_per_axis(np.array([m.aabb_max_world_m for m in members]), 100 - EXTENT_PERCENTILE)
     return low, high
 
 
-def overlap_fraction(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
-    """Volume of the intersection of two boxes over the smaller box's volume."""
-    intersection = np.prod(np.clip(np.minimum(a[1], b[1]) - np.maximum(a[0], b[0]), 0, None))
-    smaller = min(np.prod(a[1] - a[0]), np.prod(b[1] - b[0]))
-    return float(intersection / smaller) if smaller > 0 else 0.0
+def _percentile_per_axis(values: np.ndarray, q: float) -> np.ndarray:
+    """np.percentile(values, q, axis=0) (linear interpolation) by one sort: np.percentile's own
+    overhead, ~60 us a call, was most of a crowded room's lifting time."""
+    ordered = np.sort(values, axis=0)
+    position = q / 100.0 * (len(ordered) - 1)
+    below = int(np.floor(position))
+    above = min(below + 1, len(ordered) - 1)
+    return ordered[below] + (position - below) * (ordered[above] - ordered[below])
 
 
 def merge_overlapping(groups: list[list[Observation]], min_overlap: float = MERGE_OVERLAP) -> list[list[Observation]]:
     """Merges clusters whose extents overlap by min_overlap of the smaller one: a large object seen
     from opposite sides gives point clusters farther apart than eps whose boxes are the same object;
-    never two that one frame showed apart (instance_split.cannot_link)."""
+    never two that frames showed apart (instance_split.cannot_link). The first such pair (in index
+    order) merges, then the next is looked for; extents are computed once and again only for a
+    merged cluster (a crowded room's dozens of chairs made this the lifter's largest cost)."""
     groups = [list(g) for g in groups]
-    merged = True
-    while merged:
-        merged = False
-        extents = [robust_extent(g) for g in groups]
-        for i in range(len(groups)):
-            for j in range(i + 1, len(groups)):
-                if overlap_fraction(extents[i], extents[j]) >= min_overlap and not cannot_link(groups[i], groups[j]):
-                    groups[i] += groups.pop(j)
-                    merged = True
-                    break
-            if merged:
-                break
+    extents = [robust_extent(g) for g in groups]
+    while (pair := _first_to_merge(groups, extents, min_overlap)) is not None:
+        i, j = pair
+        groups[i] += groups.pop(j)
+        extents.pop(j)
+        extents[i] = robust_extent(groups[i])
     return groups
+
+
+def _first_to_merge(groups, extents, min_overlap: float) -> tuple[int, int] | None:
+    if len(groups) < 2:
+        return None
+    lo, hi = np.array([e[0] for e in extents]), np.array([e[1] for e in extents])
+    sides = np.clip(np.minimum(hi[:, None], hi[None]) - np.maximum(lo[:, None], lo[None]), 0, None)
+    volume = np.prod(hi - lo, axis=1)
+    smaller = np.minimum(volume[:, None], volume[None])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fraction = np.where(smaller > 0, np.prod(sides, axis=2) / smaller, 0.0)
+    for i, j in np.argwhere(np.triu(fraction >= min_overlap, k=1)):  # row-major: (i, j) in index order
+        if not cannot_link(groups[i], groups[j]):
+            return int(i), int(j)
+    return None
 
 
 def distinct_views(members: list[Observation], cell_m: float) -> int:
@@ -209,9 +224,15 @@ class ObjectRegistry:
             history.append(obs)
             self._waiting[obs.label] += 1
         self.unsaved += observations
-        due = [label for label, waiting in self._waiting.items() if waiting >= self.params.recluster_batch]
+        due = [label for label, waiting in self._waiting.items() if waiting >= self._batch(label)]
         changed |= self._recluster_labels(due)
         return self._judge() or changed
+
+    def _batch(self, label: str) -> int:
+        """New observations of a label that wait before it is re-clustered: the cost of one grows
+        with its history (DBSCAN, splits, merges over up to max_points_per_label points)."""
+        history = self._history.get(label)
+        return max(self.params.recluster_batch, int(self.params.recluster_share * (len(history) if history else 0)))
 
     def flush(self) -> bool:
         """Re-clusters every label with observations waiting (e.g. at the end of a stream)."""
