@@ -3,6 +3,7 @@ a box dropped into its path (through the robot's sim/edit queryable) is mapped, 
 round it and the robot arrives without touching it; "go to the fridge" with no fridge seen
 explores frontier by frontier and arrives; in a world with no fridge the goal ends not_found."""
 
+import contextlib
 import json
 import time
 from pathlib import Path
@@ -86,24 +87,31 @@ def _two_rooms_with_a_hidden_fridge() -> World:
     return world
 
 
-def _dashboard_shows_the_exploration(base_url: str) -> None:
-    """In a real headless Chromium: the map draws the frontiers left and the path flown so far."""
-    from selenium.webdriver.common.by import By
-    from selenium.webdriver.support.ui import WebDriverWait
-
+@contextlib.contextmanager
+def _dashboard(base_url: str):
+    """A real headless Chromium on the dashboard, opened before the goal is sent (Chromium takes
+    seconds to start on two busy cores: opened after, it could miss the exploring leg)."""
     from tests.browser import chromium_driver
-
-    def drawn(driver, name: str) -> int:
-        return int(driver.find_element(By.ID, "map").get_attribute(f"data-{name}") or 0)
 
     driver = chromium_driver()
     try:
         driver.get(f"{base_url}/?token={TOKEN}")
-        WebDriverWait(driver, 60).until(lambda d: drawn(d, "frontiers") > 0 and drawn(d, "flown") > 3)
-        Path("out").mkdir(exist_ok=True)
-        driver.save_screenshot("out/dashboard-exploring.png")
+        yield driver
     finally:
         driver.quit()
+
+
+def _dashboard_shows_the_exploration(driver) -> None:
+    """The map draws the frontiers left and the path flown so far."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    def drawn(driver, name: str) -> int:
+        return int(driver.find_element(By.ID, "map").get_attribute(f"data-{name}") or 0)
+
+    WebDriverWait(driver, 60).until(lambda d: drawn(d, "frontiers") > 0 and drawn(d, "flown") > 3)
+    Path("out").mkdir(exist_ok=True)
+    driver.save_screenshot("out/dashboard-exploring.png")
 
 
 @pytest.mark.timeout(900)  # exploring takes minutes, longer beside other tests on two cores
@@ -116,10 +124,11 @@ def test_go_to_the_fridge_with_no_fridge_seen_explores_and_arrives(tmp_path):
             _looked_around(robot)
             time.sleep(1.0)
             assert "refrigerator" not in {o["label"] for o in client.get("/v1/robots/robot1/objects").json()}
-            reply = client.post("/v1/robots/robot1/goals", json={"query": "go to the fridge"})
-            assert reply.status_code == 201 and reply.json()["status"] == "exploring", reply.text
-            assert reply.json()["frontiers"], reply.json()
-            _dashboard_shows_the_exploration(stack.base_url)
+            with _dashboard(stack.base_url) as driver:
+                reply = client.post("/v1/robots/robot1/goals", json={"query": "go to the fridge"})
+                assert reply.status_code == 201 and reply.json()["status"] == "exploring", reply.text
+                assert reply.json()["frontiers"], reply.json()
+                _dashboard_shows_the_exploration(driver)
             seen = []
             over = _until_over(client, reply.json()["goal_id"], 600, seen)
         assert over["status"] == "arrived", over
