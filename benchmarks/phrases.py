@@ -78,23 +78,6 @@ class MappedWorld:
         return answer(request, (1, self.grid), self.by_id, self.params, started_s=started, deadline_s=started + 2.0)
 
 
-def _messages(instances) -> list[ObjectInstance]:
-    return [
-        ObjectInstance(
-            id=i.id,
-            label=i.label,
-            centroid_world_m=tuple(i.centroid_world_m),
-            aabb_min_world_m=tuple(i.aabb_min_world_m),
-            aabb_max_world_m=tuple(i.aabb_max_world_m),
-            score=i.score,
-            observations=i.observations,
-            first_seen_ns=i.first_seen_ns,
-            last_seen_ns=i.last_seen_ns,
-        )  # fmt: skip
-        for i in instances
-    ]
-
-
 def _gt_path_m(paths_m: np.ndarray, gt, obj: dict) -> float:
     """The GT shortest path from the start to a free cell within 0.3 m of the object's box."""
     cells = np.argwhere(np.isfinite(paths_m))
@@ -157,7 +140,7 @@ def phrase_set(world: str, truth: list[dict], lifted_labels: set[str], path_m) -
 def run_world(name: str, matcher: ClassMatcher) -> list[Phrase]:
     world, perception, grid, _, _ = prepare_world(name, lift=True, frames=None)
     instances = perception.registry.instances()
-    objects = _messages(instances)
+    objects = [i.message() for i in instances]
     truth = perception.truth
     matched = {o["id"]: i.id for i, o in match(instances, truth)}
     start = perception.last_world_from_camera[:3, 3]

@@ -22,6 +22,7 @@ import numpy as np
 import sklearn
 from sklearn.cluster import DBSCAN
 
+from liftnav.messages import ObjectInstance
 from services.lifter.instance_split import cannot_link, split_co_visible
 from services.lifter.lifting import CameraView, Observation
 from services.lifter.visibility import VisibilityParams, should_see
@@ -65,6 +66,20 @@ class Instance:
     looks: int = 0  # frames that should have shown it, since it formed
     support: float = 1.0  # the fraction of them that did (over the last support_window)
     confirmed: bool = False
+
+    def message(self) -> ObjectInstance:
+        """The instance as the lifter publishes it."""
+        return ObjectInstance(
+            id=self.id,
+            label=self.label,
+            centroid_world_m=tuple(self.centroid_world_m),
+            aabb_min_world_m=tuple(self.aabb_min_world_m),
+            aabb_max_world_m=tuple(self.aabb_max_world_m),
+            score=self.score,
+            observations=self.observations,
+            first_seen_ns=self.first_seen_ns,
+            last_seen_ns=self.last_seen_ns,
+        )
 
     def box_contains(self, point_world_m: np.ndarray, margin_m: float) -> bool:
         return bool(

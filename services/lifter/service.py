@@ -11,7 +11,7 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_publisher, declare_status, subscribe
 from liftnav.masks import full_mask
-from liftnav.messages import Detections, FusedDepth, ObjectInstance, ObjectList
+from liftnav.messages import Detections, FusedDepth, ObjectList
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
 from services.lifter.frame_join import FrameJoiner
@@ -142,20 +142,7 @@ class LifterService:
             self._publish_registry()
 
     def _object_list(self, query: ObjectQuery | None = None) -> ObjectList:
-        objects = [
-            ObjectInstance(
-                id=i.id,
-                label=i.label,
-                centroid_world_m=tuple(i.centroid_world_m),
-                aabb_min_world_m=tuple(i.aabb_min_world_m),
-                aabb_max_world_m=tuple(i.aabb_max_world_m),
-                score=i.score,
-                observations=i.observations,
-                first_seen_ns=i.first_seen_ns,
-                last_seen_ns=i.last_seen_ns,
-            )
-            for i in (query or ObjectQuery()).select(self.registry.instances())
-        ]
+        objects = [i.message() for i in (query or ObjectQuery()).select(self.registry.instances())]
         return ObjectList(robot_id=self.settings.robot_id, version=self.registry.version, objects=objects)
 
     def _on_query(self, query: zenoh.Query) -> None:
