@@ -40,7 +40,7 @@ class RegistryParams:
     max_points_per_label: int = 2000
     match_radius_m: float = 0.75
     recluster_batch: int = 3  # re-cluster a label once this many new observations wait (bounds the cost) ...
-    recluster_share: float = 0.02  # ... and this share of its history: a crowded room's 16 chairs a frame
+    recluster_share: float = 0.04  # ... and this share of its history: a crowded room's 16 chairs a frame
     min_views: int = 2  # distinct camera positions (cells of view_cell_m) among a cluster's observations
     view_cell_m: float = 0.25
     min_looks: int = 4  # frames that should have shown a cluster before it is judged
