@@ -52,6 +52,7 @@ TARGET_MOVED_M = 0.3  # a target whose newer lift moved farther than this is rep
 MIN_REPLAN_INTERVAL_S = 0.5  # no goal is replanned more often
 MAX_REPLANS = 30  # a goal replanned more often than this fails (replan_limit)
 EXPLORE_BAND_M = 0.5  # exploration looks for frontiers this far below and above the robot's mean height
+MAP_CATCH_UP_S = 2.0  # a start_blocked plan on a map behind the robot's pose waits this long for a newer one
 SILENT_ROBOT_S = 15.0  # an exploring robot that reports no progress for this long fails the goal
 FLOWN_SPACING_M = 0.1  # the flown path is kept this densely
 PASSED_WINDOW = 150  # trajectory points (2-5 cm apart) searched ahead for where the robot is
@@ -339,6 +340,20 @@ class Navigator:
             )
         return PlanRequest(goal_world_m=tuple(mission.position), goal_mode=mission.goal_mode, **common)
 
+    def _map_caught_up(self, robot_id: str, pose_stamp_ns: int) -> bool:
+        """Whether the map was older than the pose planned from and a newer one came within
+        MAP_CATCH_UP_S: the mapper clears the robot's body at the poses it fuses, so a map behind a
+        moving robot can leave it next to unknown space it has just flown through."""
+        map_stamp_ns = self.bus.maps.stamp_ns(robot_id)
+        if map_stamp_ns is None or map_stamp_ns >= pose_stamp_ns:
+            return False
+        deadline = time.monotonic() + MAP_CATCH_UP_S
+        while time.monotonic() < deadline:
+            time.sleep(0.05)
+            if (self.bus.maps.stamp_ns(robot_id) or 0) >= pose_stamp_ns:
+                return True
+        return False
+
     def _plan_leg(self, goal: GoalOut, mission: Mission, request: PlanRequest, *, why: str | None) -> GoalOut:
         """Plans a leg, hands it to the robot when safe, records the outcome in the goal's record
         (a replan counts with its reason `why`); the record after it."""
@@ -354,6 +369,10 @@ class Navigator:
         except QueryRefused as exc:  # the planner refused the request the gateway built: versions disagree
             self._fail(goal, mission, "planner_refused", str(exc), brake=why is not None)
             raise
+        if reply.reason == "start_blocked" and self._map_caught_up(mission.robot_id, stamp_ns):
+            log.info("goal %s: start_blocked on a map older than the robot's pose (the body not yet cleared where it "
+                     "moved); planned again on the map that caught up", goal.goal_id)  # fmt: skip
+            reply = self.bus.plan(request)
         if reply.reason == "busy":  # back-pressure: a first plan is refused, not failed; a later one tries again
             if why is None and not mission.needs_leg:
                 self.goals.save(
