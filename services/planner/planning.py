@@ -46,7 +46,7 @@ from services.planner.geodesic import geodesic_distance_m
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.profiles import PROFILES, PlannerProfile, profile_named
 from services.planner.time_optimal import time_optimal_times_s
-from services.planner.trajectory import PathJob, PlannedPath, trajectory_clearance_m
+from services.planner.trajectory import PathJob, PlannedPath, keeps_radius, trajectory_clearance_m
 
 __all__ = ["PlanFailure", "PlannedPath", "PlannerParams", "plan_exploration", "plan_path", "resolve_goal", "warm_up"]
 MAX_POCKETS = 3  # free regions around the start tried in turn for an object's approach point
@@ -219,7 +219,7 @@ def plan_path(
     clock = time.perf_counter()
     if np.isnan(path.min_clearance_m):  # the spline path checked itself; the A* path not yet
         path.min_clearance_m = trajectory_clearance_m(grid, path.points_world_m)
-    path.verified = path.min_clearance_m >= params.grid.robot_radius_m
+    path.verified = keeps_radius(path.min_clearance_m, params.grid.robot_radius_m)
     stage_ms["check"] = (time.perf_counter() - clock) * 1000
     return path
 
@@ -238,7 +238,7 @@ def _already_there(grid: InflatedGrid, start: np.ndarray, goal: np.ndarray, para
         points, times = np.array([start, start]), np.array([0.0, STILL_S])
     path = PlannedPath(points, times, goal, params.profile, stage_ms=stage_ms, search="none: already there")
     path.min_clearance_m = trajectory_clearance_m(grid, points)
-    path.verified = path.min_clearance_m >= params.grid.robot_radius_m
+    path.verified = keeps_radius(path.min_clearance_m, params.grid.robot_radius_m)
     return path
 
 

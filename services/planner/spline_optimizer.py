@@ -43,7 +43,7 @@ from services.planner.bspline import basis_matrices
 from services.planner.costs import CostParams, basis_band, end_margins
 from services.planner.lbfgs import CONVERGED, LbfgsState, run_chunk
 from services.planner.timing import time_spline
-from services.planner.trajectory import SEED_ONLY, PathJob, PlannedPath, seed_path, trajectory_clearance_m
+from services.planner.trajectory import SEED_ONLY, PathJob, PlannedPath, keeps_radius, seed_path, trajectory_clearance_m
 
 
 @dataclass(frozen=True)
@@ -208,10 +208,10 @@ def spline_path(job: PathJob, profile: SplineProfile) -> PlannedPath | None:
             prefix_world_m=job.way_out_world_m[:-1],
         )
         clearance_m = trajectory_clearance_m(job.grid, timed.points_world_m)
-        if not profile.verify_clearance or clearance_m >= job.robot_radius_m:
+        if not profile.verify_clearance or keeps_radius(clearance_m, job.robot_radius_m):
             break
     job.stage_ms["optimise"] = (time.perf_counter() - clock) * 1000
-    if profile.verify_clearance and clearance_m < job.robot_radius_m:
+    if profile.verify_clearance and not keeps_radius(clearance_m, job.robot_radius_m):
         return None
     return PlannedPath(
         timed.points_world_m,
