@@ -362,6 +362,10 @@ class Navigator:
         _, _, stamp_ns = self.bus.state_of(mission.robot_id)
         try:
             reply = self.bus.plan(request)
+            if reply.reason == "start_blocked" and self._map_caught_up(mission.robot_id, stamp_ns):
+                log.info("goal %s: start_blocked on a map older than the robot's pose (the body not yet cleared "
+                         "where it moved); planned again on the map that caught up", goal.goal_id)  # fmt: skip
+                reply = self.bus.plan(request)
         except ServiceUnavailable as exc:  # down (503), or on the bus and too slow (ServiceTimeout: 504)
             reason = "timeout" if isinstance(exc, ServiceTimeout) else "planner_unavailable"
             self._fail(goal, mission, reason, str(exc), brake=why is not None)
@@ -369,10 +373,6 @@ class Navigator:
         except QueryRefused as exc:  # the planner refused the request the gateway built: versions disagree
             self._fail(goal, mission, "planner_refused", str(exc), brake=why is not None)
             raise
-        if reply.reason == "start_blocked" and self._map_caught_up(mission.robot_id, stamp_ns):
-            log.info("goal %s: start_blocked on a map older than the robot's pose (the body not yet cleared where it "
-                     "moved); planned again on the map that caught up", goal.goal_id)  # fmt: skip
-            reply = self.bus.plan(request)
         if reply.reason == "busy":  # back-pressure: a first plan is refused, not failed; a later one tries again
             if why is None and not mission.needs_leg:
                 self.goals.save(
