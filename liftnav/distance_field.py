@@ -210,3 +210,13 @@ def trilinear(field, points, origin, cell_size_m):
         gradient[k, 1] = ((c10 - c00) + wz * ((c11 - c01) - (c10 - c00))) / cell_size_m
         gradient[k, 2] = (c1 - c0) / cell_size_m
     return value, gradient
+
+
+MAP_RESOLUTION_M = 0.001  # MapSlices carries distances in whole millimetres: a clearance this close to r is r
+
+
+def keeps_radius(clearance_m: float, robot_radius_m: float) -> bool:
+    """Whether a least clearance keeps the robot radius, to the map's millimetre (a start the
+    escape accepted at r read back 0.0999 m and failed its own trajectory; the planner's check
+    and the gateway's replanning check agree on it)."""
+    return clearance_m >= robot_radius_m - MAP_RESOLUTION_M

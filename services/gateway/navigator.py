@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from liftnav.distance_field import SurfaceDistanceField
+from liftnav.distance_field import SurfaceDistanceField, keeps_radius
 from liftnav.messages import (
     ArrayBlob,
     GoalProgress,
@@ -296,7 +296,7 @@ class Navigator:
         samples = resample(remaining, CLEARANCE_SPACING_M)
         clearance = _clearance_m(robot_map, samples)
         closest = int(np.argmin(clearance))
-        if clearance[closest] >= mission.robot_radius_m:
+        if keeps_radius(float(clearance[closest]), mission.robot_radius_m):
             return None
         where = np.round(samples[closest], 2).tolist()
         return (f"the trajectory ahead comes {clearance[closest]:.3f} m from a surface at {where} in map version "

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from liftnav.distance_field import keeps_radius
 from liftnav.messages import MapSlices, ObjectInstance, PlanRequest
 from services.planner.approach import approach_cell
 from services.planner.astar import SearchTimeout, astar
@@ -46,7 +47,7 @@ from services.planner.geodesic import geodesic_distance_m
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.profiles import PROFILES, PlannerProfile, profile_named
 from services.planner.time_optimal import time_optimal_times_s
-from services.planner.trajectory import PathJob, PlannedPath, keeps_radius, trajectory_clearance_m
+from services.planner.trajectory import PathJob, PlannedPath, trajectory_clearance_m
 
 __all__ = ["PlanFailure", "PlannedPath", "PlannerParams", "plan_exploration", "plan_path", "resolve_goal", "warm_up"]
 MAX_POCKETS = 3  # free regions around the start tried in turn for an object's approach point

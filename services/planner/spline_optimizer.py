@@ -36,14 +36,14 @@ from typing import Literal
 
 import numpy as np
 
-from liftnav.distance_field import SurfaceDistanceField
+from liftnav.distance_field import SurfaceDistanceField, keeps_radius
 from liftnav.polyline import arclength_m, path_length_m, point_at
 from services.planner.adam import adam_control_points
 from services.planner.bspline import basis_matrices
 from services.planner.costs import CostParams, basis_band, end_margins
 from services.planner.lbfgs import CONVERGED, LbfgsState, run_chunk
 from services.planner.timing import time_spline
-from services.planner.trajectory import SEED_ONLY, PathJob, PlannedPath, keeps_radius, seed_path, trajectory_clearance_m
+from services.planner.trajectory import SEED_ONLY, PathJob, PlannedPath, seed_path, trajectory_clearance_m
 
 
 @dataclass(frozen=True)

@@ -77,15 +77,6 @@ class PlannedPath:
         return path_length_m(self.points_world_m)
 
 
-MAP_RESOLUTION_M = 0.001  # MapSlices carries distances in whole millimetres: a clearance this close to r is r
-
-
-def keeps_radius(clearance_m: float, robot_radius_m: float) -> bool:
-    """Whether a trajectory's least clearance keeps the robot radius, to the map's millimetre (a
-    start the escape accepted at r read back 0.0999 m and failed its own trajectory)."""
-    return clearance_m >= robot_radius_m - MAP_RESOLUTION_M
-
-
 def trajectory_clearance_m(grid: InflatedGrid, points_world_m: np.ndarray) -> float:
     """The least distance from the map's surfaces (obstacle cells, unknown ones included when the
     map treats them so) along the polyline, sampled every CLEARANCE_SPACING_M or closer."""
