@@ -4,9 +4,14 @@ depth, p_W = T_WB (D(u, v) K^-1 [u v 1]^T), and take the median as the detection
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from liftnav.geometry import backproject, transform_points
+
+EDGE_PX = 2  # a mask's rim, left out of placing the object (the sim detector's masks jitter by 2 px)
+GAP_M = 0.15  # a gap in a mask's depths this wide: beyond it lies something else
+SURFACE_SAMPLES = 2000
 
 
 @dataclass(frozen=True)
@@ -60,19 +65,55 @@ def lift_pixels(
     *,
     min_pixels: int = 10,
 ):
-    """(point, aabb_min, aabb_max) in the world frame of the mask's pixels with depth, or None."""
-    v, u = np.nonzero(mask & (depth_m > 0))
-    if len(u) < min_pixels:
+    """(point, aabb_min, aabb_max) in the world frame of the mask's pixels with depth, or None.
+
+    Where the object is, its inner pixels say (EDGE_PX in from the mask's rim): at the rim the
+    fused surface of whatever lies beside or in front bleeds in, and a mask seen mostly through a
+    gap (a chair behind a row of chairs, a far tv through a door) is all rim, its median a point
+    between objects; a mask without min_pixels inner pixels with depth is not lifted. Of what the
+    mask's pixels see, the object is the surface at the inner pixels' median depth, continuous in
+    depth (no gap of GAP_M in the sorted depths): what lies behind a gap is seen past the object,
+    between a chair's legs, over an edge, through a backrest. The point is the median of the
+    inner pixels on it, the box spans the whole mask's (a chair's thin legs are rim)."""
+    rows, columns = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
         return None
-    depth = depth_m[v, u]
-    # Mask pixels that see past the object (between a chair's legs, over an edge) lie far behind
-    # it: keep depths within 3 robust standard deviations (MAD) of the median, plus 10 cm.
-    median = np.median(depth)
-    keep = np.abs(depth - median) <= 3 * 1.4826 * np.median(np.abs(depth - median)) + 0.1
-    u, v, depth = u[keep], v[keep], depth[keep]
-    points_world = transform_points(world_from_camera, backproject(u, v, depth, camera_matrix))
-    low, median, high = np.percentile(points_world, [5, 50, 95], axis=0)
-    return median, low, high
+    top, left = max(rows[0] - EDGE_PX, 0), max(columns[0] - EDGE_PX, 0)  # the mask's box, a rim wider
+    window = (slice(top, rows[-1] + EDGE_PX + 1), slice(left, columns[-1] + EDGE_PX + 1))
+    mask, depth_m = mask[window], depth_m[window]
+    kernel = np.ones((2 * EDGE_PX + 1, 2 * EDGE_PX + 1), np.uint8)
+    # The image's border replicated: where the frame cuts a mask, the mask has no rim.
+    inner = cv2.erode(mask.view(np.uint8), kernel, borderType=cv2.BORDER_REPLICATE).view(bool)
+    inner &= depth_m > 0
+    if np.count_nonzero(inner) < min_pixels:
+        return None
+    near_m, far_m = _surface_depths(depth_m[mask & (depth_m > 0)], float(np.median(depth_m[inner])))
+    on_surface = (depth_m >= near_m) & (depth_m <= far_m)
+    points = _world_points(inner & on_surface, depth_m, camera_matrix, world_from_camera, (top, left))
+    whole = _world_points(mask & on_surface, depth_m, camera_matrix, world_from_camera, (top, left))
+    low, high = np.percentile(whole, [5, 95], axis=0)
+    return np.median(points, axis=0), low, high
+
+
+def _surface_depths(depths_m: np.ndarray, at_m: float) -> tuple[float, float]:
+    """(nearest, farthest) of the depths that run on from at_m without a gap of GAP_M, from a
+    sorted sample of at most SURFACE_SAMPLES of them."""
+    step = max(1, len(depths_m) // SURFACE_SAMPLES)
+    ordered = np.sort(depths_m[::step])
+    gaps = np.flatnonzero(np.diff(ordered) > GAP_M)  # a gap after each of these
+    at = np.searchsorted(ordered, at_m)
+    before, after = gaps[gaps < at], gaps[gaps >= at]
+    near = ordered[before[-1] + 1] if len(before) else ordered[0]
+    far = ordered[after[0]] if len(after) else ordered[-1]
+    return float(min(near, at_m)), float(max(far, at_m))
+
+
+def _world_points(pixels, depth_m, camera_matrix, world_from_camera, corner_px: tuple[int, int]) -> np.ndarray:
+    """The world points of a window's pixels (its top-left corner at corner_px = (row, column) of
+    the image)."""
+    v, u = np.nonzero(pixels)
+    camera_points = backproject(u + corner_px[1], v + corner_px[0], depth_m[v, u], camera_matrix)
+    return transform_points(world_from_camera, camera_points)
 
 
 def lift_detections(

@@ -40,6 +40,31 @@ def test_median_rejects_boundary_depth_outliers():
     assert abs(point[0] - 3.0) < 0.01
 
 
+def test_a_mask_that_sees_the_wall_behind_its_object_at_its_rim_and_between_its_legs_lifts_the_object():
+    # A far chair, 20 x 20 px: its (dilated) mask's 2 px rim and a third of its inside see the
+    # wall 2 m behind it (over half the mask); the chair's surfaces run from 3.0 to 3.3 m.
+    world_from_camera = look_at([0, 0, 1], [3, 0, 1])
+    depth = np.full((120, 160), 5.0)
+    depth[52:68, 72:88] = np.linspace(3.0, 3.3, 16)[:, None]
+    depth[62:68, 72:88] = 5.2  # the floor and wall seen between its legs
+    mask = np.zeros((120, 160), bool)
+    mask[50:70, 70:90] = True
+    point, low, high = lift_pixels(mask, depth, CAMERA, world_from_camera)
+    assert 3.0 <= point[0] <= 3.3
+    assert high[0] <= 3.31  # the box leaves out the wall
+
+
+def test_a_mask_with_depth_only_at_its_rim_is_not_lifted():
+    # A far tv seen through a door: no fused depth that far; the door's jamb bleeds into the
+    # mask's rim. Its median would be a point on the jamb.
+    world_from_camera = look_at([0, 0, 1], [3, 0, 1])
+    depth = np.zeros((120, 160))
+    depth[:, 70:72] = 2.0
+    mask = np.zeros((120, 160), bool)
+    mask[50:70, 70:90] = True
+    assert lift_pixels(mask, depth, CAMERA, world_from_camera) is None
+
+
 def test_noisy_blob_becomes_one_instance_near_its_centre():
     rng = np.random.default_rng(0)
     registry = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
