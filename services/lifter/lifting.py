@@ -55,6 +55,7 @@ class Observation:
     aabb_max_world_m: np.ndarray  # (3,) 95th percentile per axis
     stamp_ns: int
     camera_world_m: np.ndarray | None  # (3,) where the camera was; None: not known (stored before it was)
+    cut_by_frame: bool = False  # the mask meets the image's border: the object may go on past the box
 
 
 def lift_pixels(
@@ -125,5 +126,6 @@ def lift_detections(
     for label, score, mask in detections:
         lifted = lift_pixels(mask, view.depth_m, view.camera_matrix, view.world_from_camera, min_pixels=min_pixels)
         if lifted is not None:
-            observations.append(Observation(label, score, *lifted, view.stamp_ns, view.position_world_m))
+            cut = bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+            observations.append(Observation(label, score, *lifted, view.stamp_ns, view.position_world_m, cut))
     return observations

@@ -23,6 +23,7 @@ import sklearn
 from sklearn.cluster import DBSCAN
 
 from liftnav.messages import ObjectInstance
+from services.lifter.cut_pieces import join_cut_pieces
 from services.lifter.instance_split import cannot_link, split_co_visible
 from services.lifter.lifting import CameraView, Observation
 from services.lifter.visibility import VisibilityParams, should_see
@@ -363,7 +364,7 @@ class ObjectRegistry:
         labels = cluster_points(points, eps_m=self.params.eps_m, min_samples=self.params.min_samples)
         groups = [[history[i] for i in np.flatnonzero(labels == c)] for c in sorted(set(labels.tolist()) - {-1})]
         parts = [part for group in groups for part in split_co_visible(group, min_members=self.params.min_samples)]
-        groups = merge_overlapping(parts)
+        groups = join_cut_pieces(merge_overlapping(parts), gap_m=self.params.eps_m)
         clusters = [self._instance_of(label, members) for members in groups]
         previous = [i for i in self._instances.values() if i.label == label]
         for instance in previous:

@@ -38,13 +38,20 @@ ADDED_COLUMNS = {  # table: [(column, declaration)], added to files written befo
         ("support", "REAL NOT NULL DEFAULT 1.0"),
         ("confirmed", "INTEGER NOT NULL DEFAULT 1"),
     ],
-    "observations": [("cam_x", "REAL"), ("cam_y", "REAL"), ("cam_z", "REAL")],
+    "observations": [
+        ("cam_x", "REAL"),
+        ("cam_y", "REAL"),
+        ("cam_z", "REAL"),
+        ("cut_by_frame", "INTEGER NOT NULL DEFAULT 0"),
+    ],
 }
 INSTANCE_COLUMNS = (
     "id, label, centroid, aabb_min, aabb_max, score, observations, first_seen_ns, last_seen_ns,"
     " views, looks, support, confirmed"
 )
-OBSERVATION_COLUMNS = "label, score, x, y, z, min_x, min_y, min_z, max_x, max_y, max_z, stamp_ns, cam_x, cam_y, cam_z"
+OBSERVATION_COLUMNS = (
+    "label, score, x, y, z, min_x, min_y, min_z, max_x, max_y, max_z, stamp_ns, cam_x, cam_y, cam_z, cut_by_frame"
+)
 
 
 def _vector(text: str) -> np.ndarray:
@@ -57,7 +64,8 @@ def _text(vector) -> str:
 
 def _observation_row(o: Observation) -> tuple:
     camera = (None, None, None) if o.camera_world_m is None else tuple(float(v) for v in o.camera_world_m)
-    return (o.label, o.score, *o.point_world_m, *o.aabb_min_world_m, *o.aabb_max_world_m, o.stamp_ns, *camera)
+    point, low, high = o.point_world_m, o.aabb_min_world_m, o.aabb_max_world_m
+    return (o.label, o.score, *point, *low, *high, o.stamp_ns, *camera, int(o.cut_by_frame))
 
 
 class RegistryStore:
@@ -104,7 +112,7 @@ class RegistryStore:
             self._db.execute("BEGIN")
             self._db.executemany("DELETE FROM observations WHERE label = ?", [(label,) for label in rewritten])
             self._db.executemany(
-                f"INSERT INTO observations ({OBSERVATION_COLUMNS}) VALUES ({', '.join('?' * 15)})",
+                f"INSERT INTO observations ({OBSERVATION_COLUMNS}) VALUES ({', '.join('?' * 16)})",
                 [_observation_row(o) for o in observations],
             )
             self._db.execute("DELETE FROM instances")
@@ -227,6 +235,7 @@ def _read_into(db: sqlite3.Connection, registry: ObjectRegistry) -> int:
             np.array(r[8:11]),
             r[11],
             None if r[12] is None else np.array(r[12:15]),
+            bool(r[15]),
         )
         for r in rows
     ]

@@ -3,7 +3,7 @@ import numpy as np
 from liftnav.geometry import look_at
 from liftnav.messages import CameraIntrinsics
 from services.lifter.frame_join import FrameJoiner
-from services.lifter.lifting import Observation, lift_pixels
+from services.lifter.lifting import CameraView, Observation, lift_detections, lift_pixels
 from services.lifter.registry import ObjectRegistry, RegistryParams, cluster_points
 
 CAMERA = CameraIntrinsics(width_px=160, height_px=120, fx_px=100.0, fy_px=100.0, cx_px=79.5, cy_px=59.5).matrix()
@@ -63,6 +63,16 @@ def test_a_mask_with_depth_only_at_its_rim_is_not_lifted():
     mask = np.zeros((120, 160), bool)
     mask[50:70, 70:90] = True
     assert lift_pixels(mask, depth, CAMERA, world_from_camera) is None
+
+
+def test_an_observation_says_whether_the_frame_cut_its_mask():
+    world_from_camera = look_at([0, 0, 1], [3, 0, 1])
+    view = CameraView(7, np.full((120, 160), 3.0), CAMERA, world_from_camera)
+    inside, at_border = np.zeros((120, 160), bool), np.zeros((120, 160), bool)
+    inside[50:70, 70:90] = True
+    at_border[50:70, 140:160] = True
+    observations = lift_detections([("tv", 0.9, inside), ("couch", 0.9, at_border)], view)
+    assert [o.cut_by_frame for o in observations] == [False, True]
 
 
 def test_noisy_blob_becomes_one_instance_near_its_centre():

@@ -12,7 +12,8 @@ def blob(centre, label, n=6, seed=0):
     rng = np.random.default_rng(seed)
     points = np.asarray(centre, float) + rng.normal(scale=0.03, size=(n, 3))
     return [
-        Observation(label, 0.8, p, p - 0.2, p + 0.2, 10 + i, np.array([0.0, 0.0, 1.4])) for i, p in enumerate(points)
+        Observation(label, 0.8, p, p - 0.2, p + 0.2, 10 + i, np.array([0.0, 0.0, 1.4]), cut_by_frame=i % 2 == 0)
+        for i, p in enumerate(points)
     ]
 
 
@@ -29,6 +30,7 @@ def test_store_round_trip_keeps_instances_ids_and_history(tmp_path):
         (i.id, i.label, i.observations) for i in registry.instances()
     ]
     np.testing.assert_allclose(restored.instances()[0].centroid_world_m, registry.instances()[0].centroid_world_m)
+    assert [o.cut_by_frame for o in restored.history("tv")] == [o.cut_by_frame for o in registry.history("tv")]
     # Clustering goes on from the stored history; ids stay; new objects get fresh ids.
     restored.add(blob([1, 1, 1], "tv", seed=1) + blob([8, 8, 1], "tv", seed=2))
     tv_ids = sorted(i.id for i in restored.instances() if i.label == "tv")
