@@ -78,12 +78,20 @@ class MappedWorld:
         return answer(request, (1, self.grid), self.by_id, self.params, started_s=started, deadline_s=started + 2.0)
 
 
-def _gt_path_m(paths_m: np.ndarray, gt, obj: dict) -> float:
-    """The GT shortest path from the start to a free cell within 0.3 m of the object's box."""
+def _gt_path_lengths(paths_m: np.ndarray, gt):
+    """obj -> the GT shortest path from the start to a free cell within 0.3 m of the object's box
+    (the reachable cells found once, each object's length once)."""
     cells = np.argwhere(np.isfinite(paths_m))
-    gaps = point_to_aabb_distance(gt.centres(cells), np.asarray(obj["aabb_min"]), np.asarray(obj["aabb_max"]))
-    near = gaps <= 0.3
-    return float(paths_m[tuple(cells[near].T)].min()) if near.any() else np.inf
+    centres, lengths = gt.centres(cells), paths_m[tuple(cells.T)]
+    known: dict[int, float] = {}
+
+    def path_m(obj: dict) -> float:
+        if obj["id"] not in known:
+            near = point_to_aabb_distance(centres, np.asarray(obj["aabb_min"]), np.asarray(obj["aabb_max"])) <= 0.3
+            known[obj["id"]] = float(lengths[near].min()) if near.any() else np.inf
+        return known[obj["id"]]
+
+    return path_m
 
 
 def _volume(obj: dict) -> float:
@@ -146,7 +154,7 @@ def run_world(name: str, matcher: ClassMatcher) -> list[Phrase]:
     start = perception.last_world_from_camera[:3, 3]
     gt = ground_truth(world)
     paths_m = gt.path_m_from(start, 1.5 * PlannerParams().grid.robot_radius_m)
-    phrases = phrase_set(name, truth, {o.label for o in objects}, lambda o: _gt_path_m(paths_m, gt, o))
+    phrases = phrase_set(name, truth, {o.label for o in objects}, _gt_path_lengths(paths_m, gt))
     bus = MappedWorld(objects, grid)
     for phrase in phrases:
         if phrase.expected_gt_id is not None and phrase.expected_gt_id not in matched:
