@@ -12,6 +12,7 @@ from liftnav.geometry import backproject, transform_points
 EDGE_PX = 2  # a mask's rim, left out of placing the object (the sim detector's masks jitter by 2 px)
 GAP_M = 0.15  # a gap in a mask's depths this wide: beyond it lies something else
 SURFACE_SAMPLES = 2000
+POINT_SAMPLES = 3000  # a mask's pixels a point and box are computed from (every k-th: a close couch has 20,000)
 
 
 @dataclass(frozen=True)
@@ -111,8 +112,10 @@ def _surface_depths(depths_m: np.ndarray, at_m: float) -> tuple[float, float]:
 
 def _world_points(pixels, depth_m, camera_matrix, world_from_camera, corner_px: tuple[int, int]) -> np.ndarray:
     """The world points of a window's pixels (its top-left corner at corner_px = (row, column) of
-    the image)."""
+    the image), every k-th of them where there are more than POINT_SAMPLES."""
     v, u = np.nonzero(pixels)
+    step = max(1, len(v) // POINT_SAMPLES)
+    v, u = v[::step], u[::step]
     camera_points = backproject(u + corner_px[1], v + corner_px[0], depth_m[v, u], camera_matrix)
     return transform_points(world_from_camera, camera_points)
 
