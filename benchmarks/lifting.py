@@ -2,8 +2,11 @@
 lifter, judged against each world's ground truth.
 
 Fused depth comes from the mapper's own TSDF code, fused frame by frame as the stream runs (not
-counted in the lifting time). A lifted instance matches a GT object of the same label when its
-centroid lies within 0.3 m of the object's box (issue 20); matching is one to one, nearest first.
+counted in the lifting time). Lifting time per frame (the detections lifted and added to the
+registry) by the wall clock and as CPU time of the lifting thread (benchmarks/perception.py).
+
+A lifted instance matches a GT object of the same label when its centroid lies within 0.3 m of
+the object's box (issue 20); matching is one to one, nearest first.
 Precision and recall per world and per class; a merge is an instance whose box holds the centroids
 of two or more GT objects of its label (one counted per object beyond the first), a split a GT
 object that is the nearest of its label (within the match radius) to two or more instances
@@ -100,11 +103,11 @@ def run(args) -> list[dict]:
     results = [lift_world(name, frames=args.frames, passes=args.passes) for name in names]
     if len(results) > 1:
         print(f"{'world':14} {'inst':>5} {'GT':>4} {'precision':>9} {'recall':>6} {'merges':>6} {'splits':>6} "
-              f"{'centroid err m':>14} {'lift ms/frame':>13}")  # fmt: skip
+              f"{'centroid err m':>14} {'lift ms/frame':>13} {'CPU ms/frame':>12}")  # fmt: skip
         for r in results:
             print(f"{r['world']:14} {r['instances']:5d} {r['gt_objects']:4d} {r['precision']:9.3f} "
                   f"{r['recall']:6.3f} {r['merges']:6d} {r['splits']:6d} {r['centroid_err_median_m']:14.3f} "
-                  f"{r['lift_ms_per_frame']:13.2f}")  # fmt: skip
+                  f"{r['lift_ms_per_frame']:13.2f} {r['lift_cpu_ms_per_frame']:12.2f}")  # fmt: skip
     if args.json:
         print(json.dumps(results if len(results) > 1 else results[0]))
     return results
@@ -113,12 +116,11 @@ def run(args) -> list[dict]:
 def lift_world(name: str, *, frames: int | None, passes: int) -> dict:
     world = build_world(name)
     dataset_dir = rendered_world(world, n_frames=frames or world.camera_frames)
-    lift_ms, ids_seen = [], {}
+    ids_seen = {}
     id_changes = 0
 
-    def track_ids(perception: Perception, frame_lift_ms: float) -> None:
+    def track_ids(perception: Perception) -> None:
         nonlocal id_changes
-        lift_ms.append(frame_lift_ms)
         for instance, obj in match(perception.registry.instances(), perception.truth):
             if obj["id"] in ids_seen and ids_seen[obj["id"]] != instance.id:
                 id_changes += 1
@@ -140,7 +142,7 @@ def lift_world(name: str, *, frames: int | None, passes: int) -> dict:
     classes = per_class(instances, truth, pairs)
     result = {
         "world": name,
-        "frames": len(lift_ms),
+        "frames": len(perception.lift_ms),
         "detections": detections_total,
         "instances": len(instances),
         "gt_objects": len(truth),
@@ -151,12 +153,13 @@ def lift_world(name: str, *, frames: int | None, passes: int) -> dict:
         "per_class": classes,
         "centroid_err_median_m": round(float(np.median(errors)) if errors else float("nan"), 3),
         "id_changes": id_changes,
-        "lift_ms_per_frame": round(float(np.mean(lift_ms)), 2),
+        "lift_ms_per_frame": round(float(np.mean(perception.lift_ms)), 2),
+        "lift_cpu_ms_per_frame": round(float(np.mean(perception.lift_cpu_ms)), 2),
         "candidates_rejected": registry.rejected,
         "objects_faded": registry.faded,
         "passes": passes,
     }
-    print(f"lifting benchmark: world {name}, {len(lift_ms)} frames, sim detector with its default noise")
+    print(f"lifting benchmark: world {name}, {len(perception.lift_ms)} frames, sim detector with its default noise")
     print(
         f"  instances {len(instances)} for {len(truth)} GT objects: precision {result['precision']:.2f}, "
         f"recall {result['recall']:.2f}, merges {merges}, splits {splits}"
@@ -180,7 +183,8 @@ def lift_world(name: str, *, frames: int | None, passes: int) -> dict:
             )
     print(
         f"  median centroid error {result['centroid_err_median_m']} m; id changes {id_changes}; "
-        f"lifting {result['lift_ms_per_frame']} ms per frame; candidates rejected {registry.rejected}, "
+        f"lifting {result['lift_ms_per_frame']} ms per frame ({result['lift_cpu_ms_per_frame']} ms CPU); "
+        f"candidates rejected {registry.rejected}, "
         f"objects faded {registry.faded}"
     )
     for row in passes:

@@ -34,6 +34,8 @@ class Perception:
     detections: int = 0
     last_world_from_camera: np.ndarray | None = None  # where the robot stands after the run (4x4)
     lifted_frames: list[tuple[list[Observation], CameraView]] = field(default_factory=list)  # what the lifter got
+    lift_ms: list[float] = field(default_factory=list)  # per lifted frame, wall clock
+    lift_cpu_ms: list[float] = field(default_factory=list)  # per lifted frame, this thread's CPU time
 
 
 def perceive(
@@ -42,10 +44,13 @@ def perceive(
     bounds_m: tuple[np.ndarray, np.ndarray],
     lift: bool,
     carve_every_n: int = 3,
-    on_frame: Callable[[Perception, float], None] | None = None,
+    on_frame: Callable[[Perception], None] | None = None,
     label: str = "",
 ) -> Perception:
-    """Runs every frame through the pipeline; on_frame(perception, lift_ms) after each one."""
+    """Runs every frame through the pipeline; on_frame(perception) after each one. Lifting is
+    timed by the wall clock and by this thread's CPU time: on a machine with few cores the
+    mapper's worker threads (Open3D) compete with the lifter for them, which the lifter's own
+    process, as deployed, does not meet."""
     dataset = open_dataset(dataset_dir)
     mapper = Mapper(
         TsdfParams(block_count=100_000, integrate_color=False),
@@ -65,7 +70,6 @@ def perceive(
         perception.last_world_from_camera = np.asarray(frame.world_from_camera, float)
         if i % carve_every_n == 0:
             mapper.carve(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
-        lift_ms = 0.0
         if lift:
             fused = mapper.tsdf.raycast_depth(
                 mapper.last_block_keys,
@@ -79,14 +83,15 @@ def perceive(
                 decode_uint16_png(frame.instance_png), frame.instance_labels, params, frame_id=frame.frame_id
             )
             perception.detections += len(detections)
-            started = time.perf_counter()
+            started, started_cpu = time.perf_counter(), time.thread_time()
             view = CameraView(frame.frame_id, fused, camera_matrix, frame.world_from_camera)
             observations = lift_detections(((d.label, d.score, d.mask) for d in detections), view)
             perception.registry.add(observations, view)
             perception.lifted_frames.append((observations, view))
-            lift_ms = (time.perf_counter() - started) * 1000
+            perception.lift_ms.append((time.perf_counter() - started) * 1000)
+            perception.lift_cpu_ms.append((time.thread_time() - started_cpu) * 1000)
         if on_frame is not None:
-            on_frame(perception, lift_ms)
+            on_frame(perception)
     mapper.update_grid()
     if lift:
         perception.registry.flush()
