@@ -37,7 +37,8 @@ class UpRun:
 def liftnav_up(args: list[str], **popen_kwargs):
     """`liftnav up ARGS` as a user runs it, stopped with Ctrl-C (SIGINT) when the block ends and
     its output read; also when the block fails (a kill would leave its services running, in
-    sessions of their own, for the rest of the test run), and killed only if that does not stop it."""
+    sessions of their own, for the rest of the test run), and killed only if that does not stop it;
+    then its output's tail is printed, for the failure's report."""
     command = [sys.executable, "-m", "liftnav.cli", "up", *args]
     run = UpRun(subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **popen_kwargs))
     try:
@@ -45,12 +46,14 @@ def liftnav_up(args: list[str], **popen_kwargs):
         run.process.send_signal(signal.SIGINT)
         run.output, _ = run.process.communicate(timeout=30)
     finally:
-        if run.process.poll() is None:
+        if run.process.poll() is None:  # the block failed: its output goes with the failure's report
             run.process.send_signal(signal.SIGINT)
             try:
-                run.process.communicate(timeout=30)
+                run.output, _ = run.process.communicate(timeout=30)
             except subprocess.TimeoutExpired:
                 run.process.kill()
+                run.output, _ = run.process.communicate()
+            print(f"liftnav up's output, the last 6000 characters:\n{run.output[-6000:]}")
 
 
 class Collector:
