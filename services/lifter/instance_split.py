@@ -21,9 +21,10 @@ CANNOT_LINK_FRAMES = 2
 
 def _apart(points: np.ndarray) -> np.ndarray:
     """Indices of a greedy subset of the points mutually APART_M or more apart."""
+    far = np.linalg.norm(points[:, None] - points[None], axis=2) >= APART_M
     kept: list[int] = []
-    for i, point in enumerate(points):
-        if all(np.linalg.norm(point - points[j]) >= APART_M for j in kept):
+    for i in range(len(points)):
+        if far[i, kept].all():
             kept.append(i)
     return np.array(kept, int)
 

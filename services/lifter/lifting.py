@@ -12,7 +12,7 @@ from liftnav.geometry import backproject, transform_points
 EDGE_PX = 2  # a mask's rim, left out of placing the object (the sim detector's masks jitter by 2 px)
 GAP_M = 0.15  # a gap in a mask's depths this wide: beyond it lies something else
 SURFACE_SAMPLES = 2000
-POINT_SAMPLES = 3000  # a mask's pixels a point and box are computed from (every k-th: a close couch has 20,000)
+POINT_SAMPLES = 1000  # a mask's pixels a point and box are computed from (every k-th: a close couch has 20,000)
 
 
 @dataclass(frozen=True)
@@ -93,8 +93,17 @@ def lift_pixels(
     on_surface = (depth_m >= near_m) & (depth_m <= far_m)
     points = _world_points(inner & on_surface, depth_m, camera_matrix, world_from_camera, (top, left))
     whole = _world_points(mask & on_surface, depth_m, camera_matrix, world_from_camera, (top, left))
-    low, high = np.percentile(whole, [5, 95], axis=0)
-    return np.median(points, axis=0), low, high
+    (point,) = _quantiles(points, (0.5,))
+    low, high = _quantiles(whole, (0.05, 0.95))
+    return point, low, high
+
+
+def _quantiles(points: np.ndarray, fractions: tuple[float, ...]) -> list[np.ndarray]:
+    """Per-axis quantiles of (N, 3) points by rank (one partition: np.percentile's overhead was a
+    third of lifting a mask)."""
+    ranks = [round(f * (len(points) - 1)) for f in fractions]
+    ordered = np.partition(points, ranks, axis=0)
+    return [ordered[r] for r in ranks]
 
 
 def _surface_depths(depths_m: np.ndarray, at_m: float) -> tuple[float, float]:

@@ -82,12 +82,6 @@ class Instance:
             last_seen_ns=self.last_seen_ns,
         )
 
-    def box_contains(self, point_world_m: np.ndarray, margin_m: float) -> bool:
-        return bool(
-            np.all(point_world_m >= self.aabb_min_world_m - margin_m)
-            and np.all(point_world_m <= self.aabb_max_world_m + margin_m)
-        )
-
 
 @dataclass(frozen=True)
 class Removal:
@@ -163,8 +157,9 @@ def distinct_views(members: list[Observation], cell_m: float) -> int:
     position is unknown, from a registry stored before positions were, counts as its own view)."""
     cameras = np.array([np.full(3, np.nan) if o.camera_world_m is None else o.camera_world_m for o in members])
     known = np.isfinite(cameras).all(axis=1)
-    cells = np.floor(cameras[known] / cell_m).astype(np.int64)
-    return len(np.unique(cells, axis=0)) + int(np.count_nonzero(~known))
+    cells = np.floor(cameras[known] / cell_m).astype(np.int64) + 2**20  # within +-2^20 cells of the origin
+    keys = (cells[:, 0] << 42) | (cells[:, 1] << 21) | cells[:, 2]  # one int a cell: np.unique(axis=0) is slow
+    return len(np.unique(keys)) + int(np.count_nonzero(~known))
 
 
 class ObjectRegistry:
@@ -267,13 +262,17 @@ class ObjectRegistry:
             view,
             self.params.visibility,
         )
-        for cluster, expected in zip(clusters, shown):
-            hit = any(
-                o.label == cluster.label and cluster.box_contains(o.point_world_m, self.params.eps_m)
-                for o in observations
-            )
+        hits = np.zeros(len(clusters), bool)
+        if observations:  # a detection of the cluster's label in its box, grown by eps
+            points = np.array([o.point_world_m for o in observations])
+            low = np.array([c.aabb_min_world_m for c in clusters])[:, None] - self.params.eps_m
+            high = np.array([c.aabb_max_world_m for c in clusters])[:, None] + self.params.eps_m
+            inside = np.all((points[None] >= low) & (points[None] <= high), axis=2)
+            same_label = np.array([[o.label == c.label for o in observations] for c in clusters])
+            hits = np.any(inside & same_label, axis=1)
+        for cluster, expected, hit in zip(clusters, shown, hits):
             if expected or hit:
-                self._look(cluster, hit)
+                self._look(cluster, bool(hit))
 
     def _look(self, cluster: Instance, hit: bool) -> None:
         cluster.looks += 1
