@@ -77,6 +77,7 @@ def lift_pixels(
     depth (no gap of GAP_M in the sorted depths): what lies behind a gap is seen past the object,
     between a chair's legs, over an edge, through a backrest. The point is the median of the
     inner pixels on it, the box spans the whole mask's (a chair's thin legs are rim)."""
+    mask = np.asarray(mask, bool)
     rows, columns = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
     if len(rows) == 0:
         return None
@@ -92,6 +93,8 @@ def lift_pixels(
     near_m, far_m = _surface_depths(depth_m[mask & (depth_m > 0)], float(np.median(depth_m[inner])))
     on_surface = (depth_m >= near_m) & (depth_m <= far_m)
     points = _world_points(inner & on_surface, depth_m, camera_matrix, world_from_camera, (top, left))
+    if len(points) == 0:  # no inner pixel on that surface (a guard: the surface holds the median)
+        return None
     whole = _world_points(mask & on_surface, depth_m, camera_matrix, world_from_camera, (top, left))
     (point,) = _quantiles(points, (0.5,))
     low, high = _quantiles(whole, (0.05, 0.95))
