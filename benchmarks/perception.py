@@ -48,9 +48,8 @@ def perceive(
     label: str = "",
 ) -> Perception:
     """Runs every frame through the pipeline; on_frame(perception) after each one. Lifting is
-    timed by the wall clock and by this thread's CPU time: on a machine with few cores the
-    mapper's worker threads (Open3D) compete with the lifter for them, which the lifter's own
-    process, as deployed, does not meet."""
+    timed by the wall clock and by this thread's CPU time (they part when something else takes
+    the lifting thread's core)."""
     dataset = open_dataset(dataset_dir)
     mapper = Mapper(
         TsdfParams(block_count=100_000, integrate_color=False),

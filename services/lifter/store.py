@@ -198,6 +198,21 @@ class RegistryStore:
         raise AssertionError("the loop returns or raises")
 
 
+def _readable(db: sqlite3.Connection, table: str, columns: str) -> str:
+    """The columns to select from a file that may predate some of them (read without the ALTER
+    TABLE a writable file gets): a missing one reads as its declared default, or NULL."""
+    present = {row[1] for row in db.execute(f"PRAGMA table_info({table})")}
+    defaults = {column: declaration for column, declaration in ADDED_COLUMNS.get(table, [])}
+    selected = []
+    for column in (c.strip() for c in columns.split(",")):
+        if column in present:
+            selected.append(column)
+        else:
+            declaration = defaults.get(column, "")
+            selected.append(declaration.split("DEFAULT", 1)[1].strip() if "DEFAULT" in declaration else "NULL")
+    return ", ".join(selected)
+
+
 def _read_into(db: sqlite3.Connection, registry: ObjectRegistry) -> int:
     """The stored registry put into `registry`; how many instances it held."""
     meta = dict(db.execute("SELECT key, value FROM meta"))
@@ -217,11 +232,11 @@ def _read_into(db: sqlite3.Connection, registry: ObjectRegistry) -> int:
             support=row[11],
             confirmed=bool(row[12]),
         )
-        for row in db.execute(f"SELECT {INSTANCE_COLUMNS} FROM instances ORDER BY id")
+        for row in db.execute(f"SELECT {_readable(db, 'instances', INSTANCE_COLUMNS)} FROM instances ORDER BY id")
     ]
     keep = registry.params.max_points_per_label
     rows = db.execute(
-        f"SELECT {OBSERVATION_COLUMNS} FROM ("
+        f"SELECT {_readable(db, 'observations', OBSERVATION_COLUMNS)} FROM ("
         " SELECT *, ROW_NUMBER() OVER (PARTITION BY label ORDER BY seq DESC) AS newest FROM observations)"
         " WHERE newest <= ? ORDER BY seq",
         (keep,),

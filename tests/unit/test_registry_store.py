@@ -1,3 +1,5 @@
+import sqlite3
+
 import numpy as np
 import pytest
 
@@ -110,3 +112,21 @@ def test_a_failing_registry_write_keeps_its_observations_for_the_next_one(tmp_pa
     reopened, count, _ = RegistryStore.open(path, restored)
     assert count == 1 and restored.instances()[0].observations == registry.instances()[0].observations
     reopened.close()
+
+
+def test_a_registry_file_from_before_cut_by_frame_is_read_on_a_read_only_disk(tmp_path):
+    # A file the previous release wrote (no cut_by_frame column), read without the ALTER TABLE a
+    # writable file gets: the missing column reads as its default.
+    registry = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
+    store = RegistryStore(tmp_path / "registry.sqlite")
+    registry.add(blob([1, 1, 1], "tv"))
+    store.save(registry)
+    store.close()
+    db = sqlite3.connect(tmp_path / "registry.sqlite")
+    db.execute("ALTER TABLE observations DROP COLUMN cut_by_frame")
+    db.commit()
+    db.close()
+
+    restored = ObjectRegistry(RegistryParams(**CLUSTERING_ONLY))
+    assert RegistryStore.load_read_only(tmp_path / "registry.sqlite", restored) == 1
+    assert [o.cut_by_frame for o in restored.history("tv")] == [False] * 6
