@@ -89,8 +89,9 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
     assert up.process.returncode == 0, up.output[-3000:]
     line = next(line for line in up.output.splitlines() if line.startswith("simulated robot robot1: "))
     monitor = json.loads(line.split(": ", 1)[1])
-    # four goals flown; a newer map version that brings a surface nearer than the radius to the
-    # trajectory ahead replans one (seen: 0.09 m from a surface at z 1.66 beside the risen robot)
+    # four goals flown; a newer map version that brings an obstacle nearer than the radius to the
+    # trajectory ahead replans one (seen: 0.09 m from the unknown space at z 1.66 beside the risen
+    # robot, which its second turn was still clearing)
     assert monitor["trajectories_received"] >= 4 and monitor["gt_collisions"] == 0, monitor
     assert monitor["gt_closest_approach_m"] >= 0.1  # the robot radius, from the world's own mesh
 

@@ -41,8 +41,8 @@ def test_median_rejects_boundary_depth_outliers():
 
 
 def test_a_mask_that_sees_the_wall_behind_its_object_at_its_rim_and_between_its_legs_lifts_the_object():
-    # A far chair, 20 x 20 px: its (dilated) mask's 2 px rim and a third of its inside see the
-    # wall 2 m behind it (over half the mask); the chair's surfaces run from 3.0 to 3.3 m.
+    # A far chair, 20 x 20 px: its (dilated) mask's 2 px rim and 6 of its 16 inner rows see the
+    # wall 2 m behind it (60 % of the mask); the chair's surfaces run from 3.0 to 3.3 m.
     world_from_camera = look_at([0, 0, 1], [3, 0, 1])
     depth = np.full((120, 160), 5.0)
     depth[52:68, 72:88] = np.linspace(3.0, 3.3, 16)[:, None]
