@@ -96,17 +96,23 @@ def lift_pixels(
     if len(points) == 0:  # no inner pixel on that surface (a guard: the surface holds the median)
         return None
     whole = _world_points(mask & on_surface, depth_m, camera_matrix, world_from_camera, (top, left))
-    (point,) = _quantiles(points, (0.5,))
-    low, high = _quantiles(whole, (0.05, 0.95))
+    (point,) = percentiles_per_axis(points, (50,))
+    low, high = percentiles_per_axis(whole, (5, 95))
     return point, low, high
 
 
-def _quantiles(points: np.ndarray, fractions: tuple[float, ...]) -> list[np.ndarray]:
-    """Per-axis quantiles of (N, 3) points by rank (one partition: np.percentile's overhead was a
-    third of lifting a mask)."""
-    ranks = [round(f * (len(points) - 1)) for f in fractions]
-    ordered = np.partition(points, ranks, axis=0)
-    return [ordered[r] for r in ranks]
+def percentiles_per_axis(values: np.ndarray, qs: tuple[float, ...]) -> list[np.ndarray]:
+    """np.percentile(values, q, axis=0) for each q (linear interpolation) by one sort: np.percentile's
+    own overhead, ~60 us a call, was a third of lifting a mask and most of a crowded room's
+    re-clustering."""
+    ordered = np.sort(values, axis=0)
+    result = []
+    for q in qs:
+        position = q / 100.0 * (len(ordered) - 1)
+        below = int(np.floor(position))
+        above = min(below + 1, len(ordered) - 1)
+        result.append(ordered[below] + (position - below) * (ordered[above] - ordered[below]))
+    return result
 
 
 def _surface_depths(depths_m: np.ndarray, at_m: float) -> tuple[float, float]:

@@ -25,7 +25,7 @@ from sklearn.cluster import DBSCAN
 from liftnav.messages import ObjectInstance
 from services.lifter.cut_pieces import join_cut_pieces
 from services.lifter.instance_split import cannot_link, split_co_visible
-from services.lifter.lifting import CameraView, Observation
+from services.lifter.lifting import CameraView, Observation, percentiles_per_axis
 from services.lifter.visibility import VisibilityParams, should_see
 
 log = logging.getLogger(__name__)
@@ -106,19 +106,9 @@ def robust_extent(members: list[Observation]) -> tuple[np.ndarray, np.ndarray]:
     """The extent of a cluster: robust bounds of its views' boxes (10th / 90th percentile, so one
     bad view does not stretch it). Its centre is the instance's centroid: the median of the views'
     points lies on the side the camera saw, up to half an object away from the object's centre."""
-    low = _percentile_per_axis(np.array([m.aabb_min_world_m for m in members]), EXTENT_PERCENTILE)
-    high = _percentile_per_axis(np.array([m.aabb_max_world_m for m in members]), 100 - EXTENT_PERCENTILE)
+    (low,) = percentiles_per_axis(np.array([m.aabb_min_world_m for m in members]), (EXTENT_PERCENTILE,))
+    (high,) = percentiles_per_axis(np.array([m.aabb_max_world_m for m in members]), (100 - EXTENT_PERCENTILE,))
     return low, high
-
-
-def _percentile_per_axis(values: np.ndarray, q: float) -> np.ndarray:
-    """np.percentile(values, q, axis=0) (linear interpolation) by one sort: np.percentile's own
-    overhead, ~60 us a call, was most of a crowded room's lifting time."""
-    ordered = np.sort(values, axis=0)
-    position = q / 100.0 * (len(ordered) - 1)
-    below = int(np.floor(position))
-    above = min(below + 1, len(ordered) - 1)
-    return ordered[below] + (position - below) * (ordered[above] - ordered[below])
 
 
 def merge_overlapping(groups: list[list[Observation]], min_overlap: float = MERGE_OVERLAP) -> list[list[Observation]]:
@@ -268,7 +258,7 @@ class ObjectRegistry:
             low = np.array([c.aabb_min_world_m for c in clusters])[:, None] - self.params.eps_m
             high = np.array([c.aabb_max_world_m for c in clusters])[:, None] + self.params.eps_m
             inside = np.all((points[None] >= low) & (points[None] <= high), axis=2)
-            same_label = np.array([[o.label == c.label for o in observations] for c in clusters])
+            same_label = np.array([c.label for c in clusters])[:, None] == np.array([o.label for o in observations])
             hits = np.any(inside & same_label, axis=1)
         for cluster, expected, hit in zip(clusters, shown, hits):
             if expected or hit:
