@@ -47,6 +47,7 @@ class LifterService:
         self.joiner = FrameJoiner(settings.max_pending_frames)
         self._count_instances()
         self.counters = BusCounters()
+        self.detections_not_lifted = 0  # too few inner mask pixels with fused depth (lifting.lift_pixels)
         self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16})
 
     def run(self, stop) -> None:
@@ -100,6 +101,7 @@ class LifterService:
             "candidates": self._candidate_count,
             "objects_faded": self.registry.faded,
             "candidates_rejected": self.registry.rejected,
+            "detections_not_lifted": self.detections_not_lifted,
             "registry_version": self.registry.version,
             "stale_frames": self.joiner.stale,
             "persistent": self.settings.registry_path is not None,
@@ -138,6 +140,16 @@ class LifterService:
             view,
             min_pixels=self.settings.min_pixels,
         )
+        if len(observations) < len(detections.detections):
+            self.detections_not_lifted += len(detections.detections) - len(observations)
+            log.debug(
+                "frame %d on %s: %d of %d detections not lifted (fewer than %d inner mask pixels with fused depth)",
+                detections.frame_id,
+                key,
+                len(detections.detections) - len(observations),
+                len(detections.detections),
+                self.settings.min_pixels,
+            )
         if self.registry.add(observations, view):
             self._publish_registry()
 

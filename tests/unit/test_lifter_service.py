@@ -1,0 +1,44 @@
+"""The lifter service on frames it is given: what it cannot lift it counts in its status."""
+
+import numpy as np
+import pytest
+
+from liftnav.bus import ZenohSettings, open_session
+from liftnav.geometry import look_at
+from liftnav.messages import ArrayBlob, CameraIntrinsics, Detection, Detections, FusedDepth
+from services.lifter.service import LifterService
+from services.lifter.settings import LifterSettings
+
+INTRINSICS = CameraIntrinsics(width_px=160, height_px=120, fx_px=100.0, fy_px=100.0, cx_px=79.5, cy_px=59.5)
+
+
+@pytest.fixture
+def session():
+    session = open_session(ZenohSettings())
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+def test_a_detection_with_depth_only_at_its_masks_rim_is_counted_not_lifted(session):
+    # A wall at 3 m, and beside it a far tv the fused depth does not reach but for the 2 px of
+    # the wall's edge its box covers.
+    depth = np.zeros((120, 160), np.float32)
+    depth[:, :72] = 3.0
+    pose = look_at([0, 0, 1], [3, 0, 1]).tolist()
+    fused = FusedDepth(
+        robot_id="robot1", frame_id=7, stamp_ns=123, world_from_camera=pose, intrinsics=INTRINSICS,
+        depth_m=ArrayBlob.from_array(depth),
+    )  # fmt: skip
+    detections = Detections(
+        robot_id="robot1", frame_id=7, stamp_ns=123, width_px=160, height_px=120, backend="sim",
+        detections=[
+            Detection(label="couch", score=0.9, box_xyxy_px=(20, 50, 40, 70)),
+            Detection(label="tv", score=0.9, box_xyxy_px=(70, 50, 90, 70)),
+        ],
+    )  # fmt: skip
+    service = LifterService(LifterSettings(), session)
+    service._lift(detections, fused)
+    assert service.status()["detections_not_lifted"] == 1
+    assert [o.label for o in service.registry.history("couch") + service.registry.history("tv")] == ["couch"]
