@@ -15,6 +15,7 @@ than r to a surface is blocked: the robot cannot be there as the map says.
 import numpy as np
 from scipy import ndimage
 
+from liftnav.distance_field import keeps_radius
 from liftnav.polyline import resample
 from services.planner.astar import astar
 from services.planner.failures import PlanFailure
@@ -111,10 +112,10 @@ def start_way_out(
     if region and region not in avoid_components and (component is None or region == component):
         return start[None]
     clearance_m = float(grid.surface_distance.sample(start[None])[0][0])
-    if clearance_m < robot_radius_m:
+    if not keeps_radius(clearance_m, robot_radius_m):  # to the map's millimetre, as the trajectory's check
         raise PlanFailure(
             "start_blocked",
-            f"the start {np.round(start, 2).tolist()} is {max(clearance_m, 0.0):.2f} m from a mapped surface or "
+            f"the start {np.round(start, 2).tolist()} is {max(clearance_m, 0.0):.3f} m from a mapped surface or "
             f"unknown space, closer than the robot radius {robot_radius_m} m",
         )
     reach = dict(robot_radius_m=robot_radius_m, max_distance_m=escape_max_m, avoid_components=avoid_components)

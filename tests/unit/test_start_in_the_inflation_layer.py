@@ -70,6 +70,30 @@ def test_a_start_beside_the_unseen_camera_disc_gets_the_spline(start):
     assert path.duration_s <= 1.3 * rest_to_rest_bound_s(straight_m, v_max_mps=1.0, a_max_mps2=1.0)
 
 
+def test_a_start_at_the_robot_radius_to_the_maps_millimetre_is_not_blocked():
+    """A start whose clearance reads 0.0995 m keeps r = 0.1 m as the map says it (MapSlices' whole
+    millimetres; the trajectory's own check allows that much): the dashboard's sim robot, replanned
+    as it rose beside the unseen space above its look-around, failed start_blocked "0.10 m from
+    ... unknown space" in a fresh-clone run. At 0.097 m it is blocked, and says so to the mm."""
+    camera, goal = np.array([1.6, 1.5, 0.75]), np.array([3.5, 1.0, 0.75])
+    grid = InflatedGrid.from_states(clear_body(room_with_unseen_disc(), [camera_at(camera)]), np.zeros(3), CELL,
+                                    GridParams())  # fmt: skip
+
+    def start_at(clearance_m: float) -> np.ndarray:  # on the line from the camera into the disc
+        near, far = 0.0, 0.3  # clearance falls from 0.13 m to below 0 along it
+        for _ in range(40):
+            mid = (near + far) / 2
+            near, far = (mid, far) if grid.surface_distance.sample((camera - [mid, 0, 0])[None])[0][0] >= clearance_m \
+                else (near, mid)  # fmt: skip
+        return camera - [near, 0, 0]
+
+    path = plan_path(grid, start_at(0.0995), goal, params=PlannerParams(profile="fast"))
+    assert path.verified and path.min_clearance_m >= RADIUS - 0.001
+    with pytest.raises(PlanFailure) as failure:
+        plan_path(grid, start_at(0.097), goal, params=PlannerParams(profile="fast"))
+    assert failure.value.reason == "start_blocked" and "0.097 m" in str(failure.value)
+
+
 def test_the_body_volume_covers_the_pose_trail_but_not_a_jump_or_a_seen_surface():
     origin, shape = np.zeros(3), (80, 60, 30)
     trail = BodyTrail(BodyParams(radius_m=0.15, max_trail_step_m=0.5))
