@@ -52,4 +52,10 @@ echo "bootstrap: installing pinned packages (constraints.txt)"
     | grep -v "is ignored: it is neither a file nor a directory" || true
 "$VENV/bin/python" -c "import open3d, zenoh, torch, fastapi" \
     || { echo "bootstrap: the installed packages do not import; see the messages above" >&2; exit 1; }
+# The pretrained detector (DETECTOR_BACKEND=auto on real recordings): converted here, never committed.
+MODEL=models/centernet_mb3_coco.onnx
+if [ ! -s "$MODEL" ]; then
+    echo "bootstrap: making the pretrained detector $MODEL (scripts/make_detector_model.sh)"
+    scripts/make_detector_model.sh "$MODEL"
+fi
 touch "$VENV/.installed"
