@@ -84,7 +84,7 @@ def perceive(
             perception.detections += len(detections)
             started, started_cpu = time.perf_counter(), time.thread_time()
             view = CameraView(frame.frame_id, fused, camera_matrix, frame.world_from_camera)
-            observations = lift_detections(((d.label, d.score, d.mask) for d in detections), view)
+            observations = lift_detections(((d.label, d.score, d.mask, False) for d in detections), view)
             perception.registry.add(observations, view)
             perception.lifted_frames.append((observations, view))
             perception.lift_ms.append((time.perf_counter() - started) * 1000)

@@ -537,12 +537,17 @@ def build_parser() -> argparse.ArgumentParser:
     new.add_argument("--file", default="deploy/gateway-tokens.json")
     new.set_defaults(func=_token_new)
 
-    detect = commands.add_parser("detect", help="a YOLO export checked on pictures before the stack runs it")
+    detect = commands.add_parser("detect", help="a detector checked on pictures (the pretrained one unless --model)")
     detect.add_argument("images", nargs="+", help="pictures (any format OpenCV reads)")
-    detect.add_argument("--model", required=True, help="an Ultralytics ONNX export (detect or seg, raw or end-to-end)")
+    detect.add_argument(
+        "--model", default="", help="an ONNX detector: Ultralytics (detect/seg, raw or end-to-end) or CenterNet; "
+        "default: the pretrained MB3-CenterNet (models/centernet_mb3_coco.onnx)"
+    )  # fmt: skip
     detect.add_argument("--labels", default="", help="comma-separated classes to keep (default: every class)")
     detect.add_argument("--names", default="", help="class names file, over the model's metadata")
-    detect.add_argument("--conf", type=_positive_float, default=0.25, help="confidence threshold")
+    detect.add_argument(
+        "--conf", type=_positive_float, default=None, help="confidence threshold (YOLO 0.25, CenterNet its metadata's)"
+    )
     detect.add_argument("--input-size", type=_positive_int, default=None, help="square input size, over the model's")
     detect.add_argument("--runtime", choices=["onnxruntime", "opencv-dnn"], default="onnxruntime")
     detect.add_argument("--out", default="", help="overlay picture (a folder when several images are given)")

@@ -226,8 +226,21 @@ class Detection(Model):
     mask: ArrayBlob | None = Field(None, description="uint8 0/1 of the box crop, (y1-y0, x1-x0) of the integer box")
 
 
+class EvidenceRules(Model):
+    """What a detector's model asks of the registry before an object counts (its metadata): the
+    share of the frames that should show an object that must detect it, how many such frames
+    are weighed first, and from how many camera places it must have been seen."""
+
+    min_support: Annotated[float, Field(ge=0, le=1)]
+    min_looks: Annotated[int, Field(ge=0)]
+    min_views: Annotated[int, Field(ge=1)]
+
+    def describe(self) -> str:
+        return f"support >= {self.min_support:.2f} over >= {self.min_looks} looks, >= {self.min_views} views"
+
+
 class Detections(Message):
-    SCHEMA: ClassVar[str] = "liftnav.Detections/1"
+    SCHEMA: ClassVar[str] = "liftnav.Detections/2"
     robot_id: Id
     frame_id: Annotated[int, Field(ge=0)]
     stamp_ns: Annotated[int, Field(ge=0)]
@@ -235,6 +248,7 @@ class Detections(Message):
     height_px: Annotated[int, Field(gt=0)]
     backend: str
     detections: list[Detection]
+    evidence: EvidenceRules | None = Field(None, description="the model's evidence rules; none: the lifter's own")
 
 
 class ObjectInstance(Model):

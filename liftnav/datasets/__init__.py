@@ -7,20 +7,22 @@ from liftnav.datasets.frame import DatasetFrame
 from liftnav.datasets.redwood import RedwoodDataset
 from liftnav.datasets.replica import ReplicaDataset
 from liftnav.datasets.rosbag import DEFAULT_TOPICS, BagDataset, BagTopics, is_bag
+from liftnav.datasets.seven_scenes import SevenScenesDataset, is_seven_scenes
 from liftnav.datasets.tum import TumDataset
 from liftnav.datasets.up_aligned import UpAligned, up_aligned
 from liftnav.gravity import AUTO
 
-Dataset = ReplicaDataset | TumDataset | RedwoodDataset | BagDataset | UpAligned
+Dataset = ReplicaDataset | TumDataset | RedwoodDataset | SevenScenesDataset | BagDataset | UpAligned
 
 
 def open_dataset(
     path: str | Path, camera: CameraOverrides = NO_OVERRIDES, up_axis: str = AUTO, topics: BagTopics = DEFAULT_TOPICS
 ) -> Dataset:
-    """The reader for a folder's layout: Replica (NICE-SLAM), TUM RGB-D, Open3D / Redwood, or a
-    ROS bag (.bag, rosbag2 folder, .mcap; `topics` picks its streams, rosbag.py); `camera`
-    overrides the intrinsics and depth scale it finds (calibration.py); poses are turned so that
-    z is up (up_axis: a named axis, or `auto`: found on the floor, floor.py)."""
+    """The reader for a folder's layout: Replica (NICE-SLAM), TUM RGB-D, Open3D / Redwood, a
+    7-Scenes / 3DMatch folder (seven_scenes.py), or a ROS bag (.bag, rosbag2 folder, .mcap;
+    `topics` picks its streams, rosbag.py); `camera` overrides the intrinsics and depth scale
+    it finds (calibration.py); poses are turned so that z is up (up_axis: a named axis, or
+    `auto`: found on the floor, floor.py)."""
     return up_aligned(_reader(Path(path), camera, topics), up_axis)
 
 
@@ -33,10 +35,13 @@ def _reader(path: Path, camera: CameraOverrides, topics: BagTopics):
         return TumDataset(path, camera)
     if (path / "trajectory.log").is_file() and (path / "color").is_dir() and (path / "depth").is_dir():
         return RedwoodDataset(path, camera)
+    if is_seven_scenes(path):
+        return SevenScenesDataset(path, camera)
     raise ValueError(
         f"{path} is not a dataset LiftNav can read: expected the Replica layout (traj.txt, results/), "
         f"TUM RGB-D (rgb.txt, depth.txt, groundtruth.txt), Open3D/Redwood (color/, depth/, "
-        f"trajectory.log) or a ROS bag (.bag, .mcap, or a rosbag2 folder with metadata.yaml)"
+        f"trajectory.log), 7-Scenes/3DMatch (frame-N.color/.depth/.pose, camera-intrinsics.txt) "
+        f"or a ROS bag (.bag, .mcap, or a rosbag2 folder with metadata.yaml)"
     )
 
 
@@ -48,6 +53,7 @@ __all__ = [
     "DatasetFrame",
     "RedwoodDataset",
     "ReplicaDataset",
+    "SevenScenesDataset",
     "TumDataset",
     "UpAligned",
     "open_dataset",

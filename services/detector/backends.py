@@ -1,16 +1,22 @@
 """Detector backends by name (DETECTOR_BACKEND), each a module with a `from_settings` that
 builds it: `sim` reads the renderer's instance masks (sim_backend.py), `yolo` runs an Ultralytics
-ONNX export (yolo_backend.py). A backend's module is imported only when it is chosen, so the
-sim detector never loads a model runtime."""
+ONNX export (yolo_backend.py), `centernet` the pretrained MB3-CenterNet (centernet_backend.py),
+and `auto`, the default, picks `sim` or `centernet` per frame (auto_backend.py). A backend's
+module is imported only when it is chosen, so the sim detector never loads a model runtime."""
 
 import importlib
 from typing import Protocol
 
 import numpy as np
 
-from liftnav.messages import RGBDFrame
+from liftnav.messages import EvidenceRules, RGBDFrame
 
-MODULES = {"sim": "services.detector.sim_backend", "yolo": "services.detector.yolo_backend"}
+MODULES = {
+    "auto": "services.detector.auto_backend",
+    "sim": "services.detector.sim_backend",
+    "yolo": "services.detector.yolo_backend",
+    "centernet": "services.detector.centernet_backend",
+}
 
 
 class Found(Protocol):
@@ -24,6 +30,10 @@ class DetectorBackend(Protocol):
     name: str
     engine: str  # what runs it (sim, onnxruntime, opencv-dnn), for the status
     device: str  # CPU or GPU
+    evidence: EvidenceRules | None  # the registry's evidence rules its model asks for; None: the lifter's own
+
+    def for_frame(self, frame: RGBDFrame) -> "DetectorBackend":
+        """The backend that detects this frame: itself, or the one `auto` picks for it."""
 
     def detect(self, frame: RGBDFrame) -> tuple[tuple[int, int], list[Found]]:
         """(image size (H, W), detections); ValueError when the frame cannot be used."""

@@ -1,7 +1,8 @@
-"""`liftnav detect IMAGE... --model M`: a YOLO export checked on pictures before the stack runs it.
-It prints the model's classes, the labels it keeps, and each detection (label, score, box in
-image pixels, mask pixels), as text or JSON, and can draw an overlay (boxes, labels, masks
-tinted) to look at."""
+"""`liftnav detect IMAGE... [--model M]`: a detector checked on pictures before the stack runs it:
+the pretrained model (centernet_backend.py) when no model is named, else the ONNX file given (a
+CenterNet export of that layout, or an Ultralytics YOLO export). It prints the model's classes,
+the labels it keeps, and each detection (label, score, box in image pixels, mask pixels), as text
+or JSON, and can draw an overlay (boxes, labels, masks tinted) to look at."""
 
 import json
 from pathlib import Path
@@ -9,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from services.detector.centernet_backend import MAKE_MODEL, PRETRAINED_MODEL_PATH, CenterNetDetector, is_centernet
 from services.detector.yolo_backend import YoloDetection, YoloParams, open_model
 
 OVERLAY_COLOURS_BGR = [(40, 160, 255), (80, 220, 80), (255, 120, 60), (200, 80, 220), (60, 220, 220)]
@@ -46,18 +48,32 @@ def as_dict(detection: YoloDetection) -> dict:
     }
 
 
-def run(args) -> None:
-    labels = tuple(label.strip() for label in args.labels.split(",") if label.strip()) if args.labels else None
+def open_detector(args, labels: tuple[str, ...] | None):
+    """The model --model names (CenterNet or YOLO, by its metadata and outputs), else the pretrained one."""
+    path = Path(args.model) if args.model else PRETRAINED_MODEL_PATH
+    if not path.is_file():
+        made = f"; make it with {MAKE_MODEL}" if not args.model else ""
+        raise ValueError(f"the model {path} does not exist{made}")
+    if is_centernet(path):
+        if args.input_size is not None or args.names:
+            raise ValueError(f"{path} is a CenterNet model (input size, names its own): drop --input-size/--names")
+        return CenterNetDetector(path, prompt_labels=labels, confidence_threshold=args.conf, runtime=args.runtime)
     if args.input_size is not None and args.input_size % 32:
         raise ValueError(f"--input-size {args.input_size} is not a multiple of 32, the stride YOLO models need")
-    detector = open_model(
-        Path(args.model),
+    return open_model(
+        path,
         names_path=Path(args.names) if args.names else None,
         prompt_labels=labels,
-        params=YoloParams(confidence_threshold=args.conf),
+        params=YoloParams(confidence_threshold=0.25 if args.conf is None else args.conf),
         input_size_px=args.input_size,
         runtime=args.runtime,
     )
+
+
+def run(args) -> None:
+    labels = tuple(label.strip() for label in args.labels.split(",") if label.strip()) if args.labels else None
+    detector = open_detector(args, labels)
+    model = str(args.model or PRETRAINED_MODEL_PATH)
     kept = [name for name in detector.names if labels is None or name in labels]
     if not kept:
         raise ValueError(
@@ -79,11 +95,12 @@ def run(args) -> None:
                 raise ValueError(f"could not write the overlay {target}")
             results[-1]["overlay"] = str(target)
     if args.json:
-        print(json.dumps({"model": args.model, "engine": detector.run.engine, "classes": detector.names,
+        print(json.dumps({"model": model, "engine": detector.run.engine, "classes": detector.names,
                           "kept": kept, "input_hw": list(detector.input_hw), "images": results}))  # fmt: skip
         return
-    print(f"{args.model}: {detector.run.engine}, input {detector.input_hw[1]}x{detector.input_hw[0]} "
-          f"({detector.input_source}), {len(detector.names)} classes; keeping {', '.join(kept)}")  # fmt: skip
+    print(f"{model}: {detector.run.engine}, input {detector.input_hw[1]}x{detector.input_hw[0]} "
+          f"({detector.input_source}), {len(detector.names)} classes; keeping "
+          f"{'every class' if len(kept) == len(detector.names) else ', '.join(kept)}")  # fmt: skip
     for result in results:
         print(
             f"{result['image']}: {len(result['detections'])} detections"

@@ -65,7 +65,8 @@ class DetectorService:
     def _on_frame(self, frame: RGBDFrame) -> None:
         key = keys.rgbd(frame.robot_id)
         try:
-            (height, width), found = self.backend.detect(frame)
+            backend = self.backend.for_frame(frame)
+            (height, width), found = backend.detect(frame)
         except ValueError as exc:
             self.counters.count("dropped", key)
             log.warning("dropped frame %d on %s: %s", frame.frame_id, key, exc)
@@ -85,7 +86,8 @@ class DetectorService:
             stamp_ns=frame.stamp_ns,
             width_px=width,
             height_px=height,
-            backend=self.backend.name,
+            backend=backend.name,
             detections=detections,
+            evidence=backend.evidence,
         )
         put(self.session, keys.detections(frame.robot_id), message.encode())

@@ -15,10 +15,17 @@ class DetectorSettings(BaseSettings):
 
     robots: str = Field("*", description="robot namespace to serve; '*' serves every robot")
     zenoh: ZenohSettings = ZenohSettings()
-    backend: Literal["sim", "yolo"] = "sim"
-    model_path: Path | None = Field(None, description="yolo: an Ultralytics YOLOv8/YOLO11 ONNX export")
+    backend: Literal["auto", "sim", "yolo", "centernet"] = Field(
+        "auto", description="auto: sim for frames with instance images (rendered worlds), centernet for the rest"
+    )
+    model_path: Path | None = Field(
+        None,
+        description="yolo: an Ultralytics YOLOv8/YOLO11 ONNX export; centernet/auto: over the pretrained model",
+    )
     names_path: Path | None = Field(None, description="yolo: class names (one per line) instead of the metadata")
-    confidence_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.25
+    confidence_threshold: Annotated[float, Field(gt=0, lt=1)] = Field(
+        0.25, description="yolo: 0.25 unless set; centernet: its metadata's threshold unless set"
+    )
     iou_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.45
     input_size_px: Annotated[int, Field(ge=32, le=4096, multiple_of=32)] | None = Field(
         None, description="yolo: the square input size, over the model's own and its metadata's imgsz"

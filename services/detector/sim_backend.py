@@ -146,9 +146,13 @@ class SimBackend:
     """The detector backend over the frame's instance image (backends.py)."""
 
     name, engine, device = "sim", "sim", "CPU"
+    evidence = None  # the lifter's own rules were measured on this sensor
 
     def __init__(self, params: SimDetectorParams) -> None:
         self.params = params
+
+    def for_frame(self, frame: RGBDFrame) -> "SimBackend":
+        return self
 
     def detect(self, frame: RGBDFrame) -> tuple[tuple[int, int], list[SimDetection]]:
         if frame.instance_png is None:

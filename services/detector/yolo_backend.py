@@ -309,11 +309,15 @@ class YoloBackend:
     """The detector backend over the frame's colour image (backends.py)."""
 
     name = "yolo"
+    evidence = None  # a user's export: the lifter's own rules (LIFTER_MIN_SUPPORT, ...)
 
     def __init__(self, detector: YoloDetector) -> None:
         self.detector = detector
         self.engine = detector.run.engine
         self.device = "GPU" if "cuda" in self.engine.lower() else "CPU"
+
+    def for_frame(self, frame: RGBDFrame) -> "YoloBackend":
+        return self
 
     def detect(self, frame: RGBDFrame) -> tuple[tuple[int, int], list[YoloDetection]]:
         image = decode_rgb(frame.color)

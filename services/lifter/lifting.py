@@ -1,5 +1,7 @@
 """Lifting 2D detections into 3D (paper III-A): back-project a detection's pixels with the fused
-depth, p_W = T_WB (D(u, v) K^-1 [u v 1]^T), and take the median as the detection's point."""
+depth, p_W = T_WB (D(u, v) K^-1 [u v 1]^T), and take the median as the detection's point.
+A mask says which pixels are the object; a box alone (a detector without masks) says less: the
+object is the surface its central pixels see, never the wall behind it (lift_box)."""
 
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -12,6 +14,8 @@ from liftnav.geometry import backproject, transform_points
 EDGE_PX = 2  # a mask's rim, left out of placing the object (the sim detector's masks jitter by 2 px)
 GAP_M = 0.15  # a gap in a mask's depths this wide: beyond it lies something else
 SURFACE_SAMPLES = 2000
+BOX_CENTRE_SHARE = 0.5  # a box's central region: this share of its width and height, about its centre
+BOX_SURFACE_SHARE = 0.25  # the nearest surface holding this share of the central pixels is the object
 POINT_SAMPLES = 1000  # a mask's pixels a point and box are computed from (every k-th: a close couch has 20,000)
 
 
@@ -101,6 +105,58 @@ def lift_pixels(
     return point, low, high
 
 
+def lift_box(
+    box_mask: np.ndarray,
+    depth_m: np.ndarray,
+    camera_matrix: np.ndarray,
+    world_from_camera: np.ndarray,
+    *,
+    min_pixels: int = 10,
+):
+    """(point, aabb_min, aabb_max) in the world frame of a box-only detection, or None.
+
+    A box holds its object and whatever shows around and through it: the wall behind a tv's
+    corners, the floor between a chair's legs, the room past a table's edge. The object is what
+    the box's central pixels (BOX_CENTRE_SHARE of its width and height) see: of the surfaces
+    they see (runs of depth without a GAP_M gap), the nearest that holds BOX_SURFACE_SHARE of
+    them (a chair's backrest before the wall seen through it), else the one holding most. The
+    point is the median of the central pixels on it; the box spans the whole box's pixels at
+    that surface's depths. None without min_pixels central pixels with depth."""
+    rows, columns = np.flatnonzero(box_mask.any(axis=1)), np.flatnonzero(box_mask.any(axis=0))
+    if len(rows) == 0:
+        return None
+    window = (slice(rows[0], rows[-1] + 1), slice(columns[0], columns[-1] + 1))
+    depth_m = depth_m[window]
+    height, width = depth_m.shape
+    margin_rows, margin_columns = (round(n * (1 - BOX_CENTRE_SHARE) / 2) for n in (height, width))
+    centre = np.zeros(depth_m.shape, bool)
+    centre[margin_rows : height - margin_rows, margin_columns : width - margin_columns] = True
+    centre &= depth_m > 0
+    if np.count_nonzero(centre) < min_pixels:
+        return None
+    near_m, far_m = _object_surface(depth_m[centre])
+    on_surface = (depth_m >= near_m) & (depth_m <= far_m)
+    corner = (int(rows[0]), int(columns[0]))
+    points = _world_points(centre & on_surface, depth_m, camera_matrix, world_from_camera, corner)
+    whole = _world_points(on_surface, depth_m, camera_matrix, world_from_camera, corner)
+    (point,) = percentiles_per_axis(points, (50,))
+    low, high = percentiles_per_axis(whole, (5, 95))
+    return point, low, high
+
+
+def _object_surface(depths_m: np.ndarray) -> tuple[float, float]:
+    """(nearest, farthest) depth of the surface a box's central depths put its object on: the
+    nearest run without a GAP_M gap holding BOX_SURFACE_SHARE of them, else the largest run."""
+    step = max(1, len(depths_m) // SURFACE_SAMPLES)
+    ordered = np.sort(depths_m[::step])
+    ends = np.append(np.flatnonzero(np.diff(ordered) > GAP_M), len(ordered) - 1)  # each run's last index
+    starts = np.insert(ends[:-1] + 1, 0, 0)
+    sizes = ends - starts + 1
+    large = np.flatnonzero(sizes >= BOX_SURFACE_SHARE * len(ordered))
+    run = large[0] if len(large) else int(np.argmax(sizes))
+    return float(ordered[starts[run]]), float(ordered[ends[run]])
+
+
 def percentiles_per_axis(values: np.ndarray, qs: tuple[float, ...]) -> list[np.ndarray]:
     """np.percentile(values, q, axis=0) for each q (linear interpolation) by one sort: np.percentile's
     own overhead, ~60 us a call, was a third of lifting a mask and most of a crowded room's
@@ -139,13 +195,14 @@ def _world_points(pixels, depth_m, camera_matrix, world_from_camera, corner_px: 
 
 
 def lift_detections(
-    detections: Iterable[tuple[str, float, np.ndarray]], view: CameraView, *, min_pixels: int = 10
+    detections: Iterable[tuple[str, float, np.ndarray, bool]], view: CameraView, *, min_pixels: int = 10
 ) -> list[Observation]:
-    """A frame's detections (label, score, full-image mask) as observations; those without enough
-    pixels with depth are left out."""
+    """A frame's detections (label, score, full-image mask, whether the mask is only the box) as
+    observations; those without enough pixels with depth are left out."""
     observations = []
-    for label, score, mask in detections:
-        lifted = lift_pixels(mask, view.depth_m, view.camera_matrix, view.world_from_camera, min_pixels=min_pixels)
+    for label, score, mask, box_only in detections:
+        lift = lift_box if box_only else lift_pixels
+        lifted = lift(mask, view.depth_m, view.camera_matrix, view.world_from_camera, min_pixels=min_pixels)
         if lifted is not None:
             cut = bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
             observations.append(Observation(label, score, *lifted, view.stamp_ns, view.position_world_m, cut))

@@ -4,6 +4,7 @@ change, and answered on query with an optional `label` filter: `.../objects?labe
 import logging
 import sqlite3
 import time
+from dataclasses import replace
 
 import numpy as np
 import zenoh
@@ -11,7 +12,7 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_publisher, declare_status, subscribe
 from liftnav.masks import full_mask
-from liftnav.messages import Detections, FusedDepth, ObjectList
+from liftnav.messages import Detections, EvidenceRules, FusedDepth, ObjectList
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
 from services.lifter.frame_join import FrameJoiner
@@ -28,17 +29,17 @@ class LifterService:
     def __init__(self, settings: LifterSettings, session: zenoh.Session) -> None:
         self.settings = settings
         self.session = session
-        self.registry = ObjectRegistry(
-            RegistryParams(
-                eps_m=settings.dbscan_eps_m,
-                min_samples=settings.dbscan_min_samples,
-                max_points_per_label=settings.max_points_per_label,
-                match_radius_m=settings.match_radius_m,
-                min_views=settings.min_views,
-                min_looks=settings.min_looks,
-                min_support=settings.min_support,
-            )
+        self.own_params = RegistryParams(
+            eps_m=settings.dbscan_eps_m,
+            min_samples=settings.dbscan_min_samples,
+            max_points_per_label=settings.max_points_per_label,
+            match_radius_m=settings.match_radius_m,
+            min_views=settings.min_views,
+            min_looks=settings.min_looks,
+            min_support=settings.min_support,
         )
+        self.registry = ObjectRegistry(self.own_params)
+        self.evidence: EvidenceRules | None = None  # the detector model's rules now in force
         self.store = None
         self.registry_files_set_aside = 0
         self.registry_writes = WriteHealth("object registry", settings.registry_path)
@@ -120,8 +121,28 @@ class LifterService:
         if joined is not None:
             self._lift(*joined)
 
+    def _follow_evidence(self, detections: Detections) -> None:
+        """The registry's evidence rules: those the detector's model asks for (Detections.evidence),
+        except the ones set as LIFTER_* settings, which stand; the lifter's own for a model that asks none."""
+        if detections.evidence == self.evidence:
+            return
+        self.evidence = detections.evidence
+        asked = {} if self.evidence is None else self.evidence.model_dump()
+        kept = {name: value for name, value in asked.items() if name not in self.settings.model_fields_set}
+        self.registry.params = replace(self.own_params, **kept)
+        log.warning(
+            "registry evidence for the %s detector: support >= %.2f over >= %d looks, >= %d views (%s)",
+            detections.backend,
+            self.registry.params.min_support,
+            self.registry.params.min_looks,
+            self.registry.params.min_views,
+            "the model's metadata" + (f"; LIFTER_* settings keep {', '.join(sorted(set(asked) - set(kept)))}"
+                                       if set(asked) - set(kept) else "") if asked else "the lifter's own settings",
+        )  # fmt: skip
+
     def _lift(self, detections: Detections, depth: FusedDepth) -> None:
         key = keys.detections(detections.robot_id)
+        self._follow_evidence(detections)
         try:
             depth_m = depth.depth_m.to_array()
             if depth_m.shape != (detections.height_px, detections.width_px):
@@ -136,7 +157,7 @@ class LifterService:
             return
         view = CameraView(detections.stamp_ns, depth_m, depth.intrinsics.matrix(), np.asarray(depth.world_from_camera))
         observations = lift_detections(
-            ((d.label, d.score, mask) for d, mask in zip(detections.detections, masks)),
+            ((d.label, d.score, mask, d.mask is None) for d, mask in zip(detections.detections, masks)),
             view,
             min_pixels=self.settings.min_pixels,
         )

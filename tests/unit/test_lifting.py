@@ -3,7 +3,7 @@ import numpy as np
 from liftnav.geometry import look_at
 from liftnav.messages import CameraIntrinsics
 from services.lifter.frame_join import FrameJoiner
-from services.lifter.lifting import CameraView, Observation, lift_detections, lift_pixels
+from services.lifter.lifting import CameraView, Observation, lift_box, lift_detections, lift_pixels
 from services.lifter.registry import ObjectRegistry, RegistryParams, cluster_points
 
 CAMERA = CameraIntrinsics(width_px=160, height_px=120, fx_px=100.0, fy_px=100.0, cx_px=79.5, cy_px=59.5).matrix()
@@ -65,13 +65,53 @@ def test_a_mask_with_depth_only_at_its_rim_is_not_lifted():
     assert lift_pixels(mask, depth, CAMERA, world_from_camera) is None
 
 
+def test_a_box_around_a_chair_seen_through_to_the_wall_lifts_the_chair_not_the_wall():
+    # A 40 x 40 px box: a chair at 2.0-2.2 m fills 30 % of its central region (backrest and
+    # seat); the rest of the box, centre included, sees the wall at 4 m (as a mask would have
+    # left out). The median of the centre is the wall; the object is the chair.
+    world_from_camera = look_at([0, 0, 1], [3, 0, 1])
+    depth = np.full((120, 160), 4.0)
+    depth[40:56, 60:100] = np.linspace(2.0, 2.2, 16)[:, None]  # the backrest, the upper central rows
+    box = np.zeros((120, 160), bool)
+    box[30:90, 60:100] = True
+    point, low, high = lift_box(box, depth, CAMERA, world_from_camera)
+    assert 2.0 <= point[0] <= 2.2
+    assert high[0] <= 2.21  # the box's extent leaves out the wall
+    assert low[1] < 0 < high[1]
+
+
+def test_a_box_on_a_flat_tv_spans_the_box_and_needs_central_depth():
+    world_from_camera = look_at([0, 0, 1], [3, 0, 1])
+    depth = np.full((120, 160), 3.0)
+    box = np.zeros((120, 160), bool)
+    box[40:80, 50:110] = True
+    point, low, high = lift_box(box, depth, CAMERA, world_from_camera)
+    np.testing.assert_allclose(point, [3.0, 0.0, 1.0], atol=0.03)
+    assert high[1] - low[1] > 1.2  # 60 px at 3 m over fx 100 = 1.8 m, 5th-95th percentile
+    depth[50:70, 65:95] = 0  # no depth in the centre: not lifted, whatever the rim sees
+    assert lift_box(box, depth, CAMERA, world_from_camera) is None
+
+
+def test_box_only_detections_lift_by_the_box_rule():
+    world_from_camera = look_at([0, 0, 1], [3, 0, 1])
+    depth = np.full((120, 160), 4.0)
+    depth[40:56, 60:100] = 2.0
+    view = CameraView(3, depth, CAMERA, world_from_camera)
+    box = np.zeros((120, 160), bool)
+    box[30:90, 60:100] = True
+    (as_box,) = lift_detections([("chair", 0.4, box, True)], view)
+    (as_mask,) = lift_detections([("chair", 0.4, box, False)], view)
+    assert abs(as_box.point_world_m[0] - 2.0) < 0.01
+    assert abs(as_mask.point_world_m[0] - 4.0) < 0.01  # a mask that says all of it is the object
+
+
 def test_an_observation_says_whether_the_frame_cut_its_mask():
     world_from_camera = look_at([0, 0, 1], [3, 0, 1])
     view = CameraView(7, np.full((120, 160), 3.0), CAMERA, world_from_camera)
     inside, at_border = np.zeros((120, 160), bool), np.zeros((120, 160), bool)
     inside[50:70, 70:90] = True
     at_border[50:70, 140:160] = True
-    observations = lift_detections([("tv", 0.9, inside), ("couch", 0.9, at_border)], view)
+    observations = lift_detections([("tv", 0.9, inside, False), ("couch", 0.9, at_border, False)], view)
     assert [o.cut_by_frame for o in observations] == [False, True]
 
 
