@@ -3,7 +3,7 @@ lifter, judged against each world's ground truth.
 
 Fused depth comes from the mapper's own TSDF code, fused frame by frame as the stream runs (not
 counted in the lifting time). Lifting time per frame (the detections lifted and added to the
-registry) by the wall clock and as CPU time of the lifting thread (benchmarks/perception.py).
+registry) by the wall clock and as CPU time of the lifting thread (benchmarks/pipeline.py).
 
 A lifted instance matches a GT object of the same label when its centroid lies within 0.3 m of
 the object's box (issue 20); matching is one to one, nearest first.
@@ -22,7 +22,7 @@ import json
 
 import numpy as np
 
-from benchmarks.perception import Perception, perceive
+from benchmarks.pipeline import Perception, perceive
 from liftnav.geometry import point_to_aabb_distance
 from liftnav.sim.cache import rendered_world
 from liftnav.sim.worlds import build_world

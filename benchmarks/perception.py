@@ -1,97 +1,124 @@
-"""The perception pipeline of the services run in one process, for benchmarks: a dataset's frames
-fused into the mapper's TSDF and planning grid (free space carved every `carve_every_n` frames,
-as the mapper does at MAPPER_CARVE_RATE_HZ; the robot's body volume cleared at every pose, as the
-mapper does), and, when asked, the sim detector (default noise)
-and the lifter on the mapper's fused depth (cast as the mapper serves it)."""
+"""`liftnav bench perception --dataset DIR --reference FILE`: a recording through the perception
+pipeline as the services run it (mapper, detector backend, lifter with the evidence rules its
+model asks for; benchmarks/pipeline.py), its registry scored against the user's reference objects
+(benchmarks/reference_scoring.py; LiftNav's frame is the recording's turned so that z is up, and
+the reference is turned with it), and a top-down picture of the lifted objects and the reference
+over the map."""
 
 import json
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-from tqdm import tqdm
+import matplotlib
 
-from liftnav.datasets import open_dataset
-from liftnav.images import decode_uint16_png
-from services.detector.sim_backend import SimDetectorParams, detect_instances
-from services.lifter.lifting import CameraView, Observation, lift_detections
-from services.lifter.registry import ObjectRegistry, RegistryParams
-from services.mapper.mapping import Mapper
-from services.mapper.settings import MapperSettings
-from services.mapper.tsdf import TsdfParams
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
 
-FUSED_DEPTH_STRIDE_PX = MapperSettings.model_fields["fused_depth_stride_px"].default
-PLANNING_CELL_M = MapperSettings.model_fields["planning_cell_m"].default
-
-
-@dataclass
-class Perception:
-    mapper: Mapper
-    registry: ObjectRegistry | None
-    truth: list[dict]  # objects.json
-    detections: int = 0
-    last_world_from_camera: np.ndarray | None = None  # where the robot stands after the run (4x4)
-    lifted_frames: list[tuple[list[Observation], CameraView]] = field(default_factory=list)  # what the lifter got
-    lift_ms: list[float] = field(default_factory=list)  # per lifted frame, wall clock
-    lift_cpu_ms: list[float] = field(default_factory=list)  # per lifted frame, this thread's CPU time
+from benchmarks.pipeline import perceive  # noqa: E402
+from benchmarks.reference_scoring import read_reference, score  # noqa: E402
+from liftnav.datasets import open_dataset  # noqa: E402
+from liftnav.datasets.extent import DEPTH_MAX_M, depth_extent_m  # noqa: E402
+from liftnav.messages import MapSlices  # noqa: E402
+from services.detector.backends import load_backend  # noqa: E402
+from services.detector.settings import DetectorSettings  # noqa: E402
 
 
-def perceive(
-    dataset_dir: Path,
-    *,
-    bounds_m: tuple[np.ndarray, np.ndarray],
-    lift: bool,
-    carve_every_n: int = 3,
-    on_frame: Callable[[Perception], None] | None = None,
-    label: str = "",
-) -> Perception:
-    """Runs every frame through the pipeline; on_frame(perception) after each one. Lifting is
-    timed by the wall clock and by this thread's CPU time (they part when something else takes
-    the lifting thread's core)."""
-    dataset = open_dataset(dataset_dir)
-    mapper = Mapper(
-        TsdfParams(block_count=100_000, integrate_color=False),
-        planning_cell_m=PLANNING_CELL_M,
-        bounds_min_m=np.asarray(bounds_m[0], float) - 0.4,
-        bounds_max_m=np.asarray(bounds_m[1], float) + 0.4,
+def run(args) -> dict:
+    dataset = open_dataset(args.dataset)
+    lifted_from_recording = np.asarray(getattr(dataset, "zup_from_world", np.eye(4)), float)
+    references = read_reference(Path(args.reference), lifted_from_recording)
+    detector = load_backend(DetectorSettings(backend=args.detector))
+    started = time.perf_counter()
+    perception = perceive(
+        Path(args.dataset),
+        bounds_m=depth_extent_m(dataset, DEPTH_MAX_M),
+        lift=True,
+        label=f"perceiving {Path(args.dataset).name}",
+        detector=detector,
+        dataset=dataset,
     )
-    params = SimDetectorParams()
-    beside = Path(dataset_dir) if Path(dataset_dir).is_dir() else Path(dataset_dir).parent  # a bag file's folder
-    truth = [o for o in json.loads((beside / "objects.json").read_text()) if o["label"] in params.labels]
-    perception = Perception(mapper, ObjectRegistry(RegistryParams()) if lift else None, truth)
-    for i, frame in enumerate(tqdm(dataset, desc=label or f"perceiving {dataset_dir.name}", unit="frame")):
-        depth = decode_uint16_png(frame.depth_png)
-        camera_matrix = frame.intrinsics.matrix()
-        mapper.integrate_frame(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
-        mapper.clear_body(frame.world_from_camera)
-        perception.last_world_from_camera = np.asarray(frame.world_from_camera, float)
-        if i % carve_every_n == 0:
-            mapper.carve(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
-        if lift:
-            fused = mapper.tsdf.raycast_depth(
-                mapper.last_block_keys,
-                camera_matrix,
-                frame.world_from_camera,
-                depth.shape[1],
-                depth.shape[0],
-                stride_px=FUSED_DEPTH_STRIDE_PX,
-            )
-            detections = detect_instances(
-                decode_uint16_png(frame.instance_png), frame.instance_labels, params, frame_id=frame.frame_id
-            )
-            perception.detections += len(detections)
-            started, started_cpu = time.perf_counter(), time.thread_time()
-            view = CameraView(frame.frame_id, fused, camera_matrix, frame.world_from_camera)
-            observations = lift_detections(((d.label, d.score, d.mask, False) for d in detections), view)
-            perception.registry.add(observations, view)
-            perception.lifted_frames.append((observations, view))
-            perception.lift_ms.append((time.perf_counter() - started) * 1000)
-            perception.lift_cpu_ms.append((time.thread_time() - started_cpu) * 1000)
-        if on_frame is not None:
-            on_frame(perception)
-    mapper.update_grid()
-    if lift:
-        perception.registry.flush()
-    return perception
+    seconds = time.perf_counter() - started
+    instances = perception.registry.instances()
+    result = score(instances, references)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    picture = draw(out / "perception.png", perception, instances, references, title=Path(args.dataset).name)
+    result.update(
+        dataset=str(args.dataset),
+        frames=len(dataset),
+        detector=detector.name,
+        detections=perception.detections_by_backend,
+        evidence=_evidence(perception.registry.params),
+        seconds=round(seconds, 1),
+        picture=str(picture),
+        objects=[
+            {"id": i.id, "label": i.label, "centroid_m": np.round(i.centroid_world_m, 3).tolist(),
+             "observations": i.observations, "views": i.views, "support": round(i.support, 2)}
+            for i in instances
+        ],
+    )  # fmt: skip
+    (out / "perception.json").write_text(json.dumps(result, indent=1))
+    _print(result)
+    if args.json:
+        print(json.dumps(result))
+    return result
+
+
+def _evidence(params) -> dict:
+    return {"min_support": params.min_support, "min_looks": params.min_looks, "min_views": params.min_views}
+
+
+def _print(result: dict) -> None:
+    print(
+        f"perception benchmark: {result['dataset']}, {result['frames']} frames in {result['seconds']} s, detector "
+        f"{result['detector']} ({', '.join(f'{n}: {c} detections' for n, c in result['detections'].items())}), "
+        f"registry evidence {result['evidence']}"
+    )
+    for label, c in result["classes"].items():
+        precision = "-" if c["precision"] is None else f"{c['precision']:.2f}"
+        errors = ", ".join(f"{e:.2f}" for e in c["centroid_errors_m"]) or "-"
+        print(
+            f"  {label:14s} {c['instances']:2d} lifted, {c['references']:2d} in the reference: precision {precision}, "
+            f"recall {c['recall']:.2f}, centroid errors {errors} m"
+        )
+    totals = result["totals"]
+    print(
+        f"  all referenced classes: precision {totals['precision']}, recall {totals['recall']}, median centroid "
+        f"error {totals['median_centroid_error_m']} m"
+    )
+    if result["unreferenced"]:
+        listed = ", ".join(f"{label} x{n}" for label, n in sorted(result["unreferenced"].items()))
+        print(f"  lifted, classes the reference does not list (not scored): {listed}")
+    print(f"  picture: {result['picture']}")
+
+
+def draw(path: Path, perception, instances, references, *, title: str) -> Path:
+    """Top-down: occupied map cells (darker: more of the column occupied), the lifted objects'
+    boxes and labels (orange), the reference objects (blue crosses, their match radius dashed)."""
+    grid = perception.mapper.grid
+    occupied = (grid.states == MapSlices.OCCUPIED).sum(axis=2)
+    x0, y0 = grid.origin_m[:2]
+    nx, ny = occupied.shape
+    extent = (x0, x0 + nx * grid.cell_size_m, y0, y0 + ny * grid.cell_size_m)
+    fig, ax = plt.subplots(figsize=(9, 8), dpi=110)
+    ax.imshow(np.log1p(occupied).T, origin="lower", extent=extent, cmap="Greys", interpolation="nearest")
+    for r in references:
+        ax.plot(*r.centroid_m[:2], "x", color="tab:blue", markersize=9, markeredgewidth=2)
+        ax.add_patch(plt.Circle(r.centroid_m[:2], r.match_radius_m, fill=False, linestyle="--", color="tab:blue"))
+        ax.annotate(r.label, r.centroid_m[:2], textcoords="offset points", xytext=(4, -12), color="tab:blue", fontsize=8)
+    for i in instances:
+        lo, hi = np.asarray(i.aabb_min_world_m), np.asarray(i.aabb_max_world_m)
+        ax.add_patch(Rectangle(lo[:2], *(hi - lo)[:2], fill=False, edgecolor="tab:orange", linewidth=1.5))
+        ax.plot(*i.centroid_world_m[:2], "+", color="tab:orange", markersize=9)
+        ax.annotate(f"{i.label} #{i.id}", i.centroid_world_m[:2], textcoords="offset points", xytext=(4, 4),
+                    color="tab:orange", fontsize=8, weight="bold")  # fmt: skip
+    ax.set_title(f"{title}: lifted objects (orange) and the reference (blue), top down")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path

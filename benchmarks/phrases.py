@@ -1,7 +1,7 @@
 """`liftnav bench phrases`: what people say to name an object, resolved as a goal query is.
 
 Each world is mapped and lifted by the real pipeline (the mapper's TSDF and the lifter on the sim
-detector's noisy detections, benchmarks/perception.py); the phrases go through the gateway's own
+detector's noisy detections, benchmarks/pipeline.py); the phrases go through the gateway's own
 resolution (services/gateway/goals.py: the synonym table, the shipped sentence-embedding model
 over the classes seen, qualifiers, planned path lengths answered by the planner's code on the
 mapped grid) from where the camera ended. A phrase's expected object comes from ground truth

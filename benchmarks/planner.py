@@ -2,7 +2,7 @@
 Tables I and II) on the built-in and procedural worlds, every profile side by side.
 
 Each world is rendered, fused by the mapper's code and, for Scenario B, run through the sim
-detector and the lifter (benchmarks/perception.py); the planner plans on the mapped grid (its
+detector and the lifter (benchmarks/pipeline.py); the planner plans on the mapped grid (its
 distance field quantised to millimetres as MapSlices carries it); the GT mesh only judges.
 Per-map-version work (the grid, its connected regions) is done once per world and reported
 apart, as the planner service does it once per map version. Jerk figures are compared at a
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from benchmarks.perception import perceive
+from benchmarks.pipeline import perceive
 from benchmarks.planner_figures import draw_world_trajectories
 from benchmarks.planner_queries import Outcome, Query, free_points, scenario_a, scenario_b, scenario_c
 from benchmarks.planner_tables import summarise, write_queries, write_tables

@@ -565,6 +565,17 @@ def build_parser() -> argparse.ArgumentParser:
     mapper.add_argument("--height", type=int, default=480)
     mapper.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
     mapper.set_defaults(func=_bench)
+    perception = bench.add_parser(
+        "perception", help="a recording's registry scored against a user's reference objects, with a picture"
+    )
+    perception.add_argument("--dataset", required=True, help="a recording LiftNav reads (any layout of liftnav play)")
+    perception.add_argument(
+        "--reference", required=True, help="JSON reference objects (label, centroid_m in the recording's frame)"
+    )
+    perception.add_argument("--detector", default="auto", choices=["auto", "sim", "centernet"])
+    perception.add_argument("--out", default="out/bench-perception", help="folder for perception.png and .json")
+    perception.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+    perception.set_defaults(func=_bench)
     lifting = bench.add_parser("lifting", help="lifting precision, recall and centroid error on a rendered world")
     lifting.add_argument("--world", default="demo")
     lifting.add_argument(

@@ -31,7 +31,7 @@ METADATA = {
     "LiftNav does not redistribute this file, every install converts it (scripts/make_detector_model.sh)",
     "liftnav_score_threshold": "0.3",
     # Real detectors flicker: a real object at score 0.3 shows in about a third of the frames that see it.
-    "liftnav_evidence": json.dumps({"min_support": 0.2, "min_looks": 6, "min_views": 1}),
+    "liftnav_evidence": json.dumps({"min_support": 0.25, "min_looks": 5, "min_views": 1}),
 }
 
 

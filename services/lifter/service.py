@@ -4,7 +4,6 @@ change, and answered on query with an optional `label` filter: `.../objects?labe
 import logging
 import sqlite3
 import time
-from dataclasses import replace
 
 import numpy as np
 import zenoh
@@ -15,6 +14,7 @@ from liftnav.masks import full_mask
 from liftnav.messages import Detections, EvidenceRules, FusedDepth, ObjectList
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
+from services.lifter.evidence import describe, registry_params_for
 from services.lifter.frame_join import FrameJoiner
 from services.lifter.lifting import CameraView, lift_detections
 from services.lifter.queries import ObjectQuery
@@ -122,23 +122,17 @@ class LifterService:
             self._lift(*joined)
 
     def _follow_evidence(self, detections: Detections) -> None:
-        """The registry's evidence rules: those the detector's model asks for (Detections.evidence),
-        except the ones set as LIFTER_* settings, which stand; the lifter's own for a model that asks none."""
+        """The registry's evidence rules follow the detector's model (evidence.py)."""
         if detections.evidence == self.evidence:
             return
         self.evidence = detections.evidence
-        asked = {} if self.evidence is None else self.evidence.model_dump()
-        kept = {name: value for name, value in asked.items() if name not in self.settings.model_fields_set}
-        self.registry.params = replace(self.own_params, **kept)
+        operator = set(self.settings.model_fields_set)
+        self.registry.params = registry_params_for(self.own_params, self.evidence, operator)
         log.warning(
-            "registry evidence for the %s detector: support >= %.2f over >= %d looks, >= %d views (%s)",
+            "registry evidence for the %s detector: %s",
             detections.backend,
-            self.registry.params.min_support,
-            self.registry.params.min_looks,
-            self.registry.params.min_views,
-            "the model's metadata" + (f"; LIFTER_* settings keep {', '.join(sorted(set(asked) - set(kept)))}"
-                                       if set(asked) - set(kept) else "") if asked else "the lifter's own settings",
-        )  # fmt: skip
+            describe(self.registry.params, self.evidence, operator),
+        )
 
     def _lift(self, detections: Detections, depth: FusedDepth) -> None:
         key = keys.detections(detections.robot_id)

@@ -9,7 +9,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
-from benchmarks.perception import perceive
+from benchmarks.pipeline import perceive
 from liftnav.datasets import BagDataset, BagTopics, open_dataset
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import CameraIntrinsics

@@ -8,7 +8,7 @@ import open3d as o3d
 import pytest
 from scipy.spatial.transform import Rotation
 
-from benchmarks.perception import perceive
+from benchmarks.pipeline import perceive
 from liftnav.datasets import UpAligned, open_dataset
 from liftnav.floor import estimate_up
 from liftnav.gravity import z_up_from, z_up_from_axis

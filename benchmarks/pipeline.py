@@ -1,0 +1,121 @@
+"""The perception pipeline of the services run in one process, for benchmarks: a dataset's frames
+fused into the mapper's TSDF and planning grid (free space carved every `carve_every_n` frames,
+as the mapper does at MAPPER_CARVE_RATE_HZ; the robot's body volume cleared at every pose, as the
+mapper does), and, when asked, a detector backend (the sim detector with its default noise unless
+another is given: `auto` picks per frame as the service does) and the lifter on the mapper's fused
+depth (cast as the mapper serves it), with the evidence rules the detector's model asks for."""
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from liftnav.datasets import open_dataset
+from liftnav.images import decode_uint16_png
+from liftnav.masks import full_mask
+from liftnav.play import frame_message
+from services.detector.sim_backend import COCO_NAVIGATION_LABELS, SimBackend, SimDetectorParams
+from services.lifter.evidence import registry_params_for
+from services.lifter.lifting import CameraView, Observation, lift_detections
+from services.lifter.registry import ObjectRegistry, RegistryParams
+from services.mapper.mapping import Mapper
+from services.mapper.settings import MapperSettings
+from services.mapper.tsdf import TsdfParams
+
+FUSED_DEPTH_STRIDE_PX = MapperSettings.model_fields["fused_depth_stride_px"].default
+PLANNING_CELL_M = MapperSettings.model_fields["planning_cell_m"].default
+
+
+@dataclass
+class Perception:
+    mapper: Mapper
+    registry: ObjectRegistry | None
+    truth: list[dict]  # objects.json beside the dataset, when there is one
+    detections: int = 0
+    detections_by_backend: dict[str, int] = field(default_factory=dict)
+    last_world_from_camera: np.ndarray | None = None  # where the robot stands after the run (4x4)
+    lifted_frames: list[tuple[list[Observation], CameraView]] = field(default_factory=list)  # what the lifter got
+    lift_ms: list[float] = field(default_factory=list)  # per lifted frame, wall clock
+    lift_cpu_ms: list[float] = field(default_factory=list)  # per lifted frame, this thread's CPU time
+
+
+def perceive(
+    dataset_dir: Path,
+    *,
+    bounds_m: tuple[np.ndarray, np.ndarray],
+    lift: bool,
+    carve_every_n: int = 3,
+    on_frame: Callable[[Perception], None] | None = None,
+    label: str = "",
+    detector=None,
+    dataset=None,
+) -> Perception:
+    """Runs every frame through the pipeline; on_frame(perception) after each one. Lifting is
+    timed by the wall clock and by this thread's CPU time (they part when something else takes
+    the lifting thread's core). detector: a DetectorBackend (services/detector/backends.py),
+    default the sim backend; dataset: dataset_dir opened already (its reader's levelling kept)."""
+    dataset = dataset if dataset is not None else open_dataset(dataset_dir)
+    detector = detector if detector is not None else SimBackend(SimDetectorParams())
+    mapper = Mapper(
+        TsdfParams(block_count=100_000, integrate_color=False),
+        planning_cell_m=PLANNING_CELL_M,
+        bounds_min_m=np.asarray(bounds_m[0], float) - 0.4,
+        bounds_max_m=np.asarray(bounds_m[1], float) + 0.4,
+    )
+    beside = Path(dataset_dir) if Path(dataset_dir).is_dir() else Path(dataset_dir).parent  # a bag file's folder
+    truth = []
+    if (beside / "objects.json").is_file():
+        truth = [o for o in json.loads((beside / "objects.json").read_text()) if o["label"] in COCO_NAVIGATION_LABELS]
+    perception = Perception(mapper, ObjectRegistry(RegistryParams()) if lift else None, truth)
+    evidence = None
+    for i, frame in enumerate(tqdm(dataset, desc=label or f"perceiving {dataset_dir.name}", unit="frame")):
+        depth = decode_uint16_png(frame.depth_png)
+        camera_matrix = frame.intrinsics.matrix()
+        mapper.integrate_frame(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
+        mapper.clear_body(frame.world_from_camera)
+        perception.last_world_from_camera = np.asarray(frame.world_from_camera, float)
+        if i % carve_every_n == 0:
+            mapper.carve(depth, frame.depth_scale_per_m, camera_matrix, frame.world_from_camera)
+        if lift:
+            fused = mapper.tsdf.raycast_depth(
+                mapper.last_block_keys,
+                camera_matrix,
+                frame.world_from_camera,
+                depth.shape[1],
+                depth.shape[0],
+                stride_px=FUSED_DEPTH_STRIDE_PX,
+            )
+            message = frame_message(frame, "bench", frame.frame_id)
+            backend = detector.for_frame(message)
+            (height, width), detections = backend.detect(message)
+            if backend.evidence != evidence:  # as the lifter follows Detections.evidence
+                evidence = backend.evidence
+                perception.registry.params = registry_params_for(RegistryParams(), evidence, set())
+            perception.detections += len(detections)
+            perception.detections_by_backend[backend.name] = (
+                perception.detections_by_backend.get(backend.name, 0) + len(detections)
+            )
+            started, started_cpu = time.perf_counter(), time.thread_time()
+            view = CameraView(frame.frame_id, fused, camera_matrix, frame.world_from_camera)
+            observations = lift_detections(
+                ((d.label, d.score, _full_mask(d, height, width), d.mask is None) for d in detections), view
+            )
+            perception.registry.add(observations, view)
+            perception.lifted_frames.append((observations, view))
+            perception.lift_ms.append((time.perf_counter() - started) * 1000)
+            perception.lift_cpu_ms.append((time.thread_time() - started_cpu) * 1000)
+        if on_frame is not None:
+            on_frame(perception)
+    mapper.update_grid()
+    if lift:
+        perception.registry.flush()
+    return perception
+
+
+def _full_mask(detection, height_px: int, width_px: int) -> np.ndarray:
+    """(H, W) bool: the detection's mask, or its box when it has none (as the lifter gets it)."""
+    return detection.mask if detection.mask is not None else full_mask(None, detection.box_xyxy_px, width_px, height_px)

@@ -1,0 +1,25 @@
+"""The registry's evidence rules for a detector: those its model asks for (Detections.evidence,
+from the model's metadata), except the ones the operator set (LIFTER_MIN_SUPPORT, ...), which
+stand; the lifter's own for a detector that asks none (the sim sensor they were measured on, a
+user's YOLO export)."""
+
+from dataclasses import replace
+
+from liftnav.messages import EvidenceRules
+from services.lifter.registry import RegistryParams
+
+
+def registry_params_for(own: RegistryParams, rules: EvidenceRules | None, set_by_operator: set[str]) -> RegistryParams:
+    """own with the model's rules in place, but for the names in set_by_operator."""
+    asked = {} if rules is None else rules.model_dump()
+    return replace(own, **{name: value for name, value in asked.items() if name not in set_by_operator})
+
+
+def describe(params: RegistryParams, rules: EvidenceRules | None, set_by_operator: set[str]) -> str:
+    kept = sorted(set(EvidenceRules.model_fields) & set_by_operator) if rules is not None else []
+    source = "the lifter's own settings" if rules is None else "the model's metadata"
+    if kept:
+        source += f"; LIFTER_* settings keep {', '.join(kept)}"
+    return (
+        f"support >= {params.min_support:.2f} over >= {params.min_looks} looks, >= {params.min_views} views ({source})"
+    )
