@@ -107,7 +107,9 @@ def draw(path: Path, perception, instances, references, *, title: str) -> Path:
     for r in references:
         ax.plot(*r.centroid_m[:2], "x", color="tab:blue", markersize=9, markeredgewidth=2)
         ax.add_patch(plt.Circle(r.centroid_m[:2], r.match_radius_m, fill=False, linestyle="--", color="tab:blue"))
-        ax.annotate(r.label, r.centroid_m[:2], textcoords="offset points", xytext=(4, -12), color="tab:blue", fontsize=8)
+        ax.annotate(
+            r.label, r.centroid_m[:2], textcoords="offset points", xytext=(4, -12), color="tab:blue", fontsize=8
+        )
     for i in instances:
         lo, hi = np.asarray(i.aabb_min_world_m), np.asarray(i.aabb_max_world_m)
         ax.add_patch(Rectangle(lo[:2], *(hi - lo)[:2], fill=False, edgecolor="tab:orange", linewidth=1.5))
