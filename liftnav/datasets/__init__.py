@@ -4,6 +4,7 @@ from pathlib import Path
 
 from liftnav.datasets.calibration import NO_OVERRIDES, CameraOverrides
 from liftnav.datasets.frame import DatasetFrame
+from liftnav.datasets.realsense_bag import RealSenseBagDataset, is_realsense_sdk_bag
 from liftnav.datasets.redwood import RedwoodDataset
 from liftnav.datasets.replica import ReplicaDataset
 from liftnav.datasets.rosbag import DEFAULT_TOPICS, BagDataset, BagTopics, is_bag
@@ -12,22 +13,26 @@ from liftnav.datasets.tum import TumDataset
 from liftnav.datasets.up_aligned import UpAligned, up_aligned
 from liftnav.gravity import AUTO
 
-Dataset = ReplicaDataset | TumDataset | RedwoodDataset | SevenScenesDataset | BagDataset | UpAligned
+Dataset = (
+    ReplicaDataset | TumDataset | RedwoodDataset | SevenScenesDataset | BagDataset | RealSenseBagDataset | UpAligned
+)
 
 
 def open_dataset(
     path: str | Path, camera: CameraOverrides = NO_OVERRIDES, up_axis: str = AUTO, topics: BagTopics = DEFAULT_TOPICS
 ) -> Dataset:
     """The reader for a folder's layout: Replica (NICE-SLAM), TUM RGB-D, Open3D / Redwood, a
-    7-Scenes / 3DMatch folder (seven_scenes.py), or a ROS bag (.bag, rosbag2 folder, .mcap;
-    `topics` picks its streams, rosbag.py); `camera` overrides the intrinsics and depth scale
-    it finds (calibration.py); poses are turned so that z is up (up_axis: a named axis, or
-    `auto`: found on the floor, floor.py)."""
+    7-Scenes / 3DMatch folder (seven_scenes.py), a RealSense SDK recording (realsense_bag.py) or a
+    ROS bag (.bag, rosbag2 folder, .mcap; `topics` picks its streams, rosbag.py); `camera`
+    overrides the intrinsics and depth scale it finds (calibration.py); poses are turned so that
+    z is up (up_axis: a named axis, or `auto`: found on the floor, floor.py)."""
     return up_aligned(_reader(Path(path), camera, topics), up_axis)
 
 
 def _reader(path: Path, camera: CameraOverrides, topics: BagTopics):
     if is_bag(path):
+        if is_realsense_sdk_bag(path):
+            return RealSenseBagDataset(path, topics.tolerance_ms)
         return BagDataset(path, camera, topics)
     if (path / "traj.txt").is_file() and (path / "results").is_dir():
         return ReplicaDataset(path, camera)
@@ -52,6 +57,7 @@ __all__ = [
     "Dataset",
     "DatasetFrame",
     "RedwoodDataset",
+    "RealSenseBagDataset",
     "ReplicaDataset",
     "SevenScenesDataset",
     "TumDataset",

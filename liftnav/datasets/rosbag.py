@@ -62,8 +62,15 @@ class _Frame:
     instance_png: bytes | None
 
 
+MATTERS = (IMAGE, COMPRESSED, CAMERA_INFO, TF_MESSAGE, ODOMETRY)  # the types a recording is read from
+
+
 def _listing(connections) -> str:
-    return "; ".join(f"{c.topic} ({c.msgtype}, {c.msgcount})" for c in sorted(connections, key=lambda c: c.topic))
+    """The topics of the types LiftNav reads (images, camera info, tf, odometry), and how many others."""
+    matter = sorted((c for c in connections if c.msgtype in MATTERS), key=lambda c: c.topic)
+    listed = "; ".join(f"{c.topic} ({c.msgtype}, {c.msgcount})" for c in matter) or "none of images, tf or odometry"
+    others = len(connections) - len(matter)
+    return listed + (f" (and {others} topics of other types)" if others else "")
 
 
 def _pick(connections, name: str, what: str, types: tuple[str, ...], prefer) -> object:
