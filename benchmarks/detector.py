@@ -1,6 +1,7 @@
-"""`liftnav bench detector`: a YOLO export's time per frame on each runtime, side by side in one
-run, on a rendered world's colour frames (the detector service's own YoloDetector: letterbox,
-inference, decoding, NMS, masks). The first frames warm up and are not counted."""
+"""`liftnav bench detector --model M`: a YOLO export's time per frame on each runtime, side by side
+in one run (without --model: the backends and the mapper, detector_backends.py), on a rendered
+world's colour frames (the detector service's own YoloDetector: letterbox, inference, decoding,
+NMS, masks). The first frames warm up and are not counted."""
 
 import json
 import time
@@ -17,6 +18,10 @@ WARM_UP_FRAMES = 3
 
 
 def run(args) -> dict:
+    if not args.model:  # the backends side by side, the mapper beside them
+        from benchmarks.detector_backends import run as run_backends
+
+        return run_backends(args)
     runtimes = [r.strip() for r in args.runtimes.split(",") if r.strip()]
     unknown = sorted(set(runtimes) - set(RUNTIMES))
     if unknown:

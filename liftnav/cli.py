@@ -591,8 +591,11 @@ def build_parser() -> argparse.ArgumentParser:
     phrases.add_argument("--worlds", help="comma-separated (default: kitchen,hall,procedural:42,banquet)")
     phrases.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
     phrases.set_defaults(func=_bench)
-    detector = bench.add_parser("detector", help="a YOLO export's time per frame on each runtime, side by side")
-    detector.add_argument("--model", required=True, help="an Ultralytics ONNX export")
+    detector = bench.add_parser(
+        "detector", help="detector backends (sim, centernet) and the mapper per frame, or a YOLO export's runtimes"
+    )
+    detector.add_argument("--model", default="", help="an Ultralytics ONNX export: its runtimes side by side")
+    detector.add_argument("--dataset", default="", help="without --model: a recording's frames (centernet only)")
     detector.add_argument("--runtimes", default="onnxruntime,opencv-dnn")
     detector.add_argument("--world", default="demo", help="whose rendered colour frames are detected")
     detector.add_argument("--frames", type=_positive_int, default=30)

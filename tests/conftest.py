@@ -4,6 +4,7 @@ watchdog for every test."""
 import faulthandler
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,10 @@ from liftnav.sim.worlds import build_world
 # The gateways the tests start (every stack's) do not load the phrase model: its import takes a
 # core for 15-35 s on this 2-core machine beside the other services. test_goal_phrases.py loads it.
 os.environ.setdefault("GATEWAY_PHRASE_MODEL", "false")
+
+# Recordings made by real sensors (shared/data/real beside the repository, as CI lays it out):
+# inputs nobody on this project made.
+REAL_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
 
 # past pytest-timeout's 300 s: only a test that its signal could not stop reaches this
 HANG_S = float(os.environ.get("LIFTNAV_TEST_HANG_S", 420))

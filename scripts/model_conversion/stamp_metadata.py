@@ -30,8 +30,10 @@ METADATA = {
     "liftnav_licence": "npm packaging MIT (Vladimir Mandic); the upstream weights repository states no licence: "
     "LiftNav does not redistribute this file, every install converts it (scripts/make_detector_model.sh)",
     "liftnav_score_threshold": "0.3",
-    # Real detectors flicker: a real object at score 0.3 shows in about a third of the frames that see it.
-    "liftnav_evidence": json.dumps({"min_support": 0.25, "min_looks": 5, "min_views": 1}),
+    # Real detectors flicker: on 7-Scenes the sink shows in a quarter of the frames that should see it,
+    # chairs and the table in a third; a one-frame detection among 5 looks has support 0.2 and goes.
+    # One place is enough (a robot standing still sees: ICL-NUIM's 5 frames from one spot).
+    "liftnav_evidence": json.dumps({"min_support": 0.22, "min_looks": 5, "min_views": 1}),
 }
 
 
