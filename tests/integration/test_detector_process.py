@@ -11,6 +11,7 @@ from liftnav.datasets import open_dataset
 from liftnav.images import decode_uint16_png
 from liftnav.messages import Detections
 from liftnav.play import frame_message
+from tests.conftest import REAL_DATA
 from tests.stack_fixture import Collector, running_stack
 
 pytestmark = pytest.mark.integration
@@ -20,7 +21,7 @@ ROBOT = "robot1"
 def test_detector_answers_every_frame_once_and_survives_bad_messages(tmp_path, demo_dataset):
     dataset = open_dataset(demo_dataset)
     frames = [dataset[i] for i in range(0, 60, 6)]
-    exact = {
+    exact = {"DETECTOR_BACKEND": "sim"} | {  # sim alone: a frame without instances is dropped, not detected
         f"DETECTOR_SIM_{name}": "0"
         for name in (
             "MISS_PROBABILITY",
@@ -59,6 +60,28 @@ def test_detector_answers_every_frame_once_and_survives_bad_messages(tmp_path, d
         )
         assert sorted(d.label for d in message.detections) == expected
         assert all(d.mask is not None for d in message.detections)
+
+
+def test_auto_backend_detects_rendered_frames_with_sim_and_real_frames_with_the_pretrained_model(
+    tmp_path, demo_dataset
+):
+    rendered = open_dataset(demo_dataset)[0]
+    real = open_dataset(REAL_DATA / "icl_nuim_livingroom_5f")[0]  # ICL-NUIM: no instance image
+    with running_stack(tmp_path, ("detector",)) as stack:  # DETECTOR_BACKEND unset: auto
+        collected = Collector()
+        subscription = subscribe(stack.session, keys.detections(ROBOT), Detections, collected, BusCounters())
+        publisher = declare_publisher(stack.session, keys.rgbd(ROBOT))
+        publisher.put(frame_message(rendered, ROBOT, time.time_ns()).encode())
+        publisher.put(frame_message(real, ROBOT, time.time_ns()).model_copy(update={"frame_id": 77}).encode())
+        received = collected.wait_for(2, timeout_s=30)
+        subscription.undeclare()
+        stack.check_alive()
+    by_frame = {m.frame_id: m for m in received}
+    assert sorted(by_frame) == [rendered.frame_id, 77]
+    assert by_frame[rendered.frame_id].backend == "sim" and by_frame[rendered.frame_id].evidence is None
+    pretrained = by_frame[77]
+    assert pretrained.backend == "centernet" and pretrained.evidence is not None  # the model's rules travel
+    assert [d.label for d in pretrained.detections] == ["chair"] and pretrained.detections[0].mask is None
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")

@@ -181,3 +181,22 @@ def test_a_registry_file_from_before_the_evidence_opens_with_its_objects(tmp_pat
     assert [i.id for i in registry.instances()] == [1]
     store.save(registry)
     store.close()
+
+
+def test_the_pretrained_models_rules_keep_an_object_seen_in_a_quarter_of_its_frames_and_drop_a_one_frame_phantom():
+    # MB3-CenterNet's rules (its metadata): a real object at score ~0.3 flickers (7-Scenes' sink is
+    # detected in a quarter of the frames that show it); a phantom is seen once, from one place
+    # (one view is enough for this model: a robot standing still sees).
+    from services.detector.centernet_backend import PRETRAINED_MODEL_PATH, CenterNetDetector
+    from services.lifter.evidence import registry_params_for
+
+    rules = CenterNetDetector(PRETRAINED_MODEL_PATH).evidence
+    registry = ObjectRegistry(registry_params_for(RegistryParams(), rules, set()))
+    rng = np.random.default_rng(3)
+    for i, frame in enumerate(STREAM):
+        observations = [seen("tv", TV_WORLD_M, frame, i * 10**8, rng)] if i % 4 == 0 else []
+        observations += [seen("person", PHANTOM_WORLD_M, frame, i * 10**8, rng)] * 3 if i == 5 else []
+        registry.add(observations, frame)
+    registry.flush()
+    assert [i.label for i in registry.instances()] == ["tv"]
+    assert registry.rejected == 1  # the phantom: a candidate (3 observations of one frame), then rejected
