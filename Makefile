@@ -5,7 +5,7 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: demo test setup clean
 
-$(STAMP): pyproject.toml constraints.txt scripts/bootstrap.sh scripts/make_detector_model.sh
+$(STAMP): pyproject.toml constraints.txt scripts/bootstrap.sh scripts/make_detector_model.sh scripts/system_packages.sh
 	VENV=$(VENV) scripts/bootstrap.sh
 
 setup: $(STAMP)

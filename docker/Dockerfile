@@ -6,7 +6,7 @@
 FROM python:3.11-slim-bookworm AS detector-model
 WORKDIR /build
 RUN apt-get update && apt-get install -y --no-install-recommends npm && rm -rf /var/lib/apt/lists/*
-COPY scripts/make_detector_model.sh scripts/make_detector_model.sh
+COPY scripts/make_detector_model.sh scripts/system_packages.sh scripts/
 COPY scripts/model_conversion scripts/model_conversion
 RUN scripts/make_detector_model.sh models/centernet_mb3_coco.onnx
 

@@ -6,42 +6,11 @@ cd "$(dirname "$0")/.."
 VENV=${VENV:-.venv}
 PYTHON=${PYTHON:-python3}
 
-# Open3D 0.20 imports only with libusb-1.0 present.
-if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
-    if [ "$(id -u)" = "0" ]; then
-        echo "bootstrap: installing the system package libusb-1.0-0 (Open3D needs it)"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0 >/dev/null
-    else
-        echo "bootstrap: Open3D needs the system library libusb-1.0-0, which is missing." >&2
-        echo "bootstrap: install it as root (sudo apt-get install libusb-1.0-0) and run make again." >&2
-        exit 1
-    fi
-fi
-
-# The dashboard's browser test drives Debian's chromium through chromium-driver.
-if ! command -v chromedriver >/dev/null 2>&1; then
-    if [ "$(id -u)" = "0" ]; then
-        echo "bootstrap: installing chromium and chromium-driver (the dashboard's browser test)"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium chromium-driver >/dev/null
-    else
-        echo "bootstrap: chromium-driver is missing; the dashboard's browser test will be skipped" >&2
-        echo "bootstrap: (as root: apt-get install chromium chromium-driver)" >&2
-    fi
-fi
-
-# The bus-security test makes its certificates with openssl (deploy/zenoh/make-certs.sh).
-if ! command -v openssl >/dev/null 2>&1; then
-    if [ "$(id -u)" = "0" ]; then
-        echo "bootstrap: installing openssl (certificates for the TLS bus test)"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends openssl >/dev/null
-    else
-        echo "bootstrap: openssl is missing; install it (apt-get install openssl) for the TLS bus test" >&2
-        exit 1
-    fi
-fi
+. scripts/system_packages.sh
+need_system_package bootstrap "ldconfig -p | grep -q libusb-1.0.so.0" libusb-1.0-0 "Open3D 0.20 imports only with it"
+need_system_package bootstrap "command -v chromedriver" "chromium chromium-driver" \
+    "the dashboard's browser test; without them it is skipped" optional
+need_system_package bootstrap "command -v openssl" openssl "the TLS bus test makes its certificates with it"
 
 if [ ! -x "$VENV/bin/python" ]; then
     echo "bootstrap: creating the virtual environment $VENV"
