@@ -44,14 +44,16 @@ def read_metadata(model_path: Path) -> dict[str, str]:
 
 
 def is_centernet(model_path: Path) -> bool:
-    """Whether an ONNX file is a CenterNet export of this layout (its metadata says, else its output)."""
-    metadata = read_metadata(model_path)
-    if metadata.get("liftnav_family") == "centernet":
-        return True
+    """Whether a file is a CenterNet ONNX export of this layout (its metadata says, else its
+    output); False for anything else, a file that is no ONNX model included (its loader says why)."""
     import onnx
 
-    model = onnx.load(str(model_path), load_external_data=False)
-    return any(o.name == OUTPUT for o in model.graph.output)
+    try:
+        model = onnx.load(str(model_path), load_external_data=False)
+    except Exception:  # protobuf's DecodeError, OSError, ...: not a model this backend reads
+        return False
+    family = {p.key: p.value for p in model.metadata_props}.get("liftnav_family")
+    return family == "centernet" or any(o.name == OUTPUT for o in model.graph.output)
 
 
 class CenterNetDetector:

@@ -166,7 +166,7 @@ def test_detect_checks_a_model_on_a_picture(tmp_path):
     drawn = cv2.imread(str(tmp_path / "overlay.png"))
     assert drawn.shape == (240, 320, 3) and drawn.any()  # boxes and tinted masks on a black picture
     text = liftnav("detect", str(picture), "--model", str(model))
-    assert text.returncode == 0 and "keeping tv, couch, person" in text.stdout and "tv " in text.stdout
+    assert text.returncode == 0 and "keeping every class" in text.stdout and "tv " in text.stdout
     for args, sentence in (
         ((str(tmp_path / "missing.png"), "--model", str(model)), "is not an image OpenCV can read"),
         ((str(picture), "--model", str(picture)), f"the yolo model {picture} cannot be loaded"),

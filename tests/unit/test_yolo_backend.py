@@ -217,7 +217,7 @@ def test_backends_by_name_build_from_the_settings_and_detect_a_frame(tmp_path):
     assert shape == (height, width) and found == YoloDetector(model, prompt_labels=DetectorSettings().labels).detect(
         IMAGE
     )
-    sim = load_backend(DetectorSettings())
+    sim = load_backend(DetectorSettings(backend="sim"))
     with pytest.raises(ValueError, match="the sim backend needs the frame's instance image"):
         sim.detect(frame)
 
