@@ -17,8 +17,8 @@ from liftnav.sim.worlds import build_world
 os.environ.setdefault("GATEWAY_PHRASE_MODEL", "false")
 
 # Recordings made by real sensors (shared/data/real beside the repository, as CI lays it out):
-# inputs nobody on this project made.
-REAL_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
+# inputs nobody on this project made. LIFTNAV_REAL_DATA names them elsewhere.
+REAL_DATA = Path(os.environ.get("LIFTNAV_REAL_DATA", Path(__file__).resolve().parents[1].parent / "shared/data/real"))
 
 # past pytest-timeout's 300 s: only a test that its signal could not stop reaches this
 HANG_S = float(os.environ.get("LIFTNAV_TEST_HANG_S", 420))

@@ -20,6 +20,5 @@ def describe(params: RegistryParams, rules: EvidenceRules | None, set_by_operato
     source = "the lifter's own settings" if rules is None else "the model's metadata"
     if kept:
         source += f"; LIFTER_* settings keep {', '.join(kept)}"
-    return (
-        f"support >= {params.min_support:.2f} over >= {params.min_looks} looks, >= {params.min_views} views ({source})"
-    )
+    in_force = EvidenceRules(min_support=params.min_support, min_looks=params.min_looks, min_views=params.min_views)
+    return f"{in_force.describe()} ({source})"
