@@ -29,6 +29,7 @@ PLANES_TRIED = 5
 MAX_TILT_FROM_PRIOR_DEG = 35.0
 SNAP_DEG = 5.0
 MIN_FLOOR_POINTS = 200
+RANSAC_SEED = 0  # the same recording gives the same floor, the same map and the same object positions
 
 
 @dataclass
@@ -67,6 +68,14 @@ def _snapped(up: np.ndarray) -> tuple[np.ndarray, str]:
     return up, f"{angle:.1f} deg from the nearest axis ({best}), so not snapped"
 
 
+def _least_squares_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """(unit normal, offset) of the plane n . p + offset = 0 through points (N, 3) by least squares:
+    RANSAC's plane rests on the three points it drew, the fit on all its inliers."""
+    centre = points.mean(axis=0)
+    normal = np.linalg.svd(points - centre, full_matrices=False)[2][-1]
+    return normal, -float(normal @ centre)
+
+
 def estimate_up(dataset) -> UpEstimate:
     """Up from the first FRAMES_LOOKED_AT frames of a dataset (see the module's docstring)."""
     count = min(len(dataset), FRAMES_LOOKED_AT)
@@ -77,14 +86,13 @@ def estimate_up(dataset) -> UpEstimate:
     prior = ups.mean(axis=0)
     prior /= np.linalg.norm(prior)
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    o3d.utility.random.seed(RANSAC_SEED)
     best, best_count = None, 0
     for _ in range(PLANES_TRIED):
         if len(cloud.points) < MIN_FLOOR_POINTS:
             break
-        plane, inliers = cloud.segment_plane(RANSAC_DISTANCE_M, 3, 200)
-        normal, offset = np.asarray(plane[:3]), float(plane[3])
-        scale = np.linalg.norm(normal)
-        normal, offset = normal / scale, offset / scale
+        _, inliers = cloud.segment_plane(RANSAC_DISTANCE_M, 3, 200)
+        normal, offset = _least_squares_plane(np.asarray(cloud.points)[inliers])
         heights = centres @ normal + offset  # signed, camera centres above the plane > 0
         if np.median(heights) < 0:
             normal, heights = -normal, -heights

@@ -42,7 +42,8 @@ def test_seven_scenes_tilted_world_is_levelled_near_the_gravity_its_source_state
     dataset = open_dataset(SEVEN_SCENES)
     up_recording = dataset.zup_from_world[2, :3]  # the recording's direction that became +z
     angle_deg = np.degrees(np.arccos(np.dot(up_recording, -GRAVITY_STATED / np.linalg.norm(GRAVITY_STATED))))
-    assert angle_deg < 5.0
+    assert angle_deg < 3.5  # measured: 2.45 deg; 25 deg from the nearest axis, so levelled, not snapped
+    np.testing.assert_array_equal(open_dataset(SEVEN_SCENES).zup_from_world, dataset.zup_from_world)  # the same
 
 
 def test_a_realsense_sdk_bag_plays_with_depth_aligned_to_colour_at_one_fixed_pose():
