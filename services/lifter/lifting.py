@@ -147,10 +147,7 @@ def lift_box(
 def _object_surface(depths_m: np.ndarray) -> tuple[float, float]:
     """(nearest, farthest) depth of the surface a box's central depths put its object on: the
     nearest run without a GAP_M gap holding BOX_SURFACE_SHARE of them, else the largest run."""
-    step = max(1, len(depths_m) // SURFACE_SAMPLES)
-    ordered = np.sort(depths_m[::step])
-    ends = np.append(np.flatnonzero(np.diff(ordered) > GAP_M), len(ordered) - 1)  # each run's last index
-    starts = np.insert(ends[:-1] + 1, 0, 0)
+    ordered, starts, ends = _depth_runs(depths_m)
     sizes = ends - starts + 1
     large = np.flatnonzero(sizes >= BOX_SURFACE_SHARE * len(ordered))
     run = large[0] if len(large) else int(np.argmax(sizes))
@@ -172,16 +169,20 @@ def percentiles_per_axis(values: np.ndarray, qs: tuple[float, ...]) -> list[np.n
 
 
 def _surface_depths(depths_m: np.ndarray, at_m: float) -> tuple[float, float]:
-    """(nearest, farthest) of the depths that run on from at_m without a gap of GAP_M, from a
-    sorted sample of at most SURFACE_SAMPLES of them."""
+    """(nearest, farthest) of the depths that run on from at_m without a gap of GAP_M."""
+    ordered, starts, ends = _depth_runs(depths_m)
+    run = min(int(np.searchsorted(ends, np.searchsorted(ordered, at_m))), len(ends) - 1)
+    return float(min(ordered[starts[run]], at_m)), float(max(ordered[ends[run]], at_m))
+
+
+def _depth_runs(depths_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(sorted sample of at most SURFACE_SAMPLES of the depths, first and last index of each run of
+    it without a GAP_M gap), the runs nearest first."""
     step = max(1, len(depths_m) // SURFACE_SAMPLES)
     ordered = np.sort(depths_m[::step])
-    gaps = np.flatnonzero(np.diff(ordered) > GAP_M)  # a gap after each of these
-    at = np.searchsorted(ordered, at_m)
-    before, after = gaps[gaps < at], gaps[gaps >= at]
-    near = ordered[before[-1] + 1] if len(before) else ordered[0]
-    far = ordered[after[0]] if len(after) else ordered[-1]
-    return float(min(near, at_m)), float(max(far, at_m))
+    ends = np.append(np.flatnonzero(np.diff(ordered) > GAP_M), len(ordered) - 1)  # a gap after each but the last
+    starts = np.insert(ends[:-1] + 1, 0, 0)
+    return ordered, starts, ends
 
 
 def _world_points(pixels, depth_m, camera_matrix, world_from_camera, corner_px: tuple[int, int]) -> np.ndarray:
