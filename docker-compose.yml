@@ -45,7 +45,7 @@ services:
     restart: unless-stopped
     depends_on: [zenoh]
     environment:
-      DETECTOR_BACKEND: sim
+      DETECTOR_BACKEND: auto  # sim for rendered worlds, the pretrained model (in the image) for cameras
       DETECTOR_ZENOH__MODE: client
       DETECTOR_ZENOH__CONNECT: *router
     deploy: *gpu

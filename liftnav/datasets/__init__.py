@@ -32,7 +32,7 @@ def open_dataset(
 def _reader(path: Path, camera: CameraOverrides, topics: BagTopics):
     if is_bag(path):
         if is_realsense_sdk_bag(path):
-            return RealSenseBagDataset(path, topics.tolerance_ms)
+            return RealSenseBagDataset(path, camera, topics.tolerance_ms)
         return BagDataset(path, camera, topics)
     if (path / "traj.txt").is_file() and (path / "results").is_dir():
         return ReplicaDataset(path, camera)

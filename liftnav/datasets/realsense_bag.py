@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from liftnav.datasets.calibration import NO_OVERRIDES, CameraOverrides, read_intrinsics_file
 from liftnav.datasets.depth_alignment import depth_in_colour_camera
 from liftnav.datasets.frame import DatasetFrame
 from liftnav.ros.images import DEPTH_PNG_UNITS_PER_M, colour_bytes, depth_png, intrinsics_of, mono16
@@ -56,7 +57,7 @@ def _stream_topics(connections, stream: str) -> dict[str, object]:
 
 
 class RealSenseBagDataset:
-    def __init__(self, path: Path, tolerance_ms: float = 20.0) -> None:
+    def __init__(self, path: Path, camera: CameraOverrides = NO_OVERRIDES, tolerance_ms: float = 20.0) -> None:
         from rosbags.highlevel import AnyReader
 
         self.root = Path(path)
@@ -78,6 +79,9 @@ class RealSenseBagDataset:
             for connection, _, raw in reader.messages(connections=chosen):
                 messages.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
         self.intrinsics = intrinsics_of(messages[needed["Color info/camera_info"].topic][0])
+        if camera.intrinsics_file is not None:  # the colour camera's, over the bag's
+            self.intrinsics = read_intrinsics_file(camera.intrinsics_file)[0]
+            log.warning("%s: colour intrinsics from %s, not the bag's camera info", self.root, camera.intrinsics_file)
         self.depth_intrinsics = intrinsics_of(messages[needed["Depth info/camera_info"].topic][0])
         if "tf/0" in colour:
             self.colour_from_depth = matrix_of(messages[colour["tf/0"].topic][0])
@@ -87,7 +91,10 @@ class RealSenseBagDataset:
             how = "no extrinsic in the bag: the two cameras taken as one (depth lands a few pixels off)"
             log.warning("%s: %s", self.root, how)
         self.depth_units_m = float(messages[units[0].topic][0].data) if units else DEFAULT_DEPTH_UNITS_M
-        if not units:
+        if camera.depth_scale_per_m is not None:
+            self.depth_units_m = 1.0 / camera.depth_scale_per_m
+            log.warning("%s: depth units %g m from --depth-scale, not the bag's", self.root, self.depth_units_m)
+        elif not units:
             log.warning("%s: no Depth Units option recorded; taking the SDK default %g m", self.root, 0.001)
         self.depth_scale_per_m = DEPTH_PNG_UNITS_PER_M
         colours = sorted(messages[needed["Color image/data"].topic], key=lambda m: stamp_ns(m.header))

@@ -3,8 +3,9 @@ to its depth on the recording's own edges, its tilted world levelled), a RealSen
 aligned to colour with the bag's extrinsic, one fixed pose)."""
 
 import numpy as np
+import pytest
 
-from liftnav.datasets import open_dataset
+from liftnav.datasets import CameraOverrides, open_dataset
 from liftnav.datasets.realsense_bag import RealSenseBagDataset
 from liftnav.datasets.registration import colour_edge_distance, depth_edges
 from liftnav.datasets.seven_scenes import SevenScenesDataset
@@ -59,3 +60,6 @@ def test_a_realsense_sdk_bag_plays_with_depth_aligned_to_colour_at_one_fixed_pos
     assert _edge_distance_px(frame) < 0.6 * _edge_distance_px(bag[0])
     bag.colour_from_depth = unaligned
     assert open_dataset(REALSENSE_BAG)[0].depth_png == frame.depth_png  # open_dataset finds the SDK layout
+    halved = RealSenseBagDataset(REALSENSE_BAG, CameraOverrides(depth_scale_per_m=2000.0))  # --depth-scale wins
+    halved_depth = decode_uint16_png(halved[0].depth_png)  # re-projected at half the range: not pixel for pixel
+    assert np.median(halved_depth[halved_depth > 0]) == pytest.approx(np.median(depth[depth > 0]) / 2, rel=0.03)
