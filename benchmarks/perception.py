@@ -23,6 +23,7 @@ from liftnav.datasets.extent import DEPTH_MAX_M, depth_extent_m  # noqa: E402
 from liftnav.messages import MapSlices  # noqa: E402
 from services.detector.backends import load_backend  # noqa: E402
 from services.detector.settings import DetectorSettings  # noqa: E402
+from services.lifter.evidence import rules_in_force  # noqa: E402
 
 
 def run(args) -> dict:
@@ -50,7 +51,7 @@ def run(args) -> dict:
         frames=len(dataset),
         detector=detector.name,
         detections=perception.detections_by_backend,
-        evidence=_evidence(perception.registry.params),
+        evidence=rules_in_force(perception.registry.params).model_dump(),
         seconds=round(seconds, 1),
         picture=str(picture),
         objects=[
@@ -64,10 +65,6 @@ def run(args) -> dict:
     if args.json:
         print(json.dumps(result))
     return result
-
-
-def _evidence(params) -> dict:
-    return {"min_support": params.min_support, "min_looks": params.min_looks, "min_views": params.min_views}
 
 
 def _print(result: dict) -> None:

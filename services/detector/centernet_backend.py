@@ -57,7 +57,7 @@ def is_centernet(model_path: Path) -> bool:
 
 
 class CenterNetDetector:
-    """One model, loaded and run once on a grey picture (a model that cannot run is refused here)."""
+    """One model, loaded and run once on a black picture (a model that cannot run is refused here)."""
 
     def __init__(
         self,
@@ -69,8 +69,9 @@ class CenterNetDetector:
     ) -> None:
         metadata = read_metadata(model_path)
         self.names = read_class_names(model_path)
-        self.evidence = EvidenceRules(**json.loads(metadata["liftnav_evidence"])) if "liftnav_evidence" in metadata \
-            else None  # fmt: skip
+        self.evidence = None  # the lifter's own rules, for a model whose metadata asks none
+        if "liftnav_evidence" in metadata:
+            self.evidence = EvidenceRules(**json.loads(metadata["liftnav_evidence"]))
         threshold_source = "DETECTOR_CONFIDENCE_THRESHOLD"
         if confidence_threshold is None:
             confidence_threshold = float(metadata.get("liftnav_score_threshold", CenterNetParams.confidence_threshold))

@@ -15,10 +15,14 @@ def registry_params_for(own: RegistryParams, rules: EvidenceRules | None, set_by
     return replace(own, **{name: value for name, value in asked.items() if name not in set_by_operator})
 
 
+def rules_in_force(params: RegistryParams) -> EvidenceRules:
+    """The evidence rules a registry's parameters hold."""
+    return EvidenceRules(min_support=params.min_support, min_looks=params.min_looks, min_views=params.min_views)
+
+
 def describe(params: RegistryParams, rules: EvidenceRules | None, set_by_operator: set[str]) -> str:
     kept = sorted(set(EvidenceRules.model_fields) & set_by_operator) if rules is not None else []
     source = "the lifter's own settings" if rules is None else "the model's metadata"
     if kept:
         source += f"; LIFTER_* settings keep {', '.join(kept)}"
-    in_force = EvidenceRules(min_support=params.min_support, min_looks=params.min_looks, min_views=params.min_views)
-    return f"{in_force.describe()} ({source})"
+    return f"{rules_in_force(params).describe()} ({source})"
