@@ -131,7 +131,7 @@ def _fly(client: httpx.Client, robot: SimRobot, mission: Mission, gt, z_band) ->
     mission.gt_collisions = len(robot.monitor.contacts) - contacts
     mission.gt_closest_m = None if np.isinf(robot.monitor.closest_m) else round(float(robot.monitor.closest_m), 4)
     if mission.status == "arrived":
-        end, radius_m = robot.body.position_m, robot.settings.radius_m
+        end, radius_m = robot.body.position_m, robot.settings.robot.radius_m
         mission.gt_shortest_m = gt.shortest_m(start, end, INFLATION * radius_m)
         mission.gt_shortest_r_m = gt.shortest_m(start, end, radius_m)
     return mission
@@ -157,9 +157,9 @@ def run_world(name: str, *, missions: int, time_scale: float, log_dir: Path) -> 
             results = []
             for label in order[:missions]:
                 kind = "seen" if label in seen_labels else "unseen"
-                paths = gt.path_m_from(robot.body.position_m, 1.5 * settings.radius_m)
+                paths = gt.path_m_from(robot.body.position_m, INFLATION * settings.robot.radius_m)
                 reachable = any(
-                    gt.reachable(paths, o, z_band_world_m=z_band, clearance_m=1.5 * settings.radius_m)
+                    gt.reachable(paths, o, z_band_world_m=z_band, clearance_m=INFLATION * settings.robot.radius_m)
                     for o in world.furniture()
                     if o.label == label
                 )

@@ -24,6 +24,7 @@ from benchmarks.mission_gt import ground_truth
 from benchmarks.planner import prepare_world
 from liftnav.geometry import point_to_aabb_distance
 from liftnav.messages import ObjectInstance, PlanReply, PlanRequest
+from liftnav.robot_description import RobotFleet
 from services.gateway.class_matcher import ClassMatcher
 from services.gateway.goals import _target_object
 from services.gateway.schemas import GoalCreate
@@ -153,7 +154,7 @@ def run_world(name: str, matcher: ClassMatcher) -> list[Phrase]:
     matched = {o["id"]: i.id for i, o in match(instances, truth)}
     start = perception.last_world_from_camera[:3, 3]
     gt = ground_truth(world)
-    paths_m = gt.path_m_from(start, 1.5 * PlannerParams().grid.robot_radius_m)
+    paths_m = gt.path_m_from(start, 1.5 * RobotFleet().common().radius_m)
     phrases = phrase_set(name, truth, {o.label for o in objects}, _gt_path_lengths(paths_m, gt))
     bus = MappedWorld(objects, grid)
     for phrase in phrases:

@@ -25,6 +25,7 @@ from benchmarks.planner_tables import summarise, write_queries, write_tables
 from liftnav.evaluation import SurfaceDistance
 from liftnav.messages import MapSlices
 from liftnav.polyline import resample
+from liftnav.robot_description import RobotFleet
 from liftnav.sim.cache import rendered_world
 from liftnav.sim.stations import survey
 from liftnav.sim.worlds import WORLDS, build_world
@@ -83,7 +84,7 @@ def run_world(name: str, args, profiles: list[str], scenarios: list[str]) -> tup
     mapped grid itself is info["mapped_grid"] (the scale bench serves it to planner processes)."""
     lift = "B" in scenarios or "C" in scenarios
     world, perception, grid, surface, prepare_ms = prepare_world(name, lift=lift, frames=args.frames)
-    radius = GridParams().robot_radius_m
+    radius = RobotFleet().common().radius_m
     observed, observed_per_region = observed_share(world, perception.mapper.grid)
     lo, hi = world.bounds_m()
     points = free_points(grid, surface, (lo[2] + 0.3, hi[2] - 0.4))
@@ -157,7 +158,7 @@ def run(args) -> dict:
         raise ValueError(f"--scenario takes A, B, C or a list of them (A,B,C), not {args.scenario!r}")
     configure_torch(1)
     warm_up(profiles)
-    radius = GridParams().robot_radius_m
+    radius = RobotFleet().common().radius_m
     outcomes, infos = [], []
     for name in worlds:
         world_outcomes, info = run_world(name, args, profiles, scenarios)

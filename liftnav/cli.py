@@ -169,6 +169,7 @@ def _sim_robot(args) -> None:
     import numpy as np
 
     from liftnav.bus import ZenohSettings, open_session
+    from liftnav.robot_description import RobotFleet
     from liftnav.sim.robot import SimRobot, SimRobotSettings
     from liftnav.sim.world_edits import load_script
     from liftnav.sim.worlds import build_world
@@ -177,6 +178,7 @@ def _sim_robot(args) -> None:
         robot_id=args.robot, rate_hz=args.rate_hz, width_px=args.width, height_px=args.height,
         camera_pitch_rad=float(np.deg2rad(args.pitch_deg)), look_around_turns=args.look_around_turns,
         look_around_rise_m=args.look_around_rise_m, arrival_tolerance_m=args.arrival_tolerance_m,
+        robot=RobotFleet().description_for(args.robot),
     )  # fmt: skip
     script = load_script(Path(args.script)) if args.script else ()
     world = build_world(args.world, up_axis=None if args.up_axis == "auto" else args.up_axis)
@@ -273,10 +275,12 @@ def _robot_stream(args, session, robot: str, source, stop: threading.Event):
     robot (--sim-robot), or a player of its world's rendered frames or its dataset."""
     from liftnav.datasets import open_dataset
     from liftnav.play import play
+    from liftnav.robot_description import RobotFleet
     from liftnav.sim.robot import SimRobot, SimRobotSettings
 
     if args.sim_robot:
-        sim = SimRobot(source, SimRobotSettings(robot_id=robot, rate_hz=args.rate_hz))
+        description = RobotFleet().description_for(robot)  # ROBOT_*, as the services read them
+        sim = SimRobot(source, SimRobotSettings(robot_id=robot, rate_hz=args.rate_hz, robot=description))
         return threading.Thread(target=sim.run, args=(session, stop), daemon=True, name=f"sim-robot {robot}"), sim
     # a rendered world is z up already; a recording's up axis is --up-axis
     dataset = open_dataset(source, _camera_overrides(args), args.up_axis if args.dataset else "z", _bag_topics(args))

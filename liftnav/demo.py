@@ -19,11 +19,11 @@ from liftnav.picture import draw_top_down
 from liftnav.play import play
 from liftnav.polyline import path_length_m
 from liftnav.record import Recorder
+from liftnav.robot_description import RobotFleet
 from liftnav.sim.cache import rendered_world, world_service_env
 from liftnav.stack import LocalStack, free_tcp_ports
 
 ROBOT = "robot1"
-V_MAX_MPS = A_MAX_MPS2 = 1.0  # the planner's defaults (PLANNER_V_MAX_MPS, PLANNER_A_MAX_MPS2), as the demo runs it
 
 
 def fetch(stack: LocalStack, key: str, message_type):
@@ -68,7 +68,8 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
     straight_m = float(np.linalg.norm(points[-1] - points[0]))
     length_m = path_length_m(points)
     duration_s = goal["trajectory"]["times_s"][-1]
-    bound_s = rest_to_rest_bound_s(length_m, v_max_mps=V_MAX_MPS, a_max_mps2=A_MAX_MPS2)
+    robot = RobotFleet().description_for(ROBOT)  # as the demo's planner reads it
+    bound_s = rest_to_rest_bound_s(length_m, v_max_mps=robot.v_max_mps, a_max_mps2=robot.a_max_mps2)
     tv = next(o for o in json.loads((dataset_dir / "objects.json").read_text()) if o["label"] == "tv")
     summary = {
         "target_label": goal["target"]["label"],

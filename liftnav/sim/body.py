@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from liftnav.geometry import look_at
+from liftnav.robot_description import RobotDescription
 
 
 class Mode(enum.Enum):
@@ -23,13 +24,20 @@ class Mode(enum.Enum):
     BRAKING = "braking"  # slowing to rest within a_max
 
 
+_ROBOT = RobotDescription()
+
+
 @dataclass(frozen=True)
 class BodyLimits:
-    v_max_mps: float = 1.0  # the planner's (PlannerParams): the trajectories it times are flyable
-    a_max_mps2: float = 1.0
+    v_max_mps: float = _ROBOT.v_max_mps  # the robot description's: the planner times trajectories under them
+    a_max_mps2: float = _ROBOT.a_max_mps2
     yaw_rate_radps: float = 1.0  # turning in place and towards the direction of travel
     kp_per_s2: float = 9.0
     kd_per_s: float = 6.0
+
+    @classmethod
+    def of(cls, robot: RobotDescription) -> "BodyLimits":
+        return cls(v_max_mps=robot.v_max_mps, a_max_mps2=robot.a_max_mps2)
 
 
 REST_SPEED_MPS = 0.01  # slower than this counts as at rest

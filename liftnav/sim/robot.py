@@ -28,6 +28,7 @@ from liftnav.evaluation import SurfaceDistance
 from liftnav.images import encode_png
 from liftnav.messages import GoalCancel, GoalProgress, RGBDFrame, RobotPose, Trajectory
 from liftnav.polyline import arclength_m
+from liftnav.robot_description import RobotDescription
 from liftnav.sim.body import Body, BodyLimits, Mode
 from liftnav.sim.collision_monitor import CollisionMonitor
 from liftnav.sim.render import Renderer, default_intrinsics
@@ -48,12 +49,12 @@ class SimRobotSettings:
     width_px: int = 320
     height_px: int = 240
     camera_pitch_rad: float = np.deg2rad(-20.0)  # negative: looking down
-    radius_m: float = 0.1  # the planner's robot radius (GridParams)
+    robot: RobotDescription = RobotDescription()  # its radius is watched by the collision monitor
     look_around_turns: float = 1.0  # at the start
     # ... then rising this much and turning as much again: the lifter confirms an object seen from 2
     # camera positions (0.25 m cells)
     look_around_rise_m: float = 0.3
-    limits: BodyLimits = BodyLimits()
+    limits: BodyLimits | None = None  # none: the robot description's v_max and a_max
     arrival_tolerance_m: float = 0.15  # arrived: at rest this close to the end of the goal's trajectory
     time_scale: float = 1.0  # simulated seconds per wall-clock second (frames at rate_hz of simulated time)
 
@@ -75,7 +76,8 @@ def start_position(world: World) -> np.ndarray:
 class SimRobot:
     def __init__(self, world: World, settings: SimRobotSettings, *, position_m=None, script=()) -> None:
         self.settings = settings
-        self.body = Body(start_position(world) if position_m is None else position_m, limits=settings.limits)
+        limits = settings.limits or BodyLimits.of(settings.robot)
+        self.body = Body(start_position(world) if position_m is None else position_m, limits=limits)
         self.intrinsics = default_intrinsics(settings.width_px, settings.height_px)
         self.counters = BusCounters()
         self.clock_s = 0.0
@@ -86,7 +88,7 @@ class SimRobot:
         self._script: list[WorldEdit] = sorted(script, key=lambda edit: edit.at_s)
         self._lock = threading.Lock()  # the body, the goal and the world, between the subscribers and the loop
         self._set_world(world)
-        self.monitor = CollisionMonitor(self._surface, settings.radius_m)
+        self.monitor = CollisionMonitor(self._surface, settings.robot.radius_m)
         self._goal: FlownGoal | None = None
         self._canceled = False
         self._start_height_m = float(self.body.position_m[2])

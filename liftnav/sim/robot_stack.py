@@ -36,3 +36,5 @@ def sim_robot_stack(
             thread.join(timeout=5)
     finally:
         stack.stop()
+        for name in stack.processes:  # pytest shows them when a test fails
+            print(f"----- {name} log -----\n{stack.log_tail(name, lines=60)}")

@@ -6,6 +6,7 @@ import time
 
 from fastapi import APIRouter
 
+from liftnav.robot_description import disagreement
 from services.gateway.auth import PrincipalDep
 from services.gateway.bus_client import GatewayBus
 from services.gateway.deps import BusDep, require_robot
@@ -83,6 +84,16 @@ def service_rows(bus: GatewayBus) -> list[ServiceOut]:
     return rows
 
 
+def descriptions_of(bus: GatewayBus, robot_id: str) -> dict[str, dict]:
+    """service name -> the description of robot_id it uses, from the services' statuses."""
+    described = {}
+    for entry in bus.services():
+        description = entry.get("status", {}).get("robot_descriptions", {}).get(robot_id)
+        if entry["alive"] and description is not None:
+            described[entry["service"]] = description
+    return described
+
+
 def robot_out(bus: GatewayBus, robot_id: str, services: list[ServiceOut]) -> RobotOut:
     pose = bus.robots()[robot_id]
     now_ns = time.time_ns()
@@ -96,7 +107,9 @@ def robot_out(bus: GatewayBus, robot_id: str, services: list[ServiceOut]) -> Rob
         pose_age_s=round((now_ns - pose.stamp_ns) / 1e9, 3),
         map_version=None if robot_map is None else robot_map.version,
         map_age_s=None if map_stamp is None else round((now_ns - map_stamp) / 1e9, 3),
+        map_stamp_ns=map_stamp,
         object_count=None if registry is None else len(registry.objects),
+        description_disagreement=disagreement(robot_id, descriptions_of(bus, robot_id)),
         services_alive=sorted({s.name for s in services if s.alive and s.robot_id in (robot_id, "*")}),
     )
 

@@ -52,7 +52,9 @@ TARGET_MOVED_M = 0.3  # a target whose newer lift moved farther than this is rep
 MIN_REPLAN_INTERVAL_S = 0.5  # no goal is replanned more often
 MAX_REPLANS = 30  # a goal replanned more often than this fails (replan_limit)
 EXPLORE_BAND_M = 0.5  # exploration looks for frontiers this far below and above the robot's mean height
-MAP_CATCH_UP_S = 2.0  # a start_blocked plan on a map behind the robot's pose waits this long for a newer one
+# a start_blocked plan on a map behind the robot's pose waits this long for a newer one: a mapper
+# beside other work on two cores publishes its slices seconds behind the frames
+MAP_CATCH_UP_S = 8.0
 SILENT_ROBOT_S = 15.0  # an exploring robot that reports no progress for this long fails the goal
 FLOWN_SPACING_M = 0.1  # the flown path is kept this densely
 PASSED_WINDOW = 150  # trajectory points (2-5 cm apart) searched ahead for where the robot is
@@ -84,7 +86,7 @@ class Mission:
     position: np.ndarray | None = None  # a position goal's
     points_world_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # the leg flown
     passed: int = 0  # the leg's points the robot has passed
-    robot_radius_m: float = 0.1
+    robot_radius_m: float | None = None  # the planner's, from its reply: it keeps this from the map
     map_version: int = -1  # the last map version checked
     registry_version: int = -1
     last_plan_s: float = 0.0
@@ -144,6 +146,13 @@ class Navigator:
     def cancel(self, goal_id: str) -> None:
         with self._lock:
             self._missions.pop(goal_id, None)
+
+    def checked_versions(self, goal_id: str) -> tuple[int, int] | None:
+        """(map version, registry version) an active goal was last checked against, -1 before the
+        first; None for a goal the navigator does not watch."""
+        with self._lock:
+            mission = self._missions.get(goal_id)
+        return None if mission is None else (mission.map_version, mission.registry_version)
 
     def replace_active(self, robot_id: str, new_goal_id: str) -> list[GoalOut]:
         """Cancels the goals the robot says it flies (executing, exploring): it brakes, for a new one."""
@@ -394,7 +403,7 @@ class Navigator:
         if safe:
             points, times = reply.points_world_m.to_array(), reply.times_s.to_array()
             mission.points_world_m, mission.passed = points, 0
-            mission.robot_radius_m = reply.robot_radius_m or mission.robot_radius_m
+            mission.robot_radius_m = reply.robot_radius_m
             mission.viewpoint = points[-1] if exploring else None
             mission.last_progress_s, mission.needs_leg = time.monotonic(), False
             update |= {

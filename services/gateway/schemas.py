@@ -122,7 +122,14 @@ class RobotOut(BaseModel):
     pose_age_s: float
     map_version: int | None = None
     map_age_s: float | None = Field(None, description="seconds since the last map update the gateway saw")
+    map_stamp_ns: int | None = Field(
+        None, description="the stamp of the newest frame in the map the gateway holds: the map has caught up "
+        "with the robot's pose when it is at or after pose_stamp_ns"
+    )
     object_count: int | None = None
+    description_disagreement: str | None = Field(
+        None, description="a sentence naming the services that describe this robot's body differently (ROBOT_*)"
+    )
     services_alive: list[str] = Field(default_factory=list, description="services serving this robot (or all)")
 
 

@@ -17,12 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from liftnav.robot_description import RobotDescription
+
 log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
 class BodyParams:
-    radius_m: float = 0.15  # 1.5 r for the planner's r = 0.1 m; 0 turns the clearing off
+    radius_m: float = RobotDescription().body_clearing_radius_m  # the robot description's; 0: no clearing
     centre_in_camera_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # body centre, camera frame (OpenCV axes)
     max_trail_step_m: float = 0.5  # a longer step between two poses is a jump, not travel
 

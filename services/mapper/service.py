@@ -46,8 +46,8 @@ class MapperService:
             unknown_is_occupied=settings.unknown_is_occupied,
             max_distance_m=settings.max_distance_m,
             body=BodyParams(
-                radius_m=settings.robot_body_radius_m,
-                centre_in_camera_m=settings.body_centre_in_camera_m,
+                radius_m=settings.robot_description().body_clearing_radius_m,
+                centre_in_camera_m=settings.robot_description().body_centre_in_camera_m,
                 max_trail_step_m=settings.body_trail_max_step_m,
             ),
         )
@@ -137,6 +137,7 @@ class MapperService:
     def status(self) -> dict:
         return {
             "robot_id": self.settings.robot_id,
+            "robot_descriptions": {self.settings.robot_id: self.settings.robot_description().model_dump()},
             "device": self.device.kind,
             "device_name": self.device.name,
             "map_version": self.map_version,

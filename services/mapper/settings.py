@@ -9,6 +9,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus_settings import ZenohSettings
 from liftnav.datasets.extent import DEPTH_MAX_M
+from liftnav.robot_description import RobotDescription, RobotFleet
 
 Positive = Annotated[float, Field(gt=0)]
 BLOCKS_PER_M2 = 1000.0  # fused 0.1 m blocks per m^2 of floor, measured on procedural floors (see README), + headroom
@@ -35,11 +36,8 @@ class MapperSettings(BaseSettings):
     unknown_is_occupied: bool = True
     max_distance_m: Annotated[float, Field(gt=0, le=65.0)] = 1.0
     carve_rays_per_row: Annotated[int, Field(ge=8)] = 80
-    robot_body_radius_m: Annotated[float, Field(ge=0)] = Field(
-        0.15, description="the body volume cleared at every pose (1.5 x the planner's 0.1 m radius); 0: off"
-    )
-    body_centre_in_camera_m: tuple[float, float, float] = Field(
-        (0.0, 0.0, 0.0), description="body-from-camera: the body centre in the camera frame (x right, y down, z ahead)"
+    robot: RobotFleet = Field(
+        default_factory=RobotFleet, description="the robot's body: the volume cleared at every pose (ROBOT_*)"
     )
     body_trail_max_step_m: Annotated[float, Field(ge=0)] = 0.5  # a longer step between poses is a jump, not travel
     carve_rate_hz: Positive = 3.0  # by frame stamps: every 10th frame at 30 frames/s
@@ -60,6 +58,9 @@ class MapperSettings(BaseSettings):
         area_m2 = (self.bounds_max_m[0] - self.bounds_min_m[0]) * (self.bounds_max_m[1] - self.bounds_min_m[1])
         block_m = self.voxel_size_m * self.block_resolution
         return max(MIN_BLOCKS, int(np.ceil(BLOCKS_PER_M2 * area_m2 * (0.1 / block_m) ** 2)))
+
+    def robot_description(self) -> RobotDescription:
+        return self.robot.description_for(self.robot_id)
 
     def tsdf_params(self):
         """The TSDF's parameters among these settings."""

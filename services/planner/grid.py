@@ -16,12 +16,15 @@ from scipy import ndimage
 
 from liftnav.distance_field import SurfaceDistanceField, distance_to_obstacles_m
 from liftnav.messages import MapSlices
+from liftnav.robot_description import RobotDescription
 from services.planner import astar
+
+_ROBOT = RobotDescription()
 
 
 @dataclass(frozen=True)
 class GridParams:
-    robot_radius_m: float = 0.1
+    robot_radius_m: float = _ROBOT.radius_m  # the robot description's (ROBOT_RADIUS_M)
     inflation_factor: float = 1.5
 
     @property

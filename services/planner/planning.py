@@ -38,6 +38,7 @@ import numpy as np
 
 from liftnav.distance_field import keeps_radius
 from liftnav.messages import MapSlices, ObjectInstance, PlanRequest
+from liftnav.robot_description import RobotDescription
 from services.planner.approach import approach_cell
 from services.planner.astar import SearchTimeout, astar
 from services.planner.escape import start_way_out
@@ -66,8 +67,8 @@ class PlannerParams:
     escape_max_m: float = 0.5  # a start in the inflation layer must reach free space within this (escape.py)
     approach_max_m: float = 1.5  # an approach point must lie this close to the object's box
     output_spacing_m: float = 0.05  # of the A* seed path when it is the answer
-    v_max_mps: float = 1.0
-    a_max_mps2: float = 1.0
+    v_max_mps: float = RobotDescription().v_max_mps  # the robot description's (ROBOT_V_MAX_MPS)
+    a_max_mps2: float = RobotDescription().a_max_mps2
     profile: str = "fast"  # a name in profiles.PROFILES
 
 

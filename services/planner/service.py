@@ -24,15 +24,8 @@ class PlannerService:
     def __init__(self, settings: PlannerSettings, session: zenoh.Session) -> None:
         self.settings = settings
         self.session = session
-        self.params = planning.PlannerParams(
-            grid=GridParams(robot_radius_m=settings.robot_radius_m, inflation_factor=settings.inflation_factor),
-            max_projection_m=settings.max_projection_m,
-            approach_max_m=settings.approach_max_m,
-            output_spacing_m=settings.output_spacing_m,
-            v_max_mps=settings.v_max_mps,
-            a_max_mps2=settings.a_max_mps2,
-            profile=settings.profile,
-        )
+        self._params: dict[str, planning.PlannerParams] = {}  # per robot, from its description
+        self.params = self.params_for("*")  # the profile's, for what is not one robot's
         self.counters = BusCounters()
         self.inbox = Inbox({"query": settings.max_queued_queries})
         self.maps = MapFollower(session, self.counters)
@@ -67,6 +60,24 @@ class PlannerService:
             for entity in declared:
                 entity.undeclare()
 
+    def params_for(self, robot_id: str) -> planning.PlannerParams:
+        """The planner's parameters for one robot: its description's radius and limits."""
+        if robot_id in self._params:
+            return self._params[robot_id]
+        robot, settings = self.settings.robot.description_for(robot_id), self.settings
+        params = planning.PlannerParams(
+            grid=GridParams(robot_radius_m=robot.radius_m, inflation_factor=settings.inflation_factor),
+            max_projection_m=settings.max_projection_m,
+            approach_max_m=settings.approach_max_m,
+            output_spacing_m=settings.output_spacing_m,
+            v_max_mps=robot.v_max_mps,
+            a_max_mps2=robot.a_max_mps2,
+            profile=settings.profile,
+        )
+        if robot_id != "*":
+            self._params[robot_id] = params
+        return params
+
     def _on_query_arrival(self, query: zenoh.Query) -> None:
         """On Zenoh's thread: queue the query, or answer `busy` at once when the queue is full
         (explicit back-pressure: a caller is never left waiting for a reply that will not come)."""
@@ -93,6 +104,7 @@ class PlannerService:
             "device": "CPU",
             "profile": self.params.profile,
             "maps": {robot: self.maps.held(robot).version for robot in self.maps.robots()},
+            "robot_descriptions": {r: self.settings.robot.description_for(r).model_dump() for r in self.maps.robots()},
             "objects": {robot: len(objects) for robot, objects in self.objects.items()},
             "queries_refused_busy": self.inbox.dropped["query"],
             **self.counters.as_dict(),
@@ -123,7 +135,7 @@ class PlannerService:
                     robot_map.distance_m,
                     robot_map.origin_world_m,
                     robot_map.cell_size_m,
-                    self.params.grid,
+                    self.params_for(robot_id).grid,
                 ),
             )
             self._grids[robot_id] = cached
@@ -163,7 +175,7 @@ class PlannerService:
             request,
             self._mapped(request.robot_id),
             self.objects.get(request.robot_id, {}),
-            self.params,
+            self.params_for(request.robot_id),
             started_s=started,
             deadline_s=started + min(request.timeout_s, self.settings.max_planning_s),
         )

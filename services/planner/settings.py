@@ -6,6 +6,7 @@ from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus_settings import ZenohSettings
+from liftnav.robot_description import RobotFleet
 
 Positive = Annotated[float, Field(gt=0)]
 
@@ -32,6 +33,7 @@ class PlannerSettings(BaseSettings):
         return self.robots.split(",")
 
     zenoh: ZenohSettings = ZenohSettings()
+    robot: RobotFleet = Field(default_factory=RobotFleet, description="the robots' bodies and limits (ROBOT_*)")
     profile: Literal["fast", "paper", "astar-seed"] = Field(
         "fast",
         description="fast: the B-spline optimiser made fast (default); paper: the paper's Adam/autograd "
@@ -41,13 +43,10 @@ class PlannerSettings(BaseSettings):
         2.0, description="time budget per query; a request's own timeout_s can only shorten it"
     )
     torch_threads: Annotated[int, Field(ge=1)] = 1
-    robot_radius_m: Positive = 0.1
     inflation_factor: Annotated[float, Field(ge=1.0)] = 1.5
     max_projection_m: Positive = 1.0
     approach_max_m: Positive = 1.5
     output_spacing_m: Positive = 0.05
-    v_max_mps: Positive = 1.0
-    a_max_mps2: Positive = 1.0
     max_queued_queries: Annotated[int, Field(ge=1)] = Field(
         16, description="queries waiting beyond this are answered `busy` at once (the gateway's 429)"
     )

@@ -39,8 +39,10 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
             start = np.array(until(robot, 120, "the simulated robot's pose at the gateway")["position"])
             wait_until_lifted(client, "tv", timeout_s=120, robot_id="robot1")  # seen while it looks around
             # the look-around over (it rose 0.3 m), its body's volume in the map the planner has
-            until(lambda: robot()["position"][2] > start[2] + 0.29, 60, "the look-around's rise done", poll_s=0.2)
-            time.sleep(2.0)
+            risen = until(lambda: (r := robot())["position"][2] > start[2] + 0.29 and r, 60, "the rise done",
+                          poll_s=0.2)  # fmt: skip
+            # a map fused from a frame after the rise: the mapper has cleared the body where it rests
+            until(lambda: (robot()["map_stamp_ns"] or 0) >= risen["pose_stamp_ns"], 60, "the map after the rise")
             start = np.array(robot()["position"])
             goal = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"})
             assert goal.status_code == 201 and goal.json()["status"] == "succeeded", goal.text
@@ -113,8 +115,11 @@ def test_the_dashboard_shows_the_robot_flying_to_a_goal_typed_by_a_user(tmp_path
         ) as client:
             until(lambda: _ok(client, "/v1/robots/robot1"), 120, "the simulated robot's pose at the gateway")
             wait_until_lifted(client, "tv", timeout_s=120, robot_id="robot1")
-            until(lambda: client.get("/v1/robots/robot1").json()["position"][2] > 1.69, 60, "the look-around's rise")
-            time.sleep(2.0)
+            risen = until(lambda: (r := client.get("/v1/robots/robot1").json())["position"][2] > 1.69 and r, 60,
+                          "the look-around's rise")  # fmt: skip
+            # a map fused from a frame after the rise: the mapper has cleared the body where it rests
+            until(lambda: (client.get("/v1/robots/robot1").json()["map_stamp_ns"] or 0) >= risen["pose_stamp_ns"], 60,
+                  "the map after the rise")  # fmt: skip
         driver = chromium_driver()
         try:
             driver.get(f"http://127.0.0.1:{port}/?token={TOKEN}")

@@ -65,7 +65,9 @@ def test_a_box_on_the_trajectory_ahead_in_a_newer_map_is_planned_around(client, 
     new_points = fleet.trajectories[-1].points_world_m.to_array()
     assert field.sample(resample(new_points, 0.02))[0].min() >= 0.1  # around the box, keeping r
     assert fleet.plans[-1].start_velocity_world_mps == (0.0, 0.0, 0.0)  # from the robot's state: at rest here
-    time.sleep(1.0)  # the same map again: no more replans
+    fleet.mapped("robot1", states, version=3)  # the same map again: the new trajectory keeps r in it
+    navigator = client.app.state.navigator
+    until(lambda: navigator.checked_versions(goal["goal_id"])[0] == 3, 5, "map version 3 checked")
     assert _goal(client, goal["goal_id"])["replans"] == 1
 
 
@@ -75,7 +77,8 @@ def test_a_target_moved_in_a_newer_lift_is_replanned_for(client, fleet):
     moved = pillar_object(id=4, label="tv", centroid_world_m=(1.5, 1.25, 0.75), aabb_min_world_m=(1.25, 1.0, 0.0),
                           aabb_max_world_m=(1.75, 1.5, 1.5))  # fmt: skip
     fleet.objects_seen("robot1", [moved], version=2)  # unchanged: nothing to do
-    time.sleep(1.0)
+    navigator = client.app.state.navigator
+    until(lambda: navigator.checked_versions(goal["goal_id"])[1] == 2, 5, "registry version 2 checked")
     assert _goal(client, goal["goal_id"])["replans"] == 0
     moved = pillar_object(id=4, label="tv", centroid_world_m=(1.5, 1.85, 0.75), aabb_min_world_m=(1.25, 1.6, 0.0),
                           aabb_max_world_m=(1.75, 2.1, 1.5))  # fmt: skip

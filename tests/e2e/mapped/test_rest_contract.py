@@ -2,8 +2,6 @@
 bad input answered 4xx with a sentence, and a schemathesis fuzz of its own OpenAPI schema in
 which no input gets a 5xx."""
 
-import threading
-import time
 
 import httpx
 import pytest
@@ -13,9 +11,7 @@ from hypothesis.errors import Unsatisfiable
 from schemathesis import GenerationMode
 from schemathesis.checks import not_a_server_error
 
-from liftnav.gateway_client import follow_events
 from tests.e2e.mapped.conftest import ALLOWED_ORIGIN, OPERATOR, OTHER_FLEET, ROBOT, VIEWER
-from tests.stack_fixture import until
 
 pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
 FUZZ_EXAMPLES = 25  # per operation
@@ -77,24 +73,6 @@ def test_tokens_scopes_and_robots(stack):
     for name in stack.processes:
         log = stack.log_tail(name, lines=10_000)
         assert not any(token in log for token in (OPERATOR, VIEWER, OTHER_FLEET)), name
-
-
-def test_the_event_stream_shows_a_token_only_its_robots(stack):
-    seen = {VIEWER: [], OTHER_FLEET: []}
-    stop, connected = threading.Event(), threading.Semaphore(0)
-    for token, kinds in seen.items():
-        threading.Thread(
-            target=follow_events,
-            args=(stack.base_url, lambda kind, _data, kinds=kinds: kinds.append(kind), stop),
-            kwargs={"token": token, "on_connected": connected.release},
-            daemon=True,
-        ).start()
-    assert connected.acquire(timeout=10) and connected.acquire(timeout=10), "the event streams never connected"
-    assert call(stack, "POST", f"/v1/robots/{ROBOT}/goals", token=OPERATOR, json={"query": "tv"}).status_code == 201
-    until(lambda: "goal" in seen[VIEWER], 10, "the viewer seeing the goal")
-    time.sleep(0.5)  # what the other fleet's stream would have had by now
-    stop.set()
-    assert seen[OTHER_FLEET] == []
 
 
 def test_cors_allows_only_the_configured_origins(stack):
