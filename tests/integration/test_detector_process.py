@@ -12,7 +12,7 @@ from liftnav.images import decode_uint16_png
 from liftnav.messages import Detections
 from liftnav.play import frame_message
 from tests.conftest import REAL_DATA
-from tests.stack_fixture import Collector, running_stack
+from tests.stack_fixture import Collector, running_stack, until
 
 pytestmark = pytest.mark.integration
 ROBOT = "robot1"
@@ -44,9 +44,11 @@ def test_detector_answers_every_frame_once_and_survives_bad_messages(tmp_path, d
         for payload in good:
             publisher.put(payload)
             time.sleep(0.05)
-        received = collected.wait_for(len(frames), timeout_s=20)
-        time.sleep(0.5)  # nothing more may arrive
-        received = collected.items
+        # a last frame: once its boxes are back, every frame before it was answered (one queue, in order)
+        marker = frame_message(frames[0], ROBOT, time.time_ns()).model_copy(update={"frame_id": 10_000})
+        publisher.put(marker.encode())
+        until(lambda: any(m.frame_id == 10_000 for m in collected.items), 20, "the last frame's detections")
+        received = [m for m in collected.items if m.frame_id != 10_000]
         subscription.undeclare()
         stack.check_alive()
     assert sorted(m.frame_id for m in received) == sorted(f.frame_id for f in frames)
