@@ -1,4 +1,4 @@
-"""A fleet on one machine (`liftnav bench scale`, issue 18): N robots, each streaming its own world
+"""A fleet on one machine (`liftnav bench scale`): N robots, each streaming its own world
 at R Hz into the one local stack `liftnav up --world A --world B ...` runs (a mapper and a lifter
 per robot; one detector, planner and gateway for the fleet), measured from outside as an operator
 would: CPU and RSS of every process from /proc, frames each mapper took in or coalesced (its

@@ -6,7 +6,7 @@ counted in the lifting time). Lifting time per frame (the detections lifted and 
 registry) by the wall clock and as CPU time of the lifting thread (benchmarks/pipeline.py).
 
 A lifted instance matches a GT object of the same label when its centroid lies within 0.3 m of
-the object's box (issue 20); matching is one to one, nearest first.
+the object's box; matching is one to one, nearest first.
 Precision and recall per world and per class; a merge is an instance whose box holds the centroids
 of two or more GT objects of its label (one counted per object beyond the first), a split a GT
 object that is the nearest of its label (within the match radius) to two or more instances

@@ -1,4 +1,4 @@
-"""`liftnav bench mission` (issue 19): a simulated robot sent to objects by phrase ("go to the
+"""`liftnav bench mission`: a simulated robot sent to objects by phrase ("go to the
 couch"), flying every trajectory, in each world, with the real services over the bus.
 
 Per world: the stack and a simulated robot (liftnav/sim/robot_stack.py); after its look-around,

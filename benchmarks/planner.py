@@ -1,4 +1,4 @@
-"""`liftnav bench planner`: the paper's planner benchmark (DESIGN.md "Evaluation", paper IV,
+"""`liftnav bench planner`: the paper's planner benchmark (docs/architecture.md "Evaluation", paper IV,
 Tables I and II) on the built-in and procedural worlds, every profile side by side.
 
 Each world is rendered, fused by the mapper's code and, for Scenario B, run through the sim

@@ -1,4 +1,4 @@
-"""The planner benchmark's queries (DESIGN.md "Evaluation", paper IV).
+"""The planner benchmark's queries (docs/architecture.md "Evaluation", paper IV).
 
 Scenario A: fixed-seed start/goal pairs in free space — free in the mapped grid (reachable from
 each other) and at least 0.3 m from the GT surface — at least 2 m apart, at least half of them

@@ -1,4 +1,4 @@
-"""More planners (`liftnav bench scale`, issue 18): the same plan queries for a fleet's robots,
+"""More planners (`liftnav bench scale`): the same plan queries for a fleet's robots,
 answered first by one planner process serving them all, then by planner shards (the robots dealt
 among them: `liftnav up --planners N`, PLANNER_ROBOTS), in one run over the real bus: throughput
 and latency side by side.

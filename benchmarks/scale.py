@@ -1,4 +1,4 @@
-"""`liftnav bench scale`: what grows with the work (issue 18), on floor-scale worlds and a fleet.
+"""`liftnav bench scale`: what grows with the work, on floor-scale worlds and a fleet.
 
 Per world, one table row: the mapper's own code on the world's frames at 640 x 480 (`liftnav bench
 mapper`'s RGB-D pass, in a process of its own: frames/s, frames over 100 ms on the integration

@@ -1,4 +1,4 @@
-"""Who may do what on the bus: each service's use of the key space (DESIGN.md, "The bus"), and the
+"""Who may do what on the bus: each service's use of the key space (docs/architecture.md, "The bus"), and the
 Zenoh router's access-control list made from it.
 
 Every service joins the router with its own TLS certificate, whose common name is the service's

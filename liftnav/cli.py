@@ -114,7 +114,7 @@ def _play(args) -> None:
     from liftnav.datasets import open_dataset
     from liftnav.play import play
 
-    # A player comes and goes: with shared memory every receiver would keep its segments (issue 13).
+    # A player comes and goes: with shared memory every receiver would keep its segments.
     settings = ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen, shared_memory=args.shared_memory)
     if args.tls_dir:  # the layout of deploy/zenoh/make-certs.sh
         tls_dir = Path(args.tls_dir)

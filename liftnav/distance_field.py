@@ -11,7 +11,7 @@ lines of each axis, its values capped just above the clamp (a larger value canno
 clamp again, so the cap changes no clamped result), lines that stay as they are (all inside
 obstacles, or all far from them) skipped. On a 244 x 244 x 62 window it took 103 ms where scipy's
 `distance_transform_edt`, which computes a feature transform (indices) it then throws away, took
-622 ms (issue 18: the EDT was most of a floor's grid update).
+622 ms (the EDT was most of a floor's grid update).
 """
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Judging trajectories against ground truth (DESIGN.md "Evaluation"): clearance from the GT
+"""Judging trajectories against ground truth (docs/architecture.md "Evaluation"): clearance from the GT
 mesh along the trajectory sampled every <= 1 cm, path length."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Zenoh key expressions: one versioned prefix, one namespace per robot (DESIGN.md, "The bus")."""
+"""Zenoh key expressions: one versioned prefix, one namespace per robot (docs/architecture.md, "The bus")."""
 
 PREFIX = "liftnav/v1"
 ANY_ROBOT = "*"

@@ -1,4 +1,4 @@
-"""Every message on the LiftNav bus: frozen, versioned pydantic models (DESIGN.md, "The bus").
+"""Every message on the LiftNav bus: frozen, versioned pydantic models (docs/architecture.md, "The bus").
 
 Each class names its schema (`SCHEMA = "liftnav.PlanRequest/1"`); `encode()` gives the wire
 payload (liftnav.wire), `decode()` validates one and raises MessageError for anything malformed,
@@ -75,7 +75,7 @@ class ArrayBlob(Model):
     """An n-d array as bytes (C order), optionally compressed: zstd (level 1) when we compress,
     zlib read as well (what earlier versions and other writers send). zstd level 1 took 43 ms
     where zlib level 1 took 106 ms on a floor map's 10.8 MB of distances, for a smaller result,
-    and 37 against 415 ms on data that hardly compresses (issue 18)."""
+    and 37 against 415 ms on data that hardly compresses."""
 
     dtype: _DTYPES
     shape: tuple[Annotated[int, Field(ge=0)], ...]

@@ -30,7 +30,7 @@ def trim_ends(points: np.ndarray, cut_m: float) -> np.ndarray:
 def resample(points: np.ndarray, spacing_m: float) -> np.ndarray:
     """Evenly spaced points at most spacing_m apart, keeping both ends and every corner: each
     segment split into ceil(length / spacing_m) equal steps (at least one), all at once (a loop over
-    segments took 50 ms for a floor's trajectory, issue 18). Repeated points are dropped: a
+    segments took 50 ms for a floor's trajectory). Repeated points are dropped: a
     trajectory's times must increase, and a zero-length step gives two points one time."""
     points = np.asarray(points, float)
     if len(points) > 1:

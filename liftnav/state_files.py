@@ -1,5 +1,5 @@
 """State on disk that cannot stop a service: a file that cannot be read is moved aside and the
-service starts fresh, with one log sentence naming both paths (issue 13: a corrupted registry made
+service starts fresh, with one log sentence naming both paths (a corrupted registry made
 the lifter exit with `sqlite3.DatabaseError: file is not a database`, and `liftnav up` with it).
 
 A file moved aside keeps its bytes, `<name>.corrupt-<UTC time>` beside it (and SQLite's `-wal` /

@@ -4,7 +4,7 @@
 
 The header holds the message schema, its body with each `bytes` field replaced by
 {"$blob": i}, and the size of every blob, so a truncated payload is detected.
-Large arrays therefore never travel as JSON lists or base64 (DESIGN.md, "The bus").
+Large arrays therefore never travel as JSON lists or base64 (docs/architecture.md, "The bus").
 """
 
 import json

@@ -1,4 +1,4 @@
-"""A simulated robot's body (issue 19): a sphere of the planner's radius flying in the world frame
+"""A simulated robot's body: a sphere of the robot description's radius flying in the world frame
 (z up), which holds a pose, flies a timed trajectory at that trajectory's own timing, brakes to
 rest and turns in place to look around, never beyond its speed and acceleration limits.
 

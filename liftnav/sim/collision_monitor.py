@@ -1,4 +1,4 @@
-"""The ground-truth monitor of a simulated robot (issue 19): every moment the body comes closer
+"""The ground-truth monitor of a simulated robot: every moment the body comes closer
 than its radius to the world's mesh, and the closest approach over the run."""
 
 from dataclasses import dataclass, field

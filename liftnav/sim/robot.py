@@ -1,4 +1,4 @@
-"""A simulated robot on the bus (issue 19, `liftnav sim robot --world W`): a body of the planner's
+"""A simulated robot on the bus (`liftnav sim robot --world W`): a body of the planner's
 radius in a world, flying the newest trajectory published for its robot, with a camera on it that
 renders colour, depth and instance ids (the `sim` detector's input) and publishes them with its
 pose at 10 Hz, so what it sees while it flies updates the map and the registry. It starts with a

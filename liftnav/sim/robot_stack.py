@@ -1,4 +1,4 @@
-"""A simulated robot with the whole stack around it, in one call (issue 19's tests and `liftnav
+"""A simulated robot with the whole stack around it, in one call (the mission tests and `liftnav
 bench mission`): the services as processes on the bus (LocalStack), the robot flying in a thread
 of this process on the stack's own session, so its world can be edited and its ground-truth
 monitor read directly. `liftnav up --sim-robot` runs the same robot for users."""

@@ -1,4 +1,4 @@
-"""Changes to a simulated robot's world while it runs (issue 19: replanning is tested by them): a
+"""Changes to a simulated robot's world while it runs (replanning is tested by them): a
 box dropped somewhere, an object moved. Given as JSON, in a script (`liftnav sim robot --script
 FILE`: a list of edits, each with `at_s`, seconds of the robot's clock) or one by one over the bus
 (the robot's `sim/edit` queryable):

@@ -5,7 +5,7 @@ Replica-like rooms and offices of 5-10 m with 8-20 objects of COCO classes: two 
 a doorway (`two_rooms`), corridors where most straight lines are blocked (`maze`), low tables a
 trajectory can pass over and tall shelves it must pass around (`office`, `kitchen`), objects
 flush against walls (every tv, the clocks) and large ones whose centroid lies deep inside (bed,
-couch). Interior walls are structure, not goals. Two are crowded (issue 20: neighbours of one
+couch). Interior walls are structure, not goals. Two are crowded (neighbours of one
 class that must stay separate instances): chairs 0.1 m apart down two long tables (`banquet`) and
 in rows (`lecture`).
 """
@@ -194,7 +194,7 @@ def bedroom_world() -> World:
 
 
 def banquet_world() -> World:
-    """Crowded (issue 20): a 7 x 5 x 2.7 m dining room with two long tables end to end, 0.3 m
+    """Crowded: a 7 x 5 x 2.7 m dining room with two long tables end to end, 0.3 m
     apart, each with four chairs down either side 0.1 m apart (16 chairs), a tv and a plant."""
     size = (7.0, 5.0, 2.7)
     structure, i = _room(size)
@@ -211,7 +211,7 @@ def banquet_world() -> World:
 
 
 def lecture_world() -> World:
-    """Crowded (issue 20): a 7 x 6 x 3 m seminar room with four rows of five chairs, 0.1 m apart
+    """Crowded: a 7 x 6 x 3 m seminar room with four rows of five chairs, 0.1 m apart
     across a row and 0.5 m between rows, facing a tv, with a bench and a plant at the back."""
     size = (7.0, 6.0, 3.0)
     structure, i = _room(size)

@@ -1,4 +1,4 @@
-"""Phrases to object classes by meaning (issue 20): "where I sleep" -> bed, "somewhere to sit" ->
+"""Phrases to object classes by meaning: "where I sleep" -> bed, "somewhere to sit" ->
 chair. The synonym table (phrases.py) is asked first and wins; a phrase it does not know is
 compared with the classes the robot has seen, by the cosine similarity of their sentence
 embeddings: all-MiniLM-L6-v2 through sentence-transformers, shipped as the PyPI package

@@ -1,4 +1,4 @@
-"""Which instance of a class a goal phrase means (issue 20): "chair #3"; "the chair near the
+"""Which instance of a class a goal phrase means: "chair #3"; "the chair near the
 table" (the one whose centroid is nearest a table's box); "the largest couch" (box volume);
 "the nearest / farthest chair" (by the planned path's length from the robot, the straight line
 to the box where the planner could not plan, said so); a bare class goes to the nearest reachable

@@ -1,4 +1,4 @@
-"""A goal from its first plan to its end (issue 19): what the robot flies is planned, handed to it,
+"""A goal from its first plan to its end: what the robot flies is planned, handed to it,
 watched and kept right, as Nav2's NavigateToPose does for a pose.
 
 - A leg is planned (the planner's bus query) and, when the planner verified it keeps the robot

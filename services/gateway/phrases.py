@@ -1,5 +1,5 @@
 """Goal phrases: their COCO label by synonym ("go to the tv", "television", "navigate to the
-sofa", "the plant"), and what else they say (issue 20): a qualifier ("the nearest chair"), a
+sofa", "the plant"), and what else they say: a qualifier ("the nearest chair"), a
 reference object ("the chair near the table"), an instance id ("chair #3")."""
 
 import re

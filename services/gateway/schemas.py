@@ -64,7 +64,7 @@ class Target(BaseModel):
 
 
 class Resolution(BaseModel):
-    """How a goal's query became its object (issue 20)."""
+    """How a goal's query became its object."""
 
     label: str
     by: Literal["synonym", "similarity", "object_id"] = Field(description="how the class was found")

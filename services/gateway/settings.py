@@ -26,7 +26,7 @@ class GatewaySettings(BaseSettings):
     max_body_bytes: Annotated[int, Field(ge=1024)] = 65536
     max_goals: Annotated[int, Field(ge=1)] = Field(1000, description="goal records kept; the oldest go first")
     goals_path: Path | None = Field(None, description="SQLite file the goal records persist in; none: memory only")
-    phrase_model: bool = Field(True, description="phrases outside the synonym table matched by meaning (issue 20)")
+    phrase_model: bool = Field(True, description="phrases outside the synonym table matched by meaning")
 
     def grants(self) -> list[TokenGrant]:
         return [*self.tokens, *(load_grants(self.tokens_file) if self.tokens_file is not None else [])]

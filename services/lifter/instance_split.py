@@ -1,4 +1,4 @@
-"""Neighbours of one class stay separate instances (issue 20). DBSCAN (eps 0.3 m) chains the
+"""Neighbours of one class stay separate instances. DBSCAN (eps 0.3 m) chains the
 observations of chairs 0.1 m apart into one cluster: `banquet`'s 16 chairs became 4 instances,
 procedural:42's seven 6. The frames know better: two detections of one label in the same frame
 whose points lie APART_M or more apart are two objects (a cannot-link). A cluster two frames of

@@ -1,4 +1,4 @@
-"""The robot's own body volume is free space (DESIGN.md "Mapping"), as Nav2 clears the robot's
+"""The robot's own body volume is free space (docs/architecture.md "Mapping"), as Nav2 clears the robot's
 footprint from its costmap and nvblox clears the robot's radius around its pose: a camera never
 sees the space it stands in, and with unknown space treated as occupied the robot would otherwise
 start every plan inside an obstacle.

@@ -2,7 +2,7 @@
 space cleared, rays carved) runs there, in order, while the mapper's thread goes on fusing
 frames (numpy releases the GIL). The grid's compiled kernels keep it, on purpose: built `nogil`,
 they ran beside the integration on the 2 cores here and made both slower (a floor's frames/s
-50 -> 38, its grid update p95 0.74 -> 1.09 s, two frames over 100 ms; issue 18)."""
+50 -> 38, its grid update p95 0.74 -> 1.09 s, two frames over 100 ms)."""
 
 import concurrent.futures
 
@@ -28,8 +28,8 @@ class GridWorker:
 
     def busy(self, stage: str) -> bool:
         """Whether the last job of this stage has not finished (queued or running). Per stage: the
-        body job every frame queues must not make the map's publication wait for ever (issue 18:
-        the published version froze while frames kept arriving)."""
+        body job every frame queues must not make the map's publication wait for ever (the
+        published version froze while frames kept arriving)."""
         pending = self._pending.get(stage)
         return pending is not None and not pending.done()
 

@@ -79,7 +79,7 @@ class PlanningGrid:
             return
         self.carved_free.reshape(-1)[flat_cells] = True
         # the exact box of what changed: the x range alone would span the whole y and z of the map,
-        # and every distance-field update with it (a floor's 19.5 M cells, issue 18)
+        # and every distance-field update with it (a floor's 19.5 M cells)
         self._touch(np.column_stack(np.unravel_index(flat_cells, self.shape)))
 
     def mark_cells_free(self, cells: np.ndarray) -> None:

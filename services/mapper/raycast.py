@@ -3,7 +3,7 @@
 Open3D 0.20's `VoxelBlockGrid.ray_cast` on the CPU costs time in proportion to every block the
 map holds, whatever blocks it is given: measured here at 2 cm, a 640 x 480 view (a ray per 2 x 2
 pixels) took 46 ms in a map of 24 k blocks and 258 ms in one of 411 k (a floor), on the
-integration path of every frame (issue 18). This kernel reads the grid's voxels in place (Open3D
+integration path of every frame. This kernel reads the grid's voxels in place (Open3D
 hands its attribute buffers to numpy without a copy) through a dense lookup of the view's own
 blocks, and marches each ray: across a block the view does not hold it jumps to the block's far
 side (no surface was fused there), through unobserved voxels one voxel at a time, through observed

@@ -52,7 +52,7 @@ class MapperSettings(BaseSettings):
     def presized_blocks(self) -> int:
         """Blocks for a map that fills the bounds' floor area: BLOCKS_PER_M2 (measured on floors at
         0.1 m blocks, with headroom) scaled to this block size, at least MIN_BLOCKS. Open3D doubles
-        a full block store inside an integrate call, stalling that frame for seconds (issue 18)."""
+        a full block store inside an integrate call, stalling that frame for seconds."""
         if self.block_count is not None:
             return self.block_count
         area_m2 = (self.bounds_max_m[0] - self.bounds_min_m[0]) * (self.bounds_max_m[1] - self.bounds_min_m[1])

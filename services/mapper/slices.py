@@ -1,6 +1,6 @@
 """The planning grid as MapSlices messages, cropped to its known part: the whole crop for late
 joiners and after its geometry changed in a way followers cannot follow, else a patch of the cells
-that changed since the last publication (issue 18: whole z-slices of a floor were sent, and
+that changed since the last publication (whole z-slices of a floor were sent, and
 compared against a copy of the floor, for every change).
 
 A follower grows its map when the crop grows (liftnav/map_grid.py): the cells the crop gains were

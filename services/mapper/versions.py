@@ -1,4 +1,4 @@
-"""Map versions that never go back, across restarts (issue 13: a restarted mapper resumed from its
+"""Map versions that never go back, across restarts (a restarted mapper resumed from its
 last snapshot at version 1338 after publishing 1369, and its followers kept planning on a copy
 whose version it would reach again with other content).
 

@@ -1,4 +1,4 @@
-"""The approach point of an object goal (DESIGN.md "Planning", the semantic trap): a free cell
+"""The approach point of an object goal (docs/architecture.md "Planning", the semantic trap): a free cell
 near the object's box from outside it and not beneath it (a lifted table's box is its top: the
 free space under it is nearest, and no place to go to a table), the one the robot reaches by the
 shortest path. A free cell keeps the inflation radius (1.5 r) from every mapped surface: that is

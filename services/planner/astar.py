@@ -177,7 +177,7 @@ def _search(blocked, start, goal, weight, g_cost, parent, stamp, generation, cor
 class _Workspace:
     """Per-cell work arrays reused across searches on grids of up to `capacity` cells (one search
     at a time). Their pages are faulted in on first use, a fifth of a second for a floor's 18 M
-    cells: reserve() does that before a query has to (issue 18: the first plan on a new grid size
+    cells: reserve() does that before a query has to (the first plan on a new grid size
     took 0.4 s more)."""
 
     def __init__(self, capacity: int) -> None:

@@ -1,4 +1,4 @@
-"""Starting inside the inflation layer (DESIGN.md "Planning").
+"""Starting inside the inflation layer (docs/architecture.md "Planning").
 
 A robot stands where it is: often closer than the inflation radius (1.5 r) to something, and
 the mapper's body clearing leaves it a bubble of about that radius. The paper projects such a

@@ -1,4 +1,4 @@
-"""Frontiers for exploration (issue 19): where a robot should go to look for what it has not seen.
+"""Frontiers for exploration: where a robot should go to look for what it has not seen.
 
 A frontier cell is a FREE cell of the map with an UNKNOWN neighbour across a vertical face (x or
 y: Yamauchi 1997's boundary, looked for sideways: what lies above or below the band a camera

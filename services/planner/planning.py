@@ -1,4 +1,4 @@
-"""The planning pipeline (DESIGN.md "Planning", paper III-B), one query at a time:
+"""The planning pipeline (docs/architecture.md "Planning", paper III-B), one query at a time:
 
 1. the inflated occupancy grid (grid.py);
 2. a start inside the inflation layer but at least r from every surface is planned out of

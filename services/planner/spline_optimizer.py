@@ -14,7 +14,7 @@ costs.py. Two profiles of the same cost:
   connected 4 of a floor's 12 rooms to its corridor, full resolution 9), then at full resolution
   inside a corridor of the coarse cells around that path (weighted x 2 in both: the corridor
   leaves a path little room to be longer), wider while it finds none there, over the whole grid
-  last (issue 18);
+  last;
   weighted (heuristic x 1.2: at most 20 % longer seeds, typically 1 %, for fewer expansions);
   its path pruned by line of sight as the seed (fewer, better placed control points: one per
   0.15 m, up to 400, a 60 m path, for floors: at 0.25 m the degree-8 spline, each sample

@@ -1,4 +1,4 @@
-"""The trajectory's timing under v_max and a_max (DESIGN.md "Planning", dynamics).
+"""The trajectory's timing under v_max and a_max (docs/architecture.md "Planning", dynamics).
 
 - The trajectory the robot flies (start link, optimised spline, goal link, or the A* seed's
   polyline) is timed time-optimally along its path, from rest to rest (time_optimal.py): as fast

@@ -27,7 +27,8 @@ def test_every_service_reads_robot_env_and_fleet_overrides(monkeypatch):
     planner, mapper = PlannerSettings().robot, MapperSettings(robot_id="drone2").robot_description()
     assert planner.description_for("robot1") == RobotDescription(radius_m=0.2, v_max_mps=0.5)
     drone2 = planner.description_for("drone2")
-    assert (drone2.radius_m, drone2.body_clearing_radius_m, drone2.v_max_mps, drone2.a_max_mps2) == (0.3, 0.45, 0.5, 2.0)
+    assert (drone2.radius_m, drone2.body_clearing_radius_m) == (0.3, 0.45)
+    assert (drone2.v_max_mps, drone2.a_max_mps2) == (0.5, 2.0)
     assert mapper == drone2
     robot = SimRobot(build_world("demo"), SimRobotSettings(robot=RobotFleet().description_for("robot1")))
     assert robot.body.limits.v_max_mps == 0.5 and robot.monitor.radius_m == 0.2
