@@ -18,6 +18,7 @@ class MapFollower:
         self._lock = threading.Lock()
         self._maps: dict[str, RobotMap] = {}
         self._stamps_ns: dict[str, int] = {}
+        self._frames_through_ns: dict[str, int] = {}
         self._needs_full: set[str] = set()
 
     def on_slices(self, _key: str, message: MapSlices) -> None:
@@ -29,6 +30,7 @@ class MapFollower:
             else:
                 self._maps[message.robot_id] = updated
                 self._stamps_ns[message.robot_id] = message.stamp_ns
+                self._frames_through_ns[message.robot_id] = message.frames_through_stamp_ns
 
     def fetch_full(self, robots: str) -> None:
         """Asks the mappers of `robots` (a robot id or '*') for their full maps."""
@@ -62,6 +64,11 @@ class MapFollower:
         """The stamp of the last map update held for the robot."""
         with self._lock:
             return self._stamps_ns.get(robot_id)
+
+    def frames_through_ns(self, robot_id: str) -> int | None:
+        """The stamp of the newest frame the held map holds (fused, its body volume cleared)."""
+        with self._lock:
+            return self._frames_through_ns.get(robot_id)
 
     def robots(self) -> list[str]:
         with self._lock:

@@ -187,14 +187,17 @@ class MapSlices(Message):
     (liftnav/map_grid.py says when a follower can apply that).
     """
 
-    SCHEMA: ClassVar[str] = "liftnav.MapSlices/4"
+    SCHEMA: ClassVar[str] = "liftnav.MapSlices/5"
     UNKNOWN: ClassVar[int] = 0
     FREE: ClassVar[int] = 1
     OCCUPIED: ClassVar[int] = 2
 
     robot_id: Id
     map_version: Annotated[int, Field(ge=0)]
-    stamp_ns: Annotated[int, Field(ge=0)]
+    stamp_ns: Annotated[int, Field(ge=0)] = Field(description="when the message was made (the mapper's clock)")
+    frames_through_stamp_ns: Annotated[int, Field(ge=0)] = Field(
+        0, description="the stamp of the newest frame this map holds, fused and its body volume cleared (0: none)"
+    )
     origin_world_m: Vec3
     cell_size_m: Annotated[float, Field(gt=0, allow_inf_nan=False)]
     shape_xyz: tuple[Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)]]

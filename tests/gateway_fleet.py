@@ -34,6 +34,9 @@ class HeldMaps:
     def stamp_ns(self, robot_id: str) -> int | None:
         return self.stamps_ns.get(robot_id)
 
+    def frames_through_ns(self, robot_id: str) -> int | None:
+        return self.stamps_ns.get(robot_id)  # a map made here holds every frame up to its making
+
     def robots(self) -> list[str]:
         return sorted(self.maps)
 

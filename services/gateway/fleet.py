@@ -107,7 +107,7 @@ def robot_out(bus: GatewayBus, robot_id: str, services: list[ServiceOut]) -> Rob
         pose_age_s=round((now_ns - pose.stamp_ns) / 1e9, 3),
         map_version=None if robot_map is None else robot_map.version,
         map_age_s=None if map_stamp is None else round((now_ns - map_stamp) / 1e9, 3),
-        map_stamp_ns=map_stamp,
+        map_frames_through_stamp_ns=bus.maps.frames_through_ns(robot_id),
         object_count=None if registry is None else len(registry.objects),
         description_disagreement=disagreement(robot_id, descriptions_of(bus, robot_id)),
         services_alive=sorted({s.name for s in services if s.alive and s.robot_id in (robot_id, "*")}),

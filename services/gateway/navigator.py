@@ -353,13 +353,13 @@ class Navigator:
         """Whether the map was older than the pose planned from and a newer one came within
         MAP_CATCH_UP_S: the mapper clears the robot's body at the poses it fuses, so a map behind a
         moving robot can leave it next to unknown space it has just flown through."""
-        map_stamp_ns = self.bus.maps.stamp_ns(robot_id)
-        if map_stamp_ns is None or map_stamp_ns >= pose_stamp_ns:
+        through_ns = self.bus.maps.frames_through_ns(robot_id)
+        if through_ns is None or through_ns >= pose_stamp_ns:
             return False
         deadline = time.monotonic() + MAP_CATCH_UP_S
         while time.monotonic() < deadline:
             time.sleep(0.05)
-            if (self.bus.maps.stamp_ns(robot_id) or 0) >= pose_stamp_ns:
+            if (self.bus.maps.frames_through_ns(robot_id) or 0) >= pose_stamp_ns:
                 return True
         return False
 

@@ -122,9 +122,9 @@ class RobotOut(BaseModel):
     pose_age_s: float
     map_version: int | None = None
     map_age_s: float | None = Field(None, description="seconds since the last map update the gateway saw")
-    map_stamp_ns: int | None = Field(
-        None, description="the stamp of the newest frame in the map the gateway holds: the map has caught up "
-        "with the robot's pose when it is at or after pose_stamp_ns"
+    map_frames_through_stamp_ns: int | None = Field(
+        None, description="the stamp of the newest frame the map holds (fused, its body volume cleared): the map "
+        "has caught up with the robot's pose when it is at or after pose_stamp_ns"
     )
     object_count: int | None = None
     description_disagreement: str | None = Field(

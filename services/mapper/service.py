@@ -71,6 +71,8 @@ class MapperService:
         self.bytes_published = 0
         self._last_carve_ns = -(10**18)
         self.grid_worker = GridWorker(self.timer)
+        self.newest_frame_stamp_ns = 0  # of the last frame integrated (its body job queued)
+        self.grid_frames_through_ns = 0  # of the newest frame the planning grid holds
         self._slices_pub = self._depth_pub = None
 
     def run(self, stop) -> None:
@@ -186,6 +188,7 @@ class MapperService:
                 depth, frame.depth_scale_per_m, camera_matrix, world_from_camera, color_rgb=color
             )
         self.grid_worker.submit("body", self.mapper.clear_body, world_from_camera)
+        self.newest_frame_stamp_ns = max(self.newest_frame_stamp_ns, frame.stamp_ns)
         if frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz:
             self._last_carve_ns = frame.stamp_ns
             self.grid_worker.submit(
@@ -219,10 +222,13 @@ class MapperService:
             depth_m=ArrayBlob.from_array(depth_m),  # float depth barely compresses, and zlib took 20 ms
         )
 
-    def _update_grid(self, blocks, publish: bool | None) -> None:
-        """On the grid worker: fold fused blocks into the grid, then publish what changed."""
+    def _update_grid(self, blocks, publish: bool | None, frames_through_ns: int) -> None:
+        """On the grid worker: fold fused blocks into the grid, then publish what changed. The
+        worker runs jobs in order, so the body and carve jobs of every frame integrated before
+        `blocks` were taken have run: the grid holds the frames through frames_through_ns."""
         with self.timer.stage("grid_blocks"):
             self.mapper.grid.update_blocks(*blocks)
+        self.grid_frames_through_ns = max(self.grid_frames_through_ns, frames_through_ns)
         beyond = self.mapper.grid.blocks_beyond_bounds
         if beyond > 2 * self._beyond_warned:  # never a silent cut: said at once, and again as it doubles
             self._beyond_warned = beyond
@@ -240,19 +246,22 @@ class MapperService:
 
     def _sync(self) -> None:
         """Brings the whole planning grid up to date now and waits for it (queries, snapshots)."""
-        self.grid_worker.submit("slicing", self._update_grid, self.mapper.take_dirty_blocks(), None).result()
+        blocks = self.mapper.take_dirty_blocks()
+        self.grid_worker.submit("slicing", self._update_grid, blocks, None, self.newest_frame_stamp_ns).result()
 
     def _map_message(self, crop: Box, patch: Box, *, full: bool) -> MapSlices:
         return map_slices_message(
-            self.mapper.grid, crop, patch, robot_id=self.settings.robot_id, map_version=self.map_version, full=full
-        )
+            self.mapper.grid, crop, patch, robot_id=self.settings.robot_id, map_version=self.map_version, full=full,
+            frames_through_stamp_ns=self.grid_frames_through_ns,
+        )  # fmt: skip
 
     def publish_changes(self) -> None:
         """Publishes the cells that changed, from the grid worker; skipped while the last such
         job has not run (they coalesce: the next one takes every block fused meanwhile)."""
         if self.grid_worker.busy("slicing"):
             return
-        self.grid_worker.submit("slicing", self._update_grid, self.mapper.take_dirty_blocks(), True)
+        blocks = self.mapper.take_dirty_blocks()
+        self.grid_worker.submit("slicing", self._update_grid, blocks, True, self.newest_frame_stamp_ns)
 
     def _publish_slices(self) -> None:
         patch = self.patches.next_patch(self.mapper.grid)

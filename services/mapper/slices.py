@@ -25,7 +25,14 @@ def union(a: Box | None, b: Box | None) -> Box | None:
 
 
 def map_slices_message(
-    grid: PlanningGrid, crop: Box, patch: Box, *, robot_id: str, map_version: int, full: bool
+    grid: PlanningGrid,
+    crop: Box,
+    patch: Box,
+    *,
+    robot_id: str,
+    map_version: int,
+    full: bool,
+    frames_through_stamp_ns: int = 0,
 ) -> MapSlices:
     """The message for the map cropped to `crop` carrying the cells of `patch` (inside the crop;
     the whole crop when `full`), compressed."""
@@ -40,6 +47,7 @@ def map_slices_message(
         robot_id=robot_id,
         map_version=map_version,
         stamp_ns=time.time_ns(),
+        frames_through_stamp_ns=frames_through_stamp_ns,
         origin_world_m=tuple(grid.origin_m + crop_lo * grid.cell_size_m),
         cell_size_m=grid.cell_size_m,
         shape_xyz=tuple(int(n) for n in crop_hi - crop_lo),

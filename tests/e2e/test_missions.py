@@ -64,7 +64,7 @@ def test_a_box_dropped_into_the_path_is_mapped_and_flown_around(tmp_path):
             bad = list(stack.session.get(keys.sim_edit("robot1"), payload=b'{"add_box": {}}', timeout=5))
             assert bad[0].err is not None and "not a world edit" in bad[0].err.payload.to_string()
             over = _until_over(client, goal["goal_id"], 120)
-        assert over["status"] == "arrived", json.dumps(over)[:3000]
+        assert over["status"] == "arrived", (over["reason"], over["message"], over["replan_reasons"])
         assert over["replans"] >= 1 and "closer than the robot radius" in over["replan_reasons"][0], over
         box = next(o for o in robot.world.objects if o.id == box_id)
         lo, hi = box.aabb()

@@ -42,7 +42,8 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
             risen = until(lambda: (r := robot())["position"][2] > start[2] + 0.29 and r, 60, "the rise done",
                           poll_s=0.2)  # fmt: skip
             # a map fused from a frame after the rise: the mapper has cleared the body where it rests
-            until(lambda: (robot()["map_stamp_ns"] or 0) >= risen["pose_stamp_ns"], 60, "the map after the rise")
+            until(lambda: (robot()["map_frames_through_stamp_ns"] or 0) >= risen["pose_stamp_ns"], 60,
+                  "the map after the rise")  # fmt: skip
             start = np.array(robot()["position"])
             goal = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"})
             assert goal.status_code == 201 and goal.json()["status"] == "succeeded", goal.text
@@ -118,8 +119,8 @@ def test_the_dashboard_shows_the_robot_flying_to_a_goal_typed_by_a_user(tmp_path
             risen = until(lambda: (r := client.get("/v1/robots/robot1").json())["position"][2] > 1.69 and r, 60,
                           "the look-around's rise")  # fmt: skip
             # a map fused from a frame after the rise: the mapper has cleared the body where it rests
-            until(lambda: (client.get("/v1/robots/robot1").json()["map_stamp_ns"] or 0) >= risen["pose_stamp_ns"], 60,
-                  "the map after the rise")  # fmt: skip
+            through = lambda: client.get("/v1/robots/robot1").json()["map_frames_through_stamp_ns"] or 0  # noqa: E731
+            until(lambda: through() >= risen["pose_stamp_ns"], 60, "the map after the rise")
         driver = chromium_driver()
         try:
             driver.get(f"http://127.0.0.1:{port}/?token={TOKEN}")

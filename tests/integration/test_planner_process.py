@@ -54,7 +54,10 @@ def test_planner_plans_on_published_and_queried_maps_and_answers_failures_as_dat
             keys.map_slices("robotq"),
             lambda q: (q.reply(keys.map_slices("robotq"), full_map("robotq").encode()), q.drop()),
         )
-        reply = ask(session, "robotq", request("robotq"))
+        # a query before the planner's session knows of the new queryable rightly finds no map:
+        # asked again until its answer comes from the fetched map
+        reply = until(lambda: (r := ask(session, "robotq", request("robotq"))).reason != "no_map" and r, 10,
+                      "a plan on robotq's fetched map")  # fmt: skip
         assert reply.ok, reply.message
         assert reply.planner == "fast" and reply.map_version == 7
         points = reply.points_world_m.to_array()
