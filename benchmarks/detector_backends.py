@@ -13,7 +13,8 @@ import numpy as np
 from tqdm import tqdm
 
 from liftnav.datasets import open_dataset
-from liftnav.datasets.extent import DEPTH_MAX_M, depth_extent_m
+from liftnav.datasets.extent import depth_extent_m
+from liftnav.depth_range import DEPTH_MAX_M
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.play import frame_message
 from liftnav.sim.cache import rendered_world

@@ -229,7 +229,8 @@ def _dataset_service_env(args, robot: str, source: Path) -> dict[str, dict[str, 
     import numpy as np
 
     from liftnav.datasets import open_dataset
-    from liftnav.datasets.extent import DEPTH_MAX_M, depth_extent_m
+    from liftnav.datasets.extent import depth_extent_m
+    from liftnav.depth_range import DEPTH_MAX_M
 
     if "MAPPER_BOUNDS_MIN_M" in os.environ or "MAPPER_BOUNDS_MAX_M" in os.environ:
         print(f"{robot}: mapper bounds from MAPPER_BOUNDS_MIN_M / MAX_M, as set", flush=True)

@@ -13,7 +13,6 @@ import numpy as np
 from liftnav.geometry import backproject, transform_points
 from liftnav.images import decode_uint16_png
 
-DEPTH_MAX_M = 6.0  # the depth LiftNav fuses (MapperSettings.depth_max_m's default; MAPPER_DEPTH_MAX_M)
 MAX_FRAMES = 200
 STRIDE_PX = 8
 MARGIN_M = 0.4

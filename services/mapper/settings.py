@@ -8,7 +8,7 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus_settings import ZenohSettings
-from liftnav.datasets.extent import DEPTH_MAX_M
+from liftnav.depth_range import DEPTH_MAX_M
 from liftnav.robot_description import RobotDescription, RobotFleet
 
 Positive = Annotated[float, Field(gt=0)]

@@ -1,33 +1,42 @@
-"""The tree's layers: liftnav/ is shared code and imports no service; a service's settings
-import no Zenoh (what reads settings need not join the bus)."""
+"""The tree's layers, bottom to top: the contract (liftnav/ but its tools), the services, the
+tools (liftnav's CLI, stack, simulator, dataset readers, recording), the benchmarks, the CLI.
+No import points up, importlib's included; services never import each other; a service's
+settings import no Zenoh (what reads settings need not join the bus)."""
 
-import ast
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from liftnav.service_registry import BUILT_IN
+from tests.import_layers import MAY_IMPORT, ROOT, import_graph, imported_modules, layer_of, module_of
 
-ROOT = Path(__file__).resolve().parents[2]
+
+def test_no_import_points_up_the_layers():
+    graph = import_graph()
+    upward = {
+        module: sorted(m for m in imported if m == "<dynamic>" or layer_of(m) not in MAY_IMPORT[layer_of(module)])
+        for module, imported in graph.items()
+    }
+    assert {module: bad for module, bad in upward.items() if bad} == {}
+    assert "benchmarks" in {m.split(".")[0] for m in graph["liftnav.cli"]}  # the importlib call is read
 
 
-def imported_modules(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text())
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names |= {alias.name for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module)
-    return names
+def test_services_import_no_other_service():
+    graph = import_graph()
+    crossing = {
+        module: sorted(m for m in imported if layer_of(m) == "service" and m.split(".")[1] != module.split(".")[1])
+        for module, imported in graph.items()
+        if layer_of(module) == "service"
+    }
+    assert {module: bad for module, bad in crossing.items() if bad} == {}
 
 
 def test_no_module_of_liftnav_imports_a_service():
     offenders = {
         str(path.relative_to(ROOT)): sorted(m for m in imported_modules(path) if m.split(".")[0] == "services")
         for path in (ROOT / "liftnav").rglob("*.py")
+        if layer_of(module_of(path)) == "contract"
     }
     assert {path: modules for path, modules in offenders.items() if modules} == {}
 
