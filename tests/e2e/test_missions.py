@@ -14,6 +14,7 @@ import pytest
 from liftnav import keys
 from liftnav.polyline import arclength_m
 from liftnav.sim import furniture as f
+from liftnav.sim.body import BodyLimits
 from liftnav.sim.robot import SimRobot, SimRobotSettings
 from liftnav.sim.robot_stack import sim_robot_stack
 from liftnav.sim.world import World, room_structure
@@ -24,6 +25,9 @@ from tests.stack_fixture import until
 pytestmark = pytest.mark.e2e
 TOKEN = "missions-test-token-0123456789"
 TERMINAL = ("arrived", "failed", "canceled")
+# exploring: a robot that turns twice as fast as the default (2 rad/s, 12 deg between frames at
+# 10 Hz): each frontier's look-around takes half as long, and the mapper still sees every bearing
+EXPLORER = SimRobotSettings(time_scale=2.0, limits=BodyLimits(yaw_rate_radps=2.0))
 
 
 def _looked_around(robot: SimRobot) -> None:
@@ -117,7 +121,7 @@ def _dashboard_shows_the_exploration(driver) -> None:
 @pytest.mark.timeout(900)  # exploring takes minutes, longer beside other tests on two cores
 def test_go_to_the_fridge_with_no_fridge_seen_explores_and_arrives(tmp_path):
     world = _two_rooms_with_a_hidden_fridge()
-    settings = SimRobotSettings(time_scale=2.0)
+    settings = EXPLORER
     with sim_robot_stack(world, log_dir=tmp_path / "logs", http_port=free_tcp_ports(1)[0], token=TOKEN,
                          settings=settings) as (stack, robot):  # fmt: skip
         with stack.client(timeout=30.0) as client:
@@ -148,7 +152,7 @@ def test_in_a_world_with_no_fridge_the_goal_ends_not_found(tmp_path):
     structure = room_structure(size)
     couch = f.couch(len(structure) + 1, f.Footprint(1.0, 0.1, 3.0, 1.0, "+y"))
     world = World("room_without_fridge", size, structure + [couch], camera_stations=[(2.0, 2.2, 0.5)])
-    settings = SimRobotSettings(time_scale=2.0)
+    settings = EXPLORER
     with sim_robot_stack(world, log_dir=tmp_path / "logs", http_port=free_tcp_ports(1)[0], token=TOKEN,
                          settings=settings) as (stack, robot):  # fmt: skip
         with stack.client(timeout=30.0) as client:
