@@ -52,9 +52,15 @@ class InProcessFleet:
     trajectories: list[Trajectory] = field(default_factory=list)
     cancels: list[tuple[str, str]] = field(default_factory=list)
     plans: list[PlanRequest] = field(default_factory=list)
+    service_entries: list[dict] = field(default_factory=list)
     planner: PlannerParams = field(default_factory=PlannerParams)
 
     # What the bus would have brought (each also an event, as GatewayBus publishes them).
+    def service_up(self, name: str, status: dict) -> None:
+        """A service on the bus, as its presence and status answer say."""
+        self.service_entries.append({"service": name, "instance": f"host-{len(self.service_entries) + 1}",
+                                     "alive": True, "status": status})  # fmt: skip
+
     def robot_at(self, robot_id: str, position_m) -> None:
         pose = np.eye(4)
         pose[:3, 3] = position_m
@@ -118,7 +124,7 @@ class InProcessFleet:
         self.cancels.append((robot_id, goal_id))
 
     def services(self, timeout_s: float = 1.0) -> list[dict]:
-        return []
+        return list(self.service_entries)
 
     def snapshot(self, robot_id: str, timeout_s: float = 30.0) -> str:
         raise ServiceUnavailable(f"no mapper of {robot_id} is running")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from liftnav.robot_description import RobotDescription
 from liftnav.tokens import TokenGrant
 from services.gateway.app import create_app
 from services.gateway.deps import get_bus
@@ -211,3 +212,14 @@ def test_a_photo_view_of_a_robot_without_a_splatter_is_a_503_that_says_how_to_st
         session.close()
     assert reply.status_code == 503 and "liftnav up --with splatter" in reply.json()["detail"], reply.text
     assert ply.status_code == 503 and "nothing on the bus serves liftnav/v1/robot1/gs/ply" in ply.json()["detail"]
+
+
+def test_the_robot_says_which_services_describe_its_body_differently(client, fleet):
+    agreeing = RobotDescription().model_dump()
+    fleet.service_up("planner", {"robot_id": "*", "robot_descriptions": {"robot1": agreeing}})
+    fleet.service_up("mapper", {"robot_id": "robot1", "robot_descriptions": {"robot1": agreeing}})
+    assert client.get("/v1/robots/robot1", headers=HEADERS).json()["description_disagreement"] is None
+    fleet.service_entries[1]["status"]["robot_descriptions"]["robot1"] = RobotDescription(radius_m=0.2).model_dump()
+    said = client.get("/v1/robots/robot1", headers=HEADERS).json()["description_disagreement"]
+    assert said.startswith("the services describe robot robot1 differently (body_clearing_radius_m: mapper 0.3, "
+                           "planner 0.15; radius_m: mapper 0.2, planner 0.1)"), said  # fmt: skip
