@@ -38,7 +38,9 @@ def pytest_runtest_protocol(item, nextitem):
     every thread's Python stack after HANG_S and ends the process, so xdist reports the test as
     crashed, the stacks above it, and goes on with a new worker. Armed around the whole protocol:
     the setup and teardown of session fixtures (a stack, a Zenoh session) are inside it."""
-    faulthandler.dump_traceback_later(HANG_S, exit=True, file=_stderr_copy)
+    marked = item.get_closest_marker("timeout")  # a test given longer than pytest-timeout's 300 s gets as long
+    hang_s = max(HANG_S, float(marked.args[0]) + 120) if marked and marked.args else HANG_S
+    faulthandler.dump_traceback_later(hang_s, exit=True, file=_stderr_copy)
     yield
     faulthandler.cancel_dump_traceback_later()
 

@@ -55,6 +55,10 @@ EXPLORE_BAND_M = 0.5  # exploration looks for frontiers this far below and above
 # a start_blocked plan on a map behind the robot's pose waits this long for a newer one: a mapper
 # beside other work on two cores publishes its slices seconds behind the frames
 MAP_CATCH_UP_S = 8.0
+# exploring stops (not_found) when the last STALLED_LEGS frontiers looked around at added less
+# than STALLED_SHARE of the volume explored: what is left unknown is out of the camera's reach
+STALLED_LEGS = 4
+STALLED_SHARE = 0.02
 SILENT_ROBOT_S = 15.0  # an exploring robot that reports no progress for this long fails the goal
 FLOWN_SPACING_M = 0.1  # the flown path is kept this densely
 PASSED_WINDOW = 150  # trajectory points (2-5 cm apart) searched ahead for where the robot is
@@ -92,9 +96,23 @@ class Mission:
     last_plan_s: float = 0.0
     last_progress_s: float = 0.0
     visited: list[tuple[float, float, float]] = field(default_factory=list)  # exploration's viewpoints
+    explored_m3: list[float] = field(default_factory=list)  # the volume explored as each leg was planned
     viewpoint: np.ndarray | None = None  # the frontier leg's end
     needs_leg: bool = False  # exploring: at a frontier, looked around; the next leg is due
     flown: list[list[float]] = field(default_factory=list)
+
+
+def _stalled(mission: Mission) -> str | None:
+    """Why exploring should stop though frontiers are left: the last STALLED_LEGS looks added
+    almost nothing (None while they still add)."""
+    history = mission.explored_m3
+    if len(history) <= STALLED_LEGS:
+        return None
+    gain_m3 = history[-1] - history[-1 - STALLED_LEGS]
+    if gain_m3 >= STALLED_SHARE * history[-1]:
+        return None
+    return (f"the last {STALLED_LEGS} frontiers looked around at added {gain_m3:.2f} m3 to the {history[-1]:.1f} m3 "
+            f"explored (less than {STALLED_SHARE:.0%}): what is left unknown is out of the camera's reach")  # fmt: skip
 
 
 def _clearance_m(robot_map, points_world_m: np.ndarray) -> np.ndarray:
@@ -316,6 +334,14 @@ class Navigator:
             goal = self.goals.get(mission.goal_id)
             if goal is None or goal.status != "exploring" or mission.goal_id not in self._missions:
                 return
+            stalled = _stalled(mission)
+            if stalled is not None:
+                self._fail(goal, mission, "not_found", f"no {mission.label} was found: {stalled}; "
+                           f"{len(mission.visited)} frontiers were looked around at", brake=False)  # fmt: skip
+                return
+            explored_m3 = mission.explored_m3[-1] if mission.explored_m3 else 0.0
+            log.info("goal %s of %s: exploring, frontier %d looked around at, %.1f m3 explored", goal.goal_id,
+                     goal.robot_id, len(mission.visited), explored_m3)  # fmt: skip
             try:
                 self._plan_leg(goal, mission, self._request(goal, mission), why=None)
             except (ServiceUnavailable, QueryRefused) as exc:
@@ -457,6 +483,7 @@ class Navigator:
         update: dict = {"frontiers_visited": len(mission.visited)}
         if reply.explored_m3 is not None:
             update["explored_m3"] = round(reply.explored_m3, 2)
+            mission.explored_m3.append(reply.explored_m3)
         if reply.frontiers_world_m is not None:
             update["frontiers"] = np.round(reply.frontiers_world_m.to_array(), 3).tolist()
         if reply.reason == "no_frontier":

@@ -1,6 +1,8 @@
 """A rendered world exported as a rosbag2 MCAP (`liftnav world export demo OUT --format mcap`),
 then played from the bare .mcap file by `liftnav up --dataset`: "go to the tv" succeeds, clear
-of the world's GT mesh."""
+of the world's GT mesh.
+
+Its own stack: the source is the bag, which `liftnav up --dataset` plays from its start."""
 
 import os
 import subprocess

@@ -1,7 +1,9 @@
 """`make demo`'s session as it records it (out/demo.mcap), opened with MCAP's own reader and
 decoded with the Foxglove schemas the file carries (protobuf descriptors): the camera frames,
 the map's occupied cells, the lifted objects with the tv among them, and the trajectory that
-"go to the tv" sent, point for point the length the demo reports."""
+"go to the tv" sent, point for point the length the demo reports.
+
+Its own stack: it is `make demo`'s, run as the demo runs it."""
 
 import json
 from collections import Counter

@@ -1,7 +1,9 @@
 """Faults under supervision, as `liftnav up` runs the stack: each service SIGKILLed in turn is
 restarted by the supervisor (with back-off, reported on /v1/services) and comes back with its
 state — the lifter's registry, the mapper's map from its snapshot, the gateway's goal records —
-while a dead planner costs a clean 503 within 2 s, not a hung request."""
+while a dead planner costs a clean 503 within 2 s, not a hung request.
+
+Its own stacks: each kills services, which would take a shared stack down with it."""
 
 import json
 import os

@@ -1,6 +1,8 @@
 """A fleet in one stack, in the deployment's topology: `liftnav up --router` with two robots on
 two worlds (a mapper and a lifter each, detector and planner shared); both are sent to different
-objects at the same time and both trajectories keep clear of their own world's GT mesh."""
+objects at the same time and both trajectories keep clear of their own world's GT mesh.
+
+Its own stack: two robots on two worlds in the router topology, which no other test has."""
 
 import json
 import threading

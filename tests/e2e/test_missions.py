@@ -1,7 +1,9 @@
 """Missions of a simulated robot with the whole stack over the bus (liftnav/sim/robot_stack.py):
 a box dropped into its path (through the robot's sim/edit queryable) is mapped, the goal replanned
 round it and the robot arrives without touching it; "go to the fridge" with no fridge seen
-explores frontier by frontier and arrives; in a world with no fridge the goal ends not_found."""
+explores frontier by frontier and arrives; in a world with no fridge the goal ends not_found.
+
+Its own stacks: each mission edits or chooses its world (a box dropped, a hidden fridge, no fridge)."""
 
 import contextlib
 import json
@@ -161,6 +163,9 @@ def test_in_a_world_with_no_fridge_the_goal_ends_not_found(tmp_path):
             assert reply.status_code == 201, reply.text
             over = _until_over(client, reply.json()["goal_id"], 600)
         assert (over["status"], over["reason"]) == ("failed", "not_found"), over
-        assert over["message"].startswith("no refrigerator was found: no frontier the robot can reach is left")
-        assert over["explored_m3"] > 0.5 * size[0] * size[1] * size[2] and over["frontiers"] == []
+        # it ends when no frontier the robot can reach is left, or when the last looks added almost nothing
+        assert over["message"].startswith("no refrigerator was found: "), over["message"]
+        assert "no frontier the robot can reach is left" in over["message"] or "added" in over["message"]
+        assert over["explored_m3"] > 0.5 * size[0] * size[1] * size[2]
+        assert over["frontiers"] == [] or "added" in over["message"]  # none left, or those left not worth it
         assert robot.status()["gt_collisions"] == 0

@@ -1,5 +1,7 @@
 """`liftnav up` as a user runs it: serves the gateway to the token it was given (LIFTNAV_TOKEN),
-prints a read-only dashboard link, and Ctrl-C stops every child, no orphans."""
+prints a read-only dashboard link, and Ctrl-C stops every child, no orphans.
+
+Its own stack: what is tested is how `liftnav up` starts and stops."""
 
 import os
 import time

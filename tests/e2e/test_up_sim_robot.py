@@ -1,7 +1,10 @@
 """`liftnav up --world demo --sim-robot`: a simulated robot looks around, its map and registry
 grow from what its own camera sees; after "go to the tv" it flies the planned trajectory to its
 end, the goal executing (distance and time left) then arrived; a goal sent while another is flown
-replaces it; a goal canceled in flight stops the robot short of it, at rest."""
+replaces it; a goal canceled in flight stops the robot short of it, at rest.
+
+Its own stacks: the robot's flights and cancels move it, and the second test needs it at rest after
+its look-around."""
 
 import json
 import os

@@ -1,6 +1,8 @@
 """A user's mesh folder (y up, an OBJ, boxes in objects.json, no instance ids) through
 `liftnav up --world DIR`: its generated camera path sees both rooms, and "go to the couch" from
-the other room goes through the doorway, clear of the mesh the test wrote."""
+the other room goes through the doorway, clear of the mesh the test wrote.
+
+Its own stack: the world is the folder the test wrote."""
 
 import os
 import time

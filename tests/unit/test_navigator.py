@@ -11,6 +11,7 @@ import pytest
 from liftnav.distance_field import SurfaceDistanceField
 from liftnav.messages import GoalProgress, MapSlices
 from liftnav.polyline import resample
+from services.gateway.navigator import Mission, _stalled
 from tests.conftest import box_room_states, pillar_object
 from tests.gateway_fleet import InProcessFleet, app_client
 from tests.stack_fixture import until
@@ -122,3 +123,13 @@ def test_with_no_frontier_left_an_exploration_ends_not_found(client, fleet):
     goal = client.post("/v1/robots/robot1/goals", json={"query": "the fridge"}, headers=HEADERS).json()
     assert (goal["status"], goal["reason"], goal["frontiers"]) == ("failed", "not_found", [])
     assert "no refrigerator was found" in goal["message"] and "0 frontiers were looked around at" in goal["message"]
+
+
+def test_exploring_stops_when_the_last_looks_added_almost_nothing():
+    mission = Mission("g1", "robot1", "explore", label="refrigerator")
+    mission.explored_m3 = [10.0, 20.0, 30.0, 31.0, 31.2, 31.3, 31.4]  # 4 legs: +1.4 m3, 4.5 % of 31.4: go on
+    assert _stalled(mission) is None
+    mission.explored_m3.append(31.5)  # 4 legs: +0.5 m3, 1.6 %
+    said = _stalled(mission)
+    assert said.startswith("the last 4 frontiers looked around at added 0.50 m3 to the 31.5 m3 explored"), said
+    assert _stalled(Mission("g2", "robot1", "explore", label="tv")) is None  # nothing explored yet
