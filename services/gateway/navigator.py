@@ -57,7 +57,7 @@ EXPLORE_BAND_M = 0.5  # exploration looks for frontiers this far below and above
 MAP_CATCH_UP_S = 8.0
 # exploring stops (not_found) when the last STALLED_LEGS frontiers looked around at added less
 # than STALLED_SHARE of the volume explored: what is left unknown is out of the camera's reach
-STALLED_LEGS = 4
+STALLED_LEGS = 8
 STALLED_SHARE = 0.02
 SILENT_ROBOT_S = 15.0  # an exploring robot that reports no progress for this long fails the goal
 FLOWN_SPACING_M = 0.1  # the flown path is kept this densely

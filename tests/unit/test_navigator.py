@@ -127,9 +127,11 @@ def test_with_no_frontier_left_an_exploration_ends_not_found(client, fleet):
 
 def test_exploring_stops_when_the_last_looks_added_almost_nothing():
     mission = Mission("g1", "robot1", "explore", label="refrigerator")
-    mission.explored_m3 = [10.0, 20.0, 30.0, 31.0, 31.2, 31.3, 31.4]  # 4 legs: +1.4 m3, 4.5 % of 31.4: go on
+    mission.explored_m3 = [10.0, 20.0, 30.0, 30.5, 30.7, 30.8, 30.9, 31.0, 31.1, 31.2, 31.3]  # 8 legs: +1.3, 4.2 %
     assert _stalled(mission) is None
-    mission.explored_m3.append(31.5)  # 4 legs: +0.5 m3, 1.6 %
+    mission.explored_m3 += [31.35, 31.4, 31.45]  # 8 legs: +0.65 m3, 2.1 %: go on
+    assert _stalled(mission) is None
+    mission.explored_m3.append(31.5)  # 8 legs: +0.6 m3, 1.9 %
     said = _stalled(mission)
-    assert said.startswith("the last 4 frontiers looked around at added 0.50 m3 to the 31.5 m3 explored"), said
+    assert said.startswith("the last 8 frontiers looked around at added 0.60 m3 to the 31.5 m3 explored"), said
     assert _stalled(Mission("g2", "robot1", "explore", label="tv")) is None  # nothing explored yet
