@@ -13,13 +13,14 @@ import pytest
 
 from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
+from liftnav.robot_description import RobotDescription
 from liftnav.stack import free_tcp_ports
 from tests.mesh_folder import DOOR_Y_M, flat_z_up, write_world_folder
 from tests.stack_fixture import liftnav_up, played_and_lifted, until
 
 pytestmark = pytest.mark.e2e
 TOKEN = "world-folder-token"
-ROBOT_RADIUS_M = 0.1
+ROBOT_RADIUS_M = RobotDescription().radius_m  # the stack runs with the default description
 
 
 def test_up_runs_a_mesh_folder_to_a_gt_safe_goal(tmp_path):

@@ -9,12 +9,13 @@ import pytest
 
 from liftnav.evaluation import SurfaceDistance, rest_to_rest_bound_s
 from liftnav.polyline import path_length_m, resample
+from liftnav.robot_description import RobotDescription
 from liftnav.sim.world import World
 from tests.stack_fixture import go_to_the
 
 pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
 ROBOT = "robot1"
-ROBOT_RADIUS_M = 0.1
+ROBOT_RADIUS_M = RobotDescription().radius_m  # the stack runs with the default description
 
 
 def object_distance(world: World, label: str) -> SurfaceDistance:
@@ -67,7 +68,8 @@ def test_go_to_the_tv(mapped, demo_dataset, demo_world):
     # is flown near the fastest the limits allow for its length.
     straight_m = float(np.linalg.norm(points[-1] - points[0]))
     assert path_length_m(points) <= 1.2 * straight_m
-    bound_s = rest_to_rest_bound_s(path_length_m(points), v_max_mps=1.0, a_max_mps2=1.0)
+    robot = RobotDescription()
+    bound_s = rest_to_rest_bound_s(path_length_m(points), v_max_mps=robot.v_max_mps, a_max_mps2=robot.a_max_mps2)
     assert goal["trajectory"]["times_s"][-1] <= 1.3 * bound_s
     assert len(goal["trajectory"]["times_s"]) == len(points)
     assert np.all(np.diff(goal["trajectory"]["times_s"]) > 0)
