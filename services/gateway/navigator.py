@@ -12,8 +12,8 @@ watched and kept right, as Nav2's NavigateToPose does for a pose.
 - **Exploration.** A goal for a class the registry does not hold is `exploring`: legs go to the
   planner's next frontier (the robot looks around at each, then reports arrived), each viewpoint
   is kept so that no later frontier is looked for from there, and as soon as the lifter holds an
-  instance of the class the goal is replanned to it. When no frontier is left the goal fails
-  `not_found`, with the volume explored.
+  instance of the class the goal is replanned to it. When no frontier is left, or the last
+  STALLED_LEGS looks added almost nothing, the goal fails `not_found`, with the volume explored.
 - Progress from the robot (goal/progress) moves a goal on: executing (distance and time left)
   -> arrived; stopped without a cancel from here fails it.
 
