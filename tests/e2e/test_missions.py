@@ -24,7 +24,7 @@ from liftnav.sim.worlds import build_world
 from liftnav.stack import free_tcp_ports
 from tests.stack_fixture import until
 
-pytestmark = pytest.mark.e2e
+pytestmark = [pytest.mark.e2e, pytest.mark.flies]
 TOKEN = "missions-test-token-0123456789"
 TERMINAL = ("arrived", "failed", "canceled")
 # exploring: a robot that turns twice as fast as the default (2 rad/s, 12 deg between frames at

@@ -19,7 +19,7 @@ from liftnav.gateway_client import wait_until_lifted
 from liftnav.stack import free_tcp_ports
 from tests.stack_fixture import liftnav_up, until
 
-pytestmark = pytest.mark.e2e
+pytestmark = [pytest.mark.e2e, pytest.mark.flies]
 TOKEN = "sim-robot-test-token"
 
 
