@@ -26,8 +26,9 @@ def _supervised(entries: list[dict]) -> dict[tuple[str, int], dict]:
     return records
 
 
-def service_rows(bus: GatewayBus) -> list[ServiceOut]:
-    entries = bus.services()
+def service_rows(bus: GatewayBus, entries: list[dict] | None = None) -> list[ServiceOut]:
+    """The services table, from the bus's presence and status answers (`entries`, asked once)."""
+    entries = bus.services() if entries is None else entries
     supervised = _supervised(entries)
     rows = []
     for entry in entries:
@@ -84,17 +85,18 @@ def service_rows(bus: GatewayBus) -> list[ServiceOut]:
     return rows
 
 
-def descriptions_of(bus: GatewayBus, robot_id: str) -> dict[str, dict]:
+def descriptions_of(entries: list[dict], robot_id: str) -> dict[str, dict]:
     """service name -> the description of robot_id it uses, from the services' statuses."""
     described = {}
-    for entry in bus.services():
+    for entry in entries:
         description = entry.get("status", {}).get("robot_descriptions", {}).get(robot_id)
         if entry["alive"] and description is not None:
             described[entry["service"]] = description
     return described
 
 
-def robot_out(bus: GatewayBus, robot_id: str, services: list[ServiceOut]) -> RobotOut:
+def robot_out(bus: GatewayBus, robot_id: str, entries: list[dict]) -> RobotOut:
+    services = service_rows(bus, entries)
     pose = bus.robots()[robot_id]
     now_ns = time.time_ns()
     robot_map = bus.maps.held(robot_id)
@@ -109,7 +111,7 @@ def robot_out(bus: GatewayBus, robot_id: str, services: list[ServiceOut]) -> Rob
         map_age_s=None if map_stamp is None else round((now_ns - map_stamp) / 1e9, 3),
         map_frames_through_stamp_ns=bus.maps.frames_through_ns(robot_id),
         object_count=None if registry is None else len(registry.objects),
-        description_disagreement=disagreement(robot_id, descriptions_of(bus, robot_id)),
+        description_disagreement=disagreement(robot_id, descriptions_of(entries, robot_id)),
         services_alive=sorted({s.name for s in services if s.alive and s.robot_id in (robot_id, "*")}),
     )
 
@@ -117,14 +119,14 @@ def robot_out(bus: GatewayBus, robot_id: str, services: list[ServiceOut]) -> Rob
 @router.get("/v1/robots", response_model=list[RobotOut])
 def read_robots(bus: BusDep, principal: PrincipalDep) -> list[RobotOut]:
     """Every robot that has published a pose (and the token may see), with its map, registry and services."""
-    services = service_rows(bus)
-    return [robot_out(bus, robot_id, services) for robot_id in sorted(bus.robots()) if principal.may_touch(robot_id)]
+    entries = bus.services()  # one bus query for every robot's row
+    return [robot_out(bus, robot_id, entries) for robot_id in sorted(bus.robots()) if principal.may_touch(robot_id)]
 
 
 @router.get("/v1/robots/{robot_id}", response_model=RobotOut)
 def read_robot(robot_id: str, bus: BusDep) -> RobotOut:
     require_robot(bus, robot_id)
-    return robot_out(bus, robot_id, service_rows(bus))
+    return robot_out(bus, robot_id, bus.services())
 
 
 @router.get("/v1/services", response_model=list[ServiceOut])
