@@ -60,6 +60,17 @@ services:
       - ./deploy/zenoh/certs/planner.pem:/certs/planner.pem:ro
       - ./deploy/zenoh/certs/planner-key.pem:/certs/planner-key.pem:ro
 
+  navigator:
+    environment:
+      NAVIGATOR_ZENOH__CONNECT: *router
+      NAVIGATOR_ZENOH__TLS_ROOT_CA_CERTIFICATE: /certs/ca.pem
+      NAVIGATOR_ZENOH__TLS_CERTIFICATE: /certs/navigator.pem
+      NAVIGATOR_ZENOH__TLS_PRIVATE_KEY: /certs/navigator-key.pem
+    volumes:
+      - ./deploy/zenoh/certs/ca.pem:/certs/ca.pem:ro
+      - ./deploy/zenoh/certs/navigator.pem:/certs/navigator.pem:ro
+      - ./deploy/zenoh/certs/navigator-key.pem:/certs/navigator-key.pem:ro
+
   gateway:
     environment:
       GATEWAY_ZENOH__CONNECT: *router

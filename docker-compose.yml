@@ -2,7 +2,7 @@
 # Mapper and detector reserve a GPU; on a machine without one add the CPU override:
 #   docker compose -f docker-compose.yml -f docker-compose.cpu.yml up --build
 # A fleet: one mapper and one lifter per robot (copy both with MAPPER_ROBOT_ID / LIFTER_ROBOT_ID and
-# their data paths set to robot2); the detector, planner and gateway serve every robot.
+# their data paths set to robot2); the detector, planner, navigator and gateway serve every robot.
 # Replay a dataset into it (profile "play"), e.g. one written by `liftnav world export demo data/demo`:
 #   LIFTNAV_DATASET=./data/demo docker compose --profile play up --build
 # The gateway serves only token holders: create its tokens file first (readable by uid 10001):
@@ -70,6 +70,17 @@ services:
       PLANNER_ZENOH__MODE: client
       PLANNER_ZENOH__CONNECT: *router
 
+  navigator:  # owns each goal from acceptance to arrival; its records persist
+    build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: navigator}}
+    restart: unless-stopped
+    depends_on: [zenoh]
+    environment:
+      NAVIGATOR_ZENOH__MODE: client
+      NAVIGATOR_ZENOH__CONNECT: *router
+      NAVIGATOR_GOALS_PATH: /data/goals.sqlite
+    volumes:
+      - goals:/data
+
   gateway:
     build: {context: ., dockerfile: docker/Dockerfile, args: {SERVICE: gateway}}
     restart: unless-stopped
@@ -80,10 +91,7 @@ services:
       GATEWAY_ZENOH__MODE: client
       GATEWAY_ZENOH__CONNECT: *router
       GATEWAY_TOKENS_FILE: /run/secrets/gateway_tokens
-      GATEWAY_GOALS_PATH: /data/goals.sqlite
     secrets: [gateway_tokens]
-    volumes:
-      - goals:/data
     ports:
       - "8000:8000"
 

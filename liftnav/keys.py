@@ -49,7 +49,33 @@ def objects(robot_id: str) -> str:
 
 
 def plan(robot_id: str) -> str:
+    """Queryable: PlanRequest -> PlanReply (the planner)."""
     return f"{PREFIX}/{robot_id}/plan"
+
+
+def plan_check(robot_id: str) -> str:
+    """Queryable: TrajectoryCheck -> TrajectoryCheckReply, a trajectory against the map now (the planner)."""
+    return f"{PREFIX}/{robot_id}/plan/check"
+
+
+def navigate(robot_id: str) -> str:
+    """Queryable: NavigateRequest -> GoalReply, a new goal after its first leg (the navigator)."""
+    return f"{PREFIX}/{robot_id}/navigate"
+
+
+def navigate_cancel(robot_id: str) -> str:
+    """Queryable: GoalCancelRequest -> GoalReply (the navigator)."""
+    return f"{PREFIX}/{robot_id}/navigate/cancel"
+
+
+def goals(robot_id: str) -> str:
+    """Queryable: the robot's GoalRecords, oldest first (the navigator)."""
+    return f"{PREFIX}/{robot_id}/goals"
+
+
+def goal_state(robot_id: str) -> str:
+    """Pub/sub: a goal's GoalRecord, on every change (the navigator)."""
+    return f"{PREFIX}/{robot_id}/goal/state"
 
 
 def goal_progress(robot_id: str) -> str:

@@ -283,9 +283,11 @@ class PlanRequest(Message):
     `goal_mode="explore"` needs no goal: the planner picks the next frontier to look around at
     (services/planner/frontiers.py): one within `explore_band_world_m` (z from, to), its viewpoint
     not near one already `visited_world_m`. A robot in motion is planned for from its
-    velocity `start_velocity_world_mps`: the trajectory starts at that speed."""
+    velocity `start_velocity_world_mps`: the trajectory starts at that speed. `start_stamp_ns`,
+    the stamp of the pose the start is from: a start the map blocks because it has not yet
+    fused that pose (and cleared the body there) is planned again once it has."""
 
-    SCHEMA: ClassVar[str] = "liftnav.PlanRequest/1"
+    SCHEMA: ClassVar[str] = "liftnav.PlanRequest/2"
     robot_id: Id
     request_id: Annotated[str, Field(min_length=1, max_length=64)]
     start_world_m: Vec3
@@ -297,6 +299,7 @@ class PlanRequest(Message):
     start_velocity_world_mps: Vec3 | None = None
     explore_band_world_m: tuple[FiniteFloat, FiniteFloat] | None = None
     visited_world_m: Annotated[list[Vec3], Field(max_length=1000)] = []
+    start_stamp_ns: Annotated[int, Field(ge=0)] | None = None
 
     @model_validator(mode="after")
     def _one_goal(self) -> Self:
@@ -327,6 +330,7 @@ REASON_CODES = (
     "busy",
     "internal_error",
     "no_frontier",  # an explore request: no frontier is left that the robot can reach
+    "unsafe_trajectory",  # the only path found does not keep the robot radius: never handed over
 )
 # Nav2's nav2_msgs/action/ComputePathToPose error codes for our reasons (0: none), so that a ROS 2
 # client can branch as it does on Nav2's planner server; a reason without a counterpart is UNKNOWN.
@@ -348,9 +352,11 @@ def nav2_error_code(reason: str | None) -> int:
 
 
 class PlanReply(Message):
-    """A trajectory, or a reason code with a sentence (failures travel as data)."""
+    """A trajectory, or a reason code with a sentence (failures travel as data). `ok` holds only
+    for a trajectory that keeps the robot radius from the map all along (`verified`): what the
+    planner hands over never needs refusing; a path that does not is `unsafe_trajectory`."""
 
-    SCHEMA: ClassVar[str] = "liftnav.PlanReply/2"
+    SCHEMA: ClassVar[str] = "liftnav.PlanReply/3"
     request_id: str
     ok: bool
     reason: Literal[REASON_CODES] | None = None
@@ -386,7 +392,29 @@ class PlanReply(Message):
     def _nav2_code_follows_reason(self) -> Self:
         if self.nav2_error_code != nav2_error_code(self.reason):
             raise ValueError(f"nav2_error_code {self.nav2_error_code} does not match reason {self.reason!r}")
+        if self.ok and not self.verified:
+            raise ValueError("an ok plan is a verified one: it keeps the robot radius from the map")
         return self
+
+
+class TrajectoryCheck(Message):
+    """Does the rest of a trajectory (from where the robot is) still keep the robot radius from the
+    robot's map as it is now? The planner answers with a TrajectoryCheckReply."""
+
+    SCHEMA: ClassVar[str] = "liftnav.TrajectoryCheck/1"
+    robot_id: Id
+    request_id: Annotated[str, Field(min_length=1, max_length=64)]
+    points_world_m: ArrayBlob = Field(description="(N, 3) float64, world frame, metres: the robot's position first")
+
+
+class TrajectoryCheckReply(Message):
+    SCHEMA: ClassVar[str] = "liftnav.TrajectoryCheckReply/1"
+    request_id: str
+    map_version: int = Field(description="the map checked against; -1: none yet (nothing checked)")
+    min_clearance_m: FiniteFloat | None = Field(None, description="least distance from the map's surfaces (<= 2 cm)")
+    closest_world_m: Vec3 | None = Field(None, description="where the trajectory comes closest")
+    robot_radius_m: FiniteFloat
+    keeps_radius: bool | None = Field(description="min_clearance_m keeps robot_radius_m; None: no map yet")
 
 
 class Trajectory(Message):

@@ -88,9 +88,24 @@ BUILT_IN = (
         per_robot=False,
         bus=BusUse(
             subscribes=(f"{ROBOT}/map/slices", f"{ROBOT}/objects"),
-            serves=(f"{ROBOT}/plan",),
+            serves=(f"{ROBOT}/plan", f"{ROBOT}/plan/check"),
             queries=(f"{ROBOT}/map/slices",),
         ),
+    ),
+    ServiceSpec(
+        name="navigator",
+        module="services.navigator",
+        settings="services.navigator.settings:NavigatorSettings",
+        env_prefix="NAVIGATOR_",
+        placement="CPU",
+        per_robot=False,
+        bus=BusUse(
+            publishes=(f"{ROBOT}/trajectory", f"{ROBOT}/goal/cancel", f"{ROBOT}/goal/state"),
+            subscribes=(f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices", f"{ROBOT}/goal/progress"),
+            serves=(f"{ROBOT}/navigate", f"{ROBOT}/navigate/cancel", f"{ROBOT}/goals"),
+            queries=(f"{ROBOT}/plan", f"{ROBOT}/plan/check"),
+        ),
+        state={"NAVIGATOR_GOALS_PATH": "goals.sqlite"},
     ),
     ServiceSpec(
         name="gateway",
@@ -100,11 +115,13 @@ BUILT_IN = (
         placement="CPU",
         per_robot=False,
         bus=BusUse(
-            publishes=(f"{ROBOT}/trajectory", f"{ROBOT}/goal/cancel"),
-            subscribes=(f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices", f"{ROBOT}/goal/progress"),
+            subscribes=(f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices", f"{ROBOT}/goal/state"),
             queries=(
                 f"{ROBOT}/objects",
                 f"{ROBOT}/plan",
+                f"{ROBOT}/navigate",
+                f"{ROBOT}/navigate/cancel",
+                f"{ROBOT}/goals",
                 f"{ROBOT}/map/slices",
                 f"{ROBOT}/map/snapshot",
                 f"{ROBOT}/gs/render",
@@ -113,7 +130,6 @@ BUILT_IN = (
             ),
             watches_every_service=True,
         ),
-        state={"GATEWAY_GOALS_PATH": "goals.sqlite"},
         serves_http=True,
     ),
     ServiceSpec(

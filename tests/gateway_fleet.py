@@ -1,6 +1,8 @@
-"""A fleet in this process for the gateway's routes (TestClient): what GatewayBus gives the
-handlers, held in memory instead of learnt from the bus. Plans are answered by the planner's own
-code (services.planner.replies) on a real grid, so a goal's reply is a real trajectory."""
+"""A fleet in this process for the gateway's routes (TestClient) and the navigator: what GatewayBus
+gives the handlers and NavigatorBus the navigator, held in memory instead of learnt from the bus.
+Plans and trajectory checks are answered by the planner's own code (services.planner.replies,
+trajectory_check) on a real grid, so a goal's reply is a real trajectory; goals are the real
+navigator's (services.navigator.navigator), in this process."""
 
 import contextlib
 import time
@@ -9,14 +11,29 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from liftnav.bus import BusCounters
+from liftnav.bus_queries import ServiceUnavailable
 from liftnav.distance_field import distance_to_obstacles_m
+from liftnav.goal_record import GoalCancelRequest, GoalRecord, GoalReply, NavigateRequest
 from liftnav.map_grid import RobotMap
-from liftnav.messages import MapSlices, ObjectInstance, ObjectList, PlanReply, PlanRequest, RobotPose, Trajectory
-from services.gateway.bus_client import ServiceUnavailable
+from liftnav.messages import (
+    MapSlices,
+    ObjectInstance,
+    ObjectList,
+    PlanReply,
+    PlanRequest,
+    RobotPose,
+    Trajectory,
+    TrajectoryCheck,
+    TrajectoryCheckReply,
+)
 from services.gateway.events import EventHub
+from services.navigator.goal_store import GoalStore
+from services.navigator.navigator import Navigator
+from services.navigator.settings import MissionParams
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlannerParams
 from services.planner.replies import answer
+from services.planner.trajectory_check import check_trajectory
 
 
 class HeldMaps:
@@ -54,6 +71,36 @@ class InProcessFleet:
     plans: list[PlanRequest] = field(default_factory=list)
     service_entries: list[dict] = field(default_factory=list)
     planner: PlannerParams = field(default_factory=PlannerParams)
+    mission: MissionParams = field(default_factory=MissionParams)
+    navigator: Navigator | None = None  # start_navigator()'s
+    goal_store: GoalStore | None = None
+    # per goal, its record's steps: (status, replans, frontiers visited) each time one changes
+    steps: dict[str, list[tuple[str, int, int | None]]] = field(default_factory=dict)
+
+    def statuses(self, goal_id: str) -> list[str]:
+        """The goal's statuses so far, one per step (a replan or a frontier is a step of its own)."""
+        return [status for status, _, _ in self.steps.get(goal_id, [])]
+
+    def start_navigator(self) -> Navigator:
+        self.goal_store = GoalStore(on_change=self._record_changed)
+        self.navigator = Navigator(self, self.goal_store, self.mission, plan_timeout_s=self.plan_timeout_s)
+        return self.navigator
+
+    def close(self) -> None:
+        if self.navigator is not None:
+            self.navigator.close()
+            self.goal_store.close()
+
+    def _record_changed(self, record: GoalRecord) -> None:  # as GatewayBus hears keys.goal_state
+        step = (str(record.status), record.replans, record.frontiers_visited)
+        steps = self.steps.setdefault(record.goal_id, [])
+        if not steps or steps[-1] != step:
+            steps.append(step)
+        self.on_goal(record)
+        self.events.publish("goal", record.model_dump(mode="json"))
+
+    def on_goal(self, record: GoalRecord) -> None:
+        """The app's (its plan metrics), as on GatewayBus."""
 
     # What the bus would have brought (each also an event, as GatewayBus publishes them).
     def service_up(self, name: str, status: dict) -> None:
@@ -91,6 +138,26 @@ class InProcessFleet:
     def state_of(self, robot_id: str) -> tuple[np.ndarray, np.ndarray | None, int]:
         pose = self.poses[robot_id]  # this fleet's robots stand still
         return np.asarray(pose.world_from_base)[:3, 3], np.zeros(3), pose.stamp_ns
+
+    def wait_at_rest(self, robot_id: str, *, timeout_s: float) -> bool:
+        return True  # this fleet's robots stand still
+
+    def map_version(self, robot_id: str) -> int | None:
+        robot_map = self.maps.get(robot_id)
+        return None if robot_map is None else robot_map.version
+
+    def check(self, request: TrajectoryCheck) -> TrajectoryCheckReply:
+        return check_trajectory(request, self.maps.get(request.robot_id), self.planner.grid.robot_radius_m)
+
+    # The navigator's queries, as GatewayBus makes them.
+    def navigate(self, request: NavigateRequest) -> GoalReply:
+        return self.navigator.navigate(request)
+
+    def cancel_goal(self, robot_id: str, goal_id: str) -> GoalReply:
+        return self.navigator.cancel(GoalCancelRequest(robot_id=robot_id, goal_id=goal_id))
+
+    def goals(self, robot_id: str, *, goal_id: str | None = None) -> list[GoalRecord]:
+        return [g for g in self.goal_store.for_robot(robot_id) if goal_id is None or g.goal_id == goal_id]
 
     def registry(self, robot_id: str) -> ObjectList | None:
         return self.registries.get(robot_id)
@@ -139,13 +206,15 @@ class PlannerDown(InProcessFleet):
 
 @contextlib.contextmanager
 def app_client(fleet: InProcessFleet, settings):
-    """The gateway's app on this fleet, in a TestClient; its navigator and goal store closed after."""
+    """The gateway's app on this fleet (its navigator started), in a TestClient; closed after."""
     from fastapi.testclient import TestClient
 
     from services.gateway.app import create_app
 
+    fleet.start_navigator()
     app = create_app(settings, fleet)
-    with TestClient(app) as client:
-        yield client
-    app.state.navigator.close()
-    app.state.goals.close()
+    try:
+        with TestClient(app) as client:
+            yield client
+    finally:
+        fleet.close()

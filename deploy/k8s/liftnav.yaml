@@ -93,48 +93,79 @@ data:
     : [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/objects\"\n        ]\n      },\n      {\n      \
     \  \"id\": \"planner-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n \
     \         \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\"\
-    ,\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/@status/planner/*\"\n        ]\n\
-    \      },\n      {\n        \"id\": \"planner-egress-query\",\n        \"messages\": [\n          \"query\"\n        ],\n\
-    \        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/@status/planner/*\"\n        ]\n      },\n      {\n        \"\
-    id\": \"planner-ingress-query\",\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n   \
-    \       \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\
-    \n        ]\n      },\n      {\n        \"id\": \"planner-egress-declare_queryable-reply\",\n        \"messages\": [\n\
-    \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"egress\"\n     \
-    \   ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\n        ]\n\
-    \      },\n      {\n        \"id\": \"planner-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\
+    ,\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\",\n          \"liftnav/v1/@status/planner/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"planner-egress-query\",\n        \"messages\": [\n          \"query\"\
+    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\",\n          \"liftnav/v1/@status/planner/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"planner-ingress-query\",\n        \"messages\": [\n          \"query\"\
     \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
-    key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n        ]\n      },\n      {\n        \"id\": \"planner-ingress-liveliness_query\"\
-    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"planner-egress-liveliness_token\",\n        \"messages\": [\n       \
-    \   \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\":\
-    \ \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n        ]\n      },\n      {\n    \
-    \    \"id\": \"gateway-ingress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n\
-    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\"\
-    ,\n          \"liftnav/v1/*/goal/cancel\"\n        ]\n      },\n      {\n        \"id\": \"gateway-egress-declare_subscriber\"\
-    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\",\n  \
-    \        \"liftnav/v1/*/goal/cancel\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_subscriber\"\
+    key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\n        ]\n      },\n      {\n        \"id\": \"planner-egress-declare_queryable-reply\"\
+    ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
+    \          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\
+    \n        ]\n      },\n      {\n        \"id\": \"planner-ingress-liveliness_token\",\n        \"messages\": [\n     \
+    \     \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n        ]\n      },\n      {\n    \
+    \    \"id\": \"planner-ingress-liveliness_query\",\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n\
+    \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
+    \          \"liftnav/v1/@alive/planner/*\"\n        ]\n      },\n      {\n        \"id\": \"planner-egress-liveliness_token\"\
+    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n \
+    \       ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"navigator-ingress-put\",\n        \"messages\": [\n          \"put\"\n\
+    \        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/goal/cancel\",\n          \"liftnav/v1/*/goal/state\"\
+    \n        ]\n      },\n      {\n        \"id\": \"navigator-egress-declare_subscriber\",\n        \"messages\": [\n  \
+    \        \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/goal/cancel\"\
+    ,\n          \"liftnav/v1/*/goal/state\"\n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-declare_subscriber\"\
     ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
     \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n        \
     \  \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/progress\"\n     \
-    \   ]\n      },\n      {\n        \"id\": \"gateway-egress-put\",\n        \"messages\": [\n          \"put\"\n      \
-    \  ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    \   ]\n      },\n      {\n        \"id\": \"navigator-egress-put\",\n        \"messages\": [\n          \"put\"\n    \
+    \    ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
     : [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n \
-    \         \"liftnav/v1/*/goal/progress\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_queryable-reply\"\
+    \         \"liftnav/v1/*/goal/progress\"\n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-declare_queryable-reply\"\
     ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
-    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\
-    \n        ]\n      },\n      {\n        \"id\": \"gateway-egress-query\",\n        \"messages\": [\n          \"query\"\
+    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/navigate\"\
+    ,\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/@status/navigator/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"navigator-egress-query\",\n        \"messages\": [\n          \"query\"\
     \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/navigate\",\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\"\
+    ,\n          \"liftnav/v1/@status/navigator/*\"\n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-query\"\
+    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n\
+    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\"\
+    \n        ]\n      },\n      {\n        \"id\": \"navigator-egress-declare_queryable-reply\",\n        \"messages\": [\n\
+    \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"egress\"\n     \
+    \   ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\"\
+    \n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-liveliness_token\",\n        \"messages\": [\n   \
+    \       \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/navigator/*\"\n        ]\n      },\n      {\n  \
+    \      \"id\": \"navigator-ingress-liveliness_query\",\n        \"messages\": [\n          \"liveliness_query\"\n    \
+    \    ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/@alive/navigator/*\"\n        ]\n      },\n      {\n        \"id\": \"navigator-egress-liveliness_token\"\
+    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n \
+    \       ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/navigator/*\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_subscriber\",\n        \"messages\": [\n    \
+    \      \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n      \
+    \    \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/state\"\n        ]\n      },\n      {\n        \"id\"\
+    : \"gateway-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"\
+    egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n\
+    \          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/state\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_queryable-reply\",\n        \"messages\": [\n\
+    \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n    \
+    \    ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\n  \
+    \      ]\n      },\n      {\n        \"id\": \"gateway-egress-query\",\n        \"messages\": [\n          \"query\"\n\
+    \        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
     : [\n          \"liftnav/v1/@status/gateway/*\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-query\"\
     ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n\
     \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/plan\"\
+    ,\n          \"liftnav/v1/*/navigate\",\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\"\
     ,\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/gs/render\"\
     ,\n          \"liftnav/v1/*/gs/ply\",\n          \"liftnav/v1/@status/**\"\n        ]\n      },\n      {\n        \"id\"\
     : \"gateway-egress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n          \"\
     reply\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n    \
-    \    \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/map/slices\"\
+    \    \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/navigate\"\
+    ,\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/*/map/slices\"\
     ,\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/gs/render\",\n          \"liftnav/v1/*/gs/ply\"\
     ,\n          \"liftnav/v1/@status/**\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-liveliness_token\"\
     ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
@@ -212,8 +243,9 @@ data:
     mapper\",\n        \"cert_common_names\": [\n          \"mapper\"\n        ]\n      },\n      {\n        \"id\": \"detector\"\
     ,\n        \"cert_common_names\": [\n          \"detector\"\n        ]\n      },\n      {\n        \"id\": \"lifter\"\
     ,\n        \"cert_common_names\": [\n          \"lifter\"\n        ]\n      },\n      {\n        \"id\": \"planner\",\n\
-    \        \"cert_common_names\": [\n          \"planner\"\n        ]\n      },\n      {\n        \"id\": \"gateway\",\n\
-    \        \"cert_common_names\": [\n          \"gateway\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge\"\
+    \        \"cert_common_names\": [\n          \"planner\"\n        ]\n      },\n      {\n        \"id\": \"navigator\"\
+    ,\n        \"cert_common_names\": [\n          \"navigator\"\n        ]\n      },\n      {\n        \"id\": \"gateway\"\
+    ,\n        \"cert_common_names\": [\n          \"gateway\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge\"\
     ,\n        \"cert_common_names\": [\n          \"ros2bridge\"\n        ]\n      },\n      {\n        \"id\": \"splatter\"\
     ,\n        \"cert_common_names\": [\n          \"splatter\"\n        ]\n      },\n      {\n        \"id\": \"player\"\
     ,\n        \"cert_common_names\": [\n          \"player\"\n        ]\n      }\n    ],\n    \"policies\": [\n      {\n\
@@ -234,17 +266,21 @@ data:
     \    \"planner-ingress-declare_queryable-reply\",\n          \"planner-egress-query\",\n          \"planner-ingress-query\"\
     ,\n          \"planner-egress-declare_queryable-reply\",\n          \"planner-ingress-liveliness_token\",\n          \"\
     planner-ingress-liveliness_query\",\n          \"planner-egress-liveliness_token\"\n        ],\n        \"subjects\":\
-    \ [\n          \"planner\"\n        ]\n      },\n      {\n        \"id\": \"gateway\",\n        \"rules\": [\n       \
-    \   \"gateway-ingress-put\",\n          \"gateway-egress-declare_subscriber\",\n          \"gateway-ingress-declare_subscriber\"\
-    ,\n          \"gateway-egress-put\",\n          \"gateway-ingress-declare_queryable-reply\",\n          \"gateway-egress-query\"\
-    ,\n          \"gateway-ingress-query\",\n          \"gateway-egress-declare_queryable-reply\",\n          \"gateway-ingress-liveliness_token\"\
-    ,\n          \"gateway-ingress-liveliness_query\",\n          \"gateway-egress-liveliness_token\"\n        ],\n      \
-    \  \"subjects\": [\n          \"gateway\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge\",\n        \"rules\"\
-    : [\n          \"ros2bridge-ingress-put\",\n          \"ros2bridge-egress-declare_subscriber\",\n          \"ros2bridge-ingress-declare_subscriber\"\
-    ,\n          \"ros2bridge-egress-put\",\n          \"ros2bridge-ingress-declare_queryable-reply\",\n          \"ros2bridge-egress-query\"\
-    ,\n          \"ros2bridge-ingress-liveliness_token\",\n          \"ros2bridge-ingress-liveliness_query\",\n          \"\
-    ros2bridge-egress-liveliness_token\"\n        ],\n        \"subjects\": [\n          \"ros2bridge\"\n        ]\n     \
-    \ },\n      {\n        \"id\": \"splatter\",\n        \"rules\": [\n          \"splatter-ingress-declare_subscriber\"\
+    \ [\n          \"planner\"\n        ]\n      },\n      {\n        \"id\": \"navigator\",\n        \"rules\": [\n     \
+    \     \"navigator-ingress-put\",\n          \"navigator-egress-declare_subscriber\",\n          \"navigator-ingress-declare_subscriber\"\
+    ,\n          \"navigator-egress-put\",\n          \"navigator-ingress-declare_queryable-reply\",\n          \"navigator-egress-query\"\
+    ,\n          \"navigator-ingress-query\",\n          \"navigator-egress-declare_queryable-reply\",\n          \"navigator-ingress-liveliness_token\"\
+    ,\n          \"navigator-ingress-liveliness_query\",\n          \"navigator-egress-liveliness_token\"\n        ],\n  \
+    \      \"subjects\": [\n          \"navigator\"\n        ]\n      },\n      {\n        \"id\": \"gateway\",\n        \"\
+    rules\": [\n          \"gateway-ingress-declare_subscriber\",\n          \"gateway-egress-put\",\n          \"gateway-ingress-declare_queryable-reply\"\
+    ,\n          \"gateway-egress-query\",\n          \"gateway-ingress-query\",\n          \"gateway-egress-declare_queryable-reply\"\
+    ,\n          \"gateway-ingress-liveliness_token\",\n          \"gateway-ingress-liveliness_query\",\n          \"gateway-egress-liveliness_token\"\
+    \n        ],\n        \"subjects\": [\n          \"gateway\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge\"\
+    ,\n        \"rules\": [\n          \"ros2bridge-ingress-put\",\n          \"ros2bridge-egress-declare_subscriber\",\n\
+    \          \"ros2bridge-ingress-declare_subscriber\",\n          \"ros2bridge-egress-put\",\n          \"ros2bridge-ingress-declare_queryable-reply\"\
+    ,\n          \"ros2bridge-egress-query\",\n          \"ros2bridge-ingress-liveliness_token\",\n          \"ros2bridge-ingress-liveliness_query\"\
+    ,\n          \"ros2bridge-egress-liveliness_token\"\n        ],\n        \"subjects\": [\n          \"ros2bridge\"\n \
+    \       ]\n      },\n      {\n        \"id\": \"splatter\",\n        \"rules\": [\n          \"splatter-ingress-declare_subscriber\"\
     ,\n          \"splatter-egress-put\",\n          \"splatter-ingress-declare_queryable-reply\",\n          \"splatter-egress-query\"\
     ,\n          \"splatter-ingress-liveliness_token\",\n          \"splatter-ingress-liveliness_query\",\n          \"splatter-egress-liveliness_token\"\
     \n        ],\n        \"subjects\": [\n          \"splatter\"\n        ]\n      },\n      {\n        \"id\": \"player\"\
@@ -862,6 +898,96 @@ spec:
 apiVersion: apps/v1
 kind: Deployment
 metadata:
+  name: navigator
+  labels: &id001
+    app.kubernetes.io/name: navigator
+    app.kubernetes.io/part-of: liftnav
+spec:
+  replicas: 1
+  selector:
+    matchLabels: *id001
+  template:
+    metadata:
+      labels: *id001
+    spec:
+      containers:
+      - name: navigator
+        image: liftnav/navigator:latest
+        env:
+        - name: NAVIGATOR_ZENOH__MODE
+          value: client
+        - name: NAVIGATOR_ZENOH__CONNECT
+          value: '["tls/zenohd:7447"]'
+        - name: NAVIGATOR_ZENOH__TLS_ROOT_CA_CERTIFICATE
+          value: /certs/ca.pem
+        - name: NAVIGATOR_ZENOH__TLS_CERTIFICATE
+          value: /certs/navigator.pem
+        - name: NAVIGATOR_ZENOH__TLS_PRIVATE_KEY
+          value: /certs/navigator-key.pem
+        - name: NAVIGATOR_GOALS_PATH
+          value: /data/goals.sqlite
+        envFrom:
+        - configMapRef:
+            name: liftnav-navigator-settings
+            optional: true
+        volumeMounts:
+        - name: certs
+          mountPath: /certs
+          readOnly: true
+        - name: state
+          mountPath: /data
+        resources:
+          requests:
+            cpu: 500m
+            memory: 1Gi
+        livenessProbe:
+          exec:
+            command:
+            - python
+            - -m
+            - liftnav.healthcheck
+            - navigator
+          initialDelaySeconds: 30
+          periodSeconds: 15
+          timeoutSeconds: 5
+        securityContext:
+          runAsNonRoot: true
+          runAsUser: 10001
+          allowPrivilegeEscalation: false
+      volumes:
+      - name: certs
+        secret:
+          secretName: liftnav-zenoh-certs
+          items:
+          - key: ca.pem
+            path: ca.pem
+          - key: navigator.pem
+            path: navigator.pem
+          - key: navigator-key.pem
+            path: navigator-key.pem
+      - name: state
+        persistentVolumeClaim:
+          claimName: navigator-state
+      securityContext:
+        fsGroup: 10001
+---
+apiVersion: v1
+kind: PersistentVolumeClaim
+metadata:
+  name: navigator-state
+  labels:
+    app.kubernetes.io/name: navigator
+    app.kubernetes.io/part-of: liftnav
+spec:
+  accessModes:
+  - ReadWriteOnce
+  resources:
+    requests:
+      storage: 5Gi
+---
+apiVersion: apps/v1
+kind: Deployment
+metadata:
   name: gateway
   labels: &id001
     app.kubernetes.io/name: gateway
@@ -888,8 +1014,6 @@ spec:
           value: /certs/gateway.pem
         - name: GATEWAY_ZENOH__TLS_PRIVATE_KEY
           value: /certs/gateway-key.pem
-        - name: GATEWAY_GOALS_PATH
-          value: /data/goals.sqlite
         - name: GATEWAY_HOST
           value: 0.0.0.0
         - name: GATEWAY_TOKENS_FILE
@@ -902,8 +1026,6 @@ spec:
         - name: certs
           mountPath: /certs
           readOnly: true
-        - name: state
-          mountPath: /data
         - name: tokens
           mountPath: /run/secrets/gateway
           readOnly: true
@@ -944,28 +1066,11 @@ spec:
             path: gateway.pem
           - key: gateway-key.pem
             path: gateway-key.pem
-      - name: state
-        persistentVolumeClaim:
-          claimName: gateway-state
       - name: tokens
         secret:
           secretName: liftnav-gateway-tokens
       securityContext:
         fsGroup: 10001
----
-apiVersion: v1
-kind: PersistentVolumeClaim
-metadata:
-  name: gateway-state
-  labels:
-    app.kubernetes.io/name: gateway
-    app.kubernetes.io/part-of: liftnav
-spec:
-  accessModes:
-  - ReadWriteOnce
-  resources:
-    requests:
-      storage: 5Gi
 ---
 apiVersion: v1
 kind: Service

@@ -8,7 +8,7 @@
 set -euo pipefail
 out=${1:-deploy/zenoh/certs}
 names=${2:-zenoh,localhost}
-clients=(mapper detector lifter planner gateway ros2bridge splatter player)
+clients=(mapper detector lifter planner navigator gateway ros2bridge splatter player)
 days=825
 mkdir -p "$out"
 cd "$out"

@@ -13,9 +13,7 @@ from services.gateway.auth import Authorizer, authorize
 from services.gateway.bus_client import GatewayBus, ServiceTimeout, ServiceUnavailable
 from services.gateway.class_matcher import ClassMatcher
 from services.gateway.deps import BusDep
-from services.gateway.goal_store import GoalStore, GoalStoreError
 from services.gateway.limits import BodyLimit
-from services.gateway.navigator import Navigator
 from services.gateway.settings import GatewaySettings
 
 
@@ -28,21 +26,9 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
     )
     app.state.settings, app.state.bus, app.state.events = settings, bus, bus.events
     app.state.authorizer = Authorizer(settings.grants(), enabled=not settings.auth_disabled)
-    app.state.goals = GoalStore(
-        max_goals=settings.max_goals,
-        path=settings.goals_path,
-        on_change=lambda goal: bus.events.publish("goal", goal.model_dump()),
-    )
     app.state.class_matcher = ClassMatcher(enabled=settings.phrase_model)
     app.state.metrics = metrics.GatewayMetrics(bus)
-    app.state.navigator = Navigator(
-        bus,
-        app.state.goals,
-        observe_plan=lambda planner, outcome, seconds: app.state.metrics.plans.labels(planner, outcome).observe(
-            seconds
-        ),
-    )
-    bus.on_goal_progress = app.state.navigator.on_progress
+    bus.on_goal = app.state.metrics.observe_goal
     app.state.metrics.install(app)
     for module in (goals, objects, fleet, maps, views, events, metrics):
         app.include_router(module.router, dependencies=[Depends(authorize)])
@@ -63,11 +49,6 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
             return JSONResponse(status_code=504, content={"detail": detail})
         detail = f"{exc}; it may be starting or down, try again shortly."
         return JSONResponse(status_code=503, content={"detail": detail})
-
-    @app.exception_handler(GoalStoreError)  # the goal store's disk: read-only, full
-    async def goal_store_failed(_request: Request, exc: GoalStoreError) -> JSONResponse:
-        detail = f"{exc}; the goal was not planned. Free disk space or make the file writable, then send it again."
-        return JSONResponse(status_code=507, content={"detail": detail})
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:

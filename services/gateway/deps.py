@@ -1,11 +1,10 @@
-"""FastAPI dependencies: the bus client, the goal store and settings, injectable for tests."""
+"""FastAPI dependencies: the bus client and settings, injectable for tests."""
 
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request
 
 from services.gateway.bus_client import GatewayBus
-from services.gateway.goal_store import GoalStore
 from services.gateway.settings import GatewaySettings
 
 
@@ -13,16 +12,11 @@ def get_bus(request: Request) -> GatewayBus:
     return request.app.state.bus
 
 
-def get_goals(request: Request) -> GoalStore:
-    return request.app.state.goals
-
-
 def get_settings(request: Request) -> GatewaySettings:
     return request.app.state.settings
 
 
 BusDep = Annotated[GatewayBus, Depends(get_bus)]
-GoalsDep = Annotated[GoalStore, Depends(get_goals)]
 SettingsDep = Annotated[GatewaySettings, Depends(get_settings)]
 
 

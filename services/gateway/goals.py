@@ -1,13 +1,9 @@
-"""/v1/robots/{robot_id}/goals: semantic goals ("go to the tv"), object ids or positions,
-planned through the planner's bus queryable. A goal moves accepted -> planning -> succeeded |
-failed (reason code + sentence, and Nav2's code for it); the reply carries the trajectory. Only a
-trajectory the planner verified (it keeps the robot radius from the map all along) succeeds and
-is published to the robot; any other is `unsafe_trajectory`. A robot that flies its trajectories
-(the simulator) publishes its progress, and the goal goes on: succeeded -> executing (distance
-and time left, replans) -> arrived; a query for a class not seen yet explores for it (exploring
--> executing -> arrived, or failed not_found). The navigator (navigator.py) keeps each goal going
-after its first plan. A cancel tells the robot to brake where it is, and a new goal replaces the
-one it flies (canceled, the new one planned from where the robot comes to rest)."""
+"""/v1/robots/{robot_id}/goals: semantic goals ("go to the tv"), object ids or positions. The
+gateway resolves what a goal names (a phrase to a class and an instance of it, from the lifter's
+registry); the navigator (services/navigator) owns the goal from there, and its record is the
+reply: accepted -> planning -> handed_over (the planner's verified trajectory published to the
+robot) -> executing -> arrived, or exploring for a class not seen yet, or failed (reason code +
+sentence, and Nav2's code for it) or canceled (liftnav/goal_record.py has the state machine)."""
 
 import logging
 from typing import Annotated
@@ -15,18 +11,23 @@ from typing import Annotated
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query, Request
 
+from liftnav.bus_queries import QueryRefused, ServiceUnavailable
+from liftnav.goal_record import REFUSALS, GoalRecord, GoalReply, GoalState, NavigateRequest, Resolution, Target
 from liftnav.messages import ObjectInstance, PlanRequest
 from liftnav.polyline import path_length_m
-from services.gateway.bus_client import GatewayBus, QueryRefused, ServiceUnavailable
+from services.gateway.bus_client import GatewayBus
 from services.gateway.class_matcher import MIN_SIMILARITY, ClassMatcher, PhraseModelUnavailable
-from services.gateway.deps import BusDep, GoalsDep, require_robot
+from services.gateway.deps import BusDep, require_robot
 from services.gateway.instance_choice import NoSuchInstance, RouteLength, Undecided, box_distance_m, choose_instance
-from services.gateway.navigator import ACTIVE, TERMINAL, Navigator, known_labels
 from services.gateway.phrases import parse_phrase, resolve_label
-from services.gateway.schemas import GoalCreate, GoalOut, Resolution, Target, TrajectoryRecord
+from services.gateway.schemas import GoalCreate, TrajectoryRecord
 
 router = APIRouter(prefix="/v1/robots", tags=["goals"])
 log = logging.getLogger(__name__)
+
+
+def known_labels(objects: list[ObjectInstance]) -> str:
+    return ", ".join(sorted({o.label for o in objects})) or "none yet"
 
 
 def _class_of(matcher: ClassMatcher, text: str, objects: list[ObjectInstance], query: str, robot_id: str):
@@ -131,110 +132,106 @@ def _target_object(
     return choice.instance, None, resolution
 
 
-def _check_in_map(bus: GatewayBus, robot_id: str, position: list[float]) -> None:
-    robot_map = bus.maps.get(robot_id)
-    if robot_map is None:
-        return  # the planner answers no_map, recorded with the goal
-    low, high = robot_map.extent_world_m()
-    if np.any(np.asarray(position) < low) or np.any(np.asarray(position) >= high):
-        spans = ", ".join(f"{axis} {a:.2f} to {b:.2f}" for axis, a, b in zip("xyz", low, high))
-        raise HTTPException(422, f"position {position} is outside the map of {robot_id}, which spans {spans} m.")
+# a first leg's outcome that is the request's or the bus's fault, not the goal's: the HTTP status it answers
+FIRST_PLAN_STATUS = {"busy": 429, "planner_unavailable": 503, "timeout": 504, "planner_refused": 502}
 
 
-@router.post("/{robot_id}/goals", status_code=201, response_model=GoalOut)
-def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, goals: GoalsDep, request: Request) -> GoalOut:
-    """Plan from the robot's current pose to the goal; the reply holds the outcome. A query for a
-    class not seen yet is `exploring`: the robot looks for it frontier by frontier."""
+def _reply_record(reply: GoalReply) -> GoalRecord:
+    """The record a navigator's reply holds; its refusal as the HTTP error it stands for."""
+    if reply.refusal is not None:
+        raise HTTPException(REFUSALS[reply.refusal], f"{reply.message}.")
+    return reply.record
+
+
+def _first_plan_error(goal: GoalRecord, position_given: bool) -> HTTPException | None:
+    """The HTTP error a goal whose first leg failed for the bus's or the request's sake answers
+    (its record is kept, failed); None for an outcome that is the goal's own (201)."""
+    if goal.status != GoalState.FAILED:
+        return None
+    if goal.reason == "goal_outside_map" and position_given:
+        return HTTPException(422, f"{goal.message}.")
+    code = FIRST_PLAN_STATUS.get(goal.reason)
+    if code is None:
+        return None
+    if code == 502:
+        return HTTPException(502, f"the planner refused the plan request: {goal.message}. Check that the navigator "
+                                  "and the planner run the same LiftNav version.")  # fmt: skip
+    if code == 503:
+        return HTTPException(503, f"{goal.message}; it may be starting or down, try again shortly.")
+    if code == 504:
+        return HTTPException(504, f"{goal.message}; it is on the bus but busy or stuck, try again shortly "
+                                  "(a goal: perhaps a nearer one).")  # fmt: skip
+    return HTTPException(429, f"{goal.message}.", headers={"Retry-After": "1"})
+
+
+@router.post("/{robot_id}/goals", status_code=201, response_model=GoalRecord)
+def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, request: Request) -> GoalRecord:
+    """A new goal, after its first leg: the navigator plans from the robot's current pose (a
+    goal the robot was under way on is canceled first) and hands the trajectory to the robot
+    (`handed_over`). A query for a class not seen yet is `exploring`: the robot looks for it
+    frontier by frontier. The record says what the planner answered."""
     require_robot(bus, robot_id)
-    navigator: Navigator = request.app.state.navigator
-    if body.position is not None:
-        _check_in_map(bus, robot_id, body.position)
     start = bus.position_of(robot_id)
     matcher = request.app.state.class_matcher
     target_object, explore_for, resolution = _target_object(bus, matcher, robot_id, body, start)
     position = body.position if target_object is None else list(target_object.centroid_world_m)
-    goal = goals.create(robot_id, body.query)
-    with navigator.robot_lock(robot_id):
-        if _replace_active_goals(bus, navigator, robot_id, goal.goal_id):
-            start = bus.position_of(robot_id)  # where it came to rest: a trajectory starts at rest
-        target = Target(
-            object_id=None if target_object is None else target_object.id,
-            label=explore_for if target_object is None else target_object.label,
-            position=position,
-        )
-        goal = goal.model_copy(update={"status": "planning", "target": target, "resolution": resolution})
-        goals.save(goal)
-        common = dict(
-            robot_id=robot_id, request_id=goal.goal_id, start_world_m=tuple(start), timeout_s=bus.plan_timeout_s
-        )
-        if explore_for is not None:
-            band = navigator.explore_band_world_m(robot_id)
-            plan_request = PlanRequest(goal_mode="explore", explore_band_world_m=band, **common)
-        else:
-            plan_request = PlanRequest(
-                goal_world_m=tuple(position), goal_object=target_object, goal_mode=body.goal_mode, **common
-            )
-        try:
-            goal = navigator.first_plan(goal, plan_request, target=target_object, label=explore_for)
-        except QueryRefused as exc:  # the planner refused the request the gateway built: versions disagree
-            raise HTTPException(502, f"the planner refused the plan request: {exc}. Check that the gateway and the "
-                                     "planner run the same LiftNav version.") from exc  # fmt: skip
-    if goal.reason == "busy":  # back-pressure: the goal is refused, not failed
-        raise HTTPException(429, f"{goal.message}.", headers={"Retry-After": "1"})
+    target = Target(
+        object_id=None if target_object is None else target_object.id,
+        label=explore_for if target_object is None else target_object.label,
+        position=position,
+    )
+    navigate = NavigateRequest(
+        robot_id=robot_id,
+        query=body.query,
+        goal_object=target_object,
+        position=None if target_object is not None or explore_for is not None else tuple(body.position),
+        explore_for=explore_for,
+        goal_mode=body.goal_mode,
+        target=target,
+        resolution=resolution,
+    )
+    try:
+        goal = _reply_record(bus.navigate(navigate))
+    except QueryRefused as exc:  # the navigator refused the request the gateway built: versions disagree
+        raise HTTPException(502, f"the navigator refused the goal: {exc}. Check that the gateway and the "
+                                 "navigator run the same LiftNav version.") from exc  # fmt: skip
+    error = _first_plan_error(goal, body.position is not None)
+    if error is not None:
+        raise error
     return goal
 
 
-@router.get("/{robot_id}/goals", response_model=list[GoalOut])
-def read_goals(robot_id: str, goals: GoalsDep) -> list[GoalOut]:
-    return goals.for_robot(robot_id)
+@router.get("/{robot_id}/goals", response_model=list[GoalRecord])
+def read_goals(robot_id: str, bus: BusDep) -> list[GoalRecord]:
+    """The robot's goals, oldest first, as the navigator records them."""
+    return bus.goals(robot_id)
 
 
-@router.get("/{robot_id}/goals/{goal_id}", response_model=GoalOut)
-def read_goal(robot_id: str, goal_id: str, goals: GoalsDep) -> GoalOut:
-    goal = goals.get(goal_id)
-    if goal is None or goal.robot_id != robot_id:
+@router.get("/{robot_id}/goals/{goal_id}", response_model=GoalRecord)
+def read_goal(robot_id: str, goal_id: str, bus: BusDep) -> GoalRecord:
+    goals = bus.goals(robot_id, goal_id=goal_id)
+    if not goals:
         raise HTTPException(404, f"robot {robot_id!r} has no goal {goal_id!r}.")
-    return goal
+    return goals[0]
 
 
-BRAKE_WAIT_S = 3.0  # a replaced goal's robot brakes from v_max within v_max / a_max (1 s), poses lag
-
-
-def _replace_active_goals(bus: GatewayBus, navigator: Navigator, robot_id: str, new_goal_id: str) -> bool:
-    """A new goal replaces the one the robot flies: that one is canceled (the robot brakes) and the
-    new one is planned from where it comes to rest. True when there was one."""
-    replaced = navigator.replace_active(robot_id, new_goal_id)
-    if replaced and not bus.wait_at_rest(robot_id, timeout_s=BRAKE_WAIT_S):
-        log.warning("robot %s did not come to rest within %.0f s of its goal's cancel; planning goal %s from its "
-                    "last pose", robot_id, BRAKE_WAIT_S, new_goal_id)  # fmt: skip
-    return bool(replaced)
-
-
-@router.post("/{robot_id}/goals/{goal_id}/cancel", response_model=GoalOut)
-def cancel_goal(robot_id: str, goal_id: str, goals: GoalsDep, bus: BusDep, request: Request) -> GoalOut:
-    """Cancels a goal that is accepted, planning, succeeded, executing or exploring (the robot is
-    told to brake where it is); an arrived, failed or canceled goal answers 409."""
-    goal = read_goal(robot_id, goal_id, goals)
-    if goal.status in TERMINAL:
-        raise HTTPException(409, f"goal {goal_id!r} is already {goal.status}; there is nothing to cancel.")
-    request.app.state.navigator.cancel(goal_id)
-    if goal.status in ACTIVE:
-        bus.publish_cancel(robot_id, goal_id)
-    goal = goal.model_copy(update={"status": "canceled", "message": f"canceled after {goal.status}"})
-    goals.save(goal)
-    return goal
+@router.post("/{robot_id}/goals/{goal_id}/cancel", response_model=GoalRecord)
+def cancel_goal(robot_id: str, goal_id: str, bus: BusDep) -> GoalRecord:
+    """Cancels a goal that has not ended (a robot under way on it is told to brake where it is);
+    an arrived, failed or canceled goal answers 409."""
+    return _reply_record(bus.cancel_goal(robot_id, goal_id))
 
 
 @router.get("/{robot_id}/trajectories", response_model=list[TrajectoryRecord])
 def read_trajectories(
-    robot_id: str, goals: GoalsDep, limit: Annotated[int, Query(ge=1, le=1000)] = 20
+    robot_id: str, bus: BusDep, limit: Annotated[int, Query(ge=1, le=1000)] = 20
 ) -> list[TrajectoryRecord]:
     """The robot's planned trajectories, newest first (its current one first)."""
     records = [
         TrajectoryRecord(
             goal_id=g.goal_id, status=g.status, planner=g.planner, created_ns=g.created_ns, trajectory=g.trajectory
         )
-        for g in reversed(goals.for_robot(robot_id))
+        for g in reversed(bus.goals(robot_id))
         if g.trajectory is not None
     ]
     return records[:limit]

@@ -45,18 +45,18 @@ def read_map_png(
     z_m: Annotated[
         float | None,
         Query(
-            ge=-100, le=100, description="height of the slice, world frame, metres (default: the robot's mean height)"
+            ge=-100, le=100, description="height of the slice, world frame, metres (default: the robot's height now)"
         ),
     ] = None,
     pixels_per_cell: Annotated[int, Query(ge=1, le=16)] = 4,
 ) -> Response:
-    """The map's z-slice at z_m (by default at the mean height the robot has flown, within the map)
+    """The map's z-slice at z_m (by default at the height the robot flies at now, within the map)
     as a PNG; the image's lower-left corner is the map origin; X-Slice-Z-M says which height."""
     robot_map = _map_of(bus, robot_id)
     bottom = robot_map.origin_world_m[2]
     if z_m is None:
         top = bottom + (robot_map.states.shape[2] - 0.5) * robot_map.cell_size_m
-        z_m = float(np.clip(bus.mean_height_m(robot_id), bottom + 0.5 * robot_map.cell_size_m, top))
+        z_m = float(np.clip(bus.position_of(robot_id)[2], bottom + 0.5 * robot_map.cell_size_m, top))
     k = int(np.floor((z_m - bottom) / robot_map.cell_size_m))
     if not 0 <= k < robot_map.states.shape[2]:
         top = robot_map.origin_world_m[2] + robot_map.states.shape[2] * robot_map.cell_size_m

@@ -7,6 +7,7 @@ from fastapi import APIRouter, FastAPI, Request, Response
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, Histogram, generate_latest
 from prometheus_client.core import CounterMetricFamily
 
+from liftnav.goal_record import GoalRecord
 from services.gateway.bus_client import GatewayBus
 
 LATENCY_BUCKETS_S = (0.005, 0.01, 0.025, 0.05, 0.1, 0.15, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0)
@@ -55,6 +56,21 @@ class GatewayMetrics:
             registry=self.registry,
         )
         self.registry.register(_BusCollector(bus))
+        self._plans_seen: dict[str, tuple[float | None, int]] = {}  # goal id -> its last plan (time, replans)
+
+    def observe_goal(self, record: GoalRecord) -> None:
+        """A goal record from the navigator: a plan it has not shown before is observed (its
+        planner, outcome and planning time)."""
+        if record.planning_time_ms is None or record.planner is None:
+            return
+        plan = (record.planning_time_ms, record.replans)
+        if self._plans_seen.get(record.goal_id) == plan:
+            return
+        self._plans_seen[record.goal_id] = plan
+        while len(self._plans_seen) > 10_000:
+            self._plans_seen.pop(next(iter(self._plans_seen)))
+        outcome = "succeeded" if record.verified else (record.reason or "failed")
+        self.plans.labels(record.planner, outcome).observe(record.planning_time_ms / 1000)
 
     def install(self, app: FastAPI) -> None:
         @app.middleware("http")

@@ -5,6 +5,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, field_validator, model_validator
 
+from liftnav.goal_record import GoalState, TrajectoryOut
 from liftnav.messages import ObjectInstance
 
 Position = Annotated[list[float], Field(min_length=3, max_length=3, description="[x, y, z] world frame, metres")]
@@ -55,64 +56,6 @@ class ObjectOut(BaseModel):
             score=instance.score,
             observations=instance.observations,
         )
-
-
-class Target(BaseModel):
-    object_id: int | None
-    label: str | None
-    position: list[float] | None = Field(description="the object's centroid or the goal's point; none while exploring")
-
-
-class Resolution(BaseModel):
-    """How a goal's query became its object."""
-
-    label: str
-    by: Literal["synonym", "similarity", "object_id"] = Field(description="how the class was found")
-    similarity: float | None = Field(None, description="by similarity: the cosine similarity to the class")
-    choice: str = Field(description="how the instance was chosen among those of its class")
-    alternatives: list[Target] = Field(default_factory=list, description="the class's other instances")
-
-
-class TrajectoryOut(BaseModel):
-    points: list[list[float]]
-    times_s: list[float]
-
-
-# succeeded: planned, the trajectory handed to the robot; executing / arrived: what flies it says so;
-# exploring: looking for a class not seen yet, frontier by frontier
-GoalStatus = Literal["accepted", "planning", "succeeded", "executing", "exploring", "arrived", "failed", "canceled"]
-
-
-class GoalOut(BaseModel):
-    goal_id: str
-    robot_id: str
-    status: GoalStatus
-    query: str | None = None
-    target: Target | None = None
-    resolution: Resolution | None = None
-    goal_position: list[float] | None = Field(None, description="where the trajectory ends (the approach point)")
-    trajectory: TrajectoryOut | None = None
-    planning_time_ms: float | None = None
-    planner: str | None = Field(None, description="the planner profile whose path this is (astar-seed on a fallback)")
-    fallback_reason: str | None = Field(None, description="why the configured profile's path was not used")
-    min_clearance_m: float | None = Field(
-        None, description="least distance of the planned trajectory from the map's surfaces, every <= 2 cm"
-    )
-    verified: bool | None = Field(None, description="the trajectory keeps the robot radius from the map")
-    reason: str | None = None
-    nav2_error_code: int | None = Field(
-        None, description="Nav2 ComputePathToPose error code of the outcome (0: succeeded; 205 START_OCCUPIED, …)"
-    )
-    message: str = ""
-    created_ns: int
-    distance_remaining_m: float | None = Field(None, description="along the trajectory, while the robot flies it")
-    eta_s: float | None = Field(None, description="the trajectory's time left, while the robot flies it")
-    replans: int = Field(0, description="times the goal was replanned (the map or the target changed)")
-    replan_reasons: list[str] = Field(default_factory=list, description="why, the last 10")
-    flown_path: list[list[float]] | None = Field(None, description="where the robot has flown for it, every 0.1 m")
-    frontiers: list[list[float]] | None = Field(None, description="exploring: the frontiers left (centroids)")
-    frontiers_visited: int | None = Field(None, description="exploring: frontiers looked around at")
-    explored_m3: float | None = Field(None, description="exploring: the volume the map knows")
 
 
 class RobotOut(BaseModel):
@@ -169,7 +112,7 @@ class SnapshotOut(BaseModel):
 
 class TrajectoryRecord(BaseModel):
     goal_id: str
-    status: GoalStatus
+    status: GoalState
     planner: str | None
     created_ns: int
     trajectory: TrajectoryOut

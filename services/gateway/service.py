@@ -27,6 +27,7 @@ class GatewayService:
             plan_timeout_s=self.settings.plan_timeout_s,
             registry_timeout_s=self.settings.registry_timeout_s,
             view_timeout_s=self.settings.view_timeout_s,
+            navigate_timeout_s=self.settings.navigate_timeout_s,
             events=EventHub(),
         )
         try:
@@ -48,18 +49,8 @@ class GatewayService:
                 raise RuntimeError(f"the HTTP server could not start on {self.settings.host}:{self.settings.port}")
             time.sleep(0.05)
         token = declare_presence(self.session, "gateway")
-        goals = app.state.goals
         status = declare_status(
-            self.session,
-            "gateway",
-            lambda: {
-                "robot_id": "*",
-                "device": "CPU",
-                "goal_store_set_aside": str(goals.set_aside) if goals.set_aside else None,
-                "goal_store_write_error": goals.writes.error,
-                "goal_store_write_failures": goals.writes.failures,
-                **bus.counters.as_dict(),
-            },
+            self.session, "gateway", lambda: {"robot_id": "*", "device": "CPU", **bus.counters.as_dict()}
         )
         log.info("gateway serving http://%s:%d", self.settings.host, self.settings.port)
         try:
@@ -70,6 +61,4 @@ class GatewayService:
             thread.join(timeout=5)
             token.undeclare()
             status.undeclare()
-            app.state.navigator.close()
             bus.close()
-            app.state.goals.close()

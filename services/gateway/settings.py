@@ -16,7 +16,12 @@ class GatewaySettings(BaseSettings):
     host: str = "127.0.0.1"
     port: Annotated[int, Field(ge=1, le=65535)] = 8000
     zenoh: ZenohSettings = ZenohSettings()
-    plan_timeout_s: Annotated[float, Field(gt=0, le=60)] = 5.0
+    plan_timeout_s: Annotated[float, Field(gt=0, le=60)] = Field(
+        5.0, description="a route length's plan query (choosing among a class's instances)"
+    )
+    navigate_timeout_s: Annotated[float, Field(gt=0, le=120)] = Field(
+        30.0, description="a new goal's query to the navigator: a braking robot and the first leg's plan"
+    )
     registry_timeout_s: Annotated[float, Field(gt=0, le=30)] = 1.0
     view_timeout_s: Annotated[float, Field(gt=0, le=60)] = 20.0  # a splat view or .ply (a CPU render waits for a step)
     tokens: list[TokenGrant] = Field(default_factory=list, description="JSON list of {name, token, scope, robots}")
@@ -24,8 +29,6 @@ class GatewaySettings(BaseSettings):
     auth_disabled: bool = Field(False, description="serve every request without a token: a trusted network only")
     cors_origins: list[str] = Field(default_factory=list, description="browser origins allowed to call the API")
     max_body_bytes: Annotated[int, Field(ge=1024)] = 65536
-    max_goals: Annotated[int, Field(ge=1)] = Field(1000, description="goal records kept; the oldest go first")
-    goals_path: Path | None = Field(None, description="SQLite file the goal records persist in; none: memory only")
     phrase_model: bool = Field(True, description="phrases outside the synonym table matched by meaning")
 
     def grants(self) -> list[TokenGrant]:

@@ -77,6 +77,20 @@ def answer(
             **common,
             **exploration,
         )
+    if not path.verified:  # never handed over: the navigator flies only what keeps the robot radius
+        return PlanReply(
+            ok=False,
+            reason="unsafe_trajectory",
+            message=f"the only path found ({path.planner}, seed by {path.search}) comes {path.min_clearance_m:.3f} m "
+            f"from a mapped surface, closer than the robot radius {params.grid.robot_radius_m} m"
+            + ("" if path.fallback_reason is None else f" ({path.fallback_reason})"),
+            min_clearance_m=path.min_clearance_m,
+            fallback_reason=path.fallback_reason,
+            map_version=map_version,
+            planning_time_ms=(time.monotonic() - started_s) * 1000,
+            **{**common, "planner": path.planner},
+            **exploration,
+        )
     return PlanReply(
         ok=True,
         message=(
@@ -87,8 +101,7 @@ def answer(
             + ("" if path.fallback_reason is None else f": {path.fallback_reason}")
         )
         + f"; seed by {path.search}"
-        + f"; it keeps {path.min_clearance_m:.3f} m from the map"
-        + ("" if path.verified else f", less than the robot radius {params.grid.robot_radius_m} m"),
+        + f"; it keeps {path.min_clearance_m:.3f} m from the map",
         min_clearance_m=path.min_clearance_m,
         verified=path.verified,
         map_version=map_version,

@@ -9,15 +9,29 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, decode_or_drop, subscribe
 from liftnav.map_follower import MapFollower
-from liftnav.messages import MapSlices, MessageError, ObjectInstance, ObjectList, PlanReply, PlanRequest
+from liftnav.messages import (
+    MapSlices,
+    MessageError,
+    ObjectInstance,
+    ObjectList,
+    PlanReply,
+    PlanRequest,
+    TrajectoryCheck,
+)
 from liftnav.service_runtime import handle_safely
 from services.planner import planning
 from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.replies import answer
 from services.planner.settings import PlannerSettings
+from services.planner.trajectory_check import check_trajectory
 
 log = logging.getLogger(__name__)
+
+# a start_blocked plan on a map that has not yet fused the pose planned from waits this long for one
+# that has: the mapper clears the robot's body at the poses it fuses, and beside other work on two
+# cores it publishes seconds behind the frames
+MAP_CATCH_UP_S = 8.0
 
 
 class PlannerService:
@@ -42,6 +56,7 @@ class PlannerService:
                 subscribe(self.session, keys.map_slices(robot), MapSlices, self.maps.on_slices, self.counters),
                 subscribe(self.session, keys.objects(robot), ObjectList, self._on_objects, self.counters),
                 self.session.declare_queryable(keys.plan(robot), self._on_query_arrival),
+                self.session.declare_queryable(keys.plan_check(robot), self._on_check),
             ]
         # present (the launcher's "ready") only once every plan queryable is declared
         declared += [declare_presence(self.session, "planner"), declare_status(self.session, "planner", self.status)]
@@ -169,13 +184,61 @@ class PlannerService:
         query.reply(key, reply.encode())
         query.drop()
 
+    def _on_check(self, query: zenoh.Query) -> None:
+        """On Zenoh's thread (a check samples the field along one trajectory: milliseconds, and it
+        never waits behind a plan)."""
+        key = str(query.key_expr)
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        request = decode_or_drop(payload, TrajectoryCheck, key, self.counters)
+        try:
+            if request is None:
+                query.reply_err("the request is not a valid liftnav.TrajectoryCheck/1 message")
+                return
+            try:
+                reply = check_trajectory(
+                    request, self.maps.get(request.robot_id), self.params_for(request.robot_id).grid.robot_radius_m
+                )
+            except Exception as exc:  # a bug must not leave the caller waiting for its timeout
+                log.exception("checking trajectory %s of %s failed", request.request_id, request.robot_id)
+                query.reply_err(f"the planner failed on this check ({type(exc).__name__}); its log has the traceback")
+                return
+            query.reply(key, reply.encode())
+        finally:
+            query.drop()
+
     def _plan(self, request: PlanRequest) -> PlanReply:
         started = time.monotonic()
+        deadline = started + min(request.timeout_s, self.settings.max_planning_s)
+        reply = self._answer(request, started, deadline)
+        # the wait leaves the request's time for planning again as long as the first try took
+        took_s = time.monotonic() - started
+        wait_until = min(time.monotonic() + MAP_CATCH_UP_S, started + request.timeout_s - 2 * took_s)
+        if reply.reason == "start_blocked" and self._map_caught_up(request, wait_until):
+            log.info("request %s: start_blocked on a map that had not fused the pose planned from (the body not yet "
+                     "cleared there); planned again on the map that caught up", request.request_id)  # fmt: skip
+            reply = self._answer(request, time.monotonic(), time.monotonic() + self.settings.max_planning_s)
+        return reply
+
+    def _answer(self, request: PlanRequest, started: float, deadline: float) -> PlanReply:
         return answer(
             request,
             self._mapped(request.robot_id),
             self.objects.get(request.robot_id, {}),
             self.params_for(request.robot_id),
             started_s=started,
-            deadline_s=started + min(request.timeout_s, self.settings.max_planning_s),
+            deadline_s=deadline,
         )
+
+    def _map_caught_up(self, request: PlanRequest, until_s: float) -> bool:
+        """Whether the map had not fused the pose the start is from (request.start_stamp_ns) and
+        one that has came before until_s (time.monotonic)."""
+        stamp_ns, robot = request.start_stamp_ns, request.robot_id
+        through_ns = self.maps.frames_through_ns(robot)
+        if stamp_ns is None or through_ns is None or through_ns >= stamp_ns:
+            return False
+        while time.monotonic() < until_s:
+            self.maps.fetch_pending()
+            if (self.maps.frames_through_ns(robot) or 0) >= stamp_ns:
+                return True
+            time.sleep(0.05)
+        return False

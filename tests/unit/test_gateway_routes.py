@@ -11,7 +11,6 @@ from fastapi.testclient import TestClient
 from liftnav.robot_description import RobotDescription
 from liftnav.tokens import TokenGrant
 from services.gateway.app import create_app
-from services.gateway.deps import get_bus
 from services.gateway.settings import GatewaySettings
 from tests.conftest import box_room_states, object_instance, pillar_object
 from tests.gateway_fleet import InProcessFleet, PlannerDown, app_client
@@ -47,7 +46,7 @@ def test_go_to_the_tv_plans_a_verified_trajectory_and_hands_it_to_the_robot(clie
     reply = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"}, headers=HEADERS)
     assert reply.status_code == 201, reply.text
     goal = reply.json()
-    assert goal["status"] == "succeeded" and goal["target"] == {
+    assert goal["status"] == "handed_over" and goal["target"] == {
         "object_id": 4,
         "label": "tv",
         "position": [1.5, 1.25, 0.75],
@@ -60,7 +59,7 @@ def test_go_to_the_tv_plans_a_verified_trajectory_and_hands_it_to_the_robot(clie
     assert [t.goal_id for t in fleet.trajectories] == [goal["goal_id"]]
     assert fleet.plans[0].goal_object.id == 4 and fleet.plans[0].goal_mode == "approach"
     again = client.get(f"/v1/robots/robot1/goals/{goal['goal_id']}", headers=HEADERS).json()
-    assert again["status"] == "succeeded" and again["trajectory"] == goal["trajectory"]
+    assert again["status"] == "handed_over" and again["trajectory"] == goal["trajectory"]
     metrics = client.get("/metrics", headers=HEADERS).text
     assert 'liftnav_plan_seconds_count{outcome="succeeded",planner="fast"} 1.0' in metrics
 
@@ -70,7 +69,6 @@ def test_go_to_the_tv_plans_a_verified_trajectory_and_hands_it_to_the_robot(clie
     [
         ({"query": "go to the spaceship"}, 404, "'go to the spaceship' names no object class LiftNav knows"),
         ({"object_id": 99}, 404, "robot 'robot1' has no object 99; known labels: chair, tv."),
-        ({"position": [9.0, 1.0, 0.5]}, 422, "position [9.0, 1.0, 0.5] is outside the map of robot1"),
         ({"query": "tv", "position": [1, 1, 1]}, 422, "the request is invalid"),
     ],
 )
@@ -78,6 +76,16 @@ def test_goals_that_cannot_be_planned_get_a_sentence_to_act_on(client, fleet, bo
     reply = client.post("/v1/robots/robot1/goals", json=body, headers=HEADERS)
     assert reply.status_code == status and sentence in reply.json()["detail"], reply.text
     assert fleet.plans == [] and fleet.trajectories == []
+
+
+def test_a_position_outside_the_map_is_a_422_with_the_planners_sentence_and_recorded_failed(client, fleet):
+    """The planner checks the extent (the gateway has no map check of its own)."""
+    reply = client.post("/v1/robots/robot1/goals", json={"position": [9.0, 1.0, 0.5]}, headers=HEADERS)
+    assert reply.status_code == 422, reply.text
+    assert "the goal [9.0, 1.0, 0.5] lies outside the map" in reply.json()["detail"]
+    (record,) = client.get("/v1/robots/robot1/goals", headers=HEADERS).json()
+    assert (record["status"], record["reason"], record["nav2_error_code"]) == ("failed", "goal_outside_map", 204)
+    assert fleet.trajectories == []
 
 
 def test_a_class_not_seen_yet_is_explored_for_and_not_found_in_a_map_without_frontiers(client, fleet):
@@ -100,9 +108,7 @@ def test_an_unknown_robot_a_missing_token_and_a_read_token_are_refused(client):
 
 
 def test_with_no_planner_on_the_bus_a_goal_is_a_503_and_recorded_failed(client, fleet):
-    down = PlannerDown(events=fleet.events, maps=fleet.maps, poses=fleet.poses, registries=fleet.registries)
-    client.app.dependency_overrides[get_bus] = lambda: down
-    client.app.state.navigator.bus = down  # the navigator plans every leg
+    fleet.plan = PlannerDown.plan.__get__(fleet)  # the gateway's route lengths and the navigator's legs
     reply = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"}, headers=HEADERS)
     assert reply.status_code == 503
     assert reply.json()["detail"].endswith("it may be starting or down, try again shortly.")
@@ -121,7 +127,7 @@ def test_a_fallback_is_the_astar_profile_with_its_reason_on_the_goal(client, fle
     fleet.robot_at("robot1", [0.5, 0.475, 0.75])
     monkeypatch.setitem(PROFILES, "fast", replace(FAST, iterations=0, control_spacing_m=3.0, min_control_points=9))
     goal = client.post("/v1/robots/robot1/goals", json={"position": [2.525, 2.5, 0.75]}, headers=HEADERS).json()
-    assert goal["status"] == "succeeded" and goal["planner"] == "astar-seed"
+    assert goal["status"] == "handed_over" and goal["planner"] == "astar-seed"
     assert goal["fallback_reason"] == "the fast spline came closer than the robot radius to a mapped surface"
     assert fleet.trajectories[0].planner == "astar-seed"
 
@@ -146,15 +152,15 @@ def test_events_stream_the_robots_changes_as_server_sent_events(client, fleet):
         assert next(lines) == ": connected"
         fleet.events.publish("pose", {"robot_id": "robot2", "position": [0, 0, 0]})  # not the robot asked for
         fleet.events.publish("map", {"robot_id": "robot1", "map_version": 8})
-        fleet.events.publish("goal", {"robot_id": "robot1", "goal_id": "g1", "status": "succeeded"})
+        fleet.events.publish("goal", {"robot_id": "robot1", "goal_id": "g1", "status": "handed_over"})
         assert read_events(lines, 2) == [
             ("map", {"robot_id": "robot1", "map_version": 8}),
-            ("goal", {"robot_id": "robot1", "goal_id": "g1", "status": "succeeded"}),
+            ("goal", {"robot_id": "robot1", "goal_id": "g1", "status": "handed_over"}),
         ]
     until(lambda: not fleet.events._clients, 10, "the hub letting go of the closed stream")
 
 
-def test_the_map_slice_is_at_the_robots_mean_height_unless_asked(client, fleet):
+def test_the_map_slice_is_at_the_robots_height_unless_asked(client, fleet):
     """The default slice is where the robot flies (a y-up recording's map has no floor at 1.0 m),
     clipped into the map; the height used is in X-Slice-Z-M."""
     import cv2
@@ -172,26 +178,6 @@ def test_the_map_slice_is_at_the_robots_mean_height_unless_asked(client, fleet):
     assert outside.status_code == 422 and "outside the map, which spans 0.00 to 1.50 m" in outside.json()["detail"]
 
 
-def test_the_gateway_averages_the_height_of_every_pose():
-    from liftnav.bus import ZenohSettings, open_session
-    from liftnav.messages import RobotPose
-    from services.gateway.bus_client import GatewayBus
-    from services.gateway.events import EventHub
-
-    session = open_session(ZenohSettings())
-    try:
-        bus = GatewayBus(session, plan_timeout_s=1.0, registry_timeout_s=1.0, events=EventHub())
-        assert bus.mean_height_m("r1") is None
-        for z in (1.0, 2.0, 1.5, 1.5):
-            pose = np.eye(4)
-            pose[2, 3] = z
-            bus._on_pose("", RobotPose(robot_id="r1", stamp_ns=1, world_from_base=pose.tolist()))
-        assert bus.mean_height_m("r1") == 1.5
-        bus.close()
-    finally:
-        session.close()
-
-
 def test_a_photo_view_of_a_robot_without_a_splatter_is_a_503_that_says_how_to_start_one():
     from liftnav.bus import ZenohSettings, open_session
     from liftnav.messages import RobotPose
@@ -206,7 +192,6 @@ def test_a_photo_view_of_a_robot_without_a_splatter_is_a_503_that_says_how_to_st
         with TestClient(app) as client:
             reply = client.get("/v1/robots/robot1/view.png", headers=HEADERS)
             ply = client.get("/v1/robots/robot1/splat.ply", headers=HEADERS)
-        app.state.goals.close()
         bus.close()
     finally:
         session.close()

@@ -1,23 +1,25 @@
-"""Goal records on disk: what a restarted gateway reads back."""
+"""Goal records on disk: what a restarted navigator reads back."""
 
-from services.gateway.goal_store import GoalStore
+from liftnav.goal_record import GoalState
+from services.navigator.goal_store import GoalStore
 
 
 def test_goals_survive_a_restart_in_order_and_an_interrupted_one_is_failed(tmp_path):
     path = tmp_path / "goals.sqlite"
     store = GoalStore(path=path)
     done = store.create("robot1", "go to the tv")
-    store.save(done.model_copy(update={"status": "succeeded", "planner": "fast"}))
+    store.save(done.changed(status=GoalState.PLANNING))
+    store.save(store.get(done.goal_id).changed(status=GoalState.FAILED, reason="goal_blocked", planner="fast"))
     interrupted = store.create("robot1", "go to the bed")
-    store.save(interrupted.model_copy(update={"status": "planning"}))
+    store.save(interrupted.changed(status=GoalState.PLANNING))
     other = store.create("robot2", None)
     store.close()  # as good as killed: every save is a committed transaction
 
     reopened = GoalStore(path=path)
     assert [g.goal_id for g in reopened.for_robot("robot1")] == [done.goal_id, interrupted.goal_id]
-    assert reopened.get(done.goal_id).status == "succeeded" and reopened.get(done.goal_id).planner == "fast"
+    assert reopened.get(done.goal_id).reason == "goal_blocked" and reopened.get(done.goal_id).planner == "fast"
     after = reopened.get(interrupted.goal_id)
-    assert (after.status, after.reason) == ("failed", "gateway_restarted") and "send it again" in after.message
+    assert (after.status, after.reason) == ("failed", "navigator_restarted") and "send it again" in after.message
     assert reopened.get(other.goal_id).robot_id == "robot2"
     reopened.close()
 
@@ -56,7 +58,7 @@ def test_an_unreadable_goal_store_is_moved_aside_and_an_empty_one_started(tmp_pa
 def test_a_goal_store_that_cannot_write_keeps_goals_in_memory_says_so_and_recovers(tmp_path):
     import pytest
 
-    from services.gateway.goal_store import GoalStoreError
+    from services.navigator.goal_store import GoalStoreError
 
     store = GoalStore(path=tmp_path / "goals.sqlite")
     store._db.execute("PRAGMA query_only = ON")  # as a read-only file (root ignores file modes)
