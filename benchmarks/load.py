@@ -1,9 +1,9 @@
 """`liftnav bench load`: many goal requests from concurrent clients against the running stack
 (the demo world mapped): every request must be answered with 2xx or a clean 429 / 503, none
-lost; latency p50 / p99, answers by status, and the gateway's and planner's memory (VmRSS)
-before and after each round of `--requests`, so unbounded growth shows: the gateway keeps at
-most GATEWAY_MAX_GOALS (1000) goal records, so its memory grows until the third round's first
-few hundred goals and then holds."""
+lost; latency p50 / p99, answers by status, and the gateway's, navigator's and planner's memory
+(VmRSS) before and after each round of `--requests`, so unbounded growth shows: the navigator
+keeps at most NAVIGATOR_MAX_GOALS (1000) goal records, so its memory grows until the third
+round's first few hundred goals and then holds."""
 
 import json
 import time
@@ -47,7 +47,7 @@ def _round(stack, args) -> tuple[list[tuple[int | str, float]], float]:
 def run(args) -> dict:
     results, wall_s, rss = [], 0.0, []
     with mapped_demo_stack(Path(args.log_dir)) as stack:
-        pids = {name: stack.processes[name].pid for name in ("gateway", "planner")}
+        pids = {name: stack.processes[name].pid for name in ("gateway", "navigator", "planner")}
         rss.append({name: rss_mb(pid) for name, pid in pids.items()})
         for _ in range(args.rounds):
             round_results, round_s = _round(stack, args)

@@ -244,9 +244,9 @@ def run(args) -> dict:
     run_s_total = args.minutes * 60
     env = world_service_env("demo")
     env["mapper"] = {**env.get("mapper", {}), "MAPPER_SNAPSHOT_INTERVAL_S": str(args.snapshot_interval_s)}
-    # The gateway keeps a bounded number of goal records: a small bound is reached in the first
+    # The navigator keeps a bounded number of goal records: a small bound is reached in the first
     # minutes, so that growth after it is a leak and not the records filling up.
-    env["gateway"] = {**env.get("gateway", {}), "GATEWAY_MAX_GOALS": str(args.max_goals)}
+    env["navigator"] = {**env.get("navigator", {}), "NAVIGATOR_MAX_GOALS": str(args.max_goals)}
     faults = [
         Fault("truncated newest snapshot, mapper killed", 0.25, [("mapper", "could not be read")]),
         Fault("registry overwritten, lifter killed", 0.40, [("lifter", "the object registry")]),
@@ -254,7 +254,7 @@ def run(args) -> dict:
         Fault(
             "state disk full",
             0.70,
-            [("mapper", "could not write the map snapshot"), ("gateway", "could not write the goal records")],
+            [("mapper", "could not write the map snapshot"), ("navigator", "could not write the goal records")],
         ),
     ]
     if args.no_faults:

@@ -61,7 +61,7 @@ def run_demo(out_dir: Path, *, port: int | None = None, rate_hz: float = 10.0) -
         registry = fetch(stack, keys.objects(ROBOT), ObjectList).objects
         time.sleep(0.5)  # the trajectory's publication reaches the recorder
         recorded = recorder.close()
-    if goal["status"] != "succeeded":
+    if goal["status"] != "handed_over":
         raise RuntimeError(f"the goal failed: {goal['reason']}: {goal['message']}")
     points = np.array(goal["trajectory"]["points"])
     ground_truth = SurfaceDistance.from_ply(dataset_dir / "mesh.ply")

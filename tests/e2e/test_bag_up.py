@@ -45,7 +45,7 @@ def test_up_plays_an_mcap_bag_to_the_tv(tmp_path):
         response = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"})
         assert response.status_code == 201, response.text
         goal = response.json()
-    assert goal["status"] == "succeeded" and goal["target"]["label"] == "tv", {
+    assert goal["status"] == "handed_over" and goal["target"]["label"] == "tv", {
         k: goal.get(k) for k in ("reason", "message")
     }
     points = resample(np.asarray(goal["trajectory"]["points"]), 0.01)

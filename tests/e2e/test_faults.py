@@ -1,6 +1,6 @@
 """Faults under supervision, as `liftnav up` runs the stack: each service SIGKILLed in turn is
 restarted by the supervisor (with back-off, reported on /v1/services) and comes back with its
-state — the lifter's registry, the mapper's map from its snapshot, the gateway's goal records —
+state — the lifter's registry, the mapper's map from its snapshot, the navigator's goal records —
 while a dead planner costs a clean 503 within 2 s, not a hung request.
 
 Its own stacks: each kills services, which would take a shared stack down with it."""
@@ -92,7 +92,7 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         wait_for_label(client, "tv", timeout_s=30, robot_id=ROBOT)
         until(lambda: planner_has_the_mappers_map(stack), 10, "the planner holding the mapper's last map version")
         first = client.post(f"/v1/robots/{ROBOT}/goals", json=GOAL)
-        assert first.status_code == 201 and first.json()["status"] == "succeeded", first.text
+        assert first.status_code == 201 and first.json()["status"] == "handed_over", first.text
 
         # The planner: a clean 503 at once, success again once it is back, the same gateway.
         gateway_pid = stack.processes["gateway"].pid
@@ -105,7 +105,7 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         back = until(
             lambda: (r := client.post(f"/v1/robots/{ROBOT}/goals", json=GOAL)).status_code == 201 and r, 60, "planning"
         )
-        assert back.json()["status"] == "succeeded" and stack.processes["gateway"].pid == gateway_pid
+        assert back.json()["status"] == "handed_over" and stack.processes["gateway"].pid == gateway_pid
         back_s = time.monotonic() - started
         print(f"planner killed: 503 after {refused_s * 1000:.0f} ms, planning again after {back_s:.1f} s")
 
@@ -118,16 +118,28 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         assert resumed["frames_integrated"] == before["frames_integrated"] > 0
         assert resumed["map_version"] >= before["map_version"] > 0
 
-        # The gateway: the goals it recorded are still readable from the new process.
+        # The gateway keeps no goals: a new process serves the navigator's records as they were.
         recorded = client.get(f"/v1/robots/{ROBOT}/goals").json()
         stack.wait_restarted("gateway", kill(stack, "gateway"))
         until(lambda: client.get("/healthz").status_code == 200, 10, "the gateway serving")
         assert client.get(f"/v1/robots/{ROBOT}/goals").json() == recorded
         goal_id = first.json()["goal_id"]
-        assert client.get(f"/v1/robots/{ROBOT}/goals/{goal_id}").json() == first.json()
+        assert client.get(f"/v1/robots/{ROBOT}/goals/{goal_id}").json()["status"] == "canceled"  # replaced by back
 
-        restarts = {name: service_row(client, name)["restarts"] for name in ("lifter", "planner", "mapper", "gateway")}
-        assert restarts == {"lifter": 1, "planner": 1, "mapper": 1, "gateway": 1}
+        # The navigator: its new process reads the records back; the goal it had handed over (no
+        # robot flies it here) is failed, since nothing watched it meanwhile.
+        stack.wait_restarted("navigator", kill(stack, "navigator"))
+        reread = until(lambda: (r := client.get(f"/v1/robots/{ROBOT}/goals")).status_code == 200 and r.json(), 10,
+                       "the navigator answering")  # fmt: skip
+        interrupted = back.json()["goal_id"]
+        others = [g for g in recorded if g["goal_id"] != interrupted]
+        assert [g for g in reread if g["goal_id"] != interrupted] == others
+        (after,) = [g for g in reread if g["goal_id"] == interrupted]
+        assert (after["status"], after["reason"]) == ("failed", "navigator_restarted"), after
+
+        names = ("lifter", "planner", "mapper", "gateway", "navigator")
+        restarts = {name: service_row(client, name)["restarts"] for name in names}
+        assert restarts == {"lifter": 1, "planner": 1, "mapper": 1, "gateway": 1, "navigator": 1}
         assert service_row(client, "detector")["restarts"] == 0
         client.close()
 
@@ -136,8 +148,9 @@ def test_a_frozen_lifter_or_planner_costs_a_clean_504_that_says_it_did_not_answe
     """Zenoh answers a query nobody answered in time with an error reply of its own ("Timeout"):
     it is a 504 naming the wait, never a 500 or a 400 with that word; a goal whose plan outlived
     its budget is recorded failed with reason timeout (Nav2's TIMEOUT)."""
-    env = {"gateway": {"GATEWAY_PLAN_TIMEOUT_S": "2"}}
-    with running_stack(tmp_path, ("lifter", "planner", "gateway"), robot_id=ROBOT, http_port=free_tcp_ports(1)[0],
+    env = {"gateway": {"GATEWAY_PLAN_TIMEOUT_S": "2"}, "navigator": {"NAVIGATOR_PLAN_TIMEOUT_S": "2"}}
+    with running_stack(tmp_path, ("lifter", "planner", "navigator", "gateway"), robot_id=ROBOT,
+                       http_port=free_tcp_ports(1)[0],
                        service_env=env) as stack:  # fmt: skip
         client = stack.client(timeout=30.0)
         pose = RobotPose(robot_id=ROBOT, stamp_ns=time.time_ns(), world_from_base=np.eye(4).tolist())

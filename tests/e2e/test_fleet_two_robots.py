@@ -87,7 +87,7 @@ def test_two_robots_reach_two_objects_at_once(tmp_path):
     for robot, (world, _, label) in FLEET.items():
         assert goals[robot].status_code == 201, goals[robot].text
         goal = goals[robot].json()
-        assert goal["status"] == "succeeded", f"{robot}: {goal['reason']}: {goal['message']}"
+        assert goal["status"] == "handed_over", f"{robot}: {goal['reason']}: {goal['message']}"
         assert goal["target"]["label"] == label
         dataset_dir = rendered_world(world)
         points = np.array(goal["trajectory"]["points"])

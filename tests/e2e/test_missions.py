@@ -57,7 +57,7 @@ def test_a_box_dropped_into_the_path_is_mapped_and_flown_around(tmp_path):
             _looked_around(robot)
             start = robot.body.position_m.copy()
             reply = client.post("/v1/robots/robot1/goals", json={"position": [5.2, 3.6, float(start[2])]})
-            assert reply.status_code == 201 and reply.json()["status"] == "succeeded", reply.text
+            assert reply.status_code == 201 and reply.json()["status"] == "handed_over", reply.text
             goal = reply.json()
             points = np.array(goal["trajectory"]["points"])
             until(lambda: np.linalg.norm(robot.body.position_m - start) > 0.3, 20, "the robot under way", poll_s=0.02)

@@ -49,7 +49,7 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
                   "the map after the rise")  # fmt: skip
             start = np.array(robot()["position"])
             goal = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"})
-            assert goal.status_code == 201 and goal.json()["status"] == "succeeded", goal.text
+            assert goal.status_code == 201 and goal.json()["status"] == "handed_over", goal.text
             end = np.array(goal.json()["trajectory"]["points"][-1])
             duration_s = goal.json()["trajectory"]["times_s"][-1]
             assert np.linalg.norm(end - start) > 0.5  # a flight, not a turn in place
@@ -73,7 +73,7 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
             goal_id = back.json()["goal_id"]
             until(lambda: status_is("executing"), 10, "the goal back executing", poll_s=0.1)
             again = client.post("/v1/robots/robot1/goals", json={"query": "go to the tv"})
-            assert again.status_code == 201 and again.json()["status"] == "succeeded", again.text
+            assert again.status_code == 201 and again.json()["status"] == "handed_over", again.text
             replaced = client.get(f"/v1/robots/robot1/goals/{goal_id}").json()
             goal_id = again.json()["goal_id"]
             assert replaced["status"] == "canceled" and replaced["message"] == f"replaced by goal {goal_id}"
@@ -81,7 +81,7 @@ def test_a_simulated_robot_maps_what_it_sees_and_flies_to_the_tv(tmp_path):
 
             # back towards the start, canceled in flight: the robot brakes and rests short of it
             back = client.post("/v1/robots/robot1/goals", json={"position": start.tolist()})
-            assert back.status_code == 201 and back.json()["status"] == "succeeded", back.text
+            assert back.status_code == 201 and back.json()["status"] == "handed_over", back.text
             goal_id = back.json()["goal_id"]
             until(lambda: status_is("executing"), 10, "the second goal executing", poll_s=0.1)
             canceled = client.post(f"/v1/robots/robot1/goals/{goal_id}/cancel")

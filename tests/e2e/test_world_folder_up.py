@@ -47,7 +47,7 @@ def test_up_runs_a_mesh_folder_to_a_gt_safe_goal(tmp_path):
         assert response.status_code == 201, response.text
         goal = response.json()
     assert start[0] > 4.0, "the camera path should end in the second room"
-    assert goal["status"] == "succeeded" and goal["target"]["label"] == "couch", {
+    assert goal["status"] == "handed_over" and goal["target"]["label"] == "couch", {
         k: goal.get(k) for k in ("status", "reason", "detail", "target")
     }
     points = np.asarray(goal["trajectory"]["points"])

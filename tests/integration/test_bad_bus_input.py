@@ -82,5 +82,5 @@ def test_every_subscriber_drops_and_counts_bad_messages_and_keeps_serving(tmp_pa
         with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             goal = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
-            assert goal.status_code == 201 and goal.json()["status"] == "succeeded", goal.text
+            assert goal.status_code == 201 and goal.json()["status"] == "handed_over", goal.text
         stack.check_alive()

@@ -1,4 +1,4 @@
-"""Bad state on disk never stops the stack: the mapper, the lifter and the gateway as real
+"""Bad state on disk never stops the stack: the mapper, the lifter and the navigator as real
 processes, started on a state folder whose newest map snapshot is truncated (with an intact one
 before it), whose registry is not a database and whose goal store holds garbage. Each comes up,
 says which file it moved aside, counts it in its status and serves."""
@@ -16,7 +16,7 @@ from tests.stack_fixture import running_stack, statuses
 
 pytestmark = pytest.mark.integration
 ROBOT = "robot1"
-SERVICES = ("mapper", "lifter", "gateway")
+SERVICES = ("mapper", "lifter", "navigator", "gateway")
 
 
 def test_damaged_snapshot_registry_and_goal_store_are_set_aside_and_the_stack_serves(tmp_path, demo_dataset):
@@ -46,8 +46,8 @@ def test_damaged_snapshot_registry_and_goal_store_are_set_aside_and_the_stack_se
         assert f"resumed the map from {snapshots[0]}" in stack.log_tail("mapper", lines=200)  # the one before
         assert counted["mapper"]["map_version"] > newest_version  # and versions never go back
         assert counted["lifter"]["registry_files_set_aside"] == 1
-        assert counted["gateway"]["goal_store_set_aside"].startswith(str(state / "goals.sqlite.corrupt-"))
-        for name, what in (("mapper", "map snapshot"), ("lifter", "object registry"), ("gateway", "goal store")):
+        assert counted["navigator"]["goal_store_set_aside"].startswith(str(state / "goals.sqlite.corrupt-"))
+        for name, what in (("mapper", "map snapshot"), ("lifter", "object registry"), ("navigator", "goal store")):
             assert f"the {what} " in stack.log_tail(name, lines=200) and "moved it aside" in stack.log_tail(name, 200)
         pose = frames[-1].world_from_camera
         play(stack.session, frames[-3:], robot_id=ROBOT, rate_hz=10.0, in_step_with_mapper=True, show_progress=False)

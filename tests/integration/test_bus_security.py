@@ -69,7 +69,7 @@ def test_the_stack_over_mutual_tls_with_the_acl(tmp_path, certs, demo_dataset):
         with stack.client(timeout=30.0) as client:
             wait_until_lifted(client, "tv", timeout_s=30, robot_id=ROBOT)
             goal = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"})
-            assert goal.status_code == 201 and goal.json()["status"] == "succeeded", goal.text
+            assert goal.status_code == 201 and goal.json()["status"] == "handed_over", goal.text
             services = {s["name"] for s in client.get("/v1/services").json() if s["alive"]}
             assert set(SERVICES) <= services
 

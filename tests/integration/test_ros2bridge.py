@@ -134,7 +134,7 @@ def test_a_ros2_robot_maps_lifts_and_gets_its_path_back(tmp_path, demo_dataset, 
         assert bridge["frames_out"] == 120 and bridge["malformed"] == {"/camera/color/image_raw": 1}, bridge
         with stack.client(timeout=30.0) as client:
             goal = go_to_the(client, "tv", robot_id=ROBOT)
-        assert goal["status"] == "succeeded", goal
+        assert goal["status"] == "handed_over", goal
         until(lambda: paths, 10, "a nav_msgs/Path on the robot's ROS key")
         if mode == "rmw_zenoh":
             tokens = [str(r.ok.key_expr) for r in session.liveliness().get("@ros2_lv/0/**", timeout=2) if r.ok]

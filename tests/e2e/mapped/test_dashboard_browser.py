@@ -73,7 +73,7 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
         wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-trajectories")) >= 1)
         wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "tv"))
         assert "ms" in driver.find_element(By.ID, "status").text
-        assert "succeeded" in driver.find_element(By.ID, "goals").text
+        assert "handed_over" in driver.find_element(By.ID, "goals").text
         # The goal card: the view from the goal toward the tv, from the robot's splat.
         wait_for_the_splat(stack)
         box.clear()

@@ -43,7 +43,7 @@ def test_fleet_api_and_live_events(mapped):
         assert outside.status_code == 422 and "outside the map" in outside.json()["detail"]
 
         goal = client.post(f"/v1/robots/{ROBOT}/goals", json={"query": "go to the tv"}).json()
-        assert goal["status"] == "succeeded"
+        assert goal["status"] == "handed_over"
         trajectories = {t["goal_id"]: t for t in client.get(f"/v1/robots/{ROBOT}/trajectories").json()}
         assert len(trajectories[goal["goal_id"]]["trajectory"]["points"]) > 2
         canceled = client.post(f"/v1/robots/{ROBOT}/goals/{goal['goal_id']}/cancel")
@@ -69,4 +69,4 @@ def test_fleet_api_and_live_events(mapped):
     assert {"pose", "map", "objects", "goal"} <= kinds, kinds
     goal_events = [d for kind, d in mapped.events if kind == "goal" and d["goal_id"] == goal["goal_id"]]
     statuses = [data["status"] for data in goal_events]
-    assert statuses[-3:] == ["planning", "succeeded", "canceled"], statuses
+    assert statuses[-3:] == ["planning", "handed_over", "canceled"], statuses

@@ -29,8 +29,8 @@ def object_distance(world: World, label: str) -> SurfaceDistance:
 def test_go_to_the_tv(mapped, demo_dataset, demo_world):
     with mapped.stack.client(timeout=30.0) as client:
         goal = go_to_the(client, "tv", robot_id=ROBOT)
-        assert goal["status"] == "succeeded", goal
-        assert client.get(f"/v1/robots/{ROBOT}/goals/{goal['goal_id']}").json()["status"] == "succeeded"
+        assert goal["status"] == "handed_over", goal
+        assert client.get(f"/v1/robots/{ROBOT}/goals/{goal['goal_id']}").json()["status"] == "handed_over"
 
         # The REST contract: user mistakes are 4xx with a sentence, never 500.
         never_seen = client.post(f"/v1/robots/{ROBOT}/goals", json={"object_id": 999})

@@ -60,7 +60,7 @@ def test_tokens_scopes_and_robots(stack):
     assert [r["robot_id"] for r in call(stack, "GET", "/v1/robots", token=VIEWER).json()] == [ROBOT]
 
     planned = call(stack, "POST", f"/v1/robots/{ROBOT}/goals", token=OPERATOR, json=goal)
-    assert planned.status_code == 201 and planned.json()["status"] == "succeeded", planned.text
+    assert planned.status_code == 201 and planned.json()["status"] == "handed_over", planned.text
     goal_id = planned.json()["goal_id"]
     assert call(stack, "POST", f"/v1/robots/{ROBOT}/goals/{goal_id}/cancel", token=VIEWER).status_code == 403
     assert call(stack, "POST", f"/v1/robots/{ROBOT}/goals/{goal_id}/cancel", token=OPERATOR).status_code == 200
