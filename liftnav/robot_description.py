@@ -1,5 +1,5 @@
 """The robot's body as every service needs it, defined once: its radius (the planner keeps it from
-the map, the navigator checks the trajectory ahead against it), the volume the mapper clears
+the map, and checks the trajectory ahead against it for the navigator), the volume the mapper clears
 around it at every pose, where that body sits relative to the camera, and the limits its
 trajectories are timed under.
 

@@ -29,6 +29,7 @@ from services.gateway.events import EventHub
 from services.gateway.schemas import ObjectOut
 
 __all__ = ["GatewayBus", "QueryRefused", "ServiceTimeout", "ServiceUnavailable"]
+ID_PATTERN = r"[A-Za-z0-9_\-]{1,64}"  # liftnav.messages.Id: what a robot or goal id can be
 log = logging.getLogger(__name__)
 
 
@@ -182,13 +183,15 @@ class GatewayBus:
         return self._goal_reply(keys.navigate(request.robot_id), request.encode())
 
     def cancel_goal(self, robot_id: str, goal_id: str) -> GoalReply:
+        if not all(re.fullmatch(ID_PATTERN, i) for i in (robot_id, goal_id)):
+            return GoalReply(refusal="unknown_goal", message=f"robot {robot_id!r} has no goal {goal_id!r}")
         request = GoalCancelRequest(robot_id=robot_id, goal_id=goal_id)
         return self._goal_reply(keys.navigate_cancel(robot_id), request.encode())
 
     def goals(self, robot_id: str, *, goal_id: str | None = None) -> list[GoalRecord]:
         """The robot's goal records, oldest first (one: goal_id's), from the navigator."""
-        if goal_id is not None and not re.fullmatch(r"[A-Za-z0-9_\-]{1,64}", goal_id):
-            return []  # no goal has such an id
+        if not all(re.fullmatch(ID_PATTERN, i) for i in (robot_id, goal_id or "g")):
+            return []  # no robot or goal has such an id
         selector = keys.goals(robot_id) + ("" if goal_id is None else f"?goal_id={goal_id}")
         answer = self._get_one(selector, None, self.registry_timeout_s, "navigator")
         records = decode_or_drop(answer, GoalRecords, keys.goals(robot_id), self.counters)

@@ -149,8 +149,8 @@ class Navigator:
                 else None,
             )
             goal = self._save(goal, status=GoalState.PLANNING, target=target, resolution=request.resolution)
-            try:
-                goal = self._plan_leg(goal, mission, self._request(goal, mission), why=None)
+            try:  # a first leg starts at rest: the robot had none, or braked for this one
+                goal = self._plan_leg(goal, mission, self._request(goal, mission, at_rest=True), why=None)
             except (ServiceUnavailable, QueryRefused):
                 goal = self.goals.get(goal.goal_id)
         return GoalReply(record=goal)
@@ -372,9 +372,11 @@ class Navigator:
         height, band = self.bus.mean_height_m(robot_id), self.params.explore_band_m
         return None if height is None else (height - band, height + band)
 
-    def _request(self, goal: GoalRecord, mission: Mission) -> PlanRequest:
-        """The plan request for the mission's next leg, from the robot's state now."""
+    def _request(self, goal: GoalRecord, mission: Mission, *, at_rest: bool = False) -> PlanRequest:
+        """The plan request for the mission's next leg, from the robot's state now (its position
+        only, `at_rest`)."""
         start, velocity, stamp_ns = self.bus.state_of(mission.robot_id)
+        velocity = None if at_rest else velocity
         common = dict(
             robot_id=mission.robot_id,
             request_id=goal.goal_id,

@@ -63,7 +63,7 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
         anonymous = httpx.post(f"http://127.0.0.1:{port}/v1/robots/robot1/goals", json={"query": "go to the tv"})
         assert anonymous.status_code == 401
         services = children_of(up.process.pid)
-        assert len(services) == 6  # LiftNav's five and the echo service
+        assert len(services) == 7  # LiftNav's six and the echo service
         listed = httpx.get(
             f"http://127.0.0.1:{port}/v1/services", headers={"Authorization": f"Bearer {TOKEN}"}, timeout=5
         ).json()

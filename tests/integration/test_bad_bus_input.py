@@ -47,9 +47,9 @@ def test_every_subscriber_drops_and_counts_bad_messages_and_keeps_serving(tmp_pa
         keys.rgbd(ROBOT): ("mapper", "detector"),
         keys.detections(ROBOT): ("lifter",),
         keys.fused_depth(ROBOT): ("lifter",),
-        keys.map_slices(ROBOT): ("planner", "gateway"),
-        keys.objects(ROBOT): ("planner", "gateway"),
-        keys.pose(ROBOT): ("gateway",),
+        keys.map_slices(ROBOT): ("planner", "navigator", "gateway"),
+        keys.objects(ROBOT): ("planner", "navigator", "gateway"),
+        keys.pose(ROBOT): ("navigator", "gateway"),
     }
     port = free_tcp_ports(1)[0]
     with running_stack(

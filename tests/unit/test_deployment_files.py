@@ -101,11 +101,13 @@ def test_the_secure_overlay_gives_each_service_its_own_certificate_and_key_only(
                 assert json.loads(value) == ["tls/zenoh:7447"]
 
 
-def test_the_gateway_reads_its_tokens_from_a_secret_and_keeps_goals_on_a_volume():
-    gateway = load("docker-compose.yml")["services"]["gateway"]
+def test_the_gateway_reads_its_tokens_from_a_secret_and_the_navigator_keeps_goals_on_a_volume():
+    services = load("docker-compose.yml")["services"]
+    gateway, navigator = services["gateway"], services["navigator"]
     assert gateway["environment"]["GATEWAY_TOKENS_FILE"] == "/run/secrets/gateway_tokens"
     assert gateway["secrets"] == ["gateway_tokens"]
-    assert gateway["environment"]["GATEWAY_GOALS_PATH"].startswith("/data/")
+    assert navigator["environment"]["NAVIGATOR_GOALS_PATH"].startswith("/data/")
+    assert any(volume.endswith(":/data") for volume in navigator["volumes"])
 
 
 def test_the_readme_services_table_lists_every_registered_service_where_it_runs():

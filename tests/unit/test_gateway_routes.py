@@ -208,3 +208,11 @@ def test_the_robot_says_which_services_describe_its_body_differently(client, fle
     said = client.get("/v1/robots/robot1", headers=HEADERS).json()["description_disagreement"]
     assert said.startswith("the services describe robot robot1 differently (body_clearing_radius_m: mapper 0.3, "
                            "planner 0.15; radius_m: mapper 0.2, planner 0.1)"), said  # fmt: skip
+
+
+def test_the_openapi_schema_gives_a_goals_statuses_as_the_state_machine_has_them(client):
+    from liftnav.goal_record import GoalState
+
+    schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    assert schemas["GoalState"]["enum"] == [s.value for s in GoalState]
+    assert schemas["GoalRecord"]["properties"]["status"] == {"$ref": "#/components/schemas/GoalState"}

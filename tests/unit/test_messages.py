@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from liftnav import wire
+from liftnav.goal_record import GoalCancelRequest, GoalRecord, GoalRecords, GoalReply, GoalState, NavigateRequest
 from liftnav.messages import (
     ArrayBlob,
     CameraIntrinsics,
@@ -18,6 +19,8 @@ from liftnav.messages import (
     RGBDFrame,
     RobotPose,
     Trajectory,
+    TrajectoryCheck,
+    TrajectoryCheckReply,
 )
 from tests.conftest import object_instance
 
@@ -85,8 +88,18 @@ EXAMPLES = [
         goal_world_m=(1, 2, 3),
         points_world_m=ArrayBlob.from_array(np.zeros((5, 3))),
         times_s=ArrayBlob.from_array(np.arange(5.0)),
+        min_clearance_m=0.2,
+        verified=True,
+        robot_radius_m=0.1,
     ),
     PlanReply(request_id="abc", ok=False, reason="no_map", message="no map yet", planner="astar-seed"),
+    TrajectoryCheck(robot_id="robot1", request_id="g1", points_world_m=ArrayBlob.from_array(np.zeros((3, 3)))),
+    TrajectoryCheckReply(request_id="g1", map_version=4, min_clearance_m=0.05, closest_world_m=(1, 2, 3),
+                         robot_radius_m=0.1, keeps_radius=False),  # fmt: skip
+    NavigateRequest(robot_id="robot1", query="go to the tv", goal_object=OBJECT),
+    GoalCancelRequest(robot_id="robot1", goal_id="g1"),
+    GoalReply(record=GoalRecord(goal_id="g1", robot_id="robot1", status=GoalState.HANDED_OVER, created_ns=5)),
+    GoalRecords(robot_id="robot1", goals=[GoalRecord(goal_id="g1", robot_id="robot1", status="failed", created_ns=5)]),
     Trajectory(
         robot_id="robot1",
         goal_id="g1",

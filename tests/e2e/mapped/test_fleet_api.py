@@ -23,7 +23,7 @@ def test_fleet_api_and_live_events(mapped):
         planned_before = plans_succeeded(client)
         services = client.get("/v1/services").json()
         names = {s["name"] for s in services if s["alive"]}
-        assert names == {"mapper", "detector", "lifter", "planner", "gateway", "splatter"}  # (conftest.py)
+        assert names == {"mapper", "detector", "lifter", "planner", "navigator", "gateway", "splatter"}  # conftest
         mapper = next(s for s in services if s["name"] == "mapper")
         assert mapper["robot_id"] == ROBOT and mapper["device"] == "CPU" and mapper["version"]
         assert mapper["received"] > 0 and mapper["pid"] > 0
@@ -31,7 +31,7 @@ def test_fleet_api_and_live_events(mapped):
         robot = client.get(f"/v1/robots/{ROBOT}").json()
         assert robot["map_version"] > 0 and robot["object_count"] >= 5
         assert robot["map_age_s"] < time.time() - mapped.played_at_s + 30  # updated at the stream's end
-        assert set(robot["services_alive"]) == {"mapper", "detector", "lifter", "planner", "gateway", "splatter"}
+        assert set(robot["services_alive"]) == names
         assert [r["robot_id"] for r in client.get("/v1/robots").json()] == [ROBOT]
         assert client.get("/v1/robots/robot9").status_code == 404
 
