@@ -309,7 +309,7 @@ class YoloBackend:
     """The detector backend over the frame's colour image (backends.py)."""
 
     name = "yolo"
-    evidence = None  # a user's export: the lifter's own rules (LIFTER_MIN_SUPPORT, ...)
+    evidence = None  # a user's export: the lifter's own rules (LIFTER_REGISTRY__MIN_SUPPORT, ...)
 
     def __init__(self, detector: YoloDetector) -> None:
         self.detector = detector

@@ -26,30 +26,13 @@ from liftnav.messages import ObjectInstance
 from services.lifter.cut_pieces import join_cut_pieces
 from services.lifter.instance_split import cannot_link, split_co_visible
 from services.lifter.lifting import CameraView, Observation, percentiles_per_axis
-from services.lifter.visibility import VisibilityParams, should_see
+from services.lifter.registry_params import RegistryParams
+from services.lifter.visibility import should_see
 
 log = logging.getLogger(__name__)
 
 EXTENT_PERCENTILE = 10
 MERGE_OVERLAP = 0.3
-
-
-@dataclass(frozen=True)
-class RegistryParams:
-    eps_m: float = 0.3
-    min_samples: int = 3
-    max_points_per_label: int = 2000
-    match_radius_m: float = 0.75
-    recluster_batch: int = 3  # re-cluster a label once this many new observations wait (bounds the cost) ...
-    recluster_share: float = 0.04  # ... and this share of its history: a crowded room's 16 chairs a frame
-    min_views: int = 2  # distinct camera positions (cells of view_cell_m) among a cluster's observations
-    view_cell_m: float = 0.25
-    min_looks: int = 4  # frames that should have shown a cluster before it is judged
-    min_support: float = 0.4  # detection ratio over those frames
-    support_window: int = 50  # the support follows the last this many looks
-    recent_views: int = 300  # past frames kept (downsampled) to weigh a new cluster from its first sighting
-    recent_view_width_px: int = 80
-    visibility: VisibilityParams = VisibilityParams()
 
 
 @dataclass

@@ -18,7 +18,7 @@ from services.lifter.evidence import describe, registry_params_for
 from services.lifter.frame_join import FrameJoiner
 from services.lifter.lifting import CameraView, lift_detections
 from services.lifter.queries import ObjectQuery
-from services.lifter.registry import ObjectRegistry, RegistryParams
+from services.lifter.registry import ObjectRegistry
 from services.lifter.settings import LifterSettings
 from services.lifter.store import RegistryStore
 
@@ -29,15 +29,7 @@ class LifterService:
     def __init__(self, settings: LifterSettings, session: zenoh.Session) -> None:
         self.settings = settings
         self.session = session
-        self.own_params = RegistryParams(
-            eps_m=settings.dbscan_eps_m,
-            min_samples=settings.dbscan_min_samples,
-            max_points_per_label=settings.max_points_per_label,
-            match_radius_m=settings.match_radius_m,
-            min_views=settings.min_views,
-            min_looks=settings.min_looks,
-            min_support=settings.min_support,
-        )
+        self.own_params = settings.registry
         self.registry = ObjectRegistry(self.own_params)
         self.evidence: EvidenceRules | None = None  # the detector model's rules now in force
         self.store = None
@@ -126,7 +118,7 @@ class LifterService:
         if detections.evidence == self.evidence:
             return
         self.evidence = detections.evidence
-        operator = set(self.settings.model_fields_set)
+        operator = set(self.settings.registry.model_fields_set)
         self.registry.params = registry_params_for(self.own_params, self.evidence, operator)
         log.warning(
             "registry evidence for the %s detector: %s",

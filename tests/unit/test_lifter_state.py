@@ -7,6 +7,7 @@ import pytest
 from liftnav import keys
 from liftnav.bus import ZenohSettings, open_session
 from services.lifter.lifting import Observation
+from services.lifter.registry_params import RegistryParams
 from services.lifter.service import LifterService
 from services.lifter.settings import LifterSettings
 from services.lifter.store import RegistryStore
@@ -29,7 +30,7 @@ def session():
 
 
 def lifter(path, session) -> LifterService:
-    settings = LifterSettings(registry_path=path, **CLUSTERING_ONLY)
+    settings = LifterSettings(registry_path=path, registry=RegistryParams(**CLUSTERING_ONLY))
     service = LifterService(settings, session)
     service._objects_pub = session.declare_publisher(keys.objects(settings.robot_id))  # as run() declares it
     return service

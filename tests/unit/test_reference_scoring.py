@@ -53,6 +53,6 @@ def test_a_models_evidence_rules_replace_the_lifters_own_but_for_what_the_operat
     own = RegistryParams(min_support=0.4, min_looks=4, min_views=2)
     rules = EvidenceRules(min_support=0.22, min_looks=5, min_views=1)
     assert registry_params_for(own, rules, set()) == RegistryParams(min_support=0.22, min_looks=5, min_views=1)
-    kept = registry_params_for(own, rules, {"min_support"})  # LIFTER_MIN_SUPPORT was set
+    kept = registry_params_for(own, rules, {"min_support"})  # LIFTER_REGISTRY__MIN_SUPPORT was set
     assert (kept.min_support, kept.min_looks, kept.min_views) == (0.4, 5, 1)
     assert registry_params_for(own, None, set()) == own
