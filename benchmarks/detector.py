@@ -9,12 +9,27 @@ import time
 import numpy as np
 from tqdm import tqdm
 
+from liftnav.argument_types import positive_int
 from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb
 from liftnav.sim.cache import rendered_world
 from services.detector.yolo_backend import RUNTIMES, YoloParams, open_model
 
 WARM_UP_FRAMES = 3
+
+
+
+def add_arguments(parser) -> None:
+    """`liftnav bench detector`'s arguments."""
+    parser.add_argument("--model", default="", help="an Ultralytics ONNX export: its runtimes side by side")
+    parser.add_argument("--dataset", default="", help="without --model: a recording's frames (centernet only)")
+    parser.add_argument("--runtimes", default="onnxruntime,opencv-dnn")
+    parser.add_argument("--world", default="demo", help="whose rendered colour frames are detected")
+    parser.add_argument("--frames", type=positive_int, default=30)
+    parser.add_argument("--width", type=positive_int, default=640)
+    parser.add_argument("--height", type=positive_int, default=480)
+    parser.add_argument("--input-size", type=positive_int, default=None, help="square input size, over the model's")
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
 
 
 def run(args) -> dict:

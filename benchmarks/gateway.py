@@ -48,6 +48,15 @@ def mapped_demo_stack(log_dir: Path):
         yield stack
 
 
+
+def add_arguments(parser) -> None:
+    """`liftnav bench gateway`'s arguments."""
+    parser.add_argument("--requests", type=int, default=50)
+    parser.add_argument("--poses", type=int, default=40, help="poses sent for the update-delay probe")
+    parser.add_argument("--log-dir", default="out/logs-bench-gateway")
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+
+
 def run(args) -> dict:
     goal_ms, delays_ms, statuses = [], [], []
     with mapped_demo_stack(Path(args.log_dir)) as stack:

@@ -23,6 +23,7 @@ import json
 import numpy as np
 
 from benchmarks.pipeline import Perception, perceive
+from liftnav.argument_types import positive_int
 from liftnav.geometry import point_to_aabb_distance
 from liftnav.sim.cache import rendered_world
 from liftnav.sim.worlds import build_world
@@ -96,6 +97,20 @@ def per_class(instances, truth: list[dict], pairs) -> dict[str, dict]:
             "recall": round(matched / n_truth, 3) if n_truth else None,
         }
     return rows
+
+
+
+def add_arguments(parser) -> None:
+    """`liftnav bench lifting`'s arguments."""
+    parser.add_argument("--world", default="demo")
+    parser.add_argument(
+        "--worlds", help="comma-separated worlds instead of --world, with a table (crowded: banquet,lecture)"
+    )
+    parser.add_argument("--frames", type=int, default=None, help="frames rendered (default: the world's own)")
+    parser.add_argument(
+        "--passes", type=positive_int, default=1, help="replay the stream's lifter inputs this many times (default 1)"
+    )
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
 
 
 def run(args) -> list[dict]:

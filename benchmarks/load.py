@@ -44,6 +44,17 @@ def _round(stack, args) -> tuple[list[tuple[int | str, float]], float]:
     return results, time.perf_counter() - started
 
 
+
+def add_arguments(parser) -> None:
+    """`liftnav bench load`'s arguments."""
+    parser.add_argument("--requests", type=int, default=500, help="per round")
+    parser.add_argument("--rounds", type=int, default=3, help="memory is read after each: growth must stop")
+    parser.add_argument("--clients", type=int, default=25)
+    parser.add_argument("--timeout-s", type=float, default=30.0, help="a request unanswered by then is lost")
+    parser.add_argument("--log-dir", default="out/logs-bench-load")
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+
+
 def run(args) -> dict:
     results, wall_s, rss = [], 0.0, []
     with mapped_demo_stack(Path(args.log_dir)) as stack:

@@ -223,6 +223,17 @@ def measure_in_own_process(args, integrate_color: bool) -> dict:
         return pool.submit(measure_pass, args, integrate_color).result()
 
 
+
+def add_arguments(parser) -> None:
+    """`liftnav bench mapper`'s arguments."""
+    parser.add_argument("--world", default="demo")
+    parser.add_argument("--frames", type=int, default=150)
+    parser.add_argument("--voxel-size", type=float, default=0.02)
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+
+
 def run(args) -> dict:
     depth_only = measure_in_own_process(args, False)
     rgbd = measure_in_own_process(args, True)

@@ -25,6 +25,8 @@ import numpy as np
 
 from benchmarks.mission_figures import draw_missions
 from benchmarks.mission_gt import ground_truth
+from benchmarks.outputs import add_outputs
+from liftnav.argument_types import positive_float, positive_int
 from liftnav.sim.robot import SimRobot, SimRobotSettings
 from liftnav.sim.robot_stack import sim_robot_stack
 from liftnav.sim.world import World
@@ -202,6 +204,16 @@ def _cells(row: dict):
         return f"{'-' if row[key] is None else row[key]:>{width}}"
 
     return cell
+
+
+
+def add_arguments(parser) -> None:
+    """`liftnav bench mission`'s arguments."""
+    parser.add_argument("--worlds", type=lambda text: text.split(","), default=None,
+                         help="comma-separated (default: the 7 built-in worlds and procedural:1..3)")  # fmt: skip
+    parser.add_argument("--missions", type=positive_int, default=4, help="missions per world")
+    parser.add_argument("--time-scale", type=positive_float, default=2.0, help="the robot's clock over the wall's")
+    add_outputs(parser, "mission", "a picture per world", "the figures as JSON instead of the table")
 
 
 def run(args) -> None:

@@ -27,6 +27,17 @@ from services.detector.settings import DetectorSettings  # noqa: E402
 from services.lifter.evidence import rules_in_force  # noqa: E402
 
 
+def add_arguments(parser) -> None:
+    """`liftnav bench perception`'s arguments."""
+    parser.add_argument("--dataset", required=True, help="a recording LiftNav reads (any layout of liftnav play)")
+    parser.add_argument(
+        "--reference", required=True, help="JSON reference objects (label, centroid_m in the recording's frame)"
+    )
+    parser.add_argument("--detector", default="auto", choices=["auto", "sim", "centernet"])
+    parser.add_argument("--out", default="out/bench-perception", help="folder for perception.png and .json")
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+
+
 def run(args) -> dict:
     dataset = open_dataset(args.dataset)
     lifted_from_recording = np.asarray(getattr(dataset, "zup_from_world", np.eye(4)), float)

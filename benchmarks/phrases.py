@@ -176,6 +176,13 @@ def run_world(name: str, matcher: ClassMatcher) -> list[Phrase]:
     return phrases
 
 
+
+def add_arguments(parser) -> None:
+    """`liftnav bench phrases`'s arguments."""
+    parser.add_argument("--worlds", help="comma-separated (default: kitchen,hall,procedural:42,banquet)")
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
+
+
 def run(args) -> dict:
     names = [w.strip() for w in args.worlds.split(",") if w.strip()] if args.worlds else list(WORLDS)
     matcher = ClassMatcher(enabled=True)

@@ -148,6 +148,31 @@ def _common_jerk(outcomes: list[Outcome]) -> None:
             outcome.avg_jerk, outcome.max_jerk = float(jerk.mean()), float(jerk.max())
 
 
+
+def add_arguments(parser) -> None:
+    """`liftnav bench planner`'s arguments."""
+    parser.add_argument(
+        "--worlds",
+        default=None,
+        help="comma-separated; procedural:SEED and procedural-floor:SEED[:WxH] too (default: every built-in world)",
+    )
+    parser.add_argument("--profiles", default="paper,fast")
+    parser.add_argument("--scenario", default="A,B,C", help="A, B, C or a list of them (A,B,C)")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--pairs", type=int, default=10, help="Scenario A start/goal pairs per world")
+    parser.add_argument(
+        "--min-pair-distance-m",
+        type=float,
+        default=2.0,
+        help="Scenario A pairs this far apart at least (20: across a floor)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the start/goal sampling")
+    parser.add_argument("--budget", type=float, default=5.0, help="time budget per plan, seconds")
+    parser.add_argument("--frames", type=int, default=None, help="frames rendered per world (its default if unset)")
+    parser.add_argument("--out", default="out/bench-planner", help="pictures, results.csv and tables.md ('' for none)")
+    parser.add_argument("--json", action="store_true", help="also print the summary as one JSON object, last line")
+
+
 def run(args) -> dict:
     profiles = [p.strip() for p in args.profiles.split(",") if p.strip()]
     scenarios = [s.strip().upper() for s in args.scenario.split(",") if s.strip()]

@@ -18,6 +18,7 @@ import numpy as np
 from benchmarks import mapper as mapper_bench
 from benchmarks import planner as planner_bench
 from benchmarks.fleet import print_fleet, run_fleet
+from benchmarks.outputs import add_outputs
 from benchmarks.planner_tables import summarise
 from benchmarks.replicas import print_replicas, run_replicas
 from liftnav.sim.worlds import build_world
@@ -65,6 +66,20 @@ def _planner_row(world: str, args) -> tuple[dict, dict]:
         "success_gt_pct": round(summary["success_gt_pct"], 1),
         "mean_path_m": round(float(np.mean([o.path.le_length_m for o in outcomes if o.path is not None])), 1),
     }, info
+
+
+
+def add_arguments(parser) -> None:
+    """`liftnav bench scale`'s arguments."""
+    parser.add_argument("--worlds", default="procedural-floor:1:20x15,procedural-floor:2:30x20", help="comma-separated")
+    parser.add_argument("--pairs", type=int, default=20, help="start/goal pairs per world")
+    parser.add_argument("--min-pair-distance-m", type=float, default=20.0, help="pairs this far apart at least")
+    parser.add_argument("--fleet-robots", type=int, default=5, help="robots of the fleet, their own worlds (0: none)")
+    parser.add_argument("--fleet-rate-hz", type=float, default=5.0, help="each robot's RGB-D rate")
+    parser.add_argument("--fleet-s", type=float, default=60.0, help="seconds the fleet streams")
+    parser.add_argument("--replica-robots", type=int, default=4, help="robots sharing the planners (0: no replicas)")
+    parser.add_argument("--replica-queries", type=int, default=10, help="plan queries per robot, per planner count")
+    add_outputs(parser, "scale", "the planner's pictures", "also print the figures as one JSON object, last line")
 
 
 def run(args) -> dict:

@@ -41,6 +41,7 @@ from benchmarks.process_usage import rss_mb
 from benchmarks.soak_figures import draw_memory, write_samples
 from benchmarks.tmpfs import Tmpfs
 from liftnav import keys
+from liftnav.argument_types import positive_float, positive_int
 from liftnav.sim.cache import rendered_world, world_service_env
 from liftnav.stack import LocalStack, free_tcp_ports
 
@@ -234,6 +235,22 @@ def _growth(samples: list[Sample]) -> list[dict]:
             row["open_files"] = [settled[0].open_files, max(s.open_files for s in settled), settled[-1].open_files]
         rows.append(row)
     return rows
+
+
+
+def add_arguments(parser) -> None:
+    """`liftnav bench soak`'s arguments."""
+    parser.add_argument("--minutes", type=positive_float, default=10.0)
+    parser.add_argument("--reconnects", type=positive_int, default=40, help="liftnav play runs, spread over the run")
+    parser.add_argument("--goal-rate-hz", type=float, default=1.0, help="0: no goals")
+    parser.add_argument("--no-faults", action="store_true", help="leaks alone: inject no faults")
+    parser.add_argument("--rate-hz", type=float, default=10.0, help="each replay's frame rate")
+    parser.add_argument("--fault-s", type=float, default=20.0, help="how long the read-only and full faults last")
+    parser.add_argument("--snapshot-interval-s", type=float, default=20.0, help="the mapper's, for the run")
+    parser.add_argument("--state-mb", type=positive_int, default=256, help="the state folder's tmpfs")
+    parser.add_argument("--max-goals", type=positive_int, default=100, help="goal records the navigator keeps")
+    parser.add_argument("--out-dir", default="out/soak", help="logs/ and the state folder go here")
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
 
 
 def run(args) -> dict:

@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from benchmarks.mapper import SENSOR_RATE_HZ, run_pass, settings_for
 from liftnav import keys
+from liftnav.argument_types import positive_float, positive_int
 from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import SplatRenderRequest, SplatView
@@ -103,6 +104,19 @@ def _picture(rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]], path: Path) 
                     (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
     path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), picture)
+
+
+
+def add_arguments(parser) -> None:
+    """`liftnav bench splat`'s arguments."""
+    parser.add_argument("--world", default="demo")
+    parser.add_argument("--width", type=positive_int, default=320)
+    parser.add_argument("--height", type=positive_int, default=240)
+    parser.add_argument("--rate-hz", type=positive_float, default=10.0, help="the stream's frame rate")
+    parser.add_argument("--refine-s", type=positive_float, default=60.0, help="idle refinement after the stream")
+    parser.add_argument("--threads", type=positive_int, default=2, help="the splatter's torch threads")
+    parser.add_argument("--out", default="out/bench-splat", help="the picture and the logs ('' for no picture)")
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object, last line")
 
 
 def run(args) -> dict:

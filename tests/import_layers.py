@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # The tools: applications built on the contract and the services (the CLI, the local stack, the
 # simulator, dataset readers, recording, evaluation). Every other module of liftnav/ is the
 # contract every service imports: messages, keys, wire, bus, grids, distance field, settings.
-TOOLS = {"cli", "demo", "stack", "play", "record", "k8s", "evaluation", "picture", "gateway_client", "floor",
+TOOLS = {"demo", "stack", "play", "record", "k8s", "evaluation", "picture", "gateway_client", "floor", "argument_types",
          "gravity", "healthcheck", "sim", "datasets"}  # fmt: skip
 
 
@@ -58,7 +58,7 @@ def layer_of(module: str) -> str:
     if parts[0] == "liftnav":
         if len(parts) == 1:
             return "contract"
-        if parts[1] == "cli":
+        if parts[1] in ("cli", "commands"):
             return "cli"
         return "tool" if parts[1] in TOOLS else "contract"
     return {"services": "service", "benchmarks": "benchmark", "tests": "test"}.get(parts[0], "other")
@@ -124,8 +124,9 @@ def draw(path: Path) -> None:
         ax.annotate("", (xb, yb + 0.12), (xa, ya - 0.12),
                     arrowprops=dict(arrowstyle="->", color=colour, lw=0.6 + 0.15 * min(n, 20), alpha=0.7))  # fmt: skip
     for name, (x, y) in places.items():
-        label = {"tool": "tools (liftnav: stack, sim, datasets, play, record)", "contract": "contract (liftnav)",
-                 "benchmark": "benchmarks", "cli": "liftnav.cli"}.get(name, name.removeprefix("services."))  # fmt: skip
+        labels = {"tool": "tools (liftnav: stack, sim, datasets, play, record)", "contract": "contract (liftnav)",
+                  "benchmark": "benchmarks", "cli": "liftnav.cli, liftnav.commands"}  # fmt: skip
+        label = labels.get(name, name.removeprefix("services."))
         ax.text(x, y, label, ha="center", va="center", fontsize=9, bbox=dict(boxstyle="round", fc="white", ec="0.3"))
     upward = sum(n for (a, b), n in counts.items() if places[b][1] > places[a][1])
     ax.set_title(f"LiftNav imports between packages (arrow width: module imports); {upward} point up")

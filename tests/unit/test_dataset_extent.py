@@ -24,7 +24,7 @@ def test_the_extent_of_a_floor_holds_its_walls_and_little_more(monkeypatch, caps
     assert np.all(low >= -0.1 - MARGIN_M - 0.05) and np.all(high <= size + 0.1 + MARGIN_M + 0.05)
     assert high[0] > 20.0  # beyond the mapper's default bounds, which would have cut it
 
-    from liftnav.cli import _dataset_service_env
+    from liftnav.commands.up import _dataset_service_env
 
     monkeypatch.delenv("MAPPER_BOUNDS_MIN_M", raising=False)
     monkeypatch.delenv("MAPPER_BOUNDS_MAX_M", raising=False)

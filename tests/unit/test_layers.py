@@ -19,7 +19,7 @@ def test_no_import_points_up_the_layers():
         for module, imported in graph.items()
     }
     assert {module: bad for module, bad in upward.items() if bad} == {}
-    assert "benchmarks" in {m.split(".")[0] for m in graph["liftnav.cli"]}  # the importlib call is read
+    assert "benchmarks.planner" in graph["liftnav.commands.bench"]  # a benchmark imported in a function is read
 
 
 def test_services_import_no_other_service():
