@@ -281,7 +281,8 @@ class PlanRequest(Message):
     object in the robot's registry (`goal_object_id`, resolved by the planner). An object goal is
     planned to its approach point, or to its centroid with `goal_mode="centroid"` (the paper's).
     `goal_mode="explore"` needs no goal: the planner picks the next frontier to look around at
-    (services/planner/frontiers.py): one within `explore_band_world_m` (z from, to), its viewpoint
+    (services/planner/frontiers.py): one within `explore_band_world_m` (z from, to; the navigator's
+    choice, around the robot's mean height), its viewpoint
     not near one already `visited_world_m`. A robot in motion is planned for from its
     velocity `start_velocity_world_mps`: the trajectory starts at that speed. `start_stamp_ns`,
     the stamp of the pose the start is from: a start the map blocks because it has not yet
@@ -310,6 +311,8 @@ class PlanRequest(Message):
             raise ValueError("an explore request picks its own goal: give no goal_world_m, goal_object, goal_object_id")
         if self.goal_mode != "explore" and not has_goal:
             raise ValueError("a plan request needs a goal: goal_world_m, goal_object or goal_object_id")
+        if self.goal_mode == "explore" and self.explore_band_world_m is None:
+            raise ValueError("an explore request gives the heights to look in: explore_band_world_m (z from, to)")
         return self
 
 

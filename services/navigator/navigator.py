@@ -368,9 +368,10 @@ class Navigator:
 
     # --- planning a leg -------------------------------------------------------------------------
 
-    def explore_band_world_m(self, robot_id: str) -> tuple[float, float] | None:
+    def explore_band_world_m(self, robot_id: str) -> tuple[float, float]:
+        """The heights exploring looks in: `explore_band_m` around the robot's mean height."""
         height, band = self.bus.mean_height_m(robot_id), self.params.explore_band_m
-        return None if height is None else (height - band, height + band)
+        return (height - band, height + band)
 
     def _request(self, goal: GoalRecord, mission: Mission, *, at_rest: bool = False) -> PlanRequest:
         """The plan request for the mission's next leg, from the robot's state now (its position

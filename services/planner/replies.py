@@ -10,8 +10,6 @@ from services.planner.frontiers import explored_m3
 from services.planner.grid import InflatedGrid
 from services.planner.planning import PlanFailure, PlannerParams, plan_exploration, plan_path, resolve_goal
 
-EXPLORE_BAND_M = 0.5  # an exploration without a band explores this far below and above the start
-
 
 def answer(
     request: PlanRequest,
@@ -39,8 +37,7 @@ def answer(
     exploration = {}
     try:
         if request.goal_mode == "explore":
-            z = request.start_world_m[2]
-            band = request.explore_band_world_m or (z - EXPLORE_BAND_M, z + EXPLORE_BAND_M)
+            band = request.explore_band_world_m  # every explore request has one
             path, frontiers = plan_exploration(
                 grid,
                 request.start_world_m,
