@@ -169,7 +169,7 @@ class GoalCancelRequest(Message):
 
 
 # why the navigator answered without a record; the gateway's HTTP status for each
-REFUSALS = {"unknown_goal": 404, "already_ended": 409, "storage_error": 507}
+REFUSALS = {"unknown_goal": 404, "already_ended": 409, "no_pose": 503, "storage_error": 507}
 
 
 class GoalReply(Message):

@@ -129,7 +129,11 @@ class Navigator:
 
     def navigate(self, request: NavigateRequest) -> GoalReply:
         """Takes a new goal and plans its first leg (exploring for `explore_for`); the reply holds
-        its record after it."""
+        its record after it. A robot whose pose the navigator has not heard yet is refused
+        (no_pose): a leg starts where the robot is."""
+        if self.bus.position_of(request.robot_id) is None:
+            return GoalReply(refusal="no_pose", message=f"the navigator has no pose of robot {request.robot_id!r} yet "
+                             "(it may have just started); try again shortly")  # fmt: skip
         goal = self.goals.create(request.robot_id, request.query)
         mission = Mission(
             goal.goal_id,

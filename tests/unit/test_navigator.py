@@ -254,3 +254,11 @@ def test_a_change_the_state_machine_does_not_have_is_refused():
     planning = record.model_copy(update={"status": GoalState.PLANNING})
     with pytest.raises(IllegalTransition, match="cannot become canceled"):  # a cancel waits for the first leg
         planning.changed(status=GoalState.CANCELED)
+
+
+def test_a_goal_for_a_robot_whose_pose_the_navigator_has_not_heard_is_refused_and_not_recorded(client, fleet):
+    from liftnav.goal_record import REFUSALS, NavigateRequest
+
+    reply = fleet.navigator.navigate(NavigateRequest(robot_id="robot9", position=(1.0, 1.0, 0.75)))
+    assert reply.refusal == "no_pose" and REFUSALS[reply.refusal] == 503 and reply.record is None
+    assert "has no pose of robot 'robot9' yet" in reply.message and fleet.goal_store.for_robot("robot9") == []
