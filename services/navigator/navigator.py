@@ -186,16 +186,17 @@ class Navigator:
         return None if mission is None else (mission.map_version, mission.registry_version)
 
     def _replace_under_way(self, robot_id: str, new_goal_id: str) -> None:
-        """Cancels the goals the robot is under way on (it brakes) and waits until it is at rest: a
-        trajectory starts at rest."""
-        replaced = False
+        """Cancels the goals the robot is under way on (it brakes); when it said it flies one, waits
+        until it is at rest: a trajectory starts at rest. (A goal only handed over, its robot silent
+        since, is canceled without the wait: nothing says it moves.)"""
+        flying = False
         for old in self.goals.for_robot(robot_id):
             if old.status in UNDER_WAY:
                 self._forget(old.goal_id)
                 self.bus.publish_cancel(robot_id, old.goal_id)
                 self._save(old, status=GoalState.CANCELED, message=f"replaced by goal {new_goal_id}")
-                replaced = True
-        if replaced and not self.bus.wait_at_rest(robot_id, timeout_s=self.params.brake_wait_s):
+                flying |= old.status in (GoalState.EXECUTING, GoalState.EXPLORING)
+        if flying and not self.bus.wait_at_rest(robot_id, timeout_s=self.params.brake_wait_s):
             log.warning("robot %s did not come to rest within %.0f s of its goal's cancel; planning goal %s from its "
                         "last pose", robot_id, self.params.brake_wait_s, new_goal_id)  # fmt: skip
 
