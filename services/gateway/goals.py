@@ -138,6 +138,9 @@ FIRST_PLAN_STATUS = {"busy": 429, "planner_unavailable": 503, "timeout": 504, "p
 
 def _reply_record(reply: GoalReply) -> GoalRecord:
     """The record a navigator's reply holds; its refusal as the HTTP error it stands for."""
+    if reply.refusal == "storage_error":  # the navigator's disk: read-only, full
+        raise HTTPException(507, f"{reply.message}; the goal was not planned. Free disk space or make the file "
+                                 "writable, then send it again.")  # fmt: skip
     if reply.refusal is not None:
         raise HTTPException(REFUSALS[reply.refusal], f"{reply.message}.")
     return reply.record
