@@ -39,15 +39,36 @@ SERVICES = tuple(s.name for s in BUILT_IN if not s.on_demand)  # LiftNav's own, 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
-def free_tcp_ports(count: int) -> list[int]:
-    sockets = [socket.socket() for _ in range(count)]
+LISTEN_PORTS_BELOW_EPHEMERAL = 12000  # how many ports below the kernel's ephemeral range listeners are taken from
+
+
+def _ephemeral_low() -> int:
+    """The lowest port the kernel gives outgoing connections (Linux; 32768 elsewhere)."""
     try:
-        for s in sockets:
-            s.bind(("127.0.0.1", 0))
-        return [s.getsockname()[1] for s in sockets]
-    finally:
-        for s in sockets:
-            s.close()
+        return int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 32768
+
+
+def free_tcp_ports(count: int) -> list[int]:
+    """`count` ports free now on 127.0.0.1 for listeners that bind later, below the ephemeral range:
+    a port the kernel picked (bind to 0) can go to another process's outgoing connection before
+    its listener binds it (a lifter failed "Address already in use" beside a second stack)."""
+    import random
+
+    high = _ephemeral_low()
+    low = max(1024, high - LISTEN_PORTS_BELOW_EPHEMERAL)
+    chosen: list[int] = []
+    for port in random.sample(range(low, high), k=min(high - low, 50 * count)):
+        with socket.socket() as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+        chosen.append(port)
+        if len(chosen) == count:
+            return chosen
+    raise RuntimeError(f"no {count} free TCP ports between {low} and {high} on 127.0.0.1")
 
 
 def instance_name(service: str, robot_id: str, first_robot: str) -> str:

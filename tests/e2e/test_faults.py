@@ -72,7 +72,9 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         player = threading.Thread(
             target=play,
             args=(stack.session, open_dataset(demo_dataset)),
-            kwargs={"robot_id": ROBOT, "rate_hz": 8.0, "show_progress": False},
+            # twice round: the stream goes on after the lifter's restart, however long the first
+            # objects took to lift on a loaded machine (once round, the tv was seen before it was back)
+            kwargs={"robot_id": ROBOT, "rate_hz": 8.0, "loops": 2, "show_progress": False},
         )
         player.start()
 
