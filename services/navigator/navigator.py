@@ -346,7 +346,8 @@ class Navigator:
         except (ServiceUnavailable, QueryRefused) as exc:
             log.warning("goal %s: the planner did not check its trajectory (%s); trying again", mission.goal_id, exc)
             return None
-        mission.map_version = max(reply.map_version, version) if reply.map_version >= 0 else mission.map_version
+        if reply.map_version >= 0:  # what the planner checked against: behind the newest, it is checked again
+            mission.map_version = reply.map_version
         if reply.keeps_radius is not False:
             return None
         where = np.round(reply.closest_world_m, 2).tolist()
