@@ -1,6 +1,6 @@
 """Every message on the LiftNav bus: frozen, versioned pydantic models (docs/architecture.md, "The bus").
 
-Each class names its schema (`SCHEMA = "liftnav.PlanRequest/1"`); `encode()` gives the wire
+Each class names its schema (`SCHEMA = "liftnav.PlanRequest/2"`); `encode()` gives the wire
 payload (liftnav.wire), `decode()` validates one and raises MessageError for anything malformed,
 of another schema, or of another version. Images travel as their JPEG/PNG bytes, arrays as
 ArrayBlob (raw or zlib bytes plus dtype and shape), never as JSON lists.

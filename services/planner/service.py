@@ -166,7 +166,7 @@ class PlannerService:
                 ok=False,
                 reason="invalid_request",
                 planner=self.params.profile,
-                message="the request is not a valid liftnav.PlanRequest/1 message (the planner's log says why)",
+                message=f"the request is not a valid {PlanRequest.SCHEMA} message (the planner's log says why)",
             )
         else:
             try:
