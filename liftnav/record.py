@@ -53,6 +53,10 @@ class Recorder:
         import foxglove
         from foxglove import channels
 
+        # The SDK's Rust side logs through Python's logging, which takes the GIL: a live client
+        # connecting (its INFO and DEBUG lines, under the context's lock) while close() holds the
+        # GIL and waits for that lock deadlocked a test process. Warnings and errors only.
+        foxglove.set_log_level("WARNING")
         self.robot_id = robot_id
         self.context = foxglove.Context()
         self.writer = foxglove.open_mcap(str(out_path), allow_overwrite=True, context=self.context)
@@ -155,7 +159,7 @@ class Recorder:
         for subscriber in self._subscribers:
             subscriber.undeclare()
         with self._lock:
-            self.writer.close()
-            if self.server is not None:
+            if self.server is not None:  # first: no client registers while the file is finished
                 self.server.stop()
+            self.writer.close()
         return dict(self.counts)
