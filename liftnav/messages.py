@@ -31,7 +31,8 @@ def _check_rigid(matrix: tuple) -> tuple:
 
 
 Matrix4 = Annotated[tuple[Row4, Row4, Row4, Row4], AfterValidator(_check_rigid)]
-Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
+ID_PATTERN = r"^[A-Za-z0-9_\-]{1,64}$"  # what a robot or goal id can be
+Id = Annotated[str, Field(min_length=1, max_length=64, pattern=ID_PATTERN)]
 
 
 class MessageError(ValueError):

@@ -16,6 +16,7 @@ from liftnav.bus_queries import QueryRefused, ServiceTimeout, ServiceUnavailable
 from liftnav.goal_record import GoalCancelRequest, GoalRecord, GoalRecords, GoalReply, NavigateRequest
 from liftnav.map_follower import MapFollower
 from liftnav.messages import (
+    ID_PATTERN,
     MapSlices,
     ObjectInstance,
     ObjectList,
@@ -29,7 +30,6 @@ from services.gateway.events import EventHub
 from services.gateway.schemas import ObjectOut
 
 __all__ = ["GatewayBus", "QueryRefused", "ServiceTimeout", "ServiceUnavailable"]
-ID_PATTERN = r"[A-Za-z0-9_\-]{1,64}"  # liftnav.messages.Id: what a robot or goal id can be
 log = logging.getLogger(__name__)
 
 

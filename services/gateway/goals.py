@@ -11,7 +11,7 @@ from typing import Annotated
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query, Request
 
-from liftnav.bus_queries import QueryRefused, ServiceUnavailable
+from liftnav.bus_queries import QueryRefused, ServiceTimeout, ServiceUnavailable
 from liftnav.goal_record import REFUSALS, GoalRecord, GoalReply, GoalState, NavigateRequest, Resolution, Target
 from liftnav.messages import ObjectInstance, PlanRequest
 from liftnav.polyline import path_length_m
@@ -146,7 +146,7 @@ def _reply_record(reply: GoalReply) -> GoalRecord:
     return reply.record
 
 
-def _first_plan_error(goal: GoalRecord, position_given: bool) -> HTTPException | None:
+def _first_plan_error(goal: GoalRecord, position_given: bool) -> Exception | None:
     """The HTTP error a goal whose first leg failed for the bus's or the request's sake answers
     (its record is kept, failed); None for an outcome that is the goal's own (201)."""
     if goal.status != GoalState.FAILED:
@@ -159,11 +159,10 @@ def _first_plan_error(goal: GoalRecord, position_given: bool) -> HTTPException |
     if code == 502:
         return HTTPException(502, f"the planner refused the plan request: {goal.message}. Check that the navigator "
                                   "and the planner run the same LiftNav version.")  # fmt: skip
-    if code == 503:
-        return HTTPException(503, f"{goal.message}; it may be starting or down, try again shortly.")
+    if code == 503:  # the app's handler says it as for any service that is not on the bus
+        return ServiceUnavailable(goal.message)
     if code == 504:
-        return HTTPException(504, f"{goal.message}; it is on the bus but busy or stuck, try again shortly "
-                                  "(a goal: perhaps a nearer one).")  # fmt: skip
+        return ServiceTimeout(goal.message)
     return HTTPException(429, f"{goal.message}.", headers={"Retry-After": "1"})
 
 
