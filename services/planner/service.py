@@ -186,7 +186,8 @@ class PlannerService:
 
     def _on_check(self, query: zenoh.Query) -> None:
         """On Zenoh's thread (a check samples the field along one trajectory: milliseconds, and it
-        never waits behind a plan)."""
+        never waits behind a plan), on the map held: no query to the mapper from a bus callback
+        (the run loop fetches what is missing; until then the check says there is no map)."""
         key = str(query.key_expr)
         payload = query.payload.to_bytes() if query.payload is not None else b""
         request = decode_or_drop(payload, TrajectoryCheck, key, self.counters)
@@ -196,7 +197,7 @@ class PlannerService:
                 return
             try:
                 reply = check_trajectory(
-                    request, self.maps.get(request.robot_id), self.params_for(request.robot_id).grid.robot_radius_m
+                    request, self.maps.held(request.robot_id), self.params_for(request.robot_id).grid.robot_radius_m
                 )
             except Exception as exc:  # a bug must not leave the caller waiting for its timeout
                 log.exception("checking trajectory %s of %s failed", request.request_id, request.robot_id)
