@@ -11,10 +11,10 @@ $(STAMP): pyproject.toml constraints.txt scripts/bootstrap.sh scripts/make_detec
 setup: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m liftnav.cli demo --out out
+	$(PY) -m liftnav_tools.cli demo --out out
 
 test: $(STAMP)
-	$(VENV)/bin/ruff check liftnav services benchmarks tests
+	$(VENV)/bin/ruff check liftnav liftnav_tools services benchmarks tests
 	$(PY) -m pytest -q -n 2 --dist loadgroup -m "not flies" tests
 
 # Quarantined from `make test`: the five tests where a simulated robot flies in wall-clock time.

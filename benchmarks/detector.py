@@ -9,10 +9,10 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from liftnav.argument_types import positive_int
-from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb
-from liftnav.sim.cache import rendered_world
+from liftnav_tools.argument_types import positive_int
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.sim.cache import rendered_world
 from services.detector.yolo_backend import RUNTIMES, YoloParams, open_model
 
 WARM_UP_FRAMES = 3

@@ -12,12 +12,12 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from liftnav.datasets import open_dataset
-from liftnav.datasets.extent import depth_extent_m
 from liftnav.depth_range import DEPTH_MAX_M
 from liftnav.images import decode_rgb, decode_uint16_png
-from liftnav.play import frame_message
-from liftnav.sim.cache import rendered_world
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.datasets.extent import depth_extent_m
+from liftnav_tools.play import frame_message
+from liftnav_tools.sim.cache import rendered_world
 from services.detector.backends import load_backend
 from services.detector.settings import DetectorSettings
 from services.mapper.mapping import Mapper

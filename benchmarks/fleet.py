@@ -15,10 +15,10 @@ import numpy as np
 
 from benchmarks.process_usage import cpu_s, rss_mb
 from liftnav import keys
-from liftnav.datasets import open_dataset
-from liftnav.play import play
-from liftnav.sim.cache import rendered_world, world_service_env
-from liftnav.stack import LocalStack, free_tcp_ports
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import play
+from liftnav_tools.sim.cache import rendered_world, world_service_env
+from liftnav_tools.stack import LocalStack, free_tcp_ports
 
 FLEET_WORLDS = ("demo", "hall", "two_rooms", "office", "kitchen", "bedroom", "maze")
 WARM_UP_S = 15.0  # streaming before goals are sent: each robot has looked around and lifted something

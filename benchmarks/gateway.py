@@ -17,12 +17,12 @@ import numpy as np
 from tqdm import tqdm
 
 from liftnav import keys
-from liftnav.datasets import open_dataset
-from liftnav.gateway_client import follow_events, wait_until_lifted
 from liftnav.messages import RobotPose
-from liftnav.play import play
-from liftnav.sim.cache import rendered_world, world_service_env
-from liftnav.stack import LocalStack, free_tcp_ports
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.gateway_client import follow_events, wait_until_lifted
+from liftnav_tools.play import play
+from liftnav_tools.sim.cache import rendered_world, world_service_env
+from liftnav_tools.stack import LocalStack, free_tcp_ports
 
 ROBOT = "robot1"
 POSE_ROBOT = "probe"  # poses for the delay probe go to a robot of their own

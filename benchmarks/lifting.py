@@ -23,10 +23,10 @@ import json
 import numpy as np
 
 from benchmarks.pipeline import Perception, perceive
-from liftnav.argument_types import positive_int
 from liftnav.geometry import point_to_aabb_distance
-from liftnav.sim.cache import rendered_world
-from liftnav.sim.worlds import build_world
+from liftnav_tools.argument_types import positive_int
+from liftnav_tools.sim.cache import rendered_world
+from liftnav_tools.sim.worlds import build_world
 
 MATCH_RADIUS_M = 0.3
 CROWDED = ("banquet", "lecture")

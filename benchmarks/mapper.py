@@ -24,12 +24,12 @@ from tqdm import tqdm
 
 from liftnav import keys
 from liftnav.bus import ZenohSettings, open_session
-from liftnav.datasets import open_dataset
 from liftnav.messages import MapSlices, RGBDFrame
-from liftnav.play import frame_message
-from liftnav.sim.cache import rendered_world
-from liftnav.sim.worlds import build_world
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import frame_message
+from liftnav_tools.sim.cache import rendered_world
+from liftnav_tools.sim.worlds import build_world
+from liftnav_tools.stack import free_tcp_ports
 from services.mapper.accuracy import surface_coverage, tsdf_errors_m
 from services.mapper.service import MapperService
 from services.mapper.settings import MapperSettings

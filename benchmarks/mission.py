@@ -1,7 +1,7 @@
 """`liftnav bench mission`: a simulated robot sent to objects by phrase ("go to the
 couch"), flying every trajectory, in each world, with the real services over the bus.
 
-Per world: the stack and a simulated robot (liftnav/sim/robot_stack.py); after its look-around,
+Per world: the stack and a simulated robot (liftnav_tools/sim/robot_stack.py); after its look-around,
 the world's objects (large enough to navigate to, of a class the detector knows) are split into
 seen (lifted by then) and out of view (not); missions alternate between the two, each from where
 the last one ended. A mission to an object out of view explores for it. Each is judged on the
@@ -26,12 +26,12 @@ import numpy as np
 from benchmarks.mission_figures import draw_missions
 from benchmarks.mission_gt import ground_truth
 from benchmarks.outputs import add_outputs
-from liftnav.argument_types import positive_float, positive_int
-from liftnav.sim.robot import SimRobot, SimRobotSettings
-from liftnav.sim.robot_stack import sim_robot_stack
-from liftnav.sim.world import World
-from liftnav.sim.worlds import build_world
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.argument_types import positive_float, positive_int
+from liftnav_tools.sim.robot import SimRobot, SimRobotSettings
+from liftnav_tools.sim.robot_stack import sim_robot_stack
+from liftnav_tools.sim.world import World
+from liftnav_tools.sim.worlds import build_world
+from liftnav_tools.stack import free_tcp_ports
 from services.detector.sim_backend import COCO_NAVIGATION_LABELS
 
 WORLDS = ("demo", "hall", "two_rooms", "office", "maze", "kitchen", "bedroom",

@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 from benchmarks.mission_gt import ground_truth  # noqa: E402
-from liftnav.sim.world import World  # noqa: E402
+from liftnav_tools.sim.world import World  # noqa: E402
 
 SLICE_HEIGHT_M = 1.4
 

@@ -9,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liftnav.evaluation import SurfaceDistance
 from liftnav.messages import MapSlices
 from liftnav.polyline import path_length_m
-from liftnav.sim.world import World, WorldObject
+from liftnav_tools.evaluation import SurfaceDistance
+from liftnav_tools.sim.world import World, WorldObject
 from services.planner.astar import astar
 from services.planner.geodesic import geodesic_distance_m
 from services.planner.grid import GridParams, InflatedGrid

@@ -18,10 +18,10 @@ from matplotlib.patches import Rectangle  # noqa: E402
 
 from benchmarks.pipeline import perceive  # noqa: E402
 from benchmarks.reference_scoring import read_reference, score  # noqa: E402
-from liftnav.datasets import open_dataset  # noqa: E402
-from liftnav.datasets.extent import depth_extent_m  # noqa: E402
 from liftnav.depth_range import DEPTH_MAX_M  # noqa: E402
 from liftnav.messages import MapSlices  # noqa: E402
+from liftnav_tools.datasets import open_dataset  # noqa: E402
+from liftnav_tools.datasets.extent import depth_extent_m  # noqa: E402
 from services.detector.backends import load_backend  # noqa: E402
 from services.detector.settings import DetectorSettings  # noqa: E402
 from services.lifter.evidence import rules_in_force  # noqa: E402

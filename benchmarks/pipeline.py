@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from liftnav.datasets import open_dataset
 from liftnav.images import decode_uint16_png
 from liftnav.masks import full_mask
-from liftnav.play import frame_message
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import frame_message
 from services.detector.sim_backend import COCO_NAVIGATION_LABELS, SimBackend, SimDetectorParams
 from services.lifter.evidence import registry_params_for
 from services.lifter.lifting import CameraView, Observation, lift_detections

@@ -22,13 +22,13 @@ from benchmarks.pipeline import perceive
 from benchmarks.planner_figures import draw_world_trajectories
 from benchmarks.planner_queries import Outcome, Query, free_points, scenario_a, scenario_b, scenario_c
 from benchmarks.planner_tables import summarise, write_queries, write_tables
-from liftnav.evaluation import SurfaceDistance
 from liftnav.messages import MapSlices
 from liftnav.polyline import resample
 from liftnav.robot_description import RobotFleet
-from liftnav.sim.cache import rendered_world
-from liftnav.sim.stations import survey
-from liftnav.sim.worlds import WORLDS, build_world
+from liftnav_tools.evaluation import SurfaceDistance
+from liftnav_tools.sim.cache import rendered_world
+from liftnav_tools.sim.stations import survey
+from liftnav_tools.sim.worlds import WORLDS, build_world
 from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlanFailure, PlannedPath, PlannerParams, plan_path, warm_up

@@ -12,9 +12,9 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 
 from benchmarks.planner_queries import Outcome  # noqa: E402
-from liftnav.evaluation import SurfaceDistance  # noqa: E402
 from liftnav.polyline import resample  # noqa: E402
-from liftnav.sim.world import World  # noqa: E402
+from liftnav_tools.evaluation import SurfaceDistance  # noqa: E402
+from liftnav_tools.sim.world import World  # noqa: E402
 
 PROFILE_COLOURS = {"paper": "tab:orange", "fast": "tab:blue", "astar-seed": "tab:gray"}
 MODE_STYLES = {"position": "-", "approach": "-", "centroid": "--"}

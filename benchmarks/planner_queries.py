@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liftnav.evaluation import SurfaceDistance
 from liftnav.geometry import point_to_aabb_distance
+from liftnav_tools.evaluation import SurfaceDistance
 from services.planner.grid import InflatedGrid
 from services.planner.planning import PlannedPath
 

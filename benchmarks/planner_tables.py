@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.planner_queries import Outcome
-from liftnav.evaluation import rest_to_rest_bound_s
+from liftnav_tools.evaluation import rest_to_rest_bound_s
 from services.planner.planning import PlannerParams
 
 LIMITS = {"v_max_mps": PlannerParams.v_max_mps, "a_max_mps2": PlannerParams.a_max_mps2}

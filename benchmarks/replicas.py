@@ -21,7 +21,7 @@ import numpy as np
 
 from liftnav import keys
 from liftnav.messages import PlanReply, PlanRequest
-from liftnav.stack import LocalStack
+from liftnav_tools.stack import LocalStack
 from services.mapper.occupancy import PlanningGrid
 from services.mapper.slices import map_slices_message
 

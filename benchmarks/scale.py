@@ -21,7 +21,7 @@ from benchmarks.fleet import print_fleet, run_fleet
 from benchmarks.outputs import add_outputs
 from benchmarks.planner_tables import summarise
 from benchmarks.replicas import print_replicas, run_replicas
-from liftnav.sim.worlds import build_world
+from liftnav_tools.sim.worlds import build_world
 from services.planner.grid import GridParams
 
 

@@ -41,9 +41,9 @@ from benchmarks.process_usage import rss_mb
 from benchmarks.soak_figures import draw_memory, write_samples
 from benchmarks.tmpfs import Tmpfs
 from liftnav import keys
-from liftnav.argument_types import positive_float, positive_int
-from liftnav.sim.cache import rendered_world, world_service_env
-from liftnav.stack import LocalStack, free_tcp_ports
+from liftnav_tools.argument_types import positive_float, positive_int
+from liftnav_tools.sim.cache import rendered_world, world_service_env
+from liftnav_tools.stack import LocalStack, free_tcp_ports
 
 ROBOT = "robot1"
 REGISTRY_FILE = f"registry-{ROBOT}.sqlite"
@@ -307,7 +307,7 @@ def run(args) -> dict:
                 goals.start()
             pending = list(faults)
             period_s = run_s_total / args.reconnects
-            player = [sys.executable, "-m", "liftnav.cli", "play", str(dataset), "--robot", ROBOT]
+            player = [sys.executable, "-m", "liftnav_tools.cli", "play", str(dataset), "--robot", ROBOT]
             player += ["--mode", "client", "--connect", stack.endpoint("control"), "--rate-hz", str(args.rate_hz)]
             registry_reset_at = None
             n = 0

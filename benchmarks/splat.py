@@ -25,14 +25,14 @@ from tqdm import tqdm
 
 from benchmarks.mapper import SENSOR_RATE_HZ, run_pass, settings_for
 from liftnav import keys
-from liftnav.argument_types import positive_float, positive_int
-from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import SplatRenderRequest, SplatView
-from liftnav.play import frame_message
-from liftnav.sim.cache import rendered_world
-from liftnav.sim.worlds import build_world
-from liftnav.stack import LocalStack
+from liftnav_tools.argument_types import positive_float, positive_int
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import frame_message
+from liftnav_tools.sim.cache import rendered_world
+from liftnav_tools.sim.worlds import build_world
+from liftnav_tools.stack import LocalStack
 from services.mapper.settings import MapperSettings
 from services.mapper.tsdf import TsdfMap
 from services.splatter.losses import psnr_db, ssim

@@ -93,7 +93,7 @@ def trajectory(robot_id: str) -> str:
 
 
 def sim_edit(robot_id: str) -> str:
-    """Queryable: a simulated robot's world changed now (liftnav/sim/world_edits.py, JSON)."""
+    """Queryable: a simulated robot's world changed now (liftnav_tools/sim/world_edits.py, JSON)."""
     return f"{PREFIX}/{robot_id}/sim/edit"
 
 

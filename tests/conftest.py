@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from liftnav.sim.export import export_world
-from liftnav.sim.worlds import build_world
+from liftnav_tools.sim.export import export_world
+from liftnav_tools.sim.worlds import build_world
 
 # The gateways the tests start (every stack's) do not load the phrase model: its import takes a
 # core for 15-35 s on this 2-core machine beside the other services. test_goal_phrases.py loads it.

@@ -9,13 +9,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# The tools: applications built on the contract and the services (the CLI, the local stack, the
-# simulator, dataset readers, recording, evaluation). Every other module of liftnav/ is the
-# contract every service imports: messages, keys, wire, bus, grids, distance field, settings.
-TOOLS = {"demo", "stack", "play", "record", "k8s", "evaluation", "picture", "gateway_client", "floor", "argument_types",
-         "gravity", "healthcheck", "sim", "datasets"}  # fmt: skip
-
-
 # Where a module name comes from a user at run time, by design: outside the tree's layers.
 PLUGIN_LOADERS = {"liftnav.service_registry": "LIFTNAV_EXTRA_SERVICES: a service registered from outside the tree"}
 
@@ -55,12 +48,10 @@ def imported_modules(path: Path) -> set[str]:
 def layer_of(module: str) -> str:
     """contract | tool | service | benchmark | cli | other (third-party, stdlib)."""
     parts = module.split(".")
-    if parts[0] == "liftnav":
-        if len(parts) == 1:
-            return "contract"
-        if parts[1] in ("cli", "commands"):
-            return "cli"
-        return "tool" if parts[1] in TOOLS else "contract"
+    if parts[0] == "liftnav":  # the contract every service imports: messages, keys, wire, bus, grids, settings
+        return "contract"
+    if parts[0] == "liftnav_tools":  # the applications built on it: stack, simulator, datasets, play, record
+        return "cli" if parts[1:2] in (["cli"], ["commands"]) else "tool"
     return {"services": "service", "benchmarks": "benchmark", "tests": "test"}.get(parts[0], "other")
 
 
@@ -82,7 +73,7 @@ MAY_IMPORT = {
 def import_graph() -> dict[str, set[str]]:
     """module -> the modules of ours it imports (importlib included)."""
     graph = {}
-    for folder in ("liftnav", "services", "benchmarks"):
+    for folder in ("liftnav", "liftnav_tools", "services", "benchmarks"):
         for path in (ROOT / folder).rglob("*.py"):
             graph[module_of(path)] = {m for m in imported_modules(path) if layer_of(m) != "other" or m == "<dynamic>"}
     return graph
@@ -124,8 +115,8 @@ def draw(path: Path) -> None:
         ax.annotate("", (xb, yb + 0.12), (xa, ya - 0.12),
                     arrowprops=dict(arrowstyle="->", color=colour, lw=0.6 + 0.15 * min(n, 20), alpha=0.7))  # fmt: skip
     for name, (x, y) in places.items():
-        labels = {"tool": "tools (liftnav: stack, sim, datasets, play, record)", "contract": "contract (liftnav)",
-                  "benchmark": "benchmarks", "cli": "liftnav.cli, liftnav.commands"}  # fmt: skip
+        labels = {"tool": "tools (liftnav_tools: stack, sim, datasets, play, record)", "contract": "contract (liftnav)",
+                  "benchmark": "benchmarks", "cli": "liftnav_tools.cli, liftnav_tools.commands"}  # fmt: skip
         label = labels.get(name, name.removeprefix("services."))
         ax.text(x, y, label, ha="center", va="center", fontsize=9, bbox=dict(boxstyle="round", fc="white", ec="0.3"))
     upward = sum(n for (a, b), n in counts.items() if places[b][1] > places[a][1])

@@ -10,7 +10,7 @@ import time
 from dataclasses import dataclass
 
 from liftnav import keys
-from liftnav.stack import LocalStack
+from liftnav_tools.stack import LocalStack
 
 
 @contextlib.contextmanager
@@ -39,7 +39,7 @@ def liftnav_up(args: list[str], **popen_kwargs):
     its output read; also when the block fails (a kill would leave its services running, in
     sessions of their own, for the rest of the test run), and killed only if that does not stop it;
     then its output's tail is printed, for the failure's report."""
-    command = [sys.executable, "-m", "liftnav.cli", "up", *args]
+    command = [sys.executable, "-m", "liftnav_tools.cli", "up", *args]
     run = UpRun(subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **popen_kwargs))
     try:
         yield run
@@ -125,7 +125,7 @@ def played_and_lifted(client, labels: set[str], *, robot_id: str = "robot1", qui
 
 def go_to_the(client, label: str, *, robot_id: str = "robot1", lifted_within_s: float = 30.0) -> dict:
     """Once the label is lifted, POST "go to the <label>" for the robot; the goal record (201)."""
-    from liftnav.gateway_client import wait_until_lifted
+    from liftnav_tools.gateway_client import wait_until_lifted
 
     wait_until_lifted(client, label, timeout_s=lifted_within_s, robot_id=robot_id)
     response = client.post(f"/v1/robots/{robot_id}/goals", json={"query": f"go to the {label}"})

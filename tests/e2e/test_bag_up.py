@@ -13,9 +13,9 @@ import httpx
 import numpy as np
 import pytest
 
-from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.evaluation import SurfaceDistance
+from liftnav_tools.stack import free_tcp_ports
 from tests.stack_fixture import liftnav_up, played_and_lifted, until
 
 pytestmark = pytest.mark.e2e
@@ -25,7 +25,8 @@ TOKEN = "a-token-for-the-bag-test"
 def test_up_plays_an_mcap_bag_to_the_tv(tmp_path):
     env = {**os.environ, "LIFTNAV_TOKEN": TOKEN}
     export = subprocess.run(
-        [sys.executable, "-m", "liftnav.cli", "world", "export", "demo", str(tmp_path / "demo"), "--format", "mcap"],
+        [sys.executable, "-m", "liftnav_tools.cli", "world", "export", "demo", str(tmp_path / "demo"),
+         "--format", "mcap"],
         capture_output=True, text=True, timeout=120, env=env,
     )  # fmt: skip
     assert export.returncode == 0, export.stderr

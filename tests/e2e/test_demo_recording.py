@@ -14,8 +14,8 @@ import pytest
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
-from liftnav.demo import run_demo
 from liftnav.polyline import path_length_m
+from liftnav_tools.demo import run_demo
 
 pytestmark = pytest.mark.e2e
 

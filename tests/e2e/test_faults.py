@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 
 from liftnav import keys
-from liftnav.datasets import open_dataset
-from liftnav.gateway_client import wait_for_label
 from liftnav.messages import RobotPose
-from liftnav.play import play
-from liftnav.sim.cache import world_service_env
-from liftnav.stack import SERVICES, free_tcp_ports
 from liftnav.supervision import RestartPolicy
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.gateway_client import wait_for_label
+from liftnav_tools.play import play
+from liftnav_tools.sim.cache import world_service_env
+from liftnav_tools.stack import SERVICES, free_tcp_ports
 from tests.stack_fixture import running_stack, statuses, until
 
 pytestmark = pytest.mark.e2e

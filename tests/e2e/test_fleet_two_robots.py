@@ -12,10 +12,10 @@ import httpx
 import numpy as np
 import pytest
 
-from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
-from liftnav.sim.cache import rendered_world
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.evaluation import SurfaceDistance
+from liftnav_tools.sim.cache import rendered_world
+from liftnav_tools.stack import free_tcp_ports
 from tests.stack_fixture import liftnav_up
 
 pytestmark = pytest.mark.e2e

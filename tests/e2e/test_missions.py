@@ -1,4 +1,4 @@
-"""Missions of a simulated robot with the whole stack over the bus (liftnav/sim/robot_stack.py):
+"""Missions of a simulated robot with the whole stack over the bus (liftnav_tools/sim/robot_stack.py):
 a box dropped into its path (through the robot's sim/edit queryable) is mapped, the goal replanned
 round it and the robot arrives without touching it; "go to the fridge" with no fridge seen
 explores frontier by frontier and arrives; in a world with no fridge the goal ends not_found.
@@ -15,13 +15,13 @@ import pytest
 
 from liftnav import keys
 from liftnav.polyline import arclength_m
-from liftnav.sim import furniture as f
-from liftnav.sim.body import BodyLimits
-from liftnav.sim.robot import SimRobot, SimRobotSettings
-from liftnav.sim.robot_stack import sim_robot_stack
-from liftnav.sim.world import World, room_structure
-from liftnav.sim.worlds import build_world
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.sim import furniture as f
+from liftnav_tools.sim.body import BodyLimits
+from liftnav_tools.sim.robot import SimRobot, SimRobotSettings
+from liftnav_tools.sim.robot_stack import sim_robot_stack
+from liftnav_tools.sim.world import World, room_structure
+from liftnav_tools.sim.worlds import build_world
+from liftnav_tools.stack import free_tcp_ports
 from tests.stack_fixture import until
 
 pytestmark = [pytest.mark.e2e, pytest.mark.flies]

@@ -10,7 +10,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.stack import free_tcp_ports
 from tests.stack_fixture import liftnav_up
 
 pytestmark = pytest.mark.e2e

@@ -15,8 +15,8 @@ import httpx
 import numpy as np
 import pytest
 
-from liftnav.gateway_client import wait_until_lifted
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.gateway_client import wait_until_lifted
+from liftnav_tools.stack import free_tcp_ports
 from tests.stack_fixture import liftnav_up, until
 
 pytestmark = [pytest.mark.e2e, pytest.mark.flies]

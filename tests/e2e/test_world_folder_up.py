@@ -11,10 +11,10 @@ import httpx
 import numpy as np
 import pytest
 
-from liftnav.evaluation import SurfaceDistance
 from liftnav.polyline import resample
 from liftnav.robot_description import RobotDescription
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.evaluation import SurfaceDistance
+from liftnav_tools.stack import free_tcp_ports
 from tests.mesh_folder import DOOR_Y_M, flat_z_up, write_world_folder
 from tests.stack_fixture import liftnav_up, played_and_lifted, until
 

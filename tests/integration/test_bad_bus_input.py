@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from liftnav import keys, wire
-from liftnav.datasets import open_dataset
-from liftnav.gateway_client import wait_until_lifted
 from liftnav.messages import Detections, ObjectList, RobotPose
-from liftnav.play import frame_message, play
-from liftnav.sim.cache import world_service_env
-from liftnav.stack import SERVICES, free_tcp_ports
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.gateway_client import wait_until_lifted
+from liftnav_tools.play import frame_message, play
+from liftnav_tools.sim.cache import world_service_env
+from liftnav_tools.stack import SERVICES, free_tcp_ports
 from tests.conftest import object_instance
 from tests.integration.test_planner_process import full_map
 from tests.stack_fixture import running_stack, statuses, until

@@ -9,9 +9,9 @@ import threading
 import numpy as np
 import pytest
 
-from liftnav.datasets import open_dataset
-from liftnav.play import play
-from liftnav.sim.cache import world_service_env
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import play
+from liftnav_tools.sim.cache import world_service_env
 from tests.stack_fixture import running_stack, statuses
 
 pytestmark = pytest.mark.integration

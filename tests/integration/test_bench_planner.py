@@ -16,7 +16,7 @@ pytestmark = pytest.mark.integration
 def test_bench_planner_writes_tables_csv_and_pictures(tmp_path):
     out = tmp_path / "bench"
     result = subprocess.run(
-        [sys.executable, "-m", "liftnav.cli", "bench", "planner", "--worlds", "demo", "--profiles", "paper,fast",
+        [sys.executable, "-m", "liftnav_tools.cli", "bench", "planner", "--worlds", "demo", "--profiles", "paper,fast",
          "--repeats", "1", "--pairs", "4", "--out", str(out), "--json"],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip

@@ -12,7 +12,7 @@ pytestmark = pytest.mark.integration
 
 def test_bench_scale_prints_the_world_row_the_fleet_and_the_planner_shards(tmp_path):
     result = subprocess.run(
-        [sys.executable, "-m", "liftnav.cli", "bench", "scale", "--worlds", "demo", "--pairs", "3",
+        [sys.executable, "-m", "liftnav_tools.cli", "bench", "scale", "--worlds", "demo", "--pairs", "3",
          "--min-pair-distance-m", "2", "--fleet-robots", "2", "--fleet-s", "22", "--replica-robots", "2",
          "--replica-queries", "2", "--log-dir", str(tmp_path / "logs"), "--out", "", "--json"],
         capture_output=True, text=True, timeout=600,

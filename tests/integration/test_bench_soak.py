@@ -14,7 +14,7 @@ pytestmark = pytest.mark.integration
 def test_a_short_soak_survives_its_faults(tmp_path):
     out = tmp_path / "soak"
     result = subprocess.run(
-        [sys.executable, "-m", "liftnav.cli", "bench", "soak", "--minutes", "0.7", "--reconnects", "2",
+        [sys.executable, "-m", "liftnav_tools.cli", "bench", "soak", "--minutes", "0.7", "--reconnects", "2",
          "--fault-s", "3", "--snapshot-interval-s", "3", "--goal-rate-hz", "2", "--out-dir", str(out), "--json"],
         capture_output=True, text=True, timeout=400,
     )  # fmt: skip

@@ -13,11 +13,11 @@ import zenoh
 
 from liftnav import keys
 from liftnav.bus import ZenohSettings, open_session
-from liftnav.datasets import open_dataset
-from liftnav.gateway_client import wait_until_lifted
-from liftnav.play import play
-from liftnav.sim.cache import world_service_env
-from liftnav.stack import SERVICES, free_tcp_ports
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.gateway_client import wait_until_lifted
+from liftnav_tools.play import play
+from liftnav_tools.sim.cache import world_service_env
+from liftnav_tools.stack import SERVICES, free_tcp_ports
 from tests.stack_fixture import running_stack, until
 
 ROOT = Path(__file__).resolve().parents[2]

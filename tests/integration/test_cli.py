@@ -18,7 +18,7 @@ pytestmark = pytest.mark.integration
 
 def liftnav(*args, timeout_s=120):
     return subprocess.run(
-        [sys.executable, "-m", "liftnav.cli", *args], capture_output=True, text=True, timeout=timeout_s
+        [sys.executable, "-m", "liftnav_tools.cli", *args], capture_output=True, text=True, timeout=timeout_s
     )
 
 
@@ -86,7 +86,7 @@ def test_ctrl_c_stops_play_with_a_sentence_not_a_traceback(tmp_path, demo_datase
             [
                 sys.executable,
                 "-m",
-                "liftnav.cli",
+                "liftnav_tools.cli",
                 "play",
                 str(demo_dataset),
                 "--rate-hz",
@@ -180,7 +180,7 @@ def test_bench_detector_times_both_runtimes_side_by_side(tmp_path):
     model = Path(__file__).parents[1] / "fixtures" / "yolo" / "yolov8n-seg-320.onnx"
     env_cache = {"LIFTNAV_CACHE": str(tmp_path / "cache")}
     result = subprocess.run(
-        [sys.executable, "-m", "liftnav.cli", "bench", "detector", "--model", str(model), "--frames", "5",
+        [sys.executable, "-m", "liftnav_tools.cli", "bench", "detector", "--model", str(model), "--frames", "5",
          "--width", "160", "--height", "120", "--json"],
         capture_output=True, text=True, timeout=180, env={**os.environ, **env_cache},
     )  # fmt: skip
@@ -196,14 +196,14 @@ def test_bench_detector_times_both_runtimes_side_by_side(tmp_path):
 def test_record_writes_what_play_streams_as_mcap(tmp_path):
     from mcap.reader import make_reader
 
-    from liftnav.stack import free_tcp_ports
+    from liftnav_tools.stack import free_tcp_ports
 
     subset = tmp_path / "subset"
     assert liftnav("world", "export", "demo", str(subset), "--frames", "8").returncode == 0
     endpoint = f"tcp/127.0.0.1:{free_tcp_ports(1)[0]}"
     out = tmp_path / "session.mcap"
     recorder = subprocess.Popen(
-        [sys.executable, "-m", "liftnav.cli", "record", "--robot", "robot7", "--out", str(out), "--seconds", "8",
+        [sys.executable, "-m", "liftnav_tools.cli", "record", "--robot", "robot7", "--out", str(out), "--seconds", "8",
          "--listen", endpoint],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip

@@ -7,10 +7,10 @@ import pytest
 
 from liftnav import keys
 from liftnav.bus import BusCounters, declare_publisher, subscribe
-from liftnav.datasets import open_dataset
 from liftnav.images import decode_uint16_png
 from liftnav.messages import Detections
-from liftnav.play import frame_message
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import frame_message
 from tests.conftest import REAL_DATA
 from tests.stack_fixture import Collector, running_stack, until
 

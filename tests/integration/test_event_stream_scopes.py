@@ -8,9 +8,9 @@ import threading
 import pytest
 
 from liftnav import keys
-from liftnav.gateway_client import follow_events
 from liftnav.messages import RobotPose
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.gateway_client import follow_events
+from liftnav_tools.stack import free_tcp_ports
 from tests.stack_fixture import running_stack, until
 
 pytestmark = pytest.mark.integration

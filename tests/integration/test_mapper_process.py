@@ -10,12 +10,12 @@ import pytest
 
 from liftnav import keys, wire
 from liftnav.bus import declare_publisher
-from liftnav.datasets import open_dataset
 from liftnav.images import encode_png
 from liftnav.map_grid import apply_slices
 from liftnav.messages import FusedDepth, MapSlices
-from liftnav.play import frame_message, play
-from liftnav.sim.cache import world_service_env
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import frame_message, play
+from liftnav_tools.sim.cache import world_service_env
 from tests.stack_fixture import running_stack
 
 pytestmark = pytest.mark.integration

@@ -11,11 +11,11 @@ import pytest
 
 from liftnav import keys
 from liftnav.bus import BusCounters, subscribe
-from liftnav.datasets import open_dataset
 from liftnav.map_grid import apply_slices
 from liftnav.messages import Detections, FusedDepth, MapSlices, ObjectList
-from liftnav.play import play
-from liftnav.sim.cache import world_service_env
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import play
+from liftnav_tools.sim.cache import world_service_env
 from tests.stack_fixture import Collector, running_stack
 
 pytestmark = pytest.mark.integration

@@ -127,7 +127,7 @@ def test_an_exception_inside_planning_is_answered_internal_error_at_once(monkeyp
     import threading
 
     from liftnav.bus import ZenohSettings, open_session
-    from liftnav.stack import free_tcp_ports
+    from liftnav_tools.stack import free_tcp_ports
     from services.planner import replies
     from services.planner.service import PlannerService
     from services.planner.settings import PlannerSettings

@@ -15,11 +15,11 @@ import zenoh
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
-from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb, decode_uint16_png
-from liftnav.play import MapperProgress
-from liftnav.sim.cache import world_service_env
-from liftnav.stack import SERVICES, free_tcp_ports
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import MapperProgress
+from liftnav_tools.sim.cache import world_service_env
+from liftnav_tools.stack import SERVICES, free_tcp_ports
 from tests.stack_fixture import go_to_the, running_stack, statuses, until
 
 pytestmark = pytest.mark.integration

@@ -13,12 +13,12 @@ import pytest
 
 from liftnav import keys
 from liftnav.bus import ZenohSettings, open_session, put
-from liftnav.evaluation import SurfaceDistance
 from liftnav.images import decode_uint16_png
 from liftnav.messages import ArrayBlob, RGBDFrame, RobotPose, Trajectory
-from liftnav.sim.robot import start_position
-from liftnav.sim.worlds import build_world
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.evaluation import SurfaceDistance
+from liftnav_tools.sim.robot import start_position
+from liftnav_tools.sim.worlds import build_world
+from liftnav_tools.stack import free_tcp_ports
 from tests.stack_fixture import until
 
 pytestmark = pytest.mark.integration
@@ -60,7 +60,7 @@ def test_the_simulated_robot_publishes_what_it_sees_and_flies_its_trajectory():
         session.declare_subscriber(keys.pose(ROBOT), on_pose),
     ]
     process = subprocess.Popen(
-        [sys.executable, "-m", "liftnav.cli", "sim", "robot", "--world", "demo", "--robot", ROBOT,
+        [sys.executable, "-m", "liftnav_tools.cli", "sim", "robot", "--world", "demo", "--robot", ROBOT,
          "--look-around-turns", "0.25", "--seconds", "25", "--connect", f"tcp/127.0.0.1:{port}"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from liftnav import keys
-from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb
 from liftnav.messages import SplatRenderRequest, SplatView
-from liftnav.play import frame_message
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import frame_message
 from services.splatter.losses import psnr_db
 from services.splatter.ply import load_ply
 from tests.stack_fixture import running_stack, statuses, until

@@ -6,11 +6,11 @@ import json
 
 import numpy as np
 
-from liftnav.cli import build_parser
-from liftnav.datasets import open_dataset
-from liftnav.datasets.extent import MARGIN_M, depth_extent_m
-from liftnav.sim.cache import rendered_world
-from liftnav.sim.worlds import build_world
+from liftnav_tools.cli import build_parser
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.datasets.extent import MARGIN_M, depth_extent_m
+from liftnav_tools.sim.cache import rendered_world
+from liftnav_tools.sim.worlds import build_world
 
 FLOOR = "procedural-floor:1:24x15"
 
@@ -24,7 +24,7 @@ def test_the_extent_of_a_floor_holds_its_walls_and_little_more(monkeypatch, caps
     assert np.all(low >= -0.1 - MARGIN_M - 0.05) and np.all(high <= size + 0.1 + MARGIN_M + 0.05)
     assert high[0] > 20.0  # beyond the mapper's default bounds, which would have cut it
 
-    from liftnav.commands.up import _dataset_service_env
+    from liftnav_tools.commands.up import _dataset_service_env
 
     monkeypatch.delenv("MAPPER_BOUNDS_MIN_M", raising=False)
     monkeypatch.delenv("MAPPER_BOUNDS_MAX_M", raising=False)

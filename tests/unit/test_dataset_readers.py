@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from liftnav.datasets import RedwoodDataset, TumDataset, open_dataset
 from liftnav.images import decode_uint16_png
 from liftnav.messages import CameraIntrinsics
-from liftnav.sim.camera_path import station_path
-from liftnav.sim.render import Renderer
+from liftnav_tools.datasets import RedwoodDataset, TumDataset, open_dataset
+from liftnav_tools.sim.camera_path import station_path
+from liftnav_tools.sim.render import Renderer
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +106,7 @@ def test_intrinsics_one_level_up_in_open3ds_own_file_are_found(tmp_path, rendere
 
 
 def test_a_redwood_folder_without_intrinsics_warns_and_the_user_can_say_them(tmp_path, rendered, caplog):
-    from liftnav.datasets import CameraOverrides
+    from liftnav_tools.datasets import CameraOverrides
 
     intrinsics, poses, frames = rendered
     write_redwood(tmp_path / "r", intrinsics, poses, frames)

@@ -11,8 +11,8 @@ import kubernetes_validate
 import pytest
 import yaml
 
-from liftnav.k8s import GPU_NODE_LABEL, ROUTER, manifests, manifests_yaml
 from liftnav.service_registry import BUILT_IN
+from liftnav_tools.k8s import GPU_NODE_LABEL, ROUTER, manifests, manifests_yaml
 from tests.unit.test_deployment_files import ROOT
 
 ROBOTS = ["robot1", "robot2"]

@@ -1,5 +1,6 @@
-"""The tree's layers, bottom to top: the contract (liftnav/ but its tools), the services, the
-tools (liftnav's CLI, stack, simulator, dataset readers, recording), the benchmarks, the CLI.
+"""The tree's layers, bottom to top: the contract (liftnav/), the services, the tools
+(liftnav_tools/: stack, simulator, dataset readers, recording), the benchmarks, the CLI
+(liftnav_tools.cli and liftnav_tools.commands).
 No import points up, importlib's included; services never import each other; a service's
 settings import no Zenoh (what reads settings need not join the bus)."""
 
@@ -19,7 +20,7 @@ def test_no_import_points_up_the_layers():
         for module, imported in graph.items()
     }
     assert {module: bad for module, bad in upward.items() if bad} == {}
-    assert "benchmarks.planner" in graph["liftnav.commands.bench"]  # a benchmark imported in a function is read
+    assert "benchmarks.planner" in graph["liftnav_tools.commands.bench"]  # a benchmark imported in a function is read
 
 
 def test_services_import_no_other_service():
@@ -32,12 +33,15 @@ def test_services_import_no_other_service():
     assert {module: bad for module, bad in crossing.items() if bad} == {}
 
 
-def test_no_module_of_liftnav_imports_a_service():
+ABOVE_THE_CONTRACT = ("service", "tool", "benchmark", "cli")
+
+
+def test_the_contract_imports_no_service_and_no_tool():
     offenders = {
-        str(path.relative_to(ROOT)): sorted(m for m in imported_modules(path) if m.split(".")[0] == "services")
+        str(path.relative_to(ROOT)): sorted(m for m in imported_modules(path) if layer_of(m) in ABOVE_THE_CONTRACT)
         for path in (ROOT / "liftnav").rglob("*.py")
-        if layer_of(module_of(path)) == "contract"
     }
+    assert all(layer_of(module_of(path)) == "contract" for path in (ROOT / "liftnav").rglob("*.py"))
     assert {path: modules for path, modules in offenders.items() if modules} == {}
 
 

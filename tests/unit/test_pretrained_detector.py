@@ -6,9 +6,9 @@ import logging
 
 import pytest
 
-from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb
-from liftnav.play import frame_message
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.play import frame_message
 from services.detector.auto_backend import AutoBackend
 from services.detector.backends import load_backend
 from services.detector.centernet_backend import PRETRAINED_MODEL_PATH, CenterNetDetector, is_centernet

@@ -5,11 +5,11 @@ aligned to colour with the bag's extrinsic, one fixed pose)."""
 import numpy as np
 import pytest
 
-from liftnav.datasets import CameraOverrides, open_dataset
-from liftnav.datasets.realsense_bag import RealSenseBagDataset
-from liftnav.datasets.registration import colour_edge_distance, depth_edges
-from liftnav.datasets.seven_scenes import SevenScenesDataset
 from liftnav.images import decode_rgb, decode_uint16_png
+from liftnav_tools.datasets import CameraOverrides, open_dataset
+from liftnav_tools.datasets.realsense_bag import RealSenseBagDataset
+from liftnav_tools.datasets.registration import colour_edge_distance, depth_edges
+from liftnav_tools.datasets.seven_scenes import SevenScenesDataset
 from tests.conftest import REAL_DATA
 
 SEVEN_SCENES = REAL_DATA / "7scenes_redkitchen_seq01_500f"

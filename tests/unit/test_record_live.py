@@ -3,8 +3,8 @@
 import socket
 
 from liftnav.bus import ZenohSettings, open_session
-from liftnav.record import Recorder
-from liftnav.stack import free_tcp_ports
+from liftnav_tools.record import Recorder
+from liftnav_tools.stack import free_tcp_ports
 
 
 def test_live_recording_serves_foxglove_on_its_port(tmp_path):

@@ -5,8 +5,8 @@ services disagree."""
 import pytest
 
 from liftnav.robot_description import RobotDescription, RobotFleet, disagreement
-from liftnav.sim.robot import SimRobot, SimRobotSettings
-from liftnav.sim.worlds import build_world
+from liftnav_tools.sim.robot import SimRobot, SimRobotSettings
+from liftnav_tools.sim.worlds import build_world
 from services.mapper.settings import MapperSettings
 from services.planner.settings import PlannerSettings
 

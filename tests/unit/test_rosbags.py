@@ -10,11 +10,11 @@ from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
 from benchmarks.pipeline import perceive
-from liftnav.datasets import BagDataset, BagTopics, open_dataset
 from liftnav.images import decode_rgb, decode_uint16_png
 from liftnav.messages import CameraIntrinsics
-from liftnav.sim.bag_export import BAG_FORMATS, export_bag
-from liftnav.sim.render import Renderer
+from liftnav_tools.datasets import BagDataset, BagTopics, open_dataset
+from liftnav_tools.sim.bag_export import BAG_FORMATS, export_bag
+from liftnav_tools.sim.render import Renderer
 
 STORE = get_typestore(Stores.ROS2_HUMBLE)  # the bags below are built from rosbags' own classes
 T = STORE.types

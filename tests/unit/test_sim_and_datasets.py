@@ -3,12 +3,12 @@ import json
 import numpy as np
 import pytest
 
-from liftnav.datasets import open_dataset
 from liftnav.geometry import look_at
 from liftnav.images import decode_rgb, decode_uint16_png
-from liftnav.sim.export import REPLICA_DEPTH_SCALE_PER_M, export_world
-from liftnav.sim.render import Renderer, default_intrinsics
-from liftnav.sim.worlds import build_world
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.sim.export import REPLICA_DEPTH_SCALE_PER_M, export_world
+from liftnav_tools.sim.render import Renderer, default_intrinsics
+from liftnav_tools.sim.worlds import build_world
 
 
 def test_demo_world_has_the_objects_of_a_living_room(demo_world):

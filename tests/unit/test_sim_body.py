@@ -4,7 +4,7 @@ braking to rest within a_max, a look-around in place."""
 import numpy as np
 import pytest
 
-from liftnav.sim.body import Body, BodyLimits, Mode
+from liftnav_tools.sim.body import Body, BodyLimits, Mode
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlannerParams, plan_path
 from tests.conftest import box_room_states

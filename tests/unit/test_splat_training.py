@@ -4,8 +4,8 @@ a keyframe roughly, and Adam steps on colour and depth raise its PSNR well above
 import numpy as np
 import torch
 
-from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb, decode_uint16_png
+from liftnav_tools.datasets import open_dataset
 from services.splatter.losses import psnr_db
 from services.splatter.torch_rasterizer import render
 from services.splatter.training import Trainer

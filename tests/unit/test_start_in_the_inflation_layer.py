@@ -6,9 +6,9 @@ sim's outward-looking orbits leave it, the body sphere cleared at the pose on it
 import numpy as np
 import pytest
 
-from liftnav.evaluation import rest_to_rest_bound_s
 from liftnav.messages import MapSlices
 from liftnav.polyline import path_length_m
+from liftnav_tools.evaluation import rest_to_rest_bound_s
 from services.mapper.body_space import BodyParams, BodyTrail, capsule_cells
 from services.mapper.occupancy import PlanningGrid
 from services.planner.grid import GridParams, InflatedGrid

@@ -4,8 +4,8 @@ circle's curvature speed limit sqrt(a R), and the limits held everywhere."""
 import numpy as np
 import pytest
 
-from liftnav.evaluation import rest_to_rest_bound_s
 from liftnav.polyline import resample
+from liftnav_tools.evaluation import rest_to_rest_bound_s
 from services.planner.time_optimal import speeds_mps, time_optimal_times_s
 
 

@@ -290,8 +290,8 @@ def test_the_compiled_cast_sees_the_depth_open3d_casts_on_a_furnished_room(demo_
     agree on which pixels see a surface and on its depth to about half a voxel."""
     import open3d.core as o3c
 
-    from liftnav.datasets import open_dataset
     from liftnav.images import decode_uint16_png
+    from liftnav_tools.datasets import open_dataset
 
     dataset = open_dataset(demo_dataset)
     tsdf = TsdfMap(TsdfParams(block_count=60000, integrate_color=False))

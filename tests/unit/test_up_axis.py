@@ -9,9 +9,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from benchmarks.pipeline import perceive
-from liftnav.datasets import UpAligned, open_dataset
-from liftnav.floor import estimate_up
-from liftnav.gravity import z_up_from, z_up_from_axis
+from liftnav_tools.datasets import UpAligned, open_dataset
+from liftnav_tools.floor import estimate_up
+from liftnav_tools.gravity import z_up_from, z_up_from_axis
 
 Y_UP_FROM_Z_UP = np.linalg.inv(z_up_from_axis("y"))
 

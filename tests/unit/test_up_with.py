@@ -6,7 +6,7 @@ import sys
 
 
 def test_with_takes_only_the_on_demand_services():
-    run = subprocess.run([sys.executable, "-m", "liftnav.cli", "up", "--with", "planner", "--with", "splatter"],
+    run = subprocess.run([sys.executable, "-m", "liftnav_tools.cli", "up", "--with", "planner", "--with", "splatter"],
                          capture_output=True, text=True, timeout=60)  # fmt: skip
     assert run.returncode == 1
     assert "--with takes the on-demand services (ros2bridge, splatter), not planner" in run.stderr

@@ -1,4 +1,4 @@
-"""Edits of a simulated robot's world (liftnav/sim/world_edits.py): a box added, an object moved,
+"""Edits of a simulated robot's world (liftnav_tools/sim/world_edits.py): a box added, an object moved,
 a script read; bad edits refused with what is wrong."""
 
 import json
@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from liftnav.sim.world_edits import apply_edit, load_script, parse_edit
-from liftnav.sim.worlds import build_world
+from liftnav_tools.sim.world_edits import apply_edit, load_script, parse_edit
+from liftnav_tools.sim.worlds import build_world
 
 
 def test_a_box_added_is_structure_with_a_new_id_and_the_world_before_is_unchanged():

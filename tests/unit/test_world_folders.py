@@ -6,10 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from liftnav.evaluation import SurfaceDistance
-from liftnav.sim.export import export_world
-from liftnav.sim.stations import survey
-from liftnav.sim.worlds import build_world
+from liftnav_tools.evaluation import SurfaceDistance
+from liftnav_tools.sim.export import export_world
+from liftnav_tools.sim.stations import survey
+from liftnav_tools.sim.worlds import build_world
 from tests.mesh_folder import FURNITURE, write_world_folder
 
 

@@ -4,8 +4,8 @@ benchmark needs (a doorway, blocked straight lines, flush and deep objects), det
 import numpy as np
 import pytest
 
-from liftnav.evaluation import SurfaceDistance
-from liftnav.sim.worlds import WORLDS, build_world
+from liftnav_tools.evaluation import SurfaceDistance
+from liftnav_tools.sim.worlds import WORLDS, build_world
 
 NAMES = [*WORLDS, "procedural:0", "procedural:1", "procedural:7", "procedural:123456"]
 

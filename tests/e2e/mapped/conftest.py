@@ -10,11 +10,11 @@ from dataclasses import dataclass, field
 
 import pytest
 
-from liftnav.datasets import open_dataset
-from liftnav.gateway_client import follow_events, wait_until_lifted
-from liftnav.play import play
-from liftnav.sim.cache import world_service_env
-from liftnav.stack import SERVICES, LocalStack, free_tcp_ports
+from liftnav_tools.datasets import open_dataset
+from liftnav_tools.gateway_client import follow_events, wait_until_lifted
+from liftnav_tools.play import play
+from liftnav_tools.sim.cache import world_service_env
+from liftnav_tools.stack import SERVICES, LocalStack, free_tcp_ports
 from tests.stack_fixture import running_stack, statuses, until
 
 ROBOT = "robot1"

@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from liftnav.evaluation import SurfaceDistance, rest_to_rest_bound_s
 from liftnav.polyline import path_length_m, resample
 from liftnav.robot_description import RobotDescription
-from liftnav.sim.world import World
+from liftnav_tools.evaluation import SurfaceDistance, rest_to_rest_bound_s
+from liftnav_tools.sim.world import World
 from tests.stack_fixture import go_to_the
 
 pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack

@@ -8,8 +8,8 @@ import numpy as np
 import open3d as o3d
 import pytest
 
-from liftnav.datasets import open_dataset
 from liftnav.images import decode_rgb
+from liftnav_tools.datasets import open_dataset
 from services.splatter.losses import psnr_db
 from tests.e2e.mapped.conftest import ROBOT, VIEWER, wait_for_the_splat
 from tests.e2e.mapped.test_rest_contract import call

@@ -1,0 +1,172 @@
+"""liftnav up: every service locally, a world or dataset played, REST served."""
+
+import signal
+import threading
+from pathlib import Path
+
+from liftnav_tools.commands.arguments import (
+    IN_STEP_HELP,
+    RECORDING_UP_HELP,
+    WORLD_FOLDER_UP_HELP,
+    add_bag_arguments,
+    add_camera_arguments,
+    add_up_axis_argument,
+    bag_topics,
+    camera_overrides,
+)
+
+
+def _dataset_service_env(args, robot: str, source: Path) -> dict[str, dict[str, str]]:
+    """Mapper bounds that hold what the recording's depth reaches (said on stdout), unless
+    MAPPER_BOUNDS_MIN_M / MAX_M are set: the default -10..10 m would cut a larger floor."""
+    import json
+    import os
+
+    import numpy as np
+
+    from liftnav.depth_range import DEPTH_MAX_M
+    from liftnav_tools.datasets import open_dataset
+    from liftnav_tools.datasets.extent import depth_extent_m
+
+    if "MAPPER_BOUNDS_MIN_M" in os.environ or "MAPPER_BOUNDS_MAX_M" in os.environ:
+        print(f"{robot}: mapper bounds from MAPPER_BOUNDS_MIN_M / MAX_M, as set", flush=True)
+        return {}
+    frames = open_dataset(source, camera_overrides(args), args.up_axis, bag_topics(args))
+    depth_max_m = float(os.environ.get("MAPPER_DEPTH_MAX_M", DEPTH_MAX_M))  # what the mapper will fuse
+    low, high = (np.round(corner, 2).tolist() for corner in depth_extent_m(frames, depth_max_m))
+    print(f"{robot}: mapper bounds from the data's depth: {low} .. {high} m "
+          "(set MAPPER_BOUNDS_MIN_M / MAX_M to choose them)", flush=True)  # fmt: skip
+    bounds = {"MAPPER_BOUNDS_MIN_M": json.dumps(low), "MAPPER_BOUNDS_MAX_M": json.dumps(high)}
+    return {"mapper": bounds}
+
+
+def _fleet(args) -> dict[str, tuple[Path, dict]]:
+    """robot -> (dataset directory, or with --sim-robot the World it flies in; its services'
+    settings) from --world/--dataset and --robot."""
+    from liftnav_tools.sim.cache import rendered_world, world_service_env
+
+    sources = args.dataset or args.world or ["demo"]
+    robots = args.robot or [f"robot{i + 1}" for i in range(len(sources))]
+    if len(robots) != len(sources):
+        raise ValueError(f"give one --robot per world or dataset: {len(robots)} robots for {len(sources)} sources")
+    if len(set(robots)) != len(robots):
+        raise ValueError(f"robot names must differ: {robots}")
+    if args.dataset:
+        if args.sim_robot:
+            raise ValueError("--sim-robot flies a simulated robot in a world: give --world, not --dataset")
+        return {
+            robot: (Path(source), _dataset_service_env(args, robot, Path(source)))
+            for robot, source in zip(robots, sources)
+        }
+    from liftnav_tools.sim.worlds import build_world
+
+    fleet = {}
+    for robot, name in zip(robots, sources):  # a world folder's mesh may say its up axis: --up-axis
+        world = build_world(name, up_axis=None if args.up_axis == "auto" else args.up_axis)
+        fleet[robot] = (world if args.sim_robot else rendered_world(world), world_service_env(world))
+    return fleet
+
+
+def _robot_stream(args, session, robot: str, source, stop: threading.Event):
+    """(the thread that feeds a robot's services until stop, its SimRobot or None): its simulated
+    robot (--sim-robot), or a player of its world's rendered frames or its dataset."""
+    from liftnav.robot_description import RobotFleet
+    from liftnav_tools.datasets import open_dataset
+    from liftnav_tools.play import play
+    from liftnav_tools.sim.robot import SimRobot, SimRobotSettings
+
+    if args.sim_robot:
+        description = RobotFleet().description_for(robot)  # ROBOT_*, as the services read them
+        sim = SimRobot(source, SimRobotSettings(robot_id=robot, rate_hz=args.rate_hz, robot=description))
+        return threading.Thread(target=sim.run, args=(session, stop), daemon=True, name=f"sim-robot {robot}"), sim
+    # a rendered world is z up already; a recording's up axis is --up-axis
+    dataset = open_dataset(source, camera_overrides(args), args.up_axis if args.dataset else "z", bag_topics(args))
+    kwargs = {"robot_id": robot, "rate_hz": args.rate_hz, "loops": args.loops, "stop": stop,
+              "in_step_with_mapper": args.in_step}  # fmt: skip
+    return threading.Thread(target=play, args=(session, dataset), kwargs=kwargs, daemon=True), None
+
+
+def _up(args) -> None:
+    import json
+    import os
+
+    from liftnav.service_registry import default_services, services
+    from liftnav_tools.stack import LocalStack
+
+    on_demand = sorted(name for name, s in services().items() if s.on_demand)
+    unknown = sorted(set(args.with_services or ()) - set(on_demand))
+    if unknown:
+        raise ValueError(f"--with takes the on-demand services ({', '.join(on_demand)}), not {', '.join(unknown)}")
+    fleet = _fleet(args)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    with LocalStack(
+        robots={robot: env for robot, (_, env) in fleet.items()},
+        http_port=args.port,
+        log_dir=Path(args.log_dir),
+        state_dir=Path(args.state_dir).resolve() if args.state_dir else None,  # the caller's, not the services' cwd
+        topology="router" if args.router else "mesh",
+        token=args.token or os.environ.get("LIFTNAV_TOKEN") or None,
+        supervise=True,
+        services=default_services() + tuple(dict.fromkeys(args.with_services or ())),
+        planner_shards=args.planners,
+    ) as stack:
+        topology = f"router on {stack.endpoint('control')}" if args.router else "peer mesh"
+        print(
+            f"LiftNav is up: {stack.base_url}/ (robots {', '.join(fleet)}, {topology}); Ctrl-C stops it\n"
+            f"  write token (goals):  {stack.token}\n"
+            f"  dashboard, read-only: {stack.base_url}/?token={stack.read_token}\n"
+            f"  e.g. curl -H 'Authorization: Bearer {stack.token}' -H 'Content-Type: application/json' "
+            f'-d \'{{"query": "go to the tv"}}\' {stack.base_url}/v1/robots/{next(iter(fleet))}/goals',
+            flush=True,
+        )
+        streams = {robot: _robot_stream(args, stack.session, robot, src, stop) for robot, (src, _) in fleet.items()}
+        for player, _ in streams.values():
+            player.start()
+        while not stop.wait(0.5):  # the supervisor restarts a service that dies
+            pass
+        for player, _ in streams.values():
+            player.join(timeout=2)
+    for robot, (_, sim) in streams.items():  # where each simulated robot ended, and its ground-truth contacts
+        if sim is not None:
+            print(f"simulated robot {robot}: {json.dumps(sim.status())}")
+    print("LiftNav stopped")
+
+
+def add_to(commands) -> None:
+    up = commands.add_parser("up", help="run every service locally, play a world or dataset, serve REST")
+    source = up.add_mutually_exclusive_group()
+    source.add_argument("--world", action="append", help="a world per robot (repeat for a fleet); default demo")
+    source.add_argument("--dataset", action="append", help="a dataset per robot (repeat for a fleet)")
+    up.add_argument("--port", type=int, default=8000)
+    up.add_argument(
+        "--with", dest="with_services", action="append", metavar="SERVICE",
+        help="also run an on-demand service, supervised like the rest: splatter (the Gaussian splat), ros2bridge",
+    )  # fmt: skip
+    up.add_argument("--robot", action="append", help="robot names in order (default robot1, robot2, ...)")
+    up.add_argument(
+        "--planners", type=int, default=1, help="planner processes, the robots dealt among them (a fleet's shards)"
+    )
+    up.add_argument("--rate-hz", type=float, default=10.0)
+    up.add_argument("--loops", type=int, default=1)
+    up.add_argument("--in-step", action="store_true", help=IN_STEP_HELP)
+    up.add_argument(
+        "--sim-robot", action="store_true",
+        help="a simulated robot per world (liftnav sim robot) instead of the world's rendered frames: it looks "
+        "around, then flies the trajectories the gateway publishes for it",
+    )  # fmt: skip
+    add_camera_arguments(up)
+    add_up_axis_argument(up, f"{RECORDING_UP_HELP}; {WORLD_FOLDER_UP_HELP}")
+    add_bag_arguments(up)
+    up.add_argument("--log-dir", default="out/logs")
+    up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
+    up.add_argument(
+        "--token", help="the gateway's write token (default: $LIFTNAV_TOKEN, else a new one, printed at start)"
+    )
+    up.add_argument(
+        "--router",
+        action="store_true",
+        help="the deployment's topology: a Python router session in place of zenohd, every service its client",
+    )
+    up.set_defaults(func=_up)
