@@ -22,6 +22,7 @@ from liftnav.service_runtime import handle_safely
 from services.planner import planning
 from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
+from services.planner.profiles import profile_named
 from services.planner.replies import answer
 from services.planner.settings import PlannerSettings
 from services.planner.trajectory_check import check_trajectory
@@ -47,7 +48,9 @@ class PlannerService:
         self._grids: dict[str, tuple[int, InflatedGrid]] = {}
 
     def run(self, stop) -> None:
-        configure_torch(self.settings.torch_threads)  # once, at start (see spline_optimizer)
+        if getattr(profile_named(self.params.profile), "method", None) == "adam":
+            configure_torch(self.settings.torch_threads)  # once, at start (see spline_optimizer); torch
+            # is imported only for the profile that uses it: its import is most of a start's CPU
         planning.warm_up([self.params.profile])
         robots = self.settings.robot_keys()
         declared = []
