@@ -83,8 +83,8 @@ def test_a_corridor_confines_the_search_and_one_without_the_passage_holds_no_pat
 
 def test_the_deadline_is_read_inside_the_search_and_ends_it_soon_after():
     """The clock is read every few thousand expansions inside the compiled loop: a budget of
-    50 ms on a search of millions of cells ends well within a second (it restarted in rounds of
-    4x, ending seconds late, issue 18)."""
+    50 ms on a search of millions of cells ends well within a second (a search restarted in rounds
+    of 4x would end seconds late)."""
     import time
 
     blocked = np.zeros((160, 160, 160), bool)

@@ -1,4 +1,4 @@
-"""Queries people say (issue 20): phrases parsed into an object, a qualifier, a reference and an
+"""Queries people say: phrases parsed into an object, a qualifier, a reference and an
 id; classes by synonym first, then by meaning with the shipped sentence-embedding model (real,
 loaded once here); instances chosen by planned path on a real grid (the planner's own code), and
 the REST contract: 404 with what was seen, 409 with the candidates."""

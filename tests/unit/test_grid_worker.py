@@ -1,6 +1,6 @@
 """The planning grid's worker thread: a stage is busy only while its own last job has not run, so
-the body job every frame queues never holds back the map's publication (issue 18: the published
-map version froze while frames kept arriving), and jobs run in the order they came."""
+the body job every frame queues never holds back the map's publication (the published map
+version must not freeze while frames keep arriving), and jobs run in the order they came."""
 
 import threading
 

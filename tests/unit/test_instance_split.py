@@ -1,4 +1,4 @@
-"""Neighbours of one class stay separate instances (issue 20): a cluster that one frame shows two
+"""Neighbours of one class stay separate instances: a cluster that one frame shows two
 of is split; one object's observations, however scattered, are not; nor are two groups merged
 for overlapping boxes when frames show them apart."""
 
