@@ -69,12 +69,14 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         restart_policy=RestartPolicy(initial_backoff_s=BACKOFF_S),
     ) as stack:
         client = stack.client(timeout=30.0)
+        stop_playing = threading.Event()
         player = threading.Thread(
             target=play,
             args=(stack.session, open_dataset(demo_dataset)),
-            # twice round: the stream goes on after the lifter's restart, however long the first
-            # objects took to lift on a loaded machine (once round, the tv was seen before it was back)
-            kwargs={"robot_id": ROBOT, "rate_hz": 8.0, "loops": 2, "show_progress": False},
+            # up to twice round, stopped once the tv is lifted: the stream goes on after the
+            # lifter's restart, however long the first objects took to lift on a loaded machine
+            # (once round, the tv was seen before it was back)
+            kwargs={"robot_id": ROBOT, "rate_hz": 8.0, "loops": 2, "stop": stop_playing, "show_progress": False},
         )
         player.start()
 
@@ -90,8 +92,9 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         stack.wait_restarted("lifter", old_pid)
         after = {o["id"]: o["label"] for o in client.get(f"/v1/robots/{ROBOT}/objects").json()}
         assert held.items() <= after.items(), f"lost {set(held.items()) - set(after.items())}"
+        wait_for_label(client, "tv", timeout_s=60, robot_id=ROBOT)  # held from before, or seen since
+        stop_playing.set()
         player.join()
-        wait_for_label(client, "tv", timeout_s=30, robot_id=ROBOT)
         until(lambda: planner_has_the_mappers_map(stack), 10, "the planner holding the mapper's last map version")
         first = client.post(f"/v1/robots/{ROBOT}/goals", json=GOAL)
         assert first.status_code == 201 and first.json()["status"] == "handed_over", first.text

@@ -11,7 +11,7 @@ import pytest
 from liftnav import keys
 from liftnav.bus import BusCounters, subscribe
 from liftnav.messages import Detections
-from tests.stack_fixture import Collector, running_stack
+from tests.stack_fixture import Collector, running_stack, until
 
 pytestmark = pytest.mark.integration
 
@@ -115,7 +115,9 @@ def test_ctrl_c_stops_play_with_a_sentence_not_a_traceback(tmp_path, demo_datase
 def test_a_robot_that_reconnects_leaves_no_shared_memory_behind(tmp_path, demo_dataset):
     """Zenoh keeps a departed sender's shared-memory segments mapped in every receiver
     (eclipse-zenoh/zenoh#2787): LiftNav's sessions send without shared memory, so five runs of
-    `liftnav play` leave the detector with the open files it had after the first, and no segment."""
+    `liftnav play` leave the detector with the open files it had after the first, and no segment.
+    A departed session's links close a moment after it exits: each count is read once they have
+    (at most the first's again), and a leak would never get there."""
     import os
 
     import psutil
@@ -131,12 +133,18 @@ def test_a_robot_that_reconnects_leaves_no_shared_memory_behind(tmp_path, demo_d
     with running_stack(tmp_path, ("detector",)) as stack:
         pid = stack.processes["detector"].pid
         counts = []
-        for _ in range(5):
+        for run in range(5):
             result = liftnav("play", str(subset), "--rate-hz", "30", "--connect", stack.endpoint("control"))
             assert result.returncode == 0, result.stderr
-            counts.append(held(pid))
+            if run == 0:
+                counts.append(held(pid))
+            else:  # the links of the run that ended closed, or the count it leaves is the failure's
+                try:
+                    counts.append(until(lambda: (now := held(pid)) <= counts[0] and now, 10, "the links closed"))
+                except AssertionError:
+                    counts.append(held(pid))
         stack.check_alive()
-    assert counts[1:] == [counts[0]] * 4, counts
+    assert all(segments == 0 and files <= counts[0][1] for segments, files in counts[1:]), counts
     assert counts[0][0] == 0, counts  # a service that restarts leaves nothing in the others either
     assert os.path.isdir("/dev/shm")
 
