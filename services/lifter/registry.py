@@ -19,6 +19,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import sklearn
+from sklearn.cluster import DBSCAN
 
 from liftnav.messages import ObjectInstance
 from services.lifter.cut_pieces import join_cut_pieces
@@ -77,9 +79,6 @@ def cluster_points(points: np.ndarray, *, eps_m: float, min_samples: int) -> np.
     """DBSCAN labels for (N, 3) points; -1 is noise."""
     if len(points) == 0:
         return np.zeros(0, int)
-    import sklearn  # at the first detection, not at start: its import is half a lifter's start
-    from sklearn.cluster import DBSCAN
-
     # The inputs are ours and finite: skip scikit-learn's per-call validation, which costs more
     # than clustering a few hundred points.
     with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
