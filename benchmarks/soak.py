@@ -403,6 +403,7 @@ def _report(args, faults, replays, registry_after, registry_reset_at, sampler, g
         "unclean_5xx": len(unclean),
         "status_counts": dict(sorted(statuses.items())),
         "clean_5xx_details": sorted({a.detail[:120] for a in goals.answers if a.status in CLEAN_5XX}),
+        "unclean_5xx_details": [f"{a.t_s:.1f} s: {a.status} {a.detail[:200]}" for a in unclean],
         "objects_after_first_replay": sorted((o["id"], o["label"]) for o in registry_after[0])
         if registry_after
         else [],
@@ -439,6 +440,8 @@ def _report(args, faults, replays, registry_after, registry_reset_at, sampler, g
     )
     for detail in result["clean_5xx_details"]:
         print(f"    503/507 said: {detail}")
+    for detail in result["unclean_5xx_details"]:
+        print(f"    unclean: {detail}")
     for name, rows in growth.items():
         for row in rows:
             slope = row.get("rss_mb_per_min")

@@ -22,7 +22,7 @@ import numpy as np
 from liftnav.images import decode_rgb
 from liftnav.messages import EvidenceRules, RGBDFrame
 from liftnav.service_runtime import Unusable
-from services.detector.yolo_backend import OnnxRunner, YoloDetection, class_aware_nms, read_class_names
+from services.detector.yolo_backend import OnnxRunner, YoloDetection, class_aware_nms, names_from_metadata
 
 log = logging.getLogger(__name__)
 OUTPUT = "tower_0/detections"
@@ -34,13 +34,6 @@ MAKE_MODEL = "scripts/make_detector_model.sh (make setup runs it)"
 class CenterNetParams:
     confidence_threshold: float = 0.3
     iou_threshold: float = 0.4
-
-
-def read_metadata(model_path: Path) -> dict[str, str]:
-    import onnx
-
-    model = onnx.load(str(model_path), load_external_data=False)
-    return {p.key: p.value for p in model.metadata_props}
 
 
 def is_centernet(model_path: Path) -> bool:
@@ -67,8 +60,9 @@ class CenterNetDetector:
         confidence_threshold: float | None = None,
         runtime: str = "onnxruntime",
     ) -> None:
-        metadata = read_metadata(model_path)
-        self.names = read_class_names(model_path)
+        self.run = OnnxRunner(model_path, runtime)
+        metadata = self.run.metadata  # read by the runtime that loaded it: no second parse, no onnx import
+        self.names = names_from_metadata(metadata, model_path)
         self.evidence = None  # the lifter's own rules, for a model whose metadata asks none
         if "liftnav_evidence" in metadata:
             self.evidence = EvidenceRules(**json.loads(metadata["liftnav_evidence"]))
@@ -79,7 +73,6 @@ class CenterNetDetector:
         self.params = CenterNetParams(confidence_threshold=confidence_threshold)
         self.threshold_source = threshold_source
         self.allowed = None if prompt_labels is None else {i for i, n in enumerate(self.names) if n in prompt_labels}
-        self.run = OnnxRunner(model_path, runtime)
         self.input_hw, self.input_source = (512, 512), "the model's input"
         try:
             self.detect(np.zeros((*self.input_hw, 3), np.uint8))

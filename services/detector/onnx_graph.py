@@ -3,11 +3,13 @@ exports list their nodes out of topological order, which onnx.checker rejects an
 at every frame ("unknown input ... of node ..."); a stable topological sort fixes them."""
 
 import collections
+from typing import TYPE_CHECKING
 
-import onnx
+if TYPE_CHECKING:  # onnx is imported where a graph is sorted: a service that runs none never pays for it
+    import onnx
 
 
-def topologically_sorted(model: onnx.ModelProto) -> tuple[onnx.ModelProto, bool]:
+def topologically_sorted(model: "onnx.ModelProto") -> tuple["onnx.ModelProto", bool]:
     """(the model with its graph's nodes in topological order, whether they had to move); nodes
     keep their order where the graph allows (Kahn's algorithm, by original index). ValueError
     when the graph has a cycle, or reads or outputs a value nothing produces."""
@@ -45,6 +47,8 @@ def topologically_sorted(model: onnx.ModelProto) -> tuple[onnx.ModelProto, bool]
     if order == list(range(len(graph.node))):
         return model, False
     nodes = [graph.node[n] for n in order]
+    import onnx
+
     sorted_model = onnx.ModelProto()
     sorted_model.CopyFrom(model)
     del sorted_model.graph.node[:]

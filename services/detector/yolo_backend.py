@@ -65,7 +65,11 @@ def read_class_names(model_path: Path, names_path: Path | None = None) -> list[s
     import onnx
 
     model = onnx.load(str(model_path), load_external_data=False)
-    metadata = {p.key: p.value for p in model.metadata_props}
+    return names_from_metadata({p.key: p.value for p in model.metadata_props}, model_path)
+
+
+def names_from_metadata(metadata: dict[str, str], model_path: Path) -> list[str]:
+    """Class names by index from a model's metadata `names` ("{0: 'person', 1: 'bicycle', ...}")."""
     if "names" not in metadata:
         raise ValueError(f"{model_path} has no class names in its metadata; give a names file")
     names = ast.literal_eval(metadata["names"])
@@ -188,7 +192,8 @@ RUNTIMES = ("onnxruntime", "opencv-dnn")
 
 class OnnxRunner:
     """The model on onnxruntime (CUDA where its GPU build and a GPU are there, else CPU) or on
-    OpenCV DNN; outputs in the model's order. `engine` names which, e.g. onnxruntime-cpu."""
+    OpenCV DNN; outputs in the model's order. `engine` names which, e.g. onnxruntime-cpu;
+    `metadata` is the model's metadata_props."""
 
     def __init__(self, model_path: Path, runtime: str = "onnxruntime") -> None:
         if runtime not in RUNTIMES:
@@ -205,6 +210,7 @@ class OnnxRunner:
                 raise ValueError(f"onnxruntime cannot load {model_path}: {exc}") from None
             used = self._session.get_providers()[0]
             self.engine = "onnxruntime-cuda" if used == "CUDAExecutionProvider" else "onnxruntime-cpu"
+            self.metadata = dict(self._session.get_modelmeta().custom_metadata_map)
             return
         import onnx
 
@@ -215,6 +221,7 @@ class OnnxRunner:
                 "OpenCV DNN cannot run; running it sorted",
                 model_path,
             )
+        self.metadata = {p.key: p.value for p in model.metadata_props}
         self._net = cv2.dnn.readNetFromONNX(np.frombuffer(model.SerializeToString(), np.uint8))
         self._outputs = self._net.getUnconnectedOutLayersNames()
         self.engine = "opencv-dnn"
