@@ -17,10 +17,8 @@ test: $(STAMP)
 	$(VENV)/bin/ruff check liftnav liftnav_tools services benchmarks tests
 	$(PY) -m pytest -q -n 2 --dist loadgroup -m "not flies" tests
 
-# Quarantined from `make test`: the five tests where a simulated robot flies in wall-clock time.
-# On two cores they failed in 2 of 3 fresh-clone runs, even alone (the mapper falls behind the body
-# it maps and newer maps show obstacles beside the robot that are not there); run them with this
-# until that is fixed (README, "Two commands").
+# Quarantined from `make test`: the five tests where a simulated robot flies in wall-clock time
+# (about 7 minutes alone on two cores, the exploring missions 3 minutes each; README, "Two commands").
 test-flying: $(STAMP)
 	$(PY) -m pytest -q -m flies tests
 
