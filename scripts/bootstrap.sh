@@ -27,4 +27,6 @@ if [ ! -s "$MODEL" ]; then
     echo "bootstrap: making the pretrained detector $MODEL (scripts/make_detector_model.sh)"
     scripts/make_detector_model.sh "$MODEL"
 fi
+echo "bootstrap: compiling the services' numba kernels into their cache (liftnav_tools/compile_kernels.py)"
+"$VENV/bin/python" -m liftnav_tools.compile_kernels
 touch "$VENV/.installed"
