@@ -69,13 +69,13 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         restart_policy=RestartPolicy(initial_backoff_s=BACKOFF_S),
     ) as stack:
         client = stack.client(timeout=30.0)
-        stop_playing = threading.Event()
+        stop_playing, dataset = threading.Event(), open_dataset(demo_dataset)
         player = threading.Thread(
             target=play,
-            args=(stack.session, open_dataset(demo_dataset)),
-            # up to twice round, stopped once the tv is lifted: the stream goes on after the
-            # lifter's restart, however long the first objects took to lift on a loaded machine
-            # (once round, the tv was seen before it was back)
+            args=(stack.session, dataset),
+            # up to twice round, stopped once the tv is lifted and the room mapped once round: the
+            # stream goes on after the lifter's restart, however long the first objects took to
+            # lift on a loaded machine (once round, the tv was seen before it was back)
             kwargs={"robot_id": ROBOT, "rate_hz": 8.0, "loops": 2, "stop": stop_playing, "show_progress": False},
         )
         player.start()
@@ -93,6 +93,10 @@ def test_killed_services_come_back_with_their_state(tmp_path, demo_dataset, topo
         after = {o["id"]: o["label"] for o in client.get(f"/v1/robots/{ROBOT}/objects").json()}
         assert held.items() <= after.items(), f"lost {set(held.items()) - set(after.items())}"
         wait_for_label(client, "tv", timeout_s=60, robot_id=ROBOT)  # held from before, or seen since
+        # the goals below plan on the map of a whole loop: on a part of one, the planner's A* seed
+        # fallback can come within the robot radius of the map (refused: unsafe_trajectory)
+        until(lambda: (s := mapper_status(stack))["frames_integrated"] + s["frames_coalesced"] >= len(dataset), 60,
+              "the room mapped once round")  # fmt: skip
         stop_playing.set()
         player.join()
         until(lambda: planner_has_the_mappers_map(stack), 10, "the planner holding the mapper's last map version")
