@@ -1,7 +1,7 @@
 """`python -m liftnav_tools.compile_kernels`: compiles the services' numba kernels into numba's
 on-disk cache (`__pycache__` beside each module), once, at install (scripts/bootstrap.sh). Without
 it the first process to need a kernel compiles it (the planner's take about 30 s of CPU, the
-mapper's and the splatter's about 7 s each), and each of several processes started at once
+mapper's about 5 s and the splatter's about 8 s), and each of several processes started at once
 compiles its own copy."""
 
 import time
