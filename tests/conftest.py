@@ -16,6 +16,14 @@ from liftnav_tools.sim.worlds import build_world
 # core for 15-35 s on this 2-core machine beside the other services. test_goal_phrases.py loads it.
 os.environ.setdefault("GATEWAY_PHRASE_MODEL", "false")
 
+# Two workers share two cores with the stacks they start, so every process of the run computes on
+# one thread per pool (numba's and torch's OpenMP pools, Open3D's): a pool's threads spin-wait for
+# a core another process holds. The splat-training test took 7 s alone and 66 s in the suite with
+# the pools at two threads; beside one busy core, 22 s with them, 9.5 s without. Set before numba
+# or torch is imported (they read these once) and inherited by every service a test starts.
+for _pool in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_pool, "1")
+
 # Recordings made by real sensors (shared/data/real beside the repository, as CI lays it out):
 # inputs nobody on this project made. LIFTNAV_REAL_DATA names them elsewhere.
 REAL_DATA = Path(os.environ.get("LIFTNAV_REAL_DATA", Path(__file__).resolve().parents[1].parent / "shared/data/real"))
