@@ -32,9 +32,11 @@ def test_the_splatter_builds_renders_saves_and_resumes_a_splat(tmp_path, demo_da
 
     dataset = open_dataset(demo_dataset, up_axis="z")
     # no refinement while idle, one thread: the test's steps are countable, and a parallel test run
-    # keeps its other core
+    # keeps its other core; not niced: with no mapper beside it here, +10 only yields to the other
+    # test worker's stack (its second keyframe took more than 30 s so)
     env = {"splatter": {"SPLATTER_DOWNSCALE": "4", "SPLATTER_ITERATIONS_PER_KEYFRAME": "20",
-                        "SPLATTER_REFINE_WHILE_IDLE": "false", "SPLATTER_TORCH_THREADS": "1"}}  # fmt: skip
+                        "SPLATTER_REFINE_WHILE_IDLE": "false", "SPLATTER_TORCH_THREADS": "1",
+                        "SPLATTER_NICE": "0"}}  # fmt: skip
     state = tmp_path / "state"
     with running_stack(tmp_path / "first", ("splatter",), robot_id=ROBOT, service_env=env, state_dir=state) as stack:
         session = stack.session
@@ -89,7 +91,7 @@ def test_on_a_cpu_keyframes_wait_for_a_pause_in_the_stream_and_none_is_dropped(t
     dataset = open_dataset(demo_dataset, up_axis="z")
     env = {"splatter": {"SPLATTER_DOWNSCALE": "4", "SPLATTER_ITERATIONS_PER_KEYFRAME": "1",
                         "SPLATTER_KEYFRAME_QUEUE": "8", "SPLATTER_REFINE_WHILE_IDLE": "false",
-                        "SPLATTER_TORCH_THREADS": "1"}}  # fmt: skip
+                        "SPLATTER_TORCH_THREADS": "1", "SPLATTER_NICE": "0"}}  # fmt: skip (not niced: as above)
     with running_stack(tmp_path, ("splatter",), robot_id=ROBOT, service_env=env) as stack:
         session = stack.session
         until(lambda: "splatter" in statuses(session), 20, "the splatter's status")
