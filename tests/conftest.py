@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from filelock import FileLock
 
 from liftnav_tools.sim.export import export_world
 from liftnav_tools.sim.worlds import build_world
@@ -66,8 +67,18 @@ def demo_world():
 
 @pytest.fixture(scope="session")
 def demo_dataset(tmp_path_factory, demo_world):
-    """The demo world rendered at 320 x 240, 120 frames, in the Replica layout."""
-    return export_world(demo_world, tmp_path_factory.mktemp("demo"), n_frames=120, show_progress=False)
+    """The demo world rendered at 320 x 240, 120 frames, in the Replica layout: once per run, in
+    the directory the xdist workers share (the first renders, the other waits for it; 10 s of a
+    core each), read only by the tests."""
+    shared = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = shared.parent  # the run's directory, above each worker's own
+    directory = shared / "demo-dataset"
+    with FileLock(shared / "demo-dataset.lock"):
+        if not (directory / ".complete").exists():
+            export_world(demo_world, directory, n_frames=120, show_progress=False)
+            (directory / ".complete").touch()
+    return directory
 
 
 def box_room_states(shape=(60, 50, 30), pillar=True) -> np.ndarray:
