@@ -2,8 +2,9 @@
 service starts fresh, with one log sentence naming both paths (a corrupted registry made
 the lifter exit with `sqlite3.DatabaseError: file is not a database`, and `liftnav up` with it).
 
-A file moved aside keeps its bytes, `<name>.corrupt-<UTC time>` beside it (and SQLite's `-wal` /
-`-shm` companions with it), for a person to inspect or restore."""
+A file moved aside keeps its bytes, `<name>.<why>-<UTC time>` beside it (`corrupt`, or
+`other-settings` for a map snapshot made with other map settings; SQLite's `-wal` / `-shm`
+companions with it), for a person to inspect or restore."""
 
 import logging
 import shutil
@@ -18,15 +19,15 @@ T = TypeVar("T")
 UNREADABLE = (sqlite3.DatabaseError, ValueError, KeyError, OSError)  # corrupt, truncated, not what it should be
 
 
-def set_aside(path: Path) -> Path:
-    """Moves path (file or folder; SQLite companions too) to path.corrupt-<UTC time>; the new path."""
+def set_aside(path: Path, why: str = "corrupt") -> Path:
+    """Moves path (file or folder; SQLite companions too) to path.<why>-<UTC time>; the new path."""
     path = Path(path)
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-    target = path.with_name(f"{path.name}.corrupt-{stamp}")
+    target = path.with_name(f"{path.name}.{why}-{stamp}")
     n = 1
     while target.exists():
         n += 1
-        target = path.with_name(f"{path.name}.corrupt-{stamp}-{n}")
+        target = path.with_name(f"{path.name}.{why}-{stamp}-{n}")
     shutil.move(str(path), str(target))
     for suffix in ("-wal", "-shm"):
         companion = path.with_name(path.name + suffix)

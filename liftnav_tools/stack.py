@@ -78,7 +78,9 @@ def instance_name(service: str, robot_id: str, first_robot: str) -> str:
 
 class LocalStack:
     """robots: the fleet, each robot's own service settings ({robot: {service: {VAR: value}}});
-    by default the one robot `robot_id` with `service_env`."""
+    by default the one robot `robot_id` with `service_env`. state_dir: where the services keep
+    their state (none: nowhere); robot_state_dirs: a robot's own folder for its per-robot
+    services (its map, registry, splat), state_dir where a robot has none."""
 
     def __init__(
         self,
@@ -89,6 +91,7 @@ class LocalStack:
         service_env: dict[str, dict[str, str]] | None = None,
         services: tuple[str, ...] | None = None,
         state_dir: Path | None = None,
+        robot_state_dirs: dict[str, Path] | None = None,
         topology: str = "mesh",
         robots: dict[str, dict[str, dict[str, str]]] | None = None,
         token: str | None = None,
@@ -110,7 +113,8 @@ class LocalStack:
             raise ValueError("the gateway token must have 16 characters or more; leave it out and liftnav up makes one")
         self.services = services
         self.topology = topology
-        self.state_dir = None if state_dir is None else Path(state_dir)
+        self.state_dir = None if state_dir is None else Path(state_dir)  # the fleet's services' (and robots')
+        self.robot_state_dirs = {robot: Path(d) for robot, d in (robot_state_dirs or {}).items()}  # a robot's own
         self.robots = robots or {robot_id: service_env or {}}
         self.robot_id = next(iter(self.robots))
         self.http_port = http_port
@@ -200,8 +204,9 @@ class LocalStack:
         if service.per_robot:
             env[f"{prefix}ROBOT_ID"] = robot
         if self.state_dir is not None:
+            base = self.robot_state_dirs.get(robot, self.state_dir) if service.per_robot else self.state_dir
             for setting, relative in service.state.items():
-                env[setting] = str(self.state_dir / relative.format(robot=robot))
+                env[setting] = str(base / relative.format(robot=robot))
         if service.serves_http:
             env[f"{prefix}PORT"] = str(self.http_port)
             env[f"{prefix}TOKENS"] = json.dumps(

@@ -40,10 +40,11 @@ def _dataset_service_env(args, robot: str, source: Path) -> dict[str, dict[str, 
     return {"mapper": bounds}
 
 
-def _fleet(args) -> dict[str, tuple[Path, dict]]:
+def _fleet(args) -> dict[str, tuple[Path, dict, str, str]]:
     """robot -> (dataset directory, or with --sim-robot the World it flies in; its services'
-    settings) from --world/--dataset and --robot."""
+    settings; its source's state key; the source in words) from --world/--dataset and --robot."""
     from liftnav_tools.sim.cache import rendered_world, world_service_env
+    from liftnav_tools.state_layout import recording_key, world_key
 
     sources = args.dataset or args.world or ["demo"]
     robots = args.robot or [f"robot{i + 1}" for i in range(len(sources))]
@@ -55,16 +56,38 @@ def _fleet(args) -> dict[str, tuple[Path, dict]]:
         if args.sim_robot:
             raise ValueError("--sim-robot flies a simulated robot in a world: give --world, not --dataset")
         return {
-            robot: (Path(source), _dataset_service_env(args, robot, Path(source)))
+            robot: (Path(source), _dataset_service_env(args, robot, Path(source)), recording_key(Path(source)),
+                    f"the recording {source}")
             for robot, source in zip(robots, sources)
-        }
+        }  # fmt: skip
     from liftnav_tools.sim.worlds import build_world
 
     fleet = {}
     for robot, name in zip(robots, sources):  # a world folder's mesh may say its up axis: --up-axis
         world = build_world(name, up_axis=None if args.up_axis == "auto" else args.up_axis)
-        fleet[robot] = (world if args.sim_robot else rendered_world(world), world_service_env(world))
+        source = world if args.sim_robot else rendered_world(world)
+        fleet[robot] = (source, world_service_env(world), world_key(world), f"the world {name}")
     return fleet
+
+
+def _state_layout(args, fleet):
+    """The state folders of this run (None: --state-dir ''), each robot's said on stdout: what it
+    resumes or that it starts fresh; an older LiftNav's state set aside, said too."""
+    from liftnav_tools.state_layout import describe, set_aside_legacy, state_layout
+
+    if not args.state_dir:
+        print("no state is kept (--state-dir ''): every service starts empty and saves nothing", flush=True)
+        return None
+    root = Path(args.state_dir).resolve()  # the caller's, not the services' cwd
+    root.mkdir(parents=True, exist_ok=True)
+    moved = set_aside_legacy(root)
+    if moved is not None:
+        print(f"{root} held state from before it was kept per robot and source, of no known source: "
+              f"moved it to {moved} (nothing was deleted)", flush=True)  # fmt: skip
+    layout = state_layout(root, {robot: key for robot, (_, _, key, _) in fleet.items()})
+    for robot, (_, _, _, words) in fleet.items():
+        print(f"{robot}: {describe(layout.by_robot[robot], words)}", flush=True)
+    return layout
 
 
 def _robot_stream(args, session, robot: str, source, stop: threading.Event):
@@ -98,14 +121,16 @@ def _up(args) -> None:
     if unknown:
         raise ValueError(f"--with takes the on-demand services ({', '.join(on_demand)}), not {', '.join(unknown)}")
     fleet = _fleet(args)
+    layout = _state_layout(args, fleet)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     with LocalStack(
-        robots={robot: env for robot, (_, env) in fleet.items()},
+        robots={robot: env for robot, (_, env, _, _) in fleet.items()},
         http_port=args.port,
         log_dir=Path(args.log_dir),
-        state_dir=Path(args.state_dir).resolve() if args.state_dir else None,  # the caller's, not the services' cwd
+        state_dir=None if layout is None else layout.shared,
+        robot_state_dirs=None if layout is None else layout.by_robot,
         topology="router" if args.router else "mesh",
         token=args.token or os.environ.get("LIFTNAV_TOKEN") or None,
         supervise=True,
@@ -121,7 +146,7 @@ def _up(args) -> None:
             f'-d \'{{"query": "go to the tv"}}\' {stack.base_url}/v1/robots/{next(iter(fleet))}/goals',
             flush=True,
         )
-        streams = {robot: _robot_stream(args, stack.session, robot, src, stop) for robot, (src, _) in fleet.items()}
+        streams = {robot: _robot_stream(args, stack.session, robot, src, stop) for robot, (src, *_) in fleet.items()}
         for player, _ in streams.values():
             player.start()
         while not stop.wait(0.5):  # the supervisor restarts a service that dies
@@ -160,7 +185,11 @@ def add_to(commands) -> None:
     add_up_axis_argument(up, f"{RECORDING_UP_HELP}; {WORLD_FOLDER_UP_HELP}")
     add_bag_arguments(up)
     up.add_argument("--log-dir", default="out/logs")
-    up.add_argument("--state-dir", default="out/state", help="map snapshots, resumed at the next start ('' for none)")
+    up.add_argument(
+        "--state-dir", default="out/state",
+        help="maps, objects and goals, kept per robot and per world or recording, resumed when the same one is "
+        "up again ('' for none)",
+    )  # fmt: skip
     up.add_argument(
         "--token", help="the gateway's write token (default: $LIFTNAV_TOKEN, else a new one, printed at start)"
     )

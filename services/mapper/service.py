@@ -61,6 +61,9 @@ class MapperService:
             resumed = load_snapshot(settings.snapshot_dir, self.mapper)
             resumed_version = resumed.version or 0
             self.snapshots_set_aside = len(resumed.set_aside)
+            if resumed.version is not None:
+                log.info("resumed the map of %s from %s: version %d, %d frames integrated", settings.robot_id,
+                         settings.snapshot_dir, resumed.version, self.mapper.frames_integrated)  # fmt: skip
         self.versions = MapVersions(settings.snapshot_dir, resumed=resumed_version)  # never back in time
         self.map_version = self.versions.current
         self.counters = BusCounters()

@@ -130,9 +130,10 @@ class Resumed:
 
 def load_snapshot(directory: Path, mapper: Mapper) -> Resumed:
     """Restores the newest readable snapshot into mapper. A snapshot that cannot be read is moved
-    aside (snapshot-<n>.corrupt-<time>) with one log sentence naming it, and the one before it is
-    tried, then an empty map; temporaries of killed writers are swept first. A snapshot made with
-    other map settings is refused with SnapshotMismatch (a ValueError) naming it."""
+    aside (snapshot-<n>.corrupt-<time>), one made with other map settings too
+    (snapshot-<n>.other-settings-<time>: a map of another voxel size or extent would not fit this
+    one), each with one log sentence naming both paths, and the one before it is tried, then an
+    empty map; temporaries of killed writers are swept first. Nothing is deleted."""
     directory = Path(directory)
     for stale in directory.glob(".tmp-*"):  # snapshots whose writer was killed
         shutil.rmtree(stale, ignore_errors=True)
@@ -143,8 +144,10 @@ def load_snapshot(directory: Path, mapper: Mapper) -> Resumed:
         try:
             resumed.version = _load_one(snapshot, mapper)
             return resumed
-        except SnapshotMismatch:
-            raise
+        except SnapshotMismatch as exc:
+            moved = set_aside(snapshot, why="other-settings")
+            resumed.set_aside.append(moved)
+            log.error("%s; moved it aside to %s and trying the one before it", exc, moved)
         except UNREADABLE_SNAPSHOT as exc:
             moved = set_aside(snapshot)
             resumed.set_aside.append(moved)
@@ -156,7 +159,7 @@ def load_snapshot(directory: Path, mapper: Mapper) -> Resumed:
                 moved,
             )
     if resumed.set_aside:
-        log.error("no readable map snapshot is left in %s: starting with an empty map", directory)
+        log.error("no map snapshot of %s fits these settings: starting with an empty map", directory)
     return resumed
 
 
@@ -185,8 +188,9 @@ def _load_one(snapshot: Path, mapper: Mapper) -> int:
         or meta["grid"]["cell_size_m"] != grid.cell_size_m
     ):
         raise SnapshotMismatch(
-            f"the snapshot {snapshot} was made with other map settings ({meta['tsdf']}, grid "
-            f"{meta['grid']}); move it away or start with the same settings"
+            f"the map snapshot {snapshot} was made with other map settings ({meta['tsdf']}, grid "
+            f"{meta['grid']}) than these ({wanted}, grid shape {list(grid.shape)}, origin "
+            f"{np.round(grid.origin_m, 3).tolist()} m, cell {grid.cell_size_m} m)"
         )
     version, frames = int(meta["map_version"]), int(meta["frames_integrated"])
     with np.load(snapshot / "grid.npz") as stored:

@@ -1,13 +1,16 @@
 """`liftnav up` as a user runs it: serves the gateway to the token it was given (LIFTNAV_TOKEN),
-prints a read-only dashboard link, and Ctrl-C stops every child, no orphans.
+prints a read-only dashboard link, and Ctrl-C stops every child, no orphans; then, with the same
+state folder, the kitchen, and the demo again: each world is served its own objects only, the
+demo's map and objects are resumed the second time, and a line says so each time.
 
-Its own stack: what is tested is how `liftnav up` starts and stops."""
+Its own stacks: what is tested is how `liftnav up` starts, stops and starts again."""
 
 import os
 import time
 from pathlib import Path
 
 import httpx
+import numpy as np
 import pytest
 
 from liftnav_tools.stack import free_tcp_ports
@@ -39,27 +42,33 @@ def alive(pid: int) -> bool:
 TOKEN = "a-token-of-the-operators-own-choosing"
 
 
-def test_up_serves_the_world_and_stops_cleanly(tmp_path):
+def up_args(world: str, port: int, tmp_path: Path, run: str) -> list[str]:
+    return ["--world", world, "--port", str(port), "--log-dir", str(tmp_path / run / "logs"),
+            "--state-dir", str(tmp_path / "state"), "--in-step", "--rate-hz", "20"]  # fmt: skip
+
+
+def served_objects(port: int, within_s: float) -> list[dict]:
+    """The first non-empty registry the gateway serves for robot1."""
+    deadline = time.monotonic() + within_s
+    while time.monotonic() < deadline:
+        try:
+            response = httpx.get(f"http://127.0.0.1:{port}/v1/robots/robot1/objects",
+                                 headers={"Authorization": f"Bearer {TOKEN}"}, timeout=2)  # fmt: skip
+            if response.status_code == 200 and response.json():
+                return response.json()
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.5)
+    raise AssertionError(f"liftnav up served no registry within {within_s:.0f} s")
+
+
+def test_up_serves_the_world_stops_cleanly_and_keeps_each_worlds_state_apart(tmp_path):
     port = free_tcp_ports(1)[0]
-    args = ["--world", "demo", "--port", str(port), "--log-dir", str(tmp_path / "logs"),
-            "--state-dir", str(tmp_path / "state"), "--in-step"]  # fmt: skip
+    args = up_args("demo", port, tmp_path, "first")
     # A service of the test tree's, named in LIFTNAV_EXTRA_SERVICES: `liftnav up` runs it with the rest.
     env = {**os.environ, "LIFTNAV_TOKEN": TOKEN, "LIFTNAV_EXTRA_SERVICES": "tests.extra_service:SPEC"}
     with liftnav_up(args, env=env) as up:
-        deadline = time.monotonic() + 90
-        objects = []
-        while time.monotonic() < deadline and not objects:
-            try:
-                response = httpx.get(
-                    f"http://127.0.0.1:{port}/v1/robots/robot1/objects",
-                    headers={"Authorization": f"Bearer {TOKEN}"},
-                    timeout=2,
-                )
-                objects = response.json() if response.status_code == 200 else []
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.5)
-        assert objects, "liftnav up never served a registry"
+        served_objects(port, 90)
         anonymous = httpx.post(f"http://127.0.0.1:{port}/v1/robots/robot1/goals", json={"query": "go to the tv"})
         assert anonymous.status_code == 401
         services = children_of(up.process.pid)
@@ -68,6 +77,7 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
             f"http://127.0.0.1:{port}/v1/services", headers={"Authorization": f"Bearer {TOKEN}"}, timeout=5
         ).json()
         assert any(s["name"] == "echo" and s["alive"] for s in listed), listed
+        demo_objects = served_objects(port, 5)
     output = up.output
     assert up.process.returncode == 0, output
     assert "LiftNav stopped" in output
@@ -75,4 +85,28 @@ def test_up_serves_the_world_and_stops_cleanly(tmp_path):
     read_link = next(line for line in output.splitlines() if "dashboard, read-only" in line)
     assert "?token=" in read_link and TOKEN not in read_link
     assert not [pid for pid in services if alive(pid)]
-    assert (tmp_path / "state" / "mapper-robot1" / "LATEST").is_file()  # the map was saved at shutdown
+    assert "robot1: starting fresh for the world demo in" in output
+    demo_state = next((tmp_path / "state" / "robot1").glob("world-demo-*"))
+    assert (demo_state / "mapper-robot1" / "LATEST").is_file()  # the map was saved at shutdown
+
+    # The kitchen with the same state folder: a fresh map and registry, none of the demo's objects.
+    with liftnav_up(up_args("kitchen", port, tmp_path, "kitchen"), env=env) as kitchen:
+        kitchen_objects = served_objects(port, 90)
+    assert kitchen.process.returncode == 0, kitchen.output
+    assert "robot1: starting fresh for the world kitchen in" in kitchen.output
+    for o in kitchen_objects:
+        assert not any(d["label"] == o["label"] and np.allclose(d["centroid"], o["centroid"], atol=0.01)
+                       for d in demo_objects), f"the kitchen was served the demo's {o['label']}"  # fmt: skip
+    assert next((tmp_path / "state" / "robot1").glob("world-kitchen-*")) != demo_state
+
+    # The demo again: its own map and objects, resumed, and said so.
+    with liftnav_up(up_args("demo", port, tmp_path, "again"), env=env) as again:
+        resumed_objects = served_objects(port, 60)
+    assert again.process.returncode == 0, again.output
+    said = next(line for line in again.output.splitlines() if line.startswith("robot1: "))
+    assert said.startswith("robot1: resuming its map (saved "), said
+    assert said.endswith(f"for the world demo from {demo_state}"), said
+    held = {o["id"]: o["label"] for o in resumed_objects}
+    assert {o["id"]: o["label"] for o in demo_objects}.items() <= held.items()
+    mapper_log = (tmp_path / "again" / "logs" / "mapper.log").read_text()
+    assert f"resumed the map of robot1 from {demo_state}" in mapper_log

@@ -1,5 +1,7 @@
 """The TSDF and the planning grid on a plane: analytic ground truth (nvblox-style primitive tests)."""
 
+import logging
+
 import numpy as np
 import pytest
 
@@ -159,16 +161,29 @@ def test_snapshot_round_trip_resumes_the_same_map(tmp_path):
     np.testing.assert_array_equal(restored.tsdf.block_voxels(keys)[1], mapper.tsdf.block_voxels(keys)[1])
     assert restored.tsdf.active_block_count() == mapper.tsdf.active_block_count()
     assert not (tmp_path / ".tmp-999-9").exists()
-    with pytest.raises(ValueError, match="other map settings"):
-        load_snapshot(
-            tmp_path,
-            Mapper(
-                TsdfParams(block_count=2000, voxel_size_m=0.025, block_resolution=8),
-                planning_cell_m=0.05,
-                bounds_min_m=(-2, -2, -0.4),
-                bounds_max_m=(2, 2, 3),
-            ),
-        )
+
+
+def test_a_snapshot_of_other_map_settings_is_set_aside_whole_and_the_map_starts_empty(tmp_path, caplog):
+    mapper = plane_mapper()
+    mapper.integrate_frame(plane_depth(), SCALE, CAMERA, np.eye(4), color_rgb=GREY)
+    mapper.update_grid()
+    saved = save_snapshot(tmp_path, mapper, map_version=5)
+    files = sorted(p.name for p in saved.iterdir())
+    other = Mapper(
+        TsdfParams(block_count=2000, voxel_size_m=0.025, block_resolution=8),
+        planning_cell_m=0.05,
+        bounds_min_m=(-2, -2, -0.4),
+        bounds_max_m=(2, 2, 3),
+    )
+    with caplog.at_level(logging.ERROR):
+        resumed = load_snapshot(tmp_path, other)
+    assert resumed.version is None and len(resumed.set_aside) == 1
+    moved = resumed.set_aside[0]
+    assert moved.name.startswith(f"{saved.name}.other-settings-") and not saved.exists()
+    assert sorted(p.name for p in moved.iterdir()) == files  # kept whole, for a person to restore
+    assert "was made with other map settings" in caplog.text and str(moved) in caplog.text
+    assert other.tsdf.active_block_count() == 0
+    assert load_snapshot(tmp_path, plane_mapper()).version is None  # the aside one is not tried again
 
 
 def test_no_snapshot_means_a_fresh_map(tmp_path):
