@@ -8,10 +8,16 @@ import threading
 
 from liftnav.memory_probe import install_if_asked
 
+# A service that exits with this code could not start with its settings on this machine: its last
+# log line says why in a sentence ("cannot start: ..." or "invalid settings ..."), and starting it
+# again unchanged would fail the same way, so the supervisor does not (liftnav/supervision.py).
+CANNOT_START_EXIT_CODE = 2
+
 
 class Unusable(Exception):
     """Settings that validate but that this machine cannot honour (a GPU it lacks, a model it
-    cannot load): run_service logs the sentence and exits 2, without a traceback."""
+    cannot load, a port another program holds): run_service logs the sentence and exits
+    CANNOT_START_EXIT_CODE, without a traceback."""
 
 
 def configure_logging(service: str) -> None:
@@ -51,18 +57,37 @@ def run_service(name: str, settings_type, service_type) -> None:
 
     configure_logging(name)
     install_if_asked()
+    log = logging.getLogger(name)
+    prefix = settings_type.model_config.get("env_prefix", "")
     try:
         settings = settings_type()
     except ValidationError as exc:  # the values left out: a setting may hold a secret
-        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors(include_input=False))
-        logging.getLogger(name).error("invalid settings (environment variables with its prefix): %s", problems)
-        raise SystemExit(2) from None
+        problems = "; ".join(_problem(e) for e in exc.errors(include_input=False))
+        log.error("invalid settings (environment variables %s*): %s", prefix, problems)
+        raise SystemExit(CANNOT_START_EXIT_CODE) from None
     stop = stop_event_on_signals()
-    session = open_session(settings.zenoh)
+    try:
+        session = open_session(settings.zenoh)
+    except Exception as exc:  # an endpoint another process listens on, a router's bad address
+        log.error("cannot start: its bus session did not open (%s; listen %s, connect %s): change "
+                  "%sZENOH__LISTEN or %sZENOH__CONNECT", exc, settings.zenoh.listen, settings.zenoh.connect,
+                  prefix, prefix)  # fmt: skip
+        raise SystemExit(CANNOT_START_EXIT_CODE) from None
     try:
         service_type(settings, session).run(stop)
     except Unusable as exc:  # valid settings this machine cannot honour: a sentence, not a traceback
-        logging.getLogger(name).error("cannot start: %s", exc)
-        raise SystemExit(2) from None
+        log.error("cannot start: %s", exc)
+        raise SystemExit(CANNOT_START_EXIT_CODE) from None
+    except Exception as exc:  # a bug: the traceback for whoever mends it, then one sentence, last
+        log.exception("unexpected error")
+        log.error("stopped by an unexpected error: %s: %s (its traceback is above)", type(exc).__name__, exc)
+        raise SystemExit(1) from None
     finally:
         session.close()
+
+
+def _problem(error: dict) -> str:
+    """One of pydantic's errors as words: the setting, then what is wrong with it."""
+    message = error["msg"].removeprefix("Value error, ")
+    where = ".".join(map(str, error["loc"]))
+    return f"{where}: {message}" if where else message

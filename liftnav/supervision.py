@@ -1,7 +1,9 @@
 """Supervision of the stack's service processes: one that exits is started again after a back-off
 that doubles with each exit in a row (0.5 s, 1 s, 2 s, … at most 30 s) and falls back to the first
-step once a run has lasted `healthy_after_s`. What it did is answered on the bus as the status of
-service `supervisor` (/v1/services shows each instance's restarts and state from it).
+step once a run has lasted `healthy_after_s`. One that exits with CANNOT_START_EXIT_CODE could not
+start with its settings (its log's last line says why): it is left `failed`, not started again
+unchanged to fail the same way. What it did is answered on the bus as the status of service
+`supervisor` (/v1/services shows each instance's restarts and state from it).
 """
 
 import logging
@@ -10,6 +12,8 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+
+from liftnav.service_runtime import CANNOT_START_EXIT_CODE
 
 log = logging.getLogger(__name__)
 
@@ -32,7 +36,7 @@ class InstanceRecord:
     robot_id: str
     process: subprocess.Popen
     started_s: float = field(default_factory=time.monotonic)
-    state: str = "running"  # running | backing_off
+    state: str = "running"  # running | backing_off | failed (could not start with its settings)
     restarts: int = 0
     exits_in_a_row: int = 0
     last_exit_code: int | None = None
@@ -97,7 +101,11 @@ class Supervisor:
 
     def _step(self, name: str, record: InstanceRecord) -> None:
         now = self._clock()
-        if record.state == "running" and record.process.poll() is not None:
+        if record.state == "running" and record.process.poll() == CANNOT_START_EXIT_CODE:
+            record.state, record.last_exit_code = "failed", CANNOT_START_EXIT_CODE
+            if record.restarts:  # at the stack's start, the stack has said why (LocalStack.start_failures)
+                log.error("%s could not start again with its settings (its log says why); not restarting it", name)
+        elif record.state == "running" and record.process.poll() is not None:
             healthy = now - record.started_s >= self.policy.healthy_after_s
             record.exits_in_a_row = 1 if healthy else record.exits_in_a_row + 1
             record.last_exit_code = record.process.returncode

@@ -134,6 +134,7 @@ class LocalStack:
         self.supervise = supervise
         self.restart_policy = restart_policy or RestartPolicy()
         self.supervisor: Supervisor | None = None
+        self.start_failures: dict[str, str] = {}  # under supervision: instance -> why it could not start
         self._declared = []
 
     def _shard_planners(self, shards: int) -> dict[str, str]:
@@ -235,14 +236,22 @@ class LocalStack:
         return process
 
     def _wait_alive(self, timeout_s: float) -> None:
-        """Until every process's own presence token is up."""
+        """Until every process's own presence token is up. Under supervision a process that exits
+        as it starts is not waited for: its sentence goes into start_failures and the supervisor
+        takes it over (one that cannot start with its settings stays down); otherwise it raises."""
         host = socket.gethostname()
         expected = {keys.alive(self._instances[i][0], f"{host}-{p.pid}"): i for i, p in self.processes.items()}
         deadline = time.monotonic() + timeout_s
         while True:
-            self.check_alive()
+            if self.supervise:
+                for instance, process in self.processes.items():
+                    if process.poll() is not None and instance not in self.start_failures:
+                        self.start_failures[instance] = self.start_failure(instance)
+            else:
+                self.check_alive()
             seen = {str(r.ok.key_expr) for r in self.session.liveliness().get(keys.ALIVE_ALL, timeout=1.0) if r.ok}
-            missing = sorted(instance for token, instance in expected.items() if token not in seen)
+            waited = {token: instance for token, instance in expected.items() if instance not in self.start_failures}
+            missing = sorted(instance for token, instance in waited.items() if token not in seen)
             if not missing:
                 return
             if time.monotonic() > deadline:
@@ -262,12 +271,13 @@ class LocalStack:
         if self.session is None:
             self.session = open_session(self.zenoh_settings("control"))
         self._wait_alive(timeout_s)
-        if self.supervise:  # from here on: a crash at start-up is a failed start, not a restart loop
+        if self.supervise:  # the services that could not start too: the supervisor says and does what follows
             records = {
                 name: InstanceRecord(service=service, robot_id=robot, process=self.processes[name])
                 for name, (service, robot) in self._instances.items()
             }
             self.supervisor = Supervisor(records, self._spawn, self.restart_policy)
+            self.supervisor.step()  # the ones that could not start are failed or backing off from the start
             self.supervisor.start()
             self._declared = [
                 declare_presence(self.session, "supervisor"),
@@ -303,6 +313,27 @@ class LocalStack:
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{name} did not come back within {timeout_s:.0f} s; logs in {self.log_dir}")
             time.sleep(0.05)
+
+    def start_failure(self, instance: str) -> str:
+        """One sentence for a service that exited as it started: which, what it could not do (its
+        log's last error line, where the services put the sentence; any traceback stays there)."""
+        path = self.log_dir / f"{instance}.log"
+        errors = [line for line in self.log_tail(instance, lines=200).splitlines() if " ERROR " in line]
+        reason = errors[-1].split(" ERROR ", 1)[1].split(": ", 1)[-1].removeprefix("cannot start: ") if errors else None
+        reason = reason or f"it exited with code {self.processes[instance].returncode}"
+        return f"{instance} could not start: {reason} (its log: {path})"
+
+    def set_aside_at_start(self) -> dict[str, list[str]]:
+        """instance -> the sentences its log has for state it found unfit at start and moved aside
+        (a damaged registry or goal store, a map snapshot of other map settings)."""
+        found = {}
+        for instance in self.processes:
+            logged = self.log_tail(instance, lines=200).splitlines()
+            lines = [line.split(" ERROR ", 1)[1].split(": ", 1)[-1] for line in logged
+                     if " ERROR " in line and "moved it aside to" in line]  # fmt: skip
+            if lines:
+                found[instance] = lines
+        return found
 
     def check_alive(self) -> None:
         for name, process in self.processes.items():

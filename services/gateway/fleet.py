@@ -61,7 +61,7 @@ def service_rows(bus: GatewayBus, entries: list[dict] | None = None) -> list[Ser
                 }
             )
     for (host, pid), record in supervised.items():  # down: exited, or started and not up yet
-        state = "backing_off" if record["state"] == "backing_off" else "starting"
+        state = record["state"] if record["state"] in ("backing_off", "failed") else "starting"
         rows.append(
             ServiceOut(
                 name=record["service"],

@@ -90,7 +90,9 @@ class ServiceOut(BaseModel):
     received: int
     dropped: int
     state: str | None = Field(
-        None, description="under a supervisor: running, starting, or backing_off (exited, restart pending)"
+        None,
+        description="under a supervisor: running, starting, backing_off (exited, restart pending), or failed "
+        "(could not start with its settings: its log's last line says why; not restarted)",
     )
     restarts: int | None = Field(None, description="times its supervisor started it again; none: unsupervised")
     last_exit_code: int | None = Field(None, description="how its last run ended (negative: killed by that signal)")

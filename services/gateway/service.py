@@ -1,6 +1,8 @@
 """Gateway wiring: the bus client and the REST app, served by uvicorn until stopped."""
 
+import errno
 import logging
+import socket
 import threading
 import time
 
@@ -8,6 +10,7 @@ import uvicorn
 import zenoh
 
 from liftnav.bus import declare_presence, declare_status
+from liftnav.service_runtime import Unusable
 from services.gateway.app import create_app
 from services.gateway.bus_client import GatewayBus
 from services.gateway.events import EventHub
@@ -34,8 +37,7 @@ class GatewayService:
             app = create_app(self.settings, bus)
         except ValueError as exc:  # no tokens, an unreadable tokens file
             bus.close()
-            log.error("cannot serve: %s", exc)
-            raise SystemExit(2) from None
+            raise Unusable(f"cannot serve: {exc}") from None
         if self.settings.auth_disabled:
             log.warning("GATEWAY_AUTH_DISABLED: every request is served without a token")
         server = uvicorn.Server(
@@ -46,7 +48,8 @@ class GatewayService:
         thread.start()
         while not server.started:
             if not thread.is_alive():
-                raise RuntimeError(f"the HTTP server could not start on {self.settings.host}:{self.settings.port}")
+                bus.close()
+                raise Unusable(_why_not_served(self.settings.host, self.settings.port))
             time.sleep(0.05)
         token = declare_presence(self.session, "gateway")
         status = declare_status(
@@ -62,3 +65,17 @@ class GatewayService:
             token.undeclare()
             status.undeclare()
             bus.close()
+
+
+def _why_not_served(host: str, port: int) -> str:
+    """The sentence for an HTTP server that did not start (uvicorn logs the error and ends its thread)."""
+    with socket.socket() as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn binds
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                return (f"port {port} on {host} is in use by another program: stop it, or choose another port "
+                        "(GATEWAY_PORT; liftnav up --port)")  # fmt: skip
+            return f"it cannot listen on {host}:{port} ({exc.strerror}): change GATEWAY_HOST or GATEWAY_PORT"
+    return f"the HTTP server did not start on {host}:{port} (uvicorn's error is above)"

@@ -5,6 +5,7 @@ demo's map and objects are resumed the second time, and a line says so each time
 
 Its own stacks: what is tested is how `liftnav up` starts, stops and starts again."""
 
+import json
 import os
 import time
 from pathlib import Path
@@ -13,8 +14,10 @@ import httpx
 import numpy as np
 import pytest
 
+from liftnav_tools.sim.worlds import build_world
 from liftnav_tools.stack import free_tcp_ports
-from tests.stack_fixture import liftnav_up
+from liftnav_tools.state_layout import world_key
+from tests.stack_fixture import liftnav_up, until
 
 pytestmark = pytest.mark.e2e
 
@@ -110,3 +113,45 @@ def test_up_serves_the_world_stops_cleanly_and_keeps_each_worlds_state_apart(tmp
     assert {o["id"]: o["label"] for o in demo_objects}.items() <= held.items()
     mapper_log = (tmp_path / "again" / "logs" / "mapper.log").read_text()
     assert f"resumed the map of robot1 from {demo_state}" in mapper_log
+
+
+def test_a_service_that_cannot_start_and_a_snapshot_that_no_longer_fits_are_a_sentence_each(tmp_path):
+    """A bad model path: the detector stays down, the rest serve. A map snapshot of another voxel
+    size where the demo's state is: set aside, named on the terminal, the map starts empty."""
+    from services.mapper.mapping import Mapper
+    from services.mapper.snapshot import save_snapshot
+    from services.mapper.tsdf import TsdfParams
+
+    port = free_tcp_ports(1)[0]
+    env = {**os.environ, "LIFTNAV_TOKEN": TOKEN, "DETECTOR_BACKEND": "yolo", "DETECTOR_MODEL_PATH": "/no/such.onnx"}
+    headers = {"Authorization": f"Bearer {TOKEN}"}
+    demo_state = tmp_path / "state" / "robot1" / world_key(build_world("demo"))
+    other = Mapper(TsdfParams(block_count=2000, voxel_size_m=0.04), planning_cell_m=0.2,
+                   bounds_min_m=(-2, -2, -0.4), bounds_max_m=(2, 2, 3))  # fmt: skip
+    unfit = save_snapshot(demo_state / "mapper-robot1", other, map_version=7)
+    with liftnav_up(["--world", "demo", "--port", str(port), "--log-dir", str(tmp_path / "logs"),
+                     "--state-dir", str(tmp_path / "state"), "--in-step"], env=env) as up:  # fmt: skip
+        with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=5) as client:
+            until(lambda: _get(client, "/v1/robots/robot1/map").status_code == 200, 90, "the map served")
+            rows = {row["name"]: row for row in client.get("/v1/services").json()}
+    assert up.process.returncode == 0, up.output
+    said = [line for line in up.output.splitlines() if "could not start" in line]
+    assert said == [
+        "liftnav: detector could not start: invalid settings (environment variables DETECTOR_*): the yolo backend "
+        f"needs DETECTOR_MODEL_PATH to name an ONNX file (got /no/such.onnx) (its log: {tmp_path / 'logs'}/"
+        "detector.log); the rest serve without it"
+    ], up.output
+    assert "Traceback" not in up.output
+    aside = [line for line in up.output.splitlines() if "moved it aside to" in line]
+    assert len(aside) == 1 and aside[0].startswith(f"liftnav: mapper: the map snapshot {unfit} was made with other map")
+    (kept,) = unfit.parent.glob(f"{unfit.name}.other-settings-*")  # whole: the next snapshot may take its name
+    assert json.loads((kept / "meta.json").read_text())["map_version"] == 7
+    assert rows["detector"]["state"] == "failed" and not rows["detector"]["alive"] and rows["detector"]["restarts"] == 0
+    assert all(rows[name]["alive"] for name in ("mapper", "lifter", "planner", "navigator", "gateway")), rows
+
+
+def _get(client: httpx.Client, path: str) -> httpx.Response:
+    try:
+        return client.get(path)
+    except httpx.HTTPError:
+        return httpx.Response(503)  # not serving yet

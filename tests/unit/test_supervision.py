@@ -5,6 +5,7 @@ import subprocess
 import sys
 import threading
 
+from liftnav.service_runtime import CANNOT_START_EXIT_CODE
 from liftnav.supervision import InstanceRecord, RestartPolicy, Supervisor
 
 
@@ -51,6 +52,20 @@ def test_a_crashing_process_is_restarted_after_doubling_waits_and_reported():
     assert spawned_at_s == [100.25, 100.875, 102.0, 103.125]
     report = supervisor.describe()["instances"]["lifter"]
     assert report["restarts"] == 4 and report["pid"] == records["lifter"].process.pid
+
+
+def test_a_process_that_cannot_start_with_its_settings_is_left_failed_not_restarted():
+    clock = SteppedClock()
+    cannot = subprocess.Popen([sys.executable, "-c", f"raise SystemExit({CANNOT_START_EXIT_CODE})"])
+    cannot.wait()
+    spawned = []
+    records = {"detector": InstanceRecord(service="detector", robot_id="robot1", process=cannot, started_s=clock.now_s)}
+    supervisor = Supervisor(records, lambda name: spawned.append(name) or crashed(), RestartPolicy(), clock=clock)
+    for _ in range(5):
+        supervisor.step()
+        clock.now_s += 60
+    report = supervisor.describe()["instances"]["detector"]
+    assert spawned == [] and (report["state"], report["last_exit_code"]) == ("failed", CANNOT_START_EXIT_CODE)
 
 
 def test_a_run_longer_than_healthy_after_resets_the_backoff():
