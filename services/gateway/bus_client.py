@@ -26,6 +26,7 @@ from liftnav.messages import (
     SplatRenderRequest,
     SplatView,
 )
+from services.gateway.camera import CameraFeed
 from services.gateway.events import EventHub
 from services.gateway.schemas import ObjectOut
 
@@ -55,6 +56,7 @@ class GatewayBus:
         self.events = events
         self.counters = BusCounters()
         self.maps = MapFollower(session, self.counters)
+        self.camera = CameraFeed(session, self.counters)  # subscribed to while the dashboard shows it
         self._lock = threading.Lock()
         self._poses: dict[str, RobotPose] = {}
         self._registries: dict[str, ObjectList] = {}
@@ -67,6 +69,7 @@ class GatewayBus:
         self.on_goal = lambda record: None  # the app's: its plan metrics
 
     def close(self) -> None:
+        self.camera.close()
         for subscriber in self._subscribers:
             subscriber.undeclare()
 

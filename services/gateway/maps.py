@@ -16,6 +16,7 @@ from services.gateway.schemas import MapOut, SnapshotOut
 
 router = APIRouter(prefix="/v1/robots", tags=["maps"])
 STATE_GREY = {MapSlices.UNKNOWN: 184, MapSlices.FREE: 255, MapSlices.OCCUPIED: 32}
+STATE_NAMES = {MapSlices.UNKNOWN: "unknown", MapSlices.FREE: "free", MapSlices.OCCUPIED: "occupied"}
 
 
 def _map_of(bus, robot_id: str) -> RobotMap:
@@ -71,7 +72,11 @@ def read_map_png(
     ok, png = cv2.imencode(".png", image)
     if not ok:
         raise HTTPException(500, "the map slice could not be encoded as PNG")
-    headers = {"X-Map-Version": str(robot_map.version), "X-Slice-Z-M": f"{z_m:.3f}"}
+    headers = {
+        "X-Map-Version": str(robot_map.version),
+        "X-Slice-Z-M": f"{z_m:.3f}",
+        "X-Legend": ",".join(f"{STATE_NAMES[s]}={grey}" for s, grey in STATE_GREY.items()),  # for a key
+    }
     return Response(png.tobytes(), media_type="image/png", headers=headers)
 
 

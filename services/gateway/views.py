@@ -1,12 +1,14 @@
 """/v1/robots/{robot_id}/view.png: the robot's Gaussian splat seen from a pose, a photo view of the
 map (by default from the robot's own camera pose, the pose LiftNav robots publish); and
-/v1/robots/{robot_id}/splat.ply: the splat itself in the standard 3DGS layout, for splat viewers."""
+/v1/robots/{robot_id}/splat.ply: the splat itself in the standard 3DGS layout, for splat viewers;
+/v1/robots/{robot_id}/camera: the robot's own camera, its latest colour image as it streamed it."""
 
 from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query, Response
 
+from liftnav import keys
 from liftnav.geometry import look_at
 from liftnav.messages import CameraIntrinsics, SplatRenderRequest
 from services.gateway.bus_client import QueryRefused
@@ -91,3 +93,23 @@ def read_splat(robot_id: str, bus: BusDep) -> Response:
         raise HTTPException(409, f"the splatter of {robot_id} has no splat to give: {exc}.") from None
     headers = {"Content-Disposition": f'attachment; filename="splat-{robot_id}.ply"'}
     return Response(data, media_type="application/octet-stream", headers=headers)
+
+
+@router.get("/{robot_id}/camera", response_class=Response,
+            responses={200: {"content": {"image/jpeg": {}, "image/png": {}}}})  # fmt: skip
+def read_camera(robot_id: str, bus: BusDep) -> Response:
+    """The robot's latest colour image, as its RGB-D stream carried it (JPEG or PNG); X-Frame-Id,
+    X-Frame-Age-S and X-World-From-Camera (row-major) say which. The stream is watched while this
+    is asked for (services/gateway/camera.py): poll it, a few times a second at most."""
+    require_robot(bus, robot_id)
+    latest = bus.camera.latest(robot_id)
+    if latest is None:
+        raise HTTPException(404, f"no camera frame from {robot_id} yet: nothing streams on {keys.rgbd(robot_id)}.")
+    frame, age_s = latest
+    headers = {
+        "X-Frame-Id": str(frame.frame_id),
+        "X-Frame-Age-S": f"{age_s:.2f}",
+        "X-World-From-Camera": ",".join(f"{v:.6g}" for v in np.asarray(frame.world_from_camera).reshape(-1)),
+        "Cache-Control": "no-store",
+    }
+    return Response(frame.color, media_type=f"image/{frame.color_encoding}", headers=headers)

@@ -1,17 +1,26 @@
 """The dashboard in a real headless Chromium (Debian's chromium and chromium-driver, installed by
-scripts/bootstrap.sh when run as root): the page loads against a running stack, lists the robot
-and the services, a typed "go to the tv" draws a trajectory and shows the view at the goal, a click
-on the map shows the photo view from there; the screenshot is kept in out/."""
+scripts/bootstrap.sh when run as root): the page loads against a running stack, lists the robot,
+its objects and the services, shows the robot's camera live, a map with a scale bar, axes, a
+legend and the robot's trail that zooms and pans, a typed "go to the tv" draws a trajectory and
+shows the view at the goal, the goals list gives each goal's details and a cancel button, an
+object's "go" sends the robot there, a goal into a wall is failed with its sentence, a class not
+seen yet is explored for, the events list says so, a click on the map shows the photo view from
+there; nothing is cut off from 1280 px wide down to 1024 px. A screenshot per state in out/."""
 
+import threading
+import time
 from pathlib import Path
 
 import pytest
 
+from liftnav_tools.datasets import open_dataset
 from tests.browser import chromium_driver
+from tests.stack_fixture import until
 from tests.e2e.mapped.conftest import ROBOT, VIEWER, wait_for_the_splat
 
 pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
-SCREENSHOT = Path("out/dashboard.png")
+SCREENSHOTS = Path("out")
+WIDTHS_PX = (1280, 1024)  # a laptop's, down to a tablet's
 
 
 def shown_share(driver, image_id: str) -> float:
@@ -32,7 +41,38 @@ def shown_share(driver, image_id: str) -> float:
     )
 
 
-def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
+def screenshot(driver, name: str) -> None:
+    path = SCREENSHOTS / f"dashboard-{name}.png"
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    assert driver.save_screenshot(str(path)) and path.stat().st_size > 20_000, path
+
+
+def cut_off(driver) -> list[str]:
+    """The page's parts whose content is wider than their box (clipped or scrolled sideways)."""
+    return driver.execute_script(
+        """const parts = [document.documentElement,
+                       ...document.querySelectorAll("aside, main, section, table, #map-box")];
+        return parts.filter((e) => e.scrollWidth > e.clientWidth + 1).map((e) => e.id || e.tagName);"""
+    )
+
+
+def stream_frames(stack, dataset, stop) -> None:
+    """The robot's camera and pose, as a robot streams them (the last second of the world it mapped,
+    round and round, at its poses)."""
+    from liftnav import keys
+    from liftnav.messages import RobotPose
+    from liftnav_tools.play import frame_message
+
+    i = 0
+    while not stop.wait(0.25):
+        frame, stamp_ns = dataset[100 + i % 20], time.time_ns()
+        stack.session.put(keys.rgbd(ROBOT), frame_message(frame, ROBOT, stamp_ns).encode())
+        pose = RobotPose(robot_id=ROBOT, stamp_ns=stamp_ns, world_from_base=frame.world_from_camera.tolist())
+        stack.session.put(keys.pose(ROBOT), pose.encode())
+        i += 1
+
+
+def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped, demo_dataset):
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support import expected_conditions as ec
@@ -40,6 +80,9 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
 
     stack = mapped.stack
     driver = chromium_driver()
+    stop_streaming = threading.Event()
+    streamer = threading.Thread(target=stream_frames, args=(stack, open_dataset(demo_dataset), stop_streaming))
+    streamer.start()
     try:
         driver.get(f"{stack.base_url}/")  # no token: the page says how to open it
         wait = WebDriverWait(driver, 30)
@@ -50,6 +93,16 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
         wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-map-version")) > 0)
         wait.until(ec.text_to_be_present_in_element((By.ID, "map-note"), "slice at"))  # the robot's height
         wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#services tbody tr")) >= 5)
+        # The map's key, the robot's camera live, the objects listed.
+        canvas = driver.find_element(By.ID, "map")
+        assert canvas.get_attribute("data-legend").startswith("unknown,free,occupied,object,robot")
+        assert float(canvas.get_attribute("data-scale-bar-m")) > 0
+        first = wait.until(lambda d: d.find_element(By.ID, "camera").get_attribute("data-frame-id"))
+        wait.until(lambda d: d.find_element(By.ID, "camera").get_attribute("data-frame-id") not in ("", first))  # live
+        assert shown_share(driver, "camera") > 0.8
+        wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#objects li[data-object-id]")) >= 3)
+        wait.until(lambda d: int(canvas.get_attribute("data-trail")) >= 2)  # the robot's poses since the page opened
+        screenshot(driver, "idle")
         # A height outside the map: a sentence, never a blank map.
         height = driver.find_element(By.ID, "slice-height")
         height.send_keys("50")
@@ -74,6 +127,42 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
         wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "tv"))
         assert "ms" in driver.find_element(By.ID, "status").text
         assert "handed_over" in driver.find_element(By.ID, "goals").text
+        screenshot(driver, "handed-over")
+        # The goals list: the goal's details, and cancel while it is under way.
+        handed_over = '#goals li[data-status="handed_over"]'
+        driver.find_element(By.CSS_SELECTOR, f"{handed_over} summary").click()
+        wait.until(lambda d: "trajectory" in d.find_element(By.CSS_SELECTOR, handed_over).text)
+        details = driver.find_element(By.CSS_SELECTOR, handed_over).text
+        assert " m, " in details and "planner" in details and "created" in details, details
+        driver.find_element(By.CSS_SELECTOR, f"{handed_over} button.cancel").click()
+        wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, '#goals li[data-status="canceled"]'))
+        wait.until(ec.text_to_be_present_in_element((By.ID, "events"), "canceled"))
+        # A goal at the tv's centre: failed, with its sentence, on the page and in the events.
+        tv = next(o for o in stack.client().get(f"/v1/robots/{ROBOT}/objects").json() if o["label"] == "tv")
+        box.clear()
+        box.send_keys(", ".join(f"{v:.2f}" for v in tv["centroid"]))
+        driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
+        wait.until(lambda d: d.find_element(By.ID, "status").get_attribute("data-goal-status") == "failed")
+        assert driver.find_element(By.ID, "status").text.startswith("failed: ")  # its reason, then its sentence
+        wait.until(ec.text_to_be_present_in_element((By.ID, "events"), "failed"))
+        screenshot(driver, "failed")
+        # A class not seen yet: explored for.
+        box.clear()
+        box.send_keys("go to the toilet")
+        driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
+        wait.until(lambda d: d.find_element(By.ID, "status").get_attribute("data-goal-status") == "exploring")
+        wait.until(lambda d: int(d.find_element(By.ID, "map").get_attribute("data-frontiers") or 0) > 0)
+        screenshot(driver, "exploring")
+        # The objects list: searched, and "go" sends the robot to the one chosen.
+        search = driver.find_element(By.ID, "object-search")
+        search.send_keys("couch")
+        wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, "#objects li[data-object-id]"))
+        listed = driver.find_elements(By.CSS_SELECTOR, "#objects li[data-object-id]")
+        assert all("couch" in item.text for item in listed)
+        driver.find_element(By.CSS_SELECTOR, "#objects li[data-object-id] button.go").click()
+        wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "couch"))
+        wait.until(lambda d: d.find_element(By.ID, "status").get_attribute("data-goal-status") == "handed_over")
+        search.clear()
         # The goal card: the view from the goal toward the tv, from the robot's splat.
         wait_for_the_splat(stack)
         box.clear()
@@ -88,9 +177,20 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped):
         wait.until(lambda d: int(d.find_element(By.ID, "view").get_attribute("data-gaussians")) > 10_000)
         assert "Gaussians" in driver.find_element(By.ID, "view-note").text
         wait.until(lambda d: shown_share(d, "view") > 0.8)
-        SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-        assert driver.save_screenshot(str(SCREENSHOT))
-        assert SCREENSHOT.stat().st_size > 20_000
+        # The map zooms and pans; its scale bar follows.
+        bar_m = float(canvas.get_attribute("data-scale-bar-m"))
+        driver.find_element(By.ID, "zoom-in").click()
+        driver.find_element(By.ID, "zoom-in").click()
+        assert float(canvas.get_attribute("data-scale-bar-m")) < bar_m
+        ActionChains(driver).click_and_hold(canvas).move_by_offset(-80, 40).release().perform()  # a pan, no view
+        driver.find_element(By.ID, "zoom-fit").click()
+        assert float(canvas.get_attribute("data-scale-bar-m")) == bar_m
+        for width_px in WIDTHS_PX:  # nothing cut off
+            driver.set_window_size(width_px, 900)
+            until(lambda: not cut_off(driver), 10, f"nothing cut off at {width_px} px (cut off: {cut_off(driver)})")
+            screenshot(driver, f"idle-{width_px}px")
     finally:
+        stop_streaming.set()
+        streamer.join()
         driver.quit()
     stack.check_alive()
