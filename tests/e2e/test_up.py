@@ -134,6 +134,7 @@ def test_a_service_that_cannot_start_and_a_snapshot_that_no_longer_fits_are_a_se
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=5) as client:
             until(lambda: _get(client, "/v1/robots/robot1/map").status_code == 200, 90, "the map served")
             rows = {row["name"]: row for row in client.get("/v1/services").json()}
+        show_the_operator_a_service_down(port)
     assert up.process.returncode == 0, up.output
     said = [line for line in up.output.splitlines() if "could not start" in line]
     assert said == [
@@ -155,3 +156,22 @@ def _get(client: httpx.Client, path: str) -> httpx.Response:
         return client.get(path)
     except httpx.HTTPError:
         return httpx.Response(503)  # not serving yet
+
+
+def show_the_operator_a_service_down(port: int) -> None:
+    """The dashboard in Chromium with the detector down: its row says failed; out/dashboard-service-down.png."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from tests.browser import chromium_driver
+
+    driver = chromium_driver()
+    try:
+        driver.get(f"http://127.0.0.1:{port}/?token={TOKEN}")
+        failed = '#services tr[data-service="detector"][data-alive="false"]'
+        WebDriverWait(driver, 30).until(lambda d: d.find_elements(By.CSS_SELECTOR, failed))
+        assert "failed" in driver.find_element(By.CSS_SELECTOR, failed).text
+        Path("out").mkdir(exist_ok=True)
+        assert driver.save_screenshot("out/dashboard-service-down.png")
+    finally:
+        driver.quit()

@@ -15,8 +15,8 @@ import pytest
 
 from liftnav_tools.datasets import open_dataset
 from tests.browser import chromium_driver
-from tests.stack_fixture import until
 from tests.e2e.mapped.conftest import ROBOT, VIEWER, wait_for_the_splat
+from tests.stack_fixture import until
 
 pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("mapped")]  # one worker holds the mapped stack
 SCREENSHOTS = Path("out")
