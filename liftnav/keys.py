@@ -20,6 +20,12 @@ def fused_depth(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/map/depth"
 
 
+def map_view(robot_id: str) -> str:
+    """Queryable: SplatRenderRequest -> MapView, the TSDF's fused colour seen from a pose (the
+    photo view where no splatter runs)."""
+    return f"{PREFIX}/{robot_id}/map/view"
+
+
 def map_snapshot(robot_id: str) -> str:
     """Queryable: save the robot's map now; replies with the snapshot's path."""
     return f"{PREFIX}/{robot_id}/map/snapshot"

@@ -461,12 +461,22 @@ class GoalCancel(Message):
 
 
 class SplatRenderRequest(Message):
-    """A view of the robot's Gaussian splat: from this camera pose, with these intrinsics."""
+    """A view of the robot's map from this camera pose, with these intrinsics: its Gaussian splat's
+    (gs/render) or its TSDF's (map/view)."""
 
     SCHEMA: ClassVar[str] = "liftnav.SplatRenderRequest/1"
     robot_id: Id
     world_from_camera: Matrix4
     intrinsics: CameraIntrinsics
+
+
+class MapView(Message):
+    """The mapper's answer to a view request: the TSDF's fused colour (PNG; black where no surface)."""
+
+    SCHEMA: ClassVar[str] = "liftnav.MapView/1"
+    robot_id: Id
+    render_ms: FiniteFloat
+    color_png: bytes
 
 
 class SplatView(Message):

@@ -52,7 +52,7 @@ BUILT_IN = (
         bus=BusUse(
             publishes=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth"),
             subscribes=(f"{ROBOT}/rgbd",),
-            serves=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/snapshot"),
+            serves=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/snapshot", f"{ROBOT}/map/view"),
         ),
         state={"MAPPER_SNAPSHOT_DIR": "mapper-{robot}"},
     ),
@@ -115,7 +115,10 @@ BUILT_IN = (
         placement="CPU",
         per_robot=False,
         bus=BusUse(
-            subscribes=(f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices", f"{ROBOT}/goal/state"),
+            # rgbd: the dashboard's camera, subscribed to only while watched (services/gateway/camera.py)
+            subscribes=(
+                f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices", f"{ROBOT}/goal/state", f"{ROBOT}/rgbd",
+            ),  # fmt: skip
             queries=(
                 f"{ROBOT}/objects",
                 f"{ROBOT}/plan",
@@ -124,6 +127,7 @@ BUILT_IN = (
                 f"{ROBOT}/goals",
                 f"{ROBOT}/map/slices",
                 f"{ROBOT}/map/snapshot",
+                f"{ROBOT}/map/view",
                 f"{ROBOT}/gs/render",
                 f"{ROBOT}/gs/ply",
                 keys.STATUS_ALL,

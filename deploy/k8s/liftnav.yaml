@@ -26,57 +26,58 @@ data:
     : \"mapper-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n          \"\
     reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n   \
     \     \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\",\n          \"liftnav/v1/*/map/snapshot\"\
-    ,\n          \"liftnav/v1/@status/mapper/*\"\n        ]\n      },\n      {\n        \"id\": \"mapper-egress-query\",\n\
-    \        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n  \
-    \      \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\"\
-    ,\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/@status/mapper/*\"\n        ]\n      },\n      {\n\
-    \        \"id\": \"mapper-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n     \
-    \   ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/@alive/mapper/*\"\n        ]\n      },\n      {\n        \"id\": \"mapper-ingress-liveliness_query\"\
-    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    ,\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/@status/mapper/*\"\n        ]\n      },\n      {\n   \
+    \     \"id\": \"mapper-egress-query\",\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n\
+    \          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\
+    ,\n          \"liftnav/v1/*/map/depth\",\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\"\
+    ,\n          \"liftnav/v1/@status/mapper/*\"\n        ]\n      },\n      {\n        \"id\": \"mapper-ingress-liveliness_token\"\
+    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
     \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/mapper/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"mapper-egress-liveliness_token\",\n        \"messages\": [\n        \
-    \  \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/mapper/*\"\n        ]\n      },\n      {\n        \"\
-    id\": \"detector-ingress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n      \
-    \    \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\"\
-    \n        ]\n      },\n      {\n        \"id\": \"detector-egress-declare_subscriber\",\n        \"messages\": [\n   \
-    \       \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\"\n        ]\n      },\n      {\n        \"\
-    id\": \"detector-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n\
-    \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/*/rgbd\"\n        ]\n      },\n      {\n        \"id\": \"detector-egress-put\",\n        \"messages\"\
-    : [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\"\n        ]\n      },\n      {\n        \"id\": \"\
-    detector-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\
-    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
-    key_exprs\": [\n          \"liftnav/v1/@status/detector/*\"\n        ]\n      },\n      {\n        \"id\": \"detector-egress-query\"\
-    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n\
-    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/detector/*\"\n        ]\n\
-    \      },\n      {\n        \"id\": \"detector-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\
-    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
-    key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n        ]\n      },\n      {\n        \"id\": \"detector-ingress-liveliness_query\"\
-    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"detector-egress-liveliness_token\",\n        \"messages\": [\n      \
-    \    \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n        ]\n      },\n      {\n   \
-    \     \"id\": \"lifter-ingress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n\
-    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\"\
-    \n        ]\n      },\n      {\n        \"id\": \"lifter-egress-declare_subscriber\",\n        \"messages\": [\n     \
-    \     \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\"\n        ]\n      },\n      {\n        \"id\"\
-    : \"lifter-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n    \
-    \    \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n \
-    \         \"liftnav/v1/*/detections\",\n          \"liftnav/v1/*/map/depth\"\n        ]\n      },\n      {\n        \"\
-    id\": \"lifter-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n         \
-    \ \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\"\
-    ,\n          \"liftnav/v1/*/map/depth\"\n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-declare_queryable-reply\"\
+    \        ]\n      },\n      {\n        \"id\": \"mapper-ingress-liveliness_query\",\n        \"messages\": [\n       \
+    \   \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/mapper/*\"\n        ]\n      },\n      {\n     \
+    \   \"id\": \"mapper-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n\
+    \        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
+    \          \"liftnav/v1/@alive/mapper/*\"\n        ]\n      },\n      {\n        \"id\": \"detector-ingress-put\",\n \
+    \       \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n    \
+    \    \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\"\n        ]\n      },\n\
+    \      {\n        \"id\": \"detector-egress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\
+    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/detections\"\n        ]\n      },\n      {\n        \"id\": \"detector-ingress-declare_subscriber\"\
+    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\"\n        ]\n\
+    \      },\n      {\n        \"id\": \"detector-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n\
+    \        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
+    \          \"liftnav/v1/*/rgbd\"\n        ]\n      },\n      {\n        \"id\": \"detector-ingress-declare_queryable-reply\"\
     ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
-    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\"\
-    ,\n          \"liftnav/v1/@status/lifter/*\"\n        ]\n      },\n      {\n        \"id\": \"lifter-egress-query\",\n\
-    \        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n  \
-    \      \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/@status/lifter/*\"\
+    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/detector/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"detector-egress-query\",\n        \"messages\": [\n          \"query\"\
+    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/@status/detector/*\"\n        ]\n      },\n      {\n        \"id\": \"detector-ingress-liveliness_token\"\
+    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"detector-ingress-liveliness_query\",\n        \"messages\": [\n     \
+    \     \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n        ]\n      },\n      {\n   \
+    \     \"id\": \"detector-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n       \
+    \ ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/@alive/detector/*\"\n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-put\"\
+    ,\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n \
+    \       \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\"\n        ]\n      },\n\
+    \      {\n        \"id\": \"lifter-egress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\
+    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/objects\"\n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-declare_subscriber\"\
+    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\",\n  \
+    \        \"liftnav/v1/*/map/depth\"\n        ]\n      },\n      {\n        \"id\": \"lifter-egress-put\",\n        \"\
+    messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\",\n          \"liftnav/v1/*/map/depth\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"lifter-ingress-declare_queryable-reply\",\n        \"messages\": [\n\
+    \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n    \
+    \    ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n         \
+    \ \"liftnav/v1/@status/lifter/*\"\n        ]\n      },\n      {\n        \"id\": \"lifter-egress-query\",\n        \"\
+    messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/@status/lifter/*\"\
     \n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-liveliness_token\",\n        \"messages\": [\n      \
     \    \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
     : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/lifter/*\"\n        ]\n      },\n      {\n     \
@@ -147,49 +148,50 @@ data:
     \        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_subscriber\",\n        \"messages\": [\n    \
     \      \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
     : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n      \
-    \    \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/state\"\n        ]\n      },\n      {\n        \"id\"\
-    : \"gateway-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"\
-    egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n\
-    \          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/state\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_queryable-reply\",\n        \"messages\": [\n\
-    \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n    \
-    \    ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\n  \
-    \      ]\n      },\n      {\n        \"id\": \"gateway-egress-query\",\n        \"messages\": [\n          \"query\"\n\
-    \        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/@status/gateway/*\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-query\"\
-    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n\
-    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/plan\"\
-    ,\n          \"liftnav/v1/*/navigate\",\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\"\
-    ,\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/gs/render\"\
+    \    \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/state\",\n          \"liftnav/v1/*/rgbd\"\n        ]\n\
+    \      },\n      {\n        \"id\": \"gateway-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n\
+    \        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
+    \          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n     \
+    \     \"liftnav/v1/*/goal/state\",\n          \"liftnav/v1/*/rgbd\"\n        ]\n      },\n      {\n        \"id\": \"\
+    gateway-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\
+    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
+    key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\n        ]\n      },\n      {\n        \"id\": \"gateway-egress-query\"\
+    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n\
+    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\n        ]\n\
+    \      },\n      {\n        \"id\": \"gateway-ingress-query\",\n        \"messages\": [\n          \"query\"\n       \
+    \ ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/navigate\",\n   \
+    \       \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/*/map/slices\",\n\
+    \          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/*/gs/render\"\
     ,\n          \"liftnav/v1/*/gs/ply\",\n          \"liftnav/v1/@status/**\"\n        ]\n      },\n      {\n        \"id\"\
     : \"gateway-egress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n          \"\
     reply\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n    \
     \    \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/navigate\"\
     ,\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/*/map/slices\"\
-    ,\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/gs/render\",\n          \"liftnav/v1/*/gs/ply\"\
-    ,\n          \"liftnav/v1/@status/**\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-liveliness_token\"\
-    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/gateway/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"gateway-ingress-liveliness_query\",\n        \"messages\": [\n      \
-    \    \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/**\"\n        ]\n      },\n      {\n        \"id\"\
-    : \"gateway-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"\
-    flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n         \
-    \ \"liftnav/v1/@alive/**\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-put\",\n        \"messages\"\
-    : [\n          \"put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\n        ]\n   \
-    \   },\n      {\n        \"id\": \"ros2bridge-egress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\
+    ,\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/*/gs/render\"\
+    ,\n          \"liftnav/v1/*/gs/ply\",\n          \"liftnav/v1/@status/**\"\n        ]\n      },\n      {\n        \"id\"\
+    : \"gateway-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n       \
+    \ \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n    \
+    \      \"liftnav/v1/@alive/gateway/*\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-liveliness_query\"\
+    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/**\"\n      \
+    \  ]\n      },\n      {\n        \"id\": \"gateway-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\
     \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\n        ]\n      },\n      {\n        \"id\":\
-    \ \"ros2bridge-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n\
-    \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-put\",\n        \"messages\": [\n          \"put\"\n\
-    \        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\"\
-    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-declare_queryable-reply\",\n        \"messages\"\
-    : [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/ros2bridge/*\"\
+    : [\n          \"liftnav/v1/@alive/**\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-put\",\n \
+    \       \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n    \
+    \    \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\
+    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-declare_subscriber\",\n        \"messages\": [\n \
+    \         \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\n        ]\n\
+    \      },\n      {\n        \"id\": \"ros2bridge-ingress-declare_subscriber\",\n        \"messages\": [\n          \"\
+    declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"\
+    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n    \
+    \      \"liftnav/v1/*/map/slices\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-put\",\n       \
+    \ \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n\
+    \          \"liftnav/v1/*/map/slices\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-declare_queryable-reply\"\
+    ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
+    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/ros2bridge/*\"\
     \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-query\",\n        \"messages\": [\n          \"query\"\
     \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
     : [\n          \"liftnav/v1/@status/ros2bridge/*\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-liveliness_token\"\

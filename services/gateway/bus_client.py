@@ -18,6 +18,7 @@ from liftnav.map_follower import MapFollower
 from liftnav.messages import (
     ID_PATTERN,
     MapSlices,
+    MapView,
     ObjectInstance,
     ObjectList,
     PlanReply,
@@ -169,6 +170,15 @@ class GatewayBus:
         view = decode_or_drop(payload, SplatView, keys.splat_render(request.robot_id), self.counters)
         if view is None:
             raise ServiceUnavailable(f"the splatter of {request.robot_id} answered with a malformed view")
+        return view
+
+    def map_view(self, request: SplatRenderRequest) -> MapView:
+        """The mapper's view: its TSDF's fused colour from the pose asked."""
+        selector = keys.map_view(request.robot_id)
+        payload = self._get_one(selector, request.encode(), self.view_timeout_s, f"mapper of {request.robot_id}")
+        view = decode_or_drop(payload, MapView, selector, self.counters)
+        if view is None:
+            raise ServiceUnavailable(f"the mapper of {request.robot_id} answered with a malformed view")
         return view
 
     def splat_ply(self, robot_id: str) -> bytes:

@@ -3,17 +3,19 @@ map (by default from the robot's own camera pose, the pose LiftNav robots publis
 /v1/robots/{robot_id}/splat.ply: the splat itself in the standard 3DGS layout, for splat viewers;
 /v1/robots/{robot_id}/camera: the robot's own camera, its latest colour image as it streamed it."""
 
+import logging
 from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query, Response
 
 from liftnav import keys
+from liftnav.bus_queries import QueryRefused, ServiceTimeout, ServiceUnavailable
 from liftnav.geometry import look_at
 from liftnav.messages import CameraIntrinsics, SplatRenderRequest
-from services.gateway.bus_client import QueryRefused
 from services.gateway.deps import BusDep, require_robot
 
+log = logging.getLogger(__name__)
 router = APIRouter(prefix="/v1/robots", tags=["views"])
 PNG = {200: {"content": {"image/png": {}}}}
 MAX_COORDINATE_M = 10_000.0
@@ -61,8 +63,9 @@ def read_view(
     height: Annotated[int, Query(ge=16, le=960)] = 240,
     hfov_deg: Annotated[float, Query(gt=10, lt=150)] = 75.0,
 ) -> Response:
-    """What a camera there would see, rendered from the robot's Gaussian splat (its splatter must
-    run). X-Gaussians and X-Render-Ms say how; X-World-From-Camera is the pose used (row-major)."""
+    """What a camera there would see, rendered from the robot's Gaussian splat; where no splatter
+    runs, the TSDF's fused colour (X-View-Source: tsdf, X-View-Note says so). X-Gaussians and
+    X-Render-Ms say how; X-World-From-Camera is the pose used (row-major)."""
     require_robot(bus, robot_id)
     world_from_camera = camera_pose(bus, robot_id, position, look_at_point)
     request = SplatRenderRequest(
@@ -70,15 +73,23 @@ def read_view(
         world_from_camera=world_from_camera.tolist(),
         intrinsics=CameraIntrinsics.pinhole(width, height, np.deg2rad(hfov_deg)),
     )
+    pose = ",".join(f"{v:.6g}" for v in world_from_camera.reshape(-1))
     try:
         view = bus.splat_view(request)
     except QueryRefused as exc:
         raise HTTPException(409, f"the splatter of {robot_id} cannot render yet: {exc}.") from None
-    headers = {
-        "X-Gaussians": str(view.gaussians),
-        "X-Render-Ms": f"{view.render_ms:.1f}",
-        "X-World-From-Camera": ",".join(f"{v:.6g}" for v in world_from_camera.reshape(-1)),
-    }
+    except ServiceUnavailable as no_splatter:  # the map's own colour instead, and the reply says so
+        try:
+            fused = bus.map_view(request)
+        except (QueryRefused, ServiceUnavailable, ServiceTimeout) as exc:
+            raise HTTPException(503, f"{no_splatter}; the map's own view could not be had either: {exc}.") from None
+        log.info("no splatter runs for %s: the photo view is the TSDF's fused colour", robot_id)
+        note = f"no splatter runs for {robot_id} (liftnav up --with splatter): the TSDF's fused colour"
+        headers = {"X-View-Source": "tsdf", "X-View-Note": note, "X-Gaussians": "0",
+                   "X-Render-Ms": f"{fused.render_ms:.1f}", "X-World-From-Camera": pose}  # fmt: skip
+        return Response(fused.color_png, media_type="image/png", headers=headers)
+    headers = {"X-View-Source": "splat", "X-Gaussians": str(view.gaussians), "X-Render-Ms": f"{view.render_ms:.1f}",
+               "X-World-From-Camera": pose}  # fmt: skip
     return Response(view.color_png, media_type="image/png", headers=headers)
 
 

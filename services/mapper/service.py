@@ -8,13 +8,22 @@ import collections
 import logging
 import time
 
+import cv2
 import numpy as np
 import zenoh
 
 from liftnav import keys
-from liftnav.bus import BusCounters, Inbox, declare_presence, declare_publisher, declare_status, subscribe
-from liftnav.images import decode_frame_images
-from liftnav.messages import STORAGE_ERROR, ArrayBlob, FusedDepth, MapSlices, RGBDFrame
+from liftnav.bus import (
+    BusCounters,
+    Inbox,
+    declare_presence,
+    declare_publisher,
+    declare_status,
+    decode_or_drop,
+    subscribe,
+)
+from liftnav.images import decode_frame_images, encode_png
+from liftnav.messages import STORAGE_ERROR, ArrayBlob, FusedDepth, MapSlices, MapView, RGBDFrame, SplatRenderRequest
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
 from services.mapper import occupancy, raycast
@@ -68,7 +77,7 @@ class MapperService:
         self.map_version = self.versions.current
         self.counters = BusCounters()
         self.timer = StageTimer()
-        self.inbox = Inbox({"frame": settings.frame_queue, "slices": 16, "depth": 16, "snapshot": 4})
+        self.inbox = Inbox({"frame": settings.frame_queue, "slices": 16, "depth": 16, "snapshot": 4, "view": 4})
         self.patches = PatchTracker()
         self.recent: collections.OrderedDict[int, RecentFrame] = collections.OrderedDict()
         self.bytes_published = 0
@@ -88,6 +97,7 @@ class MapperService:
                     ("slices", keys.map_slices(robot)),
                     ("depth", keys.fused_depth(robot)),
                     ("snapshot", keys.map_snapshot(robot)),
+                    ("view", keys.map_view(robot)),
                 )
             ),
             declare_status(self.session, "mapper", self.status),
@@ -107,6 +117,7 @@ class MapperService:
             "slices": self._answer_slices,
             "depth": self._answer_depth,
             "snapshot": self._answer_snapshot,
+            "view": self._answer_view,
         }
         next_publish = next_snapshot = time.monotonic()
         try:
@@ -290,6 +301,24 @@ class MapperService:
             query.reply_err(f"frame {requested} is not among the {len(self.recent)} most recent frames".encode())
         else:
             query.reply(keys.fused_depth(self.settings.robot_id), self.fused_depth(frame_id).encode())
+        query.drop()
+
+    def _answer_view(self, query: zenoh.Query) -> None:
+        """The TSDF's fused colour from the pose asked (the photo view where no splatter runs)."""
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        request = decode_or_drop(payload, SplatRenderRequest, keys.map_view(self.settings.robot_id), self.counters)
+        if request is None:
+            query.reply_err(b"not a SplatRenderRequest: give a camera pose and intrinsics")
+        elif not self.mapper.frames_integrated:
+            query.reply_err(b"no map yet: no frame has been integrated")
+        else:
+            started = time.perf_counter()
+            intrinsics = request.intrinsics
+            rgb = self.mapper.tsdf.raycast_color(intrinsics.matrix(), np.asarray(request.world_from_camera),
+                                                 intrinsics.width_px, intrinsics.height_px)  # fmt: skip
+            view = MapView(robot_id=self.settings.robot_id, render_ms=(time.perf_counter() - started) * 1000,
+                           color_png=encode_png(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)))  # fmt: skip
+            query.reply(keys.map_view(self.settings.robot_id), view.encode())
         query.drop()
 
     def save_snapshot(self):

@@ -10,6 +10,7 @@ import os
 import time
 from pathlib import Path
 
+import cv2
 import httpx
 import numpy as np
 import pytest
@@ -134,6 +135,7 @@ def test_a_service_that_cannot_start_and_a_snapshot_that_no_longer_fits_are_a_se
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=5) as client:
             until(lambda: _get(client, "/v1/robots/robot1/map").status_code == 200, 90, "the map served")
             rows = {row["name"]: row for row in client.get("/v1/services").json()}
+            view = client.get("/v1/robots/robot1/view.png")  # no splatter runs: the TSDF's colour, and it says so
         show_the_operator_a_service_down(port)
     assert up.process.returncode == 0, up.output
     said = [line for line in up.output.splitlines() if "could not start" in line]
@@ -147,6 +149,10 @@ def test_a_service_that_cannot_start_and_a_snapshot_that_no_longer_fits_are_a_se
     assert len(aside) == 1 and aside[0].startswith(f"liftnav: mapper: the map snapshot {unfit} was made with other map")
     (kept,) = unfit.parent.glob(f"{unfit.name}.other-settings-*")  # whole: the next snapshot may take its name
     assert json.loads((kept / "meta.json").read_text())["map_version"] == 7
+    assert view.status_code == 200 and view.headers["X-View-Source"] == "tsdf", view.text
+    assert "no splatter runs for robot1" in view.headers["X-View-Note"]
+    shown = cv2.imdecode(np.frombuffer(view.content, np.uint8), cv2.IMREAD_COLOR).sum(axis=2) > 30
+    assert shown.mean() > 0.5  # from where the camera is, the map it fused there
     assert rows["detector"]["state"] == "failed" and not rows["detector"]["alive"] and rows["detector"]["restarts"] == 0
     assert all(rows[name]["alive"] for name in ("mapper", "lifter", "planner", "navigator", "gateway")), rows
 

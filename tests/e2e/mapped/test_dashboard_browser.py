@@ -103,6 +103,8 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped, demo
         wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#objects li[data-object-id]")) >= 3)
         wait.until(lambda d: int(canvas.get_attribute("data-trail")) >= 2)  # the robot's poses since the page opened
         screenshot(driver, "idle")
+        stop_streaming.set()  # the robot stands still from here: the navigator would see it fly the goals below
+        streamer.join()
         # A height outside the map: a sentence, never a blank map.
         height = driver.find_element(By.ID, "slice-height")
         height.send_keys("50")
