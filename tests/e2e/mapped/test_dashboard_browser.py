@@ -57,19 +57,21 @@ def cut_off(driver) -> list[str]:
 
 
 def stream_frames(stack, dataset, stop) -> None:
-    """The robot's camera and pose, as a robot streams them (the last second of the world it mapped,
-    round and round, at its poses)."""
+    """The robot's camera and pose, as a robot streams them: the last 20 frames of the stream it
+    mapped, at their poses, round and round; each round ends on the last one, where the robot
+    stood before (the folder's other tests plan from there), and once stopped the round ends."""
     from liftnav import keys
     from liftnav.messages import RobotPose
     from liftnav_tools.play import frame_message
 
     i = 0
-    while not stop.wait(0.25):
-        frame, stamp_ns = dataset[100 + i % 20], time.time_ns()
+    while not (i % 20 == 0 and stop.is_set()):
+        frame, stamp_ns = dataset[len(dataset) - 20 + i % 20], time.time_ns()
         stack.session.put(keys.rgbd(ROBOT), frame_message(frame, ROBOT, stamp_ns).encode())
         pose = RobotPose(robot_id=ROBOT, stamp_ns=stamp_ns, world_from_base=frame.world_from_camera.tolist())
         stack.session.put(keys.pose(ROBOT), pose.encode())
         i += 1
+        time.sleep(0.25)
 
 
 def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped, demo_dataset):
@@ -170,9 +172,9 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped, demo
         box.clear()
         box.send_keys("go to the tv")
         driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()  # again, the splat now whole
-        wait.until(lambda d: int(d.find_element(By.ID, "goal-view").get_attribute("data-gaussians")) > 10_000)
+        wait.until(ec.text_to_be_present_in_element((By.ID, "goal-view-note"), "looking at tv:"))  # not the couch's
+        assert int(driver.find_element(By.ID, "goal-view").get_attribute("data-gaussians")) > 10_000
         wait.until(lambda d: shown_share(d, "goal-view") > 0.8)
-        assert "looking at tv" in driver.find_element(By.ID, "goal-view-note").text
         # A click on the map: the photo view from there.
         canvas = driver.find_element(By.ID, "map")
         ActionChains(driver).move_to_element(canvas).click().perform()  # the map's centre: inside the room
