@@ -314,26 +314,25 @@ class LocalStack:
                 raise TimeoutError(f"{name} did not come back within {timeout_s:.0f} s; logs in {self.log_dir}")
             time.sleep(0.05)
 
+    def logged_errors(self, instance: str) -> list[str]:
+        """The messages of the ERROR lines in an instance's log (the format of service_runtime's
+        configure_logging: "<time> <service> ERROR <logger>: <message>"), oldest first."""
+        lines = self.log_tail(instance, lines=200).splitlines()
+        return [line.split(" ERROR ", 1)[1].split(": ", 1)[-1] for line in lines if " ERROR " in line]
+
     def start_failure(self, instance: str) -> str:
         """One sentence for a service that exited as it started: which, what it could not do (its
         log's last error line, where the services put the sentence; any traceback stays there)."""
-        path = self.log_dir / f"{instance}.log"
-        errors = [line for line in self.log_tail(instance, lines=200).splitlines() if " ERROR " in line]
-        reason = errors[-1].split(" ERROR ", 1)[1].split(": ", 1)[-1].removeprefix("cannot start: ") if errors else None
+        errors = self.logged_errors(instance)
+        reason = errors[-1].removeprefix("cannot start: ") if errors else None
         reason = reason or f"it exited with code {self.processes[instance].returncode}"
-        return f"{instance} could not start: {reason} (its log: {path})"
+        return f"{instance} could not start: {reason} (its log: {self.log_dir / f'{instance}.log'})"
 
     def set_aside_at_start(self) -> dict[str, list[str]]:
         """instance -> the sentences its log has for state it found unfit at start and moved aside
         (a damaged registry or goal store, a map snapshot of other map settings)."""
-        found = {}
-        for instance in self.processes:
-            logged = self.log_tail(instance, lines=200).splitlines()
-            lines = [line.split(" ERROR ", 1)[1].split(": ", 1)[-1] for line in logged
-                     if " ERROR " in line and "moved it aside to" in line]  # fmt: skip
-            if lines:
-                found[instance] = lines
-        return found
+        found = {i: [m for m in self.logged_errors(i) if "moved it aside to" in m] for i in self.processes}
+        return {instance: sentences for instance, sentences in found.items() if sentences}
 
     def check_alive(self) -> None:
         for name, process in self.processes.items():

@@ -143,7 +143,7 @@ def _up(args) -> None:
                 print(f"liftnav: {instance}: {sentence}", flush=True)
         for sentence in stack.start_failures.values():  # the traceback, if any, in that service's log only
             print(f"liftnav: {sentence}; the rest serve without it", flush=True)
-        if any(stack.robot_of(i) is None and i.startswith("gateway") for i in stack.start_failures):
+        if "gateway" in stack.start_failures:
             print("liftnav: no REST API or dashboard without the gateway: Ctrl-C, change what it says, start again")
         print(
             f"LiftNav is up: {stack.base_url}/ (robots {', '.join(fleet)}, {topology}); Ctrl-C stops it\n"

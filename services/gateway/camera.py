@@ -21,8 +21,8 @@ FIRST_FRAME_WAIT_S = 1.0  # a first request waits this long for the stream's nex
 
 
 class CameraFeed:
-    def __init__(self, session: zenoh.Session, counters: BusCounters) -> None:
-        self.session, self.counters = session, counters
+    def __init__(self, session: zenoh.Session, counters: BusCounters, idle_s: float = IDLE_S) -> None:
+        self.session, self.counters, self.idle_s = session, counters, idle_s
         self._lock = threading.Lock()
         self._arrived = threading.Condition(self._lock)
         self._subscribers: dict[str, object] = {}
@@ -40,30 +40,35 @@ class CameraFeed:
                     keys.rgbd(robot_id), lambda sample, robot=robot_id: self._on_frame(robot, sample)
                 )
                 self._arrived.wait_for(lambda: robot_id in self._latest, timeout=FIRST_FRAME_WAIT_S)
-            self._forget_idle(now)
+            idle = self._forget_idle(now)
             arrived = self._latest.get(robot_id)
+        for subscriber in idle:  # outside the lock: a callback in flight may be waiting for it
+            subscriber.undeclare()
         if arrived is None:
             return None
         frame = decode_or_drop(arrived[1], RGBDFrame, keys.rgbd(robot_id), self.counters)
-        return None if frame is None else (frame, time.monotonic() - arrived[0])
-
-    def watched(self) -> list[str]:
-        with self._lock:
-            return sorted(self._subscribers)
+        if frame is None:  # dropped once, not at every request
+            with self._lock:
+                if self._latest.get(robot_id) is arrived:
+                    del self._latest[robot_id]
+            return None
+        return frame, time.monotonic() - arrived[0]
 
     def close(self) -> None:
         with self._lock:
-            for subscriber in self._subscribers.values():
-                subscriber.undeclare()
-            self._subscribers.clear()
+            subscribers, self._subscribers = list(self._subscribers.values()), {}
+        for subscriber in subscribers:
+            subscriber.undeclare()
 
     def _on_frame(self, robot_id: str, sample: zenoh.Sample) -> None:
         with self._lock:
             self._latest[robot_id] = (time.monotonic(), sample.payload.to_bytes())
             self._arrived.notify_all()
 
-    def _forget_idle(self, now: float) -> None:
-        for robot in [r for r, asked in self._asked_s.items() if now - asked > IDLE_S]:
-            self._subscribers.pop(robot).undeclare()
+    def _forget_idle(self, now: float) -> list:
+        """Forgets the robots nobody asked for in idle_s (the lock held); their subscribers, to undeclare."""
+        idle = [r for r, asked in self._asked_s.items() if now - asked > self.idle_s]
+        for robot in idle:
             self._latest.pop(robot, None)
             del self._asked_s[robot]
+        return [self._subscribers.pop(robot) for robot in idle]
