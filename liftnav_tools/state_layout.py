@@ -83,8 +83,8 @@ def set_aside_legacy(root: Path) -> Path | None:
 def describe(folder: Path, source: str) -> str:
     """What a robot's folder holds, in a sentence: what will be resumed, or that it starts fresh."""
     held = []
-    snapshots = sorted(folder.glob("mapper-*/snapshot-*"))
-    if any(p.name.split("-", 1)[1].isdigit() for p in snapshots):
+    snapshots = [p for p in folder.glob("mapper-*/snapshot-*") if p.name.split("-", 1)[1].isdigit()]  # not set aside
+    if snapshots:
         newest = max(p.stat().st_mtime for p in snapshots)
         held.append(f"its map (saved {time.strftime('%Y-%m-%d %H:%M', time.localtime(newest))})")
     if any(folder.glob("registry-*.sqlite")):

@@ -54,3 +54,18 @@ def test_the_sentence_says_what_is_resumed_or_that_it_starts_fresh(tmp_path):
     sentence = describe(folder, "the world demo")
     assert sentence.startswith("resuming its map (saved ")
     assert sentence.endswith(f"its objects for the world demo from {folder}")
+
+
+def test_real_recordings_get_keys_of_their_own_kind():
+    """Recordings nobody here made (shared/data/real): a 7-Scenes folder and a RealSense SDK bag."""
+    import pytest
+
+    from tests.conftest import REAL_DATA
+
+    folder = REAL_DATA / "7scenes_redkitchen_seq01_500f"
+    bag = REAL_DATA / "realsense_d435_rosbag1" / "single_depth_color_640x480.bag"
+    if not (folder.is_dir() and bag.is_file()):
+        pytest.skip(f"the real recordings are not in {REAL_DATA}")
+    assert recording_key(folder).startswith("dataset-7scenes_redkitchen_seq01_500f-")
+    assert recording_key(bag).startswith("bag-single_depth_color_640x480-")
+    assert recording_key(folder) == recording_key(folder)  # nothing in it changed
