@@ -107,6 +107,7 @@ def run_pass(
                 break
             frame_started = time.perf_counter()
             service.handle_frame(item)
+            service.apply_clears()  # as the service's loop does after a frame
             frame_ms.append((time.perf_counter() - frame_started) * 1000)
             answer_waiting_queries()
             if (i + 1) % SLICES_EVERY_N_FRAMES == 0:
@@ -221,7 +222,6 @@ def measure_in_own_process(args, integrate_color: bool) -> dict:
     spawn = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=spawn) as pool:
         return pool.submit(measure_pass, args, integrate_color).result()
-
 
 
 def add_arguments(parser) -> None:

@@ -42,6 +42,8 @@ MISSION_TIMEOUT_S = 400.0  # simulated seconds; a mission still going is cancele
 POLL_S = 0.2
 INFLATION = 1.5  # the planner's free cells keep 1.5 r (paper III-B): so does the GT shortest path compared
 TERMINAL = ("arrived", "failed", "canceled")
+# a mission failed by the map: the planner found its start or goal blocked, or no way between
+PLANNER_REFUSALS = ("start_blocked", "goal_blocked", "goal_unreachable", "unsafe_trajectory", "no_frontier")
 
 
 @dataclass
@@ -62,6 +64,8 @@ class Mission:
     frontiers_visited: int = 0
     gt_collisions: int = 0
     gt_closest_m: float | None = None
+    person_collisions: int = 0  # a world with people: the body within its radius of one, where they were then
+    person_closest_m: float | None = None
     path_world_m: list = field(default_factory=list, repr=False)  # the body's positions, for the picture
 
     @property
@@ -106,7 +110,8 @@ def _fly(client: httpx.Client, robot: SimRobot, mission: Mission, gt, z_band) ->
     """Sends the mission's goal and follows it to its end; fills in the figures."""
     start = robot.body.position_m.copy()
     odometer, contacts, clock = robot.odometer_m, len(robot.monitor.contacts), robot.clock_s
-    robot.monitor.closest_m = np.inf  # this mission's closest approach
+    person_contacts = len(robot.monitor.person_contacts)
+    robot.monitor.closest_m = robot.monitor.person_closest_m = np.inf  # this mission's closest approaches
     reply = client.post("/v1/robots/robot1/goals", json={"query": f"go to the {mission.label}"})
     if reply.status_code != 201:
         mission.status, mission.message = "refused", f"{reply.status_code}: {reply.text[:200]}"
@@ -132,6 +137,9 @@ def _fly(client: httpx.Client, robot: SimRobot, mission: Mission, gt, z_band) ->
     mission.replans, mission.frontiers_visited = goal.get("replans", 0), goal.get("frontiers_visited") or 0
     mission.gt_collisions = len(robot.monitor.contacts) - contacts
     mission.gt_closest_m = None if np.isinf(robot.monitor.closest_m) else round(float(robot.monitor.closest_m), 4)
+    mission.person_collisions = len(robot.monitor.person_contacts) - person_contacts
+    if robot.monitor.people:
+        mission.person_closest_m = round(float(robot.monitor.person_closest_m), 4)
     if mission.status == "arrived":
         end, radius_m = robot.body.position_m, robot.settings.robot.radius_m
         mission.gt_shortest_m = gt.shortest_m(start, end, INFLATION * radius_m)
@@ -139,15 +147,18 @@ def _fly(client: httpx.Client, robot: SimRobot, mission: Mission, gt, z_band) ->
     return mission
 
 
-def run_world(name: str, *, missions: int, time_scale: float, log_dir: Path) -> list[Mission]:
+def run_world(
+    name: str, *, missions: int, time_scale: float, log_dir: Path, service_env: dict | None = None
+) -> list[Mission]:
+    """The world's missions; service_env: the services' own settings (by name), over the world's."""
     world = build_world(name)
     gt = ground_truth(world)
     settings = SimRobotSettings(time_scale=time_scale)
     lo, hi = world.bounds_m()
     z_band = (lo[2] + 0.3, hi[2] - 0.3)
     port = free_tcp_ports(1)[0]
-    with sim_robot_stack(world, log_dir=log_dir / name.replace(":", "-"), http_port=port, token=TOKEN,
-                         settings=settings) as (stack, robot):  # fmt: skip
+    with sim_robot_stack(world, log_dir=log_dir / "".join(c if c.isalnum() else "-" for c in name), http_port=port,
+                         token=TOKEN, settings=settings, service_env=service_env) as (stack, robot):  # fmt: skip
         with stack.client(timeout=60.0) as client:
             _wait_look_around(robot)
             time.sleep(1.0)
@@ -169,9 +180,15 @@ def run_world(name: str, *, missions: int, time_scale: float, log_dir: Path) -> 
                 print(f"  {name}: {kind} {label}: {mission.status}"
                       f"{'' if mission.reason is None else ' (' + mission.reason + ')'} in {mission.sim_s:.1f} s, "
                       f"flown {mission.flown_m:.2f} m, GT shortest {mission.gt_shortest_m or float('nan'):.2f} m, "
-                      f"GT collisions {mission.gt_collisions}", flush=True)  # fmt: skip
+                      f"GT collisions {mission.gt_collisions}{_with_people(mission)}", flush=True)  # fmt: skip
                 results.append(mission)
     return results
+
+
+def _with_people(mission: Mission) -> str:
+    if mission.person_closest_m is None:
+        return ""
+    return f", person collisions {mission.person_collisions} (closest {mission.person_closest_m:.2f} m)"
 
 
 def summarise(name: str, missions: list[Mission]) -> dict:
@@ -179,6 +196,7 @@ def summarise(name: str, missions: list[Mission]) -> dict:
     arrived = [m for m in reachable if m.status == "arrived"]
     ratios = [m.flown_over_gt for m in missions if m.kind == "seen" and m.flown_over_gt is not None]
     closest = [m.gt_closest_m for m in missions if m.gt_closest_m is not None]
+    people = [m.person_closest_m for m in missions if m.person_closest_m is not None]
     return {
         "world": name,
         "missions": len(missions),
@@ -186,6 +204,9 @@ def summarise(name: str, missions: list[Mission]) -> dict:
         "arrived": len(arrived),
         "arrived_pct": round(100.0 * len(arrived) / len(reachable), 1) if reachable else None,
         "gt_collisions": sum(m.gt_collisions for m in missions),
+        "person_collisions": sum(m.person_collisions for m in missions),
+        "person_closest_m": min(people) if people else None,
+        "blocked": sum(1 for m in missions if m.reason in PLANNER_REFUSALS),
         "gt_closest_m": min(closest) if closest else None,
         "time_to_arrival_s_mean": round(float(np.mean([m.sim_s for m in arrived])), 1) if arrived else None,
         "flown_over_gt_seen_max": round(max(ratios), 3) if ratios else None,

@@ -142,7 +142,7 @@ class NavigateRequest(Message):
     `position`, or `explore_for` (a class not seen yet: explored for, frontier by frontier). It
     replaces any goal the robot is under way on (that one is canceled, the robot brakes first)."""
 
-    SCHEMA: ClassVar[str] = "liftnav.NavigateRequest/1"
+    SCHEMA: ClassVar[str] = "liftnav.NavigateRequest/2"
     robot_id: Id
     query: str | None = None
     goal_object: ObjectInstance | None = None

@@ -16,6 +16,12 @@ def map_slices(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/map/slices"
 
 
+def people(robot_id: str) -> str:
+    """PeopleSeen: the people the mapper kept out of the map lately, where they stand (obstacles
+    for the planner while they are seen)."""
+    return f"{PREFIX}/{robot_id}/map/people"
+
+
 def fused_depth(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/map/depth"
 
@@ -52,6 +58,16 @@ def detections(robot_id: str) -> str:
 
 def objects(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/objects"
+
+
+def object_changes(robot_id: str) -> str:
+    """Pub/sub: ObjectChange, each change of the registry (appeared, moved, missing, found, removed)."""
+    return f"{PREFIX}/{robot_id}/objects/changes"
+
+
+def object_history(robot_id: str) -> str:
+    """Queryable: `?id=N` -> ObjectHistory, one object's changes (the lifter)."""
+    return f"{PREFIX}/{robot_id}/objects/history"
 
 
 def plan(robot_id: str) -> str:

@@ -1,5 +1,6 @@
 """Detection masks on the bus: the box crop of a boolean mask, so a message stays small."""
 
+import cv2
 import numpy as np
 
 from liftnav.messages import ArrayBlob
@@ -30,3 +31,12 @@ def full_mask(blob: ArrayBlob | None, box_xyxy_px, width_px: int, height_px: int
         raise ValueError(f"mask crop {crop.shape} does not match its box {(y1 - y0, x1 - x0)}")
     mask[y0:y1, x0:x1] = crop.astype(bool)
     return mask
+
+
+MASK_EDGE_PX = 3  # a person's mask grown by this much: its edge pixels mix the person and what is behind
+
+
+def dilated(mask: np.ndarray, pixels: int = MASK_EDGE_PX) -> np.ndarray:
+    """A boolean mask grown by `pixels` each way (a square kernel)."""
+    kernel = np.ones((2 * pixels + 1,) * 2, np.uint8)
+    return cv2.dilate(mask.astype(np.uint8), kernel).astype(bool)

@@ -173,6 +173,25 @@ class RobotPose(Message):
     velocity_world_mps: Vec3 | None = Field(None, description="the base's velocity, when the robot knows it")
 
 
+class PersonSeen(Model):
+    """A person as the upright cylinder they fill, world frame: centre, radius, bottom and top."""
+
+    centre_world_m: tuple[FiniteFloat, FiniteFloat]
+    radius_m: Annotated[float, Field(gt=0, le=5)]
+    z_range_m: tuple[FiniteFloat, FiniteFloat]
+    stamp_ns: Annotated[int, Field(ge=0)]  # the frame they were seen in
+
+
+class PeopleSeen(Message):
+    """The people the robot's mapper kept out of its map in its newest frames (services/mapper/
+    people.py): obstacles while seen; an empty list when none is seen any more."""
+
+    SCHEMA: ClassVar[str] = "liftnav.PeopleSeen/1"
+    robot_id: Id
+    stamp_ns: Annotated[int, Field(ge=0)]  # of the frame this list holds for
+    people: list[PersonSeen]
+
+
 class MapSlices(Message):
     """z-slices of the planning grid, or of a patch of it: cell states UNKNOWN / FREE / OCCUPIED
     and the Euclidean distance from each cell centre to the nearest obstacle cell centre.
@@ -265,15 +284,46 @@ class ObjectInstance(Model):
     observations: Annotated[int, Field(ge=0)]
     first_seen_ns: Annotated[int, Field(ge=0)]
     last_seen_ns: Annotated[int, Field(ge=0)]
+    state: Literal["present", "missing"] = "present"  # missing: its place was seen empty (ObjectChange)
+    missing_since_ns: Annotated[int, Field(ge=0)] | None = None  # the frame that showed it missing
 
 
 class ObjectList(Message):
     """The lifter's registry for one robot."""
 
-    SCHEMA: ClassVar[str] = "liftnav.ObjectList/1"
+    SCHEMA: ClassVar[str] = "liftnav.ObjectList/2"
     robot_id: Id
     version: Annotated[int, Field(ge=0)]
     objects: list[ObjectInstance]
+
+
+ObjectChangeKind = Literal["appeared", "moved", "missing", "found", "removed"]
+
+
+class ObjectChange(Message):
+    """A change of a robot's registry (services/lifter/changes.py): an object `appeared` (it earned
+    its place), `moved` (seen elsewhere once its old place was seen empty: its id kept), went
+    `missing` (its place seen empty), was `found` at its place again, or was `removed`. `stamp_ns`
+    is the frame that decided it; `evidence` says what was seen, in a sentence."""
+
+    SCHEMA: ClassVar[str] = "liftnav.ObjectChange/1"
+    robot_id: Id
+    object_id: Annotated[int, Field(ge=0)]
+    label: str
+    kind: ObjectChangeKind
+    stamp_ns: Annotated[int, Field(ge=0)]
+    position_world_m: Vec3  # where it is now (missing, removed: where it was)
+    from_world_m: Vec3 | None = None  # moved: where it was
+    evidence: str
+
+
+class ObjectHistory(Message):
+    """One object's changes, oldest first (the lifter's `objects/history?id=N`)."""
+
+    SCHEMA: ClassVar[str] = "liftnav.ObjectHistory/1"
+    robot_id: Id
+    object_id: Annotated[int, Field(ge=0)]
+    changes: list[ObjectChange]
 
 
 class PlanRequest(Message):
@@ -289,7 +339,7 @@ class PlanRequest(Message):
     the stamp of the pose the start is from: a start the map blocks because it has not yet
     fused that pose (and cleared the body there) is planned again once it has."""
 
-    SCHEMA: ClassVar[str] = "liftnav.PlanRequest/2"
+    SCHEMA: ClassVar[str] = "liftnav.PlanRequest/3"
     robot_id: Id
     request_id: Annotated[str, Field(min_length=1, max_length=64)]
     start_world_m: Vec3

@@ -50,8 +50,8 @@ BUILT_IN = (
         placement="GPU",
         per_robot=True,
         bus=BusUse(
-            publishes=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth"),
-            subscribes=(f"{ROBOT}/rgbd",),
+            publishes=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/people"),
+            subscribes=(f"{ROBOT}/rgbd", f"{ROBOT}/detections"),  # detections: people kept out
             serves=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/snapshot", f"{ROBOT}/map/view"),
         ),
         state={"MAPPER_SNAPSHOT_DIR": "mapper-{robot}"},
@@ -73,9 +73,9 @@ BUILT_IN = (
         placement="CPU",
         per_robot=True,
         bus=BusUse(
-            publishes=(f"{ROBOT}/objects",),
+            publishes=(f"{ROBOT}/objects", f"{ROBOT}/objects/changes"),
             subscribes=(f"{ROBOT}/detections", f"{ROBOT}/map/depth"),
-            serves=(f"{ROBOT}/objects",),
+            serves=(f"{ROBOT}/objects", f"{ROBOT}/objects/history"),
         ),
         state={"LIFTER_REGISTRY_PATH": "registry-{robot}.sqlite"},
     ),
@@ -87,7 +87,7 @@ BUILT_IN = (
         placement="CPU",
         per_robot=False,
         bus=BusUse(
-            subscribes=(f"{ROBOT}/map/slices", f"{ROBOT}/objects"),
+            subscribes=(f"{ROBOT}/map/slices", f"{ROBOT}/objects", f"{ROBOT}/map/people"),
             serves=(f"{ROBOT}/plan", f"{ROBOT}/plan/check"),
             queries=(f"{ROBOT}/map/slices",),
         ),
@@ -101,7 +101,13 @@ BUILT_IN = (
         per_robot=False,
         bus=BusUse(
             publishes=(f"{ROBOT}/trajectory", f"{ROBOT}/goal/cancel", f"{ROBOT}/goal/state"),
-            subscribes=(f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices", f"{ROBOT}/goal/progress"),
+            subscribes=(
+                f"{ROBOT}/pose",
+                f"{ROBOT}/objects",
+                f"{ROBOT}/map/slices",
+                f"{ROBOT}/map/people",
+                f"{ROBOT}/goal/progress",
+            ),
             serves=(f"{ROBOT}/navigate", f"{ROBOT}/navigate/cancel", f"{ROBOT}/goals"),
             queries=(f"{ROBOT}/plan", f"{ROBOT}/plan/check"),
         ),
@@ -117,10 +123,16 @@ BUILT_IN = (
         bus=BusUse(
             # rgbd: the dashboard's camera, subscribed to only while watched (services/gateway/camera.py)
             subscribes=(
-                f"{ROBOT}/pose", f"{ROBOT}/objects", f"{ROBOT}/map/slices", f"{ROBOT}/goal/state", f"{ROBOT}/rgbd",
+                f"{ROBOT}/pose",
+                f"{ROBOT}/objects",
+                f"{ROBOT}/map/slices",
+                f"{ROBOT}/goal/state",
+                f"{ROBOT}/rgbd",
+                f"{ROBOT}/objects/changes",
             ),  # fmt: skip
             queries=(
                 f"{ROBOT}/objects",
+                f"{ROBOT}/objects/history",
                 f"{ROBOT}/plan",
                 f"{ROBOT}/navigate",
                 f"{ROBOT}/navigate/cancel",
@@ -157,7 +169,8 @@ BUILT_IN = (
         placement="GPU",
         per_robot=True,
         bus=BusUse(
-            subscribes=(f"{ROBOT}/rgbd",), serves=(f"{ROBOT}/gs/render", f"{ROBOT}/gs/snapshot", f"{ROBOT}/gs/ply")
+            subscribes=(f"{ROBOT}/rgbd", f"{ROBOT}/detections"),  # detections: people kept out of the splat
+            serves=(f"{ROBOT}/gs/render", f"{ROBOT}/gs/snapshot", f"{ROBOT}/gs/ply"),
         ),
         state={"SPLATTER_SNAPSHOT_PATH": "splat-{robot}.ply"},
         on_demand=True,  # a robot without a GPU need not carry it: liftnav up --with splatter, compose profile splat

@@ -334,6 +334,15 @@ class LocalStack:
         found = {i: [m for m in self.logged_errors(i) if "moved it aside to" in m] for i in self.processes}
         return {instance: sentences for instance, sentences in found.items() if sentences}
 
+    def service_status(self, service: str, robot_id: str | None = None, timeout_s: float = 5.0) -> dict:
+        """A service's status answer (its robot's, for a per-robot service); TimeoutError if none."""
+        for reply in self.session.get(keys.status(service, "*"), timeout=timeout_s):
+            if reply.ok is not None:
+                status = json.loads(reply.ok.payload.to_bytes())
+                if robot_id is None or status.get("robot_id") == robot_id:
+                    return status
+        raise TimeoutError(f"the {service} of {robot_id or 'any robot'} did not answer its status within {timeout_s} s")
+
     def check_alive(self) -> None:
         for name, process in self.processes.items():
             if process.poll() is not None:

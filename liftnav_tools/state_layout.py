@@ -3,12 +3,15 @@ objects and goals are never served for another.
 
     out/state/robot1/world-demo-71569cbb97/      the robot's map snapshots, registry, splat
     out/state/robot1/dataset-office-3f2a9c01d4/  the same robot on a recording
+    out/state/robot1/ros2-robot/                  the robot itself, live over ROS 2
     out/state/fleet-5c0e2b7a91/                   a fleet's shared records (the navigator's goals)
 
 A source's key names its kind and name and a hash of what it is: a world's geometry and camera
 path (World.fingerprint: a re-exported world folder that changed is a new source), a recording's
 resolved path with its size and modification time (two recordings of one size differ by path;
-a recording rewritten in place is a new one). One robot's shared records live in its own folder.
+a recording rewritten in place is a new one). A live ROS 2 robot's state is its robot's: what it
+maps is the room it is in, run after run, whatever router it is reached at. One robot's shared
+records live in its own folder.
 
 State an older LiftNav left at the top of the folder (`mapper-robot1/`, `registry-robot1.sqlite`,
 `goals.sqlite`, from before these folders) belongs to no known source: it is moved, whole, into
@@ -33,6 +36,9 @@ def _slug(name: str) -> str:
 def world_key(world) -> str:
     """A world's (built-in or folder): its name and geometry."""
     return f"world-{_slug(world.name)}-{world.fingerprint()}"
+
+
+LIVE_ROBOT_KEY = "ros2-robot"  # a live ROS 2 robot's: the robot's own (its folder is root/<robot>/ros2-robot)
 
 
 def recording_key(path: Path) -> str:

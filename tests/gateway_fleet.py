@@ -11,12 +11,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from liftnav.bus import BusCounters
-from liftnav.bus_queries import ServiceUnavailable
+from liftnav.bus_queries import QueryRefused, ServiceUnavailable
 from liftnav.distance_field import distance_to_obstacles_m
 from liftnav.goal_record import GoalCancelRequest, GoalRecord, GoalReply, NavigateRequest
 from liftnav.map_grid import RobotMap
 from liftnav.messages import (
     MapSlices,
+    ObjectChange,
     ObjectInstance,
     ObjectList,
     PlanReply,
@@ -31,6 +32,7 @@ from services.navigator.goal_store import GoalStore
 from services.navigator.navigator import Navigator
 from services.navigator.settings import MissionParams
 from services.planner.grid import GridParams, InflatedGrid
+from services.planner.people import PeopleAround, with_people
 from services.planner.planning import PlannerParams
 from services.planner.replies import answer
 from services.planner.trajectory_check import check_trajectory
@@ -64,8 +66,10 @@ class InProcessFleet:
     events: EventHub = field(default_factory=EventHub)
     counters: BusCounters = field(default_factory=BusCounters)
     maps: HeldMaps = field(default_factory=HeldMaps)
+    people: PeopleAround = field(default_factory=PeopleAround)  # what the mappers say of people (on_people)
     poses: dict[str, RobotPose] = field(default_factory=dict)
     registries: dict[str, ObjectList] = field(default_factory=dict)
+    histories: dict[tuple[str, int], list[ObjectChange]] = field(default_factory=dict)  # changed()'s
     trajectories: list[Trajectory] = field(default_factory=list)
     cancels: list[tuple[str, str]] = field(default_factory=list)
     plans: list[PlanRequest] = field(default_factory=list)
@@ -123,6 +127,10 @@ class InProcessFleet:
     def objects_seen(self, robot_id: str, objects: list[ObjectInstance], version: int = 1) -> None:
         self.registries[robot_id] = ObjectList(robot_id=robot_id, version=version, objects=objects)
 
+    def changed(self, change: ObjectChange) -> None:
+        """An object's change, as the lifter records it."""
+        self.histories.setdefault((change.robot_id, change.object_id), []).append(change)
+
     # GatewayBus's interface, as the handlers use it.
     def robots(self) -> dict[str, RobotPose]:
         return dict(self.poses)
@@ -146,8 +154,17 @@ class InProcessFleet:
         robot_map = self.maps.get(robot_id)
         return None if robot_map is None else robot_map.version
 
+    def people_stamp_ns(self, robot_id: str) -> int | None:
+        seen = self.people.seen(robot_id)
+        return None if seen is None else seen.stamp_ns
+
+    def _map_with_people(self, robot_id: str) -> RobotMap | None:
+        """The robot's map as the planner plans on it: with the people seen lately burned in."""
+        robot_map, seen = self.maps.get(robot_id), self.people.seen(robot_id)
+        return robot_map if robot_map is None or seen is None else with_people(robot_map, seen)
+
     def check(self, request: TrajectoryCheck) -> TrajectoryCheckReply:
-        return check_trajectory(request, self.maps.get(request.robot_id), self.planner.grid.robot_radius_m)
+        return check_trajectory(request, self._map_with_people(request.robot_id), self.planner.grid.robot_radius_m)
 
     # The navigator's queries, as GatewayBus makes them.
     def navigate(self, request: NavigateRequest) -> GoalReply:
@@ -170,9 +187,14 @@ class InProcessFleet:
             raise ServiceUnavailable(f"no lifter of {robot_id} is running: nothing on the bus serves its objects")
         return [o for o in registry.objects if label is None or o.label == label]
 
+    def object_history(self, robot_id: str, object_id: int) -> list[ObjectChange]:
+        if (robot_id, object_id) not in self.histories:  # the lifter's sentence (services/lifter/service.py)
+            raise QueryRefused(f"robot {robot_id!r} never held object {object_id}")
+        return self.histories[(robot_id, object_id)]
+
     def plan(self, request: PlanRequest) -> PlanReply:
         self.plans.append(request)
-        robot_map = self.maps.get(request.robot_id)
+        robot_map = self._map_with_people(request.robot_id)
         mapped = None
         if robot_map is not None:
             grid = InflatedGrid(

@@ -15,6 +15,7 @@ BENCHMARKS = {
     "planner": "the paper's planner benchmark (Tables I and II, Figs. 3 and 4), every profile side by side",
     "scale": "floor-scale worlds (mapper and planner figures per world), a fleet, planner replicas",
     "mission": "a simulated robot sent to seen and out-of-view objects: arrivals, GT collisions, path lengths",
+    "dynamic": "people walking through rendered worlds: ghost cells and holes in the map, people masked out and not",
 }
 
 
@@ -45,6 +46,8 @@ def benchmark(name: str):
             import benchmarks.scale as module
         case "mission":
             import benchmarks.mission as module
+        case "dynamic":
+            import benchmarks.dynamic as module
         case _:
             raise ValueError(f"no benchmark {name!r}; there are {', '.join(BENCHMARKS)}")
     return module

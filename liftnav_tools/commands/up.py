@@ -1,4 +1,5 @@
-"""liftnav up: every service locally, a world or dataset played, REST served."""
+"""liftnav up: every service locally, a world or dataset played (or a live ROS 2 robot bridged),
+REST served."""
 
 import signal
 import threading
@@ -40,21 +41,52 @@ def _dataset_service_env(args, robot: str, source: Path) -> dict[str, dict[str, 
     return {"mapper": bounds}
 
 
-def _fleet(args) -> dict[str, tuple[Path, dict, str, str]]:
-    """robot -> (dataset directory, or with --sim-robot the World it flies in; its services'
-    settings; its source's state key; the source in words) from --world/--dataset and --robot."""
+def _ros2_robots(args, robots: list[str]) -> dict[str, tuple[None, dict, str, str]]:
+    """A live ROS 2 robot per --ros2 endpoint: nothing is played, services/ros2bridge brings its
+    camera and tf; the mapper's bounds are its defaults (how far the robot will go is not known
+    before it streams), said on stdout."""
+    import json
+    import os
+
+    from liftnav_tools.state_layout import LIVE_ROBOT_KEY
+    from services.mapper.settings import MapperSettings
+
+    fleet = {}
+    for robot, endpoint in zip(robots, args.ros2):
+        if endpoint == "bus":  # the robot's own session joins LiftNav's bus
+            bridge, where = {}, "on LiftNav's bus"
+        else:
+            bridge = {"ROS2BRIDGE_ROS_ZENOH__MODE": "client", "ROS2BRIDGE_ROS_ZENOH__CONNECT": json.dumps([endpoint])}
+            where = f"at {endpoint}"
+        fleet[robot] = (None, {"ros2bridge": bridge}, LIVE_ROBOT_KEY, f"the ROS 2 robot {robot} ({where})")
+    if "MAPPER_BOUNDS_MIN_M" not in os.environ and "MAPPER_BOUNDS_MAX_M" not in os.environ:
+        defaults = MapperSettings()
+        low, high = defaults.bounds_min_m, defaults.bounds_max_m
+        print(f"mapper bounds: {list(low)} .. {list(high)} m, the mapper's default, for what a live robot will map "
+              "(set MAPPER_BOUNDS_MIN_M / MAX_M for a larger floor)", flush=True)  # fmt: skip
+    return fleet
+
+
+def _fleet(args) -> dict[str, tuple[Path | None, dict, str, str]]:
+    """robot -> (dataset directory, or with --sim-robot the World it flies in, or None for a live
+    ROS 2 robot; its services' settings; its source's state key; the source in words) from
+    --world/--dataset/--ros2 and --robot."""
     from liftnav_tools.sim.cache import rendered_world, world_service_env
     from liftnav_tools.state_layout import recording_key, world_key
 
-    sources = args.dataset or args.world or ["demo"]
+    sources = args.dataset or args.world or args.ros2 or ["demo"]
     robots = args.robot or [f"robot{i + 1}" for i in range(len(sources))]
     if len(robots) != len(sources):
-        raise ValueError(f"give one --robot per world or dataset: {len(robots)} robots for {len(sources)} sources")
+        raise ValueError(f"give one --robot per world, dataset or ROS 2 robot: {len(robots)} robots for "
+                         f"{len(sources)} sources")  # fmt: skip
     if len(set(robots)) != len(robots):
         raise ValueError(f"robot names must differ: {robots}")
+    if args.sim_robot and (args.dataset or args.ros2):
+        given = "--dataset" if args.dataset else "--ros2"
+        raise ValueError(f"--sim-robot flies a simulated robot in a world: give --world, not {given}")
+    if args.ros2:
+        return _ros2_robots(args, robots)
     if args.dataset:
-        if args.sim_robot:
-            raise ValueError("--sim-robot flies a simulated robot in a world: give --world, not --dataset")
         return {
             robot: (Path(source), _dataset_service_env(args, robot, Path(source)), recording_key(Path(source)),
                     f"the recording {source}")
@@ -92,12 +124,15 @@ def _state_layout(args, fleet):
 
 def _robot_stream(args, session, robot: str, source, stop: threading.Event):
     """(the thread that feeds a robot's services until stop, its SimRobot or None): its simulated
-    robot (--sim-robot), or a player of its world's rendered frames or its dataset."""
+    robot (--sim-robot), or a player of its world's rendered frames or its dataset; (None, None)
+    for a live ROS 2 robot, which feeds them itself through the bridge."""
     from liftnav.robot_description import RobotFleet
     from liftnav_tools.datasets import open_dataset
     from liftnav_tools.play import play
     from liftnav_tools.sim.robot import SimRobot, SimRobotSettings
 
+    if args.ros2:
+        return None, None
     if args.sim_robot:
         description = RobotFleet().description_for(robot)  # ROBOT_*, as the services read them
         sim = SimRobot(source, SimRobotSettings(robot_id=robot, rate_hz=args.rate_hz, robot=description))
@@ -121,6 +156,7 @@ def _up(args) -> None:
     if unknown:
         raise ValueError(f"--with takes the on-demand services ({', '.join(on_demand)}), not {', '.join(unknown)}")
     fleet = _fleet(args)
+    bridged = ["ros2bridge"] if args.ros2 else []  # a live ROS 2 robot comes in through it
     layout = _state_layout(args, fleet)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -134,7 +170,7 @@ def _up(args) -> None:
         topology="router" if args.router else "mesh",
         token=args.token or os.environ.get("LIFTNAV_TOKEN") or None,
         supervise=True,
-        services=default_services() + tuple(dict.fromkeys(args.with_services or ())),
+        services=default_services() + tuple(dict.fromkeys([*(args.with_services or ()), *bridged])),
         planner_shards=args.planners,
     ) as stack:
         topology = f"router on {stack.endpoint('control')}" if args.router else "peer mesh"
@@ -154,11 +190,16 @@ def _up(args) -> None:
             flush=True,
         )
         streams = {robot: _robot_stream(args, stack.session, robot, src, stop) for robot, (src, *_) in fleet.items()}
-        for player, _ in streams.values():
+        players = [player for player, _ in streams.values() if player is not None]
+        for player in players:
             player.start()
+        if args.ros2:  # what the bridge waits for
+            for robot, (_, _, _, words) in fleet.items():
+                print(f"{robot}: waiting for {words}: its camera, camera info and tf (ROS2BRIDGE_* for its topics "
+                      "and frames)", flush=True)  # fmt: skip
         while not stop.wait(0.5):  # the supervisor restarts a service that dies
             pass
-        for player, _ in streams.values():
+        for player in players:
             player.join(timeout=2)
     for robot, (_, sim) in streams.items():  # where each simulated robot ended, and its ground-truth contacts
         if sim is not None:
@@ -167,10 +208,18 @@ def _up(args) -> None:
 
 
 def add_to(commands) -> None:
-    up = commands.add_parser("up", help="run every service locally, play a world or dataset, serve REST")
+    up = commands.add_parser(
+        "up", help="run every service locally, play a world or dataset (or bridge a live ROS 2 robot), serve REST"
+    )
     source = up.add_mutually_exclusive_group()
     source.add_argument("--world", action="append", help="a world per robot (repeat for a fleet); default demo")
     source.add_argument("--dataset", action="append", help="a dataset per robot (repeat for a fleet)")
+    source.add_argument(
+        "--ros2", action="append", metavar="ENDPOINT",
+        help="a live ROS 2 robot per endpoint of its Zenoh router (rmw_zenoh's, or zenoh-bridge-ros2dds'), e.g. "
+        "tcp/192.168.1.20:7447, or 'bus' for a robot whose own session joins LiftNav's bus: services/ros2bridge "
+        "brings its camera and tf in (ROS2BRIDGE_* settings), nothing is played, and its state is the robot's own",
+    )  # fmt: skip
     up.add_argument("--port", type=int, default=8000)
     up.add_argument(
         "--with", dest="with_services", action="append", metavar="SERVICE",

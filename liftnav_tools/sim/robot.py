@@ -31,6 +31,7 @@ from liftnav.robot_description import RobotDescription
 from liftnav_tools.evaluation import SurfaceDistance
 from liftnav_tools.sim.body import Body, BodyLimits, Mode
 from liftnav_tools.sim.collision_monitor import CollisionMonitor
+from liftnav_tools.sim.export import FRAME_RATE_HZ
 from liftnav_tools.sim.render import Renderer, default_intrinsics
 from liftnav_tools.sim.world import World
 from liftnav_tools.sim.world_edits import WorldEdit, apply_edit, parse_edit
@@ -85,10 +86,14 @@ class SimRobot:
         self.trajectories_received = 0
         self.edits_applied = 0
         self.odometer_m = 0.0  # the distance the body has flown
-        self._script: list[WorldEdit] = sorted(script, key=lambda edit: edit.at_s)
+        scripted = [  # a +changes world's, on the robot's clock (the share of the world's own run)
+            c.edit.model_copy(update={"at_s": c.at_s(world.camera_frames, FRAME_RATE_HZ)}) for c in world.changes
+        ]
+        self._script: list[WorldEdit] = sorted([*script, *scripted], key=lambda edit: edit.at_s)
         self._lock = threading.Lock()  # the body, the goal and the world, between the subscribers and the loop
         self._set_world(world)
-        self.monitor = CollisionMonitor(self._surface, settings.robot.radius_m)
+        self.monitor = CollisionMonitor(self._surface, settings.robot.radius_m, people=world.people,
+                                        floor_z_m=float(world.bounds_m()[0][2]))  # fmt: skip
         self._goal: FlownGoal | None = None
         self._canceled = False
         self._start_height_m = float(self.body.position_m[2])
@@ -200,8 +205,8 @@ class SimRobot:
             world_from_camera = self.body.world_from_camera(self.settings.camera_pitch_rad)
             world_from_base = self.body.world_from_base()
             velocity = self.body.velocity_mps.copy()
-            renderer, labels = self.renderer, self.labels
-        rendered = renderer.render(world_from_camera, self.intrinsics)
+            renderer, labels, clock_s = self.renderer, self.labels, self.clock_s
+        rendered = renderer.render(world_from_camera, self.intrinsics, time_s=clock_s)  # its people where they are now
         ok, color = cv2.imencode(".jpg", cv2.cvtColor(rendered.rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
         if not ok:
             raise RuntimeError("the rendered colour image could not be JPEG-encoded")

@@ -15,13 +15,22 @@ from liftnav_tools.stack import LocalStack
 
 @contextlib.contextmanager
 def sim_robot_stack(
-    world: World, *, log_dir: Path, http_port: int, token: str, settings: SimRobotSettings | None = None
+    world: World,
+    *,
+    log_dir: Path,
+    http_port: int,
+    token: str,
+    settings: SimRobotSettings | None = None,
+    service_env: dict[str, dict[str, str]] | None = None,
 ):
-    """Yields (the started stack, the flying SimRobot); stops both after the block."""
+    """Yields (the started stack, the flying SimRobot); stops both after the block. service_env:
+    settings of the services' own (by service name), over the world's."""
     settings = settings or SimRobotSettings()
+    env = world_service_env(world)
+    for service, extra in (service_env or {}).items():
+        env[service] = env.get(service, {}) | extra
     stack = LocalStack(
-        robot_id=settings.robot_id, http_port=http_port, log_dir=Path(log_dir), service_env=world_service_env(world),
-        token=token,
+        robot_id=settings.robot_id, http_port=http_port, log_dir=Path(log_dir), service_env=env, token=token,
     )  # fmt: skip
     stop = threading.Event()
     stack.start()

@@ -68,6 +68,8 @@ class World:
     camera_frames: int = 120  # frames rendered by default
     origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     camera_height_m: float = 1.4  # world z of the camera path
+    people: list = field(default_factory=list)  # people.Walker: they walk through it (not in its static mesh)
+    changes: list = field(default_factory=list)  # scripted_changes.ScriptedChange: the room changing as it runs
 
     def __post_init__(self) -> None:
         if not self.camera_stations:
@@ -95,6 +97,10 @@ class World:
         digest.update(f"{self.camera_frames} {CAMERA_PATH_VERSION} textures {TEXTURE_VERSION}".encode())
         if self.camera_height_m != 1.4:  # (so that the built-in worlds' caches stay valid)
             digest.update(f"{self.camera_height_m:.4f}".encode())
+        if self.people:
+            digest.update(repr(self.people).encode())
+        if self.changes:
+            digest.update(repr(self.changes).encode())
         return digest.hexdigest()[:10]
 
     def mesh_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -131,7 +137,10 @@ class World:
         return [o for o in self.objects if not o.is_structure]
 
     def labels(self) -> dict[int, str]:
-        return {o.id: o.label for o in self.objects}
+        """Every instance id's label: the objects', structure included, and the people's."""
+        from liftnav_tools.sim.people import PERSON_LABEL
+
+        return {o.id: o.label for o in self.objects} | {w.id: PERSON_LABEL for w in self.people}
 
     def ground_truth(self) -> list[dict]:
         """objects.json entries: id, label, aabb_min, aabb_max, centroid (the box centre), metres."""

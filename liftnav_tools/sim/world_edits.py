@@ -5,6 +5,7 @@ FILE`: a list of edits, each with `at_s`, seconds of the robot's clock) or one b
 
     {"at_s": 4.0, "add_box": {"center_world_m": [2.0, 2.5, 1.4], "size_m": [0.4, 0.4, 0.4]}}
     {"at_s": 6.0, "move_object": {"label": "tv", "by_m": [0.8, 0.0, 0.0]}}   (or "id": 12)
+    {"at_s": 9.0, "remove_object": {"label": "tv"}}
 
 A box is structure (an obstacle, no object class); a moved object keeps its id and label.
 """
@@ -29,27 +30,35 @@ class AddBox(BaseModel, extra="forbid"):
     size_m: Size3
 
 
-class MoveObject(BaseModel, extra="forbid"):
+class ObjectName(BaseModel, extra="forbid"):
     id: int | None = None
     label: str | None = None
-    by_m: Vec3
 
     @model_validator(mode="after")
-    def _one_name(self) -> "MoveObject":
+    def _one_name(self) -> "ObjectName":
         if (self.id is None) == (self.label is None):
-            raise ValueError("name the object to move by id or by label, one of them")
+            raise ValueError("name the object by id or by label, one of them")
         return self
+
+
+class MoveObject(ObjectName):
+    by_m: Vec3
+
+
+class RemoveObject(ObjectName):
+    pass
 
 
 class WorldEdit(BaseModel, extra="forbid"):
     at_s: Annotated[float, Field(ge=0)] = 0.0
     add_box: AddBox | None = None
     move_object: MoveObject | None = None
+    remove_object: RemoveObject | None = None
 
     @model_validator(mode="after")
     def _one_edit(self) -> "WorldEdit":
-        if (self.add_box is None) == (self.move_object is None):
-            raise ValueError("an edit is add_box or move_object, one of them")
+        if sum(e is not None for e in (self.add_box, self.move_object, self.remove_object)) != 1:
+            raise ValueError("an edit is add_box, move_object or remove_object, one of them")
         return self
 
 
@@ -79,8 +88,8 @@ def load_script(path: Path) -> list[WorldEdit]:
 
 
 def apply_edit(world: World, edit: WorldEdit) -> tuple[World, int]:
-    """(the world after the edit, the id of the object it added or moved); ValueError for an
-    object that is not there."""
+    """(the world after the edit, the id of the object it added, moved or removed); ValueError for
+    an object that is not there."""
     world = deepcopy(world)
     if edit.add_box is not None:
         half = [s / 2 for s in edit.add_box.size_m]
@@ -89,12 +98,16 @@ def apply_edit(world: World, edit: WorldEdit) -> tuple[World, int]:
         new_id = max((o.id for o in world.objects), default=0) + 1
         world.objects.append(WorldObject(new_id, "box", [box(low, high)], BOX_COLOR_RGB, is_structure=True))
         return world, new_id
-    move = edit.move_object
-    matches = [o for o in world.objects if (o.id == move.id if move.id is not None else o.label == move.label)]
+    name = edit.move_object or edit.remove_object
+    matches = [o for o in world.objects if (o.id == name.id if name.id is not None else o.label == name.label)]
     if not matches:
         names = ", ".join(sorted({o.label for o in world.furniture()}))
-        raise ValueError(f"the world {world.name} has no object {move.id or move.label!r} to move; it holds {names}")
-    moved = matches[0]
-    for part in moved.parts:
-        part.vertices = part.vertices + move.by_m
-    return world, moved.id
+        what = "move" if edit.move_object else "remove"
+        raise ValueError(f"the world {world.name} has no object {name.id or name.label!r} to {what}; it holds {names}")
+    changed = matches[0]
+    if edit.remove_object is not None:
+        world.objects.remove(changed)
+        return world, changed.id
+    for part in changed.parts:
+        part.vertices = part.vertices + edit.move_object.by_m
+    return world, changed.id

@@ -11,6 +11,7 @@ in rows (`lecture`).
 """
 
 from collections.abc import Callable
+from pathlib import Path
 
 from liftnav_tools.sim import furniture as f
 from liftnav_tools.sim.furniture import Footprint as F
@@ -248,8 +249,18 @@ FLOOR_PREFIX = "procedural-floor:"  # SEED[:WxH], a floor of rooms off corridors
 def build_world(name: str, *, up_axis: str | None = None) -> World:
     """A built-in world by name, `procedural:SEED` (any integer seed), or a world folder (a
     directory with a mesh: mesh_world.py; up_axis overrides its world.json). A built-in name
-    wins over a folder of that name in the working directory: write ./demo for the folder."""
+    wins over a folder of that name in the working directory: write ./demo for the folder.
+    `+people=N` after any of them has N people walk through it (people.py); `+changes`, its room
+    changed during the run (scripted_changes.py)."""
     from liftnav_tools.sim.mesh_world import is_world_folder, load_world_folder
+    from liftnav_tools.sim.scripted_changes import CHANGES_SUFFIX, with_changes
+
+    if name.endswith(CHANGES_SUFFIX) and not Path(name).is_dir():
+        return with_changes(build_world(name[: -len(CHANGES_SUFFIX)], up_axis=up_axis))
+
+    base, plus, extras = name.partition(PEOPLE_SUFFIX)
+    if plus and not (Path(name).is_dir() and base not in WORLDS):
+        return with_people(build_world(base, up_axis=up_axis), extras)
 
     procedural = name.startswith((PROCEDURAL_PREFIX, FLOOR_PREFIX))
     if name not in WORLDS and not procedural and is_world_folder(name):
@@ -276,3 +287,21 @@ def build_world(name: str, *, up_axis: str | None = None) -> World:
             f"unknown world {name!r}; built-in worlds: {', '.join(sorted(WORLDS))}, procedural:SEED, "
             "procedural-floor:SEED[:WxH], or a folder holding mesh.ply (and objects.json)"
         ) from None
+
+
+PEOPLE_SUFFIX = "+people="
+
+
+def with_people(world: World, count_text: str) -> World:
+    """The world with `count_text` people walking through it (seeded by the world's name)."""
+    import dataclasses
+    import zlib
+
+    from liftnav_tools.sim.people import plan_walkers
+
+    if not count_text.isdigit() or not 1 <= int(count_text) <= 20:
+        raise ValueError(f"people are asked for as NAME{PEOPLE_SUFFIX}N with N from 1 to 20, not "
+                         f"{world.name}{PEOPLE_SUFFIX}{count_text}")  # fmt: skip
+    first_id = max(o.id for o in world.objects) + 1
+    walkers = plan_walkers(world, int(count_text), seed=zlib.crc32(world.name.encode()), first_id=first_id)
+    return dataclasses.replace(world, name=f"{world.name}{PEOPLE_SUFFIX}{count_text}", people=walkers)

@@ -19,6 +19,8 @@ from liftnav.messages import (
     ID_PATTERN,
     MapSlices,
     MapView,
+    ObjectChange,
+    ObjectHistory,
     ObjectInstance,
     ObjectList,
     PlanReply,
@@ -29,7 +31,7 @@ from liftnav.messages import (
 )
 from services.gateway.camera import CameraFeed
 from services.gateway.events import EventHub
-from services.gateway.schemas import ObjectOut
+from services.gateway.schemas import ObjectChangeOut, ObjectOut
 
 __all__ = ["GatewayBus", "QueryRefused", "ServiceTimeout", "ServiceUnavailable"]
 log = logging.getLogger(__name__)
@@ -66,6 +68,7 @@ class GatewayBus:
             subscribe(session, keys.objects(keys.ANY_ROBOT), ObjectList, self._on_objects, self.counters),
             subscribe(session, keys.map_slices(keys.ANY_ROBOT), MapSlices, self._on_slices, self.counters),
             subscribe(session, keys.goal_state(keys.ANY_ROBOT), GoalRecord, self._on_goal, self.counters),
+            subscribe(session, keys.object_changes(keys.ANY_ROBOT), ObjectChange, self._on_change, self.counters),
         ]
         self.on_goal = lambda record: None  # the app's: its plan metrics
 
@@ -89,6 +92,11 @@ class GatewayBus:
             self.events.publish(
                 "objects", {"robot_id": message.robot_id, "version": message.version, "objects": objects}
             )
+
+    def _on_change(self, _key: str, message: ObjectChange) -> None:
+        self.events.publish(
+            "object_change", {"robot_id": message.robot_id, **ObjectChangeOut.from_change(message).model_dump()}
+        )
 
     def _on_goal(self, _key: str, message: GoalRecord) -> None:
         self.on_goal(message)
@@ -148,6 +156,16 @@ class GatewayBus:
         if message is None:
             raise ServiceUnavailable(f"the lifter of {robot_id} answered with a malformed registry")
         return message.objects
+
+    def object_history(self, robot_id: str, object_id: int) -> list[ObjectChange]:
+        """One object's changes, oldest first; QueryRefused (the lifter's sentence) for an id it
+        never held."""
+        selector = f"{keys.object_history(robot_id)}?id={object_id}"
+        payload = self._get_one(selector, None, self.registry_timeout_s, f"lifter of {robot_id}")
+        message = decode_or_drop(payload, ObjectHistory, keys.object_history(robot_id), self.counters)
+        if message is None:
+            raise ServiceUnavailable(f"the lifter of {robot_id} answered with a malformed object history")
+        return message.changes
 
     def plan(self, request: PlanRequest) -> PlanReply:
         payload = self._get_one(keys.plan(request.robot_id), request.encode(), self.plan_timeout_s, "planner")

@@ -1,6 +1,7 @@
 """Live updates for dashboards: `GET /v1/events` is a Server-Sent Events stream of robot poses,
-registry changes, goal state changes and new map versions (event types `pose`, `objects`,
-`goal`, `map`), each a JSON object with `robot_id`; `?robot_id=` narrows it to one robot.
+new registry versions, each object's change (appeared, moved, missing, found, removed), goal state
+changes and new map versions (event types `pose`, `objects`, `object_change`, `goal`, `map`), each a
+JSON object with `robot_id`; `?robot_id=` narrows it to one robot.
 
 Bus callbacks run on Zenoh's threads; the hub hands each event to every client's bounded
 asyncio queue on the server's loop (a slow client loses its oldest events, never the server's
@@ -78,7 +79,7 @@ async def read_events(
     principal: PrincipalDep,
     robot_id: Annotated[str | None, Query(max_length=64, description="only this robot's events")] = None,
 ) -> AsyncIterator[ServerSentEvent]:
-    """Server-Sent Events: `event: pose|objects|goal|map`, `data: {json}` (of the robots the token
+    """Server-Sent Events: `event: pose|objects|object_change|goal|map`, `data: {json}` (of the robots the token
     may see). FastAPI frames them, sends a `: ping` comment after 15 s of silence and stops the
     stream when the client goes."""
     hub: EventHub = request.app.state.events

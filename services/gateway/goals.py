@@ -83,6 +83,23 @@ def _route_lengths(bus: GatewayBus, robot_id: str, start: np.ndarray, candidates
     return lengths
 
 
+def _missing(o: ObjectInstance, robot_id: str) -> str:
+    return (
+        f"the {o.label} (object {o.id}) is missing: {robot_id} saw its place empty "
+        f"(GET /v1/robots/{robot_id}/objects/{o.id}/history says what was seen)"
+    )
+
+
+def _removal(bus: GatewayBus, robot_id: str, object_id: int) -> str:
+    """What the object's history says of its end, as a clause (empty where it has none)."""
+    try:
+        changes = bus.object_history(robot_id, object_id)
+    except (QueryRefused, ServiceUnavailable, ServiceTimeout):
+        return ""
+    last = changes[-1] if changes else None
+    return f" any more: it was removed ({last.evidence})" if last is not None and last.kind == "removed" else ""
+
+
 def _target(o: ObjectInstance) -> Target:
     return Target(object_id=o.id, label=o.label, position=list(o.centroid_world_m))
 
@@ -99,13 +116,23 @@ def _target_object(
     if body.object_id is not None:
         for instance in objects:
             if instance.id == body.object_id:
+                if instance.state == "missing":
+                    raise HTTPException(409, f"{_missing(instance, robot_id)}; the goal was not planned.")
                 return instance, None, Resolution(label=instance.label, by="object_id", choice="by object_id")
         raise HTTPException(
-            404, f"robot {robot_id!r} has no object {body.object_id}; known labels: {known_labels(objects)}."
+            404,
+            f"robot {robot_id!r} has no object {body.object_id}{_removal(bus, robot_id, body.object_id)}; "
+            f"known labels: {known_labels(objects)}.",
         )
     phrase = parse_phrase(body.query)
     label, by, similarity = _class_of(matcher, phrase.object_text, objects, body.query, robot_id)
+    missing = [o for o in objects if o.label == label and o.state == "missing"]
+    objects = [o for o in objects if o.state == "present"]  # a missing object is no goal
     candidates = [o for o in objects if o.label == label]
+    if not candidates and missing:
+        raise HTTPException(
+            409, f"{body.query!r}: {'; '.join(_missing(o, robot_id) for o in missing)}; no other {label} is known."
+        )
     if not candidates:
         if phrase.instance_id is not None or phrase.near_text is not None:
             raise HTTPException(

@@ -6,7 +6,7 @@ from fastapi import APIRouter, HTTPException, Query
 
 from services.gateway.bus_client import QueryRefused
 from services.gateway.deps import BusDep, require_robot
-from services.gateway.schemas import ObjectOut
+from services.gateway.schemas import ObjectChangeOut, ObjectOut
 
 router = APIRouter(prefix="/v1/robots", tags=["objects"])
 
@@ -40,3 +40,15 @@ def read_object(robot_id: str, object_id: int, bus: BusDep) -> ObjectOut:
         f"robot {robot_id!r} has no object {object_id}; "
         f"its objects: {', '.join(f'{o.id} ({o.label})' for o in objects) or 'none yet'}.",
     )
+
+
+@router.get("/{robot_id}/objects/{object_id}/history", response_model=list[ObjectChangeOut])
+def read_object_history(robot_id: str, object_id: int, bus: BusDep) -> list[ObjectChangeOut]:
+    """What the registry decided of the object, oldest first: appeared, moved (from, to), missing,
+    found, removed, each with the frame's stamp and the evidence; kept after the object is removed."""
+    require_robot(bus, robot_id)
+    try:
+        changes = bus.object_history(robot_id, object_id)
+    except QueryRefused as exc:
+        raise HTTPException(404, f"{exc}.") from None
+    return [ObjectChangeOut.from_change(c) for c in changes]

@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, Field, field_validator, model_validator
 
 from liftnav.goal_record import GoalState, TrajectoryOut
-from liftnav.messages import ObjectInstance
+from liftnav.messages import ObjectChange, ObjectInstance
 
 Position = Annotated[list[float], Field(min_length=3, max_length=3, description="[x, y, z] world frame, metres")]
 
@@ -44,6 +44,8 @@ class ObjectOut(BaseModel):
     aabb_max: list[float]
     score: float
     observations: int
+    state: Literal["present", "missing"] = Field(description="missing: its place was seen empty (see its history)")
+    missing_since_ns: int | None = None
 
     @classmethod
     def from_instance(cls, instance: ObjectInstance) -> "ObjectOut":
@@ -55,6 +57,32 @@ class ObjectOut(BaseModel):
             aabb_max=list(instance.aabb_max_world_m),
             score=instance.score,
             observations=instance.observations,
+            state=instance.state,
+            missing_since_ns=instance.missing_since_ns,
+        )
+
+
+class ObjectChangeOut(BaseModel):
+    """One change of an object in the registry (`liftnav.ObjectChange`)."""
+
+    object_id: int
+    label: str
+    kind: Literal["appeared", "moved", "missing", "found", "removed"]
+    stamp_ns: int = Field(description="the frame that decided it")
+    position: list[float] = Field(description="where it is (missing, removed: where it was), world frame, metres")
+    from_position: list[float] | None = Field(None, description="moved: where it was")
+    evidence: str
+
+    @classmethod
+    def from_change(cls, change: ObjectChange) -> "ObjectChangeOut":
+        return cls(
+            object_id=change.object_id,
+            label=change.label,
+            kind=change.kind,
+            stamp_ns=change.stamp_ns,
+            position=list(change.position_world_m),
+            from_position=None if change.from_world_m is None else list(change.from_world_m),
+            evidence=change.evidence,
         )
 
 
@@ -66,8 +94,9 @@ class RobotOut(BaseModel):
     map_version: int | None = None
     map_age_s: float | None = Field(None, description="seconds since the last map update the gateway saw")
     map_frames_through_stamp_ns: int | None = Field(
-        None, description="the stamp of the newest frame the map holds (fused, its body volume cleared): the map "
-        "has caught up with the robot's pose when it is at or after pose_stamp_ns"
+        None,
+        description="the stamp of the newest frame the map holds (fused, its body volume cleared): the map "
+        "has caught up with the robot's pose when it is at or after pose_stamp_ns",
     )
     object_count: int | None = None
     description_disagreement: str | None = Field(

@@ -10,6 +10,9 @@ with it, so the same false positives replayed do not come back: a confirmed obje
 (logged, counted and recorded), a candidate is rejected (counted). Only confirmed objects are
 published.
 
+A confirmed object whose place is seen empty goes `missing`, then is `moved` (seen elsewhere) or
+`removed`; every such decision is a Change (changes.py says the rules) in `new_changes`.
+
 Cost per update is bounded: each label keeps at most `max_points_per_label` recent observations.
 """
 
@@ -23,11 +26,12 @@ import sklearn
 from sklearn.cluster import DBSCAN
 
 from liftnav.messages import ObjectInstance
+from services.lifter.changes import Change
 from services.lifter.cut_pieces import join_cut_pieces
 from services.lifter.instance_split import cannot_link, split_co_visible
 from services.lifter.lifting import CameraView, Observation, percentiles_per_axis
 from services.lifter.registry_params import RegistryParams
-from services.lifter.visibility import should_see
+from services.lifter.visibility import place_evidence, should_see
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +54,24 @@ class Instance:
     looks: int = 0  # frames that should have shown it, since it formed
     support: float = 1.0  # the fraction of them that did (over the last support_window)
     confirmed: bool = False
+    missed: int = 0  # confirmed: looks in a row that did not detect it
+    missed_since_ns: int = 0  # the first of them
+    emptied: int = 0  # of them, the looks whose fused depth passed through its place
+    missing_since_ns: int | None = None  # its place was seen empty (changes.py), in this frame
+
+    def carry_evidence(self, before: "Instance") -> None:
+        """A re-clustered instance goes on with the evidence weighed for the one it continues."""
+        self.looks, self.support, self.confirmed = before.looks, before.support, before.confirmed
+        self.missed, self.missed_since_ns, self.missing_since_ns = (
+            before.missed,
+            before.missed_since_ns,
+            before.missing_since_ns,
+        )
+        self.emptied = before.emptied
+
+    def earned_place(self, params: RegistryParams) -> bool:
+        """Seen from enough places, weighed over enough frames, with enough support."""
+        return self.views >= params.min_views and self.looks >= params.min_looks and self.support >= params.min_support
 
     def message(self) -> ObjectInstance:
         """The instance as the lifter publishes it."""
@@ -63,6 +85,8 @@ class Instance:
             observations=self.observations,
             first_seen_ns=self.first_seen_ns,
             last_seen_ns=self.last_seen_ns,
+            state="present" if self.missing_since_ns is None else "missing",
+            missing_since_ns=self.missing_since_ns,
         )
 
 
@@ -135,6 +159,22 @@ def distinct_views(members: list[Observation], cell_m: float) -> int:
     return len(np.unique(keys)) + int(np.count_nonzero(~known))
 
 
+ARRIVED_VIEWS = 2  # frames that saw through a place before an object was first seen there: it arrived
+PRESENT_MARGIN_M = 0.1  # a detection's box within the object's grown by this, at least
+PRESENT_SHARE = 0.5  # by this share of its volume, shows the object at its place
+
+
+def _mostly_inside(observations: list[Observation], low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """(clusters, observations) bool: the observation's box lies PRESENT_SHARE or more inside the
+    cluster's (low, high: (clusters, 1, 3)) grown by PRESENT_MARGIN_M. Stricter than a point in the
+    box grown by eps: a large object moved by less than its size is not still at its place."""
+    obs_low = np.array([o.aabb_min_world_m for o in observations])[None] - 0.01  # no flat box
+    obs_high = np.array([o.aabb_max_world_m for o in observations])[None] + 0.01
+    sides = np.minimum(obs_high, high + PRESENT_MARGIN_M) - np.maximum(obs_low, low - PRESENT_MARGIN_M)
+    shared = np.prod(np.clip(sides, 0, None), axis=2)
+    return shared >= PRESENT_SHARE * np.prod(obs_high - obs_low, axis=2)
+
+
 class ObjectRegistry:
     def __init__(self, params: RegistryParams) -> None:
         self.params = params
@@ -149,6 +189,8 @@ class ObjectRegistry:
         self.unsaved: list[Observation] = []  # observations a store has not written yet
         self.rewrite_labels: set[str] = set()  # labels whose stored history lost observations
         self.removals: list[Removal] = []  # confirmed objects removed since the store last wrote
+        self.new_changes: list[Change] = []  # decided since the service last published them
+        self._now_ns = 0  # the newest frame weighed
         self.faded = 0
         self.rejected = 0
 
@@ -162,6 +204,11 @@ class ObjectRegistry:
 
     def history(self, label: str) -> list[Observation]:
         return list(self._history.get(label, ()))
+
+    @property
+    def now_ns(self) -> int:
+        """The stamp of the newest frame weighed (0 before one)."""
+        return self._now_ns
 
     @property
     def next_id(self) -> int:
@@ -194,6 +241,7 @@ class ObjectRegistry:
         self.unsaved.clear()
         self.rewrite_labels.clear()
         self.removals.clear()
+        self.new_changes.clear()
 
     def add(self, observations: list[Observation], view: CameraView | None = None) -> bool:
         """Adds a frame's observations; with the frame's view, weighs every cluster the view should
@@ -201,7 +249,8 @@ class ObjectRegistry:
         changed."""
         changed = False
         if view is not None:
-            self._weigh(observations, view)
+            self._now_ns = max(self._now_ns, view.stamp_ns)
+            changed = self._weigh(observations, view)
             self._recent_views.append(view.downsampled(self.params.recent_view_width_px))
         for obs in observations:
             history = self._history.setdefault(obs.label, collections.deque(maxlen=self.params.max_points_per_label))
@@ -223,33 +272,71 @@ class ObjectRegistry:
         changed = self._recluster_labels([label for label, waiting in self._waiting.items() if waiting])
         return self._judge() or changed
 
-    def _weigh(self, observations: list[Observation], view: CameraView) -> None:
+    def _weigh(self, observations: list[Observation], view: CameraView) -> bool:
         """One frame's evidence for every cluster it showed (or should have): a look, and a hit
-        when one of its detections of the cluster's label lies in the cluster's box."""
+        when one of its detections of the cluster's label lies in the cluster's box. True when a
+        missing object was found (the published objects changed)."""
         clusters = list(self._instances.values())
         if not clusters:
-            return
-        shown = should_see(
+            return False
+        found = len(self.new_changes)
+        evidence = place_evidence(
             np.array([c.aabb_min_world_m for c in clusters]),
             np.array([c.aabb_max_world_m for c in clusters]),
             view,
             self.params.visibility,
         )
-        hits = np.zeros(len(clusters), bool)
+        hits = present = np.zeros(len(clusters), bool)
         if observations:  # a detection of the cluster's label in its box, grown by eps
             points = np.array([o.point_world_m for o in observations])
-            low = np.array([c.aabb_min_world_m for c in clusters])[:, None] - self.params.eps_m
-            high = np.array([c.aabb_max_world_m for c in clusters])[:, None] + self.params.eps_m
-            inside = np.all((points[None] >= low) & (points[None] <= high), axis=2)
+            low = np.array([c.aabb_min_world_m for c in clusters])[:, None]
+            high = np.array([c.aabb_max_world_m for c in clusters])[:, None]
+            eps = self.params.eps_m
+            inside = np.all((points[None] >= low - eps) & (points[None] <= high + eps), axis=2)
             same_label = np.array([c.label for c in clusters])[:, None] == np.array([o.label for o in observations])
             hits = np.any(inside & same_label, axis=1)
-        for cluster, expected, hit in zip(clusters, shown, hits):
+            present = np.any(_mostly_inside(observations, low, high) & same_label, axis=1)
+        for i, (cluster, expected, hit) in enumerate(zip(clusters, evidence.shown, hits)):
             if expected or hit:
                 self._look(cluster, bool(hit))
+            # its presence: a detection at its place, or a frame that showed it whole (or saw
+            # through its place) without one
+            if cluster.confirmed and (present[i] or (expected and (evidence.whole[i] or evidence.through[i]))):
+                self._follow_presence(cluster, bool(present[i]), bool(evidence.through[i]), view.stamp_ns)
+        if len(self.new_changes) > found:  # a missing object found: its published state changed
+            self.version += 1
+            return True
+        return False
 
     def _look(self, cluster: Instance, hit: bool) -> None:
         cluster.looks += 1
         cluster.support += (float(hit) - cluster.support) / min(cluster.looks, self.params.support_window)
+
+    def _follow_presence(self, cluster: Instance, hit: bool, empty: bool, stamp_ns: int) -> None:
+        """A confirmed object's streak of frames that showed its place without detecting it (and
+        of those, the ones whose fused depth passed through it)."""
+        if not hit:
+            if cluster.missed == 0:
+                cluster.missed_since_ns, cluster.emptied = stamp_ns, 0
+            cluster.missed += 1
+            cluster.emptied += int(empty)
+            return
+        cluster.missed, cluster.emptied = 0, 0
+        if cluster.missing_since_ns is not None:
+            cluster.missing_since_ns = None
+            self._change("found", cluster, stamp_ns, "detected at its place again")
+
+    def _change(self, kind: str, cluster: Instance, stamp_ns: int, evidence: str, from_world_m=None) -> None:
+        position = cluster.centroid_world_m.copy()
+        self.new_changes.append(Change(kind, cluster.id, cluster.label, stamp_ns, position, evidence, from_world_m))
+        log.info(
+            "object %d (%s) %s at %s: %s",
+            cluster.id,
+            cluster.label,
+            kind,
+            np.round(cluster.centroid_world_m, 2).tolist(),
+            evidence,
+        )
 
     def _weigh_past(self, cluster: Instance, members: list[Observation]) -> None:
         """A new cluster's evidence from the kept frames since its first sighting: a hit where one
@@ -265,18 +352,110 @@ class ObjectRegistry:
         """Confirms the candidates that earned it and removes the clusters that lost support.
         True when the confirmed objects changed."""
         changed = False
+        just_missing: dict[int, str] = {}  # id: the evidence (said unless it moved at once)
         for cluster in list(self._instances.values()):
+            if cluster.missing_since_ns is not None:
+                continue  # a missing object is judged by its absence
+            if cluster.confirmed and (evidence := self._went_missing(cluster)):
+                just_missing[cluster.id] = evidence
+                changed = True
+                continue
             if cluster.looks < self.params.min_looks:
                 continue
             if cluster.support < self.params.min_support:
                 self._remove(cluster)
                 changed |= cluster.confirmed
-            elif not cluster.confirmed and cluster.views >= self.params.min_views:
+            elif not cluster.confirmed and cluster.earned_place(self.params) and not self._may_have_moved(cluster):
                 self._confirm(cluster)
                 changed = True
+        for cluster in [c for c in self._instances.values() if c.missing_since_ns is not None]:
+            if self._moved(cluster):
+                changed = True
+            elif cluster.id in just_missing:
+                self._change("missing", cluster, self._now_ns, just_missing[cluster.id])
+            else:
+                changed |= self._gone(cluster)
         if changed:
             self.version += 1
         return changed
+
+    def _may_have_moved(self, candidate: Instance) -> bool:
+        """A candidate first seen since an object of its label was last seen, while that object's
+        place is being seen without it (or was, and it is missing), where it arrived since (_arrived):
+        it waits for that object's verdict (moved: it is that object; found or removed: a new one)."""
+        return any(
+            o.confirmed and o.label == candidate.label and o.missed > 0 and candidate.first_seen_ns > o.last_seen_ns
+            for o in self._instances.values()
+        ) and self._arrived(candidate)  # fmt: skip
+
+    def _went_missing(self, cluster: Instance) -> str | None:
+        """The evidence, when the object's place has now been seen empty long enough."""
+        span_s = (self._now_ns - cluster.missed_since_ns) / 1e9
+        if cluster.emptied >= self.params.empty_looks:
+            cluster.missing_since_ns = self._now_ns
+            return (
+                f"not detected in the {cluster.missed} frames over {span_s:.1f} s that showed its place, "
+                f"and the map sees through it in {cluster.emptied} of them"
+            )
+        if cluster.missed < self.params.missing_looks or span_s < self.params.missing_after_s:
+            return None
+        cluster.missing_since_ns = self._now_ns
+        return f"not detected in the {cluster.missed} frames over {span_s:.1f} s that showed its place"
+
+    def _moved(self, missing: Instance) -> bool:
+        """The missing object is the one of its label seen since, elsewhere (changes.py)."""
+        newcomers = [
+            c
+            for c in self._instances.values()
+            if c.label == missing.label
+            and c.id != missing.id
+            and c.missing_since_ns is None
+            and c.first_seen_ns > missing.last_seen_ns
+            and (c.confirmed or c.earned_place(self.params))
+            and self._arrived(c)
+        ]
+        if not newcomers:
+            return False
+        new = min(newcomers, key=lambda c: float(np.linalg.norm(c.centroid_world_m - missing.centroid_world_m)))
+        self._drop_observations(missing)
+        members = self._members.pop(new.id)
+        del self._instances[new.id]
+        if new.confirmed:  # it was published as a new object: it is this one
+            self._change("removed", new, self._now_ns, f"it is object {missing.id}, moved here")
+        new.id, new.confirmed, new.missed = missing.id, True, 0
+        self._instances[new.id], self._members[new.id] = new, members
+        moved_m = float(np.linalg.norm(new.centroid_world_m - missing.centroid_world_m))
+        self._change(
+            "moved",
+            new,
+            self._now_ns,
+            f"its place was seen empty and it was seen {moved_m:.2f} m away",
+            from_world_m=missing.centroid_world_m.copy(),
+        )
+        return True
+
+    def _arrived(self, newcomer: Instance) -> bool:
+        """Whether frames kept from before the newcomer was first seen saw through its place
+        (ARRIVED_VIEWS of them): it came there since. An object first seen where no frame had
+        looked before is new to the registry, not moved: the room may always have held it."""
+        before = [v for v in self._recent_views if v.stamp_ns < newcomer.first_seen_ns]
+        seen_through, low, high = 0, newcomer.aabb_min_world_m, newcomer.aabb_max_world_m
+        for view in before:
+            seen_through += int(place_evidence(low, high, view, self.params.visibility).through[0])
+            if seen_through >= ARRIVED_VIEWS:
+                return True
+        return False
+
+    def _gone(self, missing: Instance) -> bool:
+        """A missing object nobody saw elsewhere is removed after remove_after_s and as many misses again."""
+        missing_s = (self._now_ns - missing.missing_since_ns) / 1e9
+        if missing_s < self.params.remove_after_s or missing.missed < 2 * self.params.missing_looks:
+            return False
+        self._remove(
+            missing,
+            f"missing for {missing_s:.1f} s: not detected in the {missing.missed} frames that showed its place",
+        )
+        return True
 
     def _confirm(self, cluster: Instance) -> None:
         del self._instances[cluster.id]
@@ -284,15 +463,14 @@ class ObjectRegistry:
         cluster.id, cluster.confirmed = self._next_id, True
         self._next_id += 1
         self._instances[cluster.id], self._members[cluster.id] = cluster, members
-        log.debug(
-            "object %d (%s) confirmed: %d views, support %.2f",
-            cluster.id,
-            cluster.label,
-            cluster.views,
-            cluster.support,
+        self._change(
+            "appeared",
+            cluster,
+            self._now_ns,
+            f"seen from {cluster.views} places, detected in {cluster.support:.0%} of {cluster.looks} frames",
         )
 
-    def _remove(self, cluster: Instance) -> None:
+    def _drop_observations(self, cluster: Instance) -> None:
         """Drops a cluster and its observations (from memory now, from the store with its next write)."""
         del self._instances[cluster.id]
         gone = {id(o) for o in self._members.pop(cluster.id)}
@@ -302,9 +480,15 @@ class ObjectRegistry:
         history.extend(kept)
         self.unsaved = [o for o in self.unsaved if id(o) not in gone]
         self.rewrite_labels.add(cluster.label)
-        reason = (
-            f"detected in {cluster.support:.0%} of the last {min(cluster.looks, self.params.support_window)} frames "
-            f"that should have shown it (needs {self.params.min_support:.0%})"
+
+    def _remove(self, cluster: Instance, reason: str | None = None) -> None:
+        """Drops a cluster for lost support (or the reason given): a candidate is rejected, a
+        confirmed object removed for the record."""
+        self._drop_observations(cluster)
+        frames = min(cluster.looks, self.params.support_window)
+        reason = reason or (
+            f"faded: detected in {cluster.support:.0%} of the last {frames} frames that should have shown it "
+            f"(needs {self.params.min_support:.0%})"
         )
         if not cluster.confirmed:
             self.rejected += 1
@@ -312,13 +496,7 @@ class ObjectRegistry:
             return
         self.faded += 1
         self.removals.append(Removal(cluster, reason, time.time_ns()))
-        log.info(
-            "object %d (%s) at %s faded and was removed: %s",
-            cluster.id,
-            cluster.label,
-            np.round(cluster.centroid_world_m, 2).tolist(),
-            reason,
-        )
+        self._change("removed", cluster, self._now_ns, reason)
 
     def _recluster_labels(self, labels: list[str]) -> bool:
         changed = False
@@ -330,15 +508,33 @@ class ObjectRegistry:
         return changed
 
     def _recluster(self, label: str) -> bool:
-        """Re-clusters one label; True when its confirmed objects changed (moved, grew, went)."""
-        history = list(self._history[label])
+        """Re-clusters one label; True when its confirmed objects changed (moved, grew, went).
+
+        An object whose place frames are showing without it (a miss streak, or missing) is held
+        as it is: what is seen since, elsewhere, is never clustered into it (a chair moved 1 m
+        would otherwise join its old place as a cut piece), but may be it, moved (_moved)."""
+        previous = [i for i in self._instances.values() if i.label == label]
+        held = [p for p in previous if p.confirmed and p.missed > 0]
+        for p in held:  # with what was seen of it before its streak and not clustered yet
+            members = self._members.setdefault(p.id, [])
+            known = {id(o) for o in members}
+            low, high = p.aabb_min_world_m - self.params.eps_m, p.aabb_max_world_m + self.params.eps_m
+            members += [
+                o
+                for o in self._history[label]
+                if id(o) not in known
+                and o.stamp_ns < p.missed_since_ns
+                and np.all((o.point_world_m >= low) & (o.point_world_m <= high))
+            ]
+        held_members = {id(o) for p in held for o in self._members.get(p.id, ())}
+        previous = [p for p in previous if p not in held]
+        history = [o for o in self._history[label] if id(o) not in held_members]
         points = np.array([o.point_world_m for o in history]).reshape(-1, 3)
         labels = cluster_points(points, eps_m=self.params.eps_m, min_samples=self.params.min_samples)
         groups = [[history[i] for i in np.flatnonzero(labels == c)] for c in sorted(set(labels.tolist()) - {-1})]
         parts = [part for group in groups for part in split_co_visible(group, min_members=self.params.min_samples)]
         groups = join_cut_pieces(merge_overlapping(parts), gap_m=self.params.eps_m)
         clusters = [self._instance_of(label, members) for members in groups]
-        previous = [i for i in self._instances.values() if i.label == label]
         for instance in previous:
             del self._instances[instance.id]
             self._members.pop(instance.id, None)
@@ -346,8 +542,7 @@ class ObjectRegistry:
         for cluster, members, instance_id in zip(clusters, groups, self._match_ids(clusters, previous)):
             cluster.id = instance_id
             if instance_id in by_id:  # a cluster goes on with the evidence weighed for it
-                before = by_id[instance_id]
-                cluster.looks, cluster.support, cluster.confirmed = before.looks, before.support, before.confirmed
+                cluster.carry_evidence(by_id[instance_id])
             else:
                 self._weigh_past(cluster, members)
             self._instances[instance_id], self._members[instance_id] = cluster, members

@@ -9,6 +9,7 @@ from services.lifter.visibility import VisibilityParams
 
 Positive = Annotated[float, Field(gt=0)]
 Count = Annotated[int, Field(ge=1)]
+NonNegative = Annotated[float, Field(ge=0)]
 
 
 class RegistryParams(BaseModel):
@@ -29,6 +30,10 @@ class RegistryParams(BaseModel):
     min_looks: Annotated[int, Field(ge=0)] = Field(4, description="frames that should have shown it, to be judged")
     min_support: Annotated[float, Field(ge=0, le=1)] = Field(0.4, description="its detection ratio over those frames")
     support_window: Count = Field(50, description="the support follows the last this many looks")
+    missing_looks: Count = Field(8, description="frames in a row showing an object's place without it: missing ...")
+    missing_after_s: NonNegative = Field(1.0, description="... over at least this long")
+    empty_looks: Count = Field(3, description="... or this many of them whose fused depth passes through its place")
+    remove_after_s: NonNegative = Field(5.0, description="missing this long (and missed as often again): removed")
     recent_views: Count = Field(300, description="past frames kept (downsampled) to weigh a new cluster at once")
     recent_view_width_px: Count = 80
     visibility: VisibilityParams = VisibilityParams()

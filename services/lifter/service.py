@@ -1,5 +1,10 @@
 """Lifter bus wiring: detections + fused depth in; the object registry out (published on
-change, and answered on query with an optional `label` filter: `.../objects?label=tv`)."""
+change, and answered on query with an optional `label` filter: `.../objects?label=tv`), each of
+its changes (keys.object_changes) and one object's record of them (`objects/history?id=3`).
+
+People are never lifted, and the fused depth under a person's mask (or box) is blanked before the frame is
+weighed: the map holds the room behind them (the mapper keeps people out of it), but the image
+shows the person, so what stands behind one is neither detected nor missed there."""
 
 import logging
 import sqlite3
@@ -11,9 +16,10 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_publisher, declare_status, subscribe
 from liftnav.masks import full_mask
-from liftnav.messages import Detections, EvidenceRules, FusedDepth, ObjectList
+from liftnav.messages import Detections, EvidenceRules, FusedDepth, ObjectChange, ObjectHistory, ObjectList
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
+from services.lifter.changes import ChangeLog
 from services.lifter.evidence import describe, registry_params_for
 from services.lifter.frame_join import FrameJoiner
 from services.lifter.lifting import CameraView, lift_detections
@@ -35,12 +41,16 @@ class LifterService:
         self.store = None
         self.registry_files_set_aside = 0
         self.registry_writes = WriteHealth("object registry", settings.registry_path)
+        self.changes = ChangeLog()
+        self._unsaved_changes: list[ObjectChange] = []
         if settings.registry_path is not None:
             self._open_store()
         self.joiner = FrameJoiner(settings.max_pending_frames)
         self._count_instances()
         self.counters = BusCounters()
         self.detections_not_lifted = 0  # too few inner mask pixels with fused depth (lifting.lift_pixels)
+        self.people_not_lifted = 0  # detections of people_labels: never objects of the registry
+        self.frames_joined = 0  # frames whose detections and fused depth were weighed together
         self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16})
 
     def run(self, stop) -> None:
@@ -61,10 +71,13 @@ class LifterService:
                 self.counters,
             ),
             self.session.declare_queryable(keys.objects(robot), lambda q: self.inbox.put("query", q)),
+            self.session.declare_queryable(keys.object_history(robot), lambda q: self.inbox.put("query", q)),
         ]
         self._objects_pub = declare_publisher(self.session, keys.objects(robot))
+        self._changes_pub = declare_publisher(self.session, keys.object_changes(robot))
         declared += [
             self._objects_pub,
+            self._changes_pub,
             declare_status(self.session, "lifter", self.status),
             declare_presence(self.session, "lifter"),
         ]
@@ -93,8 +106,11 @@ class LifterService:
             "instances": self._instance_count,
             "candidates": self._candidate_count,
             "objects_faded": self.registry.faded,
+            "object_changes": len(self.changes),
             "candidates_rejected": self.registry.rejected,
             "detections_not_lifted": self.detections_not_lifted,
+            "people_not_lifted": self.people_not_lifted,
+            "frames_joined": self.frames_joined,
             "registry_version": self.registry.version,
             "stale_frames": self.joiner.stale,
             "persistent": self.settings.registry_path is not None,
@@ -129,10 +145,19 @@ class LifterService:
     def _lift(self, detections: Detections, depth: FusedDepth) -> None:
         key = keys.detections(detections.robot_id)
         self._follow_evidence(detections)
+        people = [d for d in detections.detections if d.label in self.settings.people_labels]
+        if people:  # never lifted
+            self.people_not_lifted += len(people)
+            kept = [d for d in detections.detections if d.label not in self.settings.people_labels]
+            detections = detections.model_copy(update={"detections": kept})
         try:
             depth_m = depth.depth_m.to_array()
             if depth_m.shape != (detections.height_px, detections.width_px):
                 raise ValueError(f"fused depth {depth_m.shape} does not match the detections' image")
+            if people:  # their pixels (their masks, or boxes) say nothing of what stands behind
+                depth_m = depth_m.copy()
+                for person in people:
+                    depth_m[full_mask(person.mask, person.box_xyxy_px, detections.width_px, detections.height_px)] = 0
             masks = [
                 full_mask(d.mask, d.box_xyxy_px, detections.width_px, detections.height_px)
                 for d in detections.detections
@@ -157,7 +182,9 @@ class LifterService:
                 len(detections.detections),
                 self.settings.min_pixels,
             )
-        if self.registry.add(observations, view):
+        changed = self.registry.add(observations, view)
+        self.frames_joined += 1
+        if changed:
             self._publish_registry()
 
     def _object_list(self, query: ObjectQuery | None = None) -> ObjectList:
@@ -165,19 +192,39 @@ class LifterService:
         return ObjectList(robot_id=self.settings.robot_id, version=self.registry.version, objects=objects)
 
     def _on_query(self, query: zenoh.Query) -> None:
+        robot = self.settings.robot_id
         try:
-            selection = ObjectQuery.parse(query.parameters.get)
+            if str(query.key_expr) == keys.object_history(robot):
+                reply = self._history(query.parameters.get("id"))
+            else:
+                reply = self._object_list(ObjectQuery.parse(query.parameters.get))
         except ValueError as exc:
             query.reply_err(str(exc).encode())
         else:
-            query.reply(keys.objects(self.settings.robot_id), self._object_list(selection).encode())
+            query.reply(query.key_expr, reply.encode())
         query.drop()
+
+    def _history(self, object_id: str | None) -> ObjectHistory:
+        """One object's changes; ValueError with a sentence for an id not given, not a number, or
+        one this registry never held."""
+        if object_id is None or not object_id.isdigit():
+            raise ValueError(f"id={object_id!r}: give the object's id, a whole number (objects/history?id=3)")
+        changes = self.changes.of(int(object_id))
+        if changes is None:
+            held = ", ".join(str(i.id) for i in self.registry.instances()) or "none yet"
+            raise ValueError(f"robot {self.settings.robot_id!r} never held object {object_id}; its objects: {held}")
+        return ObjectHistory(robot_id=self.settings.robot_id, object_id=int(object_id), changes=changes)
 
     def _publish_registry(self) -> None:
         self._count_instances()
+        changes = [c.message(self.settings.robot_id) for c in self.registry.new_changes]
+        self.registry.new_changes.clear()
         if self.settings.registry_path is not None:
-            self._save_registry()  # committed before anyone hears of it, when the disk allows
+            self._save_registry(changes)  # committed before anyone hears of it, when the disk allows
         self._objects_pub.put(self._object_list().encode())
+        for change in changes:
+            self.changes.add(change)
+            self._changes_pub.put(change.encode())
 
     def _count_instances(self) -> None:
         """What status() reports from the bus thread."""
@@ -200,16 +247,21 @@ class LifterService:
             log.info("registry of %d instances read from %s, which cannot be written yet", count, path)
             return
         self.registry_files_set_aside += int(moved is not None)
-        log.info("registry of %d instances loaded from %s", count, path)
+        for change in self.store.changes():
+            self.changes.add(change)
+        log.info("registry of %d instances (%d changes on record) loaded from %s", count, len(self.changes), path)
 
-    def _save_registry(self) -> None:
+    def _save_registry(self, changes: list[ObjectChange]) -> None:
         """A failing write (read-only file, disk full) is an error in the status, not a crash: the
-        registry goes on in memory and its unsaved observations are written with the next change."""
+        registry goes on in memory and its unsaved observations and changes are written with the
+        next change."""
+        self._unsaved_changes += changes
         try:
             if self.store is None:  # it could not be opened: the registry in memory is the newer
                 self.store = RegistryStore(self.settings.registry_path)
-            self.store.save(self.registry)
+            self.store.save(self.registry, self._unsaved_changes)
         except (sqlite3.Error, OSError) as exc:
             self.registry_writes.failed(exc)
             return
+        self._unsaved_changes = []
         self.registry_writes.succeeded()

@@ -18,4 +18,9 @@ class LifterSettings(BaseSettings):
     zenoh: ZenohSettings = ZenohSettings()
     registry: RegistryParams = Field(default_factory=RegistryParams, description="the registry's rules")
     min_pixels: Annotated[int, Field(ge=1)] = 10
+    people_labels: list[str] = Field(
+        ["person"],
+        description="classes that move on their own, never lifted: the mapper keeps them out of the map, so "
+        "the fused depth under their boxes is what is behind them (MAPPER_PEOPLE_LABELS)",
+    )
     max_pending_frames: Annotated[int, Field(ge=1)] = 32

@@ -1,6 +1,7 @@
 """The object registry on disk (SQLite, WAL): objects and candidates as last committed with the
 evidence weighed for them, the observation history clustering goes on from, the id counters and
-the record of objects removed for lost support. Every change is one transaction, so a lifter
+the record of objects removed for lost support, and every object's changes (changes.py). Every
+write is one transaction, so a lifter
 killed at any moment restarts with every instance it had committed. A file written before the
 evidence columns existed is given them (its objects stay confirmed)."""
 
@@ -10,7 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from liftnav.messages import MessageError, ObjectChange
 from liftnav.state_files import load_or_set_aside
+from services.lifter.changes import KEPT_PER_OBJECT
 from services.lifter.lifting import Observation
 from services.lifter.registry import Instance, ObjectRegistry
 
@@ -30,6 +33,8 @@ CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value INTEGER NOT NULL);
 CREATE TABLE IF NOT EXISTS removals (
     id INTEGER NOT NULL, label TEXT NOT NULL, centroid TEXT NOT NULL, observations INTEGER NOT NULL,
     reason TEXT NOT NULL, removed_ns INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS object_changes (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT, object_id INTEGER NOT NULL, message BLOB NOT NULL);
 """
 ADDED_COLUMNS = {  # table: [(column, declaration)], added to files written before them
     "instances": [
@@ -37,6 +42,9 @@ ADDED_COLUMNS = {  # table: [(column, declaration)], added to files written befo
         ("looks", "INTEGER NOT NULL DEFAULT 0"),
         ("support", "REAL NOT NULL DEFAULT 1.0"),
         ("confirmed", "INTEGER NOT NULL DEFAULT 1"),
+        ("missed", "INTEGER NOT NULL DEFAULT 0"),
+        ("missed_since_ns", "INTEGER NOT NULL DEFAULT 0"),
+        ("missing_since_ns", "INTEGER"),
     ],
     "observations": [
         ("cam_x", "REAL"),
@@ -47,7 +55,7 @@ ADDED_COLUMNS = {  # table: [(column, declaration)], added to files written befo
 }
 INSTANCE_COLUMNS = (
     "id, label, centroid, aabb_min, aabb_max, score, observations, first_seen_ns, last_seen_ns,"
-    " views, looks, support, confirmed"
+    " views, looks, support, confirmed, missed, missed_since_ns, missing_since_ns"
 )
 OBSERVATION_COLUMNS = (
     "label, score, x, y, z, min_x, min_y, min_z, max_x, max_y, max_z, stamp_ns, cam_x, cam_y, cam_z, cut_by_frame"
@@ -102,9 +110,10 @@ class RegistryStore:
     def close(self) -> None:
         self._db.close()
 
-    def save(self, registry: ObjectRegistry) -> None:
+    def save(self, registry: ObjectRegistry, changes: list[ObjectChange] = ()) -> None:
         """Writes the registry's objects and candidates, its unsaved observations (the whole history
-        of a label that lost observations), its removals and counters in one transaction."""
+        of a label that lost observations), its removals, the changes given and its counters in one
+        transaction."""
         rewritten = sorted(registry.rewrite_labels)
         observations = [o for o in registry.unsaved if o.label not in registry.rewrite_labels]
         observations += [o for label in rewritten for o in registry.history(label)]
@@ -117,7 +126,7 @@ class RegistryStore:
             )
             self._db.execute("DELETE FROM instances")
             self._db.executemany(
-                f"INSERT INTO instances ({INSTANCE_COLUMNS}) VALUES ({', '.join('?' * 13)})",
+                f"INSERT INTO instances ({INSTANCE_COLUMNS}) VALUES ({', '.join('?' * 16)})",
                 [
                     (
                         i.id,
@@ -133,6 +142,9 @@ class RegistryStore:
                         i.looks,
                         i.support,
                         int(i.confirmed),
+                        i.missed,
+                        i.missed_since_ns,
+                        i.missing_since_ns,
                     )
                     for i in registry.clusters()
                 ],
@@ -152,6 +164,10 @@ class RegistryStore:
                 ],
             )
             self._db.executemany(
+                "INSERT INTO object_changes (object_id, message) VALUES (?, ?)",
+                [(c.object_id, c.encode()) for c in changes],
+            )
+            self._db.executemany(
                 "INSERT OR REPLACE INTO meta VALUES (?, ?)",
                 [
                     ("next_id", registry.next_id),
@@ -167,6 +183,23 @@ class RegistryStore:
         """The objects removed for lost support, oldest first: (id, label, centroid, reason)."""
         return self._db.execute("SELECT id, label, centroid, reason FROM removals ORDER BY rowid").fetchall()
 
+    def changes(self) -> list[ObjectChange]:
+        """Every object's changes, oldest first (the newest KEPT_PER_OBJECT of each); a row that does
+        not decode (written by another version) is logged and skipped."""
+        rows = self._db.execute(
+            "SELECT message FROM (SELECT message, seq,"
+            " ROW_NUMBER() OVER (PARTITION BY object_id ORDER BY seq DESC) AS newest FROM object_changes)"
+            " WHERE newest <= ? ORDER BY seq",
+            (KEPT_PER_OBJECT,),
+        ).fetchall()
+        changes = []
+        for (message,) in rows:
+            try:
+                changes.append(ObjectChange.decode(message))
+            except MessageError as exc:
+                log.warning("a stored object change was skipped: %s", exc)
+        return changes
+
     def load_into(self, registry: ObjectRegistry) -> int:
         """Restores the stored registry (the newest max_points_per_label observations of each label);
         returns how many instances it held."""
@@ -179,6 +212,12 @@ class RegistryStore:
                 " SELECT seq, ROW_NUMBER() OVER (PARTITION BY label ORDER BY seq DESC) AS newest"
                 " FROM observations) WHERE newest > ?)",
                 (keep,),
+            )
+            self._db.execute(
+                "DELETE FROM object_changes WHERE seq IN (SELECT seq FROM ("
+                " SELECT seq, ROW_NUMBER() OVER (PARTITION BY object_id ORDER BY seq DESC) AS newest"
+                " FROM object_changes) WHERE newest > ?)",
+                (KEPT_PER_OBJECT,),
             )
         return count
 
@@ -231,6 +270,9 @@ def _read_into(db: sqlite3.Connection, registry: ObjectRegistry) -> int:
             looks=row[10],
             support=row[11],
             confirmed=bool(row[12]),
+            missed=row[13],
+            missed_since_ns=row[14],
+            missing_since_ns=row[15],
         )
         for row in db.execute(f"SELECT {_readable(db, 'instances', INSTANCE_COLUMNS)} FROM instances ORDER BY id")
     ]

@@ -7,20 +7,9 @@ run on another (see services/mapper/service.py)."""
 import numpy as np
 
 from services.mapper.body_space import BodyParams, BodyTrail
-from services.mapper.free_space import free_cells
+from services.mapper.free_space import free_cells, free_points
 from services.mapper.occupancy import PlanningGrid
-from services.mapper.tsdf import TsdfMap, TsdfParams
-
-
-def unique_block_keys(keys: np.ndarray) -> np.ndarray:
-    """Distinct rows of (N, 3) int block keys; 1-D on packed int64s, ~10x faster than unique(axis=0)."""
-    offset = np.int64(1 << 20)  # keys within +-2^20 blocks (+-200 km at 0.2 m) on each axis
-    packed = ((keys[:, 0] + offset) << 42) | ((keys[:, 1] + offset) << 21) | (keys[:, 2] + offset)
-    packed = np.unique(packed.astype(np.int64))
-    mask = np.int64((1 << 21) - 1)
-    return np.stack(
-        [(packed >> 42) - offset, ((packed >> 21) & mask) - offset, (packed & mask) - offset], axis=1
-    ).astype(np.int32)
+from services.mapper.tsdf import TsdfMap, TsdfParams, unique_rows
 
 
 class Mapper:
@@ -32,6 +21,7 @@ class Mapper:
         bounds_min_m,
         bounds_max_m,
         carve_rays_per_row: int = 80,
+        clear_rays_per_row: int = 40,
         unknown_is_occupied: bool = True,
         max_distance_m: float = 1.0,
         body: BodyParams | None = None,
@@ -46,7 +36,8 @@ class Mapper:
             unknown_is_occupied=unknown_is_occupied,
             max_distance_m=max_distance_m,
         )
-        self.carve_rays_per_row = carve_rays_per_row
+        self.carve_rays_per_row, self.clear_rays_per_row = carve_rays_per_row, clear_rays_per_row
+        self._clear_passes = 0
         self.body_trail = BodyTrail(body or BodyParams())
         self.frames_integrated = 0
         self.last_block_keys = np.zeros((0, 3), np.int32)
@@ -88,6 +79,44 @@ class Mapper:
             )
         )
 
+    def seen_through_candidates(
+        self, depth: np.ndarray, depth_scale_per_m: float, camera_matrix: np.ndarray, world_from_camera: np.ndarray
+    ) -> np.ndarray:
+        """Where a frame's rays crossed cells the planning grid holds occupied (planning grid only:
+        the grid's thread may ask), sampled up to the band behind each ray's surface and one voxel
+        more; for clear_seen_through to look at in the TSDF."""
+        voxel = self.tsdf.params.voxel_size_m
+        band_m = self.tsdf.params.trunc_voxel_multiplier * voxel
+        depth_m = np.minimum(depth.astype(np.float32) / np.float32(depth_scale_per_m), self.tsdf.params.depth_max_m)
+        stride_px = max(1, depth.shape[1] // self.clear_rays_per_row)
+        self._clear_passes += 1  # each pass casts between the last ones' rays (the R2 sequence)
+        offset_px = tuple(int((self._clear_passes * a) % 1.0 * stride_px) for a in (0.7548776662, 0.5698402910))
+        points = free_points(depth_m, camera_matrix, world_from_camera, stride_px=stride_px, step_m=1.5 * voxel,
+                             stop_short_m=band_m + 2 * voxel, offset_px=offset_px)  # fmt: skip
+        cells, inside = self.grid.cell_index(points)  # only where the map holds something
+        cells, points = cells[inside], points[inside]
+        return points[self.grid.tsdf_occupied[cells[:, 0], cells[:, 1], cells[:, 2]]]
+
+    def clear_seen_through(self, candidates: np.ndarray, camera_world_m: np.ndarray) -> int:
+        """Clears from the TSDF what rays from camera_world_m saw through at the candidates (what
+        stood there has gone: a person whose pixels were fused, a chair moved;
+        tsdf.clear_seen_through); the planning grid follows on the next update. Returns the voxels
+        cleared."""
+        keys, cleared = self.tsdf.clear_seen_through(candidates, camera_world_m,
+                                                     behind_m=self.tsdf.params.voxel_size_m / 2,
+                                                     in_occupied_cells=True)  # fmt: skip
+        if len(keys):
+            self._dirty_blocks.append(keys)
+        return cleared
+
+    def clear_phantom(self, points_world: np.ndarray, camera_world_m: np.ndarray) -> int:
+        """Unfuses what depth points seen from camera_world_m added (a person found only in a later
+        frame, people.py); the planning grid follows on the next update. Returns the voxels cleared."""
+        keys, cleared = self.tsdf.clear_band(points_world, camera_world_m)
+        if len(keys):
+            self._dirty_blocks.append(keys)
+        return cleared
+
     def clear_body(self, world_from_camera: np.ndarray) -> None:
         """Marks the robot's body volume at this camera pose, and the trail since the last one, free
         (planning grid only; body_space.py says what that assumes)."""
@@ -99,7 +128,7 @@ class Mapper:
 
     def take_dirty_blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The voxels (copies) of the blocks fused since the last call, for grid.update_blocks."""
-        keys = unique_block_keys(np.concatenate(self._dirty_blocks)) if self._dirty_blocks else np.zeros((0, 3), int)
+        keys = unique_rows(np.concatenate(self._dirty_blocks)) if self._dirty_blocks else np.zeros((0, 3), int)
         self._dirty_blocks.clear()
         return self.tsdf.block_voxels(keys)
 

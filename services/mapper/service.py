@@ -23,7 +23,18 @@ from liftnav.bus import (
     subscribe,
 )
 from liftnav.images import decode_frame_images, encode_png
-from liftnav.messages import STORAGE_ERROR, ArrayBlob, FusedDepth, MapSlices, MapView, RGBDFrame, SplatRenderRequest
+from liftnav.messages import (
+    STORAGE_ERROR,
+    ArrayBlob,
+    Detections,
+    FusedDepth,
+    MapSlices,
+    MapView,
+    PeopleSeen,
+    PersonSeen,
+    RGBDFrame,
+    SplatRenderRequest,
+)
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
 from services.mapper import occupancy, raycast
@@ -32,6 +43,7 @@ from services.mapper.devices import open_device
 from services.mapper.frames import PreparedFrame, RecentFrame
 from services.mapper.grid_worker import GridWorker
 from services.mapper.mapping import Mapper
+from services.mapper.people import FrameGeometry, PeopleMask
 from services.mapper.settings import MapperSettings
 from services.mapper.slices import Box, PatchTracker, map_slices_message
 from services.mapper.snapshot import load_snapshot, save_snapshot
@@ -52,6 +64,7 @@ class MapperService:
             bounds_min_m=settings.bounds_min_m,
             bounds_max_m=settings.bounds_max_m,
             carve_rays_per_row=settings.carve_rays_per_row,
+            clear_rays_per_row=settings.clear_rays_per_row,
             unknown_is_occupied=settings.unknown_is_occupied,
             max_distance_m=settings.max_distance_m,
             body=BodyParams(
@@ -77,15 +90,20 @@ class MapperService:
         self.map_version = self.versions.current
         self.counters = BusCounters()
         self.timer = StageTimer()
-        self.inbox = Inbox({"frame": settings.frame_queue, "slices": 16, "depth": 16, "snapshot": 4, "view": 4})
+        self.inbox = Inbox({"frame": settings.frame_queue, "detections": 64, "slices": 16, "depth": 16, "snapshot": 4,
+                            "view": 4})  # fmt: skip
+        self.people = PeopleMask(settings.people_params(), settings.robot_id)
         self.patches = PatchTracker()
         self.recent: collections.OrderedDict[int, RecentFrame] = collections.OrderedDict()
         self.bytes_published = 0
         self._last_carve_ns = -(10**18)
+        self.voxels_cleared = 0  # seen through: what stood there has gone (Mapper.clear_seen_through)
+        self._seen_through: collections.deque = collections.deque()  # (candidates, camera) from the grid's thread
         self.grid_worker = GridWorker(self.timer)
         self.newest_frame_stamp_ns = 0  # of the last frame integrated (its body job queued)
         self.grid_frames_through_ns = 0  # of the newest frame the planning grid holds
-        self._slices_pub = self._depth_pub = None
+        self._slices_pub = self._depth_pub = self._people_pub = None
+        self._people_said = False  # the last PeopleSeen held someone
 
     def run(self, stop) -> None:
         robot = self.settings.robot_id
@@ -102,8 +120,11 @@ class MapperService:
             ),
             declare_status(self.session, "mapper", self.status),
         ]
+        if self.people.enabled:  # the detector's boxes say which pixels are people's (people.py)
+            on_detections = lambda _key, detections: self.inbox.put("detections", detections)  # noqa: E731
+            declared.append(subscribe(self.session, keys.detections(robot), Detections, on_detections, self.counters))
         self.declare_publishers()
-        declared += [self._slices_pub, self._depth_pub, declare_presence(self.session, "mapper")]
+        declared += [self._slices_pub, self._depth_pub, self._people_pub, declare_presence(self.session, "mapper")]
         log.info(
             "mapper for %s ready (voxel %.3f m, planning cell %.3f m, device %s, map version %d)",
             robot,
@@ -113,7 +134,8 @@ class MapperService:
             self.map_version,
         )
         handlers = {
-            "frame": self.handle_frame,
+            "frame": self.offer_frame,
+            "detections": lambda d: self._fuse(self.people.offer_detections(d)),
             "slices": self._answer_slices,
             "depth": self._answer_depth,
             "snapshot": self._answer_snapshot,
@@ -125,6 +147,8 @@ class MapperService:
                 item = self.inbox.get(timeout_s=0.05)
                 if item is not None and not handle_safely(handlers[item[0]], item[1], what=f"a {item[0]} item"):
                     self.counters.count("dropped", f"{keys.PREFIX}/{self.settings.robot_id}/{item[0]}")
+                self._fuse(self.people.due())
+                self.apply_clears()
                 now = time.monotonic()
                 if now >= next_publish:
                     next_publish = now + 1.0 / self.settings.publish_rate_hz
@@ -137,6 +161,7 @@ class MapperService:
                     next_snapshot = now
                     self.save_snapshot()
         finally:
+            self._fuse(self.people.flush())
             if self.settings.snapshot_dir is not None and self.mapper.frames_integrated:
                 self.save_snapshot()
             self.close()
@@ -149,6 +174,7 @@ class MapperService:
     def declare_publishers(self) -> None:
         self._slices_pub = declare_publisher(self.session, keys.map_slices(self.settings.robot_id))
         self._depth_pub = declare_publisher(self.session, keys.fused_depth(self.settings.robot_id))
+        self._people_pub = declare_publisher(self.session, keys.people(self.settings.robot_id))
 
     def status(self) -> dict:
         return {
@@ -159,6 +185,8 @@ class MapperService:
             "map_version": self.map_version,
             "frames_integrated": self.mapper.frames_integrated,
             "frames_coalesced": self.inbox.dropped["frame"],
+            "people": {"labels": list(self.people.params.labels), **self.people.counts.as_dict()},
+            "voxels_cleared": self.voxels_cleared,
             "active_blocks": self.mapper.tsdf.active_block_count(),
             "block_capacity": self.mapper.tsdf.capacity_blocks(),
             "bounds_m": [list(self.settings.bounds_min_m), list(self.settings.bounds_max_m)],
@@ -193,8 +221,52 @@ class MapperService:
         if prepared is not None:
             self.inbox.put("frame", prepared)
 
-    def handle_frame(self, prepared: PreparedFrame) -> None:
+    def offer_frame(self, prepared: PreparedFrame) -> None:
+        """A frame in: fused once its detections say where people are (people.py), or at once."""
+        frame = prepared.frame
+        geometry = FrameGeometry(prepared.depth, frame.depth_scale_per_m, frame.intrinsics.matrix(),
+                                 np.asarray(frame.world_from_camera))  # fmt: skip
+        self._fuse(self.people.offer_frame(frame.frame_id, frame.stamp_ns, geometry, prepared))
+
+    def _find_seen_through(self, depth, depth_scale_per_m, camera_matrix, world_from_camera) -> None:
+        candidates = self.mapper.seen_through_candidates(depth, depth_scale_per_m, camera_matrix, world_from_camera)
+        if len(candidates):
+            self._seen_through.append((candidates, world_from_camera[:3, 3]))  # a deque: no lock needed
+
+    def apply_clears(self) -> None:
+        """Clears from the TSDF what the grid's thread found seen through (the TSDF's thread's part)."""
+        while self._seen_through:
+            candidates, camera_world_m = self._seen_through.popleft()
+            with self.timer.stage("clear"):
+                self.voxels_cleared += self.mapper.clear_seen_through(candidates, camera_world_m)
+
+    def _fuse(self, ready) -> None:
+        for prepared, person_pixels in ready:
+            handle_safely(lambda item: self.handle_frame(*item), (prepared, person_pixels), what="a frame")
+        for camera_world_m, points in self.people.take_phantoms():  # people fused before they were found
+            with self.timer.stage("clear"):
+                cleared = self.mapper.clear_phantom(points, camera_world_m)
+            self.voxels_cleared += cleared
+            log.debug("a person fused before they were found: %d points, %d voxels unfused", len(points), cleared)
+        if ready and self._people_pub is not None:
+            self._publish_people(max(prepared.frame.stamp_ns for prepared, _ in ready))
+
+    def _publish_people(self, stamp_ns: int) -> None:
+        """The people seen about the newest frame fused, for the planner; once more when none is."""
+        seen = self.people.seen_at(stamp_ns)
+        if not seen and not self._people_said:
+            return
+        people = [PersonSeen(centre_world_m=tuple(p.centre_at(stamp_ns).tolist()), radius_m=p.radius_m,
+                             z_range_m=p.z_range_m, stamp_ns=p.stamp_ns) for p in seen]  # fmt: skip
+        message = PeopleSeen(robot_id=self.settings.robot_id, stamp_ns=stamp_ns, people=people)
+        self._put(self._people_pub, message.encode())
+        self._people_said = bool(seen)
+
+    def handle_frame(self, prepared: PreparedFrame, person_pixels: np.ndarray | None = None) -> None:
+        """Fuses a frame, without the pixels of the people in it (a mask, or None)."""
         frame, depth, color = prepared.frame, prepared.depth, prepared.color
+        if person_pixels is not None:
+            depth = np.where(person_pixels, 0, depth).astype(depth.dtype)
         camera_matrix = frame.intrinsics.matrix()
         world_from_camera = np.asarray(frame.world_from_camera)
         with self.timer.stage("integrate"):
@@ -205,6 +277,9 @@ class MapperService:
         self.newest_frame_stamp_ns = max(self.newest_frame_stamp_ns, frame.stamp_ns)
         if frame.stamp_ns - self._last_carve_ns >= 1e9 / self.settings.carve_rate_hz:
             self._last_carve_ns = frame.stamp_ns
+            if self.settings.clear_seen_through:  # where to look, on the grid's thread; the TSDF's part on this one
+                self.grid_worker.submit("clear_rays", self._find_seen_through, depth, frame.depth_scale_per_m,
+                                        camera_matrix, world_from_camera)  # fmt: skip
             self.grid_worker.submit(
                 "carve", self.mapper.carve, depth, frame.depth_scale_per_m, camera_matrix, world_from_camera
             )

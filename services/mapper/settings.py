@@ -41,11 +41,28 @@ class MapperSettings(BaseSettings):
     )
     body_trail_max_step_m: Annotated[float, Field(ge=0)] = 0.5  # a longer step between poses is a jump, not travel
     carve_rate_hz: Positive = 3.0  # by frame stamps: every 10th frame at 30 frames/s
+    clear_seen_through: bool = Field(
+        True, description="clear what rays see through (a person fused, a chair moved) from the TSDF, at carve_rate_hz"
+    )
+    clear_rays_per_row: Annotated[int, Field(ge=8)] = 40
     publish_rate_hz: Positive = 2.0
     fused_depth_every_n: Annotated[int, Field(ge=1)] = 1
     fused_depth_stride_px: Annotated[int, Field(ge=1, le=8)] = 2  # a ray per 2 x 2 pixels: 55 -> 25 ms at 640 x 480
     frame_queue: Annotated[int, Field(ge=1)] = 4
     recent_frames: Annotated[int, Field(ge=1)] = 64
+    people_labels: list[str] = Field(
+        ["person"], description="detected classes kept out of the map (people.py); empty: every pixel is fused"
+    )
+    people_wait_ms: Annotated[float, Field(ge=0, le=5000)] = Field(
+        1000.0, description="how long a frame waits for its detections before it is fused"
+    )
+    people_carry_ms: Annotated[float, Field(ge=0, le=5000)] = Field(
+        300.0, description="a person detected this close in time is masked out of a frame too"
+    )
+    people_lookahead_ms: Annotated[float, Field(ge=0, le=5000)] = Field(
+        200.0, description="with people about, a frame waits this long for the next frame's detections"
+    )
+    people_depth_gate_m: Positive = 0.6
     snapshot_dir: Path | None = Field(None, description="where snapshots go; none: no snapshots")
     snapshot_interval_s: Annotated[float, Field(ge=0)] = 60.0
 
@@ -61,6 +78,18 @@ class MapperSettings(BaseSettings):
 
     def robot_description(self) -> RobotDescription:
         return self.robot.description_for(self.robot_id)
+
+    def people_params(self):
+        """How people are kept out of the map, among these settings."""
+        from services.mapper.people import PeopleParams
+
+        return PeopleParams(
+            labels=tuple(self.people_labels),
+            wait_s=self.people_wait_ms / 1000,
+            carry_s=self.people_carry_ms / 1000,
+            lookahead_s=self.people_lookahead_ms / 1000,
+            depth_gate_m=self.people_depth_gate_m,
+        )  # the margins and a person's speed: people.py's
 
     def tsdf_params(self):
         """The TSDF's parameters among these settings."""

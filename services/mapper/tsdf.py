@@ -17,6 +17,25 @@ from liftnav.geometry import invert_rigid
 from services.mapper import raycast
 
 log = logging.getLogger(__name__)
+_NEIGHBOURS = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+_ROW_OFFSET = np.int64(1 << 20)  # rows of ints within +-2^20 on each axis (+-200 km of 0.2 m blocks, 20 km of voxels)
+_ROW_MASK = np.int64((1 << 21) - 1)
+
+
+def pack_rows(rows: np.ndarray) -> np.ndarray:
+    """(N, 3) ints as (N,) int64s, one per row: a 1-D unique is ~10x faster than unique(axis=0)."""
+    rows = np.asarray(rows, np.int64) + _ROW_OFFSET
+    return (rows[:, 0] << 42) | (rows[:, 1] << 21) | rows[:, 2]
+
+
+def unpack_rows(packed: np.ndarray) -> np.ndarray:
+    return np.stack([(packed >> 42) - _ROW_OFFSET, ((packed >> 21) & _ROW_MASK) - _ROW_OFFSET,
+                     (packed & _ROW_MASK) - _ROW_OFFSET], axis=1)  # fmt: skip
+
+
+def unique_rows(rows: np.ndarray) -> np.ndarray:
+    """Distinct rows of (N, 3) int block keys (or voxel indices), int32, sorted as unique(axis=0) sorts them."""
+    return unpack_rows(np.unique(pack_rows(rows))).astype(np.int32)
 
 
 @dataclass(frozen=True)
@@ -200,6 +219,91 @@ class TsdfMap:
         tsdf = self._grid.attribute("tsdf").cpu().numpy()[buf, ..., 0] * trunc_m
         weight = self._grid.attribute("weight").cpu().numpy()[buf, ..., 0]
         return keys, tsdf, weight
+
+    def clear_seen_through(
+        self, points_world: np.ndarray, camera_world_m: np.ndarray, *, behind_m: float, in_occupied_cells: bool = False
+    ) -> tuple[np.ndarray, int]:
+        """Space seen through (points a depth ray from camera_world_m crossed on its way to a surface
+        farther on) that the map holds behind a fused surface, behind_m or more: what stood there
+        has gone (a person, a moved chair). Those voxels, the ray's way back from each to the
+        phantom surface in front of it, and their 26 neighbours, where they are on or behind a
+        surface, are made unobserved again; in_occupied_cells (the points lie in cells the planning
+        grid holds occupied) counts an unobserved voxel there (cleared before) as seen through too.
+        Returns the keys of the blocks changed and the voxels cleared."""
+        voxel = self.params.voxel_size_m
+        trunc_m = self.params.trunc_voxel_multiplier * voxel
+        points_world = np.asarray(points_world, np.float64)
+        rows = np.round(points_world / voxel).astype(np.int64)
+        packed, first = np.unique(pack_rows(rows), return_index=True)
+        _, buf, local, _, found = self._voxels(unpack_rows(packed))
+        points_world = points_world[first][found]
+        tsdf, weight = self._grid.attribute("tsdf"), self._grid.attribute("weight")
+        if len(buf) == 0:
+            return np.zeros((0, 3), np.int32), 0
+        at = self._index(buf, local)
+        sdf_m, observed = tsdf[at].cpu().numpy()[:, 0] * trunc_m, weight[at].cpu().numpy()[:, 0] > 0
+        # behind a fused surface; or unobserved (cleared before) in a cell the caller says holds a surface
+        behind = (observed & (sdf_m <= -behind_m)) | (~observed if in_occupied_cells else False)
+        if not np.any(behind):
+            return np.zeros((0, 3), np.int32), 0
+        seen, depth_m = points_world[behind], np.where(observed[behind], -sdf_m[behind], trunc_m)
+        towards_camera = np.asarray(camera_world_m, np.float64) - seen
+        towards_camera /= np.linalg.norm(towards_camera, axis=1, keepdims=True)
+        back_m = np.arange(0.0, trunc_m + 1.5 * voxel, voxel)  # as far as a phantom surface can be in front
+        way = seen[:, None, :] + back_m[None, :, None] * towards_camera[:, None, :]
+        way = way[back_m[None] <= depth_m[:, None] + voxel]
+        way = unique_rows(np.round(way / voxel)).astype(np.int64)
+        around = unique_rows((way[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)).astype(np.int64)
+        _, buf, local, keys, _ = self._voxels(around)
+        at = self._index(buf, local)
+        clear = (weight[at].cpu().numpy()[:, 0] > 0) & (tsdf[at].cpu().numpy()[:, 0] <= 0)
+        return self._unobserve(buf[clear], local[clear], keys[clear])
+
+    def clear_band(self, points_world: np.ndarray, camera_world_m: np.ndarray) -> tuple[np.ndarray, int]:
+        """Unfuses the surface that depth points seen from camera_world_m left: the voxels of the
+        truncation band around each point, along its ray (a person fused before they were found).
+        Returns the keys of the blocks changed and the voxels cleared."""
+        voxel = self.params.voxel_size_m
+        band_m = self.params.trunc_voxel_multiplier * voxel
+        points_world = np.asarray(points_world, np.float64)
+        along = points_world - np.asarray(camera_world_m, np.float64)
+        along /= np.linalg.norm(along, axis=1, keepdims=True)
+        offsets_m = np.arange(-band_m, band_m + 0.5 * voxel, voxel)
+        band = (points_world[:, None, :] + offsets_m[None, :, None] * along[:, None, :]).reshape(-1, 3)
+        _, buf, local, keys, _ = self._voxels(unique_rows(np.round(band / voxel)).astype(np.int64))
+        if len(buf) == 0:
+            return np.zeros((0, 3), np.int32), 0
+        seen = self._grid.attribute("weight")[self._index(buf, local)].cpu().numpy()[:, 0] > 0
+        return self._unobserve(buf[seen], local[seen], keys[seen])
+
+    def _unobserve(self, buf: np.ndarray, local: np.ndarray, keys: np.ndarray) -> tuple[np.ndarray, int]:
+        """Makes voxels unobserved (weight 0, tsdf +1): (their blocks' keys, how many)."""
+        if len(buf) == 0:
+            return np.zeros((0, 3), np.int32), 0
+        at = self._index(buf, local)
+        self._grid.attribute("weight")[at] = o3c.Tensor(np.zeros((len(buf), 1), np.float32), device=self._device)
+        self._grid.attribute("tsdf")[at] = o3c.Tensor(np.ones((len(buf), 1), np.float32), device=self._device)
+        return unique_rows(keys), len(buf)
+
+    def _voxels(self, voxel_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Of the integer voxel indices (N, 3), those inside allocated blocks: themselves, their
+        block's buffer index, their index within it ([z, y, x], Open3D's order), their block key;
+        and which of the N they are (a bool mask)."""
+        r = self.params.block_resolution
+        if len(voxel_indices) == 0:
+            none = np.zeros((0, 3), np.int64)
+            return none, np.zeros(0, np.int64), none, none, np.zeros(0, bool)
+        keys = np.floor_divide(voxel_indices, r)
+        packed, inverse = np.unique(pack_rows(keys), return_inverse=True)
+        unique_keys = unpack_rows(packed).astype(np.int32)
+        buf, found = self._grid.hashmap().find(o3c.Tensor(unique_keys, device=self._device))
+        buf, found = buf.cpu().numpy().astype(np.int64)[inverse], found.cpu().numpy()[inverse]
+        local = (voxel_indices - keys * r)[found][:, ::-1]
+        return voxel_indices[found], buf[found], local, keys[found], found
+
+    def _index(self, buf: np.ndarray, local: np.ndarray) -> tuple:
+        return tuple(o3c.Tensor(np.ascontiguousarray(a, np.int64), device=self._device)
+                     for a in (buf, local[:, 0], local[:, 1], local[:, 2]))  # fmt: skip
 
     def all_block_keys(self) -> np.ndarray:
         hashmap = self._grid.hashmap()

@@ -18,6 +18,7 @@ from liftnav.messages import (
     GoalProgress,
     MapSlices,
     ObjectList,
+    PeopleSeen,
     PlanReply,
     PlanRequest,
     RobotPose,
@@ -43,12 +44,14 @@ class NavigatorBus:
         self._heights_m: dict[str, tuple[float, int]] = {}  # per robot: the sum of its poses' z, how many
         self._registries: dict[str, ObjectList] = {}
         self._map_versions: dict[str, int] = {}
+        self._people_stamps_ns: dict[str, int] = {}  # of the newest PeopleSeen: a person about moves
         self.on_progress = lambda progress: None
         any_robot = keys.ANY_ROBOT
         self._subscribers = [
             subscribe(session, keys.pose(any_robot), RobotPose, self._on_pose, self.counters),
             subscribe(session, keys.objects(any_robot), ObjectList, self._on_objects, self.counters),
             subscribe(session, keys.map_slices(any_robot), MapSlices, self._on_slices, self.counters),
+            subscribe(session, keys.people(any_robot), PeopleSeen, self._on_people, self.counters),
             subscribe(session, keys.goal_progress(any_robot), GoalProgress, self._on_progress, self.counters),
         ]
 
@@ -74,6 +77,10 @@ class NavigatorBus:
         with self._lock:
             self._map_versions[message.robot_id] = message.map_version
 
+    def _on_people(self, _key: str, message: PeopleSeen) -> None:
+        with self._lock:
+            self._people_stamps_ns[message.robot_id] = message.stamp_ns
+
     def _on_progress(self, _key: str, message: GoalProgress) -> None:
         self.on_progress(message)
 
@@ -82,6 +89,11 @@ class NavigatorBus:
     def registry(self, robot_id: str) -> ObjectList | None:
         with self._lock:
             return self._registries.get(robot_id)
+
+    def people_stamp_ns(self, robot_id: str) -> int | None:
+        """The stamp of the newest people's list the robot's mapper published (None: none yet)."""
+        with self._lock:
+            return self._people_stamps_ns.get(robot_id)
 
     def map_version(self, robot_id: str) -> int | None:
         """The robot's newest map version published, None before its first."""

@@ -10,7 +10,8 @@ record moves along liftnav.goal_record's state machine and is saved (and publish
   to a surface, or a newer lift moved the target object by more than `target_moved_m`, the goal is
   replanned from the robot's state now (position and velocity: the planner carries on for the
   braking distance) and the record counts the replan and says why. A replan that fails brakes the
-  robot and fails the goal with the planner's reason.
+  robot and fails the goal with the planner's reason. A target the lifter reports moved (its id
+  kept, services/lifter/changes.py) is followed so; one it removed fails the goal `target_gone`.
 - **Exploration.** A goal for a class the registry does not hold is `exploring`: legs go to the
   planner's next frontier (the robot looks around at each, then reports arrived), each viewpoint
   is kept so that no later frontier is looked for from there, and as soon as the lifter holds an
@@ -80,6 +81,7 @@ class Mission:
     points_world_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # the leg flown
     passed: int = 0  # the leg's points the robot has passed
     map_version: int = -1  # the last map version checked
+    people_ns: int | None = None  # the stamp of the people's list it was checked with
     registry_version: int = -1
     last_plan_s: float = 0.0
     last_progress_s: float = 0.0
@@ -87,6 +89,7 @@ class Mission:
     explored_m3: list[float] = field(default_factory=list)  # the volume explored as each leg was planned
     needs_leg: bool = False  # exploring: at a frontier, looked around; the next leg is due
     flown: list[list[float]] = field(default_factory=list)
+    target_gone: str | None = None  # the lifter removed the target: why the goal ends
 
 
 def stalled(mission: Mission, params: MissionParams) -> str | None:
@@ -284,6 +287,9 @@ class Navigator:
         if time.monotonic() - mission.last_plan_s < self.params.min_replan_interval_s:
             return
         why = self._registry_change(mission) or self._map_change(mission)
+        if mission.target_gone is not None:
+            self._fail(goal, "target_gone", mission.target_gone)
+            return
         if why is None:
             if mission.needs_leg:
                 self._next_frontier(mission)
@@ -317,6 +323,11 @@ class Navigator:
             return None
         newer = next((o for o in registry.objects if o.id == mission.target.id), None)
         if newer is None:
+            target, robot = mission.target, mission.robot_id
+            mission.target_gone = (
+                f"the {target.label} (object {target.id}) is no longer in {robot}'s registry: the lifter "
+                f"removed it (GET /v1/robots/{robot}/objects/{target.id}/history says why)"
+            )
             return None
         moved_m = float(np.linalg.norm(np.subtract(newer.centroid_world_m, mission.target.centroid_world_m)))
         if moved_m <= self.params.target_moved_m:
@@ -327,9 +338,11 @@ class Navigator:
     def _map_change(self, mission: Mission) -> str | None:
         """Why a new map version asks for a new plan: the planner finds the trajectory ahead too
         close to a surface in it."""
-        version = self.bus.map_version(mission.robot_id)
-        if version is None or version == mission.map_version or len(mission.points_world_m) < 2:
+        version, people_ns = self.bus.map_version(mission.robot_id), self.bus.people_stamp_ns(mission.robot_id)
+        moved = people_ns != mission.people_ns  # people about moved: the planner checks with them where they are
+        if version is None or (version == mission.map_version and not moved) or len(mission.points_world_m) < 2:
             return None
+        mission.people_ns = people_ns
         position = self.bus.position_of(mission.robot_id)
         ahead = mission.points_world_m[mission.passed :]
         if position is None or len(ahead) < 2:
@@ -352,7 +365,8 @@ class Navigator:
             return None
         where = np.round(reply.closest_world_m, 2).tolist()
         return (f"the trajectory ahead comes {reply.min_clearance_m:.3f} m from a surface at {where} in map version "
-                f"{reply.map_version}, closer than the robot radius {reply.robot_radius_m} m")  # fmt: skip
+                f"{reply.map_version} (or a person seen there), closer than the robot radius "
+                f"{reply.robot_radius_m} m")  # fmt: skip
 
     def _next_frontier(self, mission: Mission) -> None:
         with self.robot_lock(mission.robot_id):

@@ -14,6 +14,7 @@ from liftnav.messages import (
     MessageError,
     ObjectInstance,
     ObjectList,
+    PeopleSeen,
     PlanReply,
     PlanRequest,
     TrajectoryCheck,
@@ -22,6 +23,7 @@ from liftnav.service_runtime import handle_safely
 from services.planner import planning
 from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
+from services.planner.people import PeopleAround, with_people
 from services.planner.profiles import profile_named
 from services.planner.replies import answer
 from services.planner.settings import PlannerSettings
@@ -45,7 +47,8 @@ class PlannerService:
         self.inbox = Inbox({"query": settings.max_queued_queries})
         self.maps = MapFollower(session, self.counters)
         self.objects: dict[str, dict[int, ObjectInstance]] = {}
-        self._grids: dict[str, tuple[int, InflatedGrid]] = {}
+        self._grids: dict[str, tuple[tuple, tuple[int, InflatedGrid]]] = {}  # robot -> (map and people, grid)
+        self.people = PeopleAround()
 
     def run(self, stop) -> None:
         if getattr(profile_named(self.params.profile), "method", None) == "adam":
@@ -58,6 +61,7 @@ class PlannerService:
             declared += [
                 subscribe(self.session, keys.map_slices(robot), MapSlices, self.maps.on_slices, self.counters),
                 subscribe(self.session, keys.objects(robot), ObjectList, self._on_objects, self.counters),
+                subscribe(self.session, keys.people(robot), PeopleSeen, self.people.on_people, self.counters),
                 self.session.declare_queryable(keys.plan(robot), self._on_query_arrival),
                 self.session.declare_queryable(keys.plan_check(robot), self._on_check),
             ]
@@ -140,24 +144,21 @@ class PlannerService:
                 mapped[1].prepare()
 
     def _mapped(self, robot_id: str) -> tuple[int, InflatedGrid] | None:
-        """(map version, its inflated grid) of the robot's current map, built once per version."""
+        """(map version, its inflated grid) of the robot's current map with the people seen about
+        it (people.py), built once per version and people's list."""
         robot_map = self.maps.get(robot_id)
         if robot_map is None:
             return None
+        seen = self.people.seen(robot_id)
+        key = (robot_map.version, None if seen is None else seen.stamp_ns)
         cached = self._grids.get(robot_id)
-        if cached is None or cached[0] != robot_map.version:
-            cached = (
-                robot_map.version,
-                InflatedGrid(
-                    robot_map.states,
-                    robot_map.distance_m,
-                    robot_map.origin_world_m,
-                    robot_map.cell_size_m,
-                    self.params_for(robot_id).grid,
-                ),
-            )
+        if cached is None or cached[0] != key:
+            planned_on = robot_map if seen is None else with_people(robot_map, seen)
+            grid = InflatedGrid(planned_on.states, planned_on.distance_m, planned_on.origin_world_m,
+                                planned_on.cell_size_m, self.params_for(robot_id).grid)  # fmt: skip
+            cached = (key, (robot_map.version, grid))
             self._grids[robot_id] = cached
-        return cached
+        return cached[1]
 
     def _on_query(self, query: zenoh.Query) -> None:
         key = str(query.key_expr)
@@ -199,9 +200,9 @@ class PlannerService:
                 query.reply_err("the request is not a valid liftnav.TrajectoryCheck/1 message")
                 return
             try:
-                reply = check_trajectory(
-                    request, self.maps.held(request.robot_id), self.params_for(request.robot_id).grid.robot_radius_m
-                )
+                held, seen = self.maps.held(request.robot_id), self.people.seen(request.robot_id)
+                checked_on = held if held is None or seen is None else with_people(held, seen)
+                reply = check_trajectory(request, checked_on, self.params_for(request.robot_id).grid.robot_radius_m)
             except Exception as exc:  # a bug must not leave the caller waiting for its timeout
                 log.exception("checking trajectory %s of %s failed", request.request_id, request.robot_id)
                 query.reply_err(f"the planner failed on this check ({type(exc).__name__}); its log has the traceback")

@@ -38,12 +38,14 @@ log = logging.getLogger(__name__)
 
 IMAGE, COMPRESSED = "sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage"
 MAP_QUERY_TIMEOUT_S = 2.0
+ROBOT_RETRY_S = 2.0  # a robot's router not reachable yet (the robot is off, or still starting): tried again
 
 
 class Ros2Bridge:
     def __init__(self, settings: Ros2BridgeSettings, session: zenoh.Session) -> None:
         self.settings, self.session = settings, session
-        self.ros = open_session(settings.ros_zenoh) if settings.ros_zenoh is not None else session
+        self.ros: zenoh.Session | None = session if settings.ros_zenoh is None else None  # run() reaches the robot's
+        self.robot_router = "LiftNav's bus" if settings.ros_zenoh is None else "not reached yet"
         self.topics = wire.Topics(settings.mode, settings.domain_id, settings.namespace, settings.distro)
         self.pairing = FramePairing(
             world_frame=settings.world_frame,
@@ -188,6 +190,7 @@ class Ros2Bridge:
     def describe(self) -> dict:
         return {
             "robot_id": self.settings.robot_id,
+            "robot_router": self.robot_router,
             "mode": self.settings.mode,
             "domain_id": self.settings.domain_id,
             "received": dict(self.received),
@@ -199,7 +202,44 @@ class Ros2Bridge:
             "bus": self.counters.as_dict(),
         }
 
+    def _reach_robot(self, stop: threading.Event) -> zenoh.Session | None:
+        """The session on the robot's own router, tried every ROBOT_RETRY_S until it opens (a robot
+        is often switched on after LiftNav); None when stopped first."""
+        endpoints, said = self.settings.ros_zenoh.connect, False
+        while not stop.is_set():
+            try:
+                session = open_session(self.settings.ros_zenoh)
+            except zenoh.ZError as exc:
+                self.robot_router = f"not reachable at {', '.join(endpoints)}: {str(exc).split('  at ')[0]}"
+                if not said:
+                    log.warning("the robot's Zenoh router is not reachable at %s (%s): is the robot on, and its router "
+                                "listening there (ROS2BRIDGE_ROS_ZENOH__CONNECT)? Trying again every %.0f s",
+                                ", ".join(endpoints), self.robot_router, ROBOT_RETRY_S)  # fmt: skip
+                    said = True
+                stop.wait(ROBOT_RETRY_S)
+                continue
+            self.robot_router = f"connected to {', '.join(endpoints)}"
+            log.info("reached the robot's Zenoh router at %s", ", ".join(endpoints))
+            return session
+        return None
+
     def run(self, stop: threading.Event) -> None:
+        presence = [
+            declare_status(self.session, "ros2bridge", self.describe),  # says whether the robot is reached
+            declare_presence(self.session, "ros2bridge"),
+        ]
+        try:
+            if self.ros is None:
+                self.ros = self._reach_robot(stop)
+            if self.ros is not None:
+                self._bridge(stop)
+        finally:
+            for entity in presence:
+                entity.undeclare()
+            if self.ros is not None and self.ros is not self.session:
+                self.ros.close()
+
+    def _bridge(self, stop: threading.Event) -> None:
         s, robot = self.settings, self.settings.robot_id
         pairing = self.pairing
         colour_type = COMPRESSED if s.rgb_compressed else IMAGE
@@ -223,8 +263,6 @@ class Ros2Bridge:
             subscribe(self.session, keys.trajectory(robot), Trajectory, self._on_trajectory, self.counters),
             subscribe(self.session, keys.objects(robot), ObjectList, self._on_objects, self.counters),
             subscribe(self.session, keys.map_slices(robot), MapSlices, self._on_map, self.counters),
-            declare_status(self.session, "ros2bridge", self.describe),
-            declare_presence(self.session, "ros2bridge"),
         ]
         if s.mode == "rmw_zenoh":  # so that `ros2 node list` / `ros2 topic list` see the bridge
             graph = wire.Graph(self.topics, zid=str(self.ros.info.zid()))
@@ -247,5 +285,3 @@ class Ros2Bridge:
         finally:
             for entity in declared:
                 entity.undeclare()
-            if self.ros is not self.session:
-                self.ros.close()

@@ -12,7 +12,10 @@ from 44-56 to 24-27 frames/s, niced or under SCHED_IDLE (29); even seeding alone
 cost it a third.
 Queryables: `gs/render` (SplatRenderRequest -> SplatView), `gs/snapshot` (writes the .ply),
 `gs/ply` (its bytes, for the gateway), and the status (Gaussians, iterations, step time,
-keyframes, recent PSNR, backend, device, peak RSS).
+keyframes, recent PSNR, backend, device, peak RSS, people kept out).
+
+People stay out of the splat as out of the map: a keyframe's person pixels (its detections, people.py)
+neither seed nor train it.
 """
 
 import logging
@@ -31,9 +34,10 @@ from liftnav import keys
 from liftnav.bus import BusCounters, declare_presence, declare_status, subscribe
 from liftnav.compiled import numba
 from liftnav.images import decode_frame_images, encode_png
-from liftnav.messages import MessageError, RGBDFrame, SplatRenderRequest, SplatView
+from liftnav.messages import Detections, MessageError, RGBDFrame, SplatRenderRequest, SplatView
 from services.splatter import numba_rasterizer
 from services.splatter.backends import choose
+from services.splatter.people import PeopleFrames
 from services.splatter.ply import load_ply, ply_bytes, save_ply
 from services.splatter.settings import SplatterSettings
 from services.splatter.torch_rasterizer import Camera
@@ -69,7 +73,8 @@ class Splatter:
         self.lock = threading.Lock()  # the splat
         self.pending_lock = threading.Lock()  # the keyframe queue (the subscriber never waits for a step)
         self._keyframe_arrived = threading.Event()  # wakes the run loop when a keyframe is queued
-        self.pending: deque[RGBDFrame] = deque()
+        self.pending: deque[tuple[RGBDFrame, float]] = deque()  # with when it arrived (monotonic s)
+        self.people = PeopleFrames(tuple(settings.people_labels), wait_s=settings.people_wait_ms / 1000)
         self._last_keyframe_pose: np.ndarray | None = None
         self._last_frame_s = -np.inf  # monotonic time of the newest frame: the stream is live within STREAM_IDLE_S
         self.frames_received = self.keyframes_dropped = self.renders = self.renders_waiting = 0
@@ -96,7 +101,7 @@ class Splatter:
                 self.keyframes_dropped += 1
                 log.warning("the keyframe queue is full (%d): the oldest waiting keyframe is dropped",
                             self.settings.keyframe_queue)  # fmt: skip
-            self.pending.append(frame)
+            self.pending.append((frame, time.monotonic()))
         self._keyframe_arrived.set()
 
     def _on_render(self, query: zenoh.Query) -> None:
@@ -185,6 +190,7 @@ class Splatter:
             "streaming": self.streaming(),
             "cpu_share_while_streaming": self.settings.cpu_share_while_streaming if self.device == "cpu" else 1.0,
             "keyframes_dropped": self.keyframes_dropped,
+            "people": self.people.status(),
             "renders": self.renders,
             "bus": self.counters.as_dict(),
         }
@@ -194,7 +200,13 @@ class Splatter:
         with self.pending_lock:
             if self.renders_waiting:
                 return False
-            frame = self.pending.popleft() if self.pending else None
+            frame, arrived_s = self.pending[0] if self.pending else (None, 0.0)
+            shape = None if frame is None else (frame.intrinsics.height_px, frame.intrinsics.width_px)
+            people = None if frame is None else self.people.verdict(frame.frame_id, arrived_s, shape)
+            if people is not None and not people.ready:
+                return False  # its detections are on their way
+            if frame is not None:
+                self.pending.popleft()
         with self.lock:
             if frame is not None:
                 try:
@@ -205,7 +217,8 @@ class Splatter:
                     return True
                 pose = np.asarray(frame.world_from_camera)
                 depth_m = (depth / frame.depth_scale_per_m).astype(np.float32)
-                self.trainer.add_keyframe(rgb, depth_m, frame.intrinsics.matrix(), pose)
+                ignored = people.mask if people.mask is not None and people.mask.shape == depth_m.shape else None
+                self.trainer.add_keyframe(rgb, depth_m, frame.intrinsics.matrix(), pose, ignored)
                 self.trainer.step(self.settings.iterations_per_keyframe)
                 return True
             if self.settings.refine_while_idle and self.trainer.keyframes and not self.streaming():
@@ -217,6 +230,13 @@ class Splatter:
         robot = self.settings.robot_id
         declared = [
             subscribe(self.session, keys.rgbd(robot), RGBDFrame, self._on_frame, self.counters),
+            subscribe(
+                self.session,
+                keys.detections(robot),
+                Detections,
+                lambda _k, m: self.people.on_detections(m),
+                self.counters,
+            ),  # fmt: skip
             self.session.declare_queryable(keys.splat_render(robot), self._on_render),
             self.session.declare_queryable(keys.splat_snapshot(robot), self._on_snapshot),
             self.session.declare_queryable(keys.splat_ply(robot), self._on_ply),

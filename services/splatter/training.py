@@ -32,6 +32,7 @@ class Keyframe:
     depth_m: torch.Tensor  # (h, w), 0 where unknown
     camera: Camera
     world_from_camera: np.ndarray
+    ignored: torch.Tensor | None = None  # (h, w) bool: pixels left out (people, people.py)
 
 
 def _rotation_deg(a: np.ndarray, b: np.ndarray) -> float:
@@ -73,9 +74,14 @@ class Trainer:
             width // k, height // k,
         )  # fmt: skip
 
-    def add_keyframe(self, rgb: np.ndarray, depth_m: np.ndarray, camera_matrix: np.ndarray, world_from_camera) -> int:
-        """Keeps the frame (at training size) and seeds Gaussians where the splat is thin; returns how many."""
+    def add_keyframe(
+        self, rgb: np.ndarray, depth_m: np.ndarray, camera_matrix: np.ndarray, world_from_camera, ignored=None
+    ) -> int:
+        """Keeps the frame (at training size) and seeds Gaussians where the splat is thin; returns how
+        many. `ignored` (H, W) bool: pixels that neither seed nor pull the splat (people)."""
         h, w = depth_m.shape
+        if ignored is not None:
+            depth_m = np.where(ignored, 0.0, depth_m).astype(np.float32)  # no depth: no seed there
         camera = self.camera(world_from_camera, camera_matrix, w, h)
         small_rgb = cv2.resize(rgb, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
         small_depth = cv2.resize(depth_m, (camera.width, camera.height), interpolation=cv2.INTER_NEAREST)
@@ -98,9 +104,15 @@ class Trainer:
                 for name, p in zip(LEARNING_RATES, self.gaussians.parameters())
             ]
         )
+        small_ignored = None
+        if ignored is not None:
+            size = (camera.width, camera.height)  # a training pixel with any ignored pixel in it is ignored
+            small = cv2.resize(ignored.astype(np.float32), size, interpolation=cv2.INTER_AREA) > 0
+            small_ignored = torch.tensor(small, device=self.device)
         self.keyframes.append(Keyframe(
             torch.tensor(small_rgb, dtype=torch.float32, device=self.device) / 255.0,
             torch.tensor(small_depth, dtype=torch.float32, device=self.device), camera, np.asarray(world_from_camera),
+            small_ignored,
         ))  # fmt: skip
         return len(new)
 
@@ -115,8 +127,11 @@ class Trainer:
             started = time.perf_counter()
             keyframe = window[-1] if random.random() < 0.5 else random.choice(window)
             out = self.render(self.gaussians, keyframe.camera)
-            known = keyframe.depth_m > 0
-            loss = photometric(out.rgb, keyframe.rgb)
+            known, target = keyframe.depth_m > 0, keyframe.rgb
+            if keyframe.ignored is not None:  # those pixels match the render: no pull either way
+                target = torch.where(keyframe.ignored[..., None], out.rgb.detach(), target)
+                known = known & ~keyframe.ignored
+            loss = photometric(out.rgb, target)
             if known.any():
                 loss = loss + DEPTH_WEIGHT * torch.abs(out.depth - keyframe.depth_m)[known].mean()
             self._optimizer.zero_grad(set_to_none=True)

@@ -8,7 +8,17 @@ import pytest
 
 from liftnav import keys
 from liftnav.distance_field import distance_to_obstacles_m
-from liftnav.messages import ArrayBlob, MapSlices, ObjectList, PlanReply, PlanRequest
+from liftnav.messages import (
+    ArrayBlob,
+    MapSlices,
+    ObjectList,
+    PeopleSeen,
+    PersonSeen,
+    PlanReply,
+    PlanRequest,
+    TrajectoryCheck,
+    TrajectoryCheckReply,
+)
 from tests.conftest import box_room_states, pillar_object
 from tests.stack_fixture import planner_holds, running_stack, until
 
@@ -195,3 +205,32 @@ def shard_maps(session) -> dict[str, list[str]]:
 
 def planner_holds_in_shards(session, robot_id: str) -> bool:
     return any(robot_id in held for held in shard_maps(session).values())
+
+
+def test_a_person_seen_is_an_obstacle_until_a_second_after_they_were_last_seen(tmp_path):
+    """The mapper keeps people out of its map and says where they stand (PeopleSeen): a goal where
+    a person stands is blocked, a trajectory through them fails its check; a second after the last
+    word of them both are free again."""
+    goal = (2.5, 0.5, 0.75)  # free floor beside the pillar
+    through = ArrayBlob.from_array(np.array([[2.0, 0.5, 0.75], [2.5, 0.5, 0.75], [2.8, 0.5, 0.75]]))
+    with running_stack(tmp_path, ("planner",)) as stack:
+        session = stack.session
+        session.put(keys.map_slices("robotp"), full_map("robotp").encode())
+        until(lambda: planner_holds(session, "robotp"), 10, "the planner holding robotp's map")
+        assert ask(session, "robotp", request("robotp", goal_world_m=goal)).ok
+        now_ns = time.time_ns()
+        person = PersonSeen(centre_world_m=goal[:2], radius_m=0.2, z_range_m=(0.0, 1.5), stamp_ns=now_ns)
+        session.put(keys.people("robotp"), PeopleSeen(robot_id="robotp", stamp_ns=now_ns, people=[person]).encode())
+        blocked = until(lambda: (r := ask(session, "robotp", request("robotp", goal_world_m=goal))).reason and r, 5,
+                        "the goal refused while a person stands there")  # fmt: skip
+        # refused; which of the two reasons is issue 37's (a goal inside an obstacle: today the A* seed to the
+        # nearest free cell fails verification as unsafe_trajectory, where goal_blocked is meant)
+        assert not blocked.ok and blocked.reason in ("goal_blocked", "unsafe_trajectory"), blocked
+        check = TrajectoryCheck(robot_id="robotp", request_id="c1", points_world_m=through)
+        (answer,) = [r.ok for r in session.get(keys.plan_check("robotp"), payload=check.encode(), timeout=5)]
+        assert TrajectoryCheckReply.decode(answer.payload.to_bytes()).keeps_radius is False
+        # not seen again: gone from the grid a second after
+        free = until(lambda: (r := ask(session, "robotp", request("robotp", goal_world_m=goal))).ok and r, 5,
+                     "the goal free again a second after the person was last seen")  # fmt: skip
+        assert free.ok
+        stack.check_alive()

@@ -78,6 +78,31 @@ def test_goals_that_cannot_be_planned_get_a_sentence_to_act_on(client, fleet, bo
     assert fleet.plans == [] and fleet.trajectories == []
 
 
+def test_a_missing_object_is_no_goal_and_a_removed_one_says_why(client, fleet):
+    from liftnav.messages import ObjectChange
+
+    missing_tv = PILLAR_TV.model_copy(update={"state": "missing", "missing_since_ns": 5})
+    fleet.objects_seen("robot1", [missing_tv], version=2)
+    for body in ({"query": "go to the tv"}, {"object_id": 4}):
+        reply = client.post("/v1/robots/robot1/goals", json=body, headers=HEADERS)
+        assert reply.status_code == 409, reply.text
+        assert "the tv (object 4) is missing: robot1 saw its place empty" in reply.json()["detail"]
+    listed = client.get("/v1/robots/robot1/objects", headers=HEADERS).json()
+    assert [(o["id"], o["state"]) for o in listed] == [(4, "missing")]
+
+    fleet.objects_seen("robot1", [], version=3)
+    gone = "missing for 5.0 s: not detected in the 16 frames that showed its place"
+    fleet.changed(ObjectChange(robot_id="robot1", object_id=4, label="tv", kind="removed", stamp_ns=9,
+                               position_world_m=(1.5, 1.25, 0.75), evidence=gone))  # fmt: skip
+    reply = client.post("/v1/robots/robot1/goals", json={"object_id": 4}, headers=HEADERS)
+    assert reply.status_code == 404 and f"has no object 4 any more: it was removed ({gone})" in reply.json()["detail"]
+    (change,) = client.get("/v1/robots/robot1/objects/4/history", headers=HEADERS).json()
+    assert (change["kind"], change["evidence"], change["position"]) == ("removed", gone, [1.5, 1.25, 0.75])
+    unknown = client.get("/v1/robots/robot1/objects/99/history", headers=HEADERS)
+    assert unknown.status_code == 404 and "never held object 99" in unknown.json()["detail"]
+    assert fleet.plans == []
+
+
 def test_a_position_outside_the_map_is_a_422_with_the_planners_sentence_and_recorded_failed(client, fleet):
     """The planner checks the extent (the gateway has no map check of its own)."""
     reply = client.post("/v1/robots/robot1/goals", json={"position": [9.0, 1.0, 0.5]}, headers=HEADERS)

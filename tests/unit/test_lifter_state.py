@@ -32,7 +32,8 @@ def session():
 def lifter(path, session) -> LifterService:
     settings = LifterSettings(registry_path=path, registry=RegistryParams(**CLUSTERING_ONLY))
     service = LifterService(settings, session)
-    service._objects_pub = session.declare_publisher(keys.objects(settings.robot_id))  # as run() declares it
+    service._objects_pub = session.declare_publisher(keys.objects(settings.robot_id))  # as run() declares them
+    service._changes_pub = session.declare_publisher(keys.object_changes(settings.robot_id))
     return service
 
 

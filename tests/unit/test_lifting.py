@@ -10,7 +10,7 @@ CAMERA = CameraIntrinsics(width_px=160, height_px=120, fx_px=100.0, fy_px=100.0,
 
 
 # These tests are about clustering: every cluster is confirmed at once (no evidence asked for).
-CLUSTERING_ONLY = {"min_views": 1, "min_looks": 0}
+CLUSTERING_ONLY = {"min_views": 1, "min_looks": 0, "min_support": 0.0, "missing_looks": 10**9, "empty_looks": 10**9}
 
 
 def observation(point, label="tv", stamp_ns=0, camera=(0.0, 0.0, 1.4)) -> Observation:

@@ -10,7 +10,7 @@ import pytest
 
 from liftnav.distance_field import SurfaceDistanceField
 from liftnav.goal_record import TRANSITIONS, GoalState
-from liftnav.messages import GoalProgress, MapSlices
+from liftnav.messages import GoalProgress, MapSlices, PeopleSeen, PersonSeen
 from liftnav.polyline import resample
 from services.navigator.goal_store import GoalStore
 from services.navigator.navigator import Mission, stalled
@@ -120,6 +120,15 @@ def test_a_target_moved_in_a_newer_lift_is_replanned_for(client, fleet):
     replanned = until(lambda: (g := _goal(client, goal["goal_id"]))["replans"] and g, 5, "a replan")
     assert replanned["replan_reasons"] == ["the tv (object 4) moved 0.60 m in a newer lift"]
     assert fleet.plans[-1].goal_object.centroid_world_m == (1.5, 1.85, 0.75)
+
+
+def test_a_target_the_lifter_removed_ends_the_goal_target_gone_and_brakes_the_robot(client, fleet):
+    goal = _post(client, {"query": "go to the tv"})
+    fleet.objects_seen("robot1", [o for o in fleet.registries["robot1"].objects if o.id != 4], version=2)
+    failed = until(lambda: (g := _goal(client, goal["goal_id"]))["status"] == "failed" and g, 5, "the goal ended")
+    assert failed["reason"] == "target_gone"
+    assert "the tv (object 4) is no longer in robot1's registry" in failed["message"]
+    assert ("robot1", goal["goal_id"]) in fleet.cancels
 
 
 def _unexplored(fleet) -> None:
@@ -262,3 +271,19 @@ def test_a_goal_for_a_robot_whose_pose_the_navigator_has_not_heard_is_refused_an
     reply = fleet.navigator.navigate(NavigateRequest(robot_id="robot9", position=(1.0, 1.0, 0.75)))
     assert reply.refusal == "no_pose" and REFUSALS[reply.refusal] == 503 and reply.record is None
     assert "has no pose of robot 'robot9' yet" in reply.message and fleet.goal_store.for_robot("robot9") == []
+
+
+def test_a_person_who_steps_onto_the_trajectory_ahead_makes_it_replan_around_them(client, fleet):
+    """No new map version (the mapper keeps people out of it): the people's list changing is
+    reason enough for the navigator to check the trajectory ahead, and the planner plans around
+    the person it was told of."""
+    goal = _post(client, {"position": [2.6, 1.25, 0.75]})
+    goal_id, points = goal["goal_id"], np.array(goal["trajectory"]["points"])
+    middle = points[len(points) // 2]
+    now_ns = time.time_ns()
+    person = PersonSeen(centre_world_m=tuple(middle[:2]), radius_m=0.2, z_range_m=(0.0, 1.5), stamp_ns=now_ns)
+    fleet.people.on_people("", PeopleSeen(robot_id="robot1", stamp_ns=now_ns, people=[person]))
+    replanned = until(lambda: (g := _goal(client, goal_id))["replans"] and g, 5, "a replan around the person")
+    assert "or a person seen there" in replanned["replan_reasons"][0], replanned["replan_reasons"]
+    around = fleet.trajectories[-1].points_world_m.to_array()
+    assert np.min(np.hypot(*(around[:, :2] - middle[:2]).T)) >= 0.2 + 0.1 + 0.1 - 0.02  # radius, margin, robot r

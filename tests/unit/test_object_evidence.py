@@ -1,5 +1,6 @@
 """Objects must earn their place: views, negative evidence from the fused depth, fading."""
 
+import dataclasses
 import sqlite3
 
 import numpy as np
@@ -45,15 +46,16 @@ def drive(registry: ObjectRegistry, passes: int, *, phantom_frame: int | None = 
     """The stream driven `passes` times: the tv detected in 9 of 10 frames (when present); a false
     positive in one frame, the same every pass (a real detector's repeat on the same view)."""
     rng = np.random.default_rng(seed)
+    first_ns = registry.now_ns + 10**8 if registry.now_ns else 0  # the registry's clock goes on
     for n in range(passes):
         for i, frame in enumerate(STREAM):
-            stamp_ns = (n * len(STREAM) + i) * 10**8
+            stamp_ns = first_ns + (n * len(STREAM) + i) * 10**8  # 10 frames a second
             observations = []
             if tv_present and rng.random() < 0.9:
                 observations.append(seen("tv", TV_WORLD_M, frame, stamp_ns, rng))
             if i == phantom_frame:
                 observations.append(seen("person", PHANTOM_WORLD_M, frame, stamp_ns, np.random.default_rng(i)))
-            registry.add(observations, frame)
+            registry.add(observations, dataclasses.replace(frame, stamp_ns=stamp_ns))
         registry.flush()
 
 
@@ -97,19 +99,19 @@ def test_a_false_positive_replayed_any_number_of_times_never_becomes_an_object()
     assert {i.label for i in blind.instances()} == {"tv", "person"}
 
 
-def test_an_object_that_is_no_longer_there_fades_is_logged_and_recorded(tmp_path, caplog):
+def test_an_object_that_is_no_longer_there_goes_missing_is_removed_logged_and_recorded(tmp_path, caplog):
     registry = ObjectRegistry(RegistryParams())
     store = RegistryStore(tmp_path / "registry.sqlite")
     drive(registry, 2, phantom_frame=None)
     store.save(registry)
     (tv,) = registry.instances()
     with caplog.at_level("INFO"):
-        drive(registry, 2, phantom_frame=None, tv_present=False)  # the tv was taken away
+        drive(registry, 3, phantom_frame=None, tv_present=False)  # the tv was taken away: 7 s of frames
     assert registry.instances() == [] and registry.faded == 1 and registry.history("tv") == []
-    assert f"object {tv.id} (tv)" in caplog.text and "faded and was removed" in caplog.text
+    assert f"object {tv.id} (tv) missing" in caplog.text and f"object {tv.id} (tv) removed" in caplog.text
     store.save(registry)
     assert [(row[0], row[1]) for row in store.removals()] == [(tv.id, "tv")]
-    assert "of the last" in store.removals()[0][3]
+    assert "missing for" in store.removals()[0][3]
     store.close()
     with sqlite3.connect(tmp_path / "registry.sqlite") as db:
         assert db.execute("SELECT COUNT(*) FROM observations WHERE label = 'tv'").fetchone() == (0,)

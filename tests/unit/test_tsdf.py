@@ -198,12 +198,12 @@ def test_grid_must_align_with_tsdf_blocks():
         )
 
 
-def test_unique_block_keys_matches_numpy():
-    from services.mapper.mapping import unique_block_keys
+def test_unique_rows_matches_numpy():
+    from services.mapper.tsdf import unique_rows
 
     keys = np.random.default_rng(0).integers(-3000, 3000, (5000, 3)).astype(np.int32)
     keys = np.concatenate([keys, keys[:100]])
-    np.testing.assert_array_equal(unique_block_keys(keys), np.unique(keys, axis=0))
+    np.testing.assert_array_equal(unique_rows(keys), np.unique(keys, axis=0))
 
 
 @pytest.mark.parametrize("damage", ["truncate the TSDF", "garble the grid", "drop the metadata"])

@@ -33,15 +33,22 @@ def test_an_object_moved_keeps_its_id_and_label():
     ("payload", "sentence"),
     [
         ('{"add_box": {"center_world_m": [1, 2], "size_m": [1, 1, 1]}}', "add_box"),
-        ('{"move_object": {"by_m": [1, 0, 0]}}', "name the object to move by id or by label"),
+        ('{"move_object": {"by_m": [1, 0, 0]}}', "name the object by id or by label"),
         ('{"add_box": {"center_world_m": [1, 2, 3], "size_m": [1, 1, 1]}, "move_object": {"id": 3, "by_m": [0, 0, 1]}}',
-         "an edit is add_box or move_object"),
+         "an edit is add_box, move_object or remove_object"),
         ("not json", "not a world edit"),
     ],
 )  # fmt: skip
 def test_bad_edits_say_what_is_wrong(payload, sentence):
     with pytest.raises(ValueError, match=sentence):
         parse_edit(payload)
+
+
+def test_a_removed_object_leaves_the_world_and_its_instance_images():
+    world = build_world("demo")
+    edited, removed_id = apply_edit(world, parse_edit('{"remove_object": {"label": "tv"}}'))
+    assert removed_id in world.labels() and removed_id not in edited.labels()
+    assert removed_id not in set(edited.mesh_arrays()[2].tolist())
 
 
 def test_moving_an_object_the_world_lacks_names_what_it_holds():
