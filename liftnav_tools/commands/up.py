@@ -179,16 +179,18 @@ def _up(args) -> None:
                 print(f"liftnav: {instance}: {sentence}", flush=True)
         for sentence in stack.start_failures.values():  # the traceback, if any, in that service's log only
             print(f"liftnav: {sentence}; the rest serve without it", flush=True)
-        if "gateway" in stack.start_failures:
-            print("liftnav: no REST API or dashboard without the gateway: Ctrl-C, change what it says, start again")
-        print(
-            f"LiftNav is up: {stack.base_url}/ (robots {', '.join(fleet)}, {topology}); Ctrl-C stops it\n"
-            f"  write token (goals):  {stack.token}\n"
-            f"  dashboard, read-only: {stack.base_url}/?token={stack.read_token}\n"
-            f"  e.g. curl -H 'Authorization: Bearer {stack.token}' -H 'Content-Type: application/json' "
-            f'-d \'{{"query": "go to the tv"}}\' {stack.base_url}/v1/robots/{next(iter(fleet))}/goals',
-            flush=True,
-        )
+        if "gateway" in stack.start_failures:  # nothing serves at the URL: no link to it
+            print(f"LiftNav is up without its gateway (robots {', '.join(fleet)}, {topology}): no REST API or "
+                  "dashboard; Ctrl-C, change what it says, start again", flush=True)  # fmt: skip
+        else:
+            print(
+                f"LiftNav is up: {stack.base_url}/ (robots {', '.join(fleet)}, {topology}); Ctrl-C stops it\n"
+                f"  write token (goals):  {stack.token}\n"
+                f"  dashboard, read-only: {stack.base_url}/?token={stack.read_token}\n"
+                f"  e.g. curl -H 'Authorization: Bearer {stack.token}' -H 'Content-Type: application/json' "
+                f'-d \'{{"query": "go to the tv"}}\' {stack.base_url}/v1/robots/{next(iter(fleet))}/goals',
+                flush=True,
+            )
         streams = {robot: _robot_stream(args, stack.session, robot, src, stop) for robot, (src, *_) in fleet.items()}
         players = [player for player, _ in streams.values() if player is not None]
         for player in players:
