@@ -109,10 +109,10 @@ class Mapper:
             self._dirty_blocks.append(keys)
         return cleared
 
-    def clear_phantom(self, points_world: np.ndarray, camera_world_m: np.ndarray) -> int:
-        """Unfuses what depth points seen from camera_world_m added (a person found only in a later
+    def clear_phantom(self, points_world: np.ndarray, world_from_camera: np.ndarray) -> int:
+        """Unfuses what depth points seen from a camera pose added (a person found only in a later
         frame, people.py); the planning grid follows on the next update. Returns the voxels cleared."""
-        keys, cleared = self.tsdf.clear_band(points_world, camera_world_m)
+        keys, cleared = self.tsdf.clear_band(points_world, world_from_camera)
         if len(keys):
             self._dirty_blocks.append(keys)
         return cleared

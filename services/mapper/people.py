@@ -138,7 +138,7 @@ class PeopleMask:
         self._own: dict[int, tuple[int, list[Detection]]] = {}  # frame id -> (stamp, its people), lately
         self._kept: collections.deque[KeptPerson] = collections.deque()
         self._fused: collections.deque[tuple[int, FrameGeometry, np.ndarray | None]] = collections.deque()
-        self._phantoms: list[tuple[np.ndarray, np.ndarray]] = []  # (camera, points): fused, then found a person
+        self._phantoms: list[tuple[np.ndarray, np.ndarray]] = []  # (pose, points): fused, then found a person
         self._last_detections_s: float | None = None  # none: no frame and no detection yet
         self._newest_answered_ns = 0  # the stamp of the newest frame the detector answered
         self._silent = False
@@ -254,25 +254,36 @@ class PeopleMask:
 
     def _find_phantoms(self, person: KeptPerson) -> None:
         """The pixels of frames fused lately that fall in a person found since (missed there: the
-        first frame they showed in, most often), for the mapper to clear (take_phantoms)."""
-        for stamp_ns, geometry, mask in self._fused:
-            if abs(stamp_ns - person.stamp_ns) > int(self.params.carry_s * 1e9):
-                continue
+        first frame they showed in, most often), for the mapper to clear (take_phantoms). Their
+        body reaches down to the floor under them, which those frames may show where this one
+        does not (their legs out of its view): the lowest point about them in any of the frames."""
+        recent = [(stamp_ns, geometry, mask) for stamp_ns, geometry, mask in self._fused
+                  if abs(stamp_ns - person.stamp_ns) <= int(self.params.carry_s * 1e9)]  # fmt: skip
+        floor_m = min([person.z_range_m[0], *(self._lowest_about(person, g, stamp_ns) for stamp_ns, g, _ in recent)])
+        for stamp_ns, geometry, mask in recent:
             points, valid = geometry.points
-            body = valid & self._inside(person, points, stamp_ns, tight=True)
+            body = valid & self._inside(person, points, stamp_ns, tight=True, floor_m=floor_m)
             masked = np.count_nonzero(body & mask) if mask is not None else 0
             if masked >= 0.5 * np.count_nonzero(body):  # masked there: what is left are its edges' neighbours
                 continue
             missed = body & (True if mask is None else ~mask)
             if np.count_nonzero(missed) >= MIN_PERSON_PX:
-                self._phantoms.append((np.asarray(geometry.world_from_camera[:3, 3], float), points[missed]))
+                self._phantoms.append((np.asarray(geometry.world_from_camera, float), points[missed]))
                 self.counts.phantom_pixels += int(np.count_nonzero(missed))
-            log.debug("person found at %.1f s: %d pixels of theirs at %.1f s, %d masked, %d phantom",
+            log.debug("person found at %.1f s: %d pixels of theirs at %.1f s, %d masked, %d phantom (from %.2f m up)",
                       person.stamp_ns / 1e9, np.count_nonzero(body), stamp_ns / 1e9, masked,
-                      np.count_nonzero(missed))  # fmt: skip
+                      np.count_nonzero(missed), floor_m + PHANTOM_ABOVE_FLOOR_M)  # fmt: skip
+
+    def _lowest_about(self, person: KeptPerson, geometry: FrameGeometry, stamp_ns: int) -> float:
+        """The lowest point (1st percentile) a frame shows within the person's reach, below the
+        part of them seen; inf where it shows none."""
+        points, valid = geometry.points
+        z = points[valid & self._within_reach(person, points, stamp_ns, PHANTOM_MARGIN_M)][:, 2]
+        z = z[z < person.z_range_m[0]]
+        return float(np.percentile(z, 1)) if len(z) >= MIN_PERSON_PX else np.inf
 
     def take_phantoms(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """(camera position, world points) of the people fused before they were found: a surface of
+        """(world_from_camera, world points) of the people fused before they were found: a surface of
         theirs in the map, to clear along those rays (Mapper.clear_phantom)."""
         phantoms, self._phantoms = self._phantoms, []
         return phantoms
@@ -329,24 +340,30 @@ class PeopleMask:
         mask[by0:by1, bx0:bx1] = (window_m > 0) & (np.abs(window_m - person_m) <= self.params.depth_gate_m)
         return mask
 
-    def _inside(self, person: KeptPerson, points: np.ndarray, stamp_ns: int, *, tight: bool = False) -> np.ndarray:
+    def _inside(self, person: KeptPerson, points: np.ndarray, stamp_ns: int, *, tight: bool = False,
+                floor_m: float | None = None) -> np.ndarray:  # fmt: skip
         """The points within the kept person's cylinder, widened by margin_m and for the time since
         they were seen, and as tall as a person wherever the part seen was (their legs may show in
-        the next frame, their head in the one before); tight: widened by PHANTOM_MARGIN_M, over
-        the part seen only, from PHANTOM_ABOVE_FLOOR_M above its lowest point (their body, not the
-        floor they stand on) to PHANTOM_ABOVE_HEAD_M above its highest."""
-        margin_m = PHANTOM_MARGIN_M if tight else self.params.margin_m
+        the next frame, their head in the one before); tight: widened by PHANTOM_MARGIN_M, from
+        PHANTOM_ABOVE_FLOOR_M above the floor under them (floor_m; else the lowest point of theirs
+        seen: their body, not the floor they stand on) to PHANTOM_ABOVE_HEAD_M above the highest
+        seen."""
+        reach = self._within_reach(person, points, stamp_ns, PHANTOM_MARGIN_M if tight else self.params.margin_m)
+        low, high = person.z_range_m
+        if tight:
+            low, high = (low if floor_m is None else floor_m) + PHANTOM_ABOVE_FLOOR_M, high + PHANTOM_ABOVE_HEAD_M
+        else:
+            margin_m = self.params.margin_m
+            low, high = min(low, high - PERSON_TALL_M) - margin_m, max(high, low + PERSON_TALL_M) + margin_m
+        return reach & (points[..., 2] >= low) & (points[..., 2] <= high)
+
+    def _within_reach(self, person: KeptPerson, points: np.ndarray, stamp_ns: int, margin_m: float) -> np.ndarray:
+        """The points within the person's radius, widened by margin_m and by how far they may have
+        walked since they were seen (along their walk, where it is known)."""
         known = person.velocity_xy_m_s is not None  # carried along their walk, the spread smaller
         spread_m_s = self.params.predicted_spread_m_s if known else self.params.speed_m_s
         widen_m = margin_m + spread_m_s * abs(stamp_ns - person.stamp_ns) / 1e9
-        centre = person.centre_at(stamp_ns)
-        reach = np.linalg.norm(points[..., :2] - centre, axis=-1) <= person.radius_m + widen_m
-        low, high = person.z_range_m
-        if tight:  # the part seen, a little higher (not lower: the floor a partly seen person stands on stays)
-            low, high = low + PHANTOM_ABOVE_FLOOR_M, high + PHANTOM_ABOVE_HEAD_M
-        else:
-            low, high = min(low, high - PERSON_TALL_M) - margin_m, max(high, low + PERSON_TALL_M) + margin_m
-        return reach & (points[..., 2] >= low) & (points[..., 2] <= high)
+        return np.linalg.norm(points[..., :2] - person.centre_at(stamp_ns), axis=-1) <= person.radius_m + widen_m
 
 
 def _cylinder(points: np.ndarray, camera_xy_m: np.ndarray, stamp_ns: int) -> KeptPerson:

@@ -243,9 +243,9 @@ class MapperService:
     def _fuse(self, ready) -> None:
         for prepared, person_pixels in ready:
             handle_safely(lambda item: self.handle_frame(*item), (prepared, person_pixels), what="a frame")
-        for camera_world_m, points in self.people.take_phantoms():  # people fused before they were found
+        for world_from_camera, points in self.people.take_phantoms():  # people fused before they were found
             with self.timer.stage("clear"):
-                cleared = self.mapper.clear_phantom(points, camera_world_m)
+                cleared = self.mapper.clear_phantom(points, world_from_camera)
             self.voxels_cleared += cleared
             log.debug("a person fused before they were found: %d points, %d voxels unfused", len(points), cleared)
         if ready and self._people_pub is not None:

@@ -259,17 +259,23 @@ class TsdfMap:
         clear = (weight[at].cpu().numpy()[:, 0] > 0) & (tsdf[at].cpu().numpy()[:, 0] <= 0)
         return self._unobserve(buf[clear], local[clear], keys[clear])
 
-    def clear_band(self, points_world: np.ndarray, camera_world_m: np.ndarray) -> tuple[np.ndarray, int]:
-        """Unfuses the surface that depth points seen from camera_world_m left: the voxels of the
+    def clear_band(self, points_world: np.ndarray, world_from_camera: np.ndarray) -> tuple[np.ndarray, int]:
+        """Unfuses the surface that depth points seen from a camera pose left: the voxels of the
         truncation band around each point, along its ray (a person fused before they were found).
-        Returns the keys of the blocks changed and the voxels cleared."""
+        The band is the one integration wrote: a truncation's depth (along the camera's optical
+        axis, as Open3D measures it, not along the ray: an oblique ray's band is longer), and a
+        voxel more each side for the voxels' rounding. Returns the keys of the blocks changed and
+        the voxels cleared."""
         voxel = self.params.voxel_size_m
-        band_m = self.params.trunc_voxel_multiplier * voxel
+        band_m = self.params.trunc_voxel_multiplier * voxel + voxel
         points_world = np.asarray(points_world, np.float64)
-        along = points_world - np.asarray(camera_world_m, np.float64)
+        along = points_world - np.asarray(world_from_camera, np.float64)[:3, 3]
         along /= np.linalg.norm(along, axis=1, keepdims=True)
-        offsets_m = np.arange(-band_m, band_m + 0.5 * voxel, voxel)
-        band = (points_world[:, None, :] + offsets_m[None, :, None] * along[:, None, :]).reshape(-1, 3)
+        forward = np.asarray(world_from_camera, np.float64)[:3, 2]  # the optical axis (OpenCV: +z)
+        per_depth_m = 1.0 / np.clip(along @ forward, 0.2, 1.0)  # along the ray, per metre of depth
+        depths_m = np.arange(-band_m, band_m + 0.25 * voxel, 0.5 * voxel)  # half-voxel steps: no voxel skipped
+        steps_m = depths_m[None, :] * per_depth_m[:, None]
+        band = (points_world[:, None, :] + steps_m[..., None] * along[:, None, :]).reshape(-1, 3)
         _, buf, local, keys, _ = self._voxels(unique_rows(np.round(band / voxel)).astype(np.int64))
         if len(buf) == 0:
             return np.zeros((0, 3), np.int32), 0
