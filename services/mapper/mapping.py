@@ -109,10 +109,13 @@ class Mapper:
             self._dirty_blocks.append(keys)
         return cleared
 
-    def clear_phantom(self, points_world: np.ndarray, world_from_camera: np.ndarray) -> int:
-        """Unfuses what depth points seen from a camera pose added (a person found only in a later
-        frame, people.py); the planning grid follows on the next update. Returns the voxels cleared."""
-        keys, cleared = self.tsdf.clear_band(points_world, world_from_camera)
+    def clear_phantom(
+        self, depth: np.ndarray, depth_scale_per_m: float, camera_matrix: np.ndarray, world_from_camera: np.ndarray
+    ) -> int:
+        """Unfuses what a frame's depth at these pixels (the rest 0) added: a person found only in a
+        later frame (people.py, tsdf.unfuse); the planning grid follows on the next update.
+        Returns the voxels cleared."""
+        keys, cleared = self.tsdf.unfuse(depth, depth_scale_per_m, camera_matrix, world_from_camera)
         if len(keys):
             self._dirty_blocks.append(keys)
         return cleared

@@ -13,7 +13,7 @@ a kept person holds wherever the camera has turned since. With people about, a f
 (at most `lookahead_s`) for the next frame's detections, so that one missed here is kept from
 there. A person found in a frame after one already fused (the detector missed them where they
 first showed) is a phantom there: those pixels are handed back (take_phantoms) for the mapper
-to clear along their rays. A frame whose detector answered a later frame was skipped by it and
+to unfuse. A frame whose detector answered a later frame was skipped by it and
 goes at once, with the people kept.
 
 While no detections arrive (none for `silent_after_s`: the detector is down, or not deployed)
@@ -28,6 +28,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from liftnav.masks import dilated, full_mask, integer_box
@@ -45,6 +46,7 @@ VELOCITY_GAP_S = 0.5  # a person's walk is taken from the same person kept at mo
 MAX_SPEED_M_S = 2.0  # a walk faster than this is a mismatch, capped
 PERSON_TALL_M = 2.0  # a kept person spans this much height, from what was seen of them up or down
 BODY_DEPTH_M = 0.3  # a person's pixels lie this close to their median depth: the rest is behind them
+BODY_EDGE_M = 0.1  # neighbouring pixels whose depths differ more lie on two surfaces (a body, the wall behind)
 
 
 @dataclass(frozen=True)
@@ -138,7 +140,7 @@ class PeopleMask:
         self._own: dict[int, tuple[int, list[Detection]]] = {}  # frame id -> (stamp, its people), lately
         self._kept: collections.deque[KeptPerson] = collections.deque()
         self._fused: collections.deque[tuple[int, FrameGeometry, np.ndarray | None]] = collections.deque()
-        self._phantoms: list[tuple[np.ndarray, np.ndarray]] = []  # (pose, points): fused, then found a person
+        self._phantoms: list[FrameGeometry] = []  # a frame's depth at a person's pixels: fused, then found
         self._last_detections_s: float | None = None  # none: no frame and no detection yet
         self._newest_answered_ns = 0  # the stamp of the newest frame the detector answered
         self._silent = False
@@ -263,16 +265,43 @@ class PeopleMask:
         for stamp_ns, geometry, mask in recent:
             points, valid = geometry.points
             body = valid & self._inside(person, points, stamp_ns, tight=True, floor_m=floor_m)
+            body = self._whole_body(body, person, geometry, stamp_ns, floor_m)
             masked = np.count_nonzero(body & mask) if mask is not None else 0
             if masked >= 0.5 * np.count_nonzero(body):  # masked there: what is left are its edges' neighbours
                 continue
             missed = body & (True if mask is None else ~mask)
             if np.count_nonzero(missed) >= MIN_PERSON_PX:
-                self._phantoms.append((np.asarray(geometry.world_from_camera, float), points[missed]))
+                self._phantoms.append(dataclasses.replace(geometry, depth=np.where(missed, geometry.depth, 0)))
                 self.counts.phantom_pixels += int(np.count_nonzero(missed))
             log.debug("person found at %.1f s: %d pixels of theirs at %.1f s, %d masked, %d phantom (from %.2f m up)",
                       person.stamp_ns / 1e9, np.count_nonzero(body), stamp_ns / 1e9, masked,
                       np.count_nonzero(missed), floor_m + PHANTOM_ABOVE_FLOOR_M)  # fmt: skip
+
+    def _whole_body(self, body: np.ndarray, person: KeptPerson, geometry: FrameGeometry, stamp_ns: int,
+                    floor_m: float) -> np.ndarray:  # fmt: skip
+        """The body pixels, and the pixels joined to them by a continuous surface (no depth step of
+        BODY_EDGE_M between neighbours) within the person's reach and height: the part of them the
+        finding frame did not show (their head out of its view) but this one did."""
+        if not body.any():
+            return body
+        points, valid = geometry.points
+        depth_m = geometry.depth.astype(np.float32) / np.float32(geometry.depth_scale_per_m)
+        z = points[..., 2]
+        allowed = valid & self._within_reach(person, points, stamp_ns, PHANTOM_MARGIN_M)
+        allowed &= (z >= floor_m + PHANTOM_ABOVE_FLOOR_M) & (z <= floor_m + PERSON_TALL_M)
+        step = np.zeros(depth_m.shape, bool)  # a pixel beside a depth step: the edge between two surfaces
+        across = np.abs(np.diff(depth_m, axis=1)) > BODY_EDGE_M
+        down = np.abs(np.diff(depth_m, axis=0)) > BODY_EDGE_M
+        step[:, 1:] |= across
+        step[:, :-1] |= across
+        step[1:] |= down
+        step[:-1] |= down
+        _, labels = cv2.connectedComponents((allowed & ~step).astype(np.uint8), connectivity=4)
+        joined = np.isin(labels, np.unique(labels[body & (labels > 0)]))
+        joined &= labels > 0
+        edge = dilated(joined, 1) & allowed & step  # the body's own side of its edge, not the wall's beyond
+        edge &= np.abs(depth_m - np.median(depth_m[joined])) <= BODY_DEPTH_M
+        return body | joined | edge
 
     def _lowest_about(self, person: KeptPerson, geometry: FrameGeometry, stamp_ns: int) -> float:
         """The lowest point (1st percentile) a frame shows within the person's reach, below the
@@ -282,9 +311,9 @@ class PeopleMask:
         z = z[z < person.z_range_m[0]]
         return float(np.percentile(z, 1)) if len(z) >= MIN_PERSON_PX else np.inf
 
-    def take_phantoms(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """(world_from_camera, world points) of the people fused before they were found: a surface of
-        theirs in the map, to clear along those rays (Mapper.clear_phantom)."""
+    def take_phantoms(self) -> list[FrameGeometry]:
+        """The frames' depth at the pixels of people fused before they were found (0 elsewhere): a
+        surface of theirs in the map, to unfuse (Mapper.clear_phantom)."""
         phantoms, self._phantoms = self._phantoms, []
         return phantoms
 

@@ -243,11 +243,13 @@ class MapperService:
     def _fuse(self, ready) -> None:
         for prepared, person_pixels in ready:
             handle_safely(lambda item: self.handle_frame(*item), (prepared, person_pixels), what="a frame")
-        for world_from_camera, points in self.people.take_phantoms():  # people fused before they were found
+        for phantom in self.people.take_phantoms():  # people fused before they were found
             with self.timer.stage("clear"):
-                cleared = self.mapper.clear_phantom(points, world_from_camera)
+                cleared = self.mapper.clear_phantom(phantom.depth, phantom.depth_scale_per_m, phantom.camera_matrix,
+                                                    phantom.world_from_camera)  # fmt: skip
             self.voxels_cleared += cleared
-            log.debug("a person fused before they were found: %d points, %d voxels unfused", len(points), cleared)
+            log.debug("a person fused before they were found: %d pixels, %d voxels unfused",
+                      np.count_nonzero(phantom.depth), cleared)  # fmt: skip
         if ready and self._people_pub is not None:
             self._publish_people(max(prepared.frame.stamp_ns for prepared, _ in ready))
 

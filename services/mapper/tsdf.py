@@ -259,28 +259,48 @@ class TsdfMap:
         clear = (weight[at].cpu().numpy()[:, 0] > 0) & (tsdf[at].cpu().numpy()[:, 0] <= 0)
         return self._unobserve(buf[clear], local[clear], keys[clear])
 
-    def clear_band(self, points_world: np.ndarray, world_from_camera: np.ndarray) -> tuple[np.ndarray, int]:
-        """Unfuses the surface that depth points seen from a camera pose left: the voxels of the
-        truncation band around each point, along its ray (a person fused before they were found).
-        The band is the one integration wrote: a truncation's depth (along the camera's optical
-        axis, as Open3D measures it, not along the ray: an oblique ray's band is longer), and a
-        voxel more each side for the voxels' rounding. Returns the keys of the blocks changed and
-        the voxels cleared."""
-        voxel = self.params.voxel_size_m
-        band_m = self.params.trunc_voxel_multiplier * voxel + voxel
-        points_world = np.asarray(points_world, np.float64)
-        along = points_world - np.asarray(world_from_camera, np.float64)[:3, 3]
-        along /= np.linalg.norm(along, axis=1, keepdims=True)
-        forward = np.asarray(world_from_camera, np.float64)[:3, 2]  # the optical axis (OpenCV: +z)
-        per_depth_m = 1.0 / np.clip(along @ forward, 0.2, 1.0)  # along the ray, per metre of depth
-        depths_m = np.arange(-band_m, band_m + 0.25 * voxel, 0.5 * voxel)  # half-voxel steps: no voxel skipped
-        steps_m = depths_m[None, :] * per_depth_m[:, None]
-        band = (points_world[:, None, :] + steps_m[..., None] * along[:, None, :]).reshape(-1, 3)
-        _, buf, local, keys, _ = self._voxels(unique_rows(np.round(band / voxel)).astype(np.int64))
-        if len(buf) == 0:
+    def unfuse(
+        self, depth: np.ndarray, depth_scale_per_m: float, camera_matrix: np.ndarray, world_from_camera: np.ndarray
+    ) -> tuple[np.ndarray, int]:
+        """Unfuses what integrating a depth image wrote within its pixels' truncation band (a person
+        fused before they were found: their pixels only, the rest 0). The voxels are found as Open3D's
+        integration finds them: each voxel of the blocks the image touches (the same block
+        selection), at its lattice point, projected to the pixel it falls in (coordinates
+        truncated), within a truncation of that pixel's depth along the optical axis. A band traced
+        along each pixel's ray missed the voxels at the body's outline that project into its pixels
+        but lie nearer another pixel's ray. Returns the keys of the blocks changed and the voxels
+        made unobserved."""
+        intrinsic, extrinsic = self._camera(camera_matrix, world_from_camera)
+        depth_image = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(depth, np.uint16), device=self._device))
+        trunc_m = self.params.trunc_voxel_multiplier * self.params.voxel_size_m
+        blocks = self._grid.compute_unique_block_coordinates(
+            depth_image, intrinsic, extrinsic, depth_scale_per_m, self.params.depth_max_m,
+            self.params.trunc_voxel_multiplier,
+        ).cpu().numpy()  # fmt: skip
+        keys, _, weight = self.block_voxels(blocks)
+        if len(keys) == 0:
             return np.zeros((0, 3), np.int32), 0
-        seen = self._grid.attribute("weight")[self._index(buf, local)].cpu().numpy()[:, 0] > 0
-        return self._unobserve(buf[seen], local[seen], keys[seen])
+        r = self.params.block_resolution
+        local = np.indices((r, r, r)).transpose(1, 2, 3, 0)[..., ::-1].reshape(-1, 3)  # [z, y, x] order -> (x, y, z)
+        lattice = (keys[:, None, :].astype(np.int64) * r + local[None]).reshape(-1, 3)
+        camera = (lattice * self.params.voxel_size_m) @ invert_rigid(np.asarray(world_from_camera))[:3, :3].T
+        camera += invert_rigid(np.asarray(world_from_camera))[:3, 3]
+        z = camera[:, 2]
+        ahead = z > 1e-6
+        u = np.full(len(z), -1.0)
+        v = np.full(len(z), -1.0)
+        u[ahead] = camera[ahead, 0] / z[ahead] * camera_matrix[0, 0] + camera_matrix[0, 2]
+        v[ahead] = camera[ahead, 1] / z[ahead] * camera_matrix[1, 1] + camera_matrix[1, 2]
+        height, width = depth.shape
+        inside = ahead & (u >= 0) & (v >= 0) & (u < width) & (v < height)
+        depth_m = np.zeros(len(z))
+        depth_m[inside] = depth[v[inside].astype(np.int64), u[inside].astype(np.int64)] / depth_scale_per_m
+        band = np.abs(depth_m - z) <= trunc_m + 1e-4  # Open3D's float32 keeps a voxel a truncation behind
+        hit = inside & (depth_m > 0) & band & (weight.reshape(-1) > 0)
+        block = np.repeat(np.arange(len(keys)), r**3)[hit]
+        buf = self._grid.hashmap().find(o3c.Tensor(np.ascontiguousarray(keys, np.int32), device=self._device))[0]
+        buf = buf.cpu().numpy().astype(np.int64)[block]
+        return self._unobserve(buf, local[np.flatnonzero(hit) % r**3][:, ::-1], keys[block])
 
     def _unobserve(self, buf: np.ndarray, local: np.ndarray, keys: np.ndarray) -> tuple[np.ndarray, int]:
         """Makes voxels unobserved (weight 0, tsdf +1): (their blocks' keys, how many)."""

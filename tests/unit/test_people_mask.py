@@ -139,10 +139,12 @@ def test_a_person_found_only_after_a_frame_was_fused_is_a_phantom_to_clear():
     assert mask is None
     people.offer_frame(1, stamp(1), view(), 1)
     people.offer_detections(detections(1, [PERSON_BOX]))
-    ((pose, points),) = people.take_phantoms()
-    np.testing.assert_allclose(pose, first.world_from_camera)
-    assert len(points) >= 0.8 * person_pixels(first).sum()
-    assert np.all(np.abs(points[:, 0] - 1.5) < 0.05)  # the person's surface, not the wall 3 m away
+    (phantom,) = people.take_phantoms()
+    np.testing.assert_allclose(phantom.world_from_camera, first.world_from_camera)
+    kept = phantom.depth > 0
+    assert kept.sum() >= 0.8 * person_pixels(first).sum()
+    points, _ = phantom.points
+    assert np.all(np.abs(points[kept][:, 0] - 1.5) < 0.05)  # the person's surface, not the wall 3 m away
     assert people.take_phantoms() == []
 
 

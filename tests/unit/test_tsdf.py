@@ -123,30 +123,30 @@ def test_planning_grid_marks_the_plane_occupied_the_space_before_it_free_and_mea
     assert not mapper.update_grid()  # nothing new fused
 
 
-def test_a_phantom_at_the_edge_of_the_view_is_cleared_from_the_whole_band_integration_wrote():
+def test_a_phantom_at_the_edge_of_the_view_is_unfused_wherever_integration_wrote_it():
     """A body 1.2 m away at the image's right edge (rays 35-39 degrees off the optical axis), fused
-    in front of the plane, then cleared along its pixels' rays (Mapper.clear_phantom): no cell it
-    made occupied stays so. Open3D writes the truncation band along the optical axis; a band
-    measured along the ray fell short of it there by a fifth (cells 8-10 cm behind the body)."""
+    in front of the plane, then unfused at its pixels (Mapper.clear_phantom): no cell it made
+    occupied stays so, its outline's included, and the plane beside it stays. (A band traced along
+    each pixel's ray, as it was, left a fifth of the band at that angle and voxels at the outline.)"""
     mapper = plane_mapper()
     depth = plane_depth()
-    body = (slice(40, 80), slice(150, 160))  # rows, columns
+    body = np.zeros(depth.shape, bool)
+    body[40:80, 150:160] = True
     depth[body] = 1.2 * SCALE
     mapper.integrate_frame(depth, SCALE, CAMERA, np.eye(4), color_rgb=GREY)
     assert mapper.update_grid()
-    v, u = np.mgrid[body].reshape(2, -1)
-    points = np.column_stack([(u - CAMERA[0, 2]) / CAMERA[0, 0], (v - CAMERA[1, 2]) / CAMERA[1, 1], np.ones_like(u)])
-    points = points * 1.2
+    v, u = np.nonzero(body)
+    rays = np.column_stack([(u - CAMERA[0, 2]) / CAMERA[0, 0], (v - CAMERA[1, 2]) / CAMERA[1, 1], np.ones_like(u)])
     near_body = np.zeros(mapper.grid.shape, bool)
-    for offset_m in np.linspace(-0.15, 0.15, 31):  # the cells about the body's rays, in front and behind
-        cells, inside = mapper.grid.cell_index(points * (1 + offset_m / 1.2))
+    for z_m in np.linspace(1.0, 1.4, 41):  # the cells about the body's pixels, in front and behind
+        cells, inside = mapper.grid.cell_index(rays * z_m)
         near_body[tuple(cells[inside].T)] = True
     assert (mapper.grid.tsdf_occupied & near_body).sum() > 20
-    assert mapper.clear_phantom(points, np.eye(4)) > 0
+    assert mapper.clear_phantom(np.where(body, depth, 0), SCALE, CAMERA, np.eye(4)) > 0
     mapper.update_grid()
     assert not (mapper.grid.tsdf_occupied & near_body).any()
-    plane = cells_at(mapper.grid, [[0.0, 0.0, 2.01]])[0]
-    assert mapper.grid.tsdf_occupied[plane]  # the plane elsewhere is kept
+    plane, beside = cells_at(mapper.grid, [[0.0, 0.0, 2.01], [0.55, 0.0, 2.01]])
+    assert mapper.grid.tsdf_occupied[plane] and mapper.grid.tsdf_occupied[beside]
 
 
 def test_fused_blocks_fold_into_the_cells_they_cover_voxel_by_voxel():
