@@ -385,8 +385,9 @@ class ObjectRegistry:
         it waits for that object's verdict (moved: it is that object; found or removed: a new one)."""
         return any(
             o.confirmed and o.label == candidate.label and o.missed > 0 and candidate.first_seen_ns > o.last_seen_ns
+            and self._came_from(candidate, o)
             for o in self._instances.values()
-        ) and self._arrived(candidate)  # fmt: skip
+        )  # fmt: skip
 
     def _went_missing(self, cluster: Instance) -> str | None:
         """The evidence, when the object's place has now been seen empty long enough."""
@@ -412,7 +413,7 @@ class ObjectRegistry:
             and c.missing_since_ns is None
             and c.first_seen_ns > missing.last_seen_ns
             and (c.confirmed or c.earned_place(self.params))
-            and self._arrived(c)
+            and self._came_from(c, missing)
         ]
         if not newcomers:
             return False
@@ -425,14 +426,33 @@ class ObjectRegistry:
         new.id, new.confirmed, new.missed = missing.id, True, 0
         self._instances[new.id], self._members[new.id] = new, members
         moved_m = float(np.linalg.norm(new.centroid_world_m - missing.centroid_world_m))
+        there = "" if self._arrived(new) else ", where no frame had looked before"
         self._change(
             "moved",
             new,
             self._now_ns,
-            f"its place was seen empty and it was seen {moved_m:.2f} m away",
+            f"its place was seen empty and it was seen {moved_m:.2f} m away{there}",
             from_world_m=missing.centroid_world_m.copy(),
         )
         return True
+
+    def _came_from(self, newcomer: Instance, missing: Instance) -> bool:
+        """Whether the newcomer may be the missing object, moved: it arrived where frames had seen
+        through (_arrived), or it is within moved_unseen_m of it where no frame kept had looked
+        before (nothing says it stood there all along; a sink pushed 1 m from the wall)."""
+        if self._arrived(newcomer):
+            return True
+        near_m = float(np.linalg.norm(newcomer.centroid_world_m - missing.centroid_world_m))
+        return near_m <= self.params.moved_unseen_m and not self._shown_before(newcomer)
+
+    def _shown_before(self, newcomer: Instance) -> bool:
+        """Whether a frame kept from before it was first seen showed its place."""
+        low, high = newcomer.aabb_min_world_m, newcomer.aabb_max_world_m
+        return any(
+            place_evidence(low, high, view, self.params.visibility).shown[0]
+            for view in self._recent_views
+            if view.stamp_ns < newcomer.first_seen_ns
+        )
 
     def _arrived(self, newcomer: Instance) -> bool:
         """Whether frames kept from before the newcomer was first seen saw through its place

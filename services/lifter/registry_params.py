@@ -34,6 +34,10 @@ class RegistryParams(BaseModel):
     missing_after_s: NonNegative = Field(1.0, description="... over at least this long")
     empty_looks: Count = Field(3, description="... or this many of them whose fused depth passes through its place")
     remove_after_s: NonNegative = Field(5.0, description="missing this long (and missed as often again): removed")
+    moved_unseen_m: NonNegative = Field(
+        2.0, description="one of its label first seen this near a missing object, where no frame kept had looked "
+        "before, is it, moved (0: only where frames had seen through the place)",
+    )  # fmt: skip
     recent_views: Count = Field(300, description="past frames kept (downsampled) to weigh a new cluster at once")
     recent_view_width_px: Count = 80
     visibility: VisibilityParams = VisibilityParams()

@@ -37,7 +37,7 @@ from liftnav.messages import Detection, Detections
 log = logging.getLogger(__name__)
 
 MIN_PERSON_PX = 20  # fewer: too little of a person to keep as a cylinder
-PHANTOM_ABOVE_FLOOR_M = 0.1  # a phantom (people.py) is cleared from this far above a person's lowest point
+PHANTOM_ABOVE_FLOOR_M = 0.06  # a phantom (people.py) is unfused from this far above the floor under them
 PHANTOM_ABOVE_HEAD_M = 0.15  # ... to this far above the highest seen (the top of the head is trimmed off it)
 PHANTOM_MARGIN_M = 0.1  # ... and this far beyond their radius (the outer twentieth each side is trimmed too)
 MIN_RADIUS_M = 0.1  # a kept person's cylinder at least (a sliver of them seen edge on)

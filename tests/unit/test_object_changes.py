@@ -15,18 +15,20 @@ PLACE_B_WORLD_M = np.array([2.0, 0.6, 1.0])  # 1.1 m from A, both in every frame
 FRAME_S = 0.1
 
 
-def view(i: int, places=(), wall_m: float = 2.5) -> CameraView:
+def view(i: int, places=(), wall_m: float = 2.5, unknown=()) -> CameraView:
     """Frame i: a camera sliding along y at x = 0 (5 cm a frame, back and forth), looking along +x
-    at a wall wall_m ahead, the fused depth showing the 0.6 m boxes at `places` (their front face)."""
+    at a wall wall_m ahead, the fused depth showing the 0.6 m boxes at `places` (their front face)
+    and nothing (no depth) where the boxes at `unknown` would show."""
     y_m = 0.6 * np.sin(i / 8)
     world_from_camera = look_at([0.0, y_m, 1.0], [2.0, y_m, 1.0])
     depth_m = np.full((120, 160), wall_m)
-    for place in places:
+    for place, value in [*((p, None) for p in places), *((p, 0.0) for p in unknown)]:
         corners = np.asarray(place) + 0.3 * np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
         camera = transform_points(invert_rigid(world_from_camera), corners)
         uv = camera[:, :2] / camera[:, 2:] @ CAMERA[:2, :2].T + CAMERA[:2, 2]
         (u0, v0), (u1, v1) = np.clip(uv.min(axis=0), 0, None).astype(int), uv.max(axis=0).astype(int) + 1
-        depth_m[v0:v1, u0:u1] = np.minimum(depth_m[v0:v1, u0:u1], camera[:, 2].min())
+        front = np.minimum(depth_m[v0:v1, u0:u1], camera[:, 2].min())
+        depth_m[v0:v1, u0:u1] = front if value is None else value
     return CameraView(int(i * FRAME_S * 1e9), depth_m, CAMERA, world_from_camera)
 
 
@@ -36,13 +38,14 @@ def seen(label: str, centre_world_m, frame: CameraView, rng) -> Observation:
     return Observation(label, 0.8, point, low, high, frame.stamp_ns, frame.position_world_m)
 
 
-def run(registry, frames: range, places: list, *, chair_world_m=None, fused=None, detected=True, seed=0) -> None:
+def run(registry, frames: range, places: list, *, chair_world_m=None, fused=None, unknown=(), detected=True,
+        seed=0) -> None:  # fmt: skip
     """The frames with a tv detected at each of `places` (and a chair that never moves); the fused
-    depth shows the boxes at `fused` (default: the places, and the chair)."""
+    depth shows the boxes at `fused` (default: the places, and the chair), none at `unknown`."""
     rng = np.random.default_rng(seed)
     shown = [*places, *([chair_world_m] if chair_world_m is not None else [])] if fused is None else fused
     for i in frames:
-        frame = view(i, shown)
+        frame = view(i, shown, unknown=unknown)
         observations = [seen("tv", place, frame, rng) for place in places] if detected else []
         if chair_world_m is not None:
             observations.append(seen("chair", chair_world_m, frame, rng))
@@ -138,3 +141,19 @@ def test_an_object_first_seen_where_the_map_always_held_something_is_new_not_the
     run(registry, range(40, 80), [PLACE_B_WORLD_M])  # A taken away; a tv now detected at B
     assert [k for k, _ in kinds(registry)] == ["missing", "appeared"]
     assert kinds(registry)[0] == ("missing", tv.id) and kinds(registry)[1][1] != tv.id
+
+
+def test_an_object_first_seen_near_a_missing_one_where_no_frame_had_looked_is_it_moved():
+    """B had no depth in every frame before (never looked at: a sink pushed out from the wall into
+    a place the camera had not seen): the tv detected there, 1.1 m from A, is A's, moved."""
+    registry = ObjectRegistry(params())
+    run(registry, range(40), [PLACE_A_WORLD_M], unknown=[PLACE_B_WORLD_M])
+    (tv,) = registry.instances()
+    registry.new_changes.clear()
+    run(registry, range(40, 80), [PLACE_B_WORLD_M])  # A taken away; a tv now detected at B
+    assert kinds(registry) == [("missing", tv.id), ("moved", tv.id)]
+    assert registry.new_changes[-1].evidence.endswith("where no frame had looked before")
+    far = ObjectRegistry(params().model_copy(update={"moved_unseen_m": 1.0}))  # B beyond it: a new tv
+    run(far, range(40), [PLACE_A_WORLD_M], unknown=[PLACE_B_WORLD_M])
+    run(far, range(40, 80), [PLACE_B_WORLD_M])
+    assert [k for k, _ in kinds(far)] == ["appeared", "missing", "appeared"]
