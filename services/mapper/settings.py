@@ -9,6 +9,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus_settings import ZenohSettings
 from liftnav.depth_range import DEPTH_MAX_M
+from liftnav.people_settings import PeopleSettings
 from liftnav.robot_description import RobotDescription, RobotFleet
 
 Positive = Annotated[float, Field(gt=0)]
@@ -16,7 +17,7 @@ BLOCKS_PER_M2 = 1000.0  # fused 0.1 m blocks per m^2 of floor, measured on proce
 MIN_BLOCKS = 50_000
 
 
-class MapperSettings(BaseSettings):
+class MapperSettings(BaseSettings, PeopleSettings):  # people_labels, people_wait_ms
     model_config = SettingsConfigDict(env_prefix="MAPPER_", env_nested_delimiter="__")
 
     robot_id: str = "robot1"
@@ -50,12 +51,6 @@ class MapperSettings(BaseSettings):
     fused_depth_stride_px: Annotated[int, Field(ge=1, le=8)] = 2  # a ray per 2 x 2 pixels: 55 -> 25 ms at 640 x 480
     frame_queue: Annotated[int, Field(ge=1)] = 4
     recent_frames: Annotated[int, Field(ge=1)] = 64
-    people_labels: list[str] = Field(
-        ["person"], description="detected classes kept out of the map (people.py); empty: every pixel is fused"
-    )
-    people_wait_ms: Annotated[float, Field(ge=0, le=5000)] = Field(
-        1000.0, description="how long a frame waits for its detections before it is fused"
-    )
     people_carry_ms: Annotated[float, Field(ge=0, le=5000)] = Field(
         300.0, description="a person detected this close in time is masked out of a frame too"
     )

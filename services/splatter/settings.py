@@ -7,9 +7,10 @@ from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from liftnav.bus_settings import ZenohSettings
+from liftnav.people_settings import PeopleSettings
 
 
-class SplatterSettings(BaseSettings):
+class SplatterSettings(BaseSettings, PeopleSettings):  # people_labels, people_wait_ms
     model_config = SettingsConfigDict(env_prefix="SPLATTER_", env_nested_delimiter="__")
 
     robot_id: str = "robot1"
@@ -27,12 +28,6 @@ class SplatterSettings(BaseSettings):
     keyframe_translation_m: Annotated[float, Field(gt=0)] = 0.15
     keyframe_rotation_deg: Annotated[float, Field(gt=0)] = 12.0
     refine_while_idle: bool = True
-    people_labels: list[str] = Field(
-        ["person"], description="detected classes kept out of the splat (people.py); empty: every pixel trains it"
-    )
-    people_wait_ms: Annotated[float, Field(ge=0, le=5000)] = Field(
-        1000.0, description="a keyframe waits at most this long for its detections"
-    )
     nice: Annotated[int, Field(ge=0, le=19)] = Field(
         10, description="on a CPU, lower the process's priority by this much: refinement takes what the mapper leaves"
     )
