@@ -99,8 +99,10 @@ def perceive(
             perception.detections_by_backend[backend.name] = (
                 perception.detections_by_backend.get(backend.name, 0) + len(detections)
             )
+            frame_depth_m = depth.astype(np.float32) / np.float32(frame.depth_scale_per_m)  # as the mapper sends it
             started, started_cpu = time.perf_counter(), time.thread_time()
-            view = CameraView(frame.frame_id, fused, camera_matrix, frame.world_from_camera)
+            view = CameraView(frame.frame_id, fused, camera_matrix, frame.world_from_camera,
+                              frame_depth_m=frame_depth_m)  # fmt: skip
             observations = lift_detections(
                 ((d.label, d.score, _full_mask(d, height, width), d.mask is None) for d in detections), view
             )

@@ -231,15 +231,22 @@ class MapSlices(Message):
 
 
 class FusedDepth(Message):
-    """Depth raycast from the TSDF at a frame's pose (the paper's fused depth map); 0 = no surface."""
+    """Depth raycast from the TSDF at a frame's pose (the paper's fused depth map); 0 = no surface.
+    Published as a frame is fused, it carries that frame's own depth too: what the camera sees now,
+    before the map has caught up with it (a thing taken off a wall)."""
 
-    SCHEMA: ClassVar[str] = "liftnav.FusedDepth/1"
+    SCHEMA: ClassVar[str] = "liftnav.FusedDepth/2"
     robot_id: Id
     frame_id: Annotated[int, Field(ge=0)]
     stamp_ns: Annotated[int, Field(ge=0)]
     world_from_camera: Matrix4
     intrinsics: CameraIntrinsics
     depth_m: ArrayBlob = Field(description="(H, W) float32 metres")
+    frame_depth_mm: ArrayBlob | None = Field(
+        None,
+        description="(H, W) uint16 millimetres (half float32's bytes): the frame's own depth as fused, people's "
+        "pixels 0; none when asked for later",
+    )
 
 
 class Detection(Model):

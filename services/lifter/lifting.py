@@ -22,14 +22,16 @@ POINT_SAMPLES = 1000  # a mask's pixels a point and box are computed from (every
 @dataclass(frozen=True)
 class CameraView:
     """What the lifter knows of one frame: when it was taken, the fused depth (metres, 0 = none),
-    the pinhole matrix and the camera's pose. A downsampled view keeps every `pixel_scale`-th
-    pixel (its matrix scaled to match)."""
+    the pinhole matrix and the camera's pose, and the frame's own depth where the mapper sent it
+    (what the camera sees now, before the map follows). A downsampled view keeps every
+    `pixel_scale`-th pixel (its matrix scaled to match)."""
 
     stamp_ns: int
     depth_m: np.ndarray  # (H, W)
     camera_matrix: np.ndarray  # (3, 3)
     world_from_camera: np.ndarray  # (4, 4)
     pixel_scale: int = 1  # pixels of the frame per pixel of depth_m
+    frame_depth_m: np.ndarray | None = None  # (H, W) like depth_m
 
     @property
     def position_world_m(self) -> np.ndarray:
@@ -48,6 +50,7 @@ class CameraView:
             camera_matrix,
             np.asarray(self.world_from_camera, float),
             self.pixel_scale * step,
+            None if self.frame_depth_m is None else np.ascontiguousarray(self.frame_depth_m[::step, ::step]),
         )
 
 

@@ -160,6 +160,7 @@ def distinct_views(members: list[Observation], cell_m: float) -> int:
 
 
 ARRIVED_VIEWS = 2  # frames that saw through a place before an object was first seen there: it arrived
+HELD_MIN_OBSERVATIONS = 10  # an object known from fewer is not held out of re-clustering: its box may be a piece
 PRESENT_MARGIN_M = 0.1  # a detection's box within the object's grown by this, at least
 PRESENT_SHARE = 0.5  # by this share of its volume, shows the object at its place
 
@@ -185,6 +186,7 @@ class ObjectRegistry:
         self._next_candidate_id = -1
         self._waiting: collections.Counter[str] = collections.Counter()
         self._recent_views: collections.deque[CameraView] = collections.deque(maxlen=params.recent_views)
+        self._before_first_seen: dict[tuple, tuple[bool, bool]] = {}  # _place_before's answers, per cluster as it is
         self.version = 0
         self.unsaved: list[Observation] = []  # observations a store has not written yet
         self.rewrite_labels: set[str] = set()  # labels whose stored history lost observations
@@ -312,10 +314,10 @@ class ObjectRegistry:
         cluster.looks += 1
         cluster.support += (float(hit) - cluster.support) / min(cluster.looks, self.params.support_window)
 
-    def _follow_presence(self, cluster: Instance, hit: bool, empty: bool, stamp_ns: int) -> None:
-        """A confirmed object's streak of frames that showed its place without detecting it (and
-        of those, the ones whose fused depth passed through it)."""
-        if not hit:
+    def _follow_presence(self, cluster: Instance, present: bool, empty: bool, stamp_ns: int) -> None:
+        """A confirmed object's streak of frames that showed its place without detecting it there
+        (and of those, the ones whose fused depth passed through it)."""
+        if not present:
             if cluster.missed == 0:
                 cluster.missed_since_ns, cluster.emptied = stamp_ns, 0
             cluster.missed += 1
@@ -368,6 +370,10 @@ class ObjectRegistry:
             elif not cluster.confirmed and cluster.earned_place(self.params) and not self._may_have_moved(cluster):
                 self._confirm(cluster)
                 changed = True
+        seen_through = [c for c in self._instances.values()
+                        if c.confirmed and c.missing_since_ns is None and c.emptied > 0]  # fmt: skip
+        for cluster in seen_through:  # not missing yet, but one of its label has come near: moved
+            changed |= self._moved(cluster)
         for cluster in [c for c in self._instances.values() if c.missing_since_ns is not None]:
             if self._moved(cluster):
                 changed = True
@@ -382,9 +388,13 @@ class ObjectRegistry:
     def _may_have_moved(self, candidate: Instance) -> bool:
         """A candidate first seen since an object of its label was last seen, while that object's
         place is being seen without it (or was, and it is missing), where it arrived since (_arrived):
-        it waits for that object's verdict (moved: it is that object; found or removed: a new one)."""
+        it waits for that object's verdict (moved: it is that object; found or removed: a new one),
+        for remove_after_s at most of a streak of misses that never became missing (its place not
+        shown again): then it is a new one."""
         return any(
             o.confirmed and o.label == candidate.label and o.missed > 0 and candidate.first_seen_ns > o.last_seen_ns
+            and (o.missing_since_ns is not None
+                 or (self._now_ns - o.missed_since_ns) / 1e9 <= self.params.remove_after_s)
             and self._came_from(candidate, o)
             for o in self._instances.values()
         )  # fmt: skip
@@ -404,7 +414,8 @@ class ObjectRegistry:
         return f"not detected in the {cluster.missed} frames over {span_s:.1f} s that showed its place"
 
     def _moved(self, missing: Instance) -> bool:
-        """The missing object is the one of its label seen since, elsewhere (changes.py)."""
+        """The missing object (or one whose place frames have seen through since it was last
+        detected) is the one of its label seen since, elsewhere (changes.py)."""
         newcomers = [
             c
             for c in self._instances.values()
@@ -445,26 +456,34 @@ class ObjectRegistry:
         near_m = float(np.linalg.norm(newcomer.centroid_world_m - missing.centroid_world_m))
         return near_m <= self.params.moved_unseen_m and not self._shown_before(newcomer)
 
-    def _shown_before(self, newcomer: Instance) -> bool:
-        """Whether a frame kept from before it was first seen showed its place."""
-        low, high = newcomer.aabb_min_world_m, newcomer.aabb_max_world_m
-        return any(
-            place_evidence(low, high, view, self.params.visibility).shown[0]
-            for view in self._recent_views
-            if view.stamp_ns < newcomer.first_seen_ns
-        )
 
     def _arrived(self, newcomer: Instance) -> bool:
         """Whether frames kept from before the newcomer was first seen saw through its place
         (ARRIVED_VIEWS of them): it came there since. An object first seen where no frame had
         looked before is new to the registry, not moved: the room may always have held it."""
-        before = [v for v in self._recent_views if v.stamp_ns < newcomer.first_seen_ns]
-        seen_through, low, high = 0, newcomer.aabb_min_world_m, newcomer.aabb_max_world_m
-        for view in before:
-            seen_through += int(place_evidence(low, high, view, self.params.visibility).through[0])
-            if seen_through >= ARRIVED_VIEWS:
-                return True
-        return False
+        return self._place_before(newcomer)[0]
+
+    def _shown_before(self, newcomer: Instance) -> bool:
+        """Whether a frame kept from before it was first seen showed its place."""
+        return self._place_before(newcomer)[1]
+
+    def _place_before(self, newcomer: Instance) -> tuple[bool, bool]:
+        """What the frames kept from before the newcomer was first seen said of its place: seen
+        through by ARRIVED_VIEWS of them, and shown by any. Weighed once per cluster as it is (its
+        id, observations and first sighting): every judgement asks, the frames before do not change."""
+        key = (newcomer.id, newcomer.observations, newcomer.first_seen_ns)
+        if key not in self._before_first_seen:
+            if len(self._before_first_seen) > 10_000:
+                self._before_first_seen.clear()
+            before = [v for v in self._recent_views if v.stamp_ns < newcomer.first_seen_ns]
+            seen_through, shown = 0, False
+            for view in before:
+                evidence = place_evidence(newcomer.aabb_min_world_m, newcomer.aabb_max_world_m, view,
+                                          self.params.visibility)  # fmt: skip
+                seen_through += int(evidence.through[0])
+                shown |= bool(evidence.shown[0])
+            self._before_first_seen[key] = (seen_through >= ARRIVED_VIEWS, shown)
+        return self._before_first_seen[key]
 
     def _gone(self, missing: Instance) -> bool:
         """A missing object nobody saw elsewhere is removed after remove_after_s and as many misses again."""
@@ -532,9 +551,11 @@ class ObjectRegistry:
 
         An object whose place frames are showing without it (a miss streak, or missing) is held
         as it is: what is seen since, elsewhere, is never clustered into it (a chair moved 1 m
-        would otherwise join its old place as a cut piece), but may be it, moved (_moved)."""
+        would otherwise join its old place as a cut piece), but may be it, moved (_moved). Not
+        while its box may be a piece of it (_streak_holds): held, it would stay so, the rest of it
+        a second object beside it (the demo's couch, until this)."""
         previous = [i for i in self._instances.values() if i.label == label]
-        held = [p for p in previous if p.confirmed and p.missed > 0]
+        held = [p for p in previous if p.confirmed and (p.missing_since_ns is not None or self._streak_holds(p))]
         for p in held:  # with what was seen of it before its streak and not clustered yet
             members = self._members.setdefault(p.id, [])
             known = {id(o) for o in members}
@@ -567,6 +588,15 @@ class ObjectRegistry:
                 self._weigh_past(cluster, members)
             self._instances[instance_id], self._members[instance_id] = cluster, members
         return any(p.confirmed for p in previous) or any(c.confirmed for c in clusters)
+
+    @staticmethod
+    def _streak_holds(cluster: Instance) -> bool:
+        """Whether a miss streak holds a confirmed object out of re-clustering (_recluster): not
+        while it is known from fewer than HELD_MIN_OBSERVATIONS (its first few: a couch's end, seen
+        first; a detection of the rest of it misses that box, but the rest is near it). (Nor did a
+        streak hold one while detections of its label grazed it, near its place and not mostly
+        inside it: a sink pushed 1 m from the wall grazes its old place, and joined it.)"""
+        return cluster.missed > 0 and cluster.observations >= HELD_MIN_OBSERVATIONS
 
     def _instance_of(self, label: str, members: list[Observation]) -> Instance:
         low, high = robust_extent(members)

@@ -152,12 +152,18 @@ class LifterService:
             detections = detections.model_copy(update={"detections": kept})
         try:
             depth_m = depth.depth_m.to_array()
-            if depth_m.shape != (detections.height_px, detections.width_px):
-                raise ValueError(f"fused depth {depth_m.shape} does not match the detections' image")
+            frame_depth_m = None if depth.frame_depth_mm is None else depth.frame_depth_mm.to_array() / 1000.0
+            for name, array in (("fused depth", depth_m), ("the frame's depth", frame_depth_m)):
+                if array is not None and array.shape != (detections.height_px, detections.width_px):
+                    raise ValueError(f"{name} {array.shape} does not match the detections' image")
             if people:  # their pixels (their masks, or boxes) say nothing of what stands behind
                 depth_m = depth_m.copy()
+                frame_depth_m = None if frame_depth_m is None else frame_depth_m.copy()
                 for person in people:
-                    depth_m[full_mask(person.mask, person.box_xyxy_px, detections.width_px, detections.height_px)] = 0
+                    pixels = full_mask(person.mask, person.box_xyxy_px, detections.width_px, detections.height_px)
+                    depth_m[pixels] = 0
+                    if frame_depth_m is not None:
+                        frame_depth_m[pixels] = 0
             masks = [
                 full_mask(d.mask, d.box_xyxy_px, detections.width_px, detections.height_px)
                 for d in detections.detections
@@ -166,7 +172,8 @@ class LifterService:
             self.counters.count("dropped", key)
             log.warning("dropped detections of frame %d on %s: %s", detections.frame_id, key, exc)
             return
-        view = CameraView(detections.stamp_ns, depth_m, depth.intrinsics.matrix(), np.asarray(depth.world_from_camera))
+        view = CameraView(detections.stamp_ns, depth_m, depth.intrinsics.matrix(), np.asarray(depth.world_from_camera),
+                          frame_depth_m=frame_depth_m)  # fmt: skip
         observations = lift_detections(
             ((d.label, d.score, mask, d.mask is None) for d, mask in zip(detections.detections, masks)),
             view,

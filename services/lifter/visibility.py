@@ -24,6 +24,7 @@ class VisibilityParams:
     window_px: int = 2  # the depth test reads the (2w+1)^2 pixels around the centre
     empty_margin_m: float = 0.1  # fused depth this far beyond a probe point of the box: seen through ...
     behind_margin_m: float = 0.03  # ... or this far beyond where its ray leaves the box (a tv on a wall)
+    past_map_m: float = 0.05  # the frame's own depth this far beyond the map's surface in the box: it has gone
 
 
 def should_see(
@@ -44,7 +45,7 @@ THROUGH_PROBES = 5  # of the 6, seen through: the place is empty (a table's cent
 class PlaceEvidence:
     shown: np.ndarray  # (N,) the box unoccluded in view (should_see)
     whole: np.ndarray  # (N,) all its corners in the image: a detector would see it whole
-    through: np.ndarray  # (N,) shown, and the fused depth passes THROUGH_PROBES of its probe points
+    through: np.ndarray  # (N,) shown, and the fused (or the frame's) depth passes THROUGH_PROBES of its probes
 
 
 def _project(view: CameraView, points_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -55,17 +56,18 @@ def _project(view: CameraView, points_camera: np.ndarray) -> tuple[np.ndarray, n
     return uv, front
 
 
-def _depth_at(view: CameraView, points_camera: np.ndarray, window_px: int) -> np.ndarray:
-    """(...) the median fused depth around each point's pixel, over the (2w+1)^2 window's known
-    pixels (0: none known, behind the camera, or outside the image)."""
-    height, width = view.depth_m.shape
+def _depth_at(view: CameraView, points_camera: np.ndarray, window_px: int, *, frame: bool = False) -> np.ndarray:
+    """(...) the median fused depth (frame: the frame's own) around each point's pixel, over the
+    (2w+1)^2 window's known pixels (0: none known, behind the camera, or outside the image)."""
+    depth_m = view.frame_depth_m if frame else view.depth_m
+    height, width = depth_m.shape
     uv, front = _project(view, points_camera)
     u, v = np.floor(uv[..., 0]).astype(np.int64), np.floor(uv[..., 1]).astype(np.int64)
     inside = front & (u >= 0) & (u < width) & (v >= 0) & (v < height)
     offsets = np.arange(-window_px, window_px + 1)
     rows, cols = v[..., None, None] + offsets[:, None], u[..., None, None] + offsets[None, :]
     outside = (rows < 0) | (rows >= height) | (cols < 0) | (cols >= width)  # the window's part inside counts
-    window = view.depth_m[np.clip(rows, 0, height - 1), np.clip(cols, 0, width - 1)].astype(np.float64)
+    window = depth_m[np.clip(rows, 0, height - 1), np.clip(cols, 0, width - 1)].astype(np.float64)
     window[outside | (window <= 0)] = np.nan
     window = window.reshape(*u.shape, len(offsets) ** 2)
     with np.errstate(all="ignore"), warnings.catch_warnings():
@@ -129,5 +131,13 @@ def place_evidence(
         _exit_depth_m(view, probes_world[k], aabb_min_world_m[i], aabb_max_world_m[i]) for k, i in enumerate(shown)
     ])  # fmt: skip
     beyond_m = np.minimum(probes_camera[..., 2] + params.empty_margin_m, exit_m + params.behind_margin_m)
-    through[shown] = np.count_nonzero((depths > 0) & (depths >= beyond_m), axis=1) >= THROUGH_PROBES
+    passes = (depths > 0) & (depths >= beyond_m)
+    if view.frame_depth_m is not None:  # what the camera sees now, before the map follows (it lags)
+        frame = _depth_at(view, probes_camera, params.window_px, frame=True)
+        passes |= (frame > 0) & (frame >= beyond_m)
+        # the map's surface in the box, and the frame sees past it: that surface has gone, though
+        # what is behind lies too near to pass the box (a thin thing off a wall, its box to the wall)
+        in_box = (depths > 0) & (depths <= exit_m + params.behind_margin_m)
+        passes |= in_box & (frame > 0) & (frame >= depths + params.past_map_m)
+    through[shown] = np.count_nonzero(passes, axis=1) >= THROUGH_PROBES
     return PlaceEvidence(seen, whole, through)

@@ -291,9 +291,13 @@ class MapperService:
         while len(self.recent) > self.settings.recent_frames:
             self.recent.popitem(last=False)
         if self.mapper.frames_integrated % self.settings.fused_depth_every_n == 0:
-            self._put(self._depth_pub, self.fused_depth(frame.frame_id).encode())
+            frame_depth_mm = np.clip(np.rint(depth * (1000.0 / frame.depth_scale_per_m)), 0, 65535).astype(np.uint16)
+            self._put(self._depth_pub, self.fused_depth(frame.frame_id, frame_depth_mm=frame_depth_mm).encode())
 
-    def fused_depth(self, frame_id: int, *, stride_px: int | None = None) -> FusedDepth:
+    def fused_depth(
+        self, frame_id: int, *, stride_px: int | None = None, frame_depth_mm: np.ndarray | None = None
+    ) -> FusedDepth:
+        """The TSDF's depth at a recent frame's pose, with that frame's own depth (as fused) when given."""
         recent = self.recent[frame_id]
         with self.timer.stage("raycast"):
             depth_m = self.mapper.tsdf.raycast_depth(
@@ -311,6 +315,7 @@ class MapperService:
             world_from_camera=recent.world_from_camera,
             intrinsics=recent.intrinsics,
             depth_m=ArrayBlob.from_array(depth_m),  # float depth barely compresses, and zlib took 20 ms
+            frame_depth_mm=None if frame_depth_mm is None else ArrayBlob.from_array(frame_depth_mm),
         )
 
     def _update_grid(self, blocks, publish: bool | None, frames_through_ns: int) -> None:

@@ -21,12 +21,13 @@ def session():
         session.close()
 
 
-def lifted(session, depth_m: np.ndarray, found: list[Detection]) -> LifterService:
-    """A lifter that was given one frame: its fused depth (a camera 1 m up looking along +x) and
-    its detections."""
+def lifted(session, depth_m: np.ndarray, found: list[Detection], frame_depth_mm: np.ndarray | None = None):
+    """A lifter that was given one frame: its fused depth (a camera 1 m up looking along +x), the
+    frame's own depth where given, and its detections."""
     pose = look_at([0, 0, 1], [3, 0, 1]).tolist()
+    frame_depth = None if frame_depth_mm is None else ArrayBlob.from_array(frame_depth_mm)
     fused = FusedDepth(robot_id="robot1", frame_id=7, stamp_ns=123, world_from_camera=pose, intrinsics=INTRINSICS,
-                       depth_m=ArrayBlob.from_array(depth_m))  # fmt: skip
+                       depth_m=ArrayBlob.from_array(depth_m), frame_depth_mm=frame_depth)  # fmt: skip
     detections = Detections(robot_id="robot1", frame_id=7, stamp_ns=123, width_px=160, height_px=120, backend="sim",
                             detections=found)  # fmt: skip
     service = LifterService(LifterSettings(), session)
@@ -52,3 +53,14 @@ def test_a_person_is_never_lifted_into_the_registry(session):
                                       Detection(label="chair", score=0.9, box_xyxy_px=(20, 60, 40, 90))])  # fmt: skip
     assert service.status()["people_not_lifted"] == 1
     assert service.registry.history("person") == [] and len(service.registry.history("chair")) == 1
+
+
+def test_the_frames_own_depth_of_another_size_is_dropped_with_a_sentence(session, caplog):
+    depth = np.full((120, 160), 3.0, np.float32)
+    chair = [Detection(label="chair", score=0.9, box_xyxy_px=(20, 60, 40, 90))]
+    service = lifted(session, depth, chair, frame_depth_mm=np.full((60, 80), 3000, np.uint16))
+    assert service.registry.history("chair") == []
+    assert "the frame's depth (60, 80) does not match the detections' image" in caplog.text
+    kept = lifted(session, depth, chair, frame_depth_mm=np.full((120, 160), 3000, np.uint16))
+    (view,) = kept.registry._recent_views
+    assert np.allclose(view.frame_depth_m, 3.0) and len(kept.registry.history("chair")) == 1

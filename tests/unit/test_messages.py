@@ -119,7 +119,7 @@ def test_every_message_round_trips(message):
 def test_arrays_travel_as_bytes_not_json():
     payload = EXAMPLES[3].encode()
     schema, body = wire.unpack(payload)
-    assert schema == "liftnav.FusedDepth/1"
+    assert schema == "liftnav.FusedDepth/2"
     assert body["depth_m"]["data"] == BLOB.data
     np.testing.assert_array_equal(FusedDepth.decode(payload).depth_m.to_array(), np.arange(12).reshape(3, 4))
 

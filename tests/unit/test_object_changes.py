@@ -157,3 +157,19 @@ def test_an_object_first_seen_near_a_missing_one_where_no_frame_had_looked_is_it
     run(far, range(40), [PLACE_A_WORLD_M], unknown=[PLACE_B_WORLD_M])
     run(far, range(40, 80), [PLACE_B_WORLD_M])
     assert [k for k, _ in kinds(far)] == ["appeared", "missing", "appeared"]
+
+
+def test_an_object_whose_place_was_seen_through_then_hidden_is_the_one_of_its_label_come_near():
+    """A taken away and moved to B, in front of it: two frames see through A's place (fewer than
+    make it missing), then the tv at B hides it. The tv at B is A's, moved: no second tv, and no
+    tv left at a place no frame shows again."""
+    registry = ObjectRegistry(params())
+    run(registry, range(40), [PLACE_A_WORLD_M])
+    (tv,) = registry.instances()
+    registry.new_changes.clear()
+    run(registry, range(40, 42), [])  # seen through twice
+    blocker = PLACE_A_WORLD_M - [0.9, 0.0, 0.0]  # what hides A's place from here on (the tv at B, in the test)
+    run(registry, range(42, 80), [PLACE_B_WORLD_M], fused=[PLACE_B_WORLD_M, blocker])
+    assert kinds(registry) == [("moved", tv.id)]
+    (now,) = registry.instances()
+    assert now.id == tv.id and np.linalg.norm(now.centroid_world_m - PLACE_B_WORLD_M) < 0.45

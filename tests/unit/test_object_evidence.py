@@ -11,7 +11,7 @@ from liftnav.messages import CameraIntrinsics
 from services.lifter.lifting import CameraView, Observation
 from services.lifter.registry import ObjectRegistry, RegistryParams
 from services.lifter.store import RegistryStore
-from services.lifter.visibility import VisibilityParams, should_see
+from services.lifter.visibility import VisibilityParams, place_evidence, should_see
 from tests.unit.test_lifting import CLUSTERING_ONLY
 
 CAMERA = CameraIntrinsics(width_px=160, height_px=120, fx_px=100.0, fy_px=100.0, cx_px=79.5, cy_px=59.5).matrix()
@@ -79,6 +79,24 @@ def box(centre, half=HALF_SIDE_M):
 def test_which_boxes_a_view_should_show(centre, depth_m, expected):
     low, high = box(centre)
     assert should_see(low, high, view(0.0, depth_m), VisibilityParams()).tolist() == [expected]
+
+
+def test_a_thin_thing_taken_off_a_wall_is_seen_through_in_the_frames_depth_before_the_map_follows():
+    """A tv on a wall 2.5 m ahead, its lifted box (2.4-2.49 m) reaching within a centimetre of the
+    wall, taken away: the map (fused depth) still shows its face, the frame's own depth the wall,
+    beyond the map's surface. Seen through with the frame's depth, not with the map's alone; a
+    frame whose own depth is unknown, or where the tv still stands (its face 2 cm off the map's:
+    noise), says nothing more than the map."""
+    low, high = np.array([2.4, -0.6, 0.7]), np.array([2.49, 0.6, 1.3])
+    stale = np.full((120, 160), 2.4)
+    cases = ((None, False), (np.full((120, 160), 2.5), True), (np.zeros((120, 160)), False),
+             (np.full((120, 160), 2.42), False))  # fmt: skip
+    for frame_depth_m, expected in cases:
+        now = dataclasses.replace(view(0.0), depth_m=stale, frame_depth_m=frame_depth_m)
+        evidence = place_evidence(low, high, now, VisibilityParams())
+        assert evidence.shown.tolist() == [True] and evidence.through.tolist() == [expected], frame_depth_m
+        kept = now.downsampled(80)  # as the registry keeps past frames: the frame's depth with them
+        assert place_evidence(low, high, kept, VisibilityParams()).through.tolist() == [expected]
 
 
 def test_a_false_positive_replayed_any_number_of_times_never_becomes_an_object():
