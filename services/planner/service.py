@@ -23,7 +23,7 @@ from liftnav.service_runtime import handle_safely
 from services.planner import planning
 from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
-from services.planner.people import PeopleAround, with_people
+from services.planner.people import PeopleAround, covering, with_people
 from services.planner.profiles import profile_named
 from services.planner.replies import answer
 from services.planner.settings import PlannerSettings
@@ -143,22 +143,29 @@ class PlannerService:
             if mapped is not None:
                 mapped[1].prepare()
 
-    def _mapped(self, robot_id: str) -> tuple[int, InflatedGrid] | None:
+    def _mapped(self, robot_id: str, start_world_m=None) -> tuple[int, InflatedGrid] | None:
         """(map version, its inflated grid) of the robot's current map with the people seen about
-        it (people.py), built once per version and people's list."""
+        it (people.py), built once per version and people's list; where a person's reach would come
+        within the robot's radius of the start, one for that start (people.with_people, robot_at)."""
         robot_map = self.maps.get(robot_id)
         if robot_map is None:
             return None
         seen = self.people.seen(robot_id)
+        radius_m = self.params_for(robot_id).grid.robot_radius_m
+        if seen is not None and start_world_m is not None and covering(seen, start_world_m, radius_m):
+            beside_robot = with_people(robot_map, seen, robot_at=(start_world_m, radius_m))
+            return robot_map.version, self._inflated(robot_id, beside_robot)
         key = (robot_map.version, None if seen is None else seen.stamp_ns)
         cached = self._grids.get(robot_id)
         if cached is None or cached[0] != key:
             planned_on = robot_map if seen is None else with_people(robot_map, seen)
-            grid = InflatedGrid(planned_on.states, planned_on.distance_m, planned_on.origin_world_m,
-                                planned_on.cell_size_m, self.params_for(robot_id).grid)  # fmt: skip
-            cached = (key, (robot_map.version, grid))
+            cached = (key, (robot_map.version, self._inflated(robot_id, planned_on)))
             self._grids[robot_id] = cached
         return cached[1]
+
+    def _inflated(self, robot_id: str, planned_on) -> InflatedGrid:
+        return InflatedGrid(planned_on.states, planned_on.distance_m, planned_on.origin_world_m,
+                            planned_on.cell_size_m, self.params_for(robot_id).grid)  # fmt: skip
 
     def _on_query(self, query: zenoh.Query) -> None:
         key = str(query.key_expr)
@@ -201,8 +208,11 @@ class PlannerService:
                 return
             try:
                 held, seen = self.maps.held(request.robot_id), self.people.seen(request.robot_id)
-                checked_on = held if held is None or seen is None else with_people(held, seen)
-                reply = check_trajectory(request, checked_on, self.params_for(request.robot_id).grid.robot_radius_m)
+                radius_m = self.params_for(request.robot_id).grid.robot_radius_m
+                points = request.points_world_m.to_array()
+                robot_at = (points[0], radius_m) if len(points) else None  # where the trajectory ahead starts
+                checked_on = held if held is None or seen is None else with_people(held, seen, robot_at=robot_at)
+                reply = check_trajectory(request, checked_on, radius_m)
             except Exception as exc:  # a bug must not leave the caller waiting for its timeout
                 log.exception("checking trajectory %s of %s failed", request.request_id, request.robot_id)
                 query.reply_err(f"the planner failed on this check ({type(exc).__name__}); its log has the traceback")
@@ -227,7 +237,7 @@ class PlannerService:
     def _answer(self, request: PlanRequest, started: float, deadline: float) -> PlanReply:
         return answer(
             request,
-            self._mapped(request.robot_id),
+            self._mapped(request.robot_id, request.start_world_m),
             self.objects.get(request.robot_id, {}),
             self.params_for(request.robot_id),
             started_s=started,

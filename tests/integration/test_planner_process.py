@@ -233,4 +233,17 @@ def test_a_person_seen_is_an_obstacle_until_a_second_after_they_were_last_seen(t
         free = until(lambda: (r := ask(session, "robotp", request("robotp", goal_world_m=goal))).ok and r, 5,
                      "the goal free again a second after the person was last seen")  # fmt: skip
         assert free.ok
+        # a person come up beside the robot (their reach, widened by a walk, over its start): the
+        # robot still plans away from where it stands, and the trajectory ahead stays clear of them
+        start = (0.5, 1.25, 0.75)
+        now_ns = time.time_ns()
+        beside = PersonSeen(centre_world_m=(0.5, 1.6), radius_m=0.2, z_range_m=(0.0, 1.5),
+                            stamp_ns=now_ns - 200_000_000)  # fmt: skip
+        session.put(keys.people("robotp"), PeopleSeen(robot_id="robotp", stamp_ns=now_ns, people=[beside]).encode())
+        to_them = request("robotp", start_world_m=(2.5, 1.25, 0.75), goal_world_m=(0.5, 1.6, 0.75))
+        until(lambda: not ask(session, "robotp", to_them).ok, 5, "the planner holding the person beside the robot")
+        away = ask(session, "robotp", request("robotp", start_world_m=start, goal_world_m=(2.5, 1.0, 0.75)))
+        assert away.ok, away  # start_blocked, before: the robot was inside their reach
+        path = away.points_world_m.to_array()
+        assert np.min(np.hypot(path[:, 0] - 0.5, path[:, 1] - 1.6)) >= 0.3  # their radius and the robot's
         stack.check_alive()
