@@ -22,6 +22,8 @@ L / v_max + v_max / a_max (or 2 sqrt(L / a_max) when too short to reach v_max).
 import numba
 import numpy as np
 
+MIN_STEP_S = 1e-6  # the least time between two points of a trajectory
+
 
 def time_optimal_times_s(
     points_world_m: np.ndarray,
@@ -46,7 +48,11 @@ def time_optimal_times_s(
     limits = np.full(len(points), float(v_max_mps)) if speed_limits_mps is None else np.asarray(speed_limits_mps, float)
     if limits.shape != (len(points),) or np.any(limits <= 0):
         raise ValueError(f"speed limits must be {len(points)} positive speeds, got shape {limits.shape}")
-    return _times(points, float(v_max_mps), float(a_max_mps2), start_speed, np.minimum(limits, v_max_mps))
+    times = _times(points, float(v_max_mps), float(a_max_mps2), start_speed, np.minimum(limits, v_max_mps))
+    # a repeated point (a zero-length segment: an escape path's first step at the start) takes
+    # MIN_STEP_S: the times increase strictly, as a robot following them requires (the simulated
+    # robot dropped a trajectory with two equal times, and its goal stayed handed over)
+    return times[0] + np.concatenate([[0.0], np.cumsum(np.maximum(np.diff(times), MIN_STEP_S))])
 
 
 def speeds_mps(points_world_m: np.ndarray, times_s: np.ndarray) -> np.ndarray:

@@ -55,3 +55,11 @@ def test_bad_paths_and_limits_are_refused():
         time_optimal_times_s(line[:1], v_max_mps=1.0, a_max_mps2=1.0)
     with pytest.raises(ValueError, match="non-finite"):
         time_optimal_times_s(np.array([[0.0, 0, 0], [np.nan, 0, 0]]), v_max_mps=1.0, a_max_mps2=1.0)
+
+
+def test_a_repeated_point_still_gets_a_later_time_than_the_one_before():
+    """A zero-length segment (the start twice, as an escape path can begin): times increase strictly."""
+    points = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.5, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, 1.0]])
+    times = time_optimal_times_s(points, v_max_mps=1.0, a_max_mps2=1.0)
+    assert np.all(np.diff(times) > 0) and times[0] == 0.0
+    assert times[-1] == pytest.approx(2.0, abs=1e-3)  # 1 m from rest to rest at a_max = 1: 2 sqrt(L / a)
