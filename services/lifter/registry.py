@@ -429,6 +429,7 @@ class ObjectRegistry:
         if not newcomers:
             return False
         new = min(newcomers, key=lambda c: float(np.linalg.norm(c.centroid_world_m - missing.centroid_world_m)))
+        there = "" if self._arrived(new) else ", where no frame had looked before"  # before it takes the old id
         self._drop_observations(missing)
         members = self._members.pop(new.id)
         del self._instances[new.id]
@@ -437,7 +438,6 @@ class ObjectRegistry:
         new.id, new.confirmed, new.missed = missing.id, True, 0
         self._instances[new.id], self._members[new.id] = new, members
         moved_m = float(np.linalg.norm(new.centroid_world_m - missing.centroid_world_m))
-        there = "" if self._arrived(new) else ", where no frame had looked before"
         self._change(
             "moved",
             new,
@@ -455,7 +455,6 @@ class ObjectRegistry:
             return True
         near_m = float(np.linalg.norm(newcomer.centroid_world_m - missing.centroid_world_m))
         return near_m <= self.params.moved_unseen_m and not self._shown_before(newcomer)
-
 
     def _arrived(self, newcomer: Instance) -> bool:
         """Whether frames kept from before the newcomer was first seen saw through its place
