@@ -13,7 +13,7 @@ import numpy as np
 import open3d as o3d
 import open3d.core as o3c
 
-from liftnav.geometry import invert_rigid
+from liftnav.geometry import invert_rigid, transform_points
 from services.mapper import raycast
 
 log = logging.getLogger(__name__)
@@ -283,8 +283,7 @@ class TsdfMap:
         r = self.params.block_resolution
         local = np.indices((r, r, r)).transpose(1, 2, 3, 0)[..., ::-1].reshape(-1, 3)  # [z, y, x] order -> (x, y, z)
         lattice = (keys[:, None, :].astype(np.int64) * r + local[None]).reshape(-1, 3)
-        camera = (lattice * self.params.voxel_size_m) @ invert_rigid(np.asarray(world_from_camera))[:3, :3].T
-        camera += invert_rigid(np.asarray(world_from_camera))[:3, 3]
+        camera = transform_points(invert_rigid(np.asarray(world_from_camera)), lattice * self.params.voxel_size_m)
         z = camera[:, 2]
         ahead = z > 1e-6
         u = np.full(len(z), -1.0)
