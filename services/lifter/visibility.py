@@ -57,8 +57,10 @@ def _project(view: CameraView, points_camera: np.ndarray) -> tuple[np.ndarray, n
 
 
 def _depth_at(view: CameraView, points_camera: np.ndarray, window_px: int, *, frame: bool = False) -> np.ndarray:
-    """(...) the median fused depth (frame: the frame's own) around each point's pixel, over the
-    (2w+1)^2 window's known pixels (0: none known, behind the camera, or outside the image)."""
+    """(...) the median fused depth around each point's pixel, over the (2w+1)^2 window's known
+    pixels (0: none known, behind the camera, or outside the image). frame: the nearest of the
+    frame's own depth there instead. One frame's pixels are not averaged by fusion: a thin strut
+    of a chair is a few of them, the floor behind it the rest, and the median would see through."""
     depth_m = view.frame_depth_m if frame else view.depth_m
     height, width = depth_m.shape
     uv, front = _project(view, points_camera)
@@ -72,7 +74,7 @@ def _depth_at(view: CameraView, points_camera: np.ndarray, window_px: int, *, fr
     window = window.reshape(*u.shape, len(offsets) ** 2)
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a window with nothing known: nan, then 0
-        depths = np.nanmedian(window, axis=-1)
+        depths = np.nanmin(window, axis=-1) if frame else np.nanmedian(window, axis=-1)
     return np.where(inside & np.isfinite(depths), depths, 0.0)
 
 

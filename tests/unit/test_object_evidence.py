@@ -99,6 +99,19 @@ def test_a_thin_thing_taken_off_a_wall_is_seen_through_in_the_frames_depth_befor
         assert place_evidence(low, high, kept, VisibilityParams()).through.tolist() == [expected]
 
 
+def test_a_chair_whose_thin_struts_are_a_few_pixels_of_the_frame_is_not_seen_through():
+    """A chair 2 m ahead (its box 1.7-2.3 m), the map showing its face: in the frame's own depth
+    its struts are one pixel column in four at 1.72 m, the wall at 2.5 m between them. The frame's
+    median would see through it (the 7-Scenes kitchen's chairs went missing so, one coming back
+    as a second chair); its nearest pixels do not. Taken away, the frame shows the wall only."""
+    low, high = box(TV_WORLD_M)
+    struts = np.full((120, 160), 2.5)
+    struts[:, ::4] = 1.72
+    for frame_depth_m, expected in ((struts, False), (np.full((120, 160), 2.5), True)):
+        now = dataclasses.replace(view(0.0), depth_m=np.full((120, 160), 1.7), frame_depth_m=frame_depth_m)
+        assert place_evidence(low, high, now, VisibilityParams()).through.tolist() == [expected]
+
+
 def test_a_false_positive_replayed_any_number_of_times_never_becomes_an_object():
     registry = ObjectRegistry(RegistryParams())
     drive(registry, 1)
