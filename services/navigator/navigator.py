@@ -10,8 +10,11 @@ record moves along liftnav.goal_record's state machine and is saved (and publish
   to a surface, or a newer lift moved the target object by more than `target_moved_m`, the goal is
   replanned from the robot's state now (position and velocity: the planner carries on for the
   braking distance) and the record counts the replan and says why. A replan that fails brakes the
-  robot and fails the goal with the planner's reason. A target the lifter reports moved (its id
-  kept, services/lifter/changes.py) is followed so; one it removed fails the goal `target_gone`.
+  robot and fails the goal with the planner's reason, but for `start_blocked`: a surface newly seen
+  within the robot radius of it (a person come near, a ghost the map has not cleared yet) holds the
+  robot, braked, and each newer map (or people's list) is tried again for `blocked_hold_s`. A
+  target the lifter reports moved (its id kept, services/lifter/changes.py) is followed so; one it
+  removed fails the goal `target_gone`.
 - **Exploration.** A goal for a class the registry does not hold is `exploring`: legs go to the
   planner's next frontier (the robot looks around at each, then reports arrived), each viewpoint
   is kept so that no later frontier is looked for from there, and as soon as the lifter holds an
@@ -90,6 +93,8 @@ class Mission:
     needs_leg: bool = False  # exploring: at a frontier, looked around; the next leg is due
     flown: list[list[float]] = field(default_factory=list)
     target_gone: str | None = None  # the lifter removed the target: why the goal ends
+    held_since_s: float | None = None  # a replan found its start blocked: held, braked, since (monotonic)
+    held_why: str = ""  # the planner's sentence for it
 
 
 def stalled(mission: Mission, params: MissionParams) -> str | None:
@@ -266,6 +271,8 @@ class Navigator:
             position = [round(v, 3) for v in progress.position_world_m]
             update |= {"status": GoalState.ARRIVED, "message": f"arrived at {position}, at rest"}
             self._forget(goal.goal_id)
+        elif mission is not None and mission.held_since_s is not None:
+            pass  # braked from here while its start is blocked: it holds
         else:  # stopped without a cancel from here: the robot gave up
             update |= {"status": GoalState.FAILED, "reason": "stopped", "message": "the robot stopped short of the "
                        "goal", "nav2_error_code": nav2_error_code("stopped")}  # fmt: skip
@@ -286,7 +293,7 @@ class Navigator:
             return
         if time.monotonic() - mission.last_plan_s < self.params.min_replan_interval_s:
             return
-        why = self._registry_change(mission) or self._map_change(mission)
+        why = self._registry_change(mission) or self._map_change(mission) or self._held_retry(mission)
         if mission.target_gone is not None:
             self._fail(goal, "target_gone", mission.target_gone)
             return
@@ -367,6 +374,34 @@ class Navigator:
         return (f"the trajectory ahead comes {reply.min_clearance_m:.3f} m from a surface at {where} in map version "
                 f"{reply.map_version} (or a person seen there), closer than the robot radius "
                 f"{reply.robot_radius_m} m")  # fmt: skip
+
+    def _held_retry(self, mission: Mission) -> str | None:
+        """Why a robot held at a blocked start is planned for again: a newer map or people's list
+        than its last try, or its hold is over (the last try, which fails the goal if it still is)."""
+        if mission.held_since_s is None:
+            return None
+        version, people_ns = self.bus.map_version(mission.robot_id), self.bus.people_stamp_ns(mission.robot_id)
+        held_s = time.monotonic() - mission.held_since_s
+        if version == mission.map_version and people_ns == mission.people_ns and held_s < self.params.blocked_hold_s:
+            return None
+        mission.map_version, mission.people_ns = version if version is not None else -1, people_ns
+        return f"held {held_s:.1f} s at a blocked start ({mission.held_why}); a newer map may have cleared it"
+
+    def _hold(self, goal: GoalRecord, mission: Mission, reply: PlanReply, update: dict) -> GoalRecord | None:
+        """A replan under way that found the start blocked: the robot brakes (the first time) and
+        holds, the goal kept under way with the replan's `update` (not its failure), while
+        blocked_hold_s lasts (None once it is over)."""
+        now_s = time.monotonic()
+        if mission.held_since_s is not None and now_s - mission.held_since_s >= self.params.blocked_hold_s:
+            return None
+        if mission.held_since_s is None:
+            mission.held_since_s = now_s
+            self.bus.publish_cancel(goal.robot_id, goal.goal_id)
+            log.info("goal %s of %s: holding, %s; trying again on newer maps for %.0f s", goal.goal_id,
+                     goal.robot_id, reply.message, self.params.blocked_hold_s)  # fmt: skip
+        mission.held_why, mission.points_world_m, mission.passed = reply.message, np.zeros((0, 3)), 0
+        kept = {k: v for k, v in update.items() if k not in ("status", "reason", "nav2_error_code")}
+        return self._save(goal, **kept | {"message": f"holding: {reply.message}"})
 
     def _next_frontier(self, mission: Mission) -> None:
         with self.robot_lock(mission.robot_id):
@@ -449,13 +484,18 @@ class Navigator:
             update["target"] = Target(
                 object_id=mission.target.id, label=mission.target.label, position=list(mission.target.centroid_world_m)
             )
+        if not reply.ok and under_way and reply.reason == "start_blocked":
+            held = self._hold(goal, mission, reply, update)
+            if held is not None:
+                return held
+            update["message"] = f"{reply.message}, for the {self.params.blocked_hold_s:.0f} s the robot held"
         if not reply.ok:
             self._forget(goal.goal_id)
             if under_way:
                 self.bus.publish_cancel(goal.robot_id, goal.goal_id)
             return self._save(goal, **update)
         points, times = reply.points_world_m.to_array(), reply.times_s.to_array()
-        mission.points_world_m, mission.passed = points, 0
+        mission.points_world_m, mission.passed, mission.held_since_s = points, 0, None
         mission.last_progress_s, mission.needs_leg = time.monotonic(), False
         flying = goal.status == GoalState.EXECUTING
         status = GoalState.EXPLORING if exploring else (GoalState.EXECUTING if flying else GoalState.HANDED_OVER)

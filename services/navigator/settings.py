@@ -31,6 +31,12 @@ class MissionParams(BaseModel):
     passed_window: Annotated[int, Field(ge=2)] = Field(
         150, description="trajectory points (2-5 cm apart) searched ahead for where the robot is"
     )
+    blocked_hold_s: Positive = Field(
+        5.0,
+        description="a replan under way that finds the robot within its radius of a surface (one newly seen, a "
+        "person come near) holds the robot and tries again on each newer map for this long before the goal fails "
+        "start_blocked",
+    )
     brake_wait_s: Positive = Field(
         3.0, description="a replaced goal's robot brakes from v_max within v_max / a_max; poses lag"
     )

@@ -287,3 +287,40 @@ def test_a_person_who_steps_onto_the_trajectory_ahead_makes_it_replan_around_the
     assert "or a person seen there" in replanned["replan_reasons"][0], replanned["replan_reasons"]
     around = fleet.trajectories[-1].points_world_m.to_array()
     assert np.min(np.hypot(*(around[:, :2] - middle[:2]).T)) >= 0.2 + 0.1 + 0.1 - 0.02  # radius, margin, robot r
+
+
+def _surface_by_start() -> np.ndarray:
+    """The box room with a box 5 cm off the robot's start (START): a surface newly seen within
+    the robot radius of it, as a ghost the map has not cleared yet."""
+    states = box_room_states()
+    states[11:14, 24:27, 14:17] = MapSlices.OCCUPIED  # x 0.55-0.70 m: START is at x 0.5 m
+    return states
+
+
+def test_a_surface_newly_seen_beside_the_robot_holds_it_until_a_newer_map_clears_it(client, fleet):
+    goal = _post(client, {"position": [2.6, 1.25, 0.75]})
+    goal_id = goal["goal_id"]
+    _progress(fleet, goal_id)
+    until(lambda: _goal(client, goal_id)["status"] == "executing", 5, "executing")
+    fleet.mapped("robot1", _surface_by_start(), version=2)
+    held = until(lambda: (g := _goal(client, goal_id))["message"].startswith("holding: ") and g, 5, "a hold")
+    assert held["status"] == "executing" and "closer than the robot radius 0.1 m" in held["message"], held
+    assert fleet.cancels == [("robot1", goal_id)] and len(fleet.trajectories) == 1  # braked, nothing new to fly
+    _progress(fleet, goal_id, "stopped")  # the robot braked as told: it holds, it has not given up
+    fleet.mapped("robot1", box_room_states(), version=3)  # the ghost cleared
+    flown = until(lambda: len(fleet.trajectories) == 2 and _goal(client, goal_id), 5, "a trajectory from the hold")
+    assert flown["status"] == "executing" and flown["reason"] is None, flown
+    assert "held" in flown["replan_reasons"][-1] and "a newer map may have cleared it" in flown["replan_reasons"][-1]
+    assert F not in fleet.statuses(goal_id) and fleet.cancels == [("robot1", goal_id)]
+
+
+def test_a_start_still_blocked_when_the_hold_is_over_fails_the_goal_start_blocked(client, fleet):
+    fleet.navigator.params = fleet.navigator.params.model_copy(update={"blocked_hold_s": 1.0})
+    goal = _post(client, {"position": [2.6, 1.25, 0.75]})
+    goal_id = goal["goal_id"]
+    _progress(fleet, goal_id)
+    until(lambda: _goal(client, goal_id)["status"] == "executing", 5, "executing")
+    fleet.mapped("robot1", _surface_by_start(), version=2)
+    failed = until(lambda: (g := _goal(client, goal_id))["status"] == "failed" and g, 10, "the hold's end")
+    assert failed["reason"] == "start_blocked" and failed["message"].endswith("for the 1 s the robot held"), failed
+    assert len(fleet.trajectories) == 1 and fleet.cancels[0] == ("robot1", goal_id)
