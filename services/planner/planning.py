@@ -277,7 +277,8 @@ def plan_exploration(
     start_velocity_world_mps=None,
 ) -> tuple[PlannedPath, list[Frontier]]:
     """(the path to the first frontier's viewpoint that plans, the frontiers from it on); PlanFailure
-    no_frontier when none is left, or none of the first MAX_FRONTIER_TRIES plans."""
+    no_frontier when none is left, or none of the first MAX_FRONTIER_TRIES plans; start_blocked
+    when each of those failed so (the start is the matter, not the frontiers)."""
     carry, _ = carry_on(start_world_m, start_velocity_world_mps, params.a_max_mps2)
     _check_inside(grid, carry[-1], "start", "start_outside_map")
     start_cell = grid.nearest_free(grid.cell_of(carry[-1]), max_distance_m=params.escape_max_m)
@@ -285,7 +286,7 @@ def plan_exploration(
     frontiers = [] if start_cell is None else find_frontiers(
         grid, grid.states, start_cell, z_band_world_m=z_band_world_m, visited_world_m=visited_world_m
     )  # fmt: skip
-    failures = []
+    failures, start_blocked = [], []
     for index, frontier in enumerate(frontiers[:MAX_FRONTIER_TRIES]):
         try:
             path = plan_path(
@@ -298,8 +299,11 @@ def plan_exploration(
             )
         except PlanFailure as failure:
             failures.append(f"{np.round(frontier.viewpoint_world_m, 2).tolist()}: {failure.reason}")
+            start_blocked += [failure] if failure.reason == "start_blocked" else []
             continue
         return path, frontiers[index:]
+    if failures and len(start_blocked) == len(failures):
+        raise start_blocked[0]
     tried = f"; planning to the nearest failed ({', '.join(failures)})" if failures else ""
     raise PlanFailure(
         "no_frontier",

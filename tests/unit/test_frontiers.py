@@ -4,9 +4,11 @@ import numpy as np
 import pytest
 
 from liftnav.messages import MapSlices
+from services.planner.failures import PlanFailure
 from services.planner.frontiers import explored_m3, find_frontiers, frontier_cells
 from services.planner.geodesic import geodesic_distance_m
 from services.planner.grid import GridParams, InflatedGrid
+from services.planner.planning import PlannerParams, plan_exploration
 from tests.conftest import box_room_states
 
 CELL = 0.05
@@ -68,3 +70,17 @@ def test_geodesic_distance_goes_round_walls():
     across = distance[grid.cell_of([2.0, 0.5, 0.75])]
     assert across > 2 * (2.25 - 0.5)  # round the wall's end at y = 2.25 m and back
     assert np.isinf(distance[0, 0, 0])  # a wall cell
+
+
+def test_exploring_from_a_start_within_the_robot_radius_of_a_surface_answers_start_blocked():
+    """Every frontier's plan fails at the start, not at the frontier: the answer is the start's
+    (the navigator holds a robot so until a newer map clears it), not `no_frontier`."""
+    states = two_unknown_rooms()
+    states[11:14, 19:22, 14:17] = MapSlices.OCCUPIED  # x 0.55-0.70 m: 5 cm off the start
+    with pytest.raises(PlanFailure) as blocked:
+        plan_exploration(_grid(states), [0.5, 1.0, 0.75], params=PlannerParams(), z_band_world_m=BAND,
+                         visited_world_m=np.zeros((0, 3)))  # fmt: skip
+    assert blocked.value.reason == "start_blocked" and "closer than the robot radius" in str(blocked.value)
+    path, frontiers = plan_exploration(_grid(two_unknown_rooms()), [0.5, 1.0, 0.75], params=PlannerParams(),
+                                       z_band_world_m=BAND, visited_world_m=np.zeros((0, 3)))  # fmt: skip
+    assert len(frontiers) == 2 and len(path.points_world_m) > 1
