@@ -12,6 +12,11 @@ def pose(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/pose"
 
 
+def pose_corrections(robot_id: str) -> str:
+    """PoseCorrections: revised poses of past frames (a SLAM system's loop closure)."""
+    return f"{PREFIX}/{robot_id}/pose/corrections"
+
+
 def map_slices(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/map/slices"
 

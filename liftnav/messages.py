@@ -173,6 +173,27 @@ class RobotPose(Message):
     velocity_world_mps: Vec3 | None = Field(None, description="the base's velocity, when the robot knows it")
 
 
+class PoseCorrection(Model):
+    """A past frame's (or keyframe's) revised camera pose: by frame_id where the sender numbers
+    frames as the rgbd stream does, else by its stamp."""
+
+    frame_id: Annotated[int, Field(ge=0)] | None = None
+    stamp_ns: Annotated[int, Field(ge=0)]
+    world_from_camera: Matrix4
+
+
+class PoseCorrections(Message):
+    """Revised poses of past frames, as a SLAM system gives them when it closes a loop or
+    optimises its pose graph (ORB-SLAM3's and RTAB-Map's corrected keyframes); the frames
+    between two corrected ones move with the one before them."""
+
+    SCHEMA: ClassVar[str] = "liftnav.PoseCorrections/1"
+    robot_id: Id
+    stamp_ns: Annotated[int, Field(ge=0)] = Field(description="when the correction was made")
+    reason: Annotated[str, Field(max_length=200)] = "loop_closure"
+    corrections: Annotated[list[PoseCorrection], Field(min_length=1, max_length=100_000)]
+
+
 class PersonSeen(Model):
     """A person as the upright cylinder they fill, world frame: centre, radius, bottom and top."""
 

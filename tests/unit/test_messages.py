@@ -16,6 +16,8 @@ from liftnav.messages import (
     ObjectList,
     PlanReply,
     PlanRequest,
+    PoseCorrection,
+    PoseCorrections,
     RGBDFrame,
     RobotPose,
     Trajectory,
@@ -107,6 +109,8 @@ EXAMPLES = [
         points_world_m=ArrayBlob.from_array(np.zeros((2, 3))),
         times_s=ArrayBlob.from_array(np.zeros(2)),
     ),
+    PoseCorrections(robot_id="robot1", stamp_ns=9, corrections=[PoseCorrection(frame_id=7, stamp_ns=123,
+                    world_from_camera=POSE), PoseCorrection(stamp_ns=456, world_from_camera=POSE)]),  # fmt: skip
 ]
 
 
