@@ -5,7 +5,8 @@ when the playing starts (stamps never in the future), so what the services time 
 mapper's carving rate) sees the same stream at any speed.
 
 The camera is the robot body here, so each frame's world_from_camera is also published as the
-robot's pose (world_from_base).
+robot's pose (world_from_base). With drift (sim/pose_drift.py) both carry the pose a drifting
+odometry would report, and each loop closure's corrections go on `<robot>/pose/corrections`.
 """
 
 import logging
@@ -18,18 +19,21 @@ from tqdm import tqdm
 
 from liftnav import keys
 from liftnav.bus import declare_publisher
-from liftnav.messages import FusedDepth, MessageError, RGBDFrame, RobotPose
+from liftnav.messages import FusedDepth, MessageError, PoseCorrections, RGBDFrame, RobotPose
 from liftnav_tools.datasets.frame import DatasetFrame
+from liftnav_tools.sim.pose_drift import DriftingPoses, DriftParams
 
 log = logging.getLogger(__name__)
 
 
-def frame_message(frame: DatasetFrame, robot_id: str, stamp_ns: int) -> RGBDFrame:
+def frame_message(frame: DatasetFrame, robot_id: str, stamp_ns: int, world_from_camera=None) -> RGBDFrame:
+    """The frame as the bus carries it, at its own pose or the one given (a drifted one)."""
+    pose = frame.world_from_camera if world_from_camera is None else world_from_camera
     return RGBDFrame(
         robot_id=robot_id,
         frame_id=frame.frame_id,
         stamp_ns=stamp_ns,
-        world_from_camera=frame.world_from_camera.tolist(),
+        world_from_camera=np.asarray(pose).tolist(),
         intrinsics=frame.intrinsics,
         color_encoding=frame.color_encoding,
         color=frame.color,
@@ -52,17 +56,20 @@ def play(
     in_step_with_mapper: bool = False,
     mapper_timeout_s: float = 10.0,
     subscriber_timeout_s: float = 10.0,
+    drift: DriftParams | None = None,
 ) -> int:
     """Publishes every frame `loops` times at rate_hz, or with in_step_with_mapper each frame
     after the mapper's fused depth of the one before, stamped 1/rate_hz apart (a mapper that does
     not answer within mapper_timeout_s is logged and the stream goes on); returns the number of
     frames published. The first frame waits until something subscribes to the robot's frames (a
     session that has just connected learns of the subscribers a moment later, and its first frames
-    went nowhere), at most subscriber_timeout_s, then plays to whoever is there, saying so."""
+    went nowhere), at most subscriber_timeout_s, then plays to whoever is there, saying so. With
+    drift, the poses drift and loops close (sim/pose_drift.py), each closure logged."""
     if rate_hz <= 0:
         raise ValueError("rate_hz must be positive")
     rgbd_pub = declare_publisher(session, keys.rgbd(robot_id))  # a recording reaches the bus whole
     pose_pub = declare_publisher(session, keys.pose(robot_id))
+    reporter = _PoseReporter(session, robot_id, drift)
     fused = MapperProgress(session, robot_id) if in_step_with_mapper else None
     _wait_for_a_subscriber(rgbd_pub, subscriber_timeout_s, stop)
     period_s = 1.0 / rate_hz
@@ -77,20 +84,19 @@ def play(
                     if stop is not None and stop.is_set():
                         return published
                     if fused is None:
-                        _publish(rgbd_pub, pose_pub, frame, robot_id, time.time_ns())
+                        reporter.publish(rgbd_pub, pose_pub, frame, time.time_ns())
                         next_time += period_s
                         time.sleep(max(0.0, next_time - time.monotonic()))
                     else:
-                        _publish(
-                            rgbd_pub, pose_pub, frame, robot_id, first_stamp_ns + round(published * period_s * 1e9)
-                        )
+                        reporter.publish(rgbd_pub, pose_pub, frame, first_stamp_ns + round(published * period_s * 1e9))
                         fused.wait_for(frame.frame_id, mapper_timeout_s)
                     published += 1
                     bar.update()
     finally:
         if fused is not None:
             fused.close()
-    log.info("published %d frames to %s", published, robot_id)
+    closures = "" if drift is None else f", {len(reporter.drifting.closures)} loop closures corrected"
+    log.info("published %d frames to %s%s", published, robot_id, closures)
     return published
 
 
@@ -105,10 +111,26 @@ def _wait_for_a_subscriber(publisher: zenoh.Publisher, timeout_s: float, stop: t
         time.sleep(0.01)
 
 
-def _publish(rgbd_pub, pose_pub, frame: DatasetFrame, robot_id: str, stamp_ns: int) -> None:
-    rgbd_pub.put(frame_message(frame, robot_id, stamp_ns).encode())
-    pose = RobotPose(robot_id=robot_id, stamp_ns=stamp_ns, world_from_base=np.asarray(frame.world_from_camera).tolist())
-    pose_pub.put(pose.encode())
+class _PoseReporter:
+    """Each frame's pose as the robot reports it: the dataset's, or drifted; and the loop
+    closures' corrections on the bus."""
+
+    def __init__(self, session: zenoh.Session, robot_id: str, drift: DriftParams | None) -> None:
+        self.robot_id = robot_id
+        self.drifting = None if drift is None else DriftingPoses(drift)
+        self._corrections_pub = None if drift is None else declare_publisher(session, keys.pose_corrections(robot_id))
+
+    def publish(self, rgbd_pub, pose_pub, frame: DatasetFrame, stamp_ns: int) -> None:
+        pose, closure = np.asarray(frame.world_from_camera), None
+        if self.drifting is not None:
+            pose, closure = self.drifting.step(frame.frame_id, stamp_ns, pose)
+        rgbd_pub.put(frame_message(frame, self.robot_id, stamp_ns, pose).encode())
+        pose_pub.put(RobotPose(robot_id=self.robot_id, stamp_ns=stamp_ns, world_from_base=pose.tolist()).encode())
+        if closure is not None:
+            message = PoseCorrections(robot_id=self.robot_id, stamp_ns=stamp_ns, corrections=closure.corrections)
+            self._corrections_pub.put(message.encode())
+            log.info("loop closed at frame %d (back at frame %d): %d keyframe poses corrected, the drift was %.3f m",
+                     closure.frame_id, closure.with_frame_id, len(closure.corrections), closure.drift_m)  # fmt: skip
 
 
 class MapperProgress:

@@ -21,6 +21,9 @@ def _play(args) -> None:
     from liftnav.bus import ZenohSettings, open_session
     from liftnav_tools.datasets import open_dataset
     from liftnav_tools.play import play
+    from liftnav_tools.sim.pose_drift import DriftParams
+
+    drift = None if args.drift_percent is None else DriftParams(percent=args.drift_percent, seed=args.drift_seed)
 
     # A player comes and goes: with shared memory every receiver would keep its segments.
     settings = ZenohSettings(mode=args.mode, connect=args.connect, listen=args.listen, shared_memory=args.shared_memory)
@@ -47,6 +50,7 @@ def _play(args) -> None:
             stop=stop,
             in_step_with_mapper=args.in_step,
             subscriber_timeout_s=args.wait_for_subscriber_s,
+            drift=drift,
         )
     finally:
         signal.signal(signal.SIGINT, previous)
@@ -72,6 +76,15 @@ def add_to(commands) -> None:
         default=10.0,
         help="the first frame waits this long for a subscriber of the robot's frames (0: start at once)",
     )
+    playback.add_argument(
+        "--drift-percent",
+        type=float,
+        default=None,
+        help="report poses as a drifting odometry would, off by this percentage of the distance travelled, and "
+        "publish a SLAM system's corrections on <robot>/pose/corrections when the camera comes back to a place "
+        "(default: the recording's poses, as they are)",
+    )
+    playback.add_argument("--drift-seed", type=int, default=0, help="the drift's random seed")
     add_bus_arguments(playback)
     playback.add_argument("--tls-dir", default="", help="mutual TLS: ca.pem, NAME.pem and NAME-key.pem are here")
     playback.add_argument("--tls-name", default="player", help="the certificate to use (the ACL's subject)")
