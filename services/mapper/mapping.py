@@ -43,6 +43,26 @@ class Mapper:
         self.last_block_keys = np.zeros((0, 3), np.int32)
         self._dirty_blocks: list[np.ndarray] = []
 
+    @classmethod
+    def from_settings(cls, settings) -> "Mapper":
+        """The map MapperSettings describe, empty."""
+        description = settings.robot_description()
+        return cls(
+            settings.tsdf_params(),
+            planning_cell_m=settings.planning_cell_m,
+            bounds_min_m=settings.bounds_min_m,
+            bounds_max_m=settings.bounds_max_m,
+            carve_rays_per_row=settings.carve_rays_per_row,
+            clear_rays_per_row=settings.clear_rays_per_row,
+            unknown_is_occupied=settings.unknown_is_occupied,
+            max_distance_m=settings.max_distance_m,
+            body=BodyParams(
+                radius_m=description.body_clearing_radius_m,
+                centre_in_camera_m=description.body_centre_in_camera_m,
+                max_trail_step_m=settings.body_trail_max_step_m,
+            ),
+        )
+
     def integrate_frame(
         self,
         depth: np.ndarray,

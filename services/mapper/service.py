@@ -38,7 +38,6 @@ from liftnav.messages import (
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
 from services.mapper import occupancy, raycast
-from services.mapper.body_space import BodyParams
 from services.mapper.devices import open_device
 from services.mapper.frames import PreparedFrame, RecentFrame
 from services.mapper.grid_worker import GridWorker
@@ -58,21 +57,7 @@ class MapperService:
         self.settings = settings
         self.session = session
         self.device = open_device(settings.device)
-        self.mapper = Mapper(
-            settings.tsdf_params(),
-            planning_cell_m=settings.planning_cell_m,
-            bounds_min_m=settings.bounds_min_m,
-            bounds_max_m=settings.bounds_max_m,
-            carve_rays_per_row=settings.carve_rays_per_row,
-            clear_rays_per_row=settings.clear_rays_per_row,
-            unknown_is_occupied=settings.unknown_is_occupied,
-            max_distance_m=settings.max_distance_m,
-            body=BodyParams(
-                radius_m=settings.robot_description().body_clearing_radius_m,
-                centre_in_camera_m=settings.robot_description().body_centre_in_camera_m,
-                max_trail_step_m=settings.body_trail_max_step_m,
-            ),
-        )
+        self.mapper = Mapper.from_settings(settings)
         occupancy.warm_up()
         raycast.warm_up()
         resumed_version = 0
