@@ -51,7 +51,8 @@ BUILT_IN = (
         per_robot=True,
         bus=BusUse(
             publishes=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/people"),
-            subscribes=(f"{ROBOT}/rgbd", f"{ROBOT}/detections"),  # detections: people kept out
+            # detections: people kept out; pose/corrections: a SLAM system's revised poses (keyframes.py)
+            subscribes=(f"{ROBOT}/rgbd", f"{ROBOT}/detections", f"{ROBOT}/pose/corrections"),
             serves=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/snapshot", f"{ROBOT}/map/view"),
         ),
         state={"MAPPER_SNAPSHOT_DIR": "mapper-{robot}"},
@@ -176,7 +177,7 @@ BUILT_IN = (
         on_demand=True,  # a robot without a GPU need not carry it: liftnav up --with splatter, compose profile splat
     ),
 )
-PLAYER = BusUse(publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose"))  # a robot, or `liftnav play`: not a service
+PLAYER = BusUse(publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose", f"{ROBOT}/pose/corrections"))  # a robot, or `liftnav play`
 
 _registered: dict[str, ServiceSpec] = {spec.name: spec for spec in BUILT_IN}
 _extras_loaded = False

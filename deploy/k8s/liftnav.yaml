@@ -21,13 +21,14 @@ data:
     \          \"liftnav/v1/*/map/people\"\n        ]\n      },\n      {\n        \"id\": \"mapper-ingress-declare_subscriber\"\
     ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
     \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n        \
-    \  \"liftnav/v1/*/detections\"\n        ]\n      },\n      {\n        \"id\": \"mapper-egress-put\",\n        \"messages\"\
-    : [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/detections\"\n        ]\n\
-    \      },\n      {\n        \"id\": \"mapper-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"\
-    declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n     \
-    \   \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\"\
-    ,\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/@status/mapper/*\"\
+    \  \"liftnav/v1/*/detections\",\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"\
+    id\": \"mapper-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n         \
+    \ \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\"\
+    ,\n          \"liftnav/v1/*/detections\",\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n\
+    \        \"id\": \"mapper-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\"\
+    ,\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"\
+    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\",\n  \
+    \        \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/@status/mapper/*\"\
     \n        ]\n      },\n      {\n        \"id\": \"mapper-egress-query\",\n        \"messages\": [\n          \"query\"\
     \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
     : [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\",\n          \"liftnav/v1/*/map/snapshot\"\
@@ -231,10 +232,11 @@ data:
     \       ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/splatter/*\"\n\
     \        ]\n      },\n      {\n        \"id\": \"player-ingress-put\",\n        \"messages\": [\n          \"put\"\n \
     \       ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\n        ]\n      },\n      {\n        \"id\":\
-    \ \"player-egress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n     \
-    \   \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n   \
-    \       \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\n        ]\n      },\n      {\n        \"id\": \"player-ingress-declare_queryable-reply\"\
+    : [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/pose/corrections\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"player-egress-declare_subscriber\",\n        \"messages\": [\n      \
+    \    \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\",\n         \
+    \ \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"player-ingress-declare_queryable-reply\"\
     ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
     \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/player/*\"\
     \n        ]\n      },\n      {\n        \"id\": \"player-egress-query\",\n        \"messages\": [\n          \"query\"\

@@ -2,6 +2,11 @@
 
 Queryables: `map/slices` (the whole current map, for late joiners), `map/depth?frame_id=N`
 (fused depth at a recent frame's pose, on request), `map/snapshot` (save now).
+
+Pose corrections (`pose/corrections`, a SLAM system's loop closures) revise the keyframes'
+poses (keyframes.py); the map is fused again from them apart (refusion.py) while the old one is
+still served, then swapped in whole on the grid's thread with a new version and published in
+full: a follower has the last consistent map or the new one, never a half-moved one.
 """
 
 import collections
@@ -32,6 +37,7 @@ from liftnav.messages import (
     MapView,
     PeopleSeen,
     PersonSeen,
+    PoseCorrections,
     RGBDFrame,
     SplatRenderRequest,
 )
@@ -41,8 +47,10 @@ from services.mapper import occupancy, raycast
 from services.mapper.devices import open_device
 from services.mapper.frames import PreparedFrame, RecentFrame
 from services.mapper.grid_worker import GridWorker
+from services.mapper.keyframes import KeyframeStore
 from services.mapper.mapping import Mapper
 from services.mapper.people import FrameGeometry, PeopleMask
+from services.mapper.refusion import refuse
 from services.mapper.settings import MapperSettings
 from services.mapper.slices import Box, PatchTracker, map_slices_message
 from services.mapper.snapshot import load_snapshot, save_snapshot
@@ -76,7 +84,10 @@ class MapperService:
         self.counters = BusCounters()
         self.timer = StageTimer()
         self.inbox = Inbox({"frame": settings.frame_queue, "detections": 64, "slices": 16, "depth": 16, "snapshot": 4,
-                            "view": 4})  # fmt: skip
+                            "view": 4, "corrections": 16})  # fmt: skip
+        self.keyframes = KeyframeStore(settings.keyframe_params())
+        self.corrections = {"received": 0, "applied": 0, "keyframes_moved": 0, "last_refusion_s": None,
+                            "last_max_shift_m": None}  # fmt: skip
         self.people = PeopleMask(settings.people_params(), settings.robot_id)
         self.patches = PatchTracker()
         self.recent: collections.OrderedDict[int, RecentFrame] = collections.OrderedDict()
@@ -94,6 +105,13 @@ class MapperService:
         robot = self.settings.robot_id
         declared = [
             subscribe(self.session, keys.rgbd(robot), RGBDFrame, self._on_rgbd, self.counters),
+            subscribe(
+                self.session,
+                keys.pose_corrections(robot),
+                PoseCorrections,
+                lambda _key, message: self.inbox.put("corrections", message),
+                self.counters,
+            ),  # fmt: skip
             *(
                 self.session.declare_queryable(key, lambda q, kind=kind: self.inbox.put(kind, q))
                 for kind, key in (
@@ -125,6 +143,7 @@ class MapperService:
             "depth": self._answer_depth,
             "snapshot": self._answer_snapshot,
             "view": self._answer_view,
+            "corrections": self.apply_corrections,
         }
         next_publish = next_snapshot = time.monotonic()
         try:
@@ -172,6 +191,10 @@ class MapperService:
             "frames_coalesced": self.inbox.dropped["frame"],
             "people": {"labels": list(self.people.params.labels), **self.people.counts.as_dict()},
             "voxels_cleared": self.voxels_cleared,
+            "keyframes": len(self.keyframes),
+            "keyframe_bytes": self.keyframes.nbytes,
+            "keyframes_thinned": self.keyframes.thinned,
+            "pose_corrections": dict(self.corrections),
             "active_blocks": self.mapper.tsdf.active_block_count(),
             "block_capacity": self.mapper.tsdf.capacity_blocks(),
             "bounds_m": [list(self.settings.bounds_min_m), list(self.settings.bounds_max_m)],
@@ -270,6 +293,9 @@ class MapperService:
             self.grid_worker.submit(
                 "carve", self.mapper.carve, depth, frame.depth_scale_per_m, camera_matrix, world_from_camera
             )
+        with self.timer.stage("keyframe"):
+            self.keyframes.add(frame.frame_id, frame.stamp_ns, world_from_camera, camera_matrix, depth,
+                               frame.depth_scale_per_m, color)  # fmt: skip
         self.recent[frame.frame_id] = RecentFrame(
             frame.stamp_ns, frame.world_from_camera, frame.intrinsics, self.mapper.last_block_keys
         )
@@ -278,6 +304,40 @@ class MapperService:
         if self.mapper.frames_integrated % self.settings.fused_depth_every_n == 0:
             frame_depth_mm = np.clip(np.rint(depth * (1000.0 / frame.depth_scale_per_m)), 0, 65535).astype(np.uint16)
             self._put(self._depth_pub, self.fused_depth(frame.frame_id, frame_depth_mm=frame_depth_mm).encode())
+
+    def apply_corrections(self, message: PoseCorrections) -> None:
+        """Revises the keyframes' poses, fuses the map again from them and swaps it in whole
+        (the module docstring); corrections that name no keyframe kept change nothing, and say so."""
+        self.corrections["received"] += 1
+        applied = self.keyframes.correct(message.corrections)
+        if applied.moved == 0:
+            log.warning("pose corrections (%s) for %d frames named %d keyframes kept and moved none: the map is "
+                        "left as it is", message.reason, len(message.corrections), applied.named)  # fmt: skip
+            return
+        self._fuse(self.people.flush())  # the frames waiting for detections go in first, at their poses
+        refused = refuse(lambda: Mapper.from_settings(self.settings), self.keyframes.keyframes)
+        self.grid_worker.submit("swap", self._swap_in, refused.mapper).result()
+        self.corrections.update(applied=self.corrections["applied"] + 1,
+                                keyframes_moved=self.corrections["keyframes_moved"] + applied.moved,
+                                last_refusion_s=round(refused.seconds, 3),
+                                last_max_shift_m=round(applied.max_shift_m, 3))  # fmt: skip
+        log.info("pose corrections (%s): %d keyframes moved (%.3f m at most); the map fused again from %d keyframes "
+                 "in %.2f s, map version %d", message.reason, applied.moved, applied.max_shift_m, refused.keyframes,
+                 refused.seconds, self.map_version)  # fmt: skip
+
+    def _swap_in(self, rebuilt: Mapper) -> None:
+        """On the grid worker, after every job queued for the old map: the new one is the map,
+        with a new version, published whole."""
+        rebuilt.frames_integrated = self.mapper.frames_integrated
+        self.mapper = rebuilt
+        self.recent.clear()  # their blocks and poses are the old map's
+        self._seen_through.clear()
+        self.map_version = self.versions.next()
+        self.patches = PatchTracker()
+        whole = rebuilt.grid.known_box()
+        if whole is not None:
+            self.patches.changed(whole)
+        self._publish_slices()
 
     def fused_depth(
         self, frame_id: int, *, stride_px: int | None = None, frame_depth_mm: np.ndarray | None = None

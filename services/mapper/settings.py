@@ -51,6 +51,11 @@ class MapperSettings(BaseSettings, PeopleSettings):  # people_labels, people_wai
     fused_depth_stride_px: Annotated[int, Field(ge=1, le=8)] = 2  # a ray per 2 x 2 pixels: 55 -> 25 ms at 640 x 480
     frame_queue: Annotated[int, Field(ge=1)] = 4
     recent_frames: Annotated[int, Field(ge=1)] = 64
+    keyframes_max: Annotated[int, Field(ge=2)] = Field(
+        600, description="keyframes kept to fuse the map again when poses are corrected (thinned when full)"
+    )
+    keyframe_step_m: Positive = Field(0.15, description="a frame is a keyframe when the camera moved this far ...")
+    keyframe_turn_deg: Positive = Field(15.0, description="... or turned this much since the last one")
     people_carry_ms: Annotated[float, Field(ge=0, le=5000)] = Field(
         300.0, description="a person detected this close in time is masked out of a frame too"
     )
@@ -85,6 +90,13 @@ class MapperSettings(BaseSettings, PeopleSettings):  # people_labels, people_wai
             lookahead_s=self.people_lookahead_ms / 1000,
             depth_gate_m=self.people_depth_gate_m,
         )  # the margins and a person's speed: people.py's
+
+    def keyframe_params(self):
+        """The keyframe store's parameters among these settings."""
+        from services.mapper.keyframes import KeyframeParams
+
+        return KeyframeParams(max_keyframes=self.keyframes_max, min_step_m=self.keyframe_step_m,
+                              min_turn_deg=self.keyframe_turn_deg)  # fmt: skip
 
     def tsdf_params(self):
         """The TSDF's parameters among these settings."""
