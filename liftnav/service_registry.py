@@ -75,7 +75,7 @@ BUILT_IN = (
         per_robot=True,
         bus=BusUse(
             publishes=(f"{ROBOT}/objects", f"{ROBOT}/objects/changes"),
-            subscribes=(f"{ROBOT}/detections", f"{ROBOT}/map/depth"),
+            subscribes=(f"{ROBOT}/detections", f"{ROBOT}/map/depth", f"{ROBOT}/pose/corrections"),
             serves=(f"{ROBOT}/objects", f"{ROBOT}/objects/history"),
         ),
         state={"LIFTER_REGISTRY_PATH": "registry-{robot}.sqlite"},

@@ -17,6 +17,7 @@ Cost per update is bounded: each label keeps at most `max_points_per_label` rece
 """
 
 import collections
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass
@@ -26,6 +27,7 @@ import sklearn
 from sklearn.cluster import DBSCAN
 
 from liftnav.messages import ObjectInstance
+from liftnav.pose_corrections import CorrectionDeltas, moved_box, moved_points
 from services.lifter.changes import Change
 from services.lifter.cut_pieces import join_cut_pieces
 from services.lifter.instance_split import cannot_link, split_co_visible
@@ -262,6 +264,45 @@ class ObjectRegistry:
         due = [label for label, waiting in self._waiting.items() if waiting >= self._batch(label)]
         changed |= self._recluster_labels(due)
         return self._judge() or changed
+
+    def follow_corrections(self, deltas: CorrectionDeltas) -> int:
+        """Moves every observation whose frame a pose correction moved (liftnav.pose_corrections)
+        and the frames kept for evidence; each object is formed again from its moved members,
+        its id, evidence and state kept. The number of observations moved."""
+        moved: dict[int, Observation] = {}
+        for label, history in self._history.items():
+            kept = []
+            for obs in history:
+                delta = deltas.at(obs.stamp_ns)
+                if delta is not None:
+                    low, high = moved_box(delta, obs.aabb_min_world_m, obs.aabb_max_world_m)
+                    point = moved_points(delta, obs.point_world_m[None])[0]
+                    camera = None if obs.camera_world_m is None else moved_points(delta, obs.camera_world_m[None])[0]
+                    moved[id(obs)] = dataclasses.replace(obs, point_world_m=point, aabb_min_world_m=low,
+                                                         aabb_max_world_m=high, camera_world_m=camera)  # fmt: skip
+                    self.rewrite_labels.add(label)
+                kept.append(moved.get(id(obs), obs))
+            self._history[label] = collections.deque(kept, maxlen=history.maxlen)
+        if not moved:
+            return 0
+        for instance_id, members in list(self._members.items()):
+            self._members[instance_id] = members = [moved.get(id(o), o) for o in members]
+            old = self._instances.get(instance_id)
+            if old is not None and members:
+                fresh = self._instance_of(old.label, members)
+                fresh.id = old.id
+                fresh.carry_evidence(old)
+                self._instances[instance_id] = fresh
+        self.unsaved = [moved.get(id(o), o) for o in self.unsaved]
+        views = []
+        for view in self._recent_views:
+            delta = deltas.at(view.stamp_ns)
+            pose = view.world_from_camera if delta is None else delta @ view.world_from_camera
+            views.append(dataclasses.replace(view, world_from_camera=pose))
+        self._recent_views = collections.deque(views, maxlen=self._recent_views.maxlen)
+        self._before_first_seen.clear()
+        self.version += 1
+        return len(moved)
 
     def _batch(self, label: str) -> int:
         """New observations of a label that wait before it is re-clustered: the cost of one grows

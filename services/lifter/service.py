@@ -16,13 +16,22 @@ import zenoh
 from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_publisher, declare_status, subscribe
 from liftnav.masks import full_mask
-from liftnav.messages import Detections, EvidenceRules, FusedDepth, ObjectChange, ObjectHistory, ObjectList
+from liftnav.messages import (
+    Detections,
+    EvidenceRules,
+    FusedDepth,
+    ObjectChange,
+    ObjectHistory,
+    ObjectList,
+    PoseCorrections,
+)
 from liftnav.service_runtime import handle_safely
 from liftnav.state_files import WriteHealth
 from services.lifter.changes import ChangeLog
 from services.lifter.evidence import describe, registry_params_for
 from services.lifter.frame_join import FrameJoiner
 from services.lifter.lifting import CameraView, lift_detections
+from services.lifter.pose_track import PoseTrack
 from services.lifter.queries import ObjectQuery
 from services.lifter.registry import ObjectRegistry
 from services.lifter.settings import LifterSettings
@@ -51,7 +60,9 @@ class LifterService:
         self.detections_not_lifted = 0  # too few inner mask pixels with fused depth (lifting.lift_pixels)
         self.people_not_lifted = 0  # detections of people_labels: never objects of the registry
         self.frames_joined = 0  # frames whose detections and fused depth were weighed together
-        self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16})
+        self.inbox = Inbox({"detections": 64, "depth": 64, "query": 16, "corrections": 16})
+        self.poses = PoseTrack()  # what each frame was lifted at: what a pose correction moves
+        self.corrections = {"received": 0, "applied": 0, "observations_moved": 0}
 
     def run(self, stop) -> None:
         robot = self.settings.robot_id
@@ -68,6 +79,13 @@ class LifterService:
                 keys.fused_depth(robot),
                 FusedDepth,
                 lambda _k, m: self.inbox.put("depth", m),
+                self.counters,
+            ),
+            subscribe(
+                self.session,
+                keys.pose_corrections(robot),
+                PoseCorrections,
+                lambda _k, m: self.inbox.put("corrections", m),
                 self.counters,
             ),
             self.session.declare_queryable(keys.objects(robot), lambda q: self.inbox.put("query", q)),
@@ -111,6 +129,7 @@ class LifterService:
             "detections_not_lifted": self.detections_not_lifted,
             "people_not_lifted": self.people_not_lifted,
             "frames_joined": self.frames_joined,
+            "pose_corrections": dict(self.corrections),
             "registry_version": self.registry.version,
             "stale_frames": self.joiner.stale,
             "persistent": self.settings.registry_path is not None,
@@ -125,9 +144,32 @@ class LifterService:
         if kind == "query":
             self._on_query(message)
             return
+        if kind == "corrections":
+            self._follow_corrections(message)
+            return
+        if kind == "depth":
+            self.poses.add(message.frame_id, message.stamp_ns, message.world_from_camera)
         joined = self.joiner.add_detections(message) if kind == "detections" else self.joiner.add_depth(message)
         if joined is not None:
             self._lift(*joined)
+
+    def _follow_corrections(self, message: PoseCorrections) -> None:
+        """Moves the observations (and with them the objects) of the frames a SLAM system's
+        correction moved (registry.follow_corrections); ids stay."""
+        self.corrections["received"] += 1
+        self.registry.flush()  # what waits for a batch is clustered at the poses it was lifted at first
+        deltas = self.poses.deltas(message.corrections)
+        if not len(deltas):
+            log.warning("pose corrections (%s) for %d frames name none this lifter lifted: the objects stay",
+                        message.reason, len(message.corrections))  # fmt: skip
+            return
+        moved = self.registry.follow_corrections(deltas)
+        self.corrections["applied"] += 1
+        self.corrections["observations_moved"] += moved
+        log.info("pose corrections (%s): %d of %d frames known here, %d observations moved with them", message.reason,
+                 len(deltas), len(message.corrections), moved)  # fmt: skip
+        if moved:
+            self._publish_registry()
 
     def _follow_evidence(self, detections: Detections) -> None:
         """The registry's evidence rules follow the detector's model (evidence.py)."""

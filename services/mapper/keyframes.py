@@ -7,10 +7,8 @@ colour, compressed, at the pose it was fused at.
 - **Bounded.** At `max_keyframes` the older half is thinned (every other one dropped), so the
   store spans the whole run at a lower density rather than forgetting its start.
 - **Corrections** (liftnav.PoseCorrections) revise keyframe poses: a keyframe named by frame id
-  (or, without one, by its stamp) takes its corrected pose; the keyframes between two corrected
-  ones move rigidly with the one before them (as a SLAM system's frames move with their
-  keyframe); those before the first correction and after the last are left as they are (frames
-  after a loop closure come with the corrected estimate).
+  (or, without one, by its stamp) takes its corrected pose, the others move by the rule of
+  liftnav/pose_corrections.py.
 """
 
 import bisect
@@ -20,6 +18,7 @@ import cv2
 import numpy as np
 
 from liftnav.messages import PoseCorrection
+from liftnav.pose_corrections import CorrectionDeltas
 
 
 @dataclass(frozen=True)
@@ -120,7 +119,7 @@ class KeyframeStore:
         return best
 
     def correct(self, corrections: list[PoseCorrection]) -> Applied:
-        """Revises the poses (module docstring); what it did."""
+        """Revises the poses (module docstring, liftnav.pose_corrections); what it did."""
         named = {}
         for correction in corrections:
             index = self._index_of(correction)
@@ -128,15 +127,14 @@ class KeyframeStore:
                 named[index] = np.asarray(correction.world_from_camera, float)
         if not named:
             return Applied(0, 0, 0.0)
-        first, last = min(named), max(named)
-        moved, max_shift_m, delta = 0, 0.0, np.eye(4)
-        for i in range(first, last + 1):
+        indices = sorted(named)
+        deltas = CorrectionDeltas([self.keyframes[i].stamp_ns for i in indices],
+                                  [self.keyframes[i].world_from_camera for i in indices],
+                                  [named[i] for i in indices])  # fmt: skip
+        moved, max_shift_m = 0, 0.0
+        for i in range(indices[0], indices[-1] + 1):
             old = self.keyframes[i].world_from_camera
-            if i in named:
-                delta = named[i] @ np.linalg.inv(old)  # world-frame: how the frames from here on move
-                new = named[i]
-            else:
-                new = delta @ old
+            new = named[i] if i in named else deltas.at(self.keyframes[i].stamp_ns) @ old
             shift_m = float(np.linalg.norm(new[:3, 3] - old[:3, 3]))
             if shift_m > 1e-9 or not np.allclose(new[:3, :3], old[:3, :3], atol=1e-9):
                 moved += 1
