@@ -16,6 +16,7 @@ BENCHMARKS = {
     "scale": "floor-scale worlds (mapper and planner figures per world), a fleet, planner replicas",
     "mission": "a simulated robot sent to seen and out-of-view objects: arrivals, GT collisions, path lengths",
     "dynamic": "people walking through rendered worlds: ghost cells and holes in the map, people masked out and not",
+    "drift": "drifting poses and loop closures: map accuracy, object errors, plan GT success, corrections on and off",
 }
 
 
@@ -48,6 +49,8 @@ def benchmark(name: str):
             import benchmarks.mission as module
         case "dynamic":
             import benchmarks.dynamic as module
+        case "drift":
+            import benchmarks.drift as module
         case _:
             raise ValueError(f"no benchmark {name!r}; there are {', '.join(BENCHMARKS)}")
     return module
