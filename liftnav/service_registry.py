@@ -157,7 +157,7 @@ BUILT_IN = (
         placement="CPU",
         per_robot=True,
         bus=BusUse(
-            publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose"),
+            publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose", f"{ROBOT}/pose/corrections"),
             subscribes=(f"{ROBOT}/trajectory", f"{ROBOT}/objects", f"{ROBOT}/map/slices"),
         ),
         on_demand=True,

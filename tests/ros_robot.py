@@ -57,17 +57,25 @@ def image(ns, array: np.ndarray, encoding: str):
     )  # fmt: skip
 
 
-def publish_frame(ros: RosPublisher, frame, ns: int) -> None:
-    pose = np.asarray(frame.world_from_camera)
+def transform(ns: int, parent: str, child: str, parent_from_child: np.ndarray):
+    """A geometry_msgs/TransformStamped."""
+    pose = np.asarray(parent_from_child, float)
     x, y, z, w = Rotation.from_matrix(pose[:3, :3]).as_quat()
-    transform = T["geometry_msgs/msg/TransformStamped"](
-        header=header(ns, "map"), child_frame_id="camera_color_optical_frame",
+    return T["geometry_msgs/msg/TransformStamped"](
+        header=header(ns, parent), child_frame_id=child,
         transform=T["geometry_msgs/msg/Transform"](
             translation=T["geometry_msgs/msg/Vector3"](x=pose[0, 3], y=pose[1, 3], z=pose[2, 3]),
             rotation=T["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
         ),
     )  # fmt: skip
-    ros.put("/tf", "tf2_msgs/msg/TFMessage", T["tf2_msgs/msg/TFMessage"](transforms=[transform]), ns)
+
+
+def publish_frame(ros: RosPublisher, frame, ns: int, transforms=None) -> None:
+    """The frame's images and camera info, and /tf: map -> camera at the frame's pose, or the
+    transforms given."""
+    if transforms is None:
+        transforms = [transform(ns, "map", "camera_color_optical_frame", frame.world_from_camera)]
+    ros.put("/tf", "tf2_msgs/msg/TFMessage", T["tf2_msgs/msg/TFMessage"](transforms=transforms), ns)
     k = frame.intrinsics.matrix()
     info = T["sensor_msgs/msg/CameraInfo"](
         header=header(ns, "camera_color_optical_frame"), height=frame.intrinsics.height_px,

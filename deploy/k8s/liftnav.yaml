@@ -187,18 +187,19 @@ data:
     : [\n          \"liftnav/v1/@alive/**\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-put\",\n \
     \       \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n    \
     \    \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\
-    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-declare_subscriber\",\n        \"messages\": [\n \
-    \         \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\n        ]\n\
-    \      },\n      {\n        \"id\": \"ros2bridge-ingress-declare_subscriber\",\n        \"messages\": [\n          \"\
-    declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n    \
-    \      \"liftnav/v1/*/map/slices\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-put\",\n       \
-    \ \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n\
-    \          \"liftnav/v1/*/map/slices\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-declare_queryable-reply\"\
-    ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
-    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/ros2bridge/*\"\
+    ,\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-declare_subscriber\"\
+    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n        \
+    \  \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\":\
+    \ \"ros2bridge-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n\
+    \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
+    \          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-put\",\n        \"messages\": [\n          \"put\"\n\
+    \        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\"\
+    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-declare_queryable-reply\",\n        \"messages\"\
+    : [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/ros2bridge/*\"\
     \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-query\",\n        \"messages\": [\n          \"query\"\
     \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
     : [\n          \"liftnav/v1/@status/ros2bridge/*\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-liveliness_token\"\

@@ -60,6 +60,7 @@ class LoopClosure:
     corrections: list[PoseCorrection]
     drift_m: float  # how far the reported pose was from the true one when the loop closed
     with_frame_id: int  # the keyframe the camera came back to
+    error: np.ndarray  # (4, 4) the drift then: reported = error @ true (a SLAM's map -> odom takes it back)
 
 
 def _about_z(yaw_rad: float, centre_m: np.ndarray) -> np.ndarray:
@@ -131,7 +132,8 @@ class DriftingPoses:
         return None
 
     def _closed(self, frame_id: int, stamp_ns: int, true: np.ndarray, at: Keyframe) -> LoopClosure:
-        drift_m = float(np.linalg.norm((self.error @ true)[:3, 3] - true[:3, 3]))
+        error = self.error
+        drift_m = float(np.linalg.norm((error @ true)[:3, 3] - true[:3, 3]))
         revised = [k for k in self._keyframes if k.frame_id != frame_id] + [Keyframe(frame_id, stamp_ns, true, 0.0)]
         corrections = [PoseCorrection(frame_id=k.frame_id, stamp_ns=k.stamp_ns,
                                       world_from_camera=k.world_from_camera.tolist()) for k in revised]  # fmt: skip
@@ -139,6 +141,6 @@ class DriftingPoses:
         self._keyframes = []
         self.error = np.eye(4)
         self._last_closure_path_m = self.path_m
-        closure = LoopClosure(frame_id, corrections, drift_m, at.frame_id)
+        closure = LoopClosure(frame_id, corrections, drift_m, at.frame_id, error)
         self.closures.append(closure)
         return closure

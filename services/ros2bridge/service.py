@@ -12,8 +12,9 @@ import json
 import logging
 import threading
 import time
-from collections import Counter
+from collections import Counter, deque
 
+import numpy as np
 import zenoh
 
 from liftnav import keys
@@ -27,9 +28,10 @@ from liftnav.bus import (
     subscribe,
 )
 from liftnav.map_grid import apply_slices
-from liftnav.messages import MapSlices, ObjectList, RGBDFrame, RobotPose, Trajectory
+from liftnav.messages import MapSlices, ObjectList, PoseCorrections, RGBDFrame, RobotPose, Trajectory
 from liftnav.ros.images import DEPTH_PNG_UNITS_PER_M
-from liftnav.ros.messages import ROS2
+from liftnav.ros.map_odom import JumpParams, MapOdomJumps, corrections_for
+from liftnav.ros.messages import ROS2, matrix_of, stamp_ns
 from services.ros2bridge import to_ros, wire
 from services.ros2bridge.frames import FramePairing
 from services.ros2bridge.settings import Ros2BridgeSettings
@@ -38,6 +40,7 @@ log = logging.getLogger(__name__)
 
 IMAGE, COMPRESSED = "sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage"
 MAP_QUERY_TIMEOUT_S = 2.0
+FORWARDED_KEPT = 100_000  # frames forwarded since the last map -> odom jump, for its corrections
 ROBOT_RETRY_S = 2.0  # a robot's router not reachable yet (the robot is off, or still starting): tried again
 
 
@@ -69,6 +72,11 @@ class Ros2Bridge:
         robot = settings.robot_id
         self._rgbd = declare_publisher(session, keys.rgbd(robot))
         self._pose = declare_publisher(session, keys.pose(robot))
+        self._corrections = declare_publisher(session, keys.pose_corrections(robot))
+        self.jumps = MapOdomJumps(JumpParams(jump_m=settings.jump_m, jump_deg=settings.jump_deg))
+        self._forwarded: deque[tuple[int, int, np.ndarray]] = deque(maxlen=FORWARDED_KEPT)  # since the last jump
+        self._jump_lock = threading.Lock()
+        self.corrections_out = 0
 
     # ROS -> LiftNav
 
@@ -128,8 +136,36 @@ class Ros2Bridge:
             pose = RobotPose(robot_id=self.settings.robot_id, stamp_ns=frame.stamp_ns,
                              world_from_base=frame.world_from_camera.tolist())  # fmt: skip
             self._pose.put(pose.encode())
+            self._forwarded.append((self.frames_out, frame.stamp_ns, frame.world_from_camera))
             self.frames_out += 1
             self.camera_z_m = float(frame.world_from_camera[2, 3])
+
+    def _on_tf(self, message) -> None:
+        """Moving transforms into the tree; a jump of world -> odom corrects the frames forwarded
+        since the last one (liftnav/ros/map_odom.py) on `<robot>/pose/corrections`."""
+        self.pairing.add_transforms(message, static=False)
+        world, odom = self.settings.world_frame.lstrip("/"), self.settings.odom_frame.lstrip("/")
+        if not odom:
+            return
+        for t in message.transforms:
+            if t.header.frame_id.lstrip("/") != world or t.child_frame_id.lstrip("/") != odom:
+                continue
+            with self._jump_lock:
+                jump = self.jumps.add(stamp_ns(t.header), matrix_of(t.transform))
+                if jump is None:
+                    continue
+                corrections = corrections_for(jump, list(self._forwarded))
+                kept = [f for f in self._forwarded if f[1] >= jump.stamp_ns]
+                self._forwarded.clear()
+                self._forwarded.extend(kept)
+            if corrections:
+                message_out = PoseCorrections(robot_id=self.settings.robot_id, stamp_ns=jump.stamp_ns,
+                                              reason=f"{world} -> {odom} jumped {jump.shift_m:.3f} m",
+                                              corrections=corrections)  # fmt: skip
+                self._corrections.put(message_out.encode())
+                self.corrections_out += 1
+            log.info("%s -> %s jumped %.3f m at %.3f s: %d frames forwarded since the last jump corrected", world,
+                     odom, jump.shift_m, jump.stamp_ns / 1e9, len(corrections))  # fmt: skip
 
     # LiftNav -> ROS
 
@@ -196,6 +232,8 @@ class Ros2Bridge:
             "received": dict(self.received),
             "malformed": dict(self.malformed),
             "frames_out": self.frames_out,
+            "map_odom_jumps": self.jumps.jumps,
+            "pose_corrections_out": self.corrections_out,
             "frames_dropped": dict(self.pairing.dropped),
             "last_pose_error": self.pairing.last_pose_error,
             "published_to_ros": dict(self.published),
@@ -252,7 +290,7 @@ class Ros2Bridge:
         if s.odom_topic:
             ros_in.append((s.odom_topic, "nav_msgs/msg/Odometry", pairing.add_odometry))
         else:
-            ros_in.append((s.tf_topic, "tf2_msgs/msg/TFMessage", lambda m: pairing.add_transforms(m, static=False)))
+            ros_in.append((s.tf_topic, "tf2_msgs/msg/TFMessage", self._on_tf))
         if s.sim_instance_topic:
             ros_in += [
                 (s.sim_instance_topic, IMAGE, pairing.add_instance),

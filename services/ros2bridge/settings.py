@@ -29,6 +29,13 @@ class Ros2BridgeSettings(BaseSettings):
     tf_static_topic: str = "/tf_static"
     odom_topic: str = Field("", description="poses from nav_msgs/Odometry (composed with /tf_static) instead of /tf")
     world_frame: str = "map"
+    odom_frame: str = Field(
+        "odom",
+        description="a jump of world_frame -> odom_frame in /tf (a SLAM system closed a loop) corrects the poses "
+        "forwarded since the last one (liftnav/ros/map_odom.py); '' : not watched",
+    )
+    jump_m: Annotated[float, Field(gt=0)] = 0.02  # a map -> odom change larger than this between two samples ...
+    jump_deg: Annotated[float, Field(gt=0)] = 0.5  # ... or than this is a jump
     camera_frame: str = Field("camera_color_optical_frame", description="'' : the colour image's frame_id")
     sim_instance_topic: str = Field("/liftnav/sim/instance", description="the simulator's instance ids (sim detector)")
     sim_instance_labels_topic: str = "/liftnav/sim/instance_labels"
