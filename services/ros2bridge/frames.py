@@ -78,6 +78,11 @@ class FramePairing:
                 self.world_frame, message.child_frame_id, stamp_ns(message.header), world_from_child, static=False
             )
 
+    def lookup(self, target: str, source: str, stamp_ns: int) -> np.ndarray:
+        """target_from_source in the tf tree at the stamp (LookupError with a sentence)."""
+        with self._lock:
+            return self.tf.lookup(target, source, stamp_ns, self.tolerance_ns)
+
     def _nearest(self, items, stamp: int):
         best = min(items, key=lambda item: abs(item[0] - stamp), default=None)
         return best if best is not None and abs(best[0] - stamp) <= self.tolerance_ns else None

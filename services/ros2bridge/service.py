@@ -28,7 +28,15 @@ from liftnav.bus import (
     subscribe,
 )
 from liftnav.map_grid import apply_slices
-from liftnav.messages import MapSlices, ObjectList, PoseCorrections, RGBDFrame, RobotPose, Trajectory
+from liftnav.messages import (
+    MapSlices,
+    ObjectList,
+    PoseCorrection,
+    PoseCorrections,
+    RGBDFrame,
+    RobotPose,
+    Trajectory,
+)
 from liftnav.ros.images import DEPTH_PNG_UNITS_PER_M
 from liftnav.ros.map_odom import JumpParams, MapOdomJumps, corrections_for
 from liftnav.ros.messages import ROS2, matrix_of, stamp_ns
@@ -167,6 +175,32 @@ class Ros2Bridge:
             log.info("%s -> %s jumped %.3f m at %.3f s: %d frames forwarded since the last jump corrected", world,
                      odom, jump.shift_m, jump.stamp_ns / 1e9, len(corrections))  # fmt: skip
 
+    def _on_keyframe_path(self, message) -> None:
+        """A SLAM system's corrected keyframe poses (of base_frame, in the path's frame): each
+        keyframe's camera pose a correction of the frame at its stamp."""
+        s = self.settings
+        corrections, unplaced = [], 0
+        for pose in message.poses:
+            stamp = stamp_ns(pose.header)
+            try:
+                world_from_path = self.pairing.lookup(s.world_frame, message.header.frame_id or s.world_frame, stamp)
+                base_from_camera = self.pairing.lookup(s.base_frame, s.camera_frame, stamp)
+            except LookupError as error:
+                unplaced += 1
+                self.pairing.last_pose_error = str(error)
+                continue
+            camera = world_from_path @ matrix_of(pose.pose) @ base_from_camera
+            corrections.append(PoseCorrection(stamp_ns=stamp, world_from_camera=camera.tolist()))
+        if unplaced:
+            log.warning("%d of %d keyframe poses on %s could not be placed (%s); the rest are sent",
+                        unplaced, len(message.poses), s.keyframe_path_topic, self.pairing.last_pose_error)  # fmt: skip
+        if corrections:
+            out = PoseCorrections(robot_id=s.robot_id, stamp_ns=stamp_ns(message.header),
+                                  reason=f"{s.keyframe_path_topic}: {len(corrections)} keyframes",
+                                  corrections=corrections)  # fmt: skip
+            self._corrections.put(out.encode())
+            self.corrections_out += 1
+
     # LiftNav -> ROS
 
     def _publish_ros(self, topic: str, msgtype: str, message) -> None:
@@ -291,6 +325,8 @@ class Ros2Bridge:
             ros_in.append((s.odom_topic, "nav_msgs/msg/Odometry", pairing.add_odometry))
         else:
             ros_in.append((s.tf_topic, "tf2_msgs/msg/TFMessage", self._on_tf))
+        if s.keyframe_path_topic:
+            ros_in.append((s.keyframe_path_topic, "nav_msgs/msg/Path", self._on_keyframe_path))
         if s.sim_instance_topic:
             ros_in += [
                 (s.sim_instance_topic, IMAGE, pairing.add_instance),

@@ -34,6 +34,12 @@ class Ros2BridgeSettings(BaseSettings):
         description="a jump of world_frame -> odom_frame in /tf (a SLAM system closed a loop) corrects the poses "
         "forwarded since the last one (liftnav/ros/map_odom.py); '' : not watched",
     )
+    keyframe_path_topic: str = Field(
+        "",
+        description="nav_msgs/Path of a SLAM system's corrected keyframe poses of base_frame (RTAB-Map's mapPath, "
+        "ORB-SLAM3's keyframe trajectory): each one received corrects the frames at its stamps; '' : none",
+    )
+    base_frame: str = Field("base_link", description="the frame whose poses keyframe_path_topic gives")
     jump_m: Annotated[float, Field(gt=0)] = 0.02  # a map -> odom change larger than this between two samples ...
     jump_deg: Annotated[float, Field(gt=0)] = 0.5  # ... or than this is a jump
     camera_frame: str = Field("camera_color_optical_frame", description="'' : the colour image's frame_id")
