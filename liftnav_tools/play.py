@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from liftnav import keys
 from liftnav.bus import declare_publisher
-from liftnav.messages import FusedDepth, MessageError, PoseCorrections, RGBDFrame, RobotPose
+from liftnav.messages import FusedDepth, MessageError, PoseCorrection, PoseCorrections, RGBDFrame, RobotPose
 from liftnav_tools.datasets.frame import DatasetFrame
 from liftnav_tools.sim.pose_drift import DriftingPoses, DriftParams
 
@@ -118,14 +118,24 @@ class _PoseReporter:
     def __init__(self, session: zenoh.Session, robot_id: str, drift: DriftParams | None) -> None:
         self.robot_id = robot_id
         self.drifting = None if drift is None else DriftingPoses(drift)
-        self._corrections_pub = None if drift is None else declare_publisher(session, keys.pose_corrections(robot_id))
+        self._corrections_pub = declare_publisher(session, keys.pose_corrections(robot_id))
+        self._stamps: dict[int, int] = {}  # each frame's stamp as published
 
     def publish(self, rgbd_pub, pose_pub, frame: DatasetFrame, stamp_ns: int) -> None:
+        self._stamps[frame.frame_id] = stamp_ns
         pose, closure = np.asarray(frame.world_from_camera), None
         if self.drifting is not None:
             pose, closure = self.drifting.step(frame.frame_id, stamp_ns, pose)
         rgbd_pub.put(frame_message(frame, self.robot_id, stamp_ns, pose).encode())
         pose_pub.put(RobotPose(robot_id=self.robot_id, stamp_ns=stamp_ns, world_from_base=pose.tolist()).encode())
+        if frame.corrections:  # a recording's own (a bag's map -> odom jump), of frames played before
+            corrections = [PoseCorrection(frame_id=i, stamp_ns=self._stamps.get(i, 0), world_from_camera=p.tolist())
+                           for i, p in frame.corrections]  # fmt: skip
+            message = PoseCorrections(robot_id=self.robot_id, stamp_ns=stamp_ns, reason="the recording's map -> odom",
+                                      corrections=corrections)  # fmt: skip
+            self._corrections_pub.put(message.encode())
+            log.info("frame %d: the recording's map -> odom jumped; %d earlier frames corrected", frame.frame_id,
+                     len(corrections))  # fmt: skip
         if closure is not None:
             message = PoseCorrections(robot_id=self.robot_id, stamp_ns=stamp_ns, corrections=closure.corrections)
             self._corrections_pub.put(message.encode())

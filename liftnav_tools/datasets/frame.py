@@ -18,3 +18,6 @@ class DatasetFrame:
     depth_scale_per_m: float
     instance_png: bytes | None = None
     instance_labels: dict[int, str] = field(default_factory=dict)
+    # revised poses of earlier frames known once this one is played (a bag's map -> odom jump):
+    # (frame_id, world_from_camera 4x4) each, in the dataset's world frame
+    corrections: tuple[tuple[int, np.ndarray], ...] = ()

@@ -6,11 +6,15 @@ by message type: colour is a sensor_msgs/Image or CompressedImage whose topic do
 depth an Image whose topic says depth, the camera info the CameraInfo beside the colour topic.
 Poses come from /tf and /tf_static (world frame -> the colour image's frame_id) or, with
 `--odom`, from nav_msgs/Odometry composed with the static tf from its child frame to the camera.
-Colour and depth are paired by header stamp, nearest within the tolerance; a colour frame
+A SLAM system's map -> odom jumps in /tf (world frame -> `odom_frame`, a loop closed) revise
+the poses of the frames since the jump before (liftnav/ros/map_odom.py): the first frame at a jump
+carries them (DatasetFrame.corrections), and `liftnav play` publishes them as the ROS 2 bridge
+does. Colour and depth are paired by header stamp, nearest within the tolerance; a colour frame
 without depth or pose near it is skipped, counted and logged. The bag is read once, up front
 (a progress bar), keeping each frame compressed. Depth is handed on in millimetres.
 """
 
+import bisect
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +25,7 @@ from tqdm import tqdm
 from liftnav.images import encode_png
 from liftnav.messages import CameraIntrinsics
 from liftnav.ros.images import DEPTH_PNG_UNITS_PER_M, colour_bytes, depth_m, depth_png, intrinsics_of, mono16
+from liftnav.ros.map_odom import MapOdomJumps, corrections_for
 from liftnav.ros.messages import matrix_of, stamp_ns
 from liftnav.ros.tf_tree import TfTree
 from liftnav_tools.datasets.calibration import NO_OVERRIDES, CameraOverrides, read_intrinsics_file
@@ -46,6 +51,7 @@ class BagTopics:
     odom: str = ""  # poses from this Odometry topic instead of /tf
     world_frame: str = "map"
     camera_frame: str = ""  # "" : the colour image's header.frame_id
+    odom_frame: str = "odom"  # world -> this in /tf jumping: a loop closed ("" : not watched)
     tolerance_ms: float = 20.0
 
 
@@ -132,7 +138,7 @@ class BagDataset:
                 )
             extra = [c for c in connections if c.topic in (INSTANCE_TOPIC, INSTANCE_LABELS_TOPIC)]
             chosen = [colour, depth, info, *odom, *tf, *extra]
-            colours, depths, instances, infos = [], [], [], []
+            colours, depths, instances, infos, map_odom = [], [], [], [], []
             self.tf, self.instance_labels = TfTree(), {}
             total = sum(c.msgcount for c in chosen)
             for connection, _, raw in tqdm(
@@ -147,6 +153,9 @@ class BagDataset:
                     infos.append(message)
                 elif connection.msgtype == TF_MESSAGE:
                     for t in message.transforms:
+                        if (topics.odom_frame and t.header.frame_id.lstrip("/") == topics.world_frame
+                                and t.child_frame_id.lstrip("/") == topics.odom_frame):  # fmt: skip
+                            map_odom.append((stamp_ns(t.header), matrix_of(t.transform)))
                         self.tf.add(t.header.frame_id, t.child_frame_id, stamp_ns(t.header), matrix_of(t.transform),
                                     static=connection.topic == "/tf_static")  # fmt: skip
                 elif connection.msgtype == ODOMETRY:
@@ -167,6 +176,7 @@ class BagDataset:
         self.depth_units_per_m = camera.depth_scale_per_m  # 16UC1 in other units than mm: --depth-scale
         self.camera_frame = topics.camera_frame or colours[0][3]
         self._frames = self._paired(colours, depths, instances, topics.world_frame, tolerance_ns)
+        self._corrections = self._jumps(map_odom)
         log.info(
             "%s: %d frames from %s and %s, poses %s -> %s from %s",
             self.root, len(self._frames), colour.topic, depth.topic, topics.world_frame, self.camera_frame,
@@ -224,6 +234,23 @@ class BagDataset:
             )
         return frames
 
+    def _jumps(self, map_odom: list[tuple[int, np.ndarray]]) -> dict[int, tuple[tuple[int, np.ndarray], ...]]:
+        """{the index of the first frame at or after a map -> odom jump: the corrected poses it carries}."""
+        jumps, carried = MapOdomJumps(), {}
+        stamps = [f.stamp_ns for f in self._frames]
+        played = [(i, f.stamp_ns, f.world_from_camera) for i, f in enumerate(self._frames)]
+        for stamp, matrix in sorted(map_odom, key=lambda sample: sample[0]):
+            jump = jumps.add(stamp, matrix)
+            if jump is None:
+                continue
+            after = bisect.bisect_left(stamps, jump.stamp_ns)
+            corrections = corrections_for(jump, played)
+            if corrections and after < len(self._frames):
+                carried[after] = tuple((c.frame_id, np.asarray(c.world_from_camera)) for c in corrections)
+                log.info("%s: map -> odom jumps %.3f m at %.3f s: %d frames before it corrected when frame %d plays",
+                         self.root, jump.shift_m, jump.stamp_ns / 1e9, len(corrections), after)  # fmt: skip
+        return carried
+
     def __len__(self) -> int:
         return len(self._frames)
 
@@ -239,6 +266,7 @@ class BagDataset:
             depth_scale_per_m=self.depth_scale_per_m,
             instance_png=frame.instance_png,
             instance_labels=self.instance_labels,
+            corrections=self._corrections.get(index, ()),
         )
 
     def __iter__(self):

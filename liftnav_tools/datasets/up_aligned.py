@@ -27,7 +27,10 @@ class UpAligned:
 
     def __getitem__(self, index: int) -> DatasetFrame:
         frame = self.dataset[index]
-        return replace(frame, world_from_camera=self.zup_from_world @ np.asarray(frame.world_from_camera, float))
+        turn = self.zup_from_world
+        corrections = tuple((i, turn @ np.asarray(pose, float)) for i, pose in frame.corrections)
+        pose = turn @ np.asarray(frame.world_from_camera, float)
+        return replace(frame, world_from_camera=pose, corrections=corrections)
 
     def __iter__(self):
         for index in range(len(self)):
