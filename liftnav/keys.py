@@ -27,6 +27,11 @@ def people(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/map/people"
 
 
+def map_moving(robot_id: str) -> str:
+    """MapMoving: the mapper fuses its map again at corrected poses; the next version is moved."""
+    return f"{PREFIX}/{robot_id}/map/moving"
+
+
 def fused_depth(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/map/depth"
 

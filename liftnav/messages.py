@@ -194,6 +194,18 @@ class PoseCorrections(Message):
     corrections: Annotated[list[PoseCorrection], Field(min_length=1, max_length=100_000)]
 
 
+class MapMoving(Message):
+    """The mapper is fusing its map again at corrected poses: the map served now (from_version)
+    is about to move, and a plan made on it would be in the frame the correction leaves; the next
+    version is the moved map (services/mapper/service.py)."""
+
+    SCHEMA: ClassVar[str] = "liftnav.MapMoving/1"
+    robot_id: Id
+    stamp_ns: Annotated[int, Field(ge=0)]
+    from_version: Annotated[int, Field(ge=0)]
+    reason: Annotated[str, Field(max_length=200)] = ""
+
+
 class PersonSeen(Model):
     """A person as the upright cylinder they fill, world frame: centre, radius, bottom and top."""
 

@@ -50,7 +50,7 @@ BUILT_IN = (
         placement="GPU",
         per_robot=True,
         bus=BusUse(
-            publishes=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/people"),
+            publishes=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/people", f"{ROBOT}/map/moving"),
             # detections: people kept out; pose/corrections: a SLAM system's revised poses (keyframes.py)
             subscribes=(f"{ROBOT}/rgbd", f"{ROBOT}/detections", f"{ROBOT}/pose/corrections"),
             serves=(f"{ROBOT}/map/slices", f"{ROBOT}/map/depth", f"{ROBOT}/map/snapshot", f"{ROBOT}/map/view"),
@@ -88,7 +88,7 @@ BUILT_IN = (
         placement="CPU",
         per_robot=False,
         bus=BusUse(
-            subscribes=(f"{ROBOT}/map/slices", f"{ROBOT}/objects", f"{ROBOT}/map/people"),
+            subscribes=(f"{ROBOT}/map/slices", f"{ROBOT}/objects", f"{ROBOT}/map/people", f"{ROBOT}/map/moving"),
             serves=(f"{ROBOT}/plan", f"{ROBOT}/plan/check"),
             queries=(f"{ROBOT}/map/slices",),
         ),

@@ -15,155 +15,157 @@ data:
     : \"deny\",\n    \"rules\": [\n      {\n        \"id\": \"mapper-ingress-put\",\n        \"messages\": [\n          \"\
     put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n     \
     \   \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\",\n          \"liftnav/v1/*/map/people\"\
-    \n        ]\n      },\n      {\n        \"id\": \"mapper-egress-declare_subscriber\",\n        \"messages\": [\n     \
-    \     \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\",\n\
-    \          \"liftnav/v1/*/map/people\"\n        ]\n      },\n      {\n        \"id\": \"mapper-ingress-declare_subscriber\"\
-    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n        \
-    \  \"liftnav/v1/*/detections\",\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"\
-    id\": \"mapper-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n         \
-    \ \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\"\
-    ,\n          \"liftnav/v1/*/detections\",\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n\
-    \        \"id\": \"mapper-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\"\
-    ,\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\",\n  \
-    \        \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/@status/mapper/*\"\
-    \n        ]\n      },\n      {\n        \"id\": \"mapper-egress-query\",\n        \"messages\": [\n          \"query\"\
-    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\",\n          \"liftnav/v1/*/map/snapshot\"\
-    ,\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/@status/mapper/*\"\n        ]\n      },\n      {\n   \
-    \     \"id\": \"mapper-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n\
-    \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/@alive/mapper/*\"\n        ]\n      },\n      {\n        \"id\": \"mapper-ingress-liveliness_query\"\
-    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/mapper/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"mapper-egress-liveliness_token\",\n        \"messages\": [\n        \
-    \  \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/mapper/*\"\n        ]\n      },\n      {\n        \"\
-    id\": \"detector-ingress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n      \
-    \    \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\"\
-    \n        ]\n      },\n      {\n        \"id\": \"detector-egress-declare_subscriber\",\n        \"messages\": [\n   \
-    \       \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\"\n        ]\n      },\n      {\n        \"\
-    id\": \"detector-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n\
-    \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/*/rgbd\"\n        ]\n      },\n      {\n        \"id\": \"detector-egress-put\",\n        \"messages\"\
-    : [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\"\n        ]\n      },\n      {\n        \"id\": \"\
-    detector-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\
-    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
-    key_exprs\": [\n          \"liftnav/v1/@status/detector/*\"\n        ]\n      },\n      {\n        \"id\": \"detector-egress-query\"\
-    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n\
-    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/detector/*\"\n        ]\n\
-    \      },\n      {\n        \"id\": \"detector-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\
-    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
-    key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n        ]\n      },\n      {\n        \"id\": \"detector-ingress-liveliness_query\"\
-    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"detector-egress-liveliness_token\",\n        \"messages\": [\n      \
-    \    \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n        ]\n      },\n      {\n   \
-    \     \"id\": \"lifter-ingress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n\
-    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\"\
-    ,\n          \"liftnav/v1/*/objects/changes\"\n        ]\n      },\n      {\n        \"id\": \"lifter-egress-declare_subscriber\"\
+    ,\n          \"liftnav/v1/*/map/moving\"\n        ]\n      },\n      {\n        \"id\": \"mapper-egress-declare_subscriber\"\
     ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n     \
-    \     \"liftnav/v1/*/objects/changes\"\n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-declare_subscriber\"\
-    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\",\n  \
-    \        \"liftnav/v1/*/map/depth\",\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n    \
-    \    \"id\": \"lifter-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n  \
-    \        \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\"\
-    ,\n          \"liftnav/v1/*/map/depth\",\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n\
-    \        \"id\": \"lifter-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\"\
-    ,\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/objects/history\",\n\
-    \          \"liftnav/v1/@status/lifter/*\"\n        ]\n      },\n      {\n        \"id\": \"lifter-egress-query\",\n \
-    \       \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n   \
-    \     \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/objects/history\"\
-    ,\n          \"liftnav/v1/@status/lifter/*\"\n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-liveliness_token\"\
-    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/lifter/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"lifter-ingress-liveliness_query\",\n        \"messages\": [\n       \
-    \   \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/lifter/*\"\n        ]\n      },\n      {\n     \
-    \   \"id\": \"lifter-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n\
-    \        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/@alive/lifter/*\"\n        ]\n      },\n      {\n        \"id\": \"planner-ingress-declare_subscriber\"\
-    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
     \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n  \
-    \        \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/people\"\n        ]\n      },\n      {\n        \"id\"\
-    : \"planner-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"\
-    egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\
-    ,\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/people\"\n        ]\n      },\n      {\n        \"\
-    id\": \"planner-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n      \
-    \    \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\"\
-    ,\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\",\n          \"liftnav/v1/@status/planner/*\"\
-    \n        ]\n      },\n      {\n        \"id\": \"planner-egress-query\",\n        \"messages\": [\n          \"query\"\
-    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\",\n          \"liftnav/v1/@status/planner/*\"\
-    \n        ]\n      },\n      {\n        \"id\": \"planner-ingress-query\",\n        \"messages\": [\n          \"query\"\
-    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
-    key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\n        ]\n      },\n      {\n        \"id\": \"planner-egress-declare_queryable-reply\"\
+    \        \"liftnav/v1/*/map/depth\",\n          \"liftnav/v1/*/map/people\",\n          \"liftnav/v1/*/map/moving\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"mapper-ingress-declare_subscriber\",\n        \"messages\": [\n     \
+    \     \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/detections\",\n   \
+    \       \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"mapper-egress-put\",\n    \
+    \    \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"\
+    permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/detections\"\
+    ,\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"mapper-ingress-declare_queryable-reply\"\
     ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
-    \          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\
-    \n        ]\n      },\n      {\n        \"id\": \"planner-ingress-liveliness_token\",\n        \"messages\": [\n     \
-    \     \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n        ]\n      },\n      {\n    \
-    \    \"id\": \"planner-ingress-liveliness_query\",\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n\
+    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\
+    ,\n          \"liftnav/v1/*/map/depth\",\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\"\
+    ,\n          \"liftnav/v1/@status/mapper/*\"\n        ]\n      },\n      {\n        \"id\": \"mapper-egress-query\",\n\
+    \        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n  \
+    \      \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/depth\"\
+    ,\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/@status/mapper/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"mapper-ingress-liveliness_token\",\n        \"messages\": [\n      \
+    \    \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/mapper/*\"\n        ]\n      },\n      {\n     \
+    \   \"id\": \"mapper-ingress-liveliness_query\",\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n\
     \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/@alive/planner/*\"\n        ]\n      },\n      {\n        \"id\": \"planner-egress-liveliness_token\"\
+    \          \"liftnav/v1/@alive/mapper/*\"\n        ]\n      },\n      {\n        \"id\": \"mapper-egress-liveliness_token\"\
     ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n \
-    \       ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"navigator-ingress-put\",\n        \"messages\": [\n          \"put\"\n\
+    \       ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/mapper/*\"\n \
+    \       ]\n      },\n      {\n        \"id\": \"detector-ingress-put\",\n        \"messages\": [\n          \"put\"\n\
     \        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/detections\"\n        ]\n      },\n      {\n        \"id\": \"detector-egress-declare_subscriber\"\
+    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\"\n   \
+    \     ]\n      },\n      {\n        \"id\": \"detector-ingress-declare_subscriber\",\n        \"messages\": [\n      \
+    \    \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\"\n        ]\n      },\n      {\n        \"id\"\
+    : \"detector-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"\
+    egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"detector-ingress-declare_queryable-reply\",\n        \"messages\": [\n\
+    \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n    \
+    \    ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/detector/*\"\n \
+    \       ]\n      },\n      {\n        \"id\": \"detector-egress-query\",\n        \"messages\": [\n          \"query\"\
+    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/@status/detector/*\"\n        ]\n      },\n      {\n        \"id\": \"detector-ingress-liveliness_token\"\
+    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"detector-ingress-liveliness_query\",\n        \"messages\": [\n     \
+    \     \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/detector/*\"\n        ]\n      },\n      {\n   \
+    \     \"id\": \"detector-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n       \
+    \ ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/@alive/detector/*\"\n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-put\"\
+    ,\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n \
+    \       \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/objects/changes\"\
+    \n        ]\n      },\n      {\n        \"id\": \"lifter-egress-declare_subscriber\",\n        \"messages\": [\n     \
+    \     \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/objects/changes\"\
+    \n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-declare_subscriber\",\n        \"messages\": [\n    \
+    \      \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\",\n          \"liftnav/v1/*/map/depth\",\n\
+    \          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"lifter-egress-put\",\n \
+    \       \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n     \
+    \   \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/detections\",\n          \"liftnav/v1/*/map/depth\"\
+    ,\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-declare_queryable-reply\"\
+    ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
+    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\"\
+    ,\n          \"liftnav/v1/*/objects/history\",\n          \"liftnav/v1/@status/lifter/*\"\n        ]\n      },\n     \
+    \ {\n        \"id\": \"lifter-egress-query\",\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\"\
+    : [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\"\
+    ,\n          \"liftnav/v1/*/objects/history\",\n          \"liftnav/v1/@status/lifter/*\"\n        ]\n      },\n     \
+    \ {\n        \"id\": \"lifter-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n \
+    \       ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/@alive/lifter/*\"\n        ]\n      },\n      {\n        \"id\": \"lifter-ingress-liveliness_query\"\
+    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/lifter/*\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"lifter-egress-liveliness_token\",\n        \"messages\": [\n        \
+    \  \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
+    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/lifter/*\"\n        ]\n      },\n      {\n        \"\
+    id\": \"planner-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n\
+    \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
+    \          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/people\",\n\
+    \          \"liftnav/v1/*/map/moving\"\n        ]\n      },\n      {\n        \"id\": \"planner-egress-put\",\n      \
+    \  \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"\
+    permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/objects\"\
+    ,\n          \"liftnav/v1/*/map/people\",\n          \"liftnav/v1/*/map/moving\"\n        ]\n      },\n      {\n     \
+    \   \"id\": \"planner-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n\
+    \          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"\
+    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\",\n       \
+    \   \"liftnav/v1/@status/planner/*\"\n        ]\n      },\n      {\n        \"id\": \"planner-egress-query\",\n      \
+    \  \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"\
+    permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\"\
+    ,\n          \"liftnav/v1/@status/planner/*\"\n        ]\n      },\n      {\n        \"id\": \"planner-ingress-query\"\
+    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n\
+    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\n        ]\n    \
+    \  },\n      {\n        \"id\": \"planner-egress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\"\
+    ,\n          \"reply\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
+    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/map/slices\"\n        ]\n      },\n      {\n        \"id\"\
+    : \"planner-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n       \
+    \ \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n    \
+    \      \"liftnav/v1/@alive/planner/*\"\n        ]\n      },\n      {\n        \"id\": \"planner-ingress-liveliness_query\"\
+    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"planner-egress-liveliness_token\",\n        \"messages\": [\n       \
+    \   \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\":\
+    \ \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/planner/*\"\n        ]\n      },\n      {\n    \
+    \    \"id\": \"navigator-ingress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n\
+    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\"\
+    ,\n          \"liftnav/v1/*/goal/cancel\",\n          \"liftnav/v1/*/goal/state\"\n        ]\n      },\n      {\n    \
+    \    \"id\": \"navigator-egress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n   \
+    \     ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
     : [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/goal/cancel\",\n          \"liftnav/v1/*/goal/state\"\
-    \n        ]\n      },\n      {\n        \"id\": \"navigator-egress-declare_subscriber\",\n        \"messages\": [\n  \
-    \        \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/goal/cancel\"\
-    ,\n          \"liftnav/v1/*/goal/state\"\n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-declare_subscriber\"\
-    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n        \
-    \  \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/people\",\n       \
-    \   \"liftnav/v1/*/goal/progress\"\n        ]\n      },\n      {\n        \"id\": \"navigator-egress-put\",\n        \"\
-    messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    \n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-declare_subscriber\",\n        \"messages\": [\n \
+    \         \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
     : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n      \
     \    \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/people\",\n          \"liftnav/v1/*/goal/progress\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"navigator-ingress-declare_queryable-reply\",\n        \"messages\": [\n\
-    \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n    \
-    \    ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/navigate\",\n        \
-    \  \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/@status/navigator/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"navigator-egress-query\",\n        \"messages\": [\n          \"query\"\
-    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/*/navigate\",\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\"\
-    ,\n          \"liftnav/v1/@status/navigator/*\"\n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-query\"\
-    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n\
-    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\"\
-    \n        ]\n      },\n      {\n        \"id\": \"navigator-egress-declare_queryable-reply\",\n        \"messages\": [\n\
-    \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"egress\"\n     \
-    \   ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\"\
-    \n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-liveliness_token\",\n        \"messages\": [\n   \
-    \       \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    \        ]\n      },\n      {\n        \"id\": \"navigator-egress-put\",\n        \"messages\": [\n          \"put\"\n\
+    \        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n \
+    \         \"liftnav/v1/*/map/people\",\n          \"liftnav/v1/*/goal/progress\"\n        ]\n      },\n      {\n     \
+    \   \"id\": \"navigator-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n\
+    \          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"\
+    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/navigate\",\n          \"liftnav/v1/*/navigate/cancel\",\n\
+    \          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/@status/navigator/*\"\n        ]\n      },\n      {\n     \
+    \   \"id\": \"navigator-egress-query\",\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\":\
+    \ [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/navigate\"\
+    ,\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/@status/navigator/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-query\",\n        \"messages\": [\n          \"query\"\
+    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
+    key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\"\n        ]\n      },\n      {\n\
+    \        \"id\": \"navigator-egress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\"\
+    ,\n          \"reply\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
+    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/plan/check\"\n        ]\n\
+    \      },\n      {\n        \"id\": \"navigator-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\
+    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
+    key_exprs\": [\n          \"liftnav/v1/@alive/navigator/*\"\n        ]\n      },\n      {\n        \"id\": \"navigator-ingress-liveliness_query\"\
+    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/navigator/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"navigator-egress-liveliness_token\",\n        \"messages\": [\n    \
+    \      \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
     : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/navigator/*\"\n        ]\n      },\n      {\n  \
-    \      \"id\": \"navigator-ingress-liveliness_query\",\n        \"messages\": [\n          \"liveliness_query\"\n    \
-    \    ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/@alive/navigator/*\"\n        ]\n      },\n      {\n        \"id\": \"navigator-egress-liveliness_token\"\
-    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n \
-    \       ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/navigator/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_subscriber\",\n        \"messages\": [\n    \
-    \      \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n      \
-    \    \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/state\",\n          \"liftnav/v1/*/rgbd\",\n        \
-    \  \"liftnav/v1/*/objects/changes\"\n        ]\n      },\n      {\n        \"id\": \"gateway-egress-put\",\n        \"\
-    messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n      \
-    \    \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/state\",\n          \"liftnav/v1/*/rgbd\",\n        \
-    \  \"liftnav/v1/*/objects/changes\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_queryable-reply\"\
-    ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
-    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\
-    \n        ]\n      },\n      {\n        \"id\": \"gateway-egress-query\",\n        \"messages\": [\n          \"query\"\
-    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    \      \"id\": \"gateway-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n  \
+    \      ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n \
+    \         \"liftnav/v1/*/goal/state\",\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/objects/changes\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"gateway-egress-put\",\n        \"messages\": [\n          \"put\"\n \
+    \       ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n \
+    \         \"liftnav/v1/*/goal/state\",\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/objects/changes\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_queryable-reply\",\n        \"messages\": [\n\
+    \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n    \
+    \    ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\n  \
+    \      ]\n      },\n      {\n        \"id\": \"gateway-egress-query\",\n        \"messages\": [\n          \"query\"\n\
+    \        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
     : [\n          \"liftnav/v1/@status/gateway/*\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-query\"\
     ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n\
     \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/objects/history\"\

@@ -33,6 +33,7 @@ from liftnav.messages import (
     ArrayBlob,
     Detections,
     FusedDepth,
+    MapMoving,
     MapSlices,
     MapView,
     PeopleSeen,
@@ -98,7 +99,7 @@ class MapperService:
         self.grid_worker = GridWorker(self.timer)
         self.newest_frame_stamp_ns = 0  # of the last frame integrated (its body job queued)
         self.grid_frames_through_ns = 0  # of the newest frame the planning grid holds
-        self._slices_pub = self._depth_pub = self._people_pub = None
+        self._slices_pub = self._depth_pub = self._people_pub = self._moving_pub = None
         self._people_said = False  # the last PeopleSeen held someone
 
     def run(self, stop) -> None:
@@ -127,7 +128,8 @@ class MapperService:
             on_detections = lambda _key, detections: self.inbox.put("detections", detections)  # noqa: E731
             declared.append(subscribe(self.session, keys.detections(robot), Detections, on_detections, self.counters))
         self.declare_publishers()
-        declared += [self._slices_pub, self._depth_pub, self._people_pub, declare_presence(self.session, "mapper")]
+        declared += [self._slices_pub, self._depth_pub, self._people_pub, self._moving_pub,
+                     declare_presence(self.session, "mapper")]  # fmt: skip
         log.info(
             "mapper for %s ready (voxel %.3f m, planning cell %.3f m, device %s, map version %d)",
             robot,
@@ -179,6 +181,7 @@ class MapperService:
         self._slices_pub = declare_publisher(self.session, keys.map_slices(self.settings.robot_id))
         self._depth_pub = declare_publisher(self.session, keys.fused_depth(self.settings.robot_id))
         self._people_pub = declare_publisher(self.session, keys.people(self.settings.robot_id))
+        self._moving_pub = declare_publisher(self.session, keys.map_moving(self.settings.robot_id))
 
     def status(self) -> dict:
         return {
@@ -315,6 +318,10 @@ class MapperService:
                         "left as it is", message.reason, len(message.corrections), applied.named)  # fmt: skip
             return
         self._fuse(self.people.flush())  # the frames waiting for detections go in first, at their poses
+        self._sync()  # the version planners hold now: the one the notice names
+        moving = MapMoving(robot_id=self.settings.robot_id, stamp_ns=time.time_ns(), from_version=self.map_version,
+                           reason=message.reason)  # fmt: skip
+        self._put(self._moving_pub, moving.encode())  # planners hold plans until the moved map comes
         refused = refuse(lambda: Mapper.from_settings(self.settings), self.keyframes.keyframes)
         self.grid_worker.submit("swap", self._swap_in, refused.mapper).result()
         self.corrections.update(applied=self.corrections["applied"] + 1,

@@ -10,6 +10,7 @@ from liftnav import keys
 from liftnav.bus import BusCounters, Inbox, declare_presence, declare_status, decode_or_drop, subscribe
 from liftnav.map_follower import MapFollower
 from liftnav.messages import (
+    MapMoving,
     MapSlices,
     MessageError,
     ObjectInstance,
@@ -35,6 +36,7 @@ log = logging.getLogger(__name__)
 # that has: the mapper clears the robot's body at the poses it fuses, and beside other work on two
 # cores it publishes seconds behind the frames
 MAP_CATCH_UP_S = 8.0
+MOVING_WAIT_S = 20.0  # a plan waits this long (and half the request's time at most) for a map announced moving
 
 
 class PlannerService:
@@ -49,6 +51,7 @@ class PlannerService:
         self.objects: dict[str, dict[int, ObjectInstance]] = {}
         self._grids: dict[str, tuple[tuple, tuple[int, InflatedGrid]]] = {}  # robot -> (map and people, grid)
         self.people = PeopleAround()
+        self._moving: dict[str, tuple[int, float]] = {}  # robot -> (the version about to move, since: monotonic)
 
     def run(self, stop) -> None:
         if getattr(profile_named(self.params.profile), "method", None) == "adam":
@@ -62,6 +65,7 @@ class PlannerService:
                 subscribe(self.session, keys.map_slices(robot), MapSlices, self.maps.on_slices, self.counters),
                 subscribe(self.session, keys.objects(robot), ObjectList, self._on_objects, self.counters),
                 subscribe(self.session, keys.people(robot), PeopleSeen, self.people.on_people, self.counters),
+                subscribe(self.session, keys.map_moving(robot), MapMoving, self._on_map_moving, self.counters),
                 self.session.declare_queryable(keys.plan(robot), self._on_query_arrival),
                 self.session.declare_queryable(keys.plan_check(robot), self._on_check),
             ]
@@ -131,6 +135,34 @@ class PlannerService:
             "queries_refused_busy": self.inbox.dropped["query"],
             **self.counters.as_dict(),
         }
+
+    def _on_map_moving(self, _key: str, message: MapMoving) -> None:
+        self._moving[message.robot_id] = (message.from_version, time.monotonic())
+
+    def _wait_for_moved_map(self, request: PlanRequest) -> float:
+        """A robot whose map was announced moving (MapMoving: the mapper fuses it again at
+        corrected poses) is planned for on the moved map, not on the one about to move: the plan
+        waits for a newer version than the one announced, MOVING_WAIT_S and half the request's
+        time at most (then plans on the map held, and says so). The seconds it waited."""
+        moving = self._moving.get(request.robot_id)
+        if moving is None:
+            return 0.0
+        from_version, since_s = moving
+        started = time.monotonic()
+        until_s = min(since_s + MOVING_WAIT_S, started + request.timeout_s / 2)
+        while True:
+            held = self.maps.held(request.robot_id)
+            if held is not None and held.version > from_version:
+                self._moving.pop(request.robot_id, None)
+                return time.monotonic() - started
+            if time.monotonic() >= until_s:
+                break
+            self.maps.fetch_pending()
+            time.sleep(0.02)
+        log.warning("request %s: the map of %s announced moving from version %d %.1f s ago has not come; planned on "
+                    "version %s", request.request_id, request.robot_id, from_version, time.monotonic() - since_s,
+                    None if held is None else held.version)  # fmt: skip
+        return time.monotonic() - started
 
     def _on_objects(self, _key: str, message: ObjectList) -> None:
         self.objects[message.robot_id] = {o.id: o for o in message.objects}
@@ -222,8 +254,9 @@ class PlannerService:
             query.drop()
 
     def _plan(self, request: PlanRequest) -> PlanReply:
+        waited_s = self._wait_for_moved_map(request)
         started = time.monotonic()
-        deadline = started + min(request.timeout_s, self.settings.max_planning_s)
+        deadline = started + min(request.timeout_s - waited_s, self.settings.max_planning_s)
         reply = self._answer(request, started, deadline)
         # the wait leaves the request's time for planning again as long as the first try took
         took_s = time.monotonic() - started
