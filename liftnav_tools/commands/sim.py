@@ -14,6 +14,7 @@ def _sim_robot(args) -> None:
 
     from liftnav.bus import ZenohSettings, open_session
     from liftnav.robot_description import RobotFleet
+    from liftnav_tools.sim.pose_drift import DriftParams
     from liftnav_tools.sim.robot import SimRobot, SimRobotSettings
     from liftnav_tools.sim.world_edits import load_script
     from liftnav_tools.sim.worlds import build_world
@@ -23,6 +24,7 @@ def _sim_robot(args) -> None:
         camera_pitch_rad=float(np.deg2rad(args.pitch_deg)), look_around_turns=args.look_around_turns,
         look_around_rise_m=args.look_around_rise_m, arrival_tolerance_m=args.arrival_tolerance_m,
         robot=RobotFleet().description_for(args.robot),
+        drift=None if args.drift_percent is None else DriftParams(percent=args.drift_percent, seed=args.drift_seed),
     )  # fmt: skip
     script = load_script(Path(args.script)) if args.script else ()
     world = build_world(args.world, up_axis=None if args.up_axis == "auto" else args.up_axis)
@@ -56,6 +58,14 @@ def add_to(commands) -> None:
     robot.add_argument("--width", type=positive_int, default=320)
     robot.add_argument("--height", type=positive_int, default=240)
     robot.add_argument("--pitch-deg", type=float, default=-20.0, help="the camera's pitch (negative: looking down)")
+    robot.add_argument(
+        "--drift-percent",
+        type=float,
+        default=None,
+        help="report poses as a drifting odometry would (this %% of the distance flown), and a SLAM system's "
+        "corrections on <robot>/pose/corrections when it comes back to a place (default: its true poses)",
+    )
+    robot.add_argument("--drift-seed", type=int, default=0, help="the drift's random seed")
     robot.add_argument("--look-around-turns", type=float, default=1.0, help="turns in place at the start (0: none)")
     robot.add_argument("--look-around-rise-m", type=float, default=0.3, help="how far it rises while it looks around")
     robot.add_argument("--arrival-tolerance-m", type=positive_float, default=0.15,

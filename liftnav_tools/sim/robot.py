@@ -9,6 +9,11 @@ the body joins it at the time that passed since (at most MAX_JOIN_S). A trajecto
 exploration's frontier ends in a look-around, and it reports `arrived` once that is done. Its world
 can change while it runs (world_edits.py: a script, or the `sim/edit` queryable).
 
+With drift (sim/pose_drift.py) it reports what a drifting odometry would: its frames, pose and
+progress carry the drifted pose, a trajectory it is sent (planned in that drifted frame) is flown
+where the error at its receipt puts it in the world, and each loop it closes goes out as pose
+corrections on `<robot>/pose/corrections`; the ground-truth monitor watches the true body.
+
 Its clock is the wall clock, or time_scale times faster: the body is stepped by the (scaled) time
 that passed, in steps of at most PHYSICS_STEP_S, and a frame is rendered and published every
 1/rate_hz of simulated time; the trajectories it is sent are timed in simulated seconds."""
@@ -25,13 +30,14 @@ import numpy as np
 from liftnav import keys
 from liftnav.bus import BusCounters, declare_presence, declare_publisher, declare_status, subscribe
 from liftnav.images import encode_png
-from liftnav.messages import GoalCancel, GoalProgress, RGBDFrame, RobotPose, Trajectory
+from liftnav.messages import GoalCancel, GoalProgress, PoseCorrections, RGBDFrame, RobotPose, Trajectory
 from liftnav.polyline import arclength_m
 from liftnav.robot_description import RobotDescription
 from liftnav_tools.evaluation import SurfaceDistance
 from liftnav_tools.sim.body import Body, BodyLimits, Mode
 from liftnav_tools.sim.collision_monitor import CollisionMonitor
 from liftnav_tools.sim.export import FRAME_RATE_HZ
+from liftnav_tools.sim.pose_drift import DriftingPoses, DriftParams, LoopClosure
 from liftnav_tools.sim.render import Renderer, default_intrinsics
 from liftnav_tools.sim.world import World
 from liftnav_tools.sim.world_edits import WorldEdit, apply_edit, parse_edit
@@ -58,6 +64,7 @@ class SimRobotSettings:
     limits: BodyLimits | None = None  # none: the robot description's v_max and a_max
     arrival_tolerance_m: float = 0.15  # arrived: at rest this close to the end of the goal's trajectory
     time_scale: float = 1.0  # simulated seconds per wall-clock second (frames at rate_hz of simulated time)
+    drift: DriftParams | None = None  # none: it reports its true poses
 
 
 @dataclass
@@ -96,6 +103,8 @@ class SimRobot:
                                         floor_z_m=float(world.bounds_m()[0][2]))  # fmt: skip
         self._goal: FlownGoal | None = None
         self._canceled = False
+        self.drifting = None if settings.drift is None else DriftingPoses(settings.drift)
+        self.closures: list[LoopClosure] = []  # made, not published yet (run publishes them)
         self._start_height_m = float(self.body.position_m[2])
         if settings.look_around_turns > 0:
             self.body.look_around(settings.look_around_turns, rise_m=settings.look_around_rise_m)
@@ -132,9 +141,15 @@ class SimRobot:
         finally:
             query.drop()
 
+    def _error(self) -> np.ndarray:
+        """(4, 4) reported = error @ true: the drift now (identity without drift)."""
+        return np.eye(4) if self.drifting is None else self.drifting.error
+
     def on_trajectory(self, _key: str, trajectory: Trajectory) -> None:
         points, times = trajectory.points_world_m.to_array(), trajectory.times_s.to_array()
         with self._lock:
+            true_from_reported = np.linalg.inv(self._error())  # planned in its drifted frame: flown in the world
+            points = points @ true_from_reported[:3, :3].T + true_from_reported[:3, 3]
             join_at_s = 0.0
             if trajectory.start_stamp_ns is not None and not self.body.at_rest:
                 waited_s = (time.time_ns() - trajectory.start_stamp_ns) / 1e9 * self.settings.time_scale
@@ -181,9 +196,11 @@ class SimRobot:
                     state = "arrived"  # after a look-around (which rises): where it looked from
             if state != "executing":
                 self._goal = None
+            error = self._error()
+            reported_m = error[:3, :3] @ body.position_m + error[:3, 3]
             return GoalProgress(
                 robot_id=self.settings.robot_id, goal_id=goal.goal_id, stamp_ns=stamp_ns, state=state,
-                distance_remaining_m=distance_m, eta_s=body.remaining_s(), position_world_m=tuple(body.position_m),
+                distance_remaining_m=distance_m, eta_s=body.remaining_s(), position_world_m=tuple(reported_m),
             )  # fmt: skip
 
     def advance(self, seconds: float) -> None:
@@ -206,6 +223,13 @@ class SimRobot:
             world_from_base = self.body.world_from_base()
             velocity = self.body.velocity_mps.copy()
             renderer, labels, clock_s = self.renderer, self.labels, self.clock_s
+            reported_camera, reported_base = world_from_camera, world_from_base
+            if self.drifting is not None:
+                reported_camera, closure = self.drifting.step(self.frames_published, stamp_ns, world_from_camera)
+                error = reported_camera @ np.linalg.inv(world_from_camera)
+                reported_base, velocity = error @ world_from_base, error[:3, :3] @ velocity
+                if closure is not None:
+                    self.closures.append(closure)
         rendered = renderer.render(world_from_camera, self.intrinsics, time_s=clock_s)  # its people where they are now
         ok, color = cv2.imencode(".jpg", cv2.cvtColor(rendered.rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
         if not ok:
@@ -215,7 +239,7 @@ class SimRobot:
             robot_id=self.settings.robot_id,
             frame_id=self.frames_published,
             stamp_ns=stamp_ns,
-            world_from_camera=world_from_camera.tolist(),
+            world_from_camera=reported_camera.tolist(),
             intrinsics=self.intrinsics,
             color_encoding="jpeg",
             color=color.tobytes(),
@@ -227,7 +251,7 @@ class SimRobot:
         pose = RobotPose(
             robot_id=self.settings.robot_id,
             stamp_ns=stamp_ns,
-            world_from_base=world_from_base.tolist(),
+            world_from_base=reported_base.tolist(),
             velocity_world_mps=tuple(velocity),
         )
         return frame, pose
@@ -259,10 +283,12 @@ class SimRobot:
         robot = self.settings.robot_id
         rgbd_pub, pose_pub = declare_publisher(session, keys.rgbd(robot)), declare_publisher(session, keys.pose(robot))
         progress_pub = declare_publisher(session, keys.goal_progress(robot))
+        corrections_pub = declare_publisher(session, keys.pose_corrections(robot))
         declared = [
             rgbd_pub,
             pose_pub,
             progress_pub,
+            corrections_pub,
             subscribe(session, keys.trajectory(robot), Trajectory, self.on_trajectory, self.counters),
             subscribe(session, keys.goal_cancel(robot), GoalCancel, self.on_cancel, self.counters),
             session.declare_queryable(keys.sim_edit(robot), self.on_edit_query),
@@ -281,6 +307,13 @@ class SimRobot:
                 pose_pub.put(pose.encode())
                 if (progress := self.progress(stamp_ns)) is not None:
                     progress_pub.put(progress.encode())
+                while self.closures:
+                    closure = self.closures.pop(0)
+                    corrections = PoseCorrections(robot_id=robot, stamp_ns=stamp_ns, corrections=closure.corrections)
+                    corrections_pub.put(corrections.encode())
+                    log.info("loop closed at frame %d (back at frame %d): %d keyframe poses corrected, the drift was "
+                             "%.3f m", closure.frame_id, closure.with_frame_id, len(closure.corrections),
+                             closure.drift_m)  # fmt: skip
                 self.frames_published += 1
                 now = time.monotonic()
                 stop.wait(max(0.0, period_s - (now - last)))
