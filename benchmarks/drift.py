@@ -121,6 +121,7 @@ def run_world(name: str, levels: list[float], args) -> list[dict]:
             runs.append({
                 "world": name, "drift_pct": level, "mode": "true poses" if level == 0 else mode,
                 "closures": perception.closures, "corrections_s": [round(s, 3) for s in perception.corrections_s],
+                "keyframes": perception.keyframes, "keyframe_mb": round(perception.keyframe_bytes / 1e6, 2),
                 "map": _map_figures(perception.mapper, surface),
                 "objects": _object_figures(perception.registry, perception.truth, true_run),
                 "plans": _plan_figures(perception.mapper, queries, surface, radius_m),
@@ -170,7 +171,7 @@ def _picture(runs: list[dict], surface: SurfaceDistance, out_path: Path) -> None
 def _print(runs: list[dict]) -> None:
     print(f"{'world':10} {'drift':>5} {'mode':10} {'on surface':>10} {'ghosts':>7} {'objects P/R':>11} "
           f"{'centroid err m (med/mean)':>25} {'off true run m':>14} {'GT success':>10} {'closures':>8} "
-          f"{'correction s':>12}")  # fmt: skip
+          f"{'correction s':>12} {'keyframes (MB)':>14}")  # fmt: skip
     for r in runs:
         m, o, p = r["map"], r["objects"], r["plans"]
         took = f"{max(r['corrections_s']):.2f}" if r["corrections_s"] else "-"
@@ -178,7 +179,8 @@ def _print(runs: list[dict]) -> None:
               f"{o['precision']:5.2f}/{o['recall']:4.2f} "
               f"{o['centroid_err_median_m']:12.3f} / {o['centroid_err_mean_m']:.3f} "
               f"{o['shift_from_true_median_m']:14.3f} "
-              f"{p['gt_success_pct']:9.0f}% {r['closures']:8d} {took:>12}")  # fmt: skip
+              f"{p['gt_success_pct']:9.0f}% {r['closures']:8d} {took:>12} "
+              f"{r['keyframes']:6d} ({r['keyframe_mb']:.1f})")  # fmt: skip
 
 
 def run(args) -> list[dict]:

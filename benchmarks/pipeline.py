@@ -53,6 +53,8 @@ class Perception:
     lift_cpu_ms: list[float] = field(default_factory=list)  # per lifted frame, this thread's CPU time
     corrections_s: list[float] = field(default_factory=list)  # each correction followed: map and registry
     closures: int = 0  # loop closures the drift made (followed or not)
+    keyframe_bytes: int = 0  # the keyframe store at the end (drift only)
+    keyframes: int = 0
 
 
 def perceive(
@@ -150,6 +152,7 @@ def perceive(
     mapper.update_grid()
     if lift:
         perception.registry.flush()
+    perception.keyframes, perception.keyframe_bytes = len(keyframes), keyframes.nbytes
     return perception
 
 
