@@ -19,12 +19,12 @@ import json
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from benchmarks.lifting import match
 from benchmarks.pipeline import perceive
 from benchmarks.planner_queries import free_points, scenario_a
+from benchmarks.slice_panels import slice_panel, write_row
 from liftnav.messages import MapSlices
 from liftnav.polyline import resample
 from liftnav.robot_description import RobotFleet
@@ -158,14 +158,9 @@ def _picture(runs: list[dict], surface: SurfaceDistance, out_path: Path) -> None
             colours = np.where((off_m >= GHOST_M)[:, None], [0, 0, 230], np.where((off_m <= ON_SURFACE_M)[:, None],
                                [30, 30, 30], [0, 140, 255]))  # fmt: skip  # BGR
             image[cells[:, 0], cells[:, 1]] = colours
-        panel = cv2.resize(np.flipud(image.transpose(1, 0, 2)), None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST)
-        text = f"{r['drift_pct']:g} % {r['mode']}: {r['map']['on_surface']:.3f} on surface"
-        cv2.putText(panel, text, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
-        panels.append(panel)
-    height = max(p.shape[0] for p in panels)
-    row = np.hstack([np.pad(p, ((0, height - p.shape[0]), (0, 8), (0, 0)), constant_values=255) for p in panels])
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(out_path), row)
+        title = f"{r['drift_pct']:g} % {r['mode']}: {r['map']['on_surface']:.3f} on surface"
+        panels.append(slice_panel(image, title, 3))
+    write_row(panels, out_path)
 
 
 def _print(runs: list[dict]) -> None:

@@ -31,12 +31,12 @@ import json
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 from tqdm import tqdm
 
 from benchmarks.dynamic_changes import score_changes
 from benchmarks.outputs import add_outputs
+from benchmarks.slice_panels import slice_panel, write_row
 from liftnav import keys
 from liftnav.bus import BusCounters, declare_publisher, subscribe
 from liftnav.images import decode_uint16_png
@@ -235,14 +235,8 @@ def picture(results: list[dict], out_path: Path) -> None:
             for i, j in ij:
                 if 0 <= i < image.shape[0] and 0 <= j < image.shape[1] and states[i, j] != MapSlices.OCCUPIED:
                     image[i, j] = (220, 120, 40)
-        panel = cv2.resize(np.flipud(image.transpose(1, 0, 2)), None, fx=4, fy=4, interpolation=cv2.INTER_NEAREST)
-        text = f"{r['mode']}: {r['ghost_cells_final']} ghost cells"
-        cv2.putText(panel, text, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
-        panels.append(panel)
-    height = max(p.shape[0] for p in panels)
-    row = np.hstack([np.pad(p, ((0, height - p.shape[0]), (0, 8), (0, 0)), constant_values=255) for p in panels])
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(out_path), row)
+        panels.append(slice_panel(image, f"{r['mode']}: {r['ghost_cells_final']} ghost cells", 4))
+    write_row(panels, out_path)
 
 
 def _slug(name: str) -> str:
