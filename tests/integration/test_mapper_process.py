@@ -118,14 +118,17 @@ def test_published_patches_assemble_into_the_full_map_a_late_joiner_gets(tmp_pat
         try:
             play(stack.session, frames, robot_id=ROBOT, rate_hz=10.0, show_progress=False)  # 2 Hz publications
             wait_handled(stack.session, len(frames))
-            late = full_map(stack.session)
-            deadline = time.monotonic() + 10.0
-            while time.monotonic() < deadline and (not published or published[-1].map_version < late.version):
-                time.sleep(0.1)
+            deadline = time.monotonic() + 30.0
+            while True:  # a late joiner's map, and the publications up to its version; the map may still
+                late = full_map(stack.session)  # change after (what the last frames' rays saw through)
+                while time.monotonic() < deadline and (not published or published[-1].map_version < late.version):
+                    time.sleep(0.1)
+                if full_map(stack.session).version == late.version or time.monotonic() > deadline:
+                    break  # nothing changed since: the last publication is of this version
         finally:
             subscriber.undeclare()
     followed = None
-    for message in published:
+    for message in (m for m in published if m.map_version <= late.version):
         followed = apply_slices(followed, message)
         assert followed is not None, "a publication could not be applied to the map followed so far"
     assert followed.version == late.version
