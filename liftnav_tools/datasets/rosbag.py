@@ -28,6 +28,7 @@ from liftnav.ros.images import DEPTH_PNG_UNITS_PER_M, colour_bytes, depth_m, dep
 from liftnav.ros.map_odom import MapOdomJumps, corrections_for
 from liftnav.ros.messages import matrix_of, stamp_ns
 from liftnav.ros.tf_tree import TfTree
+from liftnav.stamps import nearest_stamp
 from liftnav_tools.datasets.calibration import NO_OVERRIDES, CameraOverrides, read_intrinsics_file
 from liftnav_tools.datasets.frame import DatasetFrame
 
@@ -103,14 +104,6 @@ def _pick(connections, name: str, what: str, types: tuple[str, ...], prefer) -> 
 
 def _may_be_colour(topic: str) -> bool:
     return "depth" not in topic.lower() and not topic.startswith("/liftnav/sim/")
-
-
-def _nearest(stamps: np.ndarray, stamp: int, tolerance_ns: int) -> int | None:
-    if not len(stamps):
-        return None
-    k = int(np.clip(np.searchsorted(stamps, stamp), 1, len(stamps) - 1)) if len(stamps) > 1 else 0
-    best = min((k - 1, k) if len(stamps) > 1 else (0,), key=lambda j: abs(int(stamps[j]) - stamp))
-    return best if abs(int(stamps[best]) - stamp) <= tolerance_ns else None
 
 
 class BagDataset:
@@ -209,7 +202,7 @@ class BagDataset:
         frames, no_depth, no_pose = [], 0, 0
         last_error = ""
         for stamp, data, encoding, _ in sorted(colours, key=lambda c: c[0]):
-            k = _nearest(depth_stamps, stamp, tolerance_ns)
+            k = nearest_stamp(depth_stamps, stamp, tolerance_ns)
             if k is None:
                 no_depth += 1
                 continue
@@ -219,7 +212,7 @@ class BagDataset:
                 no_pose += 1
                 last_error = str(error)
                 continue
-            j = _nearest(instance_stamps, stamp, tolerance_ns)
+            j = nearest_stamp(instance_stamps, stamp, tolerance_ns)
             instance_png = None if j is None else encode_png(mono16(instances[j][1]))
             frames.append(_Frame(stamp, data, encoding, self._depth_png(depths[k][1]), world_from_camera, instance_png))
         if no_depth or no_pose:

@@ -11,7 +11,6 @@ colour, compressed, at the pose it was fused at.
   liftnav/pose_corrections.py.
 """
 
-import bisect
 from dataclasses import dataclass, replace
 
 import cv2
@@ -19,6 +18,7 @@ import numpy as np
 
 from liftnav.messages import PoseCorrection
 from liftnav.pose_corrections import CorrectionDeltas
+from liftnav.stamps import nearest_stamp
 
 
 @dataclass(frozen=True)
@@ -111,12 +111,7 @@ class KeyframeStore:
                     return i
             return None
         stamps = [k.stamp_ns for k in self.keyframes]
-        i = bisect.bisect_left(stamps, correction.stamp_ns)
-        near = [j for j in (i - 1, i) if 0 <= j < len(stamps)]
-        best = min(near, key=lambda j: abs(stamps[j] - correction.stamp_ns), default=None)
-        if best is None or abs(stamps[best] - correction.stamp_ns) > self.params.stamp_tolerance_ns:
-            return None
-        return best
+        return nearest_stamp(stamps, correction.stamp_ns, self.params.stamp_tolerance_ns)
 
     def correct(self, corrections: list[PoseCorrection]) -> Applied:
         """Revises the poses (module docstring, liftnav.pose_corrections); what it did."""

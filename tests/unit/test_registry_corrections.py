@@ -6,7 +6,9 @@ rewritten with them."""
 import numpy as np
 import pytest
 
+from liftnav.messages import PoseCorrection
 from liftnav.pose_corrections import CorrectionDeltas
+from services.lifter.pose_track import PoseTrack
 from services.lifter.registry import ObjectRegistry, RegistryParams
 from services.lifter.store import RegistryStore
 from tests.unit.test_object_evidence import drive
@@ -59,3 +61,17 @@ def test_only_the_frames_between_the_corrections_move():
         expected = before[obs.stamp_ns] + ([0.2, 0, 0] if obs.stamp_ns <= middle else 0)
         np.testing.assert_allclose(obs.point_world_m, expected, atol=1e-9)
     assert registry.follow_corrections(CorrectionDeltas([], [], [])) == 0
+
+
+def test_the_pose_track_names_frames_by_id_or_by_their_nearest_stamp_within_a_millisecond():
+    track = PoseTrack(max_frames=3)
+    for i in range(5):
+        track.add(i, i * 10**8, _shifted(float(i)))
+    assert len(track) == 3  # the oldest two forgotten (frame 0, named last below)
+    corrections = [PoseCorrection(frame_id=3, stamp_ns=0, world_from_camera=_shifted(3.5).tolist()),  # by id
+                   PoseCorrection(stamp_ns=4 * 10**8 + 400_000, world_from_camera=_shifted(4.5).tolist()),  # 0.4 ms
+                   PoseCorrection(stamp_ns=2 * 10**8 + 5_000_000, world_from_camera=np.eye(4).tolist()),  # 5 ms off
+                   PoseCorrection(frame_id=0, stamp_ns=0, world_from_camera=np.eye(4).tolist())]  # fmt: skip
+    deltas = track.deltas(corrections)
+    assert deltas.stamps_ns == [3 * 10**8, 4 * 10**8]
+    assert deltas.at(3 * 10**8)[0, 3] == pytest.approx(0.5) and deltas.at(10**8) is None
