@@ -296,9 +296,14 @@ class MapperService:
             self.grid_worker.submit(
                 "carve", self.mapper.carve, depth, frame.depth_scale_per_m, camera_matrix, world_from_camera
             )
+        thinned = self.keyframes.thinned
         with self.timer.stage("keyframe"):
             self.keyframes.add(frame.frame_id, frame.stamp_ns, world_from_camera, camera_matrix, depth,
                                frame.depth_scale_per_m, color)  # fmt: skip
+        if self.keyframes.thinned > thinned:  # never silent: a correction moves the older map at a lower density
+            log.warning("the keyframe store is full (MAPPER_KEYFRAMES_MAX=%d): its older half thinned to every other "
+                        "keyframe, %d dropped in all", self.keyframes.params.max_keyframes,
+                        self.keyframes.thinned)  # fmt: skip
         self.recent[frame.frame_id] = RecentFrame(
             frame.stamp_ns, frame.world_from_camera, frame.intrinsics, self.mapper.last_block_keys
         )

@@ -138,3 +138,15 @@ def test_published_patches_assemble_into_the_full_map_a_late_joiner_gets(tmp_pat
     assert len(patches) >= 3
     assert any(m.slices.to_array().size < np.prod(m.shape_xyz) for m in patches)  # a part of the map
     assert any(a.shape_xyz != b.shape_xyz for a, b in zip(published, published[1:]) if not b.full)  # a grid grew
+
+
+def test_a_full_keyframe_store_thins_its_older_half_and_says_so(tmp_path, demo_dataset):
+    frames = list(open_dataset(demo_dataset))[:40]
+    env = world_service_env("demo")
+    env["mapper"]["MAPPER_KEYFRAMES_MAX"] = "6"
+    with running_stack(tmp_path, ("mapper",), robot_id=ROBOT, service_env=env) as stack:
+        play(stack.session, frames, robot_id=ROBOT, rate_hz=10.0, in_step_with_mapper=True, show_progress=False)
+        after = wait_handled(stack.session, len(frames))
+        log_tail = stack.log_tail("mapper", lines=60)
+    assert after["keyframes"] <= 6 and after["keyframes_thinned"] > 0, after
+    assert "the keyframe store is full (MAPPER_KEYFRAMES_MAX=6)" in log_tail
