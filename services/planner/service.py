@@ -130,6 +130,7 @@ class PlannerService:
             "device": "CPU",
             "profile": self.params.profile,
             "maps": {robot: self.maps.held(robot).version for robot in self.maps.robots()},
+            "maps_moving": {robot: version for robot, (version, _) in dict(self._moving).items()},
             "robot_descriptions": {r: self.settings.robot.description_for(r).model_dump() for r in self.maps.robots()},
             "objects": {robot: len(objects) for robot, objects in self.objects.items()},
             "queries_refused_busy": self.inbox.dropped["query"],

@@ -16,10 +16,16 @@ from liftnav_tools.datasets import open_dataset
 from liftnav_tools.play import play
 from liftnav_tools.sim.cache import world_service_env
 from liftnav_tools.sim.pose_drift import DriftParams
-from tests.stack_fixture import running_stack, until
+from tests.stack_fixture import running_stack, statuses, until
 
 pytestmark = pytest.mark.integration
 ROBOT = "robot1"
+
+
+def _planner_heard(session, from_version: int) -> bool:
+    """The planner's status names the map moving, or it holds the moved one already."""
+    planner = statuses(session)["planner"]
+    return planner["maps_moving"].get(ROBOT) == from_version or planner["maps"].get(ROBOT, -1) > from_version
 
 
 def test_a_plan_asked_while_the_map_moves_is_made_on_the_moved_map(tmp_path, demo_dataset):
@@ -31,6 +37,8 @@ def test_a_plan_asked_while_the_map_moves_is_made_on_the_moved_map(tmp_path, dem
         session = stack.session
 
         def ask(notice: MapMoving) -> None:
+            # the planner heard the notice too (its own path from the mapper may be slower than ours)
+            until(lambda: _planner_heard(session, notice.from_version), 10, "the planner hearing the notice")
             request = PlanRequest(robot_id=ROBOT, request_id=f"moving-{notice.from_version}",
                                   start_world_m=tuple(start), goal_world_m=tuple(goal), timeout_s=30.0)  # fmt: skip
             replies = list(session.get(keys.plan(ROBOT), payload=request.encode(), timeout=30.0))
