@@ -17,6 +17,8 @@ SURFACE_SAMPLES = 2000
 BOX_CENTRE_SHARE = 0.5  # a box's central region: this share of its width and height, about its centre
 BOX_SURFACE_SHARE = 0.25  # the nearest surface holding this share of the central pixels is the object
 POINT_SAMPLES = 1000  # a mask's pixels a point and box are computed from (every k-th: a close couch has 20,000)
+LAGS_M = 0.05  # the frame's own depth nearer than the map's by this (plus LAGS_SHARE of it): the map lags there
+LAGS_SHARE = 0.02  # of the frame's depth: a depth camera's noise grows with the distance
 
 
 @dataclass(frozen=True)
@@ -198,15 +200,30 @@ def _world_points(pixels, depth_m, camera_matrix, world_from_camera, corner_px: 
     return transform_points(world_from_camera, camera_points)
 
 
+def current_depth(view: CameraView) -> np.ndarray:
+    """The fused depth, without the pixels where the frame's own depth (when the view has it) sees
+    a surface nearer than the map's by LAGS_M + LAGS_SHARE of the depth: there the map lags what the
+    camera sees (a surface it holds from poses since corrected, a drifted copy of a wall bridging a
+    table's edge to the wall behind it, an object not fused yet). Such pixels lift nothing; the
+    frame's depth is not put in their place (its holes and noise are what fusion smooths: with it,
+    the demo's objects lay 0.157 m off instead of 0.090 m)."""
+    if view.frame_depth_m is None:
+        return view.depth_m
+    frame_m = view.frame_depth_m
+    lags = (frame_m > 0) & (view.depth_m - frame_m > LAGS_M + LAGS_SHARE * frame_m)
+    return np.where(lags, 0.0, view.depth_m).astype(view.depth_m.dtype, copy=False)
+
+
 def lift_detections(
     detections: Iterable[tuple[str, float, np.ndarray, bool]], view: CameraView, *, min_pixels: int = 10
 ) -> list[Observation]:
     """A frame's detections (label, score, full-image mask, whether the mask is only the box) as
     observations; those without enough pixels with depth are left out."""
     observations = []
+    depth_m = current_depth(view)
     for label, score, mask, box_only in detections:
         lift = lift_box if box_only else lift_pixels
-        lifted = lift(mask, view.depth_m, view.camera_matrix, view.world_from_camera, min_pixels=min_pixels)
+        lifted = lift(mask, depth_m, view.camera_matrix, view.world_from_camera, min_pixels=min_pixels)
         if lifted is not None:
             cut = bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
             observations.append(Observation(label, score, *lifted, view.stamp_ns, view.position_world_m, cut))

@@ -165,17 +165,28 @@ ARRIVED_VIEWS = 2  # frames that saw through a place before an object was first 
 HELD_MIN_OBSERVATIONS = 10  # an object known from fewer is not held out of re-clustering: its box may be a piece
 PRESENT_MARGIN_M = 0.1  # a detection's box within the object's grown by this, at least
 PRESENT_SHARE = 0.5  # by this share of its volume, shows the object at its place
+SEES_MORE = 2.0  # a detection's box this many times an object's volume sees more of it than is known
 
 
-def _mostly_inside(observations: list[Observation], low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """(clusters, observations) bool: the observation's box lies PRESENT_SHARE or more inside the
-    cluster's (low, high: (clusters, 1, 3)) grown by PRESENT_MARGIN_M. Stricter than a point in the
-    box grown by eps: a large object moved by less than its size is not still at its place."""
+def _at_place(observations: list[Observation], low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """(clusters, observations) bool: the observation shows the cluster (low, high: (clusters, 1, 3))
+    at its place. Its box lies PRESENT_SHARE or more inside the cluster's grown by PRESENT_MARGIN_M:
+    stricter than a point in the box grown by eps, a large object moved by less than its size is
+    not still at its place. Or it sees more of the object than the cluster knows: its box is
+    SEES_MORE times the cluster's or larger and holds PRESENT_SHARE of the cluster's, grown by the
+    margin (a table known by its top from close views, then seen whole from across the room: a
+    miss streak would hold it, and the whole table would become a second one)."""
     obs_low = np.array([o.aabb_min_world_m for o in observations])[None] - 0.01  # no flat box
     obs_high = np.array([o.aabb_max_world_m for o in observations])[None] + 0.01
     sides = np.minimum(obs_high, high + PRESENT_MARGIN_M) - np.maximum(obs_low, low - PRESENT_MARGIN_M)
     shared = np.prod(np.clip(sides, 0, None), axis=2)
-    return shared >= PRESENT_SHARE * np.prod(obs_high - obs_low, axis=2)
+    inside = shared >= PRESENT_SHARE * np.prod(obs_high - obs_low, axis=2)
+    cluster_low, cluster_high = low - 0.01, high + 0.01
+    around = np.minimum(obs_high + PRESENT_MARGIN_M, cluster_high) - np.maximum(obs_low - PRESENT_MARGIN_M, cluster_low)
+    held = np.prod(np.clip(around, 0, None), axis=2)
+    cluster_volume = np.prod(cluster_high - cluster_low, axis=2)
+    larger = np.prod(obs_high - obs_low, axis=2) >= SEES_MORE * cluster_volume
+    return inside | (larger & (held >= PRESENT_SHARE * cluster_volume))
 
 
 class ObjectRegistry:
@@ -338,7 +349,7 @@ class ObjectRegistry:
             inside = np.all((points[None] >= low - eps) & (points[None] <= high + eps), axis=2)
             same_label = np.array([c.label for c in clusters])[:, None] == np.array([o.label for o in observations])
             hits = np.any(inside & same_label, axis=1)
-            present = np.any(_mostly_inside(observations, low, high) & same_label, axis=1)
+            present = np.any(_at_place(observations, low, high) & same_label, axis=1)
         for i, (cluster, expected, hit) in enumerate(zip(clusters, evidence.shown, hits)):
             if expected or hit:
                 self._look(cluster, bool(hit))
