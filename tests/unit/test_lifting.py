@@ -3,7 +3,7 @@ import numpy as np
 from liftnav.geometry import look_at
 from liftnav.messages import CameraIntrinsics
 from services.lifter.frame_join import FrameJoiner
-from services.lifter.lifting import CameraView, Observation, lift_box, lift_detections, lift_pixels
+from services.lifter.lifting import CameraView, Observation, current_depth, lift_box, lift_detections, lift_pixels
 from services.lifter.registry import ObjectRegistry, RegistryParams, cluster_points
 
 CAMERA = CameraIntrinsics(width_px=160, height_px=120, fx_px=100.0, fy_px=100.0, cx_px=79.5, cy_px=59.5).matrix()
@@ -103,6 +103,41 @@ def test_box_only_detections_lift_by_the_box_rule():
     (as_mask,) = lift_detections([("chair", 0.4, box, False)], view)
     assert abs(as_box.point_world_m[0] - 2.0) < 0.01
     assert abs(as_mask.point_world_m[0] - 4.0) < 0.01  # a mask that says all of it is the object
+
+
+def test_where_the_frame_sees_nearer_than_the_map_the_map_lags_and_lifts_nothing():
+    # A table's top at 2.0 m fills a 40 x 40 px box. The map holds the table from poses since
+    # corrected, 12 px short: there its depth is the wall at 2.12 m behind, within GAP_M of the
+    # table, so the box's extent runs on to the wall. The frame's own depth sees the table there.
+    world_from_camera = look_at([0, 0, 1], [3, 0, 1])
+    fused = np.full((120, 160), 2.0)
+    fused[:, 88:] = 2.12
+    frame = np.full((120, 160), 2.0)
+    frame[:, 100:] = 2.12
+    box = np.zeros((120, 160), bool)
+    box[40:80, 60:100] = True
+    (lagging,) = lift_detections([("dining table", 0.5, box, True)], CameraView(1, fused, CAMERA, world_from_camera))
+    assert lagging.aabb_max_world_m[0] > 2.1  # the wall is in the table's box
+    view = CameraView(1, fused, CAMERA, world_from_camera, frame_depth_m=frame)
+    (current,) = lift_detections([("dining table", 0.5, box, True)], view)
+    assert current.aabb_max_world_m[0] <= 2.01
+    kept = current_depth(view)
+    assert np.all(kept[:, 88:100] == 0) and np.all(kept[:, :88] == 2.0) and np.all(kept[:, 100:] == 2.12)
+
+
+def test_the_map_lifts_where_the_frame_sees_farther_or_has_no_depth():
+    # Farther: the camera sees through a place the map still holds (a thing taken away; the
+    # registry's evidence reads that). No depth: a hole of the sensor, which fusion fills.
+    fused = np.full((120, 160), 2.0, np.float32)
+    frame = np.full((120, 160), 2.0, np.float32)
+    frame[:, :40] = 3.5
+    frame[:, 40:80] = 0.0
+    frame[:, 80:] -= 0.08  # nearer than the map by less than the margin (0.088 m at 1.92 m): noise
+    frame[:10, 80:] = 1.0  # and a row where the map lags
+    kept = current_depth(CameraView(1, fused, CAMERA, np.eye(4), frame_depth_m=frame))
+    assert kept.dtype == np.float32 and np.all(kept[:10, 80:] == 0)
+    assert np.array_equal(kept[10:], fused[10:]) and np.array_equal(kept[:10, :80], fused[:10, :80])
+    assert current_depth(CameraView(1, fused, CAMERA, np.eye(4))) is fused  # no frame depth: the map's
 
 
 def test_an_observation_says_whether_the_frame_cut_its_mask():

@@ -173,3 +173,36 @@ def test_an_object_whose_place_was_seen_through_then_hidden_is_the_one_of_its_la
     assert kinds(registry) == [("moved", tv.id)]
     (now,) = registry.instances()
     assert now.id == tv.id and np.linalg.norm(now.centroid_world_m - PLACE_B_WORLD_M) < 0.45
+
+
+def test_a_detection_that_sees_more_of_an_object_than_it_is_known_by_shows_it_at_its_place():
+    """A table known by its top (close views from above), then seen whole from across the room:
+    those detections are larger than the table's box and hold it, so its place is not shown
+    empty (a miss streak would hold it, and the whole table would become a second one). One of
+    the same size 0.5 m beside its place does not show it there."""
+    registry, rng = ObjectRegistry(params()), np.random.default_rng(0)
+
+    def table(frame, low_world_m, high_world_m) -> Observation:
+        point = np.array([PLACE_A_WORLD_M[0] - 0.3, PLACE_A_WORLD_M[1], high_world_m[2]]) + rng.normal(0, 0.01, 3)
+        return Observation("dining table", 0.8, point, np.asarray(low_world_m), np.asarray(high_world_m),
+                           frame.stamp_ns, frame.position_world_m)  # fmt: skip
+
+    top_low, top_high = PLACE_A_WORLD_M + [-0.3, -0.3, 0.2], PLACE_A_WORLD_M + [0.3, 0.3, 0.3]
+    whole_low = PLACE_A_WORLD_M - 0.3
+    for i in range(30):
+        frame = view(i, [PLACE_A_WORLD_M])
+        registry.add([table(frame, top_low, top_high)], frame)
+    (known,) = registry.instances()
+    assert known.confirmed and known.aabb_min_world_m[2] > PLACE_A_WORLD_M[2]
+    for i in range(30, 45):
+        frame = view(i, [PLACE_A_WORLD_M])
+        registry.add([table(frame, whole_low, top_high)], frame)
+        assert registry.instances()[0].missed == 0
+    registry.flush()
+    (whole,) = registry.instances()
+    assert whole.id == known.id and whole.observations == 45 and registry.new_changes[-1].kind == "appeared"
+
+    beside = np.array([0.0, 0.5, 0.0])
+    frame = view(45, [PLACE_A_WORLD_M])
+    registry.add([table(frame, whole.aabb_min_world_m + beside, whole.aabb_max_world_m + beside)], frame)
+    assert registry.instances()[0].missed == 1
