@@ -186,3 +186,27 @@ class GoalReply(Message):
         if (self.record is None) == (self.refusal is None):
             raise ValueError("a goal reply holds a record or a refusal, not both or neither")
         return self
+
+
+class GoalAsk(Message):
+    """A goal as REST's POST /v1/robots/{robot}/goals takes it (exactly one of query, object_id or
+    position), for the gateway to resolve and hand to the navigator as a REST goal would be: what
+    the ROS 2 bridge's NavigateToObject action asks. The gateway answers a GoalAskReply."""
+
+    SCHEMA: ClassVar[str] = "liftnav.GoalAsk/1"
+    robot_id: Id
+    query: Annotated[str, Field(min_length=1, max_length=200)] | None = None
+    object_id: Annotated[int, Field(ge=0)] | None = None
+    position: Vec3 | None = None
+    goal_mode: Literal["approach", "centroid"] = "approach"
+    origin: Annotated[str, Field(max_length=200)] = Field("", description="who asks, for the gateway's log")
+
+
+class GoalAskReply(Message):
+    """The gateway's answer to a GoalAsk: the goal's record after its first leg (status_code 201),
+    or the HTTP status REST would have answered and its sentence (no record)."""
+
+    SCHEMA: ClassVar[str] = "liftnav.GoalAskReply/1"
+    status_code: Annotated[int, Field(ge=200, le=599)]
+    record: GoalRecord | None = None
+    message: str = ""

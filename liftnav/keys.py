@@ -100,6 +100,11 @@ def navigate_cancel(robot_id: str) -> str:
     return f"{PREFIX}/{robot_id}/navigate/cancel"
 
 
+def goal_ask(robot_id: str) -> str:
+    """Queryable: GoalAsk -> GoalAskReply, a goal resolved as REST's POST goals (the gateway)."""
+    return f"{PREFIX}/{robot_id}/goals/ask"
+
+
 def goals(robot_id: str) -> str:
     """Queryable: the robot's GoalRecords, oldest first (the navigator)."""
     return f"{PREFIX}/{robot_id}/goals"

@@ -145,6 +145,7 @@ BUILT_IN = (
                 f"{ROBOT}/gs/ply",
                 keys.STATUS_ALL,
             ),
+            serves=(f"{ROBOT}/goals/ask",),  # the ROS 2 bridge's NavigateToObject goals
             watches_every_service=True,
         ),
         serves_http=True,
@@ -158,7 +159,8 @@ BUILT_IN = (
         per_robot=True,
         bus=BusUse(
             publishes=(f"{ROBOT}/rgbd", f"{ROBOT}/pose", f"{ROBOT}/pose/corrections"),
-            subscribes=(f"{ROBOT}/trajectory", f"{ROBOT}/objects", f"{ROBOT}/map/slices"),
+            subscribes=(f"{ROBOT}/trajectory", f"{ROBOT}/objects", f"{ROBOT}/map/slices", f"{ROBOT}/goal/state"),
+            queries=(f"{ROBOT}/goals/ask", f"{ROBOT}/navigate/cancel", f"{ROBOT}/goals"),  # NavigateToObject
         ),
         on_demand=True,
     ),

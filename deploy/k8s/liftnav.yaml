@@ -163,124 +163,131 @@ data:
     \         \"liftnav/v1/*/goal/state\",\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/objects/changes\"\n\
     \        ]\n      },\n      {\n        \"id\": \"gateway-ingress-declare_queryable-reply\",\n        \"messages\": [\n\
     \          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n    \
-    \    ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/gateway/*\"\n  \
-    \      ]\n      },\n      {\n        \"id\": \"gateway-egress-query\",\n        \"messages\": [\n          \"query\"\n\
+    \    ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/goals/ask\",\n       \
+    \   \"liftnav/v1/@status/gateway/*\"\n        ]\n      },\n      {\n        \"id\": \"gateway-egress-query\",\n      \
+    \  \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"\
+    permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/goals/ask\",\n          \"liftnav/v1/@status/gateway/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-query\",\n        \"messages\": [\n          \"query\"\
+    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
+    key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/objects/history\",\n          \"liftnav/v1/*/plan\"\
+    ,\n          \"liftnav/v1/*/navigate\",\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\"\
+    ,\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\"\
+    ,\n          \"liftnav/v1/*/gs/render\",\n          \"liftnav/v1/*/gs/ply\",\n          \"liftnav/v1/@status/**\"\n  \
+    \      ]\n      },\n      {\n        \"id\": \"gateway-egress-declare_queryable-reply\",\n        \"messages\": [\n  \
+    \        \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"egress\"\n       \
+    \ ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"\
+    liftnav/v1/*/objects/history\",\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/navigate\",\n          \"\
+    liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/*/map/slices\",\n         \
+    \ \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/*/gs/render\",\n      \
+    \    \"liftnav/v1/*/gs/ply\",\n          \"liftnav/v1/@status/**\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-liveliness_token\"\
+    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/gateway/*\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"gateway-ingress-liveliness_query\",\n        \"messages\": [\n      \
+    \    \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/**\"\n        ]\n      },\n      {\n        \"id\"\
+    : \"gateway-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"\
+    flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n         \
+    \ \"liftnav/v1/@alive/**\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-put\",\n        \"messages\"\
+    : [\n          \"put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"\
+    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/pose/corrections\"\
+    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-declare_subscriber\",\n        \"messages\": [\n \
+    \         \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\",\n         \
+    \ \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-declare_subscriber\"\
+    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/trajectory\",\n  \
+    \        \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/goal/state\"\n  \
+    \      ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-put\",\n        \"messages\": [\n          \"put\"\n\
     \        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/@status/gateway/*\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-query\"\
-    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n\
-    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/objects/history\"\
-    ,\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/navigate\",\n          \"liftnav/v1/*/navigate/cancel\"\
-    ,\n          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/*/map/slices\",\n          \"liftnav/v1/*/map/snapshot\"\
-    ,\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/*/gs/render\",\n          \"liftnav/v1/*/gs/ply\",\n \
-    \         \"liftnav/v1/@status/**\"\n        ]\n      },\n      {\n        \"id\": \"gateway-egress-declare_queryable-reply\"\
+    : [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\"\
+    ,\n          \"liftnav/v1/*/goal/state\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-declare_queryable-reply\"\
     ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
-    \          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/objects\"\
-    ,\n          \"liftnav/v1/*/objects/history\",\n          \"liftnav/v1/*/plan\",\n          \"liftnav/v1/*/navigate\"\
-    ,\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\",\n          \"liftnav/v1/*/map/slices\"\
-    ,\n          \"liftnav/v1/*/map/snapshot\",\n          \"liftnav/v1/*/map/view\",\n          \"liftnav/v1/*/gs/render\"\
-    ,\n          \"liftnav/v1/*/gs/ply\",\n          \"liftnav/v1/@status/**\"\n        ]\n      },\n      {\n        \"id\"\
-    : \"gateway-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n       \
-    \ \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n    \
-    \      \"liftnav/v1/@alive/gateway/*\"\n        ]\n      },\n      {\n        \"id\": \"gateway-ingress-liveliness_query\"\
-    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/**\"\n      \
-    \  ]\n      },\n      {\n        \"id\": \"gateway-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\
+    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/ros2bridge/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-query\",\n        \"messages\": [\n          \"query\"\
     \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/@alive/**\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-put\",\n \
-    \       \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n    \
-    \    \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\
-    ,\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-declare_subscriber\"\
+    : [\n          \"liftnav/v1/@status/ros2bridge/*\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-query\"\
+    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n\
+    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/goals/ask\",\n          \"liftnav/v1/*/navigate/cancel\"\
+    ,\n          \"liftnav/v1/*/goals\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-declare_queryable-reply\"\
+    ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
+    \          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/goals/ask\"\
+    ,\n          \"liftnav/v1/*/navigate/cancel\",\n          \"liftnav/v1/*/goals\"\n        ]\n      },\n      {\n     \
+    \   \"id\": \"ros2bridge-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n      \
+    \  ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/@alive/ros2bridge/*\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-liveliness_query\"\
+    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/ros2bridge/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-liveliness_token\",\n        \"messages\": [\n   \
+    \       \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/ros2bridge/*\"\n        ]\n      },\n      {\n \
+    \       \"id\": \"splatter-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n\
+    \        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/detections\"\n        ]\n      },\n      {\n        \"\
+    id\": \"splatter-egress-put\",\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n       \
+    \   \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\"\
+    ,\n          \"liftnav/v1/*/detections\"\n        ]\n      },\n      {\n        \"id\": \"splatter-ingress-declare_queryable-reply\"\
+    ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
+    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/gs/render\"\
+    ,\n          \"liftnav/v1/*/gs/snapshot\",\n          \"liftnav/v1/*/gs/ply\",\n          \"liftnav/v1/@status/splatter/*\"\
+    \n        ]\n      },\n      {\n        \"id\": \"splatter-egress-query\",\n        \"messages\": [\n          \"query\"\
+    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/*/gs/render\",\n          \"liftnav/v1/*/gs/snapshot\",\n          \"liftnav/v1/*/gs/ply\"\
+    ,\n          \"liftnav/v1/@status/splatter/*\"\n        ]\n      },\n      {\n        \"id\": \"splatter-ingress-liveliness_token\"\
+    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/splatter/*\"\n\
+    \        ]\n      },\n      {\n        \"id\": \"splatter-ingress-liveliness_query\",\n        \"messages\": [\n     \
+    \     \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
+    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/splatter/*\"\n        ]\n      },\n      {\n   \
+    \     \"id\": \"splatter-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n       \
+    \ ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
+    : [\n          \"liftnav/v1/@alive/splatter/*\"\n        ]\n      },\n      {\n        \"id\": \"player-ingress-put\"\
+    ,\n        \"messages\": [\n          \"put\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n \
+    \       \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\"\
+    ,\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"player-egress-declare_subscriber\"\
     ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n\
     \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n        \
     \  \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\":\
-    \ \"ros2bridge-ingress-declare_subscriber\",\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n\
-    \        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-put\",\n        \"messages\": [\n          \"put\"\n\
-    \        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/*/trajectory\",\n          \"liftnav/v1/*/objects\",\n          \"liftnav/v1/*/map/slices\"\
-    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-declare_queryable-reply\",\n        \"messages\"\
-    : [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/ros2bridge/*\"\
-    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-egress-query\",\n        \"messages\": [\n          \"query\"\
-    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/@status/ros2bridge/*\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-liveliness_token\"\
-    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/ros2bridge/*\"\
-    \n        ]\n      },\n      {\n        \"id\": \"ros2bridge-ingress-liveliness_query\",\n        \"messages\": [\n  \
-    \        \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/ros2bridge/*\"\n        ]\n      },\n      {\n \
-    \       \"id\": \"ros2bridge-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n   \
-    \     ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/@alive/ros2bridge/*\"\n        ]\n      },\n      {\n        \"id\": \"splatter-ingress-declare_subscriber\"\
-    ,\n        \"messages\": [\n          \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
-    \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n        \
-    \  \"liftnav/v1/*/detections\"\n        ]\n      },\n      {\n        \"id\": \"splatter-egress-put\",\n        \"messages\"\
-    : [\n          \"put\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
-    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/detections\"\n        ]\n\
-    \      },\n      {\n        \"id\": \"splatter-ingress-declare_queryable-reply\",\n        \"messages\": [\n         \
-    \ \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n \
-    \       \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/gs/render\",\n          \"liftnav/v1/*/gs/snapshot\"\
-    ,\n          \"liftnav/v1/*/gs/ply\",\n          \"liftnav/v1/@status/splatter/*\"\n        ]\n      },\n      {\n   \
-    \     \"id\": \"splatter-egress-query\",\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\"\
-    : [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/gs/render\"\
-    ,\n          \"liftnav/v1/*/gs/snapshot\",\n          \"liftnav/v1/*/gs/ply\",\n          \"liftnav/v1/@status/splatter/*\"\
-    \n        ]\n      },\n      {\n        \"id\": \"splatter-ingress-liveliness_token\",\n        \"messages\": [\n    \
-    \      \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/splatter/*\"\n        ]\n      },\n      {\n   \
-    \     \"id\": \"splatter-ingress-liveliness_query\",\n        \"messages\": [\n          \"liveliness_query\"\n      \
-    \  ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/@alive/splatter/*\"\n        ]\n      },\n      {\n        \"id\": \"splatter-egress-liveliness_token\"\
-    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n \
-    \       ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/splatter/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"player-ingress-put\",\n        \"messages\": [\n          \"put\"\n \
-    \       ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\",\n          \"liftnav/v1/*/pose/corrections\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"player-egress-declare_subscriber\",\n        \"messages\": [\n      \
-    \    \"declare_subscriber\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/*/rgbd\",\n          \"liftnav/v1/*/pose\",\n         \
-    \ \"liftnav/v1/*/pose/corrections\"\n        ]\n      },\n      {\n        \"id\": \"player-ingress-declare_queryable-reply\"\
-    ,\n        \"messages\": [\n          \"declare_queryable\",\n          \"reply\"\n        ],\n        \"flows\": [\n\
-    \          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/player/*\"\
-    \n        ]\n      },\n      {\n        \"id\": \"player-egress-query\",\n        \"messages\": [\n          \"query\"\
-    \n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\"\
-    : [\n          \"liftnav/v1/@status/player/*\"\n        ]\n      },\n      {\n        \"id\": \"player-ingress-liveliness_token\"\
-    ,\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
+    \ \"player-ingress-declare_queryable-reply\",\n        \"messages\": [\n          \"declare_queryable\",\n          \"\
+    reply\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n   \
+    \     \"key_exprs\": [\n          \"liftnav/v1/@status/player/*\"\n        ]\n      },\n      {\n        \"id\": \"player-egress-query\"\
+    ,\n        \"messages\": [\n          \"query\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n\
+    \        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@status/player/*\"\n        ]\n\
+    \      },\n      {\n        \"id\": \"player-ingress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\
+    \n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\": \"allow\",\n        \"\
+    key_exprs\": [\n          \"liftnav/v1/@alive/player/*\"\n        ]\n      },\n      {\n        \"id\": \"player-ingress-liveliness_query\"\
+    ,\n        \"messages\": [\n          \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n\
     \        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/player/*\"\n\
-    \        ]\n      },\n      {\n        \"id\": \"player-ingress-liveliness_query\",\n        \"messages\": [\n       \
-    \   \"liveliness_query\"\n        ],\n        \"flows\": [\n          \"ingress\"\n        ],\n        \"permission\"\
-    : \"allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/player/*\"\n        ]\n      },\n      {\n     \
-    \   \"id\": \"player-egress-liveliness_token\",\n        \"messages\": [\n          \"liveliness_token\"\n        ],\n\
-    \        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"allow\",\n        \"key_exprs\": [\n\
-    \          \"liftnav/v1/@alive/player/*\"\n        ]\n      }\n    ],\n    \"subjects\": [\n      {\n        \"id\": \"\
-    mapper\",\n        \"cert_common_names\": [\n          \"mapper\"\n        ]\n      },\n      {\n        \"id\": \"detector\"\
-    ,\n        \"cert_common_names\": [\n          \"detector\"\n        ]\n      },\n      {\n        \"id\": \"lifter\"\
-    ,\n        \"cert_common_names\": [\n          \"lifter\"\n        ]\n      },\n      {\n        \"id\": \"planner\",\n\
-    \        \"cert_common_names\": [\n          \"planner\"\n        ]\n      },\n      {\n        \"id\": \"navigator\"\
-    ,\n        \"cert_common_names\": [\n          \"navigator\"\n        ]\n      },\n      {\n        \"id\": \"gateway\"\
-    ,\n        \"cert_common_names\": [\n          \"gateway\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge\"\
-    ,\n        \"cert_common_names\": [\n          \"ros2bridge\"\n        ]\n      },\n      {\n        \"id\": \"splatter\"\
-    ,\n        \"cert_common_names\": [\n          \"splatter\"\n        ]\n      },\n      {\n        \"id\": \"player\"\
-    ,\n        \"cert_common_names\": [\n          \"player\"\n        ]\n      }\n    ],\n    \"policies\": [\n      {\n\
-    \        \"id\": \"mapper\",\n        \"rules\": [\n          \"mapper-ingress-put\",\n          \"mapper-egress-declare_subscriber\"\
-    ,\n          \"mapper-ingress-declare_subscriber\",\n          \"mapper-egress-put\",\n          \"mapper-ingress-declare_queryable-reply\"\
-    ,\n          \"mapper-egress-query\",\n          \"mapper-ingress-liveliness_token\",\n          \"mapper-ingress-liveliness_query\"\
-    ,\n          \"mapper-egress-liveliness_token\"\n        ],\n        \"subjects\": [\n          \"mapper\"\n        ]\n\
-    \      },\n      {\n        \"id\": \"detector\",\n        \"rules\": [\n          \"detector-ingress-put\",\n       \
-    \   \"detector-egress-declare_subscriber\",\n          \"detector-ingress-declare_subscriber\",\n          \"detector-egress-put\"\
-    ,\n          \"detector-ingress-declare_queryable-reply\",\n          \"detector-egress-query\",\n          \"detector-ingress-liveliness_token\"\
-    ,\n          \"detector-ingress-liveliness_query\",\n          \"detector-egress-liveliness_token\"\n        ],\n    \
-    \    \"subjects\": [\n          \"detector\"\n        ]\n      },\n      {\n        \"id\": \"lifter\",\n        \"rules\"\
-    : [\n          \"lifter-ingress-put\",\n          \"lifter-egress-declare_subscriber\",\n          \"lifter-ingress-declare_subscriber\"\
-    ,\n          \"lifter-egress-put\",\n          \"lifter-ingress-declare_queryable-reply\",\n          \"lifter-egress-query\"\
-    ,\n          \"lifter-ingress-liveliness_token\",\n          \"lifter-ingress-liveliness_query\",\n          \"lifter-egress-liveliness_token\"\
-    \n        ],\n        \"subjects\": [\n          \"lifter\"\n        ]\n      },\n      {\n        \"id\": \"planner\"\
-    ,\n        \"rules\": [\n          \"planner-ingress-declare_subscriber\",\n          \"planner-egress-put\",\n      \
-    \    \"planner-ingress-declare_queryable-reply\",\n          \"planner-egress-query\",\n          \"planner-ingress-query\"\
-    ,\n          \"planner-egress-declare_queryable-reply\",\n          \"planner-ingress-liveliness_token\",\n          \"\
-    planner-ingress-liveliness_query\",\n          \"planner-egress-liveliness_token\"\n        ],\n        \"subjects\":\
-    \ [\n          \"planner\"\n        ]\n      },\n      {\n        \"id\": \"navigator\",\n        \"rules\": [\n     \
-    \     \"navigator-ingress-put\",\n          \"navigator-egress-declare_subscriber\",\n          \"navigator-ingress-declare_subscriber\"\
+    \        ]\n      },\n      {\n        \"id\": \"player-egress-liveliness_token\",\n        \"messages\": [\n        \
+    \  \"liveliness_token\"\n        ],\n        \"flows\": [\n          \"egress\"\n        ],\n        \"permission\": \"\
+    allow\",\n        \"key_exprs\": [\n          \"liftnav/v1/@alive/player/*\"\n        ]\n      }\n    ],\n    \"subjects\"\
+    : [\n      {\n        \"id\": \"mapper\",\n        \"cert_common_names\": [\n          \"mapper\"\n        ]\n      },\n\
+    \      {\n        \"id\": \"detector\",\n        \"cert_common_names\": [\n          \"detector\"\n        ]\n      },\n\
+    \      {\n        \"id\": \"lifter\",\n        \"cert_common_names\": [\n          \"lifter\"\n        ]\n      },\n \
+    \     {\n        \"id\": \"planner\",\n        \"cert_common_names\": [\n          \"planner\"\n        ]\n      },\n\
+    \      {\n        \"id\": \"navigator\",\n        \"cert_common_names\": [\n          \"navigator\"\n        ]\n     \
+    \ },\n      {\n        \"id\": \"gateway\",\n        \"cert_common_names\": [\n          \"gateway\"\n        ]\n    \
+    \  },\n      {\n        \"id\": \"ros2bridge\",\n        \"cert_common_names\": [\n          \"ros2bridge\"\n        ]\n\
+    \      },\n      {\n        \"id\": \"splatter\",\n        \"cert_common_names\": [\n          \"splatter\"\n        ]\n\
+    \      },\n      {\n        \"id\": \"player\",\n        \"cert_common_names\": [\n          \"player\"\n        ]\n \
+    \     }\n    ],\n    \"policies\": [\n      {\n        \"id\": \"mapper\",\n        \"rules\": [\n          \"mapper-ingress-put\"\
+    ,\n          \"mapper-egress-declare_subscriber\",\n          \"mapper-ingress-declare_subscriber\",\n          \"mapper-egress-put\"\
+    ,\n          \"mapper-ingress-declare_queryable-reply\",\n          \"mapper-egress-query\",\n          \"mapper-ingress-liveliness_token\"\
+    ,\n          \"mapper-ingress-liveliness_query\",\n          \"mapper-egress-liveliness_token\"\n        ],\n        \"\
+    subjects\": [\n          \"mapper\"\n        ]\n      },\n      {\n        \"id\": \"detector\",\n        \"rules\": [\n\
+    \          \"detector-ingress-put\",\n          \"detector-egress-declare_subscriber\",\n          \"detector-ingress-declare_subscriber\"\
+    ,\n          \"detector-egress-put\",\n          \"detector-ingress-declare_queryable-reply\",\n          \"detector-egress-query\"\
+    ,\n          \"detector-ingress-liveliness_token\",\n          \"detector-ingress-liveliness_query\",\n          \"detector-egress-liveliness_token\"\
+    \n        ],\n        \"subjects\": [\n          \"detector\"\n        ]\n      },\n      {\n        \"id\": \"lifter\"\
+    ,\n        \"rules\": [\n          \"lifter-ingress-put\",\n          \"lifter-egress-declare_subscriber\",\n        \
+    \  \"lifter-ingress-declare_subscriber\",\n          \"lifter-egress-put\",\n          \"lifter-ingress-declare_queryable-reply\"\
+    ,\n          \"lifter-egress-query\",\n          \"lifter-ingress-liveliness_token\",\n          \"lifter-ingress-liveliness_query\"\
+    ,\n          \"lifter-egress-liveliness_token\"\n        ],\n        \"subjects\": [\n          \"lifter\"\n        ]\n\
+    \      },\n      {\n        \"id\": \"planner\",\n        \"rules\": [\n          \"planner-ingress-declare_subscriber\"\
+    ,\n          \"planner-egress-put\",\n          \"planner-ingress-declare_queryable-reply\",\n          \"planner-egress-query\"\
+    ,\n          \"planner-ingress-query\",\n          \"planner-egress-declare_queryable-reply\",\n          \"planner-ingress-liveliness_token\"\
+    ,\n          \"planner-ingress-liveliness_query\",\n          \"planner-egress-liveliness_token\"\n        ],\n      \
+    \  \"subjects\": [\n          \"planner\"\n        ]\n      },\n      {\n        \"id\": \"navigator\",\n        \"rules\"\
+    : [\n          \"navigator-ingress-put\",\n          \"navigator-egress-declare_subscriber\",\n          \"navigator-ingress-declare_subscriber\"\
     ,\n          \"navigator-egress-put\",\n          \"navigator-ingress-declare_queryable-reply\",\n          \"navigator-egress-query\"\
     ,\n          \"navigator-ingress-query\",\n          \"navigator-egress-declare_queryable-reply\",\n          \"navigator-ingress-liveliness_token\"\
     ,\n          \"navigator-ingress-liveliness_query\",\n          \"navigator-egress-liveliness_token\"\n        ],\n  \
@@ -291,9 +298,10 @@ data:
     \n        ],\n        \"subjects\": [\n          \"gateway\"\n        ]\n      },\n      {\n        \"id\": \"ros2bridge\"\
     ,\n        \"rules\": [\n          \"ros2bridge-ingress-put\",\n          \"ros2bridge-egress-declare_subscriber\",\n\
     \          \"ros2bridge-ingress-declare_subscriber\",\n          \"ros2bridge-egress-put\",\n          \"ros2bridge-ingress-declare_queryable-reply\"\
-    ,\n          \"ros2bridge-egress-query\",\n          \"ros2bridge-ingress-liveliness_token\",\n          \"ros2bridge-ingress-liveliness_query\"\
-    ,\n          \"ros2bridge-egress-liveliness_token\"\n        ],\n        \"subjects\": [\n          \"ros2bridge\"\n \
-    \       ]\n      },\n      {\n        \"id\": \"splatter\",\n        \"rules\": [\n          \"splatter-ingress-declare_subscriber\"\
+    ,\n          \"ros2bridge-egress-query\",\n          \"ros2bridge-ingress-query\",\n          \"ros2bridge-egress-declare_queryable-reply\"\
+    ,\n          \"ros2bridge-ingress-liveliness_token\",\n          \"ros2bridge-ingress-liveliness_query\",\n          \"\
+    ros2bridge-egress-liveliness_token\"\n        ],\n        \"subjects\": [\n          \"ros2bridge\"\n        ]\n     \
+    \ },\n      {\n        \"id\": \"splatter\",\n        \"rules\": [\n          \"splatter-ingress-declare_subscriber\"\
     ,\n          \"splatter-egress-put\",\n          \"splatter-ingress-declare_queryable-reply\",\n          \"splatter-egress-query\"\
     ,\n          \"splatter-ingress-liveliness_token\",\n          \"splatter-ingress-liveliness_query\",\n          \"splatter-egress-liveliness_token\"\
     \n        ],\n        \"subjects\": [\n          \"splatter\"\n        ]\n      },\n      {\n        \"id\": \"player\"\

@@ -199,9 +199,14 @@ def create_goal(robot_id: str, body: GoalCreate, bus: BusDep, request: Request) 
     goal the robot was under way on is canceled first) and hands the trajectory to the robot
     (`handed_over`). A query for a class not seen yet is `exploring`: the robot looks for it
     frontier by frontier. The record says what the planner answered."""
+    return start_goal(robot_id, body, bus, request.app.state.class_matcher)
+
+
+def start_goal(robot_id: str, body: GoalCreate, bus: GatewayBus, matcher: ClassMatcher) -> GoalRecord:
+    """create_goal's work, for REST and for the bus's goal asks (goal_asks.py): the goal record, or
+    the HTTPException (or ServiceUnavailable) REST answers."""
     require_robot(bus, robot_id)
     start = bus.position_of(robot_id)
-    matcher = request.app.state.class_matcher
     target_object, explore_for, resolution = _target_object(bus, matcher, robot_id, body, start)
     position = body.position if target_object is None else list(target_object.centroid_world_m)
     target = Target(

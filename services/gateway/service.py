@@ -14,6 +14,7 @@ from liftnav.service_runtime import Unusable
 from services.gateway.app import create_app
 from services.gateway.bus_client import GatewayBus
 from services.gateway.events import EventHub
+from services.gateway.goal_asks import GoalAsks
 from services.gateway.settings import GatewaySettings
 
 log = logging.getLogger(__name__)
@@ -51,6 +52,7 @@ class GatewayService:
                 bus.close()
                 raise Unusable(_why_not_served(self.settings.host, self.settings.port))
             time.sleep(0.05)
+        asks = GoalAsks(self.session, bus, app.state.class_matcher, bus.counters)  # the ROS 2 bridge's goals
         token = declare_presence(self.session, "gateway")
         status = declare_status(
             self.session, "gateway", lambda: {"robot_id": "*", "device": "CPU", **bus.counters.as_dict()}
@@ -64,6 +66,7 @@ class GatewayService:
             thread.join(timeout=5)
             token.undeclare()
             status.undeclare()
+            asks.close()
             bus.close()
 
 

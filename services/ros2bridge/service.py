@@ -3,8 +3,9 @@
 In: the robot's colour, depth and camera info, /tf and /tf_static (or Odometry), and the
 simulator's instance image when there is one, paired into LiftNav `rgbd` and `pose`.
 Out: each trajectory for the robot as nav_msgs/Path, its lifted objects as
-visualization_msgs/MarkerArray, its map's slice at camera height as nav_msgs/OccupancyGrid,
-with rmw_zenoh's attachment and graph tokens (none in ros2dds mode). A sample that does not
+visualization_msgs/MarkerArray and (latched) vision_msgs/Detection3DArray, its map's slice at
+camera height as nav_msgs/OccupancyGrid, with rmw_zenoh's attachment and graph tokens (none in
+ros2dds mode). Goals: the NavigateToObject action (action_server.py). A sample that does not
 decode is logged, counted and dropped.
 """
 
@@ -41,6 +42,7 @@ from liftnav.ros.images import DEPTH_PNG_UNITS_PER_M
 from liftnav.ros.map_odom import JumpParams, MapOdomJumps, corrections_for
 from liftnav.ros.messages import ROS2, matrix_of, stamp_ns
 from services.ros2bridge import to_ros, wire
+from services.ros2bridge.action_server import NavigateToObjectServer
 from services.ros2bridge.frames import FramePairing
 from services.ros2bridge.settings import Ros2BridgeSettings
 
@@ -85,6 +87,8 @@ class Ros2Bridge:
         self._forwarded: deque[tuple[int, int, np.ndarray]] = deque(maxlen=FORWARDED_KEPT)  # since the last jump
         self._jump_lock = threading.Lock()
         self.corrections_out = 0
+        self.action: NavigateToObjectServer | None = None
+        self._objects3d = None  # rmw_zenoh: a publisher with a cache of the last (TRANSIENT_LOCAL)
 
     # ROS -> LiftNav
 
@@ -203,14 +207,17 @@ class Ros2Bridge:
 
     # LiftNav -> ROS
 
-    def _publish_ros(self, topic: str, msgtype: str, message) -> None:
+    def _publish_ros(self, topic: str, msgtype: str, message, publisher=None) -> None:
         payload = bytes(ROS2.serialize_cdr(message, msgtype))
         key = self.topics.publication_key(topic, msgtype)
         if self.settings.mode == "rmw_zenoh":
             gid = self._gids.setdefault(topic, wire.new_gid())
             self._sequence[topic] += 1
             attachment = wire.attachment(self._sequence[topic], time.time_ns(), gid)
-            self.ros.put(key, payload, attachment=attachment, congestion_control=DELIVER)
+            if publisher is not None:
+                publisher.put(payload, attachment=attachment)
+            else:
+                self.ros.put(key, payload, attachment=attachment, congestion_control=DELIVER)
         else:
             self.ros.put(key, payload, congestion_control=DELIVER)
         self.published[topic] += 1
@@ -220,8 +227,12 @@ class Ros2Bridge:
         self._publish_ros(self.settings.path_topic, to_ros.PATH, path)
 
     def _on_objects(self, _key: str, objects: ObjectList) -> None:
+        now = time.time_ns()
         self._publish_ros(self.settings.objects_topic, to_ros.MARKERS,
-                          to_ros.markers(objects, self.settings.world_frame, time.time_ns()))  # fmt: skip
+                          to_ros.markers(objects, self.settings.world_frame, now))  # fmt: skip
+        if self.settings.objects3d_topic:
+            detections = to_ros.detections_3d(objects, self.settings.world_frame, now)
+            self._publish_ros(self.settings.objects3d_topic, to_ros.DETECTIONS_3D, detections, self._objects3d)
 
     def _on_map(self, _key: str, message: MapSlices) -> None:
         with self._map_lock:
@@ -271,6 +282,7 @@ class Ros2Bridge:
             "frames_dropped": dict(self.pairing.dropped),
             "last_pose_error": self.pairing.last_pose_error,
             "published_to_ros": dict(self.published),
+            "navigate_to_object": None if self.action is None else self.action.describe(),
             "bus": self.counters.as_dict(),
         }
 
@@ -333,19 +345,30 @@ class Ros2Bridge:
                 (s.sim_instance_labels_topic, "std_msgs/msg/String", self._on_instance_labels),
             ]
         declared = [self._on_ros(topic, msgtype, handle) for topic, msgtype, handle in ros_in]
+        graph = wire.Graph(self.topics, zid=str(self.ros.info.zid())) if s.mode == "rmw_zenoh" else None
+        if s.objects3d_topic and graph is not None:  # latched: a late subscriber asks for the last
+            key = self.topics.publication_key(s.objects3d_topic, to_ros.DETECTIONS_3D)
+            self._objects3d = wire.latched_publisher(self.ros, key)
+            declared.append(self._objects3d)
+        if s.action_name:
+            self.action = NavigateToObjectServer(
+                self.ros, self.session, self.topics, robot, s.action_name, s.world_frame
+            )
+            declared += self.action.declare(graph)
         declared += [
             subscribe(self.session, keys.trajectory(robot), Trajectory, self._on_trajectory, self.counters),
             subscribe(self.session, keys.objects(robot), ObjectList, self._on_objects, self.counters),
             subscribe(self.session, keys.map_slices(robot), MapSlices, self._on_map, self.counters),
         ]
-        if s.mode == "rmw_zenoh":  # so that `ros2 node list` / `ros2 topic list` see the bridge
-            graph = wire.Graph(self.topics, zid=str(self.ros.info.zid()))
+        if graph is not None:  # so that `ros2 node list` / `ros2 topic list` see the bridge
             graph.node_token()
             for topic, msgtype, _ in ros_in:
                 graph.endpoint_token("MS", topic, msgtype)
             for topic, msgtype in ((s.path_topic, to_ros.PATH), (s.objects_topic, to_ros.MARKERS),
                                    (s.map_topic, to_ros.GRID)):  # fmt: skip
                 graph.endpoint_token("MP", topic, msgtype)
+            if s.objects3d_topic:
+                graph.endpoint_token("MP", s.objects3d_topic, to_ros.DETECTIONS_3D, qos=wire.LATCHED_QOS)
             declared += [self.ros.liveliness().declare_token(token) for token in graph.tokens]
         log.info(
             "ros2bridge for %s ready: %s, domain %d, colour %s, depth %s, poses %s -> %s from %s",
@@ -357,5 +380,7 @@ class Ros2Bridge:
                 if self._need_full_map.is_set():
                     self._fetch_full_map()
         finally:
+            if self.action is not None:
+                self.action.close()
             for entity in declared:
                 entity.undeclare()

@@ -49,5 +49,13 @@ class Ros2BridgeSettings(BaseSettings):
     pose_wait_ms: Annotated[float, Field(gt=0)] = 500.0  # a frame waits this long for its tf before it is dropped
     path_topic: str = "/liftnav/path"
     objects_topic: str = "/liftnav/objects"
+    objects3d_topic: str = Field(
+        "/liftnav/objects3d", description="the registry as vision_msgs/Detection3DArray, latched; '' : none"
+    )
+    action_name: str = Field(
+        "/liftnav/navigate_to_object",
+        description="the liftnav_interfaces/action/NavigateToObject action served (goals go through the gateway); "
+        "'' : none",
+    )
     map_topic: str = "/liftnav/map"
     map_slice_z_m: float | None = Field(None, description="height of the OccupancyGrid's slice; none: the camera's")

@@ -1,13 +1,17 @@
 """LiftNav's messages as ROS 2 messages: a trajectory as nav_msgs/Path, the lifted objects as
-visualization_msgs/MarkerArray (a box and a label each), a map slice as nav_msgs/OccupancyGrid."""
+visualization_msgs/MarkerArray (a box and a label each) and as vision_msgs/Detection3DArray, a map
+slice as nav_msgs/OccupancyGrid."""
 
 import numpy as np
 
 from liftnav.map_grid import RobotMap
 from liftnav.messages import MapSlices, ObjectList, Trajectory
+from liftnav.ros import vision_msgs
 from liftnav.ros.messages import ROS2, build, header
 
 PATH, MARKERS, GRID = "nav_msgs/msg/Path", "visualization_msgs/msg/MarkerArray", "nav_msgs/msg/OccupancyGrid"
+DETECTIONS_3D = vision_msgs.DETECTIONS_3D
+vision_msgs.register(ROS2)
 OCCUPANCY = {MapSlices.UNKNOWN: -1, MapSlices.FREE: 0, MapSlices.OCCUPIED: 100}
 
 
@@ -116,3 +120,22 @@ def occupancy_grid(robot_map: RobotMap, z_m: float, frame_id: str, stamp_ns: int
     )
     data = np.ascontiguousarray(values.T).reshape(-1)  # row-major, x fastest
     return build(ROS2, GRID, header=header(ROS2, stamp_ns, frame_id), info=info, data=data)
+
+
+def detections_3d(objects: ObjectList, frame_id: str, stamp_ns: int):
+    """Each object (present or missing) a Detection3D: its label and score as the one hypothesis,
+    its box's centre and size (axis-aligned in frame_id), its registry id as `id`."""
+    detections = []
+    for o in objects.objects:
+        low, high = np.asarray(o.aabb_min_world_m, float), np.asarray(o.aabb_max_world_m, float)
+        centre = _pose((low + high) / 2)
+        hypothesis = build(ROS2, "vision_msgs/msg/ObjectHypothesis", class_id=o.label, score=float(o.score))
+        with_pose = build(ROS2, "vision_msgs/msg/ObjectHypothesisWithPose", hypothesis=hypothesis,
+                          pose=build(ROS2, "geometry_msgs/msg/PoseWithCovariance", pose=_pose(o.centroid_world_m),
+                                     covariance=np.zeros(36)))  # fmt: skip
+        size = high - low
+        extent = build(ROS2, "geometry_msgs/msg/Vector3", x=float(size[0]), y=float(size[1]), z=float(size[2]))
+        box = build(ROS2, "vision_msgs/msg/BoundingBox3D", center=centre, size=extent)
+        detections.append(build(ROS2, "vision_msgs/msg/Detection3D", header=header(ROS2, stamp_ns, frame_id),
+                                results=[with_pose], bbox=box, id=str(o.id)))  # fmt: skip
+    return build(ROS2, DETECTIONS_3D, header=header(ROS2, stamp_ns, frame_id), detections=detections)

@@ -22,10 +22,13 @@ from functools import cache
 
 from rosbags.typesys import Stores, get_typestore
 
+from liftnav.ros import vision_msgs
+
 ADMIN_SPACE = "@ros2_lv"
 ATTACHMENT = struct.Struct("<qqB16s")  # 33 bytes
 GID_BYTES = 16
 DEFAULT_QOS = "::,:,:,:,,"  # rmw_zenoh's encoding of the default profile: every field at its default
+LATCHED_QOS = ":1:,1:,:,:,,"  # durability TRANSIENT_LOCAL, keep the last 1 (an action's status, a latched topic)
 HUMBLE_HASH = "TypeHashNotSupported"
 
 
@@ -44,7 +47,17 @@ def type_hash(msgtype: str, distro: str) -> str:
     """The type hash the distro's rmw_zenoh puts in the key (RIHS01 from the distro's definitions)."""
     if distro not in DISTROS:
         raise ValueError(f"unknown ROS 2 distro {distro!r}; one of {', '.join(DISTROS)}")
-    return HUMBLE_HASH if DISTROS[distro] is None else get_typestore(DISTROS[distro]).hash_rihs01(msgtype)
+    if DISTROS[distro] is None:
+        return HUMBLE_HASH
+    return _store(distro).hash_rihs01(msgtype)
+
+
+@cache
+def _store(distro: str):
+    """The distro's types, with vision_msgs (which rosbags leaves out)."""
+    store = get_typestore(DISTROS[distro])
+    vision_msgs.register(store)
+    return store
 
 
 def mangle(name: str) -> str:
@@ -86,10 +99,13 @@ class Topics:
             return f"{prefix}/{topic.strip('/')}" if prefix else topic.strip("/")
         return f"{self.domain_id}/{self.name(topic)}/{dds_type_name(msgtype)}/*"
 
-    def publication_key(self, topic: str, msgtype: str) -> str:
+    def publication_key(self, topic: str, msgtype: str, hash_: str | None = None) -> str:
+        """A topic's key, or a service's (its queryable's): the type's hash from the distro's
+        definitions unless given (a type of LiftNav's own interfaces)."""
         if self.mode == "ros2dds":
             return self.subscription_key(topic, msgtype)
-        return f"{self.domain_id}/{self.name(topic)}/{dds_type_name(msgtype)}/{type_hash(msgtype, self.distro)}"
+        hash_ = hash_ or type_hash(msgtype, self.distro)
+        return f"{self.domain_id}/{self.name(topic)}/{dds_type_name(msgtype)}/{hash_}"
 
 
 @dataclass
@@ -119,15 +135,28 @@ class Graph:
         self.tokens.append(token)
         return token
 
-    def endpoint_token(self, kind: str, topic: str, msgtype: str) -> str:
+    def endpoint_token(
+        self, kind: str, topic: str, msgtype: str, hash_: str | None = None, qos: str = DEFAULT_QOS
+    ) -> str:
+        """A publisher's (MP), subscription's (MS) or service server's (SS) token."""
         name = "/" + self.topics.name(topic)
-        token = (
-            f"{self._base(self._next(), kind)}/{mangle(name)}/{dds_type_name(msgtype)}/"
-            f"{type_hash(msgtype, self.topics.distro)}/{DEFAULT_QOS}"
-        )
+        hash_ = hash_ or type_hash(msgtype, self.topics.distro)
+        token = f"{self._base(self._next(), kind)}/{mangle(name)}/{dds_type_name(msgtype)}/{hash_}/{qos}"
         self.tokens.append(token)
         return token
 
 
 def new_gid() -> bytes:
     return os.urandom(GID_BYTES)
+
+
+def latched_publisher(session, key: str):
+    """A TRANSIENT_LOCAL publisher as rmw_zenoh declares one: zenoh-ext's advanced publisher with a
+    cache of the last sample, which a late subscriber's history query gets (sequence numbers, not
+    timestamps: the session need not have timestamping on)."""
+    from zenoh.ext import CacheConfig, MissDetectionConfig, declare_advanced_publisher
+
+    return declare_advanced_publisher(
+        session, key, cache=CacheConfig(max_samples=1), sample_miss_detection=MissDetectionConfig(),
+        publisher_detection=True,
+    )  # fmt: skip
