@@ -134,3 +134,64 @@ def test_a_ros2_action_client_is_answered_refused_and_canceled_and_shares_the_go
     np.testing.assert_allclose(
         [centre.x, centre.y, centre.z], (np.array(tv["aabb_min"]) + tv["aabb_max"]) / 2, atol=1e-6
     )
+
+
+@pytest.mark.flies
+def test_a_ros2_action_goal_flies_the_simulated_robot_to_the_tv_with_feedback_and_a_cancel_stops_it(tmp_path):
+    """`liftnav sim robot` (its own process) looks around, its map and registry grow; a ROS client
+    sends "the tv": feedback while it flies, the distance left falling, then the result `arrived`
+    with the goal pose Nav2 can take; a second goal canceled from ROS mid-way ends canceled."""
+    import subprocess
+    import sys
+    import time
+
+    port = free_tcp_ports(1)[0]
+    with running_stack(tmp_path, (*SERVICES, "ros2bridge"), robot_id=ROBOT, http_port=port,
+                       service_env=world_service_env("demo")) as stack:  # fmt: skip
+        robot = subprocess.Popen(
+            [sys.executable, "-m", "liftnav_tools.cli", "sim", "robot", "--world", "demo", "--robot", ROBOT,
+             "--connect", stack.endpoint("control")],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        )  # fmt: skip
+        ros = RosActionClient(stack.session)
+        try:
+            with stack.client(timeout=30.0) as client:
+
+                def pose():
+                    response = client.get(f"/v1/robots/{ROBOT}")
+                    return response.json() if response.status_code == 200 else None
+
+                start = until(pose, 120, "the simulated robot's pose")
+                wait_until_lifted(client, "tv", timeout_s=120, robot_id=ROBOT)  # seen while it looks around
+                risen = until(lambda: (p := pose())["position"][2] > start["position"][2] + 0.29 and p, 60,
+                              "the look-around's rise", poll_s=0.2)  # fmt: skip
+                until(lambda: (pose()["map_frames_through_stamp_ns"] or 0) >= risen["pose_stamp_ns"], 60,
+                      "the map after the rise")  # fmt: skip
+
+                goal_uuid, accepted = ros.send_goal(query="the tv")
+                assert accepted
+                result = ros.get_result(goal_uuid, timeout_s=120)
+                assert result.status == SUCCEEDED and result.result.outcome == "arrived", result.result.message
+                record = client.get(f"/v1/robots/{ROBOT}/goals/{result.result.goal_id}").json()
+                assert record["status"] == "arrived" and result.result.label == "tv"
+                end = result.result.goal_pose.pose.position
+                np.testing.assert_allclose([end.x, end.y, end.z], record["goal_position"], atol=1e-6)
+                distances = [f.distance_remaining_m for f in ros.feedback_of(goal_uuid) if f.status == "executing"]
+                assert len(distances) >= 3 and distances[0] > distances[-1] + 0.3, distances
+                assert sum(b > a + 1e-6 for a, b in zip(distances, distances[1:])) <= len(distances) // 10  # falling
+                assert ros.status_of(goal_uuid) == SUCCEEDED
+
+                back, accepted = ros.send_goal(position=start["position"])
+                assert accepted
+                until(lambda: [f for f in ros.feedback_of(back) if f.status == "executing"], 30, "the way back flown")
+                canceled = ros.cancel(back)
+                assert canceled.return_code == 0
+                result = ros.get_result(back, timeout_s=30)
+                assert result.status == CANCELED and result.result.outcome == "canceled"
+                time.sleep(2.0)  # braking from at most 1 m/s at 1 m/s² takes 1 s
+                rest = np.array(pose()["position"])
+                assert np.linalg.norm(rest - start["position"]) > 0.2  # short of the canceled goal
+        finally:
+            ros.close()
+            robot.terminate()
+            print(f"----- sim robot -----\n{robot.communicate(timeout=30)[0][-3000:]}")
