@@ -95,6 +95,10 @@ def test_a_ros2_action_client_is_answered_refused_and_canceled_and_shares_the_go
                 result = ros.get_result(goal_uuid, timeout_s=30)
                 assert result.status == CANCELED and result.result.outcome == "canceled"
                 assert result.result.goal_id == rest["goal_id"] and result.result.label == "tv"
+                end = result.result.goal_pose  # the Nav2 hand-off's pose (examples/ros2): where LiftNav's path ends
+                assert end.header.frame_id == "map"
+                np.testing.assert_allclose([end.pose.position.x, end.pose.position.y, end.pose.position.z],
+                                           rest["goal_position"], atol=1e-6)  # fmt: skip
                 assert client.get(f"/v1/robots/{ROBOT}/goals/{rest['goal_id']}").json()["status"] == "canceled"
                 assert ros.cancel(goal_uuid).return_code == 3  # ERROR_GOAL_TERMINATED
                 assert ros.get_result(uuid.uuid4().bytes, timeout_s=10).status == 0  # an unknown goal: UNKNOWN
