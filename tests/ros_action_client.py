@@ -68,8 +68,12 @@ def _srv_names(value):
 
 
 class RosActionClient:
-    def __init__(self, session: zenoh.Session, action_name: str = "/liftnav/navigate_to_object") -> None:
-        self.session, self.name = session, action_name.strip("/")
+    def __init__(
+        self, session: zenoh.Session, action_name: str = "/liftnav/navigate_to_object", mode: str = "rmw_zenoh"
+    ) -> None:
+        """mode: rmw_zenoh, or ros2dds (a DDS robot behind zenoh-bridge-ros2dds: keys are the names,
+        no attachments)."""
+        self.session, self.name, self.mode = session, action_name.strip("/"), mode
         self.store = action_store()
         self.T = self.store.types
         self.gid, self.sequence = os.urandom(16), 0
@@ -95,6 +99,8 @@ class RosActionClient:
             entity.undeclare()
 
     def key(self, part: str, typename: str) -> str:
+        if self.mode == "ros2dds":
+            return f"{self.name}/_action/{part}"
         package, kind, name = typename.split("/")
         return f"0/{self.name}/_action/{part}/{package}::{kind}::dds_::{name}_/{rihs01(self.store, typename)}"
 
@@ -109,14 +115,19 @@ class RosActionClient:
             self.statuses.append({bytes(s.goal_info.goal_id.uuid): s.status for s in message.status_list})
 
     def call(self, part: str, service: str, payload: bytes, timeout_s: float):
-        """(response payload, reply attachment) of one request, checked as rmw_zenoh's client does."""
+        """The response payload of one request, its reply checked as rmw_zenoh's client does."""
         self.sequence += 1
         attachment = struct.pack("<qqB", self.sequence, time.time_ns(), 16) + self.gid
+        if self.mode == "ros2dds":
+            attachment = None
         replies = list(
             self.session.get(self.key(part, service), payload=payload, attachment=attachment, timeout=timeout_s)
         )
         ok = [r.ok for r in replies if r.ok is not None]
         assert ok, f"no reply to {part}: {[r.err.payload.to_string() for r in replies if r.err is not None]}"
+        if self.mode == "ros2dds":
+            assert ok[0].attachment is None
+            return ok[0].payload.to_bytes()
         reply_attachment = ok[0].attachment.to_bytes()
         sequence, _, length = struct.unpack("<qqB", reply_attachment[:17])
         assert (sequence, length, reply_attachment[17:]) == (self.sequence, 16, self.gid), "not our reply"

@@ -128,8 +128,18 @@ def test_a_ros2_action_client_is_answered_refused_and_canceled_and_shares_the_go
             )
             until(lambda: arrays, 10, "the latched Detection3DArray")
             late.undeclare()
+            tokens = [str(r.ok.key_expr) for r in session.liveliness().get("@ros2_lv/0/**", timeout=2) if r.ok]
         finally:
             ros.close()
+    action = "%liftnav%navigate_to_object%_action%"  # `ros2 action list` sees the action: its servers and topics
+    for kind, part, dds_type in [("SS", "send_goal", "liftnav_interfaces::action::dds_::NavigateToObject_SendGoal_"),
+                                 ("SS", "cancel_goal", "action_msgs::srv::dds_::CancelGoal_"),
+                                 ("SS", "get_result", "liftnav_interfaces::action::dds_::NavigateToObject_GetResult_"),
+                                 ("MP", "feedback", "NavigateToObject_FeedbackMessage_"),
+                                 ("MP", "status", "action_msgs::msg::dds_::GoalStatusArray_/")]:  # fmt: skip
+        assert any(f"/{kind}/" in t and f"{action}{part}/" in t and dds_type in t for t in tokens), (part, tokens)
+    assert any("%liftnav%objects3d/vision_msgs::msg::dds_::Detection3DArray_/" in t and t.endswith("/:1:,1:,:,:,,")
+               for t in tokens)  # fmt: skip
     objects = store.deserialize_cdr(arrays[-1], "vision_msgs/msg/Detection3DArray")
     assert objects.header.frame_id == "map"
     by_id = {int(d.id): d for d in objects.detections}
@@ -199,3 +209,27 @@ def test_a_ros2_action_goal_flies_the_simulated_robot_to_the_tv_with_feedback_an
             ros.close()
             robot.terminate()
             print(f"----- sim robot -----\n{robot.communicate(timeout=30)[0][-3000:]}")
+
+
+def test_the_action_in_ros2dds_mode_answers_on_the_plain_names_without_attachments(tmp_path):
+    """A DDS robot behind zenoh-bridge-ros2dds: the action's services on `<action>/_action/<part>`,
+    plain CDR both ways. No robot has a pose yet: a goal is accepted and ends refused with REST's
+    sentence; a request that does not decode is answered and counted."""
+    port = free_tcp_ports(1)[0]
+    env = {"ros2bridge": {"ROS2BRIDGE_MODE": "ros2dds"}}
+    with running_stack(tmp_path, ("navigator", "gateway", "ros2bridge"), robot_id=ROBOT, http_port=port,
+                       service_env=env) as stack:  # fmt: skip
+        until(lambda: bridge_status(stack.session), 20, "the bridge's action server")
+        ros = RosActionClient(stack.session, mode="ros2dds")
+        try:
+            assert not ros.send_goal_bytes(b"\x00\x01\x00\x00garbage").accepted
+            goal_uuid, accepted = ros.send_goal(query="the tv")
+            assert accepted
+            result = ros.get_result(goal_uuid, timeout_s=30)
+            until(lambda: ros.status_of(goal_uuid) == ABORTED, 10, "the refused goal in the status")
+            status = bridge_status(stack.session)
+        finally:
+            ros.close()
+    assert result.status == ABORTED and result.result.outcome == "refused" and result.result.reason == "http_404"
+    assert "is unknown: it has published no pose" in result.result.message
+    assert status["malformed"] == {"send_goal": 1} and status["received"] == {"send_goal": 1, "get_result": 1}
