@@ -70,3 +70,10 @@ def test_navigate_to_object_is_the_file_colcon_builds_and_the_bridge_keys_carry_
     assert keys["status"].endswith(f"/action_msgs::msg::dds_::GoalStatusArray_/{status_hash}")
     humble = NavigateToObjectServer(None, None, wire.Topics(distro="humble"), "robot1", "/nav", "map")
     assert all(hash_ == wire.HUMBLE_HASH for *_, hash_, _ in humble.endpoints())
+
+
+def test_the_registry_topic_carries_vision_msgs_own_hash():
+    """vision_msgs/msg/Detection3DArray as rosidl hashed it (its detection3_d_array__description.c):
+    an rmw_zenoh subscriber's key matches the bridge's."""
+    rosidl = "RIHS01_793f5eab9595ac1c0da07873cc859db42eae51f0ee76056db8562515d830e018"
+    assert wire.type_hash("vision_msgs/msg/Detection3DArray", "jazzy") == rosidl
