@@ -46,6 +46,18 @@ def shown_share(driver, image_id: str) -> float:
     )
 
 
+def click(driver, selector: str) -> None:
+    """Clicks the element, found again if the page redrew it between finding and clicking (the goals
+    and objects lists are redrawn on every goal record and registry the page gets)."""
+    from selenium.common.exceptions import StaleElementReferenceException
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    WebDriverWait(driver, 10, ignored_exceptions=(StaleElementReferenceException,)).until(
+        lambda d: d.find_element(By.CSS_SELECTOR, selector).click() is None
+    )
+
+
 def screenshot(driver, name: str) -> None:
     path = SCREENSHOTS / f"dashboard-{name}.png"
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
@@ -197,7 +209,7 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped, demo
         screenshot(driver, "arrived")
         # The goals list: the goal's details.
         arrived = f'#goals li[data-goal-id="{goal["goal_id"]}"]'
-        driver.find_element(By.CSS_SELECTOR, f"{arrived} summary").click()
+        click(driver, f"{arrived} summary")
         wait.until(lambda d: "trajectory" in d.find_element(By.CSS_SELECTOR, arrived).text)
         details = driver.find_element(By.CSS_SELECTOR, arrived).text
         assert " m, " in details and "planner" in details and "created" in details, details
@@ -210,8 +222,8 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped, demo
         driver.find_element(By.CSS_SELECTOR, "#goal-form button").click()
         handed_over = '#goals li[data-status="handed_over"]'
         wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, f"{handed_over} button.cancel"))
-        driver.find_element(By.CSS_SELECTOR, f"{handed_over} summary").click()
-        driver.find_element(By.CSS_SELECTOR, f"{handed_over} button.cancel").click()
+        click(driver, f"{handed_over} summary")
+        click(driver, f"{handed_over} button.cancel")
         wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, '#goals li[data-status="canceled"]'))
         wait.until(ec.text_to_be_present_in_element((By.ID, "events"), "canceled"))
         # A goal at the tv's centre: failed, with its sentence, on the page and in the events.
@@ -236,7 +248,7 @@ def test_dashboard_shows_the_fleet_and_draws_a_goal_typed_by_a_user(mapped, demo
         wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, "#objects li[data-object-id]"))
         listed = driver.find_elements(By.CSS_SELECTOR, "#objects li[data-object-id]")
         assert all("couch" in item.text for item in listed)
-        driver.find_element(By.CSS_SELECTOR, "#objects li[data-object-id] button.go").click()
+        click(driver, "#objects li[data-object-id] button.go")
         wait.until(ec.text_to_be_present_in_element((By.ID, "status"), "couch"))
         wait.until(lambda d: d.find_element(By.ID, "status").get_attribute("data-goal-status") == "handed_over")
         search.clear()
