@@ -124,6 +124,26 @@ def _project(grid: InflatedGrid, point: np.ndarray, params: PlannerParams, what:
     return cell
 
 
+def _joined(grid: InflatedGrid, point: np.ndarray, cell, params: PlannerParams, what: str, reason: str):
+    """Whether a start or goal (`what`) and the free cell it was projected to are joined by the
+    straight link the path takes between them: the point keeps the robot radius from the map, and
+    so does the link. A point in a pocket too narrow for a free cell (3 r) but wide enough for the
+    robot (2 r) projects to free space across the pocket's wall: its link crosses the map (issue 37)."""
+    r = params.grid.robot_radius_m
+    own_m = float(grid.surface_distance.sample(point[None])[0][0])
+    where = np.round(point, 2).tolist()
+    if not keeps_radius(own_m, r):
+        raise PlanFailure(reason, f"the {what} {where} lies {own_m:.2f} m from a mapped surface, closer than the "
+                                  f"robot radius {r:.2f} m")  # fmt: skip
+    centre = grid.centres(np.array(cell))
+    if not keeps_radius(trajectory_clearance_m(grid, np.vstack([centre, point])), r):
+        raise PlanFailure(
+            "goal_unreachable" if what == "goal" else reason,
+            f"the {what} {where} keeps {own_m:.2f} m from the map's surfaces, but the free space nearest it "
+            f"({np.round(centre, 2).tolist()}) lies across one: no path keeping the robot radius {r:.2f} m joins them",
+        )
+
+
 def plan_path(
     grid: InflatedGrid,
     start_world_m,
@@ -169,11 +189,13 @@ def plan_path(
     else:
         _check_inside(grid, goal, "goal", "goal_outside_map")
         goal_cell = _project(grid, goal, params, "goal", "goal_blocked")
+        _joined(grid, goal, goal_cell, params, "goal", "goal_blocked")
         if escapes:
             way_out = _way_out(grid, start, goal, params, component=grid.components[goal_cell])
             start_cell = grid.cell_of(way_out[-1])
         else:
             start_cell = _project(grid, start, params, "start", "start_blocked")
+            _joined(grid, start, start_cell, params, "start", "start_blocked")
         if grid.components[goal_cell] != grid.components[start_cell]:
             raise PlanFailure(
                 "goal_unreachable",

@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from liftnav.distance_field import keeps_radius
 from liftnav.polyline import path_length_m, resample, trim_ends
 from services.planner.grid import InflatedGrid
 from services.planner.time_optimal import time_optimal_times_s
@@ -85,11 +86,14 @@ def trajectory_clearance_m(grid: InflatedGrid, points_world_m: np.ndarray) -> fl
 
 def seed_path(job: PathJob, planner: str, fallback_reason: str | None = None) -> PlannedPath:
     """The A* path from where the way out ends, the way out flown first, its ends cut back by
-    the inflation radius and joined straight to the start and goal."""
+    the inflation radius and joined straight to the start and goal; where such a join would come
+    closer than the robot radius to the map (it cuts a corner of the path), the path as searched
+    (its links keep the radius: planning._joined and the grid's line of sight)."""
     start = job.way_out_world_m[-1]
-    inner = trim_ends(np.vstack([start, job.skeleton_world_m, job.goal_world_m]), job.inflation_m)
-    points = np.vstack(
-        [job.way_out_world_m[:-1], resample(np.vstack([start, inner, job.goal_world_m]), job.output_spacing_m)]
-    )
+    searched = np.vstack([start, job.skeleton_world_m, job.goal_world_m])
+    joined = np.vstack([start, trim_ends(searched, job.inflation_m), job.goal_world_m])
+    if not keeps_radius(trajectory_clearance_m(job.grid, joined), job.robot_radius_m):
+        joined = searched
+    points = np.vstack([job.way_out_world_m[:-1], resample(joined, job.output_spacing_m)])
     times = time_optimal_times_s(points, v_max_mps=job.v_max_mps, a_max_mps2=job.a_max_mps2)
     return PlannedPath(points, times, job.goal_world_m, planner, fallback_reason)

@@ -223,9 +223,9 @@ def test_a_person_seen_is_an_obstacle_until_a_second_after_they_were_last_seen(t
         session.put(keys.people("robotp"), PeopleSeen(robot_id="robotp", stamp_ns=now_ns, people=[person]).encode())
         blocked = until(lambda: (r := ask(session, "robotp", request("robotp", goal_world_m=goal))).reason and r, 5,
                         "the goal refused while a person stands there")  # fmt: skip
-        # refused; which of the two reasons is issue 37's (a goal inside an obstacle: today the A* seed to the
-        # nearest free cell fails verification as unsafe_trajectory, where goal_blocked is meant)
-        assert not blocked.ok and blocked.reason in ("goal_blocked", "unsafe_trajectory"), blocked
+        # refused as blocked: a goal closer than the robot radius to what is burned in (before issue 37's
+        # join check, the A* seed to the nearest free cell failed verification as unsafe_trajectory)
+        assert not blocked.ok and blocked.reason == "goal_blocked", blocked
         check = TrajectoryCheck(robot_id="robotp", request_id="c1", points_world_m=through)
         (answer,) = [r.ok for r in session.get(keys.plan_check("robotp"), payload=check.encode(), timeout=5)]
         assert TrajectoryCheckReply.decode(answer.payload.to_bytes()).keeps_radius is False

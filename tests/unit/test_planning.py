@@ -283,3 +283,32 @@ def test_a_robot_already_at_the_approach_point_gets_a_trajectory_whose_times_inc
         path = plan_path(grid, start, [1.5, 1.25, 0.75], params=PlannerParams(), goal_box_world_m=pillar)
         assert len(path.points_world_m) >= 2 and np.all(np.diff(path.times_s) > 0) and path.verified
         assert np.linalg.norm(path.points_world_m[-1] - end) <= CELL
+
+
+def pocket_grid() -> InflatedGrid:
+    """A room with a thin wall at x 2.00-2.05 m; behind it a closed pocket 0.25 m deep to the outer
+    wall: the robot (2 r = 0.2 m) fits in it, a free cell (3 r) does not."""
+    states = box_room_states(shape=(47, 50, 30), pillar=False)
+    states[40, :, :] = MapSlices.OCCUPIED
+    return InflatedGrid.from_states(states, np.zeros(3), CELL, GridParams())
+
+
+@pytest.mark.parametrize("profile", ["fast", "paper", "astar-seed"])
+def test_a_goal_whose_nearest_free_space_lies_across_a_wall_is_unreachable_not_planned_through_it(profile):
+    # Before: the goal projected to the free cell across the thin wall, and every profile's path,
+    # the A* seed's too, ended with a straight link through it (-0.043 m from the map).
+    with pytest.raises(PlanFailure) as failure:
+        plan_path(pocket_grid(), [0.5, 1.25, 0.75], [2.175, 1.25, 0.75], params=PlannerParams(profile=profile))
+    assert failure.value.reason == "goal_unreachable"
+    assert "lies across one: no path keeping the robot radius 0.10 m joins them" in str(failure.value)
+
+
+def test_a_goal_under_the_ceiling_closer_than_the_robot_radius_is_blocked_with_its_distance():
+    with pytest.raises(PlanFailure) as failure:
+        plan_path(room_grid(pillar=False), [0.5, 1.25, 0.75], [2.5, 1.25, 1.40], params=PlannerParams())
+    assert failure.value.reason == "goal_blocked"
+    # The ceiling's cells are z 1.45-1.50 m; a goal at 1.40 m keeps 0.05 m (the map's distance field
+    # reads 0.03 m). Before: a path to it, refused only by the final check (unsafe_trajectory).
+    with pytest.raises(PlanFailure, match=r"lies 0\.0\d m from a mapped surface, closer than the robot radius 0\.10 m"):
+        plan_path(room_grid(pillar=False), [0.5, 1.25, 0.75], [2.5, 1.25, 1.40], params=PlannerParams())
+    assert plan_path(room_grid(pillar=False), [0.5, 1.25, 0.75], [2.5, 1.25, 1.30], params=PlannerParams()).verified
