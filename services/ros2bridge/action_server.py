@@ -95,6 +95,8 @@ class NavigateToObjectServer:
         self._entities: list = []
         self._status_pub = None
         self._hashes: dict[str, str] = {}
+        self._asking = 0  # goal asks in flight: a record of a goal not known yet may be one of theirs
+        self._unclaimed: dict[str, GoalRecord] = {}  # the newest record of each such goal
 
     # names, types, hashes
 
@@ -284,23 +286,33 @@ class NavigateToObjectServer:
             return str(exc).splitlines()[0]
 
     def _ask(self, goal_uuid: bytes, ask: GoalAsk) -> None:
+        with self._lock:
+            self._asking += 1
         try:
             payload = query_one(self.bus, keys.goal_ask(self.robot_id), ask.encode(), ASK_TIMEOUT_S, "gateway")
             reply = GoalAskReply.decode(payload)
         except (ServiceUnavailable, QueryRefused, ValueError) as exc:
             reply = GoalAskReply(status_code=503, message=str(exc))
         with self._lock:
+            self._asking -= 1
+            claimed = None if reply.record is None else self._unclaimed.pop(reply.record.goal_id, None)
+            others = [] if self._asking else list(self._unclaimed.values())  # no ask in flight: REST's goals
+            if not self._asking:
+                self._unclaimed.clear()
             goal = self.goals.get(goal_uuid)
-            if goal is None:
-                return
-            if reply.record is None:
+            if goal is not None and reply.record is None:
                 self._end(goal, "refused", f"http_{reply.status_code}", reply.message, None)
-                return
-            goal.goal_id = reply.record.goal_id
-            self.by_goal_id[goal.goal_id] = goal_uuid
-            cancel = goal.cancel_asked
+            elif goal is not None:
+                goal.goal_id = reply.record.goal_id
+                self.by_goal_id[goal.goal_id] = goal_uuid
+        for record in others:
+            self._follow_record(record)
+        if goal is None or reply.record is None:
+            return
         self._follow(goal_uuid, reply.record)
-        if cancel and goal.result is None:
+        if claimed is not None:  # the navigator's records of it that came before the gateway's answer
+            self._follow(goal_uuid, claimed)
+        if goal.cancel_asked and goal.result is None:
             self._workers.submit(self._cancel_liftnav, goal)
 
     # the navigator's records
@@ -312,6 +324,13 @@ class NavigateToObjectServer:
             self.malformed["goal_state"] = self.malformed.get("goal_state", 0) + 1
             log.warning("a goal record on the bus does not decode (%s); dropped", exc)
             return
+        with self._lock:
+            if record.goal_id not in self.by_goal_id and self._asking:  # perhaps an ask's, not answered yet
+                self._unclaimed[record.goal_id] = record
+                return
+        self._follow_record(record)
+
+    def _follow_record(self, record: GoalRecord) -> None:
         with self._lock:
             goal_uuid = self.by_goal_id.get(record.goal_id)
             if goal_uuid is None:  # a goal asked by REST or the dashboard: shown to ROS too
@@ -333,11 +352,13 @@ class NavigateToObjectServer:
                 outcome = {GoalState.ARRIVED: "arrived", GoalState.CANCELED: "canceled"}.get(record.status, "failed")
                 self._end(goal, outcome, record.reason or "", record.message, record)
                 return
-            goal.status = (
-                CANCELING if goal.cancel_asked and STATUS_OF[record.status] == EXECUTING else STATUS_OF[record.status]
-            )
+            status = STATUS_OF[record.status]
+            if goal.cancel_asked and status == EXECUTING:
+                status = CANCELING
+            changed, goal.status = status != goal.status, status
         self._publish_feedback(goal, record)
-        self._publish_status()
+        if changed:
+            self._publish_status()
 
     def _end(self, goal: RosGoal, outcome: str, reason: str, message: str, record: GoalRecord | None) -> None:
         """Under the lock: the goal's result, its held get_result queries answered, the status out."""

@@ -116,6 +116,9 @@ def test_a_ros2_action_client_is_answered_refused_and_canceled_and_shares_the_go
                     10,
                     "the REST goal canceled from ROS",
                 )
+                # each goal once: a ROS goal's records that came before the gateway's answer are not a REST goal
+                until(lambda: ros.status_of(couch_uuid) == CANCELED, 10, "the REST goal canceled in the status")
+                assert set(ros.statuses[-1]) == {missing, goal_uuid, couch_uuid}, ros.statuses[-1]
 
             # the registry, latched: a subscriber that comes after it was published gets it
             store, arrays = vision_store(), []
