@@ -44,11 +44,8 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
 
     @app.exception_handler(ServiceUnavailable)  # a service not answering, from any handler
     async def service_unavailable(_request: Request, exc: ServiceUnavailable) -> JSONResponse:
-        if isinstance(exc, ServiceTimeout):  # on the bus, but too slow: a gateway timeout
-            detail = f"{exc}; it is on the bus but busy or stuck, try again shortly (a goal: perhaps a nearer one)."
-            return JSONResponse(status_code=504, content={"detail": detail})
-        detail = f"{exc}; it may be starting or down, try again shortly."
-        return JSONResponse(status_code=503, content={"detail": detail})
+        status_code, detail = unavailable_answer(exc)
+        return JSONResponse(status_code=status_code, content={"detail": detail})
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -59,6 +56,14 @@ def create_app(settings: GatewaySettings, bus: GatewayBus) -> FastAPI:
         return {"status": "ok", "services_alive": sorted(alive_services(bus.session, timeout_s=0.5))}
 
     return app
+
+
+def unavailable_answer(exc: ServiceUnavailable) -> tuple[int, str]:
+    """(HTTP status, sentence) for a service that did not answer: 504 on the bus but too slow, 503
+    not on it (REST's answer, and the bus's goal asks', goal_asks.py)."""
+    if isinstance(exc, ServiceTimeout):
+        return 504, f"{exc}; it is on the bus but busy or stuck, try again shortly (a goal: perhaps a nearer one)."
+    return 503, f"{exc}; it may be starting or down, try again shortly."
 
 
 def validation_problem(exc: RequestValidationError) -> dict:

@@ -13,8 +13,9 @@ from pydantic import ValidationError
 
 from liftnav import keys
 from liftnav.bus import BusCounters
-from liftnav.bus_queries import ServiceTimeout, ServiceUnavailable
+from liftnav.bus_queries import ServiceUnavailable
 from liftnav.goal_record import GoalAsk, GoalAskReply
+from services.gateway.app import unavailable_answer
 from services.gateway.bus_client import GatewayBus
 from services.gateway.class_matcher import ClassMatcher
 from services.gateway.goals import start_goal
@@ -52,12 +53,9 @@ class GoalAsks:
         except HTTPException as exc:
             detail = exc.detail if isinstance(exc.detail, str) else exc.detail.get("message", str(exc.detail))
             reply = GoalAskReply(status_code=exc.status_code, message=detail)
-        except ServiceTimeout as exc:
-            reply = GoalAskReply(
-                status_code=504, message=f"{exc}; it is on the bus but busy or stuck, try again shortly"
-            )
-        except ServiceUnavailable as exc:
-            reply = GoalAskReply(status_code=503, message=f"{exc}; it may be starting or down, try again shortly")
+        except ServiceUnavailable as exc:  # as REST answers it
+            status_code, detail = unavailable_answer(exc)
+            reply = GoalAskReply(status_code=status_code, message=detail)
         except Exception as exc:  # never a silent end of the asker's wait
             log.exception("a goal ask from %s failed", ask.origin or "the bus")
             reply = GoalAskReply(
