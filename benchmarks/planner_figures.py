@@ -16,7 +16,7 @@ from liftnav.polyline import resample  # noqa: E402
 from liftnav_tools.evaluation import SurfaceDistance  # noqa: E402
 from liftnav_tools.sim.world import World  # noqa: E402
 
-PROFILE_COLOURS = {"paper": "tab:orange", "fast": "tab:blue", "astar-seed": "tab:gray"}
+PROFILE_COLOURS = {"paper": "tab:orange", "fast": "tab:blue", "fast-sums": "tab:green", "astar-seed": "tab:gray"}
 MODE_STYLES = {"position": "-", "approach": "-", "centroid": "--"}
 
 

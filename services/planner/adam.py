@@ -25,6 +25,8 @@ class TorchCost:
     def __init__(self, bases, field: SurfaceDistanceField, cost: CostParams, seed_length_m: float) -> None:
         import torch
 
+        if cost.form != "samples":
+            raise ValueError(f"the torch cost is the paper's per-sample sums, not the {cost.form!r} form")
         self.b0, _, self.b2, self.b3 = (torch.tensor(np.array(b), dtype=torch.float64) for b in bases)
         self.distance = torch.as_tensor(field.distance_m, dtype=torch.float64).permute(2, 1, 0)[None, None]  # ZYX
         self.shape = torch.tensor(field.distance_m.shape, dtype=torch.float64)

@@ -19,6 +19,16 @@ def clamped_knots(n_control: int, degree: int) -> np.ndarray:
     return np.concatenate([np.zeros(degree + 1), interior, np.ones(degree + 1)])
 
 
+def greville_abscissae(n_control: int, degree: int) -> np.ndarray:
+    """(n_control,) the means of each control point's degree interior knots: control points at
+    these fractions of a straight segment make the spline run along it at a uniform rate in u
+    (linear precision), where evenly spaced ones bunch its parameter near the clamped ends, the
+    curve still straight but its derivatives in u large there (its jerk in u a thousand times a
+    bend's: the benchmark's max jerk sat at the cut-back ends)."""
+    knots = clamped_knots(n_control, degree)
+    return np.array([knots[i + 1 : i + degree + 1].mean() for i in range(n_control)])
+
+
 @lru_cache(maxsize=64)
 def basis_matrices(n_control: int, degree: int, n_samples: int, max_derivative: int = 3) -> tuple[np.ndarray, ...]:
     """(B0, B1, ...): Bd @ Q is the d-th derivative at n_samples u evenly in [0, 1], each (n_samples, n_control)."""

@@ -1,15 +1,32 @@
-"""The paper's trajectory cost (III-B) with its analytic gradient:
+"""The trajectory cost with its analytic gradient, in one of two quadratures (CostParams.form):
 
-    J = w_coll L_coll + w_dist L_dist + w_acc L_acc + w_jerk L_jerk
-    L_coll = sum [max(0, 1 - d(p)/m) + alpha exp(-beta d(p))]     over spline samples p
-    L_dist = sum |p_{i+1} - p_i|^2 / L0                           (L0: the seed's length)
-    L_acc, L_jerk = mean squared magnitudes of the spline's 2nd and 3rd derivatives
+`samples`, the paper's (III-B), summed over the spline's N samples p_k:
+
+    J = w_coll sum_k phi(d(p_k)) + w_dist sum_k |p_{k+1} - p_k|^2 / L0
+        + w_acc mean_k |p''_k|^2 + w_jerk mean_k |p'''_k|^2,
+    phi(d) = max(0, 1 - d/m) + alpha exp(-beta d)
+
+`integral`, each term an integral over the curve (issue 37), flown uniformly in u in a time
+T = L0 / v (v: nominal_speed_mps):
+
+    J = w_coll int phi(d) ds + w_dist int |dp/dt|^2 dt / v + w_acc int |d2p/dt2|^2 dt
+        + w_jerk int |d3p/dt3|^2 dt
+
+Summed per sample, the paper's repulsion grows with the sample count while its length term
+falls with it (sum |step|^2 ~ L^2 / N), and a short path's repulsion outweighed its length (a
+0.29 m hop was optimised into a 1.41 m loop). As integrals, every term is in metres (w_coll
+per metre of arclength inside the margin, w_dist = 1: the length, w_acc and w_jerk in s^3/m and
+s^5/m), a curve's cost does not depend on the sample count, and a bend's optimal shape does not
+depend on the length of the path it lies on. Evaluated at the samples: ds = |p'| du (so the
+repulsion's gradient has a part along the curve's tangent), dt = T du, derivatives in t those
+in u over T, T^2, T^3.
 
 d(p) is the distance to the nearest surface, from the mapper's distance field (trilinear between
 cell centres, less the cell's half diagonal: a surface may lie anywhere in an obstacle cell).
 """
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numba
 import numpy as np
@@ -28,10 +45,23 @@ class CostParams:
     w_dist: float = 1.0
     w_acc: float = 0.5
     w_jerk: float = 0.5
+    form: Literal["samples", "integral"] = "samples"
+    nominal_speed_mps: float = 1.0  # integral: the uniform speed the time integrals are taken at
 
-    def as_array(self) -> np.ndarray:
-        """The parameters in the order the compiled cost takes them."""
-        return np.array([self.margin_m, self.alpha, self.beta, self.w_coll, self.w_dist, self.w_acc, self.w_jerk])
+    def coefficients(self, n_samples: int, seed_length_m: float) -> np.ndarray:
+        """[alpha, beta, c_coll, c_dist, c_acc, c_jerk, per arclength (1.0) or per sample (0.0)]:
+        the compiled cost's weights of phi(d_k) (times |p'_k| when per arclength), of
+        sum |p_{k+1} - p_k|^2, of sum |p''_k|^2 and of sum |p'''_k|^2."""
+        if self.form == "samples":
+            c = (self.w_coll, self.w_dist / seed_length_m, self.w_acc / n_samples, self.w_jerk / n_samples, 0.0)
+        elif self.form == "integral":
+            du = 1.0 / (n_samples - 1)
+            t = seed_length_m / self.nominal_speed_mps
+            c = (self.w_coll * du, self.w_dist / (seed_length_m * du), self.w_acc * du / t**3,
+                 self.w_jerk * du / t**5, 1.0)  # fmt: skip
+        else:
+            raise ValueError(f"unknown cost form {self.form!r}: samples or integral")
+        return np.array([self.alpha, self.beta, *c])
 
 
 def end_margins(
@@ -65,20 +95,20 @@ def cost_and_gradient(
 ) -> tuple[float, np.ndarray]:
     """J and dJ/dQ for control points Q (n, 3); margins_m (samples,): the hinge's margin per sample
     (params.margin_m everywhere by default; end_margins)."""
-    b0, _, b2, b3 = bases
+    b0, b1, b2, b3 = bases
     if margins_m is None:
         margins_m = np.full(b0.shape[0], params.margin_m)
     return _cost_and_gradient(
         np.ascontiguousarray(control_points, np.float64),
         b0,
+        b1,
         b2,
         b3,
-        basis_band(b0, b2, b3),
+        basis_band(b0, b1, b2, b3),
         field.distance_m,
         field.origin_world_m,
         field.cell_size_m,
-        params.as_array(),
-        seed_length_m,
+        params.coefficients(b0.shape[0], seed_length_m),
         np.ascontiguousarray(margins_m, np.float64),
     )
 
@@ -95,46 +125,56 @@ def basis_band(*bases: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _cost_and_gradient(q, b0, b2, b3, band, field, origin, cell_size_m, weights, seed_length_m, margins_m):
-    """The cost and its gradient, the basis products taken over each sample's band only (the
-    hinge's margin per sample from margins_m; weights[0], the profile's margin, is not used)."""
-    _, alpha, beta, w_coll, w_dist, w_acc, w_jerk = weights
+def _cost_and_gradient(q, b0, b1, b2, b3, band, field, origin, cell_size_m, coefficients, margins_m):
+    """The cost and its gradient (CostParams.coefficients), the basis products taken over each
+    sample's band only, the hinge's margin per sample from margins_m."""
+    alpha, beta, c_coll, c_dist, c_acc, c_jerk, per_arclength = coefficients
     n = b0.shape[0]
     points = np.zeros((n, 3))
+    velocity = np.zeros((n, 3))
     acceleration = np.zeros((n, 3))
     jerk = np.zeros((n, 3))
     for k in range(n):
         for j in range(band[k, 0], band[k, 1]):
             for a in range(3):
                 points[k, a] += b0[k, j] * q[j, a]
+                velocity[k, a] += b1[k, j] * q[j, a]
                 acceleration[k, a] += b2[k, j] * q[j, a]
                 jerk[k, a] += b3[k, j] * q[j, a]
     distance, distance_gradient = trilinear(field, points, origin, cell_size_m)
     d_points = np.zeros_like(points)
+    d_velocity = np.zeros_like(points)
     cost = 0.0
     for k in range(n):
         margin_m = margins_m[k]
-        decay = alpha * np.exp(-beta * distance[k])
-        slope = -beta * decay
-        cost += w_coll * decay
+        phi = alpha * np.exp(-beta * distance[k])
+        slope = -beta * phi
         if distance[k] < margin_m:
-            cost += w_coll * (1.0 - distance[k] / margin_m)
+            phi += 1.0 - distance[k] / margin_m
             slope -= 1.0 / margin_m
+        speed = 1.0
+        if per_arclength > 0.0:
+            speed = np.sqrt(velocity[k, 0] ** 2 + velocity[k, 1] ** 2 + velocity[k, 2] ** 2)
+            if speed > 1e-12:
+                for a in range(3):
+                    d_velocity[k, a] = c_coll * phi * velocity[k, a] / speed
+        cost += c_coll * phi * speed
         for a in range(3):
-            d_points[k, a] = w_coll * slope * distance_gradient[k, a]
+            d_points[k, a] = c_coll * slope * speed * distance_gradient[k, a]
     for k in range(n - 1):
         for a in range(3):
             step = points[k + 1, a] - points[k, a]
-            cost += w_dist * step * step / seed_length_m
-            d_step = 2.0 * w_dist * step / seed_length_m
+            cost += c_dist * step * step
+            d_step = 2.0 * c_dist * step
             d_points[k + 1, a] += d_step
             d_points[k, a] -= d_step
     gradient = np.zeros_like(q)
     for k in range(n):
         for a in range(3):
-            cost += (w_acc * acceleration[k, a] ** 2 + w_jerk * jerk[k, a] ** 2) / n
-            d_acc = 2.0 * w_acc / n * acceleration[k, a]
-            d_jerk = 2.0 * w_jerk / n * jerk[k, a]
+            cost += c_acc * acceleration[k, a] ** 2 + c_jerk * jerk[k, a] ** 2
+            d_acc = 2.0 * c_acc * acceleration[k, a]
+            d_jerk = 2.0 * c_jerk * jerk[k, a]
             for j in range(band[k, 0], band[k, 1]):
-                gradient[j, a] += b0[k, j] * d_points[k, a] + b2[k, j] * d_acc + b3[k, j] * d_jerk
+                gradient[j, a] += b0[k, j] * d_points[k, a] + b1[k, j] * d_velocity[k, a] + b2[k, j] * d_acc
+                gradient[j, a] += b3[k, j] * d_jerk
     return cost, gradient

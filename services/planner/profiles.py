@@ -6,7 +6,7 @@ modules of their own (L-BFGS on the compiled cost, lbfgs.py; Adam on torch autog
 from dataclasses import dataclass
 from typing import Protocol
 
-from services.planner.spline_optimizer import FAST, PAPER
+from services.planner.spline_optimizer import FAST, FAST_SUMS, PAPER
 from services.planner.trajectory import SEED_ONLY, PathJob, PlannedPath, seed_path
 
 
@@ -36,7 +36,7 @@ class SeedOnlyProfile:
         return seed_path(job, self.name)
 
 
-PROFILES: dict[str, PlannerProfile] = {p.name: p for p in (FAST, PAPER, SeedOnlyProfile())}
+PROFILES: dict[str, PlannerProfile] = {p.name: p for p in (FAST, FAST_SUMS, PAPER, SeedOnlyProfile())}
 
 
 def profile_named(name: str) -> PlannerProfile:

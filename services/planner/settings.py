@@ -34,10 +34,11 @@ class PlannerSettings(BaseSettings):
 
     zenoh: ZenohSettings = ZenohSettings()
     robot: RobotFleet = Field(default_factory=RobotFleet, description="the robots' bodies and limits (ROBOT_*)")
-    profile: Literal["fast", "paper", "astar-seed"] = Field(
+    profile: Literal["fast", "fast-sums", "paper", "astar-seed"] = Field(
         "fast",
-        description="fast: the B-spline optimiser made fast (default); paper: the paper's Adam/autograd "
-        "configuration; astar-seed: the A* path only",
+        description="fast: the B-spline optimiser made fast (default); fast-sums: fast before its cost became "
+        "integrals over the curve (issue 37); paper: the paper's Adam/autograd configuration; astar-seed: the A* "
+        "path only",
     )
     max_planning_s: Annotated[float, Field(gt=0, le=60)] = Field(
         2.0, description="time budget per query; a request's own timeout_s can only shorten it"

@@ -39,7 +39,7 @@ import numpy as np
 from liftnav.distance_field import SurfaceDistanceField, keeps_radius
 from liftnav.polyline import arclength_m, path_length_m, point_at
 from services.planner.adam import adam_control_points
-from services.planner.bspline import basis_matrices
+from services.planner.bspline import basis_matrices, greville_abscissae
 from services.planner.costs import CostParams, basis_band, end_margins
 from services.planner.lbfgs import CONVERGED, LbfgsState, run_chunk
 from services.planner.timing import time_spline
@@ -70,6 +70,7 @@ class SplineProfile:
     start_escape: bool = False  # a start in the inflation layer leaves it keeping r (escape.py), not projected
     end_ramp_m: float = 0.0  # the margin eases to the start's and goal's own clearance within this (costs.end_margins)
     max_detour: float | None = None  # verified: a spline longer than this x its seed (+ DETOUR_SLACK_M) is not used
+    seed_at_greville: bool = False  # control points at the knots' Greville abscissae along the seed, not evenly
 
     def path(self, job: PathJob) -> PlannedPath:
         """The optimised spline trajectory (the planner profile protocol, profiles.py); the A*
@@ -97,25 +98,32 @@ FAST = SplineProfile(
     "fast",
     method="lbfgs",
     iterations=150,
-    control_spacing_m=0.15,
-    max_control_points=400,  # 60 m at 0.15 m: at 160 (24 m) a floor's long seeds were sparser and fell back
+    control_spacing_m=0.2,
+    max_control_points=400,  # 80 m at 0.2 m: a floor's long seeds keep their density
+    cost=CostParams(form="integral", w_coll=100.0, w_dist=1.0, w_acc=0.0, w_jerk=0.3),
+    seed_at_greville=True,
     astar_heuristic_weight=1.2,
     corridor_factor=4,
     prune_seed=True,
     verify_clearance=True,
     start_escape=True,
     end_ramp_m=0.15,  # the cut-back, 1.5 r
-    max_detour=1.3,
+    max_detour=1.3,  # a guard: it fires on none of bench planner's queries since the integral cost
 )
+# `fast` as it was before issue 37, kept to be measured beside it (bench planner --profiles
+# paper,fast-sums,fast): the paper's per-sample sums, control points evenly every 0.15 m.
+FAST_SUMS = replace(FAST, name="fast-sums", control_spacing_m=0.15, cost=CostParams(), seed_at_greville=False)
 
 
 def seed_control_points(path_world_m: np.ndarray, profile: SplineProfile) -> np.ndarray:
-    """Control points evenly spaced along the seed path, its ends included."""
+    """Control points along the seed path, its ends included: evenly spaced, or at the Greville
+    abscissae of the clamped knots (greville_abscissae) with profile.seed_at_greville."""
     length = arclength_m(path_world_m)[-1]
     n = int(
         np.clip(np.ceil(length / profile.control_spacing_m) + 1, profile.min_control_points, profile.max_control_points)
     )
-    return point_at(path_world_m, np.linspace(0.0, length, n))
+    u = greville_abscissae(n, profile.degree) if profile.seed_at_greville else np.linspace(0.0, 1.0, n)
+    return point_at(path_world_m, u * length)
 
 
 def _lbfgs(
@@ -126,8 +134,8 @@ def _lbfgs(
     seed_length_m: float,
     deadline_s: float | None,
 ) -> np.ndarray:
-    b0, _, b2, b3 = bases
-    band = basis_band(b0, b2, b3)
+    b0, b1, b2, b3 = bases
+    band = basis_band(b0, b1, b2, b3)
     margin_m = profile.cost.margin_m
     ends_m = field.sample(control[[0, -1]])[0]  # what the start and goal have, within [r, margin]
     start_margin_m, goal_margin_m = np.clip(ends_m, min(profile.cost.min_end_margin_m, margin_m), margin_m)
@@ -137,8 +145,8 @@ def _lbfgs(
     )  # fmt: skip
     state = LbfgsState(control[1:-1].ravel(), profile.lbfgs_memory)
     objective_args = (
-        control[0], control[-1], b0, b2, b3, band, field.distance_m, field.origin_world_m, field.cell_size_m,
-        profile.cost.as_array(), seed_length_m, margins_m,
+        control[0], control[-1], b0, b1, b2, b3, band, field.distance_m, field.origin_world_m, field.cell_size_m,
+        profile.cost.coefficients(len(b0), seed_length_m), margins_m,
     )  # fmt: skip
     done = 0
     while done < profile.iterations:
