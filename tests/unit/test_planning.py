@@ -233,7 +233,8 @@ def test_every_profile_the_settings_accept_is_registered():
     from services.planner.settings import PlannerSettings
 
     assert set(get_args(PlannerSettings.model_fields["profile"].annotation)) == set(PROFILES)
-    with pytest.raises(ValueError, match="unknown planner profile 'nope'; profiles: fast, fast-sums, paper, astar-seed"):
+    known = "fast, fast-sums, paper, astar-seed"
+    with pytest.raises(ValueError, match=f"unknown planner profile 'nope'; profiles: {known}"):
         plan_path(room_grid(), [0.5, 1.25, 0.75], [2.5, 1.25, 0.75], params=PlannerParams(profile="nope"))
 
 
