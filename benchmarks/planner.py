@@ -32,6 +32,7 @@ from liftnav_tools.sim.worlds import WORLDS, build_world
 from services.planner.adam import configure_torch
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.planning import PlanFailure, PlannedPath, PlannerParams, plan_path, warm_up
+from services.planner.spline_optimizer import FAST
 
 
 def _plan_once(grid, query: Query, params: PlannerParams, budget_s: float) -> tuple[float, PlannedPath | None, str]:
@@ -58,7 +59,7 @@ def prepare_world(name: str, *, lift: bool, frames: int | None):
     started = time.perf_counter()
     distance_m = np.round(mapped.distance_m * 1000.0) / 1000.0  # as MapSlices carries it (uint16 mm)
     grid = InflatedGrid(mapped.states, distance_m, mapped.origin_m, mapped.cell_size_m, GridParams())
-    grid.prepare()  # as the planner service does while idle
+    grid.prepare(FAST.corridor_factor)  # as the planner service does while idle (the fast profile's coarse grid)
     prepare_ms = (time.perf_counter() - started) * 1000
     surface = SurfaceDistance.from_ply(dataset_dir / "mesh.ply")
     return world, perception, grid, surface, prepare_ms

@@ -21,6 +21,7 @@ SQRT2, SQRT3 = float(np.sqrt(2.0)), float(np.sqrt(3.0))
 _CLOCK_EVERY_EXPANSIONS = 4096  # about 1 ms of search between two looks at the clock
 _TIMED_OUT = -2
 _NO_CORRIDOR = np.ones((1, 1, 1), np.bool_)
+_NO_LANDMARKS = np.zeros((0, 1), np.float32)
 
 
 class SearchTimeout(Exception):
@@ -59,11 +60,25 @@ def _now_s():
     return now
 
 
+@numba.njit(cache=True, inline="always")
+def _heuristic(index, x, y, z, gx, gy, gz, landmarks, to_goal):
+    """The octile distance, or a landmark's bound |d_L(cell) - d_L(goal)| where larger (landmarks.py)."""
+    h = _octile(x, y, z, gx, gy, gz)
+    for k in range(to_goal.size):
+        here = landmarks[k, index]
+        if np.isfinite(here) and np.isfinite(to_goal[k]):
+            h = max(h, abs(here - to_goal[k]))
+    return h
+
+
 @numba.njit(cache=True)
-def _search(blocked, start, goal, weight, g_cost, parent, stamp, generation, corridor, corridor_factor, deadline_s):
+def _search(
+    blocked, start, goal, weight, g_cost, parent, stamp, generation, corridor, corridor_factor, deadline_s, landmarks
+):
     """(path cells (K, 3) or empty, expansions); expansions == _TIMED_OUT when the clock passed
     deadline_s (time.monotonic seconds; inf for none). With corridor_factor > 0 only cells whose
-    coarse cell (index // corridor_factor) is True in `corridor` are entered.
+    coarse cell (index // corridor_factor) is True in `corridor` are entered; with landmarks
+    (K, cells) the heuristic takes their bounds too.
 
     g_cost, parent and stamp are per-cell work arrays kept between calls: a cell's entries are
     valid in this search only where stamp == generation (open), or -generation (closed)."""
@@ -87,10 +102,14 @@ def _search(blocked, start, goal, weight, g_cost, parent, stamp, generation, cor
     gx, gy, gz = goal[0], goal[1], goal[2]
     start_index = (start[0] * ny + start[1]) * nz + start[2]
     goal_index = (gx * ny + gy) * nz + gz
+    to_goal = np.empty(landmarks.shape[0], np.float32)
+    for k in range(landmarks.shape[0]):
+        to_goal[k] = landmarks[k, goal_index]
     g_cost[start_index] = 0.0
     parent[start_index] = -1
     stamp[start_index] = generation
-    heap_f[0], heap_g[0], heap_i[0] = weight * _octile(start[0], start[1], start[2], gx, gy, gz), 0.0, start_index
+    h_start = _heuristic(start_index, start[0], start[1], start[2], gx, gy, gz, landmarks, to_goal)
+    heap_f[0], heap_g[0], heap_i[0] = weight * h_start, 0.0, start_index
     size = 1
     expansions = 0
     found = False
@@ -146,7 +165,7 @@ def _search(blocked, start, goal, weight, g_cost, parent, stamp, generation, cor
                 heap_i = np.concatenate((heap_i, np.empty(capacity - size, np.int64)))
             hole = size
             heap_f[hole], heap_g[hole], heap_i[hole] = (
-                g_new + weight * _octile(cx, cy, cz, gx, gy, gz),
+                g_new + weight * _heuristic(neighbour, cx, cy, cz, gx, gy, gz, landmarks, to_goal),
                 g_new,
                 neighbour,
             )
@@ -233,13 +252,16 @@ def astar(
     heuristic_weight: float = 1.0,
     corridor: np.ndarray | None = None,
     corridor_factor: int = 0,
+    landmarks: np.ndarray | None = None,
 ) -> np.ndarray | None:
     """The cells (K, 3) of a shortest 26-connected path from start to goal avoiding blocked cells,
     or None when there is none. Raises SearchTimeout when time.monotonic() passes deadline_s.
 
     heuristic_weight > 1 is weighted A* (Pohl 1970): the path costs at most that factor more than
     the shortest, for far fewer expansions in open 3D space. With a corridor (a bool grid
-    corridor_factor times coarser than blocked), the path keeps to the cells inside it."""
+    corridor_factor times coarser than blocked), the path keeps to the cells inside it. landmarks
+    (K, blocked.size) float32, path lengths in cells from K landmarks on this grid (landmarks.py),
+    tighten the heuristic: the same path for far fewer expansions where walls make paths long."""
     blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
     if blocked.ndim != 3:
         raise ValueError(f"blocked must be a 3D grid, got shape {blocked.shape}")
@@ -252,6 +274,10 @@ def astar(
         corridor, corridor_factor = _NO_CORRIDOR, 0
     elif corridor_factor < 1 or any(-(-n // corridor_factor) > m for n, m in zip(blocked.shape, corridor.shape)):
         raise ValueError(f"a corridor {corridor.shape} does not cover the grid {blocked.shape} at {corridor_factor}x")
+    if landmarks is None:
+        landmarks = _NO_LANDMARKS
+    elif landmarks.ndim != 2 or landmarks.shape[1] != blocked.size or landmarks.dtype != np.float32:
+        raise ValueError(f"landmarks must be (K, {blocked.size}) float32, got {landmarks.shape} {landmarks.dtype}")
     if blocked[tuple(start)] or blocked[tuple(goal)]:
         return None
     workspace = _workspace(blocked.size)
@@ -265,6 +291,7 @@ def astar(
             np.ascontiguousarray(corridor, dtype=np.bool_),
             int(corridor_factor),
             np.inf if deadline_s is None else float(deadline_s),
+            landmarks,
         )
     if expansions == _TIMED_OUT:
         raise SearchTimeout("A* ran out of time before reaching the goal")

@@ -18,6 +18,7 @@ from liftnav.distance_field import SurfaceDistanceField, distance_to_obstacles_m
 from liftnav.messages import MapSlices
 from liftnav.robot_description import RobotDescription
 from services.planner import astar
+from services.planner.landmarks import landmark_distances
 
 _ROBOT = RobotDescription()
 
@@ -51,6 +52,7 @@ class InflatedGrid:
         self.blocked = distance_m - half_diagonal_m < params.inflation_m
         self.surface_distance = SurfaceDistanceField(distance_m, self.origin_world_m, cell_size_m)
         self._coarse: dict[int, np.ndarray] = {}
+        self._landmarks: dict[int, np.ndarray] = {}
         # The grid's border is treated as blocked: nothing is known beyond it.
         for axis in range(3):
             index = [slice(None)] * 3
@@ -97,11 +99,19 @@ class InflatedGrid:
         nearest = free[np.argmin(((free - np.asarray(cell)) ** 2).sum(axis=1))]
         return tuple(int(c) for c in nearest)
 
-    def prepare(self) -> None:
+    def prepare(self, coarse_factor: int = 0) -> None:
         """What queries would otherwise pay for on their first use of this grid: its connected
-        regions and the search's work arrays (astar.reserve)."""
+        regions, the search's work arrays (astar.reserve), its coarse grids (coarse_passable; a
+        30 x 20 m floor's 4x grid took 124 ms: its first query's) and their landmark distances
+        (landmarks.py), which no query computes: until they are here, searches go without."""
         _ = self.components
         astar.reserve(self.blocked.size)
+        if coarse_factor and coarse_factor not in self._landmarks:
+            self._landmarks[coarse_factor] = landmark_distances(~self.coarse_passable(coarse_factor))
+
+    def coarse_landmarks(self, factor: int) -> np.ndarray | None:
+        """The landmark distances on the grid `factor` times coarser, or None when prepare() has not made them."""
+        return self._landmarks.get(factor)
 
     @cached_property
     def components(self) -> np.ndarray:
@@ -132,18 +142,25 @@ def _coarse_all(mask: np.ndarray, factor: int) -> np.ndarray:
     return padded.reshape(shape[0], factor, shape[1], factor, shape[2], factor).all(axis=(1, 3, 5))
 
 
+SEGMENT_STRIDE = 16  # samples a first pass skips: a blocked stretch (3 r wide at least) is longer than that
+
+
 @numba.njit(cache=True)
 def _segment_is_free(blocked, origin, cell_size_m, a, b):
+    """Whether every sample of a->b every quarter cell lies in a free cell: every SEGMENT_STRIDE-th
+    first, the rest after (the same answer; a long segment's blocked stretch is found in a sixteenth
+    of the look-ups: pruning a floor's 35 m seed took up to 25 ms)."""
     length = np.sqrt(((b - a) ** 2).sum())
     n = max(2, int(np.ceil(length / (cell_size_m / 4))) + 1)
-    for k in range(n):
-        t = k / (n - 1)
-        cell = np.floor((a + t * (b - a) - origin) / cell_size_m)
-        x, y, z = int(cell[0]), int(cell[1]), int(cell[2])
-        if x < 0 or y < 0 or z < 0 or x >= blocked.shape[0] or y >= blocked.shape[1] or z >= blocked.shape[2]:
-            return False
-        if blocked[x, y, z]:
-            return False
+    for first in range(SEGMENT_STRIDE):
+        for k in range(first, n, SEGMENT_STRIDE):
+            t = k / (n - 1)
+            cell = np.floor((a + t * (b - a) - origin) / cell_size_m)
+            x, y, z = int(cell[0]), int(cell[1]), int(cell[2])
+            if x < 0 or y < 0 or z < 0 or x >= blocked.shape[0] or y >= blocked.shape[1] or z >= blocked.shape[2]:
+                return False
+            if blocked[x, y, z]:
+                return False
     return True
 
 

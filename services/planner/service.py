@@ -174,7 +174,7 @@ class PlannerService:
         for robot_id in self.maps.robots():
             mapped = self._mapped(robot_id)
             if mapped is not None:
-                mapped[1].prepare()
+                mapped[1].prepare(profile_named(self.params.profile).corridor_factor)
 
     def _mapped(self, robot_id: str, start_world_m=None) -> tuple[int, InflatedGrid] | None:
         """(map version, its inflated grid) of the robot's current map with the people seen about
