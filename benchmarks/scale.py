@@ -68,7 +68,6 @@ def _planner_row(world: str, args) -> tuple[dict, dict]:
     }, info
 
 
-
 def add_arguments(parser) -> None:
     """`liftnav bench scale`'s arguments."""
     parser.add_argument("--worlds", default="procedural-floor:1:20x15,procedural-floor:2:30x20", help="comma-separated")
@@ -79,6 +78,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--fleet-s", type=float, default=60.0, help="seconds the fleet streams")
     parser.add_argument("--replica-robots", type=int, default=4, help="robots sharing the planners (0: no replicas)")
     parser.add_argument("--replica-queries", type=int, default=10, help="plan queries per robot, per planner count")
+    parser.add_argument(
+        "--planner-only",
+        action="store_true",
+        help="the planner's pairs only: no mapper pass (the grid is still mapped from the frames), fleet or replicas",
+    )
     add_outputs(parser, "scale", "the planner's pictures", "also print the figures as one JSON object, last line")
 
 
@@ -86,13 +90,17 @@ def run(args) -> dict:
     worlds = [w.strip() for w in args.worlds.split(",") if w.strip()]
     rows, last_info = {}, None
     for world in worlds:
-        print(f"scale: {world}: the mapper's pass", flush=True)
-        row = _mapper_row(world)
+        row = {}
+        if not args.planner_only:
+            print(f"scale: {world}: the mapper's pass", flush=True)
+            row = _mapper_row(world)
         print(f"scale: {world}: the planner's pairs", flush=True)
         planner_row, last_info = _planner_row(world, args)
         rows[world] = row | planner_row
     result = {"worlds": rows}
-    if args.fleet_robots:
+    if args.planner_only:
+        last_info = None
+    elif args.fleet_robots:
         print(f"scale: a fleet of {args.fleet_robots} robots at {args.fleet_rate_hz} Hz", flush=True)
         result["fleet"] = run_fleet(
             robots=args.fleet_robots, rate_hz=args.fleet_rate_hz, stream_s=args.fleet_s, log_dir=Path(args.log_dir)
@@ -115,6 +123,17 @@ def run(args) -> dict:
 
 
 def _print(result: dict, args) -> None:
+    if args.planner_only:
+        print("scale benchmark, this machine: the planner's pairs only (plans by the fast profile)")
+        print("| world | pairs | mean path | plan p50 / p95 / max | timeouts, failures, fallbacks | GT success |")
+        print("|---|---|---|---|---|---|")
+        for world, r in result["worlds"].items():
+            plan = " / ".join(f"{v:.0f}" for v in r["plan_ms_p50_p95_max"])
+            print(
+                f"| {world} | {r['pairs']} | {r['mean_path_m']} m | {plan} ms | "
+                f"{r['timeouts']}, {r['failures']}, {r['fallbacks']} | {r['success_gt_pct']} % |"
+            )
+        return
     print("scale benchmark, this machine (640 x 480, 2 cm voxels; plans by the fast profile)")
     print(
         "| world | frames | RGB-D fps | frames > 100 ms (max) | grid update p50 / p95 | fused depth | "

@@ -50,18 +50,27 @@ class CostParams:
 
     def coefficients(self, n_samples: int, seed_length_m: float) -> np.ndarray:
         """[alpha, beta, c_coll, c_dist, c_acc, c_jerk, per arclength (1.0) or per sample (0.0)]:
-        the compiled cost's weights of phi(d_k) (times |p'_k| when per arclength), of
-        sum |p_{k+1} - p_k|^2, of sum |p''_k|^2 and of sum |p'''_k|^2."""
+        the compiled cost's weights of phi(d_k) (times |dp/du| at p_k when per arclength), of
+        sum |p_(k+1) - p_k|^2, of sum |d2p/du2|^2 and of sum |d3p/du3|^2 over the samples, the
+        per-sample terms each also weighted by quadrature_weights."""
         if self.form == "samples":
             c = (self.w_coll, self.w_dist / seed_length_m, self.w_acc / n_samples, self.w_jerk / n_samples, 0.0)
         elif self.form == "integral":
             du = 1.0 / (n_samples - 1)
             t = seed_length_m / self.nominal_speed_mps
-            c = (self.w_coll * du, self.w_dist / (seed_length_m * du), self.w_acc * du / t**3,
-                 self.w_jerk * du / t**5, 1.0)  # fmt: skip
+            c = (self.w_coll, self.w_dist / (seed_length_m * du), self.w_acc / t**3, self.w_jerk / t**5, 1.0)
         else:
             raise ValueError(f"unknown cost form {self.form!r}: samples or integral")
         return np.array([self.alpha, self.beta, *c])
+
+    def quadrature_weights(self, n_samples: int) -> np.ndarray:
+        """(n_samples,) each sample's weight in the per-sample terms: 1 (the paper's sums), or the
+        trapezoid rule's du over u in [0, 1] (the integrals; the ends count half)."""
+        if self.form == "samples":
+            return np.ones(n_samples)
+        weights = np.full(n_samples, 1.0 / (n_samples - 1))
+        weights[[0, -1]] /= 2
+        return weights
 
 
 def end_margins(
@@ -109,6 +118,7 @@ def cost_and_gradient(
         field.origin_world_m,
         field.cell_size_m,
         params.coefficients(b0.shape[0], seed_length_m),
+        params.quadrature_weights(b0.shape[0]),
         np.ascontiguousarray(margins_m, np.float64),
     )
 
@@ -125,9 +135,9 @@ def basis_band(*bases: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _cost_and_gradient(q, b0, b1, b2, b3, band, field, origin, cell_size_m, coefficients, margins_m):
-    """The cost and its gradient (CostParams.coefficients), the basis products taken over each
-    sample's band only, the hinge's margin per sample from margins_m."""
+def _cost_and_gradient(q, b0, b1, b2, b3, band, field, origin, cell_size_m, coefficients, quadrature, margins_m):
+    """The cost and its gradient (CostParams.coefficients and quadrature_weights), the basis
+    products taken over each sample's band only, the hinge's margin per sample from margins_m."""
     alpha, beta, c_coll, c_dist, c_acc, c_jerk, per_arclength = coefficients
     n = b0.shape[0]
     points = np.zeros((n, 3))
@@ -152,12 +162,13 @@ def _cost_and_gradient(q, b0, b1, b2, b3, band, field, origin, cell_size_m, coef
         if distance[k] < margin_m:
             phi += 1.0 - distance[k] / margin_m
             slope -= 1.0 / margin_m
-        speed = 1.0
+        speed = quadrature[k]
         if per_arclength > 0.0:
-            speed = np.sqrt(velocity[k, 0] ** 2 + velocity[k, 1] ** 2 + velocity[k, 2] ** 2)
-            if speed > 1e-12:
+            norm = np.sqrt(velocity[k, 0] ** 2 + velocity[k, 1] ** 2 + velocity[k, 2] ** 2)
+            if norm > 1e-12:
                 for a in range(3):
-                    d_velocity[k, a] = c_coll * phi * velocity[k, a] / speed
+                    d_velocity[k, a] = c_coll * phi * quadrature[k] * velocity[k, a] / norm
+            speed *= norm
         cost += c_coll * phi * speed
         for a in range(3):
             d_points[k, a] = c_coll * slope * speed * distance_gradient[k, a]
@@ -171,9 +182,9 @@ def _cost_and_gradient(q, b0, b1, b2, b3, band, field, origin, cell_size_m, coef
     gradient = np.zeros_like(q)
     for k in range(n):
         for a in range(3):
-            cost += c_acc * acceleration[k, a] ** 2 + c_jerk * jerk[k, a] ** 2
-            d_acc = 2.0 * c_acc * acceleration[k, a]
-            d_jerk = 2.0 * c_jerk * jerk[k, a]
+            cost += quadrature[k] * (c_acc * acceleration[k, a] ** 2 + c_jerk * jerk[k, a] ** 2)
+            d_acc = 2.0 * c_acc * quadrature[k] * acceleration[k, a]
+            d_jerk = 2.0 * c_jerk * quadrature[k] * jerk[k, a]
             for j in range(band[k, 0], band[k, 1]):
                 gradient[j, a] += b0[k, j] * d_points[k, a] + b1[k, j] * d_velocity[k, a] + b2[k, j] * d_acc
                 gradient[j, a] += b3[k, j] * d_jerk

@@ -36,14 +36,16 @@ class LbfgsState:
 @numba.njit(cache=True)
 def trajectory_objective(x, args):
     """(cost, gradient) at the free control points x (flattened); args = (start, goal, b0, b1,
-    b2, b3, band, field, origin, cell_size_m, coefficients, margins_m), as costs.py takes them."""
-    start, goal, b0, b1, b2, b3, band, field, origin, cell_size_m, coefficients, margins_m = args
+    b2, b3, band, field, origin, cell_size_m, coefficients, quadrature, margins_m), as costs.py takes them."""
+    start, goal, b0, b1, b2, b3, band, field, origin, cell_size_m, coefficients, quadrature, margins_m = args
     n_free = x.size // 3
     q = np.empty((n_free + 2, 3))
     q[0] = start
     q[1:-1] = x.reshape(n_free, 3)
     q[-1] = goal
-    f, gradient = _cost_and_gradient(q, b0, b1, b2, b3, band, field, origin, cell_size_m, coefficients, margins_m)
+    f, gradient = _cost_and_gradient(
+        q, b0, b1, b2, b3, band, field, origin, cell_size_m, coefficients, quadrature, margins_m
+    )
     return f, gradient[1:-1].copy().reshape(-1)
 
 

@@ -146,7 +146,7 @@ def _lbfgs(
     state = LbfgsState(control[1:-1].ravel(), profile.lbfgs_memory)
     objective_args = (
         control[0], control[-1], b0, b1, b2, b3, band, field.distance_m, field.origin_world_m, field.cell_size_m,
-        profile.cost.coefficients(len(b0), seed_length_m), margins_m,
+        profile.cost.coefficients(len(b0), seed_length_m), profile.cost.quadrature_weights(len(b0)), margins_m,
     )  # fmt: skip
     done = 0
     while done < profile.iterations:

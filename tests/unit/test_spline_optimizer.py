@@ -1,6 +1,8 @@
 """The B-spline optimiser (paper III-B) on analytic ground truth: basis properties, the analytic
 gradient against finite differences, and clearance around a pillar for both profiles."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,7 @@ from services.planner.astar import astar
 from services.planner.bspline import basis_matrices
 from services.planner.costs import CostParams, cost_and_gradient
 from services.planner.grid import GridParams, InflatedGrid
-from services.planner.spline_optimizer import FAST, PAPER, optimise_spline
+from services.planner.spline_optimizer import FAST, PAPER, optimise_spline, seed_control_points
 from tests.conftest import box_room_states
 from tests.unit.test_planning import distance_to_occupied_m
 
@@ -30,22 +32,53 @@ def test_basis_is_a_partition_of_unity_that_interpolates_the_ends():
         basis_matrices(8, 8, 10)
 
 
-def test_analytic_gradient_matches_finite_differences():
+def _room_field() -> SurfaceDistanceField:
     states = box_room_states()
-    field = SurfaceDistanceField(distance_to_obstacles_m(states == MapSlices.OCCUPIED, CELL, 1.0), np.zeros(3), CELL)
+    return SurfaceDistanceField(distance_to_obstacles_m(states == MapSlices.OCCUPIED, CELL, 1.0), np.zeros(3), CELL)
+
+
+@pytest.mark.parametrize("params", [CostParams(), FAST.cost], ids=lambda p: p.form)
+def test_analytic_gradient_matches_finite_differences(params):
+    field = _room_field()
     rng = np.random.default_rng(0)
     control = np.linspace([0.4, 1.0, 0.7], [2.6, 1.5, 0.8], 12) + rng.normal(scale=0.05, size=(12, 3))
     bases = basis_matrices(12, 8, 100)
-    _, gradient = cost_and_gradient(control, bases, field, CostParams(), 2.5)
+    _, gradient = cost_and_gradient(control, bases, field, params, 2.5)
     numeric = np.zeros_like(control)
     for index in np.ndindex(*control.shape):
         step = np.zeros_like(control)
         step[index] = 1e-6
         numeric[index] = (
-            cost_and_gradient(control + step, bases, field, CostParams(), 2.5)[0]
-            - cost_and_gradient(control - step, bases, field, CostParams(), 2.5)[0]
+            cost_and_gradient(control + step, bases, field, params, 2.5)[0]
+            - cost_and_gradient(control - step, bases, field, params, 2.5)[0]
         ) / 2e-6
-    np.testing.assert_allclose(gradient, numeric, rtol=1e-3, atol=1e-3)
+    np.testing.assert_allclose(gradient, numeric, rtol=1e-3, atol=1e-3 * max(1.0, np.abs(numeric).max()))
+
+
+def test_the_integral_cost_of_a_curve_does_not_depend_on_its_sample_count_where_the_sums_do():
+    field = _room_field()
+    control = np.linspace([0.4, 1.0, 0.7], [2.6, 1.5, 0.8], 12)
+    control[4:8, 1] -= 0.6  # a bend towards the pillar and the wall: every term non-zero
+    costs = {
+        form: [cost_and_gradient(control, basis_matrices(12, 8, n), field, params, 2.5)[0] for n in (100, 400)]
+        for form, params in (("samples", CostParams()), ("integral", FAST.cost))
+    }
+    assert costs["integral"][1] == pytest.approx(costs["integral"][0], rel=0.02)
+    assert costs["samples"][1] > 1.05 * costs["samples"][0]  # the repulsion summed per sample grows
+
+
+def test_control_points_at_the_greville_abscissae_run_a_straight_seed_at_a_uniform_rate():
+    seed = np.array([[0.0, 0.0, 0.5], [3.0, 0.0, 0.5]])
+    for greville, jerk_bound in ((True, 1e-6), (False, None)):
+        profile = replace(FAST, seed_at_greville=greville)
+        control = seed_control_points(seed, profile)
+        _, b1, _, b3 = basis_matrices(len(control), profile.degree, 200)
+        speed_u, jerk_u = np.linalg.norm(b1 @ control, axis=1), np.linalg.norm(b3 @ control, axis=1)
+        if jerk_bound is not None:
+            np.testing.assert_allclose(speed_u, 3.0, rtol=1e-9)  # du covers the same length everywhere
+            assert jerk_u.max() < jerk_bound
+        else:  # evenly spaced: the clamped ends bunch the parameter, the curve straight but far from uniform
+            assert speed_u.min() < 0.7 * 3.0 and jerk_u.max() > 1000.0
 
 
 @pytest.mark.parametrize("profile", [FAST, PAPER], ids=lambda p: p.name)

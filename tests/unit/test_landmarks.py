@@ -1,0 +1,54 @@
+"""Landmark (ALT) distances for A* and the corridor search's repair of a coarse path through a
+coarse cell whose free parts do not join, on grids drawn by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+from services.planner.astar import astar
+from services.planner.geodesic import geodesic_distance_m
+from services.planner.landmarks import landmark_distances
+from services.planner.planning import _unjoined
+
+
+def _comb(teeth: int = 6) -> np.ndarray:
+    """A 2D comb of walls, one cell thick in z: paths between its slots are long, the straight
+    line short, so the octile heuristic is loose and the landmarks' bound tight."""
+    blocked = np.zeros((4 * teeth + 1, 30, 1), bool)
+    blocked[[0, -1], :, :] = blocked[:, [0, -1], :] = True
+    for tooth in range(1, teeth + 1):
+        x = 4 * tooth - 2
+        blocked[x, (1 if tooth % 2 else 4) : (26 if tooth % 2 else 29), :] = True
+    return blocked
+
+
+def _length(cells) -> float:
+    return sum(math.dist(a, b) for a, b in zip(cells[:-1], cells[1:]))
+
+
+def test_landmark_bounds_never_exceed_the_path_and_keep_astar_shortest():
+    blocked = _comb()
+    landmarks = landmark_distances(blocked, 4)
+    assert landmarks.shape == (4, blocked.size) and landmarks.dtype == np.float32
+    start, goal = (1, 2, 0), (blocked.shape[0] - 2, 27, 0)
+    true_to_goal = geodesic_distance_m(blocked, goal, 1.0).ravel()
+    free = np.isfinite(true_to_goal)
+    bound = np.abs(landmarks[:, free] - landmarks[:, np.ravel_multi_index(goal, blocked.shape)][:, None]).max(axis=0)
+    assert np.all(bound <= true_to_goal[free] + 1e-4)  # admissible: the triangle inequality
+    assert bound.mean() > 0.9 * true_to_goal[free].mean()  # and tight on the comb
+    plain, guided = astar(blocked, start, goal), astar(blocked, start, goal, landmarks=landmarks)
+    assert _length(guided) == pytest.approx(_length(plain))
+    with pytest.raises(ValueError, match="landmarks must be"):
+        astar(blocked, start, goal, landmarks=landmarks[:, :-1])
+
+
+def test_a_coarse_cell_split_by_a_thin_wall_is_found_unjoined_and_an_open_one_is_not():
+    blocked = np.zeros((12, 4, 4), bool)
+    coarse_path = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]])  # coarse cells of 4^3 along x
+    start, goal = (1, 1, 1), (10, 1, 1)
+    assert len(_unjoined(blocked, coarse_path, start, goal, 4)) == 0
+    blocked[5, :, :] = True  # a wall one cell thick inside the middle coarse cell: it keeps free cells
+    assert _unjoined(blocked, coarse_path, start, goal, 4).tolist() == [1]
+    blocked[5, 3, 3] = False  # a gap in it: joined again
+    assert len(_unjoined(blocked, coarse_path, start, goal, 4)) == 0
