@@ -59,7 +59,7 @@ def prepare_world(name: str, *, lift: bool, frames: int | None):
     started = time.perf_counter()
     distance_m = np.round(mapped.distance_m * 1000.0) / 1000.0  # as MapSlices carries it (uint16 mm)
     grid = InflatedGrid(mapped.states, distance_m, mapped.origin_m, mapped.cell_size_m, GridParams())
-    grid.prepare(FAST.corridor_factor)  # as the planner service does while idle (the fast profile's coarse grid)
+    grid.prepare_all(FAST.corridor_factor)  # as the planner service does while idle (the fast profile's coarse grid)
     prepare_ms = (time.perf_counter() - started) * 1000
     surface = SurfaceDistance.from_ply(dataset_dir / "mesh.ply")
     return world, perception, grid, surface, prepare_ms

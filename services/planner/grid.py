@@ -18,7 +18,7 @@ from liftnav.distance_field import SurfaceDistanceField, distance_to_obstacles_m
 from liftnav.messages import MapSlices
 from liftnav.robot_description import RobotDescription
 from services.planner import astar
-from services.planner.landmarks import landmark_distances
+from services.planner.landmarks import Landmarks
 
 _ROBOT = RobotDescription()
 
@@ -52,7 +52,7 @@ class InflatedGrid:
         self.blocked = distance_m - half_diagonal_m < params.inflation_m
         self.surface_distance = SurfaceDistanceField(distance_m, self.origin_world_m, cell_size_m)
         self._coarse: dict[int, np.ndarray] = {}
-        self._landmarks: dict[int, np.ndarray] = {}
+        self._landmarks: dict[int, Landmarks] = {}
         # The grid's border is treated as blocked: nothing is known beyond it.
         for axis in range(3):
             index = [slice(None)] * 3
@@ -99,19 +99,31 @@ class InflatedGrid:
         nearest = free[np.argmin(((free - np.asarray(cell)) ** 2).sum(axis=1))]
         return tuple(int(c) for c in nearest)
 
-    def prepare(self, coarse_factor: int = 0) -> None:
-        """What queries would otherwise pay for on their first use of this grid: its connected
-        regions, the search's work arrays (astar.reserve), its coarse grids (coarse_passable; a
-        30 x 20 m floor's 4x grid took 124 ms: its first query's) and their landmark distances
-        (landmarks.py), which no query computes: until they are here, searches go without."""
+    def prepare(self, coarse_factor: int = 0) -> bool:
+        """One step of what queries would otherwise pay for on their first use of this grid:
+        its connected regions, the search's work arrays (astar.reserve), its coarse grid
+        (coarse_passable; a 30 x 20 m floor's 4x grid took 124 ms: its first query's), then one
+        landmark of that grid's (landmarks.py) a call, which no query makes: searches use those
+        made so far. Whether there is more to do."""
         _ = self.components
         astar.reserve(self.blocked.size)
-        if coarse_factor and coarse_factor not in self._landmarks:
-            self._landmarks[coarse_factor] = landmark_distances(~self.coarse_passable(coarse_factor))
+        if not coarse_factor:
+            return False
+        if coarse_factor not in self._landmarks:
+            self._landmarks[coarse_factor] = Landmarks(~self.coarse_passable(coarse_factor))
+        landmarks = self._landmarks[coarse_factor]
+        landmarks.add_one()
+        return not landmarks.complete
+
+    def prepare_all(self, coarse_factor: int = 0) -> None:
+        """prepare() until nothing is left to do (benchmarks, tests: where no query waits)."""
+        while self.prepare(coarse_factor):
+            pass
 
     def coarse_landmarks(self, factor: int) -> np.ndarray | None:
-        """The landmark distances on the grid `factor` times coarser, or None when prepare() has not made them."""
-        return self._landmarks.get(factor)
+        """The landmark distances made so far on the grid `factor` times coarser, or None."""
+        landmarks = self._landmarks.get(factor)
+        return None if landmarks is None else landmarks.distances
 
     @cached_property
     def components(self) -> np.ndarray:

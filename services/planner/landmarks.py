@@ -21,21 +21,48 @@ from services.planner.geodesic import geodesic_distance_m
 LANDMARKS = 12  # on a 30 x 20 m floor 6 left coarse searches of up to 32 ms, 12 none over 1.1 ms (0.7 s to make)
 
 
+class Landmarks:
+    """The landmark distances on one grid, made one landmark at a time (add_one: ~60 ms on a
+    30 x 20 m floor's 4x grid), so that the planner's idle work never holds a query back longer;
+    whatever has been made is a valid heuristic already (the bound of any subset is admissible)."""
+
+    def __init__(self, blocked: np.ndarray, count: int = LANDMARKS) -> None:
+        self.blocked = blocked
+        labels, _ = ndimage.label(~blocked, structure=np.ones((3, 3, 3), bool))
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        self._table = np.empty((min(count, int(sizes.max())), blocked.size), np.float32)
+        self._made = 0
+        self._nearest = None  # path lengths to the nearest landmark so far (from a seed before the first)
+        if len(self._table):
+            seed = tuple(int(c) for c in np.argwhere(labels == sizes.argmax())[0])
+            self._nearest = geodesic_distance_m(blocked, seed, 1.0)
+
+    @property
+    def complete(self) -> bool:
+        return self._made == len(self._table)
+
+    def add_one(self) -> None:
+        """The next landmark: the free cell farthest by path from those made (farthest-point)."""
+        if self.complete:
+            return
+        reached = np.where(np.isfinite(self._nearest), self._nearest, -1.0)
+        farthest = np.unravel_index(int(np.argmax(reached)), self.blocked.shape)
+        field = geodesic_distance_m(self.blocked, tuple(int(c) for c in farthest), 1.0)
+        self._table[self._made] = field.ravel()
+        self._nearest = field if self._made == 0 else np.minimum(self._nearest, field)
+        self._made += 1
+
+    @property
+    def distances(self) -> np.ndarray | None:
+        """(landmarks made, cells) float32 path lengths in cells (inf where none reaches), or None before the first."""
+        return self._table[: self._made] if self._made else None
+
+
 def landmark_distances(blocked: np.ndarray, count: int = LANDMARKS) -> np.ndarray:
     """(count, blocked.size) float32: the path length in cells from each landmark to every cell
     (inf where none reaches; fewer rows when the region has fewer cells, none when no cell is free)."""
-    labels, _ = ndimage.label(~blocked, structure=np.ones((3, 3, 3), bool))
-    sizes = np.bincount(labels.ravel())
-    sizes[0] = 0
-    if sizes.max() == 0:
-        return np.zeros((0, blocked.size), np.float32)
-    region = labels == sizes.argmax()
-    seed = tuple(int(c) for c in np.argwhere(region)[0])
-    nearest = geodesic_distance_m(blocked, seed, 1.0)  # from the landmarks so far (the seed first)
-    fields = []
-    for _ in range(min(count, int(sizes.max()))):
-        farthest = np.unravel_index(int(np.argmax(np.where(np.isfinite(nearest), nearest, -1.0))), blocked.shape)
-        field = geodesic_distance_m(blocked, tuple(int(c) for c in farthest), 1.0)
-        fields.append(field.astype(np.float32).ravel())
-        nearest = field if len(fields) == 1 else np.minimum(nearest, field)
-    return np.stack(fields)
+    landmarks = Landmarks(blocked, count)
+    while not landmarks.complete:
+        landmarks.add_one()
+    return landmarks.distances if landmarks.distances is not None else np.zeros((0, blocked.size), np.float32)

@@ -169,8 +169,9 @@ class PlannerService:
         self.objects[message.robot_id] = {o.id: o for o in message.objects}
 
     def _prepare_grids(self) -> None:
-        """While idle: the inflated grid of every new map version, its connected regions and the
-        search's work arrays, so that queries do not pay for them."""
+        """While idle: the inflated grid of every new map version, its connected regions, the
+        search's work arrays, its coarse grid and, a landmark an idle tick, the coarse search's
+        landmarks (grid.prepare), so that queries do not pay for them nor wait long for them."""
         for robot_id in self.maps.robots():
             mapped = self._mapped(robot_id)
             if mapped is not None:
