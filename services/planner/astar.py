@@ -61,20 +61,30 @@ def _now_s():
 
 
 @numba.njit(cache=True, inline="always")
-def _heuristic(index, x, y, z, gx, gy, gz, landmarks, to_goal):
-    """The octile distance, or a landmark's bound |d_L(cell) - d_L(goal)| where larger (landmarks.py)."""
+def _landmark_index(x, y, z, factor, ly, lz):
+    return ((x // factor) * ly + y // factor) * lz + z // factor
+
+
+@numba.njit(cache=True, inline="always")
+def _heuristic(x, y, z, gx, gy, gz, landmarks, to_goal, factor, ly, lz):
+    """The octile distance, or a landmark's bound where larger (landmarks.py): |d_L(cell) -
+    d_L(goal)| on the grid `factor` times coarser the landmarks were made on, in its cells, so
+    times factor less a coarse cell's diagonal either end (a path leaves and enters its coarse
+    cells anywhere inside them)."""
     h = _octile(x, y, z, gx, gy, gz)
+    index = _landmark_index(x, y, z, factor, ly, lz)
     for k in range(to_goal.size):
         here = landmarks[k, index]
         if np.isfinite(here) and np.isfinite(to_goal[k]):
-            h = max(h, abs(here - to_goal[k]))
+            h = max(h, factor * (abs(here - to_goal[k]) - (2.0 * SQRT3 if factor > 1 else 0.0)))
     return h
 
 
 @numba.njit(cache=True)
 def _search(
-    blocked, start, goal, weight, g_cost, parent, stamp, generation, corridor, corridor_factor, deadline_s, landmarks
-):
+    blocked, start, goal, weight, g_cost, parent, stamp, generation, corridor, corridor_factor, deadline_s, landmarks,
+    landmark_factor, landmark_shape,
+):  # fmt: skip
     """(path cells (K, 3) or empty, expansions); expansions == _TIMED_OUT when the clock passed
     deadline_s (time.monotonic seconds; inf for none). With corridor_factor > 0 only cells whose
     coarse cell (index // corridor_factor) is True in `corridor` are entered; with landmarks
@@ -102,13 +112,14 @@ def _search(
     gx, gy, gz = goal[0], goal[1], goal[2]
     start_index = (start[0] * ny + start[1]) * nz + start[2]
     goal_index = (gx * ny + gy) * nz + gz
+    ly, lz = landmark_shape[1], landmark_shape[2]
     to_goal = np.empty(landmarks.shape[0], np.float32)
     for k in range(landmarks.shape[0]):
-        to_goal[k] = landmarks[k, goal_index]
+        to_goal[k] = landmarks[k, _landmark_index(gx, gy, gz, landmark_factor, ly, lz)]
     g_cost[start_index] = 0.0
     parent[start_index] = -1
     stamp[start_index] = generation
-    h_start = _heuristic(start_index, start[0], start[1], start[2], gx, gy, gz, landmarks, to_goal)
+    h_start = _heuristic(start[0], start[1], start[2], gx, gy, gz, landmarks, to_goal, landmark_factor, ly, lz)
     heap_f[0], heap_g[0], heap_i[0] = weight * h_start, 0.0, start_index
     size = 1
     expansions = 0
@@ -165,7 +176,7 @@ def _search(
                 heap_i = np.concatenate((heap_i, np.empty(capacity - size, np.int64)))
             hole = size
             heap_f[hole], heap_g[hole], heap_i[hole] = (
-                g_new + weight * _heuristic(neighbour, cx, cy, cz, gx, gy, gz, landmarks, to_goal),
+                g_new + weight * _heuristic(cx, cy, cz, gx, gy, gz, landmarks, to_goal, landmark_factor, ly, lz),
                 g_new,
                 neighbour,
             )
@@ -253,6 +264,7 @@ def astar(
     corridor: np.ndarray | None = None,
     corridor_factor: int = 0,
     landmarks: np.ndarray | None = None,
+    landmark_factor: int = 1,
 ) -> np.ndarray | None:
     """The cells (K, 3) of a shortest 26-connected path from start to goal avoiding blocked cells,
     or None when there is none. Raises SearchTimeout when time.monotonic() passes deadline_s.
@@ -260,8 +272,9 @@ def astar(
     heuristic_weight > 1 is weighted A* (Pohl 1970): the path costs at most that factor more than
     the shortest, for far fewer expansions in open 3D space. With a corridor (a bool grid
     corridor_factor times coarser than blocked), the path keeps to the cells inside it. landmarks
-    (K, blocked.size) float32, path lengths in cells from K landmarks on this grid (landmarks.py),
-    tighten the heuristic: the same path for far fewer expansions where walls make paths long."""
+    (K, cells) float32, path lengths in cells from K landmarks on this grid or on the one
+    landmark_factor times coarser (landmarks.py), tighten the heuristic: far fewer expansions
+    where walls make paths long (from a coarse grid a bound, not exact: weighted A* then)."""
     blocked = np.ascontiguousarray(blocked, dtype=np.bool_)
     if blocked.ndim != 3:
         raise ValueError(f"blocked must be a 3D grid, got shape {blocked.shape}")
@@ -274,10 +287,14 @@ def astar(
         corridor, corridor_factor = _NO_CORRIDOR, 0
     elif corridor_factor < 1 or any(-(-n // corridor_factor) > m for n, m in zip(blocked.shape, corridor.shape)):
         raise ValueError(f"a corridor {corridor.shape} does not cover the grid {blocked.shape} at {corridor_factor}x")
+    landmark_shape = -(-np.asarray(blocked.shape, np.int64) // max(landmark_factor, 1))
     if landmarks is None:
-        landmarks = _NO_LANDMARKS
-    elif landmarks.ndim != 2 or landmarks.shape[1] != blocked.size or landmarks.dtype != np.float32:
-        raise ValueError(f"landmarks must be (K, {blocked.size}) float32, got {landmarks.shape} {landmarks.dtype}")
+        landmarks, landmark_factor = _NO_LANDMARKS, 1
+    elif landmarks.ndim != 2 or landmarks.shape[1] != landmark_shape.prod() or landmarks.dtype != np.float32:
+        raise ValueError(
+            f"landmarks must be (K, {landmark_shape.prod()}) float32 for a grid {landmark_factor}x coarser than "
+            f"{blocked.shape}, got {landmarks.shape} {landmarks.dtype}"
+        )
     if blocked[tuple(start)] or blocked[tuple(goal)]:
         return None
     workspace = _workspace(blocked.size)
@@ -292,6 +309,8 @@ def astar(
             int(corridor_factor),
             np.inf if deadline_s is None else float(deadline_s),
             landmarks,
+            int(landmark_factor),
+            landmark_shape,
         )
     if expansions == _TIMED_OUT:
         raise SearchTimeout("A* ran out of time before reaching the goal")

@@ -120,6 +120,10 @@ class InflatedGrid:
         while self.prepare(coarse_factor):
             pass
 
+    def coarse_landmarks_complete(self, factor: int) -> bool:
+        landmarks = self._landmarks.get(factor)
+        return landmarks is not None and landmarks.complete
+
     def coarse_landmarks(self, factor: int) -> np.ndarray | None:
         """The landmark distances made so far on the grid `factor` times coarser, or None."""
         landmarks = self._landmarks.get(factor)

@@ -34,7 +34,6 @@ robot's registry (resolve_goal).
 import time
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from liftnav.distance_field import keeps_radius
@@ -337,132 +336,70 @@ def plan_exploration(
 
 def _search(grid: InflatedGrid, start_cell, goal_cell, profile: PlannerProfile, deadline_s):
     """(the A* path's cell centres (K, 3) or None, how it was found: SEARCHES' key). With the
-    profile's corridor factor, full resolution inside a corridor around a coarse path first; over
-    the whole grid when there is none, or no corridor holds a path."""
-    weight = profile.astar_heuristic_weight
-    if profile.corridor_factor:
-        path = _corridor_search(grid, start_cell, goal_cell, profile.corridor_factor, weight, deadline_s)
+    profile's corridor factor: once the coarse grid's landmarks are all made (the planner makes
+    them while idle, grid.prepare), A* over the whole grid at full resolution guided by them;
+    until then inside a corridor around a coarse path first. Over the whole grid, guided by
+    whatever landmarks there are, when there is no corridor, or none holds a path."""
+    weight, factor = profile.astar_heuristic_weight, profile.corridor_factor
+    landmarks = dict(landmarks=grid.coarse_landmarks(factor), landmark_factor=factor) if factor else {}
+    if factor and grid.coarse_landmarks_complete(factor):
+        cells = astar(
+            grid.blocked, start_cell, goal_cell, deadline_s=deadline_s,
+            heuristic_weight=max(weight, GUIDED_HEURISTIC_WEIGHT), **landmarks,
+        )  # fmt: skip
+        return (None if cells is None else grid.centres(cells)), "guided"
+    if factor:
+        path = _corridor_search(grid, start_cell, goal_cell, factor, weight, deadline_s)
         if path is not None:
             return path, "corridor"
-    cells = astar(grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=weight)
+    cells = astar(grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=weight, **landmarks)
     return (None if cells is None else grid.centres(cells)), "full"
 
 
 SEARCHES = {
+    "guided": "A* at full resolution over the whole grid, guided by landmarks on the grid {factor}x coarser",
     "corridor": "A* at full resolution in a corridor around a path on the grid {factor}x coarser",
     "full": "A* at full resolution over the whole grid",
 }
+# Guided by the coarse landmarks, over a floor's whole grid: on 30 x 20 and 40 x 30 m floors
+# (18 M and 36 M cells, 20 pairs 20 m apart or more) p95 7.7 and 11.5 ms at 2, 43 and 105 ms at 1.2,
+# where a corridor search took up to 200 ms (a coarse path through cells whose free parts do not
+# join holds no path: wider corridors, then the whole grid unguided, 3.1 s).
+GUIDED_HEURISTIC_WEIGHT = 2.0
 CORRIDOR_WIDTHS = (1, 2, 4)  # coarse cells on each side of the coarse path, wider while one holds no path
-CORRIDOR_REPAIRS = 3  # coarse paths searched again round the cells they could not pass, before widening
 COARSE_HEURISTIC_WEIGHT = 1.0  # the profile's: at 2, with landmarks, more coarse paths ran through unjoined cells
 CORRIDOR_HEURISTIC_WEIGHT = 2.0  # inside the corridor the path has little room to be longer
 
 
 def _corridor_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, weight: float, deadline_s):
     """A* at full resolution confined to the coarse cells near a path on the passable coarse grid
-    (grid.coarse_passable: any free cell, so doorways stay open; its landmarks, when prepared,
-    guide the coarse search: landmarks.py). A coarse cell may hold free parts that do not join
-    (both sides of a thin wall): when the narrowest corridor holds no path, the coarse cells the
-    path could not pass through (_unjoined) are closed and the coarse path searched again, up to
-    CORRIDOR_REPAIRS times, then the first coarse path's corridor widened (CORRIDOR_WIDTHS).
-    None when none holds a path.
-
-    On a 30 x 20 m floor, 2 of 20 plans widened their corridor and took 220 ms (A* 190-210 ms),
-    where the others took at most 76 ms."""
-    passable = grid.coarse_passable(factor)
-    coarse_start, coarse_goal = (tuple(c // factor for c in cell) for cell in (start_cell, goal_cell))
-    first = None
-    for _ in range(CORRIDOR_REPAIRS + 1):
-        coarse = astar(
-            ~passable,
-            coarse_start,
-            coarse_goal,
-            deadline_s=deadline_s,
-            heuristic_weight=max(weight, COARSE_HEURISTIC_WEIGHT),
-            landmarks=grid.coarse_landmarks(factor),
-        )
-        if coarse is None:
-            break
-        first = coarse if first is None else first
-        cells = _in_corridor(grid.blocked, coarse, start_cell, goal_cell, factor, CORRIDOR_WIDTHS[0], deadline_s)
-        if cells is not None:
-            return grid.centres(cells)
-        unjoined = _unjoined(grid.blocked, coarse, start_cell, goal_cell, factor)
-        if not len(unjoined):
-            break
-        passable = passable.copy() if passable is grid.coarse_passable(factor) else passable
-        passable[tuple(coarse[unjoined].T)] = False
-    for width in CORRIDOR_WIDTHS[1:] if first is not None else ():
-        cells = _in_corridor(grid.blocked, first, start_cell, goal_cell, factor, width, deadline_s)
+    (grid.coarse_passable: any free cell, so doorways stay open), both guided by the landmarks
+    made so far; None when no corridor of CORRIDOR_WIDTHS holds a path (a coarse path through
+    cells whose free parts do not join)."""
+    landmarks = grid.coarse_landmarks(factor)
+    coarse = astar(
+        ~grid.coarse_passable(factor),
+        tuple(c // factor for c in start_cell),
+        tuple(c // factor for c in goal_cell),
+        deadline_s=deadline_s,
+        heuristic_weight=max(weight, COARSE_HEURISTIC_WEIGHT),
+        landmarks=landmarks,
+    )
+    if coarse is None:
+        return None
+    shape = -(-np.asarray(grid.shape) // factor)
+    for width in CORRIDOR_WIDTHS:
+        corridor = np.zeros(tuple(shape), bool)
+        for offset in np.ndindex(*(2 * width + 1,) * 3):
+            cells = np.clip(coarse + np.asarray(offset) - width, 0, shape - 1)
+            corridor[cells[:, 0], cells[:, 1], cells[:, 2]] = True
+        cells = astar(
+            grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=CORRIDOR_HEURISTIC_WEIGHT,
+            corridor=corridor, corridor_factor=factor, landmarks=landmarks, landmark_factor=factor,
+        )  # fmt: skip
         if cells is not None:
             return grid.centres(cells)
     return None
-
-
-def _in_corridor(blocked: np.ndarray, coarse_path: np.ndarray, start, goal, factor: int, width: int, deadline_s):
-    """The cells of an A* path on `blocked` confined to the cells of the grid `factor` times
-    coarser within `width` of coarse_path, or None."""
-    shape = -(-np.asarray(blocked.shape) // factor)
-    corridor = np.zeros(tuple(shape), bool)
-    for offset in np.ndindex(*(2 * width + 1,) * 3):
-        cells = np.clip(coarse_path + np.asarray(offset) - width, 0, shape - 1)
-        corridor[cells[:, 0], cells[:, 1], cells[:, 2]] = True
-    return astar(
-        blocked, start, goal, deadline_s=deadline_s, heuristic_weight=CORRIDOR_HEURISTIC_WEIGHT, corridor=corridor,
-        corridor_factor=factor,
-    )  # fmt: skip
-
-
-def _unjoined(blocked: np.ndarray, coarse_path: np.ndarray, start, goal, factor: int) -> np.ndarray:
-    """Indices into coarse_path of the coarse cells through which no free path joins the free
-    cells of the cells before and after them on the path (the start's and goal's own cells at
-    the ends), within the three coarse cells' bounds."""
-    last = len(coarse_path) - 1
-    unjoined = []
-    for i in range(1, last):
-        boxes = [(coarse_path[j] * factor, (coarse_path[j] + 1) * factor) for j in (i - 1, i + 1)]
-        for k, cell in ((0, start if i - 1 == 0 else None), (1, goal if i + 1 == last else None)):
-            if cell is not None:
-                boxes[k] = (np.asarray(cell), np.asarray(cell) + 1)
-        lo = coarse_path[i - 1 : i + 2].min(axis=0) * factor
-        hi = np.minimum((coarse_path[i - 1 : i + 2].max(axis=0) + 1) * factor, blocked.shape)
-        if not _joins(blocked, lo, hi, *boxes[0], *boxes[1]):
-            unjoined.append(i)
-    return np.array(unjoined, np.int64)
-
-
-@numba.njit(cache=True)
-def _joins(blocked, lo, hi, a_lo, a_hi, b_lo, b_hi):
-    """Whether a 26-connected path of free cells inside the box [lo, hi) joins a free cell of
-    box A to one of box B (both inside it)."""
-    shape = hi - lo
-    seen = np.zeros((shape[0], shape[1], shape[2]), np.bool_)
-    stack = np.empty((shape[0] * shape[1] * shape[2], 3), np.int64)
-    size = 0
-    for x in range(max(a_lo[0], lo[0]), min(a_hi[0], hi[0])):
-        for y in range(max(a_lo[1], lo[1]), min(a_hi[1], hi[1])):
-            for z in range(max(a_lo[2], lo[2]), min(a_hi[2], hi[2])):
-                if not blocked[x, y, z]:
-                    seen[x - lo[0], y - lo[1], z - lo[2]] = True
-                    stack[size, 0], stack[size, 1], stack[size, 2] = x, y, z
-                    size += 1
-    while size > 0:
-        size -= 1
-        x, y, z = stack[size, 0], stack[size, 1], stack[size, 2]
-        if b_lo[0] <= x < b_hi[0] and b_lo[1] <= y < b_hi[1] and b_lo[2] <= z < b_hi[2]:
-            return True
-        for dx in range(-1, 2):
-            for dy in range(-1, 2):
-                for dz in range(-1, 2):
-                    a, b, c = x + dx, y + dy, z + dz
-                    if a < lo[0] or b < lo[1] or c < lo[2] or a >= hi[0] or b >= hi[1] or c >= hi[2]:
-                        continue
-                    if blocked[a, b, c] or seen[a - lo[0], b - lo[1], c - lo[2]]:
-                        continue
-                    seen[a - lo[0], b - lo[1], c - lo[2]] = True
-                    stack[size, 0], stack[size, 1], stack[size, 2] = a, b, c
-                    size += 1
-    return False
 
 
 def warm_up(profiles=tuple(PROFILES)) -> None:
@@ -478,4 +415,3 @@ def warm_up(profiles=tuple(PROFILES)) -> None:
     pillar = (np.array([0.6, 0.6, 0.05]), np.array([0.9, 0.9, 0.95]))
     plan_path(grid, [0.35, 0.75, 0.5], [0.75, 0.75, 0.5], params=PlannerParams(), goal_box_world_m=pillar)
     geodesic_distance_m(grid.blocked, grid.cell_of([0.35, 0.75, 0.5]), grid.cell_size_m)  # exploration's
-    _unjoined(grid.blocked, np.array([[1, 3, 2], [2, 3, 2], [3, 3, 2]]), (7, 15, 10), (15, 15, 10), 4)  # a repair's

@@ -1,5 +1,4 @@
-"""Landmark (ALT) distances for A* and the corridor search's repair of a coarse path through a
-coarse cell whose free parts do not join, on grids drawn by hand."""
+"""Landmark (ALT) distances for A*, on its own grid and from a coarser one, on grids drawn by hand."""
 
 import math
 
@@ -9,7 +8,6 @@ import pytest
 from services.planner.astar import astar
 from services.planner.geodesic import geodesic_distance_m
 from services.planner.landmarks import landmark_distances
-from services.planner.planning import _unjoined
 
 
 def _comb(teeth: int = 6) -> np.ndarray:
@@ -43,12 +41,13 @@ def test_landmark_bounds_never_exceed_the_path_and_keep_astar_shortest():
         astar(blocked, start, goal, landmarks=landmarks[:, :-1])
 
 
-def test_a_coarse_cell_split_by_a_thin_wall_is_found_unjoined_and_an_open_one_is_not():
-    blocked = np.zeros((12, 4, 4), bool)
-    coarse_path = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]])  # coarse cells of 4^3 along x
-    start, goal = (1, 1, 1), (10, 1, 1)
-    assert len(_unjoined(blocked, coarse_path, start, goal, 4)) == 0
-    blocked[5, :, :] = True  # a wall one cell thick inside the middle coarse cell: it keeps free cells
-    assert _unjoined(blocked, coarse_path, start, goal, 4).tolist() == [1]
-    blocked[5, 3, 3] = False  # a gap in it: joined again
-    assert len(_unjoined(blocked, coarse_path, start, goal, 4)) == 0
+def test_a_search_guided_by_a_coarser_grids_landmarks_finds_a_free_path_near_the_shortest():
+    blocked = np.repeat(np.repeat(_comb(), 2, axis=0), 2, axis=1)  # the comb at twice the resolution
+    coarse = _comb()
+    landmarks = landmark_distances(coarse, 4)
+    start, goal = (2, 4, 0), (blocked.shape[0] - 3, 55, 0)
+    guided = astar(blocked, start, goal, heuristic_weight=2.0, landmarks=landmarks, landmark_factor=2)
+    assert guided is not None and not blocked[tuple(guided.T)].any()
+    assert _length(guided) <= 1.1 * _length(astar(blocked, start, goal))
+    with pytest.raises(ValueError, match="for a grid 1x coarser"):
+        astar(blocked, start, goal, landmarks=landmarks)  # made on the coarse grid, not this one
