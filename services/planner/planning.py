@@ -376,9 +376,9 @@ def _corridor_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, wei
     (grid.coarse_passable: any free cell, so doorways stay open), both guided by the landmarks
     made so far; None when no corridor of CORRIDOR_WIDTHS holds a path (a coarse path through
     cells whose free parts do not join)."""
-    landmarks = grid.coarse_landmarks(factor)
+    passable, landmarks = grid.coarse_passable(factor), grid.coarse_landmarks(factor)
     coarse = astar(
-        ~grid.coarse_passable(factor),
+        ~passable,
         tuple(c // factor for c in start_cell),
         tuple(c // factor for c in goal_cell),
         deadline_s=deadline_s,
@@ -387,16 +387,22 @@ def _corridor_search(grid: InflatedGrid, start_cell, goal_cell, factor: int, wei
     )
     if coarse is None:
         return None
-    shape = -(-np.asarray(grid.shape) // factor)
     for width in CORRIDOR_WIDTHS:
-        corridor = np.zeros(tuple(shape), bool)
+        corridor = np.zeros(passable.shape, bool)
         for offset in np.ndindex(*(2 * width + 1,) * 3):
-            cells = np.clip(coarse + np.asarray(offset) - width, 0, shape - 1)
+            cells = np.clip(coarse + np.asarray(offset) - width, 0, np.asarray(passable.shape) - 1)
             corridor[cells[:, 0], cells[:, 1], cells[:, 2]] = True
         cells = astar(
-            grid.blocked, start_cell, goal_cell, deadline_s=deadline_s, heuristic_weight=CORRIDOR_HEURISTIC_WEIGHT,
-            corridor=corridor, corridor_factor=factor, landmarks=landmarks, landmark_factor=factor,
-        )  # fmt: skip
+            grid.blocked,
+            start_cell,
+            goal_cell,
+            deadline_s=deadline_s,
+            heuristic_weight=max(weight, CORRIDOR_HEURISTIC_WEIGHT),
+            corridor=corridor,
+            corridor_factor=factor,
+            landmarks=landmarks,
+            landmark_factor=factor,
+        )
         if cells is not None:
             return grid.centres(cells)
     return None

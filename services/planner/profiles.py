@@ -14,7 +14,7 @@ class PlannerProfile(Protocol):
     name: str
     start_escape: bool  # a start in the inflation layer leaves it keeping r (escape.py), or is projected
     astar_heuristic_weight: float
-    corridor_factor: int  # >0: A* in a corridor around a path on a grid this much coarser first
+    corridor_factor: int  # >0: A* guided by landmarks on a grid this much coarser, or in its corridor (planning.py)
     prune_seed: bool  # line-of-sight pruning of the A* path before path()
 
     def path(self, job: PathJob) -> PlannedPath:

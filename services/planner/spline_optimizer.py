@@ -9,25 +9,25 @@ costs.py. Two profiles of the same cost:
   iterations): 0.01 m gives 1.45 / 1.19 / 1.11 at 100 / 200 / 300 iterations, 0.02 m
   1.40 / 1.28 / 1.17, 0.05 m 1.53 / 1.34 / 1.18: Adam is still descending at 300, which keeps the
   reference at ~0.4 s a plan on this CPU, near the paper's 0.36 s on an RTX 3090 (Table I).
-- `fast`: A* first on a grid at four times the cell size where a coarse cell is passable when any
-  of its cells is free (so doorways stay open: the earlier 2x grid, blocked when any cell was,
-  connected 4 of a floor's 12 rooms to its corridor, full resolution 9), then at full resolution
-  inside a corridor of the coarse cells around that path (weighted x 2 in both: the corridor
-  leaves a path little room to be longer), wider while it finds none there, over the whole grid
-  last;
-  weighted (heuristic x 1.2: at most 20 % longer seeds, typically 1 %, for fewer expansions);
-  its path pruned by line of sight as the seed (fewer, better placed control points: one per
-  0.15 m, up to 400, a 60 m path, for floors: at 0.25 m the degree-8 spline, each sample
-  weighing 9 control points, could not follow the seed round a corner: the demo's "go to the
-  tv" bulged 0.3 m out, 2.67 m against 2.19 m at 0.15 m, in the same time); L-BFGS on the
-  analytic gradient, compiled with the cost (lbfgs.py), at most 150 iterations, stopping
-  earlier when the gradient or the cost is flat; the result checked
-  against the map (clearance >= r along the whole trajectory), the planner falling back when it
-  fails (planning.py); a start inside the inflation layer but at least r from every surface is
-  planned out of (escape.py) instead of being projected to the nearest free cell, and near the
-  ends the collision margin eases to the start's and goal's own clearance (costs.end_margins): a
-  pinned start inside the margin pushed the whole spline sideways (the demo's "go to the tv" swung
-  1.3 m out).
+- `fast`: A* at full resolution over the whole grid, guided by landmark distances on the grid
+  four times coarser (planning.py, landmarks.py; until a map's landmarks are made, first on that
+  coarse grid, where a coarse cell is passable when any of its cells is free, then in a corridor
+  around its path), weighted (heuristic x 2 guided, x 1.2 otherwise); its path pruned by line of
+  sight as the seed; the control points every 0.2 m (up to 400, an 80 m path), placed at the
+  knots' Greville abscissae along the seed (evenly spaced ones bunched the clamped spline's
+  parameter near its ends: the benchmark's max jerk sat there); the cost's terms as integrals
+  over the curve (costs.py, form `integral`: repulsion per metre of arclength, the length, squared
+  jerk over time; at 0.25 m under the per-sample sums the spline could not follow the seed round
+  a corner, the demo's "go to the tv" bulged 0.3 m out); L-BFGS on the analytic gradient,
+  compiled with the cost (lbfgs.py), at most 150 iterations, stopping earlier when the gradient
+  or the cost is flat; the result checked against the map (clearance >= r along the whole
+  trajectory), the planner falling back when it fails (planning.py); a start inside the
+  inflation layer but at least r from every surface is planned out of (escape.py) instead of
+  being projected to the nearest free cell, and near the ends the collision margin eases to the
+  start's and goal's own clearance (costs.end_margins): a pinned start inside the margin pushed
+  the whole spline sideways (the demo's "go to the tv" swung 1.3 m out).
+- `fast-sums`: `fast` before issue 37 (the paper's per-sample sums, control points evenly every
+  0.15 m), kept to be measured beside it.
 """
 
 import time
@@ -61,7 +61,7 @@ class SplineProfile:
     cost: CostParams = field(default_factory=CostParams)
     astar_heuristic_weight: float = 1.0
     prune_seed: bool = False  # line-of-sight pruning of the A* path before it seeds the control points
-    corridor_factor: int = 0  # >0: full-resolution A* kept near a path on a grid this much coarser (planning.py)
+    corridor_factor: int = 0  # >0: A* guided by landmarks on a grid this much coarser, or in its corridor (planning.py)
     lbfgs_memory: int = 10
     first_step_m: float = 0.05  # L-BFGS: the first step moves the most-pushed control point this far
     gtol: float = 1e-3  # L-BFGS stops when no gradient component exceeds this ...
