@@ -98,14 +98,12 @@ def run(args) -> dict:
         planner_row, last_info = _planner_row(world, args)
         rows[world] = row | planner_row
     result = {"worlds": rows}
-    if args.planner_only:
-        last_info = None
-    elif args.fleet_robots:
+    if args.fleet_robots and not args.planner_only:
         print(f"scale: a fleet of {args.fleet_robots} robots at {args.fleet_rate_hz} Hz", flush=True)
         result["fleet"] = run_fleet(
             robots=args.fleet_robots, rate_hz=args.fleet_rate_hz, stream_s=args.fleet_s, log_dir=Path(args.log_dir)
         )
-    if args.replica_robots and last_info is not None:
+    if args.replica_robots and last_info is not None and not args.planner_only:
         print(f"scale: planner replicas on {worlds[-1]}'s map", flush=True)
         grid = last_info.pop("mapped_grid")
         pairs = [(q.start_world_m, q.goal_world_m) for q in last_info["queries"]]

@@ -5,9 +5,9 @@ For a landmark L with shortest-path distances d_L, |d_L(n) - d_L(goal)| never ex
 path from n to the goal (the triangle inequality), so the largest over a few landmarks is an
 admissible, consistent heuristic, and far tighter than the straight-line one where walls make
 paths long: a search then floods no room that leads away from the goal. The distances are
-computed once per map version, on the coarse grid the corridor search starts on
-(InflatedGrid.prepare: 36 ms a landmark on a 30 x 20 m floor's 4x grid, 154 x 104 x 18 cells),
-so that a query only looks them up.
+made once per map version while the planner is idle, on the grid 4x coarser (InflatedGrid.prepare:
+about 60 ms a landmark on a 30 x 20 m floor's, 154 x 104 x 18 cells), so that a query only looks
+them up: the full-resolution search bounds a cell by its coarse cell's (astar.py, planning.py).
 
 Landmarks are chosen far apart (farthest-point: each the free cell farthest by path from those
 chosen so far), in the largest free region; a cell no landmark reaches gets no bound from it.
@@ -57,12 +57,3 @@ class Landmarks:
     def distances(self) -> np.ndarray | None:
         """(landmarks made, cells) float32 path lengths in cells (inf where none reaches), or None before the first."""
         return self._table[: self._made] if self._made else None
-
-
-def landmark_distances(blocked: np.ndarray, count: int = LANDMARKS) -> np.ndarray:
-    """(count, blocked.size) float32: the path length in cells from each landmark to every cell
-    (inf where none reaches; fewer rows when the region has fewer cells, none when no cell is free)."""
-    landmarks = Landmarks(blocked, count)
-    while not landmarks.complete:
-        landmarks.add_one()
-    return landmarks.distances if landmarks.distances is not None else np.zeros((0, blocked.size), np.float32)

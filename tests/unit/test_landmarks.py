@@ -7,7 +7,15 @@ import pytest
 
 from services.planner.astar import astar
 from services.planner.geodesic import geodesic_distance_m
-from services.planner.landmarks import landmark_distances
+from services.planner.landmarks import Landmarks
+
+
+def landmark_distances(blocked: np.ndarray, count: int) -> np.ndarray:
+    """(count, blocked.size): every landmark made at once, as the planner makes them over its idle ticks."""
+    landmarks = Landmarks(blocked, count)
+    while not landmarks.complete:
+        landmarks.add_one()
+    return landmarks.distances
 
 
 def _comb(teeth: int = 6) -> np.ndarray:
