@@ -15,8 +15,8 @@ T = L0 / v (v: nominal_speed_mps):
 Summed per sample, the paper's repulsion grows with the sample count while its length term
 falls with it (sum |step|^2 ~ L^2 / N), and a short path's repulsion outweighed its length (a
 0.29 m hop was optimised into a 1.41 m loop). As integrals, every term is in metres (w_coll
-per metre of arclength inside the margin, w_dist = 1: the length, w_acc and w_jerk in s^3/m and
-s^5/m), a curve's cost does not depend on the sample count, and a bend's optimal shape does not
+per metre of arclength inside the margin, w_dist per metre of length, w_acc and w_jerk in s^3/m
+and s^5/m), a curve's cost does not depend on the sample count, and a bend's optimal shape does not
 depend on the length of the path it lies on. Evaluated at the samples: ds = |p'| du (so the
 repulsion's gradient has a part along the curve's tangent), dt = T du, derivatives in t those
 in u over T, T^2, T^3.

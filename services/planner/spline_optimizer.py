@@ -13,14 +13,18 @@ costs.py. Two profiles of the same cost:
   four times coarser (planning.py, landmarks.py; until a map's landmarks are made, first on that
   coarse grid, where a coarse cell is passable when any of its cells is free, then in a corridor
   around its path), weighted (heuristic x 2 guided, x 1.2 otherwise); its path pruned by line of
-  sight as the seed; the control points every 0.2 m (up to 400, an 80 m path), placed at the
+  sight as the seed; the control points every 0.3 m (up to 400, a 120 m path), placed at the
   knots' Greville abscissae along the seed (evenly spaced ones bunched the clamped spline's
   parameter near its ends: the benchmark's max jerk sat there); the cost's terms as integrals
   over the curve (costs.py, form `integral`: repulsion per metre of arclength, the length, squared
   jerk over time; at 0.25 m under the per-sample sums the spline could not follow the seed round
   a corner, the demo's "go to the tv" bulged 0.3 m out); L-BFGS on the analytic gradient,
-  compiled with the cost (lbfgs.py), at most 150 iterations, stopping earlier when the gradient
-  or the cost is flat; the result checked against the map (clearance >= r along the whole
+  compiled with the cost (lbfgs.py), at most 300 iterations (fewer past 66 control points, 150
+  from 133: lbfgs_iterations), stopping earlier when the gradient or the cost is flat. Control
+  points every 0.2 m, 150 iterations and a jerk weight of 0.3 left the maze's corners with a
+  higher max jerk than the `paper` profile's; 0.3 m, 300 iterations and a jerk weight of 1 (the
+  length's 3, so that no world's paths grew) halved it (bench planner, issue 37). The result is
+  checked against the map (clearance >= r along the whole
   trajectory), the planner falling back when it fails (planning.py); a start inside the
   inflation layer but at least r from every surface is planned out of (escape.py) instead of
   being projected to the nearest free cell, and near the ends the collision margin eases to the
@@ -70,6 +74,7 @@ class SplineProfile:
     start_escape: bool = False  # a start in the inflation layer leaves it keeping r (escape.py), not projected
     end_ramp_m: float = 0.0  # the margin eases to the start's and goal's own clearance within this (costs.end_margins)
     max_detour: float | None = None  # verified: a spline longer than this x its seed (+ DETOUR_SLACK_M) is not used
+    point_iterations: int | None = None  # L-BFGS: iterations x control points at most, iterations // 2 at least
     seed_at_greville: bool = False  # control points at the knots' Greville abscissae along the seed, not evenly
 
     def path(self, job: PathJob) -> PlannedPath:
@@ -97,10 +102,12 @@ LBFGS_CHUNK = 25  # iterations between two looks at the clock
 FAST = SplineProfile(
     "fast",
     method="lbfgs",
-    iterations=150,
-    control_spacing_m=0.2,
-    max_control_points=400,  # 80 m at 0.2 m: a floor's long seeds keep their density
-    cost=CostParams(form="integral", w_coll=100.0, w_dist=1.0, w_acc=0.0, w_jerk=0.3),
+    iterations=300,
+    point_iterations=20_000,  # 300 iterations up to 66 control points (20 m), 150 from 133 (40 m)
+    ftol=1e-8,
+    control_spacing_m=0.3,
+    max_control_points=400,  # 120 m at 0.3 m: a floor's long seeds keep their density
+    cost=CostParams(form="integral", w_coll=100.0, w_dist=3.0, w_acc=0.0, w_jerk=1.0),
     seed_at_greville=True,
     astar_heuristic_weight=1.2,
     corridor_factor=4,
@@ -112,7 +119,10 @@ FAST = SplineProfile(
 )
 # `fast` as it was before issue 37, kept to be measured beside it (bench planner --profiles
 # paper,fast-sums,fast): the paper's per-sample sums, control points evenly every 0.15 m.
-FAST_SUMS = replace(FAST, name="fast-sums", control_spacing_m=0.15, cost=CostParams(), seed_at_greville=False)
+FAST_SUMS = replace(
+    FAST, name="fast-sums", iterations=150, point_iterations=None, ftol=1e-6, control_spacing_m=0.15,
+    cost=CostParams(), seed_at_greville=False,
+)  # fmt: skip
 
 
 def seed_control_points(path_world_m: np.ndarray, profile: SplineProfile) -> np.ndarray:
@@ -148,9 +158,10 @@ def _lbfgs(
         control[0], control[-1], b0, b1, b2, b3, band, field.distance_m, field.origin_world_m, field.cell_size_m,
         profile.cost.coefficients(len(b0), seed_length_m), profile.cost.quadrature_weights(len(b0)), margins_m,
     )  # fmt: skip
+    iterations = lbfgs_iterations(profile, len(control))
     done = 0
-    while done < profile.iterations:
-        chunk = min(LBFGS_CHUNK, profile.iterations - done)
+    while done < iterations:
+        chunk = min(LBFGS_CHUNK, iterations - done)
         status = run_chunk(
             state.x, state.f, state.g, state.s, state.y, state.rho, state.counters, chunk,
             profile.first_step_m, profile.gtol, profile.ftol, objective_args,
@@ -159,6 +170,14 @@ def _lbfgs(
         if status == CONVERGED or (deadline_s is not None and time.monotonic() > deadline_s):
             break
     return np.vstack([control[:1], state.x.reshape(-1, 3), control[-1:]])
+
+
+def lbfgs_iterations(profile: SplineProfile, n_control_points: int) -> int:
+    """The L-BFGS iteration budget: profile.iterations, fewer for a long spline when the profile
+    caps iterations x control points (an iteration's cost grows with the control points)."""
+    if profile.point_iterations is None:
+        return profile.iterations
+    return int(np.clip(profile.point_iterations // n_control_points, profile.iterations // 2, profile.iterations))
 
 
 def optimise_spline(

@@ -13,7 +13,9 @@ from services.planner.astar import astar
 from services.planner.bspline import basis_matrices
 from services.planner.costs import CostParams, cost_and_gradient
 from services.planner.grid import GridParams, InflatedGrid
-from services.planner.spline_optimizer import FAST, PAPER, optimise_spline, seed_control_points
+from services.planner.spline_optimizer import (
+    FAST, FAST_SUMS, PAPER, lbfgs_iterations, optimise_spline, seed_control_points,
+)
 from tests.conftest import box_room_states
 from tests.unit.test_planning import distance_to_occupied_m
 
@@ -70,7 +72,7 @@ def test_the_integral_cost_of_a_curve_does_not_depend_on_its_sample_count_where_
 def test_control_points_at_the_greville_abscissae_run_a_straight_seed_at_a_uniform_rate():
     seed = np.array([[0.0, 0.0, 0.5], [3.0, 0.0, 0.5]])
     for greville, jerk_bound in ((True, 1e-6), (False, None)):
-        profile = replace(FAST, seed_at_greville=greville)
+        profile = replace(FAST, seed_at_greville=greville, control_spacing_m=0.2)  # 16 control points
         control = seed_control_points(seed, profile)
         _, b1, _, b3 = basis_matrices(len(control), profile.degree, 200)
         speed_u, jerk_u = np.linalg.norm(b1 @ control, axis=1), np.linalg.norm(b3 @ control, axis=1)
@@ -154,3 +156,8 @@ def test_our_lbfgs_matches_scipy_on_the_rosenbrock_function():
     assert state.f[0] < 1e-10 and reference.fun < 1e-10
     assert state.counters[2] < 3 * reference.nit  # iterations: of the same order as scipy's
     print(f"Rosenbrock 10-d: ours {state.counters[2]} iterations, scipy L-BFGS-B {reference.nit}")
+
+
+def test_a_long_spline_gets_fewer_lbfgs_iterations_down_to_half():
+    assert [lbfgs_iterations(FAST, n) for n in (12, 66, 100, 133, 400)] == [300, 300, 200, 150, 150]
+    assert lbfgs_iterations(FAST_SUMS, 400) == FAST_SUMS.iterations  # no cap: as before issue 37
