@@ -14,7 +14,12 @@ from services.planner.bspline import basis_matrices
 from services.planner.costs import CostParams, cost_and_gradient
 from services.planner.grid import GridParams, InflatedGrid
 from services.planner.spline_optimizer import (
-    FAST, FAST_SUMS, PAPER, lbfgs_iterations, optimise_spline, seed_control_points,
+    FAST,
+    FAST_SUMS,
+    PAPER,
+    lbfgs_iterations,
+    optimise_spline,
+    seed_control_points,
 )
 from tests.conftest import box_room_states
 from tests.unit.test_planning import distance_to_occupied_m
