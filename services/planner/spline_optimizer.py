@@ -20,12 +20,10 @@ costs.py. Two profiles of the same cost:
   jerk over time; at 0.25 m under the per-sample sums the spline could not follow the seed round
   a corner, the demo's "go to the tv" bulged 0.3 m out); L-BFGS on the analytic gradient,
   compiled with the cost (lbfgs.py), at most 300 iterations (fewer past 66 control points, 150
-  from 133: lbfgs_iterations), stopping earlier when the gradient or the cost is flat. Control
-  points every 0.2 m, 150 iterations and a jerk weight of 0.3 left the maze's corners with a
-  higher max jerk than the `paper` profile's; 0.3 m, 300 iterations and a jerk weight of 1 (the
-  length's 3, so that no world's paths grew) halved it (bench planner, issue 37). The result is
-  checked against the map (clearance >= r along the whole
-  trajectory), the planner falling back when it fails (planning.py); a start inside the
+  from 133: lbfgs_iterations), stopping earlier when the gradient or the cost is flat (the
+  settings and what they were measured against: docs/decisions/0003-fast-planner-profile.md);
+  the result checked against the map (clearance >= r along the whole trajectory), the planner
+  falling back when it fails (planning.py); a start inside the
   inflation layer but at least r from every surface is planned out of (escape.py) instead of
   being projected to the nearest free cell, and near the ends the collision margin eases to the
   start's and goal's own clearance (costs.end_margins): a pinned start inside the margin pushed
@@ -104,7 +102,6 @@ FAST = SplineProfile(
     method="lbfgs",
     iterations=300,
     point_iterations=20_000,  # 300 iterations up to 66 control points (20 m), 150 from 133 (40 m)
-    ftol=1e-8,
     control_spacing_m=0.3,
     max_control_points=400,  # 120 m at 0.3 m: a floor's long seeds keep their density
     cost=CostParams(form="integral", w_coll=100.0, w_dist=3.0, w_acc=0.0, w_jerk=1.0),
@@ -120,7 +117,7 @@ FAST = SplineProfile(
 # `fast` as it was before issue 37, kept to be measured beside it (bench planner --profiles
 # paper,fast-sums,fast): the paper's per-sample sums, control points evenly every 0.15 m.
 FAST_SUMS = replace(
-    FAST, name="fast-sums", iterations=150, point_iterations=None, ftol=1e-6, control_spacing_m=0.15,
+    FAST, name="fast-sums", iterations=150, point_iterations=None, control_spacing_m=0.15,
     cost=CostParams(), seed_at_greville=False,
 )  # fmt: skip
 
