@@ -17,8 +17,8 @@ costs.py. Two profiles of the same cost:
   knots' Greville abscissae along the seed (evenly spaced ones bunched the clamped spline's
   parameter near its ends: the benchmark's max jerk sat there); the cost's terms as integrals
   over the curve (costs.py, form `integral`: repulsion per metre of arclength, the length, squared
-  jerk over time; at 0.25 m under the per-sample sums the spline could not follow the seed round
-  a corner, the demo's "go to the tv" bulged 0.3 m out); L-BFGS on the analytic gradient,
+  jerk over time, so that a bend's shape depends neither on the sample count nor on the length
+  of the path it lies on); L-BFGS on the analytic gradient,
   compiled with the cost (lbfgs.py), at most 300 iterations (fewer past 66 control points, 150
   from 133: lbfgs_iterations), stopping earlier when the gradient or the cost is flat (the
   settings and what they were measured against: docs/decisions/0003-fast-planner-profile.md);
